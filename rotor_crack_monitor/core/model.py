@@ -1,0 +1,202 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Global finite-element model of the rotor-bearing rig (paper eqs 1-4).
+
+    M x'' + (Dd + Omega G) x' + K x = F,      y = Cx x
+
+`build_model` assembles M, Dd, G (the paper's Cd) and K from a `RigConfig`: Nelson shaft
+elements, the rigid disk, the bearings (stiffness and damping on x and y of their node) and
+optional Rayleigh damping of the shaft. DOF layout: node number k (1-based) owns global
+indices 6 (k - 1) + [z, x, y, theta, alpha, beta] (`elements.py`).
+
+The shaft is free axially and in torsion (nothing in the paper restrains them), so K has two
+rigid-body modes; they are decoupled from bending and invisible to the lateral probes. Analyses
+that need lateral modes use `lateral_dofs`.
+"""
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from rotor_crack_monitor.core import elements
+from rotor_crack_monitor.core.config import RigConfig
+from rotor_crack_monitor.core.elements import DOF_PER_NODE
+
+N_PROBES = 6  # y1..y6: (x, y) at each of the three probe pairs
+
+
+@dataclass(frozen=True)
+class RotorModel:
+    """
+    Assembled matrices of the rig, all (n_dof, n_dof) in SI units.
+
+    Attributes
+    ----------
+    config : the rig it was built from
+    mass : M [kg, kg m, kg m^2]
+    stiffness : K of the intact rotor [N/m, N, N m]
+    damping : Dd, bearings plus Rayleigh damping [N s/m, ...]
+    gyroscopic : G (Cd in the paper); the damping at speed Omega is Dd + Omega G
+    section : the intact shaft section (for cracked-element stiffness)
+
+    """
+
+    config: RigConfig
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    gyroscopic: np.ndarray
+    section: elements.ShaftSection
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes [-]."""
+        return self.config.shaft.n_nodes
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom [-] (6 per node)."""
+        return DOF_PER_NODE * self.n_nodes
+
+    @property
+    def element_length_m(self) -> float:
+        """Length of each shaft element [m]."""
+        return self.config.shaft.element_length_m
+
+    @cached_property
+    def node_positions_m(self) -> np.ndarray:
+        """Axial position z of each node [m], shape (n_nodes,), node 1 at z = 0."""
+        return np.linspace(0.0, self.config.shaft.length_m, self.n_nodes)
+
+    def element_midpoint_m(self, element: int) -> float:
+        """Axial position [m] of the middle of element number `element` (1-based)."""
+        self._check_element(element)
+        return (element - 0.5) * self.element_length_m
+
+    def dof(self, node: int, local: int) -> int:
+        """Global index of DOF `local` (elements.X, ...) at node number `node` (1-based)."""
+        if not 1 <= node <= self.n_nodes:
+            raise ValueError(f'node {node} is not on the shaft (1..{self.n_nodes})')
+        return DOF_PER_NODE * (node - 1) + local
+
+    def element_dofs(self, element: int) -> np.ndarray:
+        """Global indices (12,) of element number `element` (1-based): nodes e and e + 1."""
+        self._check_element(element)
+        start = DOF_PER_NODE * (element - 1)
+        return np.arange(start, start + 2 * DOF_PER_NODE)
+
+    def _check_element(self, element: int) -> None:
+        n = self.config.shaft.n_elements
+        if not 1 <= element <= n:
+            raise ValueError(f'element {element} is not on the shaft (1..{n})')
+
+    @cached_property
+    def lateral_dofs(self) -> np.ndarray:
+        """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
+        local = np.array(elements.LATERAL)
+        return (DOF_PER_NODE * np.arange(self.n_nodes)[:, None] + local[None, :]).ravel()
+
+    def damping_at(self, speed_rad_s: float) -> np.ndarray:
+        """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
+        return self.damping + speed_rad_s * self.gyroscopic
+
+    @cached_property
+    def probe_selection(self) -> np.ndarray:
+        """
+        Output matrix Cx (6, n_dof): y = Cx x gives [y1..y6] [m].
+
+        Probe pair p (0, 1, 2 in config order) gives y_{2p+1} = x and y_{2p+2} = y at its node.
+        """
+        c = np.zeros((N_PROBES, self.n_dof))
+        for p, pair in enumerate(self.config.probes):
+            c[2 * p, self.dof(pair.node, elements.X)] = 1.0
+            c[2 * p + 1, self.dof(pair.node, elements.Y)] = 1.0
+        return c
+
+    def force_selection(self, node: int) -> np.ndarray:
+        """Input matrix (n_dof, 2) placing a lateral force [Fx, Fy] [N] at node `node`."""
+        b = np.zeros((self.n_dof, 2))
+        b[self.dof(node, elements.X), 0] = 1.0
+        b[self.dof(node, elements.Y), 1] = 1.0
+        return b
+
+    @cached_property
+    def amb_selection(self) -> np.ndarray:
+        """Input matrix Bf (n_dof, 2) of the AMB force [Fx, Fy] [N]."""
+        return self.force_selection(self.config.amb.node)
+
+    @cached_property
+    def gravity_force(self) -> np.ndarray:
+        """Gravity load vector (n_dof,) [N], along -y, from the consistent mass matrix."""
+        y_dofs = self.dof(1, elements.Y) + DOF_PER_NODE * np.arange(self.n_nodes)
+        unit = np.zeros(self.n_dof)
+        unit[y_dofs] = 1.0  # rigid translation along +y
+        return -self.config.gravity_m_per_s2 * (self.mass @ unit)
+
+    @property
+    def unbalance_mass_eccentricity_kg_m(self) -> float:
+        """Unbalance m e [kg m] of the disk."""
+        return self.disk.mass_kg * self.config.disk.unbalance_eccentricity_m
+
+    @cached_property
+    def disk(self) -> elements.RigidDisk:
+        """The rigid disk of the rig."""
+        cfg = self.config
+        return elements.RigidDisk.annulus(cfg.disk.outer_diameter_m, cfg.shaft.diameter_m,
+                                          cfg.disk.thickness_m, cfg.material.density_kg_per_m3)
+
+    def unbalance_force(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
+        """
+        Unbalance load [N] at the disk's lateral DOFs for shaft angle(s) phi [rad].
+
+        Returns shape (..., 2) = [Fx, Fy] for array-like angle; the force of a mass-centre
+        offset e at angle phi + phase: m e (Omega^2 [cos, sin] + Omega' [-sin, cos]).
+        """
+        me = self.unbalance_mass_eccentricity_kg_m
+        phase = np.asarray(angle_rad) + self.config.disk.unbalance_phase_rad
+        w2 = np.asarray(speed_rad_s) ** 2
+        fx = me * (w2 * np.cos(phase) - accel_rad_s2 * np.sin(phase))
+        fy = me * (w2 * np.sin(phase) + accel_rad_s2 * np.cos(phase))
+        return np.stack([fx, fy], axis=-1)
+
+    @cached_property
+    def disk_selection(self) -> np.ndarray:
+        """Input matrix (n_dof, 2) of a lateral force [Fx, Fy] [N] at the disk."""
+        return self.force_selection(self.config.disk.node)
+
+
+def build_model(config: RigConfig) -> RotorModel:
+    """Assemble the global M, K, Dd and G of the rig described by `config`."""
+    shaft = config.shaft
+    mat = config.material
+    section = elements.ShaftSection.solid_circle(
+        shaft.diameter_m, mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_per_m3,
+        shear_deformation=shaft.shear_deformation)
+    n_dof = DOF_PER_NODE * shaft.n_nodes
+    m = np.zeros((n_dof, n_dof))
+    k = np.zeros((n_dof, n_dof))
+    g = np.zeros((n_dof, n_dof))
+    shaft_el = elements.shaft_element(section, shaft.element_length_m)
+    for e in range(shaft.n_elements):
+        idx = slice(DOF_PER_NODE * e, DOF_PER_NODE * (e + 2))
+        m[idx, idx] += shaft_el.mass
+        k[idx, idx] += shaft_el.stiffness
+        g[idx, idx] += shaft_el.gyroscopic
+
+    disk = elements.RigidDisk.annulus(config.disk.outer_diameter_m, shaft.diameter_m,
+                                      config.disk.thickness_m, mat.density_kg_per_m3)
+    m_disk, g_disk = disk.matrices()
+    node_idx = slice(DOF_PER_NODE * (config.disk.node - 1), DOF_PER_NODE * config.disk.node)
+    m[node_idx, node_idx] += m_disk
+    g[node_idx, node_idx] += g_disk
+
+    d = config.damping.rayleigh_mass_per_s * m + config.damping.rayleigh_stiffness_s * k
+    for bearing in config.bearings:
+        for local in (elements.X, elements.Y):
+            i = DOF_PER_NODE * (bearing.node - 1) + local
+            k[i, i] += bearing.stiffness_n_per_m
+            d[i, i] += bearing.damping_n_s_per_m
+    return RotorModel(config=config, mass=m, stiffness=k, damping=d, gyroscopic=g,
+                      section=section)

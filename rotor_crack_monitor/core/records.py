@@ -1,0 +1,82 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The rig's measured signals as arrays: what the rig publishes and what the observers read.
+
+One `RigRecord` holds n consecutive samples of the three rig streams (probes, AMB force,
+shaft angle and speed) on a common time base. A block published on the topics is a
+`RigRecord` of a few dozen samples; a bag read back is one long `RigRecord`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+PROBE_NAMES = ('y1', 'y2', 'y3', 'y4', 'y5', 'y6')
+
+
+@dataclass(frozen=True)
+class RigRecord:
+    """
+    n samples of the rig's outputs, SI units.
+
+    Attributes
+    ----------
+    t_s : (n,) sample times on the rig clock [s], strictly increasing
+    probes_m : (n, 6) displacements y1..y6 [m]; (y1, y2) = (x, y) at probe pair 1, ...
+    amb_force_n : (n, 2) AMB force [Fx, Fy] [N]
+    shaft_angle_rad : (n,) shaft angle phi [rad], unwrapped (continuous)
+    shaft_speed_rad_s : (n,) shaft speed Omega [rad/s]
+
+    """
+
+    t_s: np.ndarray
+    probes_m: np.ndarray
+    amb_force_n: np.ndarray
+    shaft_angle_rad: np.ndarray
+    shaft_speed_rad_s: np.ndarray
+
+    def __post_init__(self):
+        """Check that every array has n rows and the documented shape."""
+        n = np.shape(self.t_s)[0] if np.ndim(self.t_s) == 1 else -1
+        shapes = {'t_s': (n,), 'probes_m': (n, 6), 'amb_force_n': (n, 2),
+                  'shaft_angle_rad': (n,), 'shaft_speed_rad_s': (n,)}
+        for name, shape in shapes.items():
+            value = getattr(self, name)
+            if n < 0 or np.shape(value) != shape:
+                raise ValueError(f'RigRecord.{name}: shape {np.shape(value)}, expected '
+                                 f'{shape} (n = number of samples)')
+
+    def __len__(self) -> int:
+        """Number of samples n."""
+        return int(self.t_s.shape[0])
+
+    @property
+    def sample_period_s(self) -> float:
+        """Median sample period [s] (nan for fewer than two samples)."""
+        if len(self) < 2:
+            return float('nan')
+        return float(np.median(np.diff(self.t_s)))
+
+    def slice(self, start: int, stop: int) -> 'RigRecord':
+        """Samples start..stop-1 as a new record (views, no copy)."""
+        return RigRecord(self.t_s[start:stop], self.probes_m[start:stop],
+                         self.amb_force_n[start:stop], self.shaft_angle_rad[start:stop],
+                         self.shaft_speed_rad_s[start:stop])
+
+    def blocks(self, block_size: int):
+        """Yield consecutive records of `block_size` samples (the last may be shorter)."""
+        if block_size < 1:
+            raise ValueError(f'block_size must be >= 1, got {block_size}')
+        for start in range(0, len(self), block_size):
+            yield self.slice(start, min(start + block_size, len(self)))
+
+    @staticmethod
+    def concatenate(records) -> 'RigRecord':
+        """Join consecutive records into one."""
+        records = list(records)
+        if not records:
+            raise ValueError('no records to concatenate')
+        return RigRecord(*(np.concatenate([getattr(r, name) for r in records])
+                           for name in ('t_s', 'probes_m', 'amb_force_n', 'shaft_angle_rad',
+                                        'shaft_speed_rad_s')))
