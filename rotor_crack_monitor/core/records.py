@@ -53,13 +53,13 @@ class RigRecord:
 
     @property
     def sample_period_s(self) -> float:
-        """Median sample period [s] (nan for fewer than two samples)."""
+        """Return the median sample period [s] (nan for fewer than two samples)."""
         if len(self) < 2:
             return float('nan')
         return float(np.median(np.diff(self.t_s)))
 
-    def slice(self, start: int, stop: int) -> 'RigRecord':
-        """Samples start..stop-1 as a new record (views, no copy)."""
+    def samples(self, start: int, stop: int) -> 'RigRecord':
+        """Return samples start..stop-1 as a new record (views, no copy)."""
         return RigRecord(self.t_s[start:stop], self.probes_m[start:stop],
                          self.amb_force_n[start:stop], self.shaft_angle_rad[start:stop],
                          self.shaft_speed_rad_s[start:stop])
@@ -69,7 +69,7 @@ class RigRecord:
         if block_size < 1:
             raise ValueError(f'block_size must be >= 1, got {block_size}')
         for start in range(0, len(self), block_size):
-            yield self.slice(start, min(start + block_size, len(self)))
+            yield self.samples(start, min(start + block_size, len(self)))
 
     @staticmethod
     def concatenate(records) -> 'RigRecord':

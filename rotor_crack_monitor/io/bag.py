@@ -1,0 +1,454 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+rosbag2 (MCAP storage, metadata version 9) writing and reading on ``rosbags`` (no rclpy).
+
+Bags written here are rosbag2 directories (``metadata.yaml`` + one ``.mcap``) that
+``rosbags``, ``mcap_ros2`` and rclpy's deserialiser all read. Block streams follow
+:mod:`rotor_crack_monitor.io.contract`; run metadata (rig config, crack, seed) travels as
+JSON in ``std_msgs/msg/String`` on the latched ``/rig/info`` topic, like on the live graph.
+"""
+
+import json
+import math
+import pathlib
+
+import numpy as np
+from rosbags.interfaces import Qos
+from rosbags.interfaces import QosDurability
+from rosbags.interfaces import QosHistory
+from rosbags.interfaces import QosLiveliness
+from rosbags.interfaces import QosReliability
+from rosbags.interfaces import QosTime
+from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer
+from rosbags.typesys import get_typestore
+from rosbags.typesys import Stores
+
+from rotor_crack_monitor import __version__
+from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.io.contract import AMB_FORCE
+from rotor_crack_monitor.io.contract import BlockDecodeError
+from rotor_crack_monitor.io.contract import BlockSpec
+from rotor_crack_monitor.io.contract import check_block
+from rotor_crack_monitor.io.contract import decode_multiarray
+from rotor_crack_monitor.io.contract import fill_multiarray
+from rotor_crack_monitor.io.contract import FLOAT64_MULTIARRAY
+from rotor_crack_monitor.io.contract import PROBES
+from rotor_crack_monitor.io.contract import QOS_BLOCK_STREAM
+from rotor_crack_monitor.io.contract import QOS_LATCHED
+from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+from rotor_crack_monitor.io.contract import SHAFT
+from rotor_crack_monitor.io.contract import STRING
+
+#: rosbag2 metadata format written (Jazzy writes 9).
+BAG_VERSION = 9
+
+_TYPESTORE = None
+
+
+def typestore():
+    """Return the (cached) rosbags type store for ROS 2 Jazzy."""
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+    return _TYPESTORE
+
+
+class BagError(ValueError):
+    """A bag cannot be written or read; the message names the path and the cause."""
+
+
+def qos_to_rosbags(qos):
+    """
+    Convert a contract QoS dict (see ``contract.QOS_*``) to a ``rosbags`` ``Qos``.
+
+    Durations (deadline, lifespan, lease) are written as 0 s, i.e. the RMW default
+    (infinite).
+    """
+    zero = QosTime(0, 0)
+    try:
+        return Qos(
+            history=QosHistory[qos['history'].upper()],
+            depth=int(qos['depth']),
+            reliability=QosReliability[qos['reliability'].upper()],
+            durability=QosDurability[qos['durability'].upper()],
+            deadline=zero,
+            lifespan=zero,
+            liveliness=QosLiveliness.AUTOMATIC,
+            liveliness_lease_duration=zero,
+            avoid_ros_namespace_conventions=False,
+        )
+    except KeyError as exc:
+        raise ValueError(f'bad QoS description {qos!r}: {exc}') from None
+
+
+def seconds_to_ns(t):
+    """
+    Convert a rig time in s to an integer log time in ns (rounded to nearest).
+
+    :raises ValueError: for negative or non-finite times (bag log times are unsigned).
+    """
+    if not math.isfinite(t) or t < 0:
+        raise ValueError(f'cannot use rig time {t!r} s as a bag log time (need finite, >= 0)')
+    return int(round(t * 1e9))
+
+
+class BagWriter:
+    """
+    Write a rosbag2 directory (MCAP storage, metadata version 9). Use as a context manager.
+
+    Block streams are registered with :meth:`add_stream` and written with
+    :meth:`write_block`; pre-serialised CDR of any type (for a recorder) with
+    :meth:`add_raw_connection` and :meth:`write_raw`. The offered QoS profile of every
+    connection is stored in the metadata and the MCAP channel.
+    """
+
+    def __init__(self, path, *, custom_data=None):
+        """
+        Prepare a writer; nothing is created until the context is entered.
+
+        :param path: bag directory to create; must not exist.
+        :param custom_data: optional ``dict[str, str]`` stored in ``metadata.yaml``.
+        :raises BagError: when ``path`` already exists.
+        """
+        self.path = pathlib.Path(path)
+        if self.path.exists():
+            raise BagError(f'{self.path}: already exists; refusing to overwrite a bag')
+        self._custom = {'rotor_crack_monitor.version': __version__}
+        self._custom.update(custom_data or {})
+        self._writer = None
+        self._connections = {}
+        self._specs = {}
+        self._last_t = {}
+        ts = typestore()
+        self._msg_cls = ts.types[FLOAT64_MULTIARRAY]
+        self._layout_cls = ts.types['std_msgs/msg/MultiArrayLayout']
+        self._dim_cls = ts.types['std_msgs/msg/MultiArrayDimension']
+        self._string_cls = ts.types[STRING]
+
+    def __enter__(self):
+        """Create the bag directory and open the MCAP file."""
+        try:
+            self._writer = Writer(self.path, version=BAG_VERSION,
+                                  storage_plugin=StoragePlugin.MCAP)
+            for key, value in self._custom.items():
+                self._writer.set_custom_data(str(key), str(value))
+            self._writer.open()
+        except Exception as exc:
+            self._writer = None
+            raise BagError(f'{self.path}: cannot create bag: {exc}') from exc
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        """Close the bag (writes metadata.yaml), or abort it when an exception is raised."""
+        writer, self._writer = self._writer, None
+        if writer is not None:
+            writer.__exit__(exc_type, exc, tb)
+        return False
+
+    def _require_open(self):
+        if self._writer is None:
+            raise BagError(f'{self.path}: bag is not open (use BagWriter as a context manager)')
+        return self._writer
+
+    def add_raw_connection(self, topic, msgtype, qos=None, *, msgdef=None, rihs01=None):
+        """
+        Register a topic whose messages are written as pre-serialised CDR.
+
+        :param topic: topic name, e.g. ``/rig/probes``.
+        :param msgtype: e.g. ``std_msgs/msg/Float64MultiArray``; types outside the Jazzy
+            type store need ``msgdef`` (ros2msg text) and ``rihs01`` (type hash).
+        :param qos: contract QoS dict of the publisher (offered profile), or None.
+        """
+        writer = self._require_open()
+        if topic in self._connections:
+            raise BagError(f'{self.path}: topic {topic} is already registered')
+        profiles = [qos_to_rosbags(qos)] if qos is not None else []
+        kwargs = {'msgdef': msgdef, 'rihs01': rihs01} if msgdef else {'typestore': typestore()}
+        try:
+            conn = writer.add_connection(topic, msgtype, offered_qos_profiles=profiles,
+                                         **kwargs)
+        except Exception as exc:
+            raise BagError(f'{self.path}: cannot add {topic} ({msgtype}): {exc}') from exc
+        self._connections[topic] = conn
+        return conn
+
+    def write_raw(self, topic, cdr_bytes, log_time_ns):
+        """
+        Write one pre-serialised CDR message (e.g. bytes from a raw subscription).
+
+        :param log_time_ns: log time in ns (int, >= 0).
+        """
+        writer = self._require_open()
+        try:
+            conn = self._connections[topic]
+        except KeyError:
+            raise BagError(f'{self.path}: topic {topic} was not registered') from None
+        writer.write(conn, int(log_time_ns), cdr_bytes)
+
+    def add_stream(self, spec, qos=None):
+        """
+        Register a block stream (Float64MultiArray) for :meth:`write_block`.
+
+        :param spec: :class:`~rotor_crack_monitor.io.contract.BlockSpec`.
+        :param qos: offered QoS dict; defaults to ``contract.QOS_BLOCK_STREAM``.
+        """
+        if not isinstance(spec, BlockSpec):
+            raise TypeError(f'spec must be a BlockSpec, got {type(spec).__name__}')
+        self.add_raw_connection(spec.topic, FLOAT64_MULTIARRAY,
+                                QOS_BLOCK_STREAM if qos is None else qos)
+        self._specs[spec.topic] = spec
+
+    def serialize_block(self, spec, block):
+        """Return the CDR bytes of ``block`` as a Float64MultiArray following ``spec``."""
+        msg = self._msg_cls(layout=self._layout_cls(dim=[], data_offset=0),
+                            data=np.empty(0))
+        fill_multiarray(msg, block, spec.channels, self._dim_cls, as_ndarray=True)
+        return bytes(typestore().serialize_cdr(msg, FLOAT64_MULTIARRAY))
+
+    def write_block(self, topic, block, log_time_ns=None):
+        """
+        Validate and write one block of a registered stream.
+
+        :param topic: a topic registered with :meth:`add_stream`.
+        :param block: array (n_samples, n_channels), column 0 rig time in s.
+        :param log_time_ns: log time in ns; default: the block's last sample time in ns.
+        :raises ValueError: when the block breaks the contract (shape, non-finite, time
+            going backwards within or across blocks).
+        """
+        try:
+            spec = self._specs[topic]
+        except KeyError:
+            raise BagError(f'{self.path}: {topic} was not registered with add_stream') from None
+        arr = np.ascontiguousarray(block, dtype=np.float64)
+        check_block(arr, spec, previous_t=self._last_t.get(topic))
+        if log_time_ns is None:
+            log_time_ns = seconds_to_ns(float(arr[-1, 0]))
+        self.write_raw(topic, self.serialize_block(spec, arr), log_time_ns)
+        self._last_t[topic] = float(arr[-1, 0])
+
+    def write_info(self, info, log_time_ns=0, qos=None):
+        """
+        Write run metadata as JSON on ``/rig/info`` (``std_msgs/msg/String``, latched QoS).
+
+        :param info: JSON-serialisable dict (rig config, crack element/depth, seed, ...).
+        """
+        if RIG_INFO_TOPIC not in self._connections:
+            self.add_raw_connection(RIG_INFO_TOPIC, STRING, QOS_LATCHED if qos is None else qos)
+        text = json.dumps(info, sort_keys=True, allow_nan=False)
+        raw = typestore().serialize_cdr(self._string_cls(data=text), STRING)
+        self.write_raw(RIG_INFO_TOPIC, bytes(raw), log_time_ns)
+
+
+def _open_reader(path):
+    """Open a rosbags Reader on a rosbag2 directory, mapping failures to BagError."""
+    path = pathlib.Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if not path.is_dir():
+        raise BagError(f'{path}: not a rosbag2 directory (expected metadata.yaml + .mcap)')
+    try:
+        reader = Reader(path)
+        reader.open()
+    except Exception as exc:
+        raise BagError(f'{path}: cannot open bag: {exc}') from exc
+    return reader
+
+
+def bag_topics(path):
+    """
+    Return ``{topic: msgtype}`` of a bag.
+
+    :raises BagError: when the bag cannot be opened.
+    """
+    reader = _open_reader(path)
+    try:
+        return {c.topic: c.msgtype for c in reader.connections}
+    finally:
+        reader.close()
+
+
+def read_raw(path, topics=None):
+    """
+    Yield every message of a bag as raw CDR, in log-time order.
+
+    :param path: rosbag2 directory.
+    :param topics: optional iterable of topic names to keep.
+    :return: generator of ``(topic, msgtype, log_time_ns, bytes)``.
+    :raises BagError: unreadable, corrupt or truncated bag, or a requested topic missing.
+    """
+    path = pathlib.Path(path)
+    reader = _open_reader(path)
+    try:
+        conns = reader.connections
+        if topics is not None:
+            wanted = set(topics)
+            present = {c.topic for c in conns}
+            if missing := sorted(wanted - present):
+                raise BagError(
+                    f'{path}: topic(s) {", ".join(missing)} not in bag '
+                    f'(has {", ".join(sorted(present)) or "no topics"})')
+            conns = [c for c in conns if c.topic in wanted]
+        if not conns:
+            return
+        for conn, log_time, raw in reader.messages(connections=conns):
+            yield conn.topic, conn.msgtype, log_time, bytes(raw)
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f'{path}: corrupt or truncated bag: {type(exc).__name__}: {exc}') \
+            from exc
+    finally:
+        try:
+            reader.close()
+        except Exception:  # noqa: S110 - closing a broken reader must not mask the error
+            pass
+
+
+def read_blocks(path, topics=None, *, require_time=True):
+    """
+    Yield the blocks of every Float64MultiArray topic of a bag, in log-time order.
+
+    :param path: rosbag2 directory.
+    :param topics: optional iterable of topic names (all must exist and be block streams).
+    :param require_time: require column 0 to be ``t[s]``.
+    :return: generator of ``(topic, log_time_ns, block, channels)``; ``block`` is a
+        read-only float64 view (n_samples, n_channels).
+    :raises BagError: as :func:`read_raw`, plus blocks that break the contract.
+    """
+    path = pathlib.Path(path)
+    ts = typestore()
+    if topics is None:
+        selected = None
+    else:
+        selected = list(topics)
+    for topic, msgtype, log_time, raw in read_raw(path, selected):
+        if msgtype != FLOAT64_MULTIARRAY:
+            if selected is not None:
+                raise BagError(f'{path}: {topic} is {msgtype}, not {FLOAT64_MULTIARRAY}')
+            continue
+        try:
+            msg = ts.deserialize_cdr(raw, msgtype)
+            block, channels = decode_multiarray(msg, require_time=require_time)
+        except BlockDecodeError as exc:
+            raise BagError(f'{path}: {topic} at log time {log_time} ns: {exc}') from exc
+        except Exception as exc:
+            raise BagError(f'{path}: {topic} at log time {log_time} ns: cannot decode '
+                           f'CDR: {type(exc).__name__}: {exc}') from exc
+        yield topic, log_time, block, channels
+
+
+def _rig_streams(record):
+    """Return ``{topic: (n, c) block}`` of a RigRecord, time column first."""
+    t = np.asarray(record.t_s, dtype=np.float64)[:, None]
+    return {
+        PROBES.topic: np.hstack((t, np.asarray(record.probes_m, dtype=np.float64))),
+        AMB_FORCE.topic: np.hstack((t, np.asarray(record.amb_force_n, dtype=np.float64))),
+        SHAFT.topic: np.hstack((t, np.asarray(record.shaft_angle_rad, dtype=np.float64)[:, None],
+                                np.asarray(record.shaft_speed_rad_s, dtype=np.float64)[:, None])),
+    }
+
+
+def write_rig_record(path, record, block_size, info=None):
+    """
+    Write a rig record as a bag of ``block_size``-sample blocks on the three rig topics.
+
+    Each block's log time is its last sample's rig time in ns (a replay publishes a block
+    when its last sample has "happened"). ``info`` (run metadata) goes to ``/rig/info`` with
+    the first sample's time as log time.
+
+    :param path: bag directory to create (must not exist).
+    :param record: :class:`rotor_crack_monitor.core.records.RigRecord`.
+    :param block_size: samples per block (the last block may be shorter).
+    :param info: optional JSON-serialisable dict of run metadata (rig config, crack, seed).
+    """
+    block_size = int(block_size)
+    if block_size < 1:
+        raise ValueError(f'block_size must be >= 1, got {block_size}')
+    streams = _rig_streams(record)
+    n = streams[PROBES.topic].shape[0]
+    if n < 1:
+        raise ValueError('cannot write an empty RigRecord')
+    specs = (PROBES, AMB_FORCE, SHAFT)
+    with BagWriter(path) as bag:
+        for spec in specs:
+            bag.add_stream(spec)
+        if info:
+            bag.write_info(info, seconds_to_ns(float(streams[PROBES.topic][0, 0])))
+        for start in range(0, n, block_size):
+            for spec in specs:
+                bag.write_block(spec.topic, streams[spec.topic][start:start + block_size])
+
+
+def read_rig_record(path):
+    """
+    Read the rig streams of a bag into one ``RigRecord`` (see :func:`read_rig_info`).
+
+    :param path: rosbag2 directory holding ``/rig/probes``, ``/rig/amb_force`` and
+        ``/rig/shaft`` (and optionally ``/rig/info``).
+    :return: :class:`rotor_crack_monitor.core.records.RigRecord`, blocks concatenated in
+        time order.
+    :raises BagError: missing topics, empty streams, channels that differ from the
+        contract, or time bases that do not line up sample for sample.
+    """
+    path = pathlib.Path(path)
+    specs = (PROBES, AMB_FORCE, SHAFT)
+    blocks = {spec.topic: [] for spec in specs}
+    for topic, _log_time, block, channels in read_blocks(path, list(blocks)):
+        spec = next(s for s in specs if s.topic == topic)
+        if tuple(channels) != spec.channels:
+            raise BagError(f'{path}: {topic} has channels {spec.label!r} expected, got '
+                           f'{",".join(c.label for c in channels)!r}')
+        blocks[topic].append(block)
+    data = {}
+    for spec in specs:
+        parts = blocks[spec.topic]
+        if not parts:
+            raise BagError(f'{path}: {spec.topic} has no messages')
+        # Order by first sample time (log times may be receive times in a live recording).
+        parts.sort(key=lambda b: b[0, 0])
+        arr = np.concatenate(parts, axis=0)
+        if (np.diff(arr[:, 0]) <= 0).any():
+            bad = int(np.argmax(np.diff(arr[:, 0]) <= 0)) + 1
+            raise BagError(f'{path}: {spec.topic} sample times not increasing at sample '
+                           f'{bad} (t = {arr[bad, 0]!r} s): overlapping or duplicate blocks')
+        data[spec.topic] = arr
+    t = data[PROBES.topic][:, 0]
+    for spec in (AMB_FORCE, SHAFT):
+        other = data[spec.topic][:, 0]
+        if other.shape != t.shape or not np.array_equal(other, t):
+            raise BagError(
+                f'{path}: {spec.topic} ({other.size} samples, t {other[0]!r}..{other[-1]!r} s) '
+                f'is not aligned with {PROBES.topic} ({t.size} samples, '
+                f't {t[0]!r}..{t[-1]!r} s)')
+    return RigRecord(
+        t_s=t.copy(),
+        probes_m=np.ascontiguousarray(data[PROBES.topic][:, 1:]),
+        amb_force_n=np.ascontiguousarray(data[AMB_FORCE.topic][:, 1:]),
+        shaft_angle_rad=np.ascontiguousarray(data[SHAFT.topic][:, 1]),
+        shaft_speed_rad_s=np.ascontiguousarray(data[SHAFT.topic][:, 2]),
+    )
+
+
+def read_rig_info(path):
+    """
+    Return the run metadata stored on ``/rig/info`` (the last message), or ``{}``.
+
+    :param path: rosbag2 directory.
+    :return: dict decoded from the JSON string.
+    :raises BagError: unreadable bag, or a ``/rig/info`` message that is not a JSON object.
+    """
+    path = pathlib.Path(path)
+    info = {}
+    if RIG_INFO_TOPIC not in bag_topics(path):
+        return info
+    for _topic, msgtype, _log_time, raw in read_raw(path, [RIG_INFO_TOPIC]):
+        try:
+            info = json.loads(typestore().deserialize_cdr(raw, msgtype).data)
+        except Exception as exc:
+            raise BagError(f'{path}: {RIG_INFO_TOPIC} is not valid JSON: {exc}') from exc
+        if not isinstance(info, dict):
+            raise BagError(f'{path}: {RIG_INFO_TOPIC} holds {type(info).__name__}, not an object')
+    return info

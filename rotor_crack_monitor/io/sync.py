@@ -1,0 +1,88 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Assemble the three rig streams into `RigRecord` blocks (no rclpy).
+
+The rig publishes one block on each of `/rig/probes`, `/rig/amb_force` and `/rig/shaft` for
+the same samples (the same `t[s]` column). Messages of the three topics can arrive in any
+order, so a subscriber hands each decoded block to `RigBlockAssembler.add` and gets back the
+`RigRecord`s that became complete, oldest first. Blocks are matched on their first sample
+time (bit-identical on the three topics, since one rig writes them).
+
+A block that never finds its partners (a topic missing or lost) is dropped once `max_pending`
+newer blocks have completed or arrived, and counted in `dropped`, so that memory stays bounded
+and the caller can report it.
+"""
+
+from collections import OrderedDict
+
+import numpy as np
+
+from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.io.contract import AMB_FORCE
+from rotor_crack_monitor.io.contract import PROBES
+from rotor_crack_monitor.io.contract import SHAFT
+
+TOPICS = (PROBES.topic, AMB_FORCE.topic, SHAFT.topic)
+
+
+class RigBlockAssembler:
+    """Match the per-topic blocks of the rig streams into complete RigRecords."""
+
+    def __init__(self, max_pending: int = 50):
+        """Keep at most `max_pending` incomplete sample blocks [-] waiting for partners."""
+        if max_pending < 1:
+            raise ValueError(f'max_pending must be >= 1, got {max_pending}')
+        self.max_pending = max_pending
+        self._pending = OrderedDict()  # first sample time [s] -> {topic: block (n, c)}
+        self.dropped = 0               # incomplete blocks given up [-]
+        self.last_t_s = None           # time of the last sample handed out [s]
+
+    def add(self, topic: str, block: np.ndarray) -> list:
+        """
+        Add one decoded block (n, c) of `topic` (with its t column); return completed records.
+
+        Raises ValueError for an unknown topic or a block with no samples.
+        """
+        if topic not in TOPICS:
+            raise ValueError(f'not a rig stream: {topic!r} (expected one of {TOPICS})')
+        if block.shape[0] == 0:
+            raise ValueError(f'{topic}: block has no samples')
+        key = float(block[0, 0])
+        if self.last_t_s is not None and key <= self.last_t_s:
+            raise ValueError(f'{topic}: block starting at t = {key!r} s is not newer than the '
+                             f'last assembled sample (t = {self.last_t_s!r} s)')
+        parts = self._pending.setdefault(key, {})
+        parts[topic] = block
+        done = []
+        while self._pending:
+            first_key, first = next(iter(self._pending.items()))
+            if len(first) == len(TOPICS):
+                self._pending.popitem(last=False)
+                record = self._record(first)
+                if record is not None:
+                    done.append(record)
+            elif len(self._pending) > self.max_pending:
+                self._pending.popitem(last=False)
+                self.dropped += 1
+            else:
+                break
+        return done
+
+    def _record(self, parts: dict):
+        """Build the RigRecord from the three blocks of one set of samples (None if they disagree)."""
+        probes, amb, shaft = (parts[t] for t in TOPICS)
+        t = probes[:, 0]
+        if not (amb.shape[0] == shaft.shape[0] == t.shape[0]
+                and np.array_equal(amb[:, 0], t) and np.array_equal(shaft[:, 0], t)):
+            self.dropped += 1
+            return None
+        self.last_t_s = float(t[-1])
+        return RigRecord(t_s=t.copy(), probes_m=probes[:, 1:7].copy(),
+                         amb_force_n=amb[:, 1:3].copy(), shaft_angle_rad=shaft[:, 1].copy(),
+                         shaft_speed_rad_s=shaft[:, 2].copy())
+
+    @property
+    def n_pending(self) -> int:
+        """Number of incomplete sample blocks waiting for partners [-]."""
+        return len(self._pending)

@@ -1,0 +1,218 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+What every node of the package shares: QoS, declared parameters, diagnostics, `main` runner.
+
+Nodes stay thin: they declare parameters (with descriptions and ranges, validated on set),
+convert messages to arrays with `rotor_crack_monitor.io.contract`, call the numerical core, and
+publish. Nothing numerical lives here.
+"""
+
+import array
+from dataclasses import dataclass
+import signal
+
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import MultiArrayDimension
+
+from rotor_crack_monitor.io import contract
+
+# Diagnostic levels as plain ints (DiagnosticStatus constants are bytes)
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+LEVEL_NAMES = {OK: 'OK', WARN: 'WARN', ERROR: 'ERROR', STALE: 'STALE'}
+
+
+_RELIABILITY = {'reliable': ReliabilityPolicy.RELIABLE,
+                'best_effort': ReliabilityPolicy.BEST_EFFORT,
+                'best_available': ReliabilityPolicy.BEST_AVAILABLE}
+_DURABILITY = {'volatile': DurabilityPolicy.VOLATILE,
+               'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}
+
+
+def _qos(spec: dict) -> QoSProfile:
+    """Build an rclpy QoSProfile from the plain description in `io.contract`."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(spec['depth']),
+                      reliability=_RELIABILITY[spec['reliability']],
+                      durability=_DURABILITY[spec['durability']])
+
+
+def stream_qos() -> QoSProfile:
+    """Return the QoS of block-stream publishers (rig, estimates); `io.contract.QOS_BLOCK_STREAM`."""
+    return _qos(contract.QOS_BLOCK_STREAM)
+
+
+def stream_subscriber_qos() -> QoSProfile:
+    """Return the QoS of block-stream subscribers; `io.contract.QOS_BLOCK_SUBSCRIBER` says why."""
+    return _qos(contract.QOS_BLOCK_SUBSCRIBER)
+
+
+def latched_qos() -> QoSProfile:
+    """Return the QoS of once-published descriptions (`/rig/info`): reliable, transient local, depth 1."""
+    return _qos(contract.QOS_LATCHED)
+
+
+def status_qos() -> QoSProfile:
+    """Return the QoS of low-rate results (indicators, location, diagnostics): reliable, depth 10."""
+    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def block_message(block, channels) -> Float64MultiArray:
+    """Build the Float64MultiArray of a block (n, c) with the contract's layout."""
+    msg = Float64MultiArray()
+    contract.fill_multiarray(msg, block, channels, MultiArrayDimension)
+    return msg
+
+
+@dataclass(frozen=True)
+class Param:
+    """
+    One declared parameter: name, default, description and admissible range.
+
+    `minimum`/`maximum` become a FloatingPointRange (float default) or IntegerRange (int
+    default); rclpy then rejects out-of-range sets with a message naming the bounds.
+    """
+
+    name: str
+    default: object
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    read_only: bool = False
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the ParameterDescriptor announced to `ros2 param describe`."""
+        d = ParameterDescriptor(description=self.description, read_only=self.read_only)
+        if self.minimum is not None or self.maximum is not None:
+            lo = self.minimum if self.minimum is not None else -1e300
+            hi = self.maximum if self.maximum is not None else 1e300
+            if isinstance(self.default, bool):
+                pass
+            elif isinstance(self.default, int):
+                d.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)),
+                                                to_value=int(min(hi, 2**62)), step=1)]
+            elif isinstance(self.default, float):
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi), step=0.0)]
+        return d
+
+
+def declare_parameters(node, params, validate=None) -> dict:
+    """
+    Declare `params` (a sequence of Param) on `node` and return {name: value}.
+
+    `validate(values: dict) -> str | None` is called on every later set with the would-be
+    values; a returned message rejects the set (the node keeps its old values).
+    """
+    for p in params:
+        node.declare_parameter(p.name, p.default, p.descriptor())
+    values = {p.name: node.get_parameter(p.name).value for p in params}
+    if validate is not None:
+        problem = validate(values)
+        if problem:
+            raise ValueError(f'{node.get_name()}: {problem}')
+
+        def on_set(changes):
+            trial = dict(values)
+            trial.update({c.name: c.value for c in changes})
+            reason = validate(trial)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            values.update({c.name: c.value for c in changes})
+            return SetParametersResult(successful=True)
+
+        node.add_on_set_parameters_callback(on_set)
+    return values
+
+
+def diagnostic_status(node, level: int, message: str, values: dict,
+                      hardware_id: str = 'rotor_crack_monitor') -> DiagnosticStatus:
+    """Build a DiagnosticStatus named after the node (`<node>: ...`), values with units in the keys."""
+    status = DiagnosticStatus()
+    status.level = bytes([level])
+    status.name = f'{node.get_fully_qualified_name().lstrip("/")}'
+    status.message = message
+    status.hardware_id = hardware_id
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    return status
+
+
+class DiagnosticsPublisher:
+    """Publishes DiagnosticArray on /diagnostics for one node."""
+
+    def __init__(self, node):
+        """Create the /diagnostics publisher on `node`."""
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', status_qos())
+
+    def publish(self, statuses) -> None:
+        """Publish a list of DiagnosticStatus stamped with the node's clock."""
+        msg = DiagnosticArray()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.status = list(statuses)
+        self._pub.publish(msg)
+
+
+def as_float_array(values) -> array.array:
+    """Return array.array('d') of values: the cheap way to fill a float64[] field."""
+    return array.array('d', values)
+
+
+def spin_nodes(nodes, args=None, executor_cls=None) -> int:
+    """
+    Spin `nodes` until shutdown (SIGINT/SIGTERM), then destroy them and shut rclpy down.
+
+    Uses the EventsExecutor (cheap with many nodes in one process) and loops on spin_once,
+    because EventsExecutor.spin() ignores SIGINT in this rclpy (research notes).
+    """
+    if executor_cls is None:
+        from rclpy.experimental import EventsExecutor as executor_cls
+    executor = executor_cls()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+            if any(getattr(node, 'finished', False) for node in nodes):
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return 0
+
+
+def run(make_nodes, args=None) -> int:
+    """
+    `main(args=None)` body of every executable: init, build nodes, spin, clean shutdown.
+
+    `make_nodes()` returns a list of nodes. A ValueError while building them (a bad parameter)
+    is reported on the log and gives exit code 2 instead of a traceback.
+    """
+    rclpy.init(args=args)
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    try:
+        nodes = make_nodes()
+    except ValueError as exc:
+        rclpy.logging.get_logger('rotor_crack_monitor').error(str(exc))
+        rclpy.try_shutdown()
+        return 2
+    return spin_nodes(nodes, args)

@@ -1,0 +1,125 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`player`: replay a rosbag2 bag with its original timing, so recorded rig data runs live.
+
+The stand-in for `ros2 bag play` (not installable from the package index). Messages are
+published as the recorded CDR bytes (no decoding), at their log-time spacing divided by
+`rate`; `/clock` carries the bag time for nodes with `use_sim_time`. With
+`wait_for_subscribers` the replay starts only when that many subscribers are matched on
+`/rig/probes`, so that a bank started at the same time sees the record from its first sample
+(volatile topics are not replayed to late joiners).
+"""
+
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.nodes import common
+from rotor_crack_monitor.nodes.recorder import message_class
+
+LINGER_S = 1.0  # wait after the last message before exiting [s]
+
+PARAMS = (
+    common.Param('bag', '', 'rosbag2 directory to replay'),
+    common.Param('rate', 1.0, 'replay speed as a multiple of real time [-]', 0.01, 1000.0),
+    common.Param('loop', False, 'start again at the end of the bag'),
+    common.Param('publish_clock', True, 'publish the bag time on /clock'),
+    common.Param('wait_for_subscribers', 0,
+                 'number of /rig/probes subscribers to wait for before starting [-]', 0, 1000),
+    common.Param('topics', [''], 'topics to replay; [""] replays every topic of the bag'),
+)
+
+
+class Player(Node):
+    """Publish the messages of a bag at their recorded timing."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, load the bag index and the publishers."""
+        super().__init__('player', **kwargs)
+        p = common.declare_parameters(self, PARAMS, validate=self._validate)
+        self._rate = p['rate']
+        self._loop = p['loop']
+        self._wait_for = p['wait_for_subscribers']
+        topics = [t for t in p['topics'] if t]
+        # The whole bag is read up front: rig bags are small (about 0.3 MB per minute of
+        # data), and this keeps the publishing timer free of file I/O.
+        self._messages = list(bagio.read_raw(p['bag'], topics or None))
+        if not self._messages:
+            raise ValueError(f'{p["bag"]}: no messages to replay')
+        self._topic_pubs = {}
+        for topic, msgtype, _t, _raw in self._messages:
+            if topic not in self._topic_pubs:
+                latched = topic == contract.RIG_INFO_TOPIC
+                qos = common.latched_qos() if latched else common.stream_qos()
+                if topic == '/diagnostics':
+                    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                     durability=DurabilityPolicy.VOLATILE)
+                self._topic_pubs[topic] = self.create_publisher(message_class(msgtype), topic,
+                                                                qos)
+        self._clock_pub = (self.create_publisher(Clock, '/clock', 10)
+                           if p['publish_clock'] else None)
+        self.finished = False
+        self._done_at = None
+        self.n_published = 0
+        self._index = 0
+        self._t0_bag = self._messages[0][2]
+        self._t0_wall = None
+        self.get_logger().info(f'{p["bag"]}: {len(self._messages)} messages on '
+                               f'{len(self._topic_pubs)} topics, rate {self._rate}')
+        self.create_timer(0.002, self._tick)
+
+    @staticmethod
+    def _validate(values):
+        if not values['bag']:
+            return 'parameter bag: give the rosbag2 directory to replay'
+        return None
+
+    def _ready(self) -> bool:
+        probes = self._topic_pubs.get(contract.PROBES.topic)
+        if self._wait_for and probes is not None:
+            return probes.get_subscription_count() >= self._wait_for
+        return True
+
+    def _tick(self):
+        if self._done_at is not None:
+            # Linger so reliable transports deliver the last messages before shutdown.
+            self.finished = time.monotonic() - self._done_at > LINGER_S
+            return
+        if self._t0_wall is None:
+            if not self._ready():
+                return
+            self._t0_wall = time.monotonic()
+        elapsed_bag_ns = (time.monotonic() - self._t0_wall) * self._rate * 1e9
+        while self._index < len(self._messages):
+            topic, _msgtype, t_ns, raw = self._messages[self._index]
+            if t_ns - self._t0_bag > elapsed_bag_ns:
+                break
+            if self._clock_pub is not None:
+                clock = Clock()
+                clock.clock.sec, clock.clock.nanosec = divmod(int(t_ns), 1_000_000_000)
+                self._clock_pub.publish(clock)
+            self._topic_pubs[topic].publish(raw)
+            self.n_published += 1
+            self._index += 1
+        if self._index == len(self._messages):
+            if self._loop:
+                self._index, self._t0_wall = 0, time.monotonic()
+            else:
+                self.get_logger().info(f'replay done: {self.n_published} messages')
+                self._done_at = time.monotonic()
+
+
+def main(args=None):
+    """Replay the bag given by the `bag` parameter, then exit (unless `loop`)."""
+    return common.run(lambda: [Player()], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`recorder`: record chosen topics to a rosbag2 directory (metadata.yaml + .mcap, CDR).
+
+The stand-in for `ros2 bag record` (not installable from the package index): raw (serialised)
+subscriptions, so any message type is recorded without decoding, written by
+`rotor_crack_monitor.io.bag.BagWriter`. Topics are discovered periodically, so the recorder can
+be started before the publishers. It never overwrites an existing bag: with `bag_name` empty it
+makes a new timestamped directory, and an explicit name that exists is an error.
+"""
+
+import importlib
+import pathlib
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+
+from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.nodes import common
+
+DEFAULT_TOPICS = ['/rig/probes', '/rig/amb_force', '/rig/shaft', '/rig/info',
+                  '/crack_monitor/location', '/diagnostics']
+
+PARAMS = (
+    common.Param('output_dir', 'bags', 'directory that receives the bag directory'),
+    common.Param('bag_name', '', 'bag directory name; empty: run_<UTC time>; never overwritten'),
+    common.Param('topics', DEFAULT_TOPICS,
+                 'topics to record; a name ending in /* records every topic under it'),
+    common.Param('discovery_period_s', 0.5, 'period of looking for new topics [s]',
+                 0.05, 60.0),
+)
+
+
+def message_class(msgtype: str):
+    """Return the Python class of a ROS message type name like 'std_msgs/msg/Float64MultiArray'."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def topic_matches(topic: str, patterns) -> bool:
+    """Return True if `topic` is one of `patterns` or under a pattern ending in '/*'."""
+    for pattern in patterns:
+        if pattern.endswith('/*') and topic.startswith(pattern[:-1]):
+            return True
+        if topic == pattern:
+            return True
+    return False
+
+
+class Recorder(Node):
+    """Record topics to a rosbag2 MCAP bag until shutdown."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, open the bag, start topic discovery."""
+        super().__init__('recorder', **kwargs)
+        p = common.declare_parameters(self, PARAMS)
+        name = p['bag_name'] or time.strftime('run_%Y%m%d_%H%M%S', time.gmtime())
+        self.path = pathlib.Path(p['output_dir']) / name
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._bag = bagio.BagWriter(self.path).__enter__()
+        self._patterns = list(p['topics'])
+        self._topic_subs = {}
+        self.n_messages = 0
+        self.get_logger().info(f'recording to {self.path}')
+        self._discover()
+        self.create_timer(p['discovery_period_s'], self._discover)
+
+    def _discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._topic_subs or not topic_matches(topic, self._patterns):
+                continue
+            msgtype = types[0]
+            try:
+                cls = message_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.get_logger().warning(f'cannot record {topic}: unknown type {msgtype}')
+                self._topic_subs[topic] = None
+                continue
+            latched = topic == contract.RIG_INFO_TOPIC
+            qos_spec = contract.QOS_LATCHED if latched else contract.QOS_BLOCK_STREAM
+            self._bag.add_raw_connection(topic, msgtype, qos_spec)
+            # BEST_AVAILABLE matches reliable and best-effort publishers, and transient-local
+            # ones as transient local (so the latched /rig/info is recorded too).
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_AVAILABLE,
+                             durability=DurabilityPolicy.BEST_AVAILABLE)
+            self._topic_subs[topic] = self.create_subscription(
+                cls, topic, lambda raw, t=topic: self._write(t, raw), qos, raw=True)
+            self.get_logger().info(f'recording {topic} ({msgtype})')
+
+    def _write(self, topic, raw: bytes):
+        self._bag.write_raw(topic, raw, self.get_clock().now().nanoseconds)
+        self.n_messages += 1
+
+    def close(self):
+        """Close the bag (writes metadata.yaml); called on shutdown."""
+        if self._bag is not None:
+            self._bag.__exit__(None, None, None)
+            self._bag = None
+            self.get_logger().info(f'closed {self.path}: {self.n_messages} messages')
+
+
+def main(args=None):
+    """Run the recorder until SIGINT/SIGTERM; the bag is closed cleanly."""
+    return common.run(lambda: [Recorder()], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+#
+# Create or update .venv (Python 3.11) with everything needed to run and test
+# rotor_crack_monitor from this source tree. Idempotent: when the stamp file is newer than
+# every requirement/packaging file, pip is not run at all.
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+VENV="$ROOT/.venv"
+STAMP="$VENV/.setup-stamp"
+PYTHON="${RCM_PYTHON:-python3.11}"
+INPUTS=(requirements.txt requirements-dev.txt setup.py setup.cfg package.xml)
+
+if [ ! -x "$VENV/bin/python" ]; then
+    echo "setup: creating $VENV with $PYTHON"
+    "$PYTHON" -m venv "$VENV"
+    rm -f "$STAMP"
+fi
+
+up_to_date=1
+if [ ! -f "$STAMP" ]; then
+    up_to_date=0
+else
+    for f in "${INPUTS[@]}"; do
+        if [ "$f" -nt "$STAMP" ]; then
+            echo "setup: $f changed since last setup"
+            up_to_date=0
+        fi
+    done
+fi
+
+if [ "$up_to_date" = 1 ]; then
+    echo "setup: $VENV is up to date (delete $STAMP to force a reinstall)"
+    exit 0
+fi
+
+PIP=("$VENV/bin/python" -m pip --disable-pip-version-check)
+echo "setup: pip install -r requirements-dev.txt"
+"${PIP[@]}" install -q -r requirements-dev.txt
+echo "setup: pip install -e . --no-deps"
+"${PIP[@]}" install -q -e . --no-deps
+touch "$STAMP"
+echo "setup: done ($VENV)"

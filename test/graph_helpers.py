@@ -1,0 +1,112 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Helpers for tests on a real ROS graph: node processes, and a listener in the test process.
+
+Every node runs as its own process (`python -m rotor_crack_monitor.nodes.<name>`) with its
+parameters in a YAML params file, exactly as `ros2 run ... --ros-args --params-file` does. The
+DDS domain and localhost-only discovery come from the environment set in conftest.py.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+
+class NodeProcess:
+    """A node executable running in its own process; stop() sends SIGINT and waits."""
+
+    def __init__(self, module, params, tmp_path, node_name=None, extra_args=()):
+        """Start `rotor_crack_monitor.nodes.<module>` with ros__parameters `params`."""
+        self.module = module
+        name = node_name or module
+        params_file = tmp_path / f'{name}_params.yaml'
+        params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}))
+        self.log_path = tmp_path / f'{name}.log'
+        self._log = open(self.log_path, 'w')
+        cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', *extra_args,
+               '--ros-args', '--params-file', str(params_file)]
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                     env=dict(os.environ))
+
+    def log(self) -> str:
+        """Everything the process printed so far."""
+        if not self._log.closed:
+            self._log.flush()
+        return self.log_path.read_text()
+
+    def wait(self, timeout):
+        """Wait for the process to exit by itself; return its exit code."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'{self.module} did not finish in {timeout} s:\n{self.log()}')
+
+    def stop(self, timeout=15.0):
+        """SIGINT, wait for a clean exit; kill if it hangs. Returns the exit code."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                raise AssertionError(f'{self.module} ignored SIGINT:\n{self.log()}')
+        self._log.close()
+        return self.proc.returncode
+
+    def kill(self):
+        """SIGKILL (a crash)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+        self._log.close()
+
+
+class Listener:
+    """An rclpy node in the test process, in its own Context, collecting messages."""
+
+    def __init__(self, name='test_listener'):
+        """Create the context and node."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.messages = {}
+
+    def subscribe(self, msg_cls, topic, qos=None):
+        """Collect every message of `topic` into self.messages[topic]."""
+        from rclpy.qos import QoSProfile
+        from rclpy.qos import ReliabilityPolicy
+        qos = qos or QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.messages.setdefault(topic, [])
+        self.node.create_subscription(msg_cls, topic,
+                                      lambda m: self.messages[topic].append(m), qos)
+
+    def spin_until(self, condition, timeout, what='condition', processes=()):
+        """Spin until condition() is true; fail with the node logs after `timeout` [s]."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+            if condition():
+                return
+            for p in processes:
+                if p.proc.poll() is not None and p.proc.returncode not in (0, None):
+                    raise AssertionError(f'{p.module} exited with {p.proc.returncode}:\n'
+                                         f'{p.log()}')
+        logs = '\n'.join(f'--- {p.module}\n{p.log()[-3000:]}' for p in processes)
+        raise AssertionError(f'timeout after {timeout} s waiting for {what}\n{logs}')
+
+    def close(self):
+        """Destroy the node and shut the context down."""
+        self.node.destroy_node()
+        self.executor.shutdown()
+        self._rclpy.try_shutdown(context=self.context)
