@@ -14,20 +14,20 @@ rig:
     n_elements: 31                    # paper
     shear_deformation: true
   disk:
-    node: 22                          # layout search
+    node: 20                          # layout search (z = 0.424 m)
     outer_diameter_m: 0.127           # paper
     thickness_m: 0.031                # paper
     unbalance_eccentricity_m: 1.0e-3  # paper ("epsilon = 1e-3 m")
     unbalance_phase_rad: 0.0
   bearings:                           # paper: kb = 3.4e6 N/m, db = 10 N s/m
-    - {node: 3, stiffness_n_per_m: 3.4e6, damping_n_s_per_m: 10.0}
-    - {node: 30, stiffness_n_per_m: 3.4e6, damping_n_s_per_m: 10.0}
+    - {node: 8, stiffness_n_per_m: 3.4e6, damping_n_s_per_m: 10.0}   # layout search
+    - {node: 32, stiffness_n_per_m: 3.4e6, damping_n_s_per_m: 10.0}  # layout search
   amb:
     node: 12                          # paper
   probes:                             # y1, y2 | y3, y4 | y5, y6 (x horizontal, y vertical)
-    - {name: bearing_1, node: 4}
-    - {name: amb, node: 12}
-    - {name: bearing_2, node: 29}
+    - {name: bearing_1, node: 9}      # layout search: inboard next to bearing 1
+    - {name: amb, node: 12}           # at the AMB
+    - {name: bearing_2, node: 31}     # layout search: inboard next to bearing 2
   damping:
     rayleigh_mass_per_s: 0.0
     rayleigh_stiffness_s: 0.0

@@ -19,6 +19,9 @@ from rotor_crack_monitor import __version__
 COMMANDS = {
     'info': ('rotor_crack_monitor.commands.info',
              'show version, data-file locations and the ROS environment'),
+    'campbell': ('rotor_crack_monitor.commands.campbell', 'critical speeds, Campbell and Fig 6'),
+    'simulate': ('rotor_crack_monitor.commands.simulate', 'simulate the cracked rig to a bag'),
+    'bench': ('rotor_crack_monitor.commands.bench', 'run a benchmark (bench --list)'),
 }
 
 EXIT_USAGE = 2

@@ -84,7 +84,8 @@ class Disk:
     unbalance_eccentricity_m: float = field(
         metadata=non_negative('mass-centre eccentricity of the disk [m]'))
     unbalance_phase_rad: float = field(
-        default=0.0, metadata={'doc': 'angle of the unbalance from the shaft reference mark [rad]'})
+        default=0.0,
+        metadata={'doc': 'angle of the unbalance from the shaft reference mark [rad]'})
 
 
 @dataclass(frozen=True)

@@ -161,13 +161,17 @@ def shaft_element_stiffness(section: ShaftSection, length_m: float,
 
     Parameters
     ----------
-    section : the intact section (axial and torsional stiffness always use it)
-    length_m : element length [m]
-    second_moment_xz_m4 : I [m^4] resisting bending in the xz plane (deflection x); default
-        the intact I
-    second_moment_yz_m4 : I [m^4] resisting bending in the yz plane (deflection y); default
-        the intact I
+    section : ShaftSection
+        The intact section (axial and torsional stiffness always use it).
+    length_m : float
+        Element length [m].
+    second_moment_xz_m4 : float or None
+        I [m^4] resisting bending in the xz plane (deflection x); default the intact I.
+    second_moment_yz_m4 : float or None
+        I [m^4] resisting bending in the yz plane (deflection y); default the intact I.
 
+    Notes
+    -----
     The shear parameter Phi is evaluated with each plane's own I (a weakened section is also
     less shear-dominated), which is what inverting the cracked flexibility of the cantilever
     element gives.

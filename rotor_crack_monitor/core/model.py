@@ -95,8 +95,7 @@ class RotorModel:
     @cached_property
     def lateral_dofs(self) -> np.ndarray:
         """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
-        local = np.array(elements.LATERAL)
-        return (DOF_PER_NODE * np.arange(self.n_nodes)[:, None] + local[None, :]).ravel()
+        return _lateral_dofs(self.n_nodes)
 
     def damping_at(self, speed_rad_s: float) -> np.ndarray:
         """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
@@ -143,9 +142,7 @@ class RotorModel:
     @cached_property
     def disk(self) -> elements.RigidDisk:
         """The rigid disk of the rig."""
-        cfg = self.config
-        return elements.RigidDisk.annulus(cfg.disk.outer_diameter_m, cfg.shaft.diameter_m,
-                                          cfg.disk.thickness_m, cfg.material.density_kg_per_m3)
+        return rig_disk(self.config)
 
     def unbalance_force(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """
@@ -167,36 +164,141 @@ class RotorModel:
         return self.force_selection(self.config.disk.node)
 
 
-def build_model(config: RigConfig) -> RotorModel:
-    """Assemble the global M, K, Dd and G of the rig described by `config`."""
-    shaft = config.shaft
-    mat = config.material
-    section = elements.ShaftSection.solid_circle(
-        shaft.diameter_m, mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_per_m3,
-        shear_deformation=shaft.shear_deformation)
-    n_dof = DOF_PER_NODE * shaft.n_nodes
+@dataclass(frozen=True)
+class BearingSupport:
+    """Isotropic support at one node: stiffness [N/m] and damping [N s/m] on x and y."""
+
+    node: int
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class RotorMatrices:
+    """
+    Assembled matrices of a general rotor (no rig configuration), all (n_dof, n_dof), SI.
+
+    The lower-level result of `assemble`; `RotorModel` adds the rig's actuators and sensors.
+    The analyses in `analysis.py` accept either (they use only the attributes below).
+
+    Attributes
+    ----------
+    n_nodes : number of nodes [-]
+    mass : M [kg, kg m, kg m^2]
+    stiffness : K [N/m, N, N m]
+    damping : Dd [N s/m, ...]
+    gyroscopic : G; the damping at speed Omega [rad/s] is Dd + Omega G
+    section : the shaft section
+
+    """
+
+    n_nodes: int
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    gyroscopic: np.ndarray
+    section: elements.ShaftSection
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom [-] (6 per node)."""
+        return DOF_PER_NODE * self.n_nodes
+
+    @cached_property
+    def lateral_dofs(self) -> np.ndarray:
+        """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
+        return _lateral_dofs(self.n_nodes)
+
+    def damping_at(self, speed_rad_s: float) -> np.ndarray:
+        """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
+        return self.damping + speed_rad_s * self.gyroscopic
+
+
+def _lateral_dofs(n_nodes: int) -> np.ndarray:
+    """Global indices (4 n_nodes,) of x, y, alpha, beta of every node, node by node."""
+    local = np.array(elements.LATERAL)
+    return (DOF_PER_NODE * np.arange(n_nodes)[:, None] + local[None, :]).ravel()
+
+
+def assemble(section: elements.ShaftSection, n_elements: int, length_m: float,
+             disks=(), bearings=(), rayleigh_mass_per_s: float = 0.0,
+             rayleigh_stiffness_s: float = 0.0) -> RotorMatrices:
+    """
+    Assemble a uniform shaft of equal elements with rigid disks and isotropic bearings.
+
+    Parameters
+    ----------
+    section : elements.ShaftSection
+        Shaft cross-section and material.
+    n_elements : int
+        Number of equal shaft elements [-] (nodes 1..n_elements + 1).
+    length_m : float
+        Shaft length [m].
+    disks : iterable
+        (node, elements.RigidDisk) pairs, node 1-based.
+    bearings : iterable
+        `BearingSupport` items (or any object with node, stiffness_n_per_m and
+        damping_n_s_per_m, such as `config.Bearing`).
+    rayleigh_mass_per_s : float
+        Coefficient a of the structural damping D = a M + b K [1/s], M including the disks.
+    rayleigh_stiffness_s : float
+        Coefficient b [s], K excluding the bearings (whose own damping is added).
+
+    """
+    n_nodes = n_elements + 1
+    n_dof = DOF_PER_NODE * n_nodes
     m = np.zeros((n_dof, n_dof))
     k = np.zeros((n_dof, n_dof))
     g = np.zeros((n_dof, n_dof))
-    shaft_el = elements.shaft_element(section, shaft.element_length_m)
-    for e in range(shaft.n_elements):
+    shaft_el = elements.shaft_element(section, length_m / n_elements)
+    for e in range(n_elements):
         idx = slice(DOF_PER_NODE * e, DOF_PER_NODE * (e + 2))
         m[idx, idx] += shaft_el.mass
         k[idx, idx] += shaft_el.stiffness
         g[idx, idx] += shaft_el.gyroscopic
 
-    disk = elements.RigidDisk.annulus(config.disk.outer_diameter_m, shaft.diameter_m,
-                                      config.disk.thickness_m, mat.density_kg_per_m3)
-    m_disk, g_disk = disk.matrices()
-    node_idx = slice(DOF_PER_NODE * (config.disk.node - 1), DOF_PER_NODE * config.disk.node)
-    m[node_idx, node_idx] += m_disk
-    g[node_idx, node_idx] += g_disk
+    for node, disk in disks:
+        if not 1 <= node <= n_nodes:
+            raise ValueError(f'disk node {node} is not on the shaft (1..{n_nodes})')
+        m_disk, g_disk = disk.matrices()
+        node_idx = slice(DOF_PER_NODE * (node - 1), DOF_PER_NODE * node)
+        m[node_idx, node_idx] += m_disk
+        g[node_idx, node_idx] += g_disk
 
-    d = config.damping.rayleigh_mass_per_s * m + config.damping.rayleigh_stiffness_s * k
-    for bearing in config.bearings:
+    d = rayleigh_mass_per_s * m + rayleigh_stiffness_s * k
+    for bearing in bearings:
+        if not 1 <= bearing.node <= n_nodes:
+            raise ValueError(f'bearing node {bearing.node} is not on the shaft (1..{n_nodes})')
         for local in (elements.X, elements.Y):
             i = DOF_PER_NODE * (bearing.node - 1) + local
             k[i, i] += bearing.stiffness_n_per_m
             d[i, i] += bearing.damping_n_s_per_m
-    return RotorModel(config=config, mass=m, stiffness=k, damping=d, gyroscopic=g,
-                      section=section)
+    return RotorMatrices(n_nodes=n_nodes, mass=m, stiffness=k, damping=d, gyroscopic=g,
+                         section=section)
+
+
+def shaft_section(config: RigConfig) -> elements.ShaftSection:
+    """Return the intact shaft section of the rig described by `config`."""
+    shaft = config.shaft
+    mat = config.material
+    return elements.ShaftSection.solid_circle(
+        shaft.diameter_m, mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_per_m3,
+        shear_deformation=shaft.shear_deformation)
+
+
+def rig_disk(config: RigConfig) -> elements.RigidDisk:
+    """Return the rigid disk of the rig described by `config` (an annulus on the shaft)."""
+    return elements.RigidDisk.annulus(config.disk.outer_diameter_m, config.shaft.diameter_m,
+                                      config.disk.thickness_m,
+                                      config.material.density_kg_per_m3)
+
+
+def build_model(config: RigConfig) -> RotorModel:
+    """Assemble the global M, K, Dd and G of the rig described by `config`."""
+    shaft = config.shaft
+    mats = assemble(shaft_section(config), shaft.n_elements, shaft.length_m,
+                    disks=[(config.disk.node, rig_disk(config))], bearings=config.bearings,
+                    rayleigh_mass_per_s=config.damping.rayleigh_mass_per_s,
+                    rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s)
+    return RotorModel(config=config, mass=mats.mass, stiffness=mats.stiffness,
+                      damping=mats.damping, gyroscopic=mats.gyroscopic, section=mats.section)

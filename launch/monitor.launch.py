@@ -1,0 +1,48 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Bring up the whole monitoring graph on a real ROS 2 Jazzy install.
+
+    ros2 launch rotor_crack_monitor monitor.launch.py crack_element:=16 crack_depth:=0.4
+
+Starts the simulated rig, the observer bank (all candidates in one process), the localiser and
+the recorder, all reading `config/graph.yaml` (the same parameters `rotor-crack-monitor demo`
+gives its processes). Replace the rig by `player` (bag:=...) to run a recorded bag instead.
+`launch`/`launch_ros` are not installable from the package index, so this file is exercised
+only on a full ROS install; the demo command is its pip-user twin.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def generate_launch_description():
+    """Rig, observer bank, localiser and recorder with the packaged parameters."""
+    share = get_package_share_directory('rotor_crack_monitor')
+    params = os.path.join(share, 'config', 'graph.yaml')
+    crack_element = LaunchConfiguration('crack_element')
+    crack_depth = LaunchConfiguration('crack_depth')
+    duration = LaunchConfiguration('duration_s')
+    return LaunchDescription([
+        DeclareLaunchArgument('crack_element', default_value='16',
+                              description='cracked element of the simulated rig (1..31)'),
+        DeclareLaunchArgument('crack_depth', default_value='0.4',
+                              description='crack depth a/D of the simulated rig [-]; 0 healthy'),
+        DeclareLaunchArgument('duration_s', default_value='0.0',
+                              description='simulated duration [s]; 0 runs until stopped'),
+        Node(package='rotor_crack_monitor', executable='recorder', name='recorder',
+             parameters=[params]),
+        Node(package='rotor_crack_monitor', executable='localiser', name='localiser',
+             parameters=[params]),
+        Node(package='rotor_crack_monitor', executable='observer_bank', name='observer_bank',
+             parameters=[params]),
+        Node(package='rotor_crack_monitor', executable='rig', name='rig',
+             parameters=[params, {'crack_element': crack_element,
+                                  'crack_depth': crack_depth,
+                                  'duration_s': duration}]),
+    ])
