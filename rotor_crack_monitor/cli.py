@@ -22,6 +22,8 @@ COMMANDS = {
     'campbell': ('rotor_crack_monitor.commands.campbell', 'critical speeds, Campbell and Fig 6'),
     'simulate': ('rotor_crack_monitor.commands.simulate', 'simulate the cracked rig to a bag'),
     'bench': ('rotor_crack_monitor.commands.bench', 'run a benchmark (bench --list)'),
+    'analyze': ('rotor_crack_monitor.commands.analyze', 'run the observer bank on a rig bag'),
+    'reproduce': ('rotor_crack_monitor.commands.reproduce', "regenerate the paper's Figs 6-17"),
 }
 
 EXIT_USAGE = 2

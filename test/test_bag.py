@@ -229,7 +229,7 @@ def test_misaligned_streams(tmp_path):
     with bag.BagWriter(path) as writer:
         for spec in contract.RIG_STREAMS.values():
             writer.add_stream(spec)
-        streams = bag._rig_streams(record)
+        streams = contract.rig_record_blocks(record)
         for topic, block in streams.items():
             if topic == '/rig/shaft':
                 block = block[:150]  # a lost block
@@ -262,7 +262,7 @@ def test_channel_mismatch_is_reported(tmp_path):
     wrong = contract.BlockSpec('/rig/shaft', (contract.TIME, contract.Channel('angle', 'deg'),
                                               contract.Channel('speed', 'rpm')))
     record = _rig_record(n=10)
-    streams = bag._rig_streams(record)
+    streams = contract.rig_record_blocks(record)
     with bag.BagWriter(path) as writer:
         for spec in (contract.PROBES, contract.AMB_FORCE, wrong):
             writer.add_stream(spec)

@@ -39,6 +39,7 @@ from rotor_crack_monitor.io.contract import PROBES
 from rotor_crack_monitor.io.contract import QOS_BLOCK_STREAM
 from rotor_crack_monitor.io.contract import QOS_LATCHED
 from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+from rotor_crack_monitor.io.contract import rig_record_blocks
 from rotor_crack_monitor.io.contract import SHAFT
 from rotor_crack_monitor.io.contract import STRING
 
@@ -340,17 +341,6 @@ def read_blocks(path, topics=None, *, require_time=True):
         yield topic, log_time, block, channels
 
 
-def _rig_streams(record):
-    """Return ``{topic: (n, c) block}`` of a RigRecord, time column first."""
-    t = np.asarray(record.t_s, dtype=np.float64)[:, None]
-    return {
-        PROBES.topic: np.hstack((t, np.asarray(record.probes_m, dtype=np.float64))),
-        AMB_FORCE.topic: np.hstack((t, np.asarray(record.amb_force_n, dtype=np.float64))),
-        SHAFT.topic: np.hstack((t, np.asarray(record.shaft_angle_rad, dtype=np.float64)[:, None],
-                                np.asarray(record.shaft_speed_rad_s, dtype=np.float64)[:, None])),
-    }
-
-
 def write_rig_record(path, record, block_size, info=None):
     """
     Write a rig record as a bag of ``block_size``-sample blocks on the three rig topics.
@@ -367,7 +357,7 @@ def write_rig_record(path, record, block_size, info=None):
     block_size = int(block_size)
     if block_size < 1:
         raise ValueError(f'block_size must be >= 1, got {block_size}')
-    streams = _rig_streams(record)
+    streams = rig_record_blocks(record)
     n = streams[PROBES.topic].shape[0]
     if n < 1:
         raise ValueError('cannot write an empty RigRecord')

@@ -342,3 +342,14 @@ def check_block(block, spec, *, previous_t=None):
         raise ValueError(
             f'{where}: block starts at {t[0]!r} s, before the previous block end '
             f'{previous_t!r} s')
+
+
+def rig_record_blocks(record):
+    """Return ``{topic: (n, c) block}`` of the three rig streams of a RigRecord (t first)."""
+    t = np.asarray(record.t_s, dtype=np.float64)[:, None]
+    return {
+        PROBES.topic: np.hstack((t, np.asarray(record.probes_m, dtype=np.float64))),
+        AMB_FORCE.topic: np.hstack((t, np.asarray(record.amb_force_n, dtype=np.float64))),
+        SHAFT.topic: np.hstack((t, np.asarray(record.shaft_angle_rad, dtype=np.float64)[:, None],
+                                np.asarray(record.shaft_speed_rad_s, dtype=np.float64)[:, None])),
+    }

@@ -1,0 +1,142 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor simulate``: run the simulated rig offline and write a rosbag2 bag.
+
+The bag holds the rig's published streams (``/rig/probes``, ``/rig/amb_force``,
+``/rig/shaft``; `io.contract`) in blocks of ``--block-size`` samples and the run metadata
+(rig, crack, AMB, settings) as JSON on ``/rig/info``. The whole record is simulated first,
+then written; a bag that fails while being written is deleted and the error says so.
+"""
+
+import dataclasses
+import shutil
+import sys
+import time
+
+DEFAULT_BLOCK_SIZE = 50  # samples per message: 20 messages/s at 1000 Hz
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('--crack-element', type=int, metavar='E',
+                        help='cracked element (1-based); default from the simulation config')
+    parser.add_argument('--crack-depth', type=float, metavar='MU',
+                        help='crack depth mu = a/(2R) in [0, 0.5]; 0 = healthy rotor')
+    parser.add_argument('--duration', type=float, required=True, metavar='S',
+                        help='simulated time [s]')
+    parser.add_argument('--speed', type=float, metavar='HZ',
+                        help='running speed [Hz]; default the rig config (27 Hz)')
+    parser.add_argument('--noise-std', type=float, metavar='M',
+                        help='white probe noise std [m]')
+    parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
+    parser.add_argument('--config', metavar='FILE',
+                        help='YAML with a `simulation:` section (and optionally `rig:`); '
+                             'default config/simulation.yaml and config/rig.yaml')
+    parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
+                        help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
+    parser.add_argument('--out', required=True, metavar='DIR',
+                        help='bag directory to create (must not exist)')
+
+
+def _load_configs(path):
+    """Return (RigConfig, SimulationConfig) from --config (or the packaged defaults)."""
+    import yaml
+
+    from rotor_crack_monitor.core import config
+    from rotor_crack_monitor.core import rig
+
+    if path is None:
+        return config.load_rig(), rig.load_simulation()
+    sim = rig.load_simulation(path)
+    try:
+        with open(path) as fh:
+            has_rig = 'rig' in (yaml.safe_load(fh) or {})
+    except OSError as exc:
+        raise config.ConfigError(f'{path}: cannot read ({exc.strerror})') from None
+    return (config.load_rig(path) if has_rig else config.load_rig()), sim
+
+
+def _progress(done, total, started):
+    """Rewrite one status line on stderr (only called on a terminal)."""
+    elapsed = time.monotonic() - started
+    rate = done / elapsed if elapsed > 0 else 0.0
+    sys.stderr.write(f'\rsimulate: {done:.1f}/{total:.1f} s simulated '
+                     f'({rate:.1f} s/s wall)  ')
+    sys.stderr.flush()
+
+
+def run(args):
+    """
+    Simulate and write the bag.
+
+    :param args: parsed ``argparse.Namespace``.
+    :return: exit code 0; bad input raises ValueError (exit code 2 in cli.main).
+    """
+    import pathlib
+
+    from rotor_crack_monitor.core import config
+    from rotor_crack_monitor.core import rig
+    from rotor_crack_monitor.core.records import RigRecord
+    from rotor_crack_monitor.io import bag
+
+    out = pathlib.Path(args.out)
+    if out.exists():
+        raise ValueError(f'{out}: already exists; refusing to overwrite')
+    if not args.duration > 0.0:
+        raise ValueError(f'--duration must be > 0 s, got {args.duration!r}')
+    rig_cfg, sim_cfg = _load_configs(args.config)
+    crack = sim_cfg.crack
+    if args.crack_element is not None:
+        crack = dataclasses.replace(crack, element=args.crack_element)
+    if args.crack_depth is not None:
+        if not 0.0 <= args.crack_depth <= 0.5:
+            raise config.ConfigError(f'--crack-depth: {args.crack_depth!r} is outside [0, 0.5]')
+        crack = dataclasses.replace(crack, depth=args.crack_depth)
+    settings = sim_cfg.settings
+    if args.noise_std is not None:
+        if args.noise_std < 0.0:
+            raise config.ConfigError(f'--noise-std: {args.noise_std!r} must be >= 0')
+        settings = dataclasses.replace(settings, noise_std_m=args.noise_std)
+    if args.seed is not None:
+        if args.seed < 0:
+            raise config.ConfigError(f'--seed: {args.seed!r} must be >= 0')
+        settings = dataclasses.replace(settings, seed=args.seed)
+    if args.speed is not None and not args.speed >= 0.0:
+        raise config.ConfigError(f'--speed: {args.speed!r} must be >= 0')
+
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed)
+    n_total = int(round(args.duration * settings.sample_rate_hz))
+    if n_total < 1:
+        raise ValueError(f'--duration {args.duration!r} s gives no sample')
+    chunk = max(1, int(round(settings.sample_rate_hz)))  # one simulated second per chunk
+    show = sys.stderr.isatty()
+    started = time.monotonic()
+    parts = []
+    done = 0
+    while done < n_total:
+        m = min(chunk, n_total - done)
+        parts.append(sim.advance(m))
+        done += m
+        if show:
+            _progress(done / settings.sample_rate_hz, n_total / settings.sample_rate_hz,
+                      started)
+    if show:
+        sys.stderr.write('\n')
+    record = RigRecord.concatenate(parts)
+    info = rig.run_info(sim)  # the same metadata the live rig node publishes on /rig/info
+    info['source'] = 'rotor-crack-monitor simulate'
+    info['duration_s'] = n_total / settings.sample_rate_hz
+    try:
+        bag.write_rig_record(out, record, args.block_size, info=info)
+    except BaseException:
+        if out.exists():
+            shutil.rmtree(out, ignore_errors=True)
+            print(f'simulate: writing {out} failed; the partial bag was deleted',
+                  file=sys.stderr)
+        raise
+    wall = time.monotonic() - started
+    print(f'wrote {out}: {len(record)} samples at {settings.sample_rate_hz:g} Hz '
+          f'({record.t_s[-1] + 1.0 / settings.sample_rate_hz:g} s), crack element '
+          f'{crack.element} depth {crack.depth:g}, {wall:.1f} s wall')
+    return 0

@@ -1,0 +1,313 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Breathing transverse crack in one shaft element (paper section 3, eqs 5-7).
+
+Depth
+    mu = a / (2 R) as in the paper ("40 % crack" is mu = 0.4), 0 <= mu <= 0.5. The circle
+    segment formulas and the Papadopoulos compliance use m = a / R = 2 mu.
+
+Crack-fixed (rotating) axes
+    xi along the crack front, eta along the depth, pointing from the shaft centre to the crack
+    mouth. The frame is at inertial angle psi = phi - phase from (x, y), phi the shaft angle
+    [rad] (the angle of the disk unbalance when its phase is 0) and phase the crack phase
+    [rad]. Decision: the crack is fully open at psi = pi, where the mouth points down (-y), the
+    tension side of a shaft sagging under gravity, and closed at psi = 0 (mouth up); this makes
+    the cosine steering f = (1 - cos psi) / 2 (eq 7) agree with gravity-dominated breathing.
+
+Which axis is weakened
+    dJ_par, the loss of the second moment about the axis parallel to the front (xi), resists
+    bending whose neutral axis is parallel to the front, i.e. deflection along eta (the crack
+    depth direction): the eta-z plane. dJ_perp (about eta) weakens deflection along xi, much
+    less (4-25 % of dJ_par for 0.1 <= a/R <= 0.5). In crack axes the element is Nelson's
+    element with I_xz = J0 - dJ_perp (deflection xi) and I_yz = J0 - dJ_par (deflection eta).
+
+Routes from depth to the reductions (``route``)
+    'segment' (A): dJ_par (about the centroidal axis of the remaining area) and dJ_perp of the
+        circle minus the cut segment (research notes 1.3, with arccos(1 - m) in dJ_perp), the
+        crack-face loss spread over the whole element.
+    'mayes_davies' (B, the default): eq 5 read as dJ/J0 / (1 - dJ/J0) * l / R = (1 - nu^2) F,
+        i.e. dJ/J0 = q / (1 + q) with q = (R / l) (1 - nu^2) F(mu), and
+        F(mu) = (pi / 4) c55(a/R), c55 the Dimarogonas-Papadopoulos bending compliance from
+        the strip integral (`papadopoulos_c55`). This is exactly the element of length l whose
+        extra end rotation under a moment equals the crack's local compliance, so the cracked
+        element's compliance does not depend on the mesh. dJ_perp is dJ_par times the
+        segment ratio dJ_perp / dJ_par (the compliance table's perpendicular coefficients use
+        an unclear convention, research notes 1.2).
+    'mayes_davies_face': eq 5 with the paper's literal wording "F is the fractional change in
+        the second moment of area measured at the crack face", F = segment dJ_par / J0. Kept
+        for comparison only: it is 4x softer in F than the compliance-consistent F at mu = 0.4.
+
+    Default reason: the paper says the cracked element's "stiffness matrix is expressed in terms
+    of Mayes and Davies (1984) formulae" (eq 5), whose F(mu) curve is not public; F =
+    (pi/4) c55 is the fracture-mechanics F that makes eq 5 an exact compliance equivalence, so
+    the crack's stiffness loss converges with the mesh (test: natural-frequency drop of a
+    simply supported shaft against the rotational-spring solution). Route A overstates the
+    loss by about l / R (l = 22.3 mm = 2.8 R on the paper's rig: dJ_par / J0 = 0.75 against
+    0.50 for mu = 0.4).
+
+Stiffness
+    Kc (12, 12), crack axes: Nelson element with the intact J minus the element with the reduced
+    second moments (shear parameter recomputed per plane; `elements.shaft_element_stiffness`).
+    Only the 8 lateral DOFs [x_a, y_a, alpha_a, beta_a, x_b, y_b, alpha_b, beta_b] change
+    (rank <= 4). The element stiffness in inertial axes at shaft angle phi is
+    K0 - f(phi) T(psi) Kc T(psi)', T = blockdiag of R(psi) = [[c, -s], [s, c]] acting on each
+    (x, y) and (alpha, beta) pair (a rotation vector turns like a displacement).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_crack_monitor.core import elements
+from rotor_crack_monitor.core.elements import DOF_PER_NODE
+
+ROUTES = ('mayes_davies', 'segment', 'mayes_davies_face')
+DEFAULT_ROUTE = 'mayes_davies'
+MAX_DEPTH = 0.5  # mu = a / (2 R); the strip compliance is singular beyond half the diameter
+
+# Element-local (0..11) indices of the 8 lateral DOFs, node-major [x, y, alpha, beta] x 2
+LATERAL_LOCAL = np.array([elements.X, elements.Y, elements.ALPHA, elements.BETA,
+                          DOF_PER_NODE + elements.X, DOF_PER_NODE + elements.Y,
+                          DOF_PER_NODE + elements.ALPHA, DOF_PER_NODE + elements.BETA])
+
+# Rotation generator: T(psi) = cos(psi) I + sin(psi) J on the 8 lateral DOFs
+_J8 = np.kron(np.eye(4), np.array([[0.0, -1.0], [1.0, 0.0]]))
+
+
+def _check_depth(depth):
+    if not 0.0 <= depth <= MAX_DEPTH:
+        raise ValueError(f'crack depth mu = a/(2R) must be in [0, {MAX_DEPTH}], got {depth!r}')
+
+
+def _tada_f2(s):
+    """Tada bending factor F2(s) [-] of an edge-cracked strip, s = depth / height."""
+    lam = 0.5 * np.pi * s
+    lam = np.where(lam == 0.0, 1e-300, lam)
+    return (np.sqrt(np.tan(lam) / lam) * (0.923 + 0.199 * (1.0 - np.sin(lam))**4)
+            / np.cos(lam))
+
+
+def papadopoulos_c55(depth_over_radius: float, n_points: int = 64) -> float:
+    """
+    Return the dimensionless bending compliance c55 [-] of a straight-front crack.
+
+    Strip method (research notes 1.2):
+    c55 = (32/pi) int_{-b}^{b} int_0^{amax(xi)} (1 - xi^2) a F2(a / (2 sqrt(1 - xi^2)))^2
+    da dxi, with amax = sqrt(1 - xi^2) - (1 - a/R) and b = sqrt(m (2 - m)), m = a/R <= 1.
+    The local rotational compliance is c55 (1 - nu^2) / (E R^3) [rad/(N m)]. Gauss-Legendre
+    in both directions (outer xi = b sin(theta), which is smooth at the ends).
+    """
+    m = float(depth_over_radius)
+    if not 0.0 <= m <= 1.0:
+        raise ValueError(f'a/R must be in [0, 1], got {m!r}')
+    if m == 0.0:
+        return 0.0
+    nodes, weights = np.polynomial.legendre.leggauss(n_points)
+    b = np.sqrt(m * (2.0 - m))
+    theta = 0.25 * np.pi * (nodes + 1.0)  # [0, pi/2], symmetric half of xi in [-b, b]
+    w_theta = 0.25 * np.pi * weights
+    xi = b * np.sin(theta)
+    dxi = b * np.cos(theta)
+    root = np.sqrt(1.0 - xi**2)
+    amax = root - (1.0 - m)
+    alpha = 0.5 * amax[:, None] * (nodes[None, :] + 1.0)
+    w_alpha = 0.5 * amax[:, None] * weights[None, :]
+    inner = (w_alpha * alpha * _tada_f2(alpha / (2.0 * root[:, None]))**2).sum(axis=1)
+    return float(32.0 / np.pi * 2.0 * np.sum(w_theta * dxi * (1.0 - xi**2) * inner))
+
+
+def mayes_davies_f(depth: float) -> float:
+    """Return F(mu) = (pi/4) c55(a/R = 2 mu) [-], the compliance-consistent Mayes-Davies F."""
+    _check_depth(depth)
+    return 0.25 * np.pi * papadopoulos_c55(2.0 * depth)
+
+
+@dataclass(frozen=True)
+class SegmentMoments:
+    """
+    Second moments of the circle minus a segment cut to depth a (research notes 1.3).
+
+    Attributes
+    ----------
+    area_m2 : remaining area A [m^2]
+    centroid_shift_m : e, shift of the centroid away from the crack [m]
+    loss_parallel_m4 : dJ_par = J0 - I about the centroidal axis parallel to the front [m^4]
+    loss_perpendicular_m4 : dJ_perp = J0 - I about the axis perpendicular to the front [m^4]
+
+    """
+
+    area_m2: float
+    centroid_shift_m: float
+    loss_parallel_m4: float
+    loss_perpendicular_m4: float
+
+
+def segment_moments(depth: float, radius_m: float) -> SegmentMoments:
+    """Exact second-moment losses of a circle of radius R [m] with a cut of depth mu [-]."""
+    _check_depth(depth)
+    r = radius_m
+    m = 2.0 * depth  # a / R
+    g = np.sqrt(m * (2.0 - m))
+    area = r**2 * (np.pi - np.arccos(1.0 - m) + (1.0 - m) * g)
+    e = 2.0 * r**3 * g**3 / (3.0 * area)
+    i_par_centre = (np.pi * r**4 / 8.0
+                    + r**4 / 4.0 * ((1.0 - m) * (2.0 * m**2 - 4.0 * m + 1.0) * g
+                                    + np.arcsin(1.0 - m)))
+    i_par = i_par_centre - area * e**2
+    i_perp = (np.pi * r**4 / 4.0
+              - r**4 / 12.0 * ((1.0 - m) * (2.0 * m**2 - 4.0 * m - 3.0) * g
+                               + 3.0 * np.arccos(1.0 - m)))
+    j0 = np.pi * r**4 / 4.0
+    return SegmentMoments(float(area), float(e), float(j0 - i_par), float(j0 - i_perp))
+
+
+def second_moment_losses(depth: float, radius_m: float, element_length_m: float,
+                         poisson_ratio: float, route: str = DEFAULT_ROUTE) -> tuple:
+    """
+    Return (dJ_par, dJ_perp) [m^4] of the cracked element for crack depth mu [-].
+
+    See the module docstring for the routes. Both are 0 for mu = 0.
+    """
+    if route not in ROUTES:
+        raise ValueError(f'unknown crack route {route!r} (known: {", ".join(ROUTES)})')
+    _check_depth(depth)
+    if depth == 0.0:
+        return 0.0, 0.0
+    seg = segment_moments(depth, radius_m)
+    if route == 'segment':
+        return seg.loss_parallel_m4, seg.loss_perpendicular_m4
+    j0 = np.pi * radius_m**4 / 4.0
+    f = mayes_davies_f(depth) if route == 'mayes_davies' else seg.loss_parallel_m4 / j0
+    q = radius_m / element_length_m * (1.0 - poisson_ratio**2) * f
+    loss_par = j0 * q / (1.0 + q)
+    return loss_par, loss_par * seg.loss_perpendicular_m4 / seg.loss_parallel_m4
+
+
+def breathing(angle_rad, phase_rad: float = 0.0):
+    """Return the steering f = (1 - cos(phi - phase)) / 2 [-] (0 closed, 1 open), eq 7."""
+    return 0.5 * (1.0 - np.cos(np.asarray(angle_rad) - phase_rad))
+
+
+@dataclass(frozen=True)
+class CrackStiffness:
+    """
+    Stiffness loss of a fully open crack in one element, in crack-fixed axes.
+
+    Attributes
+    ----------
+    element : element number (1-based)
+    depth : mu = a / (2 R) [-]
+    phase_rad : crack phase [rad]: f = (1 - cos(phi - phase)) / 2, crack axes at phi - phase
+    route : depth-to-stiffness route (module docstring)
+    loss_parallel_m4, loss_perpendicular_m4 : dJ_par, dJ_perp [m^4]
+    kc12 : (12, 12) element stiffness loss Kc [SI], crack axes, element DOF order
+    kc8 : (8, 8) its lateral block, order [x_a, y_a, alpha_a, beta_a, x_b, y_b, alpha_b, beta_b]
+    dofs : (8,) global DOF indices (0-based) of the kc8 rows, for the full model
+    lateral_index : (8,) indices of the kc8 rows in the lateral subsystem (`model.lateral_dofs`)
+
+    """
+
+    element: int
+    depth: float
+    phase_rad: float
+    route: str
+    loss_parallel_m4: float
+    loss_perpendicular_m4: float
+    kc12: np.ndarray
+    kc8: np.ndarray
+    dofs: np.ndarray
+    lateral_index: np.ndarray
+
+    @property
+    def is_zero(self) -> bool:
+        """True for a healthy rotor (depth 0)."""
+        return not np.any(self.kc8)
+
+    def rotation_terms(self) -> tuple:
+        """
+        Return (KA, KB, KC), each (8, 8): T(psi) kc8 T(psi)' = KA + cos 2psi KB + sin 2psi KC.
+
+        With T = cos psi I + sin psi J the quadratic form splits into a constant and a 2psi
+        part; the integrator and the harmonic balance use this to avoid rotating every step.
+        """
+        k, j = self.kc8, _J8
+        jkj = j @ k @ j.T
+        return 0.5 * (k + jkj), 0.5 * (k - jkj), 0.5 * (j @ k + k @ j.T)
+
+    def rotated(self, angle_rad: float) -> np.ndarray:
+        """Open-crack loss T(psi) kc8 T(psi)' (8, 8) in inertial axes at shaft angle phi [rad]."""
+        psi = angle_rad - self.phase_rad
+        t = np.cos(psi) * np.eye(8) + np.sin(psi) * _J8
+        return t @ self.kc8 @ t.T
+
+    def loss(self, angle_rad: float) -> np.ndarray:
+        """Stiffness loss f(phi) T kc8 T' (8, 8) [SI] at shaft angle phi [rad]: K = K0 - loss."""
+        return float(breathing(angle_rad, self.phase_rad)) * self.rotated(angle_rad)
+
+    def loss_full(self, angle_rad: float, n_dof: int) -> np.ndarray:
+        """Return the same loss scattered into an (n_dof, n_dof) matrix of the full model."""
+        out = np.zeros((n_dof, n_dof))
+        out[np.ix_(self.dofs, self.dofs)] = self.loss(angle_rad)
+        return out
+
+    def fourier_coefficients(self) -> np.ndarray:
+        """
+        Return C (7, 8, 8) complex with loss(phi) = sum_{j=-3..3} C[j + 3] exp(i j phi).
+
+        The loss is a trigonometric polynomial of degree 3 in phi (f is degree 1, the rotation
+        degree 2), so 16 samples give the coefficients exactly (to round-off).
+        """
+        n = 16
+        phi = 2.0 * np.pi * np.arange(n) / n
+        samples = np.array([self.loss(p) for p in phi])
+        spec = np.fft.fft(samples, axis=0) / n
+        return np.array([spec[j % n] for j in range(-3, 4)])
+
+
+def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,
+                    route: str = DEFAULT_ROUTE) -> CrackStiffness:
+    """
+    Build the open-crack stiffness loss of element number `element` (1-based) of `model`.
+
+    Parameters
+    ----------
+    model : core.model.RotorModel
+        The rotor (its section, element length and DOF map).
+    element : int
+        Cracked element, 1..n_elements.
+    depth : float
+        mu = a / (2 R) [-], 0..0.5.
+    phase_rad : float
+        Crack phase [rad] relative to the shaft angle (module docstring).
+    route : str
+        'mayes_davies' (default), 'segment' or 'mayes_davies_face'.
+
+    """
+    n_el = model.config.shaft.n_elements
+    if isinstance(element, bool) or not isinstance(element, (int, np.integer)) \
+            or not 1 <= element <= n_el:
+        raise ValueError(f'crack element {element!r} is not on the shaft (1..{n_el})')
+    _check_depth(depth)
+    section = model.section
+    length = model.element_length_m
+    radius = 0.5 * model.config.shaft.diameter_m
+    loss_par, loss_perp = second_moment_losses(depth, radius, length,
+                                               model.config.material.poisson_ratio, route)
+    j0 = section.second_moment_m4
+    intact = elements.shaft_element_stiffness(section, length)
+    cracked = elements.shaft_element_stiffness(section, length,
+                                               second_moment_xz_m4=j0 - loss_perp,
+                                               second_moment_yz_m4=j0 - loss_par)
+    kc12 = intact - cracked
+    kc8 = kc12[np.ix_(LATERAL_LOCAL, LATERAL_LOCAL)]
+    kc8 = 0.5 * (kc8 + kc8.T)
+    dofs = model.element_dofs(element)[LATERAL_LOCAL]
+    lateral = model.lateral_dofs
+    lateral_index = np.searchsorted(lateral, dofs)
+    if not np.array_equal(lateral[lateral_index], dofs):  # pragma: no cover - layout bug
+        raise RuntimeError('crack DOFs are not lateral DOFs of the model')
+    return CrackStiffness(element=int(element), depth=float(depth), phase_rad=float(phase_rad),
+                          route=route, loss_parallel_m4=float(loss_par),
+                          loss_perpendicular_m4=float(loss_perp), kc12=kc12, kc8=kc8,
+                          dofs=dofs, lateral_index=lateral_index)

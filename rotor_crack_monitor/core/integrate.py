@@ -1,0 +1,372 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Newmark average-acceleration integration of the rotor with a breathing crack.
+
+    M q'' + D q' + (K0 - E dK8(t) E') q = F(t),   D = Dd + Omega G  (constant speed)
+
+Scheme: Newmark with gamma = 1/2, beta = 1/4 (unconditionally stable, second order, no
+numerical damping). With a0 = 4/dt^2, a1 = 2/dt, a2 = 4/dt and A = K0 + a0 M + a1 D:
+
+    (A - E dK8(t_{n+1}) E') q_{n+1} = F_{n+1} + M (a0 q_n + a2 v_n + a_n) + D (a1 q_n + v_n)
+    a_{n+1} = a0 (q_{n+1} - q_n) - a2 v_n - a_n,   v_{n+1} = v_n + dt/2 (a_n + a_{n+1})
+
+The crack term is implicit (taken at t_{n+1}, no one-step lag). A is factorised once; the
+rank <= 4 crack change on 8 DOFs enters by the Woodbury identity
+
+    q_{n+1} = y + Z (I_8 - dK8 S)^-1 dK8 E' y,   A y = rhs,  Z = A^-1 E,  S = E' Z,
+
+an 8 x 8 solve per step, exact for any dK8. dK8(t) = w0 KA + w1 KB + w2 KC with
+(w0, w1, w2) = f(psi) (1, cos 2psi, sin 2psi) (`crack.CrackStiffness.rotation_terms`), so the
+per-step products dK8 S are combinations of three precomputed 8 x 8 matrices.
+
+Which DOFs: only the lateral DOFs are loaded (gravity, unbalance, AMB, crack) and the
+axial/torsional DOFs are uncoupled from them in M, D, G and K, so those stay exactly zero;
+the integrator works on the lateral subsystem (n = 4 per node, node-major [x, y, alpha,
+beta]). In that order M, D, K0 and A are banded (half bandwidth 7: one element couples two
+nodes); A is factorised as banded LU without pivoting (its symmetric part K0 + a0 M + a1 Dd is
+positive definite, so no pivoting is needed) and the step runs in one compiled loop (numba).
+
+`DenseNewmark` is the same scheme written plainly (full matrices, dense re-solve of
+A - E dK8 E' every step): the tests' independent reference and the benchmark's baseline.
+"""
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a pinned dependency
+    numba = None
+
+
+def consistent_acceleration(mass, damping, stiffness, q, v, force):
+    """Return a (n,) from M a = F - D v - K q (K the stiffness at that instant) [SI]."""
+    return np.linalg.solve(mass, force - damping @ v - stiffness @ q)
+
+
+def half_bandwidth(*matrices) -> int:
+    """Return the largest |i - j| over the nonzero entries of the (n, n) matrices."""
+    hb = 0
+    for mat in matrices:
+        i, j = np.nonzero(mat)
+        if i.size:
+            hb = max(hb, int(np.max(np.abs(i - j))))
+    return hb
+
+
+def to_ell(*matrices):
+    """
+    Return a common sparse-row (ELLPACK) storage of matrices with the union of their patterns.
+
+    Returns (cols (n, w) int64, [vals (n, w) per matrix]); unused slots point at the row's
+    own index with value 0.
+    """
+    n = matrices[0].shape[0]
+    mask = np.zeros((n, n), dtype=bool)
+    for mat in matrices:
+        mask |= mat != 0.0
+    width = max(1, int(mask.sum(axis=1).max()))
+    cols = np.tile(np.arange(n)[:, None], (1, width)).astype(np.int64)
+    vals = [np.zeros((n, width)) for _ in matrices]
+    for i in range(n):
+        js = np.flatnonzero(mask[i])
+        cols[i, :js.size] = js
+        for val, mat in zip(vals, matrices):
+            val[i, :js.size] = mat[i, js]
+    return cols, vals
+
+
+def band_lu(mat, hb):
+    """
+    LU factors of a banded matrix without pivoting, in band storage.
+
+    Returns (lower (n, hb), upper (n, hb + 1), inverse diagonal (n,)) with
+    lower[i, k] = L[i, i - hb + k] (unit diagonal not stored) and upper[i, k] = U[i, i + k].
+    """
+    a = np.array(mat, dtype=float)
+    n = a.shape[0]
+    for p in range(n - 1):
+        stop = min(n, p + hb + 1)
+        if a[p, p] == 0.0:
+            raise np.linalg.LinAlgError('zero pivot in banded LU')
+        a[p + 1:stop, p] /= a[p, p]
+        a[p + 1:stop, p + 1:stop] -= np.outer(a[p + 1:stop, p], a[p, p + 1:stop])
+    lower = np.zeros((n, hb))
+    upper = np.zeros((n, hb + 1))
+    for k in range(1, hb + 1):
+        i = np.arange(k, n)
+        lower[i, hb - k] = a[i, i - k]
+    for k in range(0, hb + 1):
+        i = np.arange(0, n - k)
+        upper[i, k] = a[i, i + k]
+    return lower, upper, 1.0 / upper[:, 0]
+
+
+def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa, pb, pc,
+                    weights, gvec, pidx, ploads, a1, a2, decim, oidx, out):  # pragma: no cover
+    """Run weights.shape[0] - 1 steps on (q, v) in place; record q[oidx] every decim steps."""
+    n = q.shape[0]
+    hb = lb.shape[1]
+    nnz = cols.shape[1]
+    nsteps = weights.shape[0] - 1
+    cracked = z.shape[1] == 8
+    r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
+    mat = np.empty((8, 8))
+    rhs8 = np.empty(8)
+    qc = np.empty(8)
+    iout = 0
+    for step in range(nsteps):
+        if step % decim == 0:
+            for p in range(oidx.shape[0]):
+                out[iout, p] = q[oidx[p]]
+            iout += 1
+        # rhs of (A - dK_{n+1}) dq = F_n + F_{n+1} + a2 M v_n - 2 K0 q_n + (dK_n + dK_{n+1}) q_n
+        for i in range(n):
+            s = gvec[i]
+            for k in range(nnz):
+                j = cols[i, k]
+                s += mval[i, k] * v[j] + kval[i, k] * q[j]
+            r[hb + i] = s
+        for p in range(pidx.shape[0]):
+            r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+        w0 = weights[step + 1, 0]
+        w1 = weights[step + 1, 1]
+        w2 = weights[step + 1, 2]
+        active = cracked and (w0 != 0.0 or w1 != 0.0 or w2 != 0.0)
+        if cracked:
+            u0 = w0 + weights[step, 0]
+            u1 = w1 + weights[step, 1]
+            u2 = w2 + weights[step, 2]
+            for j in range(8):
+                qc[j] = q[c0 + j]
+            for i in range(8):
+                s = 0.0
+                for j in range(8):
+                    s += (u0 * ka[i, j] + u1 * kb[i, j] + u2 * kc[i, j]) * qc[j]
+                r[hb + c0 + i] += s
+        # banded LU solve A y = rhs (unit lower, then upper), in the padded vector
+        for i in range(n):
+            s = r[hb + i]
+            for k in range(hb):
+                s -= lb[i, k] * r[i + k]
+            r[hb + i] = s
+        for i in range(n - 1, -1, -1):
+            s = r[hb + i]
+            for k in range(1, hb + 1):
+                s -= ub[i, k] * r[hb + i + k]
+            r[hb + i] = s * uinv[i]
+        if active:
+            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
+            for i in range(8):
+                s = 0.0
+                for j in range(8):
+                    s += (w0 * ka[i, j] + w1 * kb[i, j] + w2 * kc[i, j]) * r[hb + c0 + j]
+                    mat[i, j] = -(w0 * pa[i, j] + w1 * pb[i, j] + w2 * pc[i, j])
+                mat[i, i] += 1.0
+                rhs8[i] = s
+            for col in range(8):  # Gaussian elimination, partial pivoting
+                piv = col
+                big = abs(mat[col, col])
+                for i in range(col + 1, 8):
+                    if abs(mat[i, col]) > big:
+                        big = abs(mat[i, col])
+                        piv = i
+                if piv != col:
+                    for j in range(8):
+                        tmp = mat[col, j]
+                        mat[col, j] = mat[piv, j]
+                        mat[piv, j] = tmp
+                    tmp = rhs8[col]
+                    rhs8[col] = rhs8[piv]
+                    rhs8[piv] = tmp
+                for i in range(col + 1, 8):
+                    fac = mat[i, col] / mat[col, col]
+                    for j in range(col, 8):
+                        mat[i, j] -= fac * mat[col, j]
+                    rhs8[i] -= fac * rhs8[col]
+            for i in range(7, -1, -1):
+                s = rhs8[i]
+                for j in range(i + 1, 8):
+                    s -= mat[i, j] * rhs8[j]
+                rhs8[i] = s / mat[i, i]
+            for i in range(n):
+                s = 0.0
+                for j in range(8):
+                    s += z[i, j] * rhs8[j]
+                r[hb + i] += s
+        for i in range(n):
+            dq = r[hb + i]
+            q[i] += dq
+            v[i] = a1 * dq - v[i]
+    return iout
+
+
+if numba is not None:
+    _compiled_kernel = numba.njit(cache=True, nogil=True, fastmath=True)(_newmark_kernel)
+else:  # pragma: no cover
+    _compiled_kernel = _newmark_kernel
+
+
+class NewmarkIntegrator:
+    """
+    Newmark average-acceleration stepper of the lateral subsystem with an implicit crack.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : (n, n) M, D = Dd + Omega G, K0 (intact) [SI], banded in the
+        node-major lateral order
+    step_s : dt [s]
+    crack : core.crack.CrackStiffness or None (healthy); its `lateral_index` must be 8
+        consecutive indices (true in the node-major lateral order)
+    compiled : use the numba kernel (False runs the same loop in Python, for debugging)
+
+    """
+
+    def __init__(self, mass, damping, stiffness, step_s, crack=None, compiled=True):
+        """Factorise the effective stiffness once and precompute the Woodbury terms."""
+        if not step_s > 0.0:
+            raise ValueError(f'integration step must be > 0 s, got {step_s!r}')
+        self.mass = np.asarray(mass, dtype=float)
+        self.damping = np.asarray(damping, dtype=float)
+        self.stiffness = np.asarray(stiffness, dtype=float)
+        self.step_s = float(step_s)
+        dt = self.step_s
+        self.a0, self.a1, self.a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+        eff = self.stiffness + self.a0 * self.mass + self.a1 * self.damping
+        self.hb = max(1, half_bandwidth(self.mass, self.damping, self.stiffness))
+        self._cols, (self._mval, self._kval) = to_ell(self.a2 * self.mass,
+                                                      -2.0 * self.stiffness)
+        self._lb, self._ub, self._uinv = band_lu(eff, self.hb)
+        self.crack = None if crack is None or crack.is_zero else crack
+        n = self.mass.shape[0]
+        if self.crack is not None:
+            idx = np.asarray(self.crack.lateral_index)
+            if not np.array_equal(idx, idx[0] + np.arange(8)):
+                raise ValueError('crack DOFs must be 8 consecutive lateral indices')
+            self._c0 = int(idx[0])
+            e = np.zeros((n, 8))
+            e[idx, np.arange(8)] = 1.0
+            self._z = np.ascontiguousarray(np.linalg.solve(eff, e))
+            s = self._z[idx]
+            self._ka, self._kb, self._kc = (np.ascontiguousarray(m)
+                                            for m in self.crack.rotation_terms())
+            self._pa, self._pb, self._pc = (np.ascontiguousarray(m @ s)
+                                            for m in (self._ka, self._kb, self._kc))
+        else:
+            self._c0 = 0
+            self._z = np.zeros((n, 0))
+            self._ka = self._kb = self._kc = np.zeros((8, 8))
+            self._pa = self._pb = self._pc = np.zeros((8, 8))
+        self._kernel = _compiled_kernel if compiled else _newmark_kernel
+
+    def crack_weights(self, angle_rad) -> np.ndarray:
+        """(n_steps, 3) weights f(psi) (1, cos 2psi, sin 2psi) at shaft angles phi [rad]."""
+        angle = np.atleast_1d(np.asarray(angle_rad, dtype=float))
+        if self.crack is None:
+            return np.zeros((angle.size, 3))
+        psi = angle - self.crack.phase_rad
+        f = 0.5 * (1.0 - np.cos(psi))
+        return np.stack([f, f * np.cos(2.0 * psi), f * np.sin(2.0 * psi)], axis=1)
+
+    def stiffness_at(self, angle_rad: float) -> np.ndarray:
+        """K(phi) (n, n): intact stiffness minus the crack's loss at shaft angle phi [rad]."""
+        k = self.stiffness.copy()
+        if self.crack is not None:
+            idx = self.crack.lateral_index
+            k[np.ix_(idx, idx)] -= self.crack.loss(angle_rad)
+        return k
+
+    def run(self, q, v, angles_rad, point_index, point_loads, constant_force, decimation,
+            output_index):
+        """
+        Advance the state (q, v) in place by n_steps = len(angles_rad) - 1 steps.
+
+        Parameters
+        ----------
+        q, v : numpy.ndarray
+            (n,) C-contiguous float64 displacement and velocity (updated in place).
+        angles_rad : numpy.ndarray
+            (n_steps + 1,) shaft angle phi at t_0 (now) .. t_{n_steps} [rad].
+        point_index : numpy.ndarray
+            (k,) DOF indices of time-varying point loads.
+        point_loads : numpy.ndarray
+            (n_steps + 1, k) those loads at t_0 .. t_{n_steps} [N].
+        constant_force : numpy.ndarray
+            (n,) constant load (gravity) [N].
+        decimation : int
+            Record q[output_index] before every `decimation`-th step (n_steps must be a
+            multiple of it).
+        output_index : numpy.ndarray
+            (p,) DOF indices recorded.
+
+        Returns (n_steps // decimation, p) displacements at t_0, t_decimation, ... [m].
+
+        The acceleration is not carried: average-acceleration Newmark with a consistent
+        acceleration is the trapezoidal rule on (q, v), written here in increments,
+        (A - dK_{n+1}) dq = F_n + F_{n+1} + a2 M v_n - 2 K0 q_n + (dK_n + dK_{n+1}) q_n,
+        v_{n+1} = a1 dq - v_n, which needs two sparse products (M v, K0 q) instead of the
+        banded M and D products of the textbook form (same numbers to round-off; tested
+        against `DenseNewmark`).
+
+        """
+        n_steps = int(np.shape(angles_rad)[0]) - 1
+        decimation = int(decimation)
+        if n_steps < 0 or n_steps % decimation:
+            raise ValueError(f'{n_steps} steps is not a multiple of the decimation {decimation}')
+        if np.shape(point_loads)[0] != n_steps + 1:
+            raise ValueError('point_loads needs one row per angle (n_steps + 1)')
+        for name, arr in (('q', q), ('v', v)):
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                raise TypeError(f'{name} must be a C-contiguous float64 array')
+        out = np.zeros((n_steps // decimation, len(output_index)))
+        weights = np.ascontiguousarray(self.crack_weights(angles_rad))
+        self._kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub, self._uinv,
+                     self._z, self._c0, self._ka, self._kb, self._kc, self._pa, self._pb,
+                     self._pc, weights,
+                     np.ascontiguousarray(2.0 * np.asarray(constant_force, dtype=float)),
+                     np.ascontiguousarray(point_index, dtype=np.int64),
+                     np.ascontiguousarray(point_loads, dtype=float), self.a1, self.a2,
+                     decimation, np.ascontiguousarray(output_index, dtype=np.int64), out)
+        return out
+
+
+class DenseNewmark:
+    """
+    The same Newmark scheme with full matrices and a dense solve of A - E dK8 E' every step.
+
+    Reference for the tests (works on any DOF set, e.g. the full 6-DOF-per-node model) and
+    the benchmark's baseline. `lagged=True` takes the crack force from the previous step's
+    displacement instead (explicit pseudo-force, as ROSS does): test-only, first order.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : (n, n) [SI]
+    step_s : dt [s]
+    stiffness_at : callable phi -> (n, n) K(phi), or None (constant stiffness)
+    lagged : treat the crack change explicitly with a one-step lag
+
+    """
+
+    def __init__(self, mass, damping, stiffness, step_s, stiffness_at=None, lagged=False):
+        """Store the matrices; the lagged variant factorises A once."""
+        self.mass, self.damping, self.stiffness = mass, damping, stiffness
+        self.step_s = step_s
+        self.stiffness_at = stiffness_at or (lambda _phi: stiffness)
+        self.lagged = lagged
+        dt = step_s
+        self.a0, self.a1, self.a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+        self._dyn = self.a0 * mass + self.a1 * damping
+
+    def step(self, q, v, a, angle_next_rad, force_next):
+        """Return (q, v, a) one step later; force_next (n,) is F at the end of the step."""
+        rhs = (force_next + self.mass @ (self.a0 * q + self.a2 * v + a)
+               + self.damping @ (self.a1 * q + v))
+        if self.lagged:
+            # crack pseudo-force (K0 - K(phi_{n+1})) q_n from the previous displacement
+            rhs = rhs + (self.stiffness - self.stiffness_at(angle_next_rad)) @ q
+            q_new = np.linalg.solve(self.stiffness + self._dyn, rhs)
+        else:
+            q_new = np.linalg.solve(self.stiffness_at(angle_next_rad) + self._dyn, rhs)
+        a_new = self.a0 * (q_new - q) - self.a2 * v - a
+        v_new = v + 0.5 * self.step_s * (a + a_new)
+        return q_new, v_new, a_new

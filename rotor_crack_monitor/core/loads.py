@@ -1,0 +1,131 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Known external loads of the rig: gravity, disk unbalance and the AMB diagnostic force.
+
+Every load is a function of the time t [s] and the shaft angle phi [rad] (and speed) only,
+so the observers can be given exactly the forces the simulated rig felt.
+
+AMB waveforms (`AmbExcitation.waveform`)
+    'off'        no force;
+    'sine'       one tone A cos(2 pi f t + p) [N] (fields amplitude_n, frequency_hz, phase_rad,
+                 direction);
+    'multisine'  the sum of the listed `tones`.
+Directions of a tone: 'x' (horizontal), 'y' (vertical), 'rotating' (a force of constant
+magnitude A turning forward, in the sense of the spin: [A cos, A sin]).
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+
+import numpy as np
+
+from rotor_crack_monitor.core.config import ConfigError
+from rotor_crack_monitor.core.config import non_negative
+
+WAVEFORMS = ('off', 'sine', 'multisine')
+DIRECTIONS = ('x', 'y', 'rotating')
+
+
+def _check_direction(direction, path):
+    if direction not in DIRECTIONS:
+        raise ConfigError(f'{path}: unknown direction {direction!r} (known: '
+                          f'{", ".join(DIRECTIONS)})')
+
+
+@dataclass(frozen=True)
+class AmbTone:
+    """One sinusoidal component of the AMB force."""
+
+    amplitude_n: float = field(metadata=non_negative('amplitude A [N]'))
+    frequency_hz: float = field(metadata=non_negative('frequency f [Hz]'))
+    phase_rad: float = field(default=0.0, metadata={'doc': 'phase p [rad] of A cos(2 pi f t + p)'})
+    direction: str = field(default='x', metadata={'doc': "'x', 'y' or 'rotating'"})
+
+    def __post_init__(self):
+        """Check the direction name."""
+        _check_direction(self.direction, 'direction')
+
+    def phasor(self) -> np.ndarray:
+        """Complex amplitude (2,) with force [Fx, Fy] = Re(phasor exp(i 2 pi f t)) [N]."""
+        a = self.amplitude_n * np.exp(1j * self.phase_rad)
+        return {'x': np.array([a, 0.0]), 'y': np.array([0.0, a]),
+                'rotating': np.array([a, -1j * a])}[self.direction]
+
+    def force(self, t_s) -> np.ndarray:
+        """Force [Fx, Fy] [N], shape (n, 2), at times t [s] (n,)."""
+        wt = 2.0 * np.pi * self.frequency_hz * np.asarray(t_s, dtype=float)
+        return np.real(self.phasor()[None, :] * np.exp(1j * wt)[:, None])
+
+
+@dataclass(frozen=True)
+class AmbExcitation:
+    """AMB diagnostic force waveform (module docstring); 'sine' uses the scalar fields."""
+
+    waveform: str = field(default='off', metadata={'doc': "'off', 'sine' or 'multisine'"})
+    amplitude_n: float = field(default=10.0, metadata=non_negative('sine amplitude [N]'))
+    frequency_hz: float = field(default=70.0, metadata=non_negative('sine frequency [Hz]'))
+    phase_rad: float = field(default=0.0, metadata={'doc': 'sine phase [rad]'})
+    direction: str = field(default='x', metadata={'doc': "sine direction: 'x', 'y', 'rotating'"})
+    tones: tuple[AmbTone, ...] = field(default=(), metadata={'doc': 'multisine tones'})
+
+    def __post_init__(self):
+        """Check the waveform and direction names and that a multisine has tones."""
+        if self.waveform not in WAVEFORMS:
+            raise ConfigError(f'waveform: unknown {self.waveform!r} (known: '
+                              f'{", ".join(WAVEFORMS)})')
+        _check_direction(self.direction, 'direction')
+        if self.waveform == 'multisine' and not self.tones:
+            raise ConfigError('tones: a multisine needs at least one tone')
+
+    def active_tones(self) -> tuple:
+        """Return the tones (tuple of `AmbTone`) that make up the waveform."""
+        if self.waveform == 'off':
+            return ()
+        if self.waveform == 'sine':
+            return (AmbTone(self.amplitude_n, self.frequency_hz, self.phase_rad, self.direction),)
+        return tuple(self.tones)
+
+    def force(self, t_s) -> np.ndarray:
+        """AMB force [Fx, Fy] [N], shape (n, 2), at times t [s] (n,)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        out = np.zeros((t.shape[0], 2))
+        for tone in self.active_tones():
+            out += tone.force(t)
+        return out
+
+
+class RigLoads:
+    """
+    The known loads of one rig as functions of t [s], phi [rad] and Omega [rad/s].
+
+    Vectors are in the full DOF space (n_dof,) of `model`; `lateral` restricts them to
+    `model.lateral_dofs` (the only DOFs any load acts on).
+    """
+
+    def __init__(self, model, amb: AmbExcitation):
+        """Bind the loads to a `core.model.RotorModel` and an AMB waveform."""
+        self.model = model
+        self.amb = amb
+        self.gravity = np.array(model.gravity_force)
+        self.disk_dofs = np.flatnonzero(model.disk_selection.any(axis=1))
+        self.amb_dofs = np.flatnonzero(model.amb_selection.any(axis=1))
+        # selections are [x, y] columns on increasing DOF indices: x before y at one node
+        assert np.array_equal(model.disk_selection[self.disk_dofs], np.eye(2))
+        assert np.array_equal(model.amb_selection[self.amb_dofs], np.eye(2))
+
+    def unbalance(self, angle_rad, speed_rad_s) -> np.ndarray:
+        """Unbalance force [Fx, Fy] [N] at the disk, shape (n, 2), constant speed."""
+        return np.atleast_2d(self.model.unbalance_force(np.atleast_1d(angle_rad), speed_rad_s))
+
+    def amb_force(self, t_s) -> np.ndarray:
+        """AMB force [Fx, Fy] [N], shape (n, 2)."""
+        return self.amb.force(t_s)
+
+    def total(self, t_s, angle_rad, speed_rad_s) -> np.ndarray:
+        """All external loads F(t) [N], shape (n, n_dof), at times t (n,) and angles (n,)."""
+        t = np.atleast_1d(np.asarray(t_s, dtype=float))
+        out = np.tile(self.gravity, (t.shape[0], 1))
+        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s)
+        out[:, self.amb_dofs] += self.amb_force(t)
+        return out

@@ -1,0 +1,263 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""Crack model: compliance, segment moments, Kc, steering, rotation, mesh convergence."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+import scipy.optimize
+
+from rotor_crack_monitor.core import crack
+from rotor_crack_monitor.core import elements
+from rotor_crack_monitor.core.config import load_rig
+from rotor_crack_monitor.core.model import build_model
+
+
+@pytest.fixture(scope='module')
+def model():
+    return build_model(load_rig())
+
+
+# Papadopoulos c55 column of ROSS ross/faults/data/PAPADOPOULOS.csv (research notes 1.1-1.2)
+C55_TABLE = {0.1: 0.02777, 0.2: 0.14461, 0.3: 0.37222, 0.4: 0.72488, 0.5: 1.22153,
+             0.6: 1.89220, 0.8: 3.97355, 1.0: 7.79039}
+
+
+@pytest.mark.parametrize('a_over_r', sorted(C55_TABLE))
+def test_c55_closed_form_reproduces_table(a_over_r):
+    assert crack.papadopoulos_c55(a_over_r) == pytest.approx(C55_TABLE[a_over_r], rel=1e-4)
+
+
+def _segment_by_quadrature(m, r=1.0):
+    """Remaining section y <= r (1 - m) of a circle, by 1-D quadrature over strips."""
+    top = r * (1.0 - m)
+
+    def w(y):
+        return 2.0 * np.sqrt(max(r * r - y * y, 0.0))
+    area = scipy.integrate.quad(w, -r, top)[0]
+    ybar = scipy.integrate.quad(lambda y: y * w(y), -r, top)[0] / area
+    i_par = scipy.integrate.quad(lambda y: (y - ybar)**2 * w(y), -r, top)[0]
+    i_perp = scipy.integrate.quad(lambda y: w(y)**3 / 12.0, -r, top,
+                                  epsabs=0.0, epsrel=1e-13, limit=200)[0]
+    return area, -ybar, i_par, i_perp
+
+
+@pytest.mark.parametrize('depth', [0.05, 0.1, 0.25, 0.4, 0.5])
+def test_segment_moments_against_quadrature(depth):
+    r = 0.7
+    seg = crack.segment_moments(depth, r)
+    area, shift, i_par, i_perp = _segment_by_quadrature(2.0 * depth, r)
+    j0 = np.pi * r**4 / 4.0
+    assert seg.area_m2 == pytest.approx(area, rel=1e-9)
+    assert seg.centroid_shift_m == pytest.approx(shift, rel=1e-8)
+    assert seg.loss_parallel_m4 == pytest.approx(j0 - i_par, rel=1e-8)
+    assert seg.loss_perpendicular_m4 == pytest.approx(j0 - i_perp, rel=1e-8)
+
+
+def test_mayes_davies_table_of_research_notes():
+    # dJ/J0 for a/R = 0.4 (mu = 0.2), nu = 0.3 at l/R = 1, 2, 3 (research notes 1.1)
+    for l_over_r, expected in ((1.0, 0.3413), (2.0, 0.2057), (3.0, 0.1473)):
+        loss, _ = crack.second_moment_losses(0.2, 1.0, l_over_r, 0.3, 'mayes_davies')
+        assert loss / (np.pi / 4.0) == pytest.approx(expected, abs=6e-5)
+
+
+def test_mayes_davies_element_has_the_crack_compliance():
+    # Euler-Bernoulli cantilever element: the extra end rotation under a moment equals the
+    # local crack compliance c55 (1 - nu^2) / (E R^3), whatever the element length.
+    e_mod, nu, d = 201.1e9, 0.3, 0.015875
+    r = d / 2
+    sec = elements.ShaftSection.solid_circle(d, e_mod, nu, 7850.0, shear_deformation=False)
+    plane = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
+    expected = crack.papadopoulos_c55(0.8) * (1 - nu**2) / (e_mod * r**3)
+    for length in (0.005, 0.0223, 0.08):
+        loss, _ = crack.second_moment_losses(0.4, r, length, nu, 'mayes_davies')
+
+        def tip_rotation(i):
+            k = elements.shaft_element_stiffness(sec, length, second_moment_xz_m4=i)
+            kf = k[np.ix_(plane, plane)][2:, 2:]  # node a clamped
+            return np.linalg.solve(kf, [0.0, 1.0])[1]
+        extra = tip_rotation(sec.second_moment_m4 - loss) - tip_rotation(sec.second_moment_m4)
+        assert extra == pytest.approx(expected, rel=1e-10)
+
+
+def test_kc_structure(model):
+    ck = crack.crack_stiffness(model, 16, 0.4)
+    # only the 8 lateral DOFs change, symmetric positive semi-definite of rank 4
+    lateral = np.zeros(12, dtype=bool)
+    lateral[crack.LATERAL_LOCAL] = True
+    assert not np.any(ck.kc12[~lateral]) and not np.any(ck.kc12[:, ~lateral])
+    ev = np.linalg.eigvalsh(ck.kc8)
+    assert ev.min() > -1e-9 * ev.max()
+    assert np.sum(ev > 1e-9 * ev.max()) == 4
+    # rigid translation and rigid rotation of the element do not strain the crack
+    length = model.element_length_m
+    for d in ((1.0, 0.0), (0.0, 1.0)):
+        u = np.array([d[0], d[1], 0, 0, d[0], d[1], 0, 0])
+        assert np.abs(ck.kc8 @ u).max() < 1e-9 * ev.max()
+        # rotation about the axis perpendicular to d: slope s along d, beta = dx/dz, alpha = -dy/dz
+        rot = np.array([0, 0, -d[1], d[0], d[0] * length, d[1] * length, -d[1], d[0]])
+        assert np.abs(ck.kc8 @ rot).max() < 1e-6 * ev.max()
+    assert np.array_equal(model.lateral_dofs[ck.lateral_index], ck.dofs)
+    assert np.array_equal(ck.dofs, model.element_dofs(16)[crack.LATERAL_LOCAL])
+
+
+def _bending_energy(k8, direction, length):
+    """Return the energy of a cantilever-like bending mode along unit `direction` (x, y)."""
+    dx, dy = direction
+    w, s = 1.0, 1.5 / length  # tip deflection and slope of a clamped-free shape
+    u = np.array([0, 0, 0, 0, dx * w, dy * w, -dy * s, dx * s])
+    return u @ k8 @ u
+
+
+@pytest.mark.parametrize('phase', [0.0, 0.7])
+def test_rotation_weakens_the_depth_direction(model, phase):
+    # dJ_par weakens deflection along eta = (-sin psi, cos psi), dJ_perp along xi, at every
+    # shaft angle: the energies equal those of the plane elements with the reduced I.
+    ck = crack.crack_stiffness(model, 10, 0.3, phase_rad=phase, route='segment')
+    length = model.element_length_m
+    sec = model.section
+    j0 = sec.second_moment_m4
+    plane = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
+    ke = elements.shaft_element_stiffness(sec, length)[np.ix_(plane, plane)]
+    u = np.array([0.0, 0.0, 1.0, 1.5 / length])
+
+    def plane_loss(i):
+        kr = elements.shaft_element_stiffness(sec, length, second_moment_xz_m4=i)
+        return u @ (ke - kr[np.ix_(plane, plane)]) @ u
+    loss_eta = plane_loss(j0 - ck.loss_parallel_m4)
+    loss_xi = plane_loss(j0 - ck.loss_perpendicular_m4)
+    assert loss_eta > 3.0 * loss_xi
+    for phi in np.linspace(0.0, 2.0 * np.pi, 7):
+        psi = phi - phase
+        k8 = ck.rotated(phi)
+        eta = (-np.sin(psi), np.cos(psi))
+        xi = (np.cos(psi), np.sin(psi))
+        assert _bending_energy(k8, eta, length) == pytest.approx(loss_eta, rel=1e-10)
+        assert _bending_energy(k8, xi, length) == pytest.approx(loss_xi, rel=1e-10)
+
+
+def test_breathing_law_and_fourier_series(model):
+    ck = crack.crack_stiffness(model, 16, 0.4, phase_rad=0.3)
+    assert crack.breathing(0.3, 0.3) == 0.0
+    assert crack.breathing(0.3 + np.pi, 0.3) == pytest.approx(1.0)
+    assert not np.any(ck.loss(0.3))  # closed crack: exactly the intact element
+    c = ck.fourier_coefficients()
+    for phi in (0.1, 1.9, 4.4):
+        series = sum(c[j + 3] * np.exp(1j * j * phi) for j in range(-3, 4))
+        assert np.allclose(series.real, ck.loss(phi), rtol=0, atol=1e-9 * np.abs(ck.kc8).max())
+        assert np.abs(series.imag).max() < 1e-9 * np.abs(ck.kc8).max()
+    ka, kb, kc = ck.rotation_terms()
+    psi = 1.1 - 0.3
+    assert np.allclose(ka + np.cos(2 * psi) * kb + np.sin(2 * psi) * kc, ck.rotated(1.1))
+
+
+def test_invalid_crack_inputs(model):
+    with pytest.raises(ValueError, match='not on the shaft'):
+        crack.crack_stiffness(model, 32, 0.4)
+    with pytest.raises(ValueError, match='not on the shaft'):
+        crack.crack_stiffness(model, 0, 0.4)
+    with pytest.raises(ValueError, match='depth'):
+        crack.crack_stiffness(model, 16, 0.51)
+    with pytest.raises(ValueError, match='route'):
+        crack.crack_stiffness(model, 16, 0.4, route='hinge')
+
+
+def test_routes_ordering_on_the_paper_rig(model):
+    # l = 2.8 R: the segment route spreads the face loss over the element and overstates it
+    j0 = model.section.second_moment_m4
+    md = crack.crack_stiffness(model, 16, 0.4, route='mayes_davies').loss_parallel_m4 / j0
+    seg = crack.crack_stiffness(model, 16, 0.4, route='segment').loss_parallel_m4 / j0
+    assert seg == pytest.approx(0.748, abs=1e-3)  # research notes 1.1, a/R = 0.8
+    assert 0.45 < md < 0.55 < seg
+
+
+def _jeffcott_harmonics(dk_over_k0, load):
+    """Return |X_k|, k = 0..4, of the static (x, y) response of k0 I - loss(psi) over a turn."""
+    k0 = 1.0
+    ck = crack.CrackStiffness(element=1, depth=0.1, phase_rad=0.0, route='segment',
+                              loss_parallel_m4=0.0, loss_perpendicular_m4=0.0,
+                              kc12=np.zeros((12, 12)), kc8=np.zeros((8, 8)),
+                              dofs=np.arange(8), lateral_index=np.arange(8))
+    kc8 = np.zeros((8, 8))
+    kc8[1, 1] = dk_over_k0 * k0  # eta (= y at psi = 0) of node a: one direction weakened
+    ck = dataclasses.replace(ck, kc8=kc8)
+    n = 256
+    resp = np.zeros((n, 2))
+    for i, phi in enumerate(2 * np.pi * np.arange(n) / n):
+        k = k0 * np.eye(2) - ck.loss(phi)[:2, :2]
+        resp[i] = np.linalg.solve(k, load)
+    spec = np.abs(np.fft.rfft(resp - np.linalg.solve(k0 * np.eye(2), load), axis=0)) * 2 / n
+    return spec[:5]
+
+
+def test_quasi_static_harmonic_ratios_research_case():
+    # Research notes 5.3: load perpendicular to the weak axis of the open crack (their W along
+    # -y with the weak axis horizontal; here W along x): 1X:2X:3X = 1/2:1:1/2 in x and y.
+    # Their x is this frame's y (the two set-ups differ by a rigid 90 degree turn).
+    s = _jeffcott_harmonics(0.01, np.array([1.0, 0.0]))
+    assert s[1, 1] / s[2, 1] == pytest.approx(0.501, abs=1e-3)
+    assert s[3, 1] / s[2, 1] == pytest.approx(0.501, abs=1e-3)
+    for c in (0, 1):
+        assert s[1, c] / s[2, c] == pytest.approx(0.5, abs=5e-3)
+        assert s[3, c] / s[2, c] == pytest.approx(0.5, abs=5e-3)
+        assert s[2, c] == pytest.approx(0.01 / 4, rel=1e-2)  # (dk / 4 k0) W / k0
+    s = _jeffcott_harmonics(0.1, np.array([1.0, 0.0]))
+    assert s[1, 1] / s[2, 1] == pytest.approx(0.513, abs=1e-3)
+    assert s[3, 1] / s[2, 1] == pytest.approx(0.513, abs=1e-3)
+    assert s[4, 1] / s[2, 1] == pytest.approx(0.014, abs=1e-3)
+
+
+def test_quasi_static_harmonic_ratios_gravity_case():
+    # Load along the weak axis of the open crack (gravity, this code's convention): first
+    # order f(psi) cos(psi) (-sin, cos) gives x 1/2:1:1/2 and y 3/2:1:1/2.
+    s = _jeffcott_harmonics(0.001, np.array([0.0, -1.0]))
+    assert s[1, 0] / s[2, 0] == pytest.approx(0.5, abs=2e-3)
+    assert s[3, 0] / s[2, 0] == pytest.approx(0.5, abs=2e-3)
+    assert s[1, 1] / s[2, 1] == pytest.approx(1.5, abs=5e-3)
+    assert s[3, 1] / s[2, 1] == pytest.approx(0.5, abs=2e-3)
+
+
+def _ss_frequency_ratio(l_over_d, mu, n_el):
+    """Open-crack / intact first frequency of a pinned-pinned EB shaft, crack mid-span."""
+    e_mod, nu, d = 201.1e9, 0.3, 0.02
+    length = l_over_d * d / n_el
+    sec = elements.ShaftSection.solid_circle(d, e_mod, nu, 7850.0, shear_deformation=False)
+    el = elements.shaft_element(sec, length)
+    pl = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
+    loss, _ = crack.second_moment_losses(mu, d / 2, length, nu, 'mayes_davies')
+    kc = elements.shaft_element_stiffness(sec, length,
+                                          second_moment_xz_m4=sec.second_moment_m4 - loss)
+    n = 2 * (n_el + 1)
+    m, k0, k1 = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
+    for e in range(n_el):
+        s = slice(2 * e, 2 * e + 4)
+        m[s, s] += el.mass[np.ix_(pl, pl)]
+        k0[s, s] += el.stiffness[np.ix_(pl, pl)]
+        k1[s, s] += (kc if e == n_el // 2 else el.stiffness)[np.ix_(pl, pl)]
+    keep = np.array([i for i in range(n) if i not in (0, n - 2)])  # pinned ends
+    ix = np.ix_(keep, keep)
+    w = [scipy.linalg.eigh(k[ix], m[ix], eigvals_only=True, subset_by_index=[0, 0])[0]
+         for k in (k0, k1)]
+    return np.sqrt(w[1] / w[0])
+
+
+def _spring_solution(l_over_d, mu, nu=0.3):
+    """Research notes 5.4: EB shaft with a mid-span rotational spring (symmetric mode)."""
+    kappa = np.pi / 4 * (1 - nu**2) * crack.papadopoulos_c55(2 * mu) / (2 * l_over_d)
+    f = lambda x: (2 * np.cos(x / 2)  # noqa: E731
+                   + kappa * x / 2 * (np.cos(x / 2) * np.tanh(x / 2) - np.sin(x / 2)))
+    return (scipy.optimize.brentq(f, 1.0, np.pi) / np.pi)**2
+
+
+@pytest.mark.parametrize('l_over_d, mu, table', [(10, 0.2, 0.97504), (10, 0.4, 0.88219),
+                                                 (20, 0.4, 0.93566), (10, 0.5, 0.80071)])
+def test_open_crack_frequency_drop_converges_to_spring_model(l_over_d, mu, table):
+    exact = _spring_solution(l_over_d, mu)
+    assert exact == pytest.approx(table, abs=1e-5)
+    # the smeared crack element converges to the spring (not monotonically: it crosses over)
+    errors = [abs(_ss_frequency_ratio(l_over_d, mu, n) - exact) for n in (11, 41, 161)]
+    assert errors[0] > 10.0 * errors[2]
+    assert errors[2] < 1e-4
