@@ -2,12 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """The player and the recorder across processes on a real ROS graph: replay, record, compare."""
 
+from graph_helpers import Listener
+from graph_helpers import NodeProcess
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
-from graph_helpers import Listener
-from graph_helpers import NodeProcess
 from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io.contract import decode_multiarray
@@ -16,7 +16,7 @@ pytestmark = pytest.mark.ros
 
 
 def synthetic_record(n=400, rate_hz=1000.0):
-    """A rig record with distinct values in every channel (not physics, just data)."""
+    """Return a rig record with distinct values in every channel (not physics, just data)."""
     t = np.arange(n) / rate_hz
     rng = np.random.default_rng(7)
     return RigRecord(t_s=t, probes_m=rng.normal(size=(n, 6)) * 1e-5,

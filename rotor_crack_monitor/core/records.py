@@ -48,7 +48,7 @@ class RigRecord:
                                  f'{shape} (n = number of samples)')
 
     def __len__(self) -> int:
-        """Number of samples n."""
+        """Return the number of samples n."""
         return int(self.t_s.shape[0])
 
     @property

@@ -70,7 +70,11 @@ class RigBlockAssembler:
         return done
 
     def _record(self, parts: dict):
-        """Build the RigRecord from the three blocks of one set of samples (None if they disagree)."""
+        """
+        Build the RigRecord from the three blocks of one set of samples.
+
+        Return None if the blocks disagree.
+        """
         probes, amb, shaft = (parts[t] for t in TOPICS)
         t = probes[:, 0]
         if not (amb.shape[0] == shaft.shape[0] == t.shape[0]

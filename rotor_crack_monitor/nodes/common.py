@@ -50,7 +50,11 @@ def _qos(spec: dict) -> QoSProfile:
 
 
 def stream_qos() -> QoSProfile:
-    """Return the QoS of block-stream publishers (rig, estimates); `io.contract.QOS_BLOCK_STREAM`."""
+    """
+    Return the QoS of block-stream publishers (rig, estimates).
+
+    See `io.contract.QOS_BLOCK_STREAM`.
+    """
     return _qos(contract.QOS_BLOCK_STREAM)
 
 
@@ -60,12 +64,20 @@ def stream_subscriber_qos() -> QoSProfile:
 
 
 def latched_qos() -> QoSProfile:
-    """Return the QoS of once-published descriptions (`/rig/info`): reliable, transient local, depth 1."""
+    """
+    Return the QoS of once-published descriptions (`/rig/info`).
+
+    Reliable, transient local, depth 1.
+    """
     return _qos(contract.QOS_LATCHED)
 
 
 def status_qos() -> QoSProfile:
-    """Return the QoS of low-rate results (indicators, location, diagnostics): reliable, depth 10."""
+    """
+    Return the QoS of low-rate results (indicators, location, diagnostics).
+
+    Reliable, depth 10.
+    """
     return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -139,7 +151,11 @@ def declare_parameters(node, params, validate=None) -> dict:
 
 def diagnostic_status(node, level: int, message: str, values: dict,
                       hardware_id: str = 'rotor_crack_monitor') -> DiagnosticStatus:
-    """Build a DiagnosticStatus named after the node (`<node>: ...`), values with units in the keys."""
+    """
+    Build a DiagnosticStatus named after the node (`<node>: ...`).
+
+    The values carry their units in the keys.
+    """
     status = DiagnosticStatus()
     status.level = bytes([level])
     status.name = f'{node.get_fully_qualified_name().lstrip("/")}'
