@@ -1,0 +1,38 @@
+# Crack monitor defaults: observers, indicators, detector, localiser (core/bank.py
+# MonitorConfig). Paper numbers: Kulesza & Sawicki (2011), sections 7.2-8.
+# Decisions and their reasons: docs/observer_design.md.
+monitor:
+  observer:
+    n_modes: 6                        # paper: r = 6
+    gain_design: place                # 'place' (eq 39) or 'lq' (eqs 41-42); see docs
+    q_displacement: 1.0e8             # paper q1
+    q_aux_displacement: 1.0           # paper q3
+    q_velocity: 1.0e8                 # paper q2
+    q_aux_velocity: 1.0               # paper q4
+    r_output: 0.1                     # paper r1 (outputs in metres)
+    pole_factor: 4.0                  # paper eq 39: 4 Re(lambda) + j Im(lambda)
+    pole_min_damping_ratio: 0.05      # floor on requested poles (undamped auxiliary mode)
+    pole_min_decay_rate_per_s: 5.0    # floor on requested poles [1/s]
+    lq_aux_unit: normalised           # LQ weights on xa in the normalised unit
+    sample_rate_hz: 1000.0
+    hold: foh                         # exact first-order-hold discretisation
+    min_observability: 1.0e-8         # least scaled PBH margin
+  auxiliary:                          # paper Figs 11, 14-17: ma = 1, ka = 5.12e4, kf = 1
+    mass_kg: 1.0
+    stiffness_n_per_m: 5.12e4
+    damping_n_s_per_m: 0.0            # paper: da = 0, Da = 0
+    coupling_x_n_per_m: 1.0           # kfx, on x of node q
+    coupling_y_n_per_m: 1.0           # kfy, on y of node q
+  candidates: []                      # empty: all nodes 1..31
+  indicators:
+    window_s: 2.0                     # indicators change < 1 % when halved (test_reproduce)
+    hop_s: 1.0                        # sliding windows, a new one every second
+    settle_s: 1.0                     # observer start-up transient skipped
+    n_harmonics: 4
+  detector:
+    probe_noise_m: 1.0e-7             # 0.1 um rms probe noise assumed
+    false_alarm_rate: 1.0e-3          # per window, whole bank
+    harmonics: [2, 3, 4]
+  localiser:
+    score: x_mean_sigma
+    ambiguity_ratio: 0.9

@@ -1,0 +1,78 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Benchmark: the 31-observer bank on simulated rig data at 1 kHz, x real time.
+
+Candidate: `ObserverBank.update` over the record in 100-sample blocks (the default backend:
+numba when importable, else numpy), and the numpy backend. Baseline, measured in the same
+run: one `StreamingObserver` per candidate, a plain per-sample Python loop, timed on a
+shorter stretch and scaled to the record length. Target: >= 200x real time.
+"""
+
+import numpy as np
+
+from rotor_crack_monitor.benchmarks import common
+
+NAME = 'bank'
+DESCRIPTION = '31-observer bank (14 states each) at 1 kHz, x real time (target >= 200x)'
+TARGET_REALTIME = 200.0
+
+
+def add_arguments(parser):
+    """Add this benchmark's options to ``parser``."""
+    parser.add_argument('--duration', type=float, default=10.0,
+                        help='simulated seconds processed per run (10)')
+    parser.add_argument('--baseline-duration', type=float, default=0.5,
+                        help='seconds processed by the per-observer baseline (0.5)')
+    parser.add_argument('--block', type=int, default=100, help='samples per block (100)')
+    parser.add_argument('--repeat', type=int, default=3, help='repeats (3)')
+
+
+def run(args):
+    """Time the bank against the per-observer loop; print x real time; return 0 or 1."""
+    from rotor_crack_monitor.core import rig as rig_mod
+    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.bank import ObserverBank
+    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.observer import StreamingObserver
+
+    common.print_header(NAME, DESCRIPTION)
+    rig_cfg = load_rig()
+    model = build_model(rig_cfg)
+    monitor = load_monitor()
+    sim = rig_mod.load_simulation()
+    rec = rig_mod.simulate(rig_cfg, sim.crack, args.duration, sim.amb, sim.settings)
+    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+    duration = len(rec) * bank.sample_period_s
+
+    def run_bank(b):
+        def f():
+            b.reset()
+            for block in rec.blocks(args.block):
+                b.update(block)
+            return b.state
+        return f
+
+    cand = common.measure(f'bank ({bank.backend}), {bank.n_candidates} observers',
+                          run_bank(bank), args.repeat)
+    np_bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer,
+                           bank.reduced, backend='numpy')
+    cand_np = common.measure('bank (numpy)', run_bank(np_bank), args.repeat)
+    short = rec.samples(0, int(round(args.baseline_duration / bank.sample_period_s)))
+    scale = len(rec) / len(short)
+
+    def baseline():
+        return [StreamingObserver(model, d).update(short) for d in bank.designs]
+    base_raw = common.measure('per-observer Python loop (scaled)', baseline, 1)
+    base = common.Timing(base_raw.label, tuple(t * scale for t in base_raw.times_s))
+    # same numbers: bank vs per-observer loop on the short stretch
+    bank.reset()
+    fast = bank.update(short).aux_displacement
+    slow = np.column_stack([o.aux_displacement for o in base_raw.result])
+    same = bool(np.allclose(fast, slow, rtol=0, atol=1e-9 * np.abs(slow).max()))
+    for t in (cand, cand_np, base):
+        common.print_timing(t, f'{duration / t.best_s:8.1f} x real time')
+    common.print_ratio(cand, base, target_s=duration / TARGET_REALTIME)
+    print(f'  bank equals the per-observer loop: {same}')
+    return 0 if duration / cand.best_s >= TARGET_REALTIME and same else 1

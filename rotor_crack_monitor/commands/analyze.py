@@ -1,0 +1,101 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor analyze BAG [--json] [--config YAML]``: run the bank on a rig bag.
+
+Offline, no ROS graph: the bag's rig streams are read into one record, the observer bank
+(config/monitor.yaml) runs over it, and the indicators of the last complete window (after
+settling) go to the chi-square detector and the paper's localiser. Text output: one line per
+candidate and the located crack; ``--json``: an object with ``located_element`` (int or
+null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
+``threshold`` and ``indicators`` (per-candidate lists).
+"""
+
+import json
+import sys
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory with the rig streams')
+    parser.add_argument('--json', action='store_true', help='print one JSON object')
+    parser.add_argument('--config', metavar='YAML', default=None,
+                        help='monitor configuration (default config/monitor.yaml)')
+    parser.add_argument('--rig-config', metavar='YAML', default=None,
+                        help='rig configuration (default config/rig.yaml)')
+
+
+def analyze_record(record, monitor=None, rig=None):
+    """
+    Run the bank over a `RigRecord`; return a JSON-ready dict (see module docstring).
+
+    :raises ValueError: a record too short for one window after settling, or a sample rate
+        that differs from the observers'.
+    """
+    import numpy as np
+
+    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.bank import ObserverBank
+    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.localise import PaperLocaliser
+    from rotor_crack_monitor.core.model import build_model
+
+    monitor = load_monitor() if monitor is None else monitor
+    model = build_model(load_rig() if rig is None else rig)
+    dt = 1.0 / monitor.observer.sample_rate_hz
+    if abs(record.sample_period_s - dt) > 1e-6 * dt:
+        raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
+                         f'observers\' {dt!r} s (observer.sample_rate_hz)')
+    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+    window = int(round(monitor.indicators.window_s / dt))
+    speed = float(np.mean(record.shaft_speed_rad_s))
+    det = HarmonicDetector(bank.designs, monitor.detector, window, speed)
+    acc = IndicatorAccumulator(monitor.indicators, dt, det)
+    windows = []
+    for block in record.blocks(1000):
+        windows += acc.update(bank.update(block))
+    if not windows:
+        raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
+                         f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
+                         ' s')
+    last = windows[-1]
+    loc = PaperLocaliser(bank.candidates, model.node_positions_m, monitor.localiser)
+    location = loc.locate(last.indicators, last.detected)
+    out = location.as_dict()
+    out.update(statistic=last.statistic.tolist(), threshold=last.threshold,
+               n_windows=len(windows),
+               detected_windows=int(sum(bool(w.detected) for w in windows)),
+               indicators=last.indicators.as_dict())
+    return out
+
+
+def run(args):
+    """Analyze the bag; print text or JSON; return 0."""
+    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.io.bag import read_rig_record
+
+    record = read_rig_record(args.bag)
+    res = analyze_record(record, load_monitor(args.config), load_rig(args.rig_config))
+    if args.json:
+        json.dump(res, sys.stdout)
+        sys.stdout.write('\n')
+        return 0
+    ind = res['indicators']
+    print(f'{"q":>3} {"|mean x_a|":>12} {"std x_a":>12} {"|mean v_a|":>12} {"std v_a":>12} '
+          f'{"2X x_a":>12} {"T":>10} {"score":>7}')
+    for j, q in enumerate(res['candidates']):
+        print(f'{q:>3} {ind["abs_mean_x"][j]:12.4g} {ind["std_x"][j]:12.4g} '
+              f'{ind["abs_mean_v"][j]:12.4g} {ind["std_v"][j]:12.4g} '
+              f'{ind["harmonic_amplitudes_x"][j][1]:12.4g} {res["statistic"][j]:10.4g} '
+              f'{res["scores"][j]:7.3f}')
+    verdict = 'detected' if res['detected'] else 'not detected'
+    print(f'crack {verdict} (max T {max(res["statistic"]):.4g}, threshold '
+          f'{res["threshold"]:.4g}; {res["detected_windows"]} of {res["n_windows"]} windows)')
+    if res['detected']:
+        print(f'located element (paper localiser): {res["located_element"]} at '
+              f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f}'
+              + (f', ambiguous with {res["ambiguous"]}' if res['ambiguous'] else ''))
+    return 0

@@ -1,0 +1,254 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The observer bank: one augmented observer per candidate node, run together (paper section 6).
+
+All candidates share the reduced model and the inputs; they differ only in the coupling Ka
+(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, 11), so that
+
+    z_q[k+1] = Phi_q z_q[k] + Gamma0_q w[k] + Gamma1_q w[k+1]       q = 1..c
+
+costs one GEMM per block for the input terms (all samples, all candidates) and one small
+batched product per sample. The per-sample recursion runs in a numba kernel when numba is
+importable (measured ~2 us per sample for 31 x 14 states) and in numpy otherwise (~6 us);
+both give the same numbers to rounding. Blocks carry the state, so any block split gives the
+one-shot result.
+
+`MonitorConfig` gathers the parameter sets of the monitor (observer, auxiliary oscillator,
+indicators, detector, localiser) and loads them strictly from `config/monitor.yaml`.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+
+import numpy as np
+
+from rotor_crack_monitor.core import config as cfg
+from rotor_crack_monitor.core.indicators import DetectorSettings
+from rotor_crack_monitor.core.indicators import IndicatorSettings
+from rotor_crack_monitor.core.localise import LocaliserSettings
+from rotor_crack_monitor.core.model import RotorModel
+from rotor_crack_monitor.core.observer import AuxiliaryParams
+from rotor_crack_monitor.core.observer import design_observer
+from rotor_crack_monitor.core.observer import N_KNOWN_INPUTS
+from rotor_crack_monitor.core.observer import observer_inputs
+from rotor_crack_monitor.core.observer import ObserverDesign
+from rotor_crack_monitor.core.observer import ObserverSettings
+from rotor_crack_monitor.core.observer import static_initial_state
+from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.reduction import ReducedModel
+
+try:  # optional accelerator; the numpy path gives the same numbers
+    import numba
+except ImportError:  # pragma: no cover - depends on the environment
+    numba = None
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """The crack monitor's parameter sets (`config/monitor.yaml`, section `monitor`)."""
+
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    auxiliary: AuxiliaryParams = field(default_factory=AuxiliaryParams)
+    candidates: tuple[int, ...] = field(default=(), metadata={
+        'doc': 'candidate node numbers (1-based); empty = all nodes 1..n_elements'})
+    indicators: IndicatorSettings = field(default_factory=IndicatorSettings)
+    detector: DetectorSettings = field(default_factory=DetectorSettings)
+    localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
+
+
+def default_monitor_path():
+    """Path of the packaged `config/monitor.yaml`."""
+    from rotor_crack_monitor.paths import config_path
+    return config_path('monitor.yaml')
+
+
+def load_monitor(path=None) -> MonitorConfig:
+    """Load the monitor configuration (strict; `ConfigError` names the key)."""
+    return cfg.load_yaml(default_monitor_path() if path is None else path, MonitorConfig,
+                         section='monitor')
+
+
+@dataclass
+class BankOutput:
+    """
+    Estimates of the auxiliary states of every candidate over a block of n samples.
+
+    Attributes
+    ----------
+    t_s : (n,) sample times [s]
+    aux_displacement : (n, c) x_hat_a [m] of each candidate
+    aux_velocity : (n, c) v_hat_a [m/s]
+    shaft_angle_rad : (n,) measured shaft angle [rad] (for harmonic indicators)
+    shaft_speed_rad_s : (n,) measured shaft speed [rad/s]
+
+    """
+
+    t_s: np.ndarray
+    aux_displacement: np.ndarray
+    aux_velocity: np.ndarray
+    shaft_angle_rad: np.ndarray
+    shaft_speed_rad_s: np.ndarray
+
+    def __len__(self) -> int:
+        """Return the number of samples n."""
+        return int(self.t_s.shape[0])
+
+    @staticmethod
+    def concatenate(outputs) -> 'BankOutput':
+        """Join consecutive outputs into one."""
+        outputs = list(outputs)
+        return BankOutput(*(np.concatenate([getattr(o, k) for o in outputs])
+                            for k in ('t_s', 'aux_displacement', 'aux_velocity',
+                                      'shaft_angle_rad', 'shaft_speed_rad_s')))
+
+
+def _recursion_numpy(phi, drive, z):
+    """z[k] = Phi z[k-1] + drive[k]; phi (c, n, n), drive (m, c, n), z (c, n) -> (m, c, n)."""
+    out = np.empty_like(drive)
+    zc = z[:, :, None].copy()
+    buf = np.empty_like(zc)
+    for k in range(drive.shape[0]):
+        np.matmul(phi, zc, out=buf)
+        buf[:, :, 0] += drive[k]
+        out[k] = buf[:, :, 0]
+        zc, buf = buf, zc
+    return out
+
+
+if numba is not None:
+    @numba.njit(cache=True)
+    def _recursion_numba(phi, drive, z0):  # pragma: no cover - compiled
+        m, c, n = drive.shape
+        out = np.empty_like(drive)
+        z = z0.copy()
+        for k in range(m):
+            for o in range(c):
+                for i in range(n):
+                    s = drive[k, o, i]
+                    for j in range(n):
+                        s += phi[o, i, j] * z[o, j]
+                    out[k, o, i] = s
+            for o in range(c):
+                for i in range(n):
+                    z[o, i] = out[k, o, i]
+        return out
+else:  # pragma: no cover
+    _recursion_numba = None
+
+
+class ObserverBank:
+    """
+    A bank of discrete observers, one per candidate node, fed with `RigRecord` blocks.
+
+    Public attributes: `candidates` (c,) node numbers, `designs` (c ObserverDesign),
+    `model`, `reduced`, `settings`, `aux`. `update(block) -> BankOutput`; `reset()`.
+    """
+
+    def __init__(self, model: RotorModel, candidates=None, aux: AuxiliaryParams = None,
+                 settings: ObserverSettings = None, reduced: ReducedModel = None,
+                 backend: str = 'auto', speed_rad_s: float = None):
+        """
+        Design one observer per candidate.
+
+        :param candidates: node numbers (1-based); None or empty = 1..n_elements (31).
+        :param backend: 'auto' (numba if importable), 'numba' or 'numpy'.
+        :raises ObserverDesignError: a candidate whose design fails (named in the message).
+        """
+        self.model = model
+        self.aux = AuxiliaryParams() if aux is None else aux
+        self.settings = ObserverSettings() if settings is None else settings
+        self.reduced = reduce_model(model, self.settings.n_modes) if reduced is None else reduced
+        if not candidates:
+            candidates = range(1, model.config.shaft.n_elements + 1)
+        self.candidates = np.array([int(q) for q in candidates])
+        self.designs = [design_observer(model, self.reduced, int(q), self.aux, self.settings,
+                                        speed_rad_s) for q in self.candidates]
+        self.phi = np.ascontiguousarray(np.stack([d.phi for d in self.designs]))
+        g0 = np.stack([d.gamma0 for d in self.designs])   # (c, n, 11)
+        g1 = np.stack([d.gamma1 for d in self.designs])
+        c, n, m = g0.shape
+        # one GEMM per block: (k, 11) @ (11, c n)
+        self._g0 = np.ascontiguousarray(g0.transpose(2, 0, 1).reshape(m, c * n))
+        self._g1 = np.ascontiguousarray(g1.transpose(2, 0, 1).reshape(m, c * n))
+        self._foh = self.settings.hold == 'foh'
+        self._ia = self.designs[0].model.aux_index
+        self._iv = self.designs[0].model.aux_velocity_index
+        if backend == 'auto':
+            backend = 'numba' if _recursion_numba is not None else 'numpy'
+        if backend == 'numba' and _recursion_numba is None:
+            raise ValueError('backend numba requested but numba is not importable')
+        if backend not in ('numba', 'numpy'):
+            raise ValueError(f"backend {backend!r}: use 'auto', 'numba' or 'numpy'")
+        self.backend = backend
+        self.reset()
+
+    @property
+    def n_candidates(self) -> int:
+        """Number of candidates c [-]."""
+        return int(self.candidates.size)
+
+    @property
+    def n_states(self) -> int:
+        """States per observer n [-]."""
+        return int(self.phi.shape[1])
+
+    @property
+    def sample_period_s(self) -> float:
+        """Sample period the observers were discretised at [s]."""
+        return self.designs[0].sample_period_s
+
+    def reset(self):
+        """Forget the state; the next block starts a new run."""
+        self._z = None
+        self._w_last = None
+
+    @property
+    def state(self):
+        """Current states (c, n) at the last processed sample, or None."""
+        return None if self._z is None else self._z.copy()
+
+    def _initial_state(self, u0):
+        return np.stack([static_initial_state(d, u0) for d in self.designs])
+
+    def update(self, record: RigRecord) -> BankOutput:
+        """Process one block of samples; returns x_hat_a, v_hat_a (n, c) at each sample."""
+        w = observer_inputs(self.model, record)
+        n_s = w.shape[0]
+        c, n = self.n_candidates, self.n_states
+        states = np.empty((n_s, c, n))
+        if n_s == 0:
+            return self._output(record, states)
+        start = 0
+        if self._z is None:
+            self._z = self._initial_state(w[0, :N_KNOWN_INPUTS])
+            states[0] = self._z
+            self._w_last = w[0]
+            start = 1
+        if start < n_s:
+            prev = np.vstack([self._w_last[None, :], w[start:-1]]) if n_s - start > 1 \
+                else self._w_last[None, :]
+            drive = prev @ self._g0
+            if self._foh:
+                drive += w[start:] @ self._g1
+            drive = drive.reshape(n_s - start, c, n)
+            if self.backend == 'numba':
+                states[start:] = _recursion_numba(self.phi, drive, self._z)
+            else:
+                states[start:] = _recursion_numpy(self.phi, drive, self._z)
+            self._z = states[-1].copy()
+            self._w_last = w[-1]
+        return self._output(record, states)
+
+    def _output(self, record, states):
+        return BankOutput(t_s=np.asarray(record.t_s, float).copy(),
+                          aux_displacement=states[:, :, self._ia].copy(),
+                          aux_velocity=states[:, :, self._iv].copy(),
+                          shaft_angle_rad=np.asarray(record.shaft_angle_rad, float).copy(),
+                          shaft_speed_rad_s=np.asarray(record.shaft_speed_rad_s, float).copy())
+
+
+def design_list(bank: ObserverBank) -> list[ObserverDesign]:
+    """Return the bank's per-candidate designs (for reports)."""
+    return list(bank.designs)

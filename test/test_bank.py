@@ -1,0 +1,71 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""The observer bank: equals the single observers, streams exactly, loads its config."""
+
+import linear_rig
+import numpy as np
+import pytest
+
+from rotor_crack_monitor.core import bank as bk
+from rotor_crack_monitor.core import observer as ob
+from rotor_crack_monitor.core.config import ConfigError
+from rotor_crack_monitor.core.config import load_rig
+from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.reduction import reduce_model
+
+CANDIDATES = (3, 9, 16, 24)
+
+
+@pytest.fixture(scope='module')
+def setup():
+    model = build_model(load_rig())
+    reduced = reduce_model(model, 6)
+    rec = linear_rig.linear_record(model, 0.6, noise_m=1e-6)
+    return model, reduced, rec
+
+
+@pytest.mark.parametrize('backend', ['numpy', 'numba'])
+def test_bank_equals_individual_observers(setup, backend):
+    model, reduced, rec = setup
+    bank = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend=backend)
+    out = bank.update(rec)
+    assert out.aux_displacement.shape == (len(rec), len(CANDIDATES))
+    for j, q in enumerate(CANDIDATES):
+        d = ob.design_observer(model, reduced, q)
+        single = ob.StreamingObserver(model, d).update(rec)
+        scale = np.abs(single.aux_displacement).max()
+        np.testing.assert_allclose(out.aux_displacement[:, j], single.aux_displacement,
+                                   rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(out.aux_velocity[:, j], single.aux_velocity, rtol=0,
+                                   atol=1e-10 * np.abs(single.aux_velocity).max())
+
+
+def test_bank_streaming_equals_one_shot(setup):
+    model, reduced, rec = setup
+    bank = bk.ObserverBank(model, CANDIDATES, reduced=reduced)
+    one = bank.update(rec)
+    bank.reset()
+    cuts = [0, 1, 2, 50, 333, len(rec)]
+    parts = bk.BankOutput.concatenate(bank.update(rec.samples(a, b))
+                                      for a, b in zip(cuts[:-1], cuts[1:]))
+    np.testing.assert_allclose(parts.aux_displacement, one.aux_displacement, rtol=0,
+                               atol=1e-12 * np.abs(one.aux_displacement).max())
+    np.testing.assert_array_equal(parts.t_s, rec.t_s)
+
+
+def test_default_bank_has_all_31_candidates(setup):
+    model, reduced, _rec = setup
+    bank = bk.ObserverBank(model, reduced=reduced)
+    assert bank.candidates.tolist() == list(range(1, 32))
+    assert bank.n_states == 14
+
+
+def test_monitor_config_loads_and_is_strict(tmp_path):
+    cfg = bk.load_monitor()
+    assert cfg.observer.n_modes == 6
+    assert cfg.auxiliary.stiffness_n_per_m == pytest.approx(5.12e4)
+    assert cfg.detector.harmonics == (2, 3, 4)
+    bad = tmp_path / 'm.yaml'
+    bad.write_text('monitor:\n  observer:\n    n_mode: 6\n')
+    with pytest.raises(ConfigError, match='n_mode'):
+        bk.load_monitor(bad)

@@ -1,0 +1,126 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""Window statistics, harmonic fit, spectrum, chi-square detector, streaming windows."""
+
+import dataclasses
+
+import linear_rig
+import numpy as np
+import pytest
+import scipy.stats
+
+from rotor_crack_monitor.core import bank as bk
+from rotor_crack_monitor.core import indicators as ind
+from rotor_crack_monitor.core import rig as rig_mod
+from rotor_crack_monitor.core.config import load_rig
+from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.reduction import reduce_model
+
+W = 2 * np.pi * 27.0
+
+
+def test_window_statistics_closed_form():
+    t = np.arange(2000) * 1e-3
+    x = 0.3 + 2.0 * np.sin(W * t)   # 54 whole periods
+    res = ind.window_indicators(t, x, -x, W * t, np.full(t.size, W))
+    assert res.mean_x[0] == pytest.approx(0.3, abs=1e-9)
+    assert res.abs_mean_v[0] == pytest.approx(0.3, abs=1e-9)
+    assert res.std_x[0] == pytest.approx(2.0 / np.sqrt(2.0), rel=1e-9)
+    pure = ind.window_indicators(t, 2.0 * np.sin(W * t), x, W * t, np.full(t.size, W))
+    assert pure.mean_abs_x[0] == pytest.approx(2.0 * 2.0 / np.pi, rel=1e-3)
+
+
+def test_harmonic_fit_is_leakage_free():
+    # non-integer number of revolutions, an interfering 36 Hz tone and a drifting speed
+    t = np.arange(1234) * 1e-3
+    phi = W * t + 0.8 * t ** 2
+    amps = [1.0, 0.05, 0.003, 2e-4]
+    x = 0.2 + sum(a * np.cos((k + 1) * phi + 0.3 * k) for k, a in enumerate(amps))
+    x += 0.5 * np.sin(2 * np.pi * 36.0 * t)
+    off, coef = ind.harmonic_fit(x, phi, 4)
+    np.testing.assert_allclose(np.abs(coef), amps, rtol=2e-2)
+    clean = x - 0.5 * np.sin(2 * np.pi * 36.0 * t)
+    _off, coef2 = ind.harmonic_fit(clean, phi, 4)
+    np.testing.assert_allclose(np.abs(coef2), amps, rtol=1e-9)
+    np.testing.assert_allclose(np.angle(coef2), [0.0, 0.3, 0.6, 0.9], atol=1e-8)
+
+
+def test_amplitude_spectrum_on_bin():
+    t = np.arange(1000) * 1e-3
+    f, a = ind.amplitude_spectrum(3.0 * np.cos(2 * np.pi * 27.0 * t), 1e-3)
+    assert f[27] == pytest.approx(27.0)
+    assert a[27] == pytest.approx(3.0, rel=1e-9)
+
+
+def test_accumulator_windows_and_streaming():
+    n = 5000
+    t = np.arange(n) * 1e-3
+    x = np.random.default_rng(0).normal(size=(n, 3))
+    out = bk.BankOutput(t, x, 2 * x, W * t, np.full(n, W))
+    s = ind.IndicatorSettings(window_s=1.0, hop_s=0.5, settle_s=1.0)
+    acc = ind.IndicatorAccumulator(s, 1e-3)
+    whole = acc.update(out)
+    assert len(whole) == 7   # (4 s after settling - 1 s) / 0.5 s + 1
+    assert whole[0].indicators.t_start_s == pytest.approx(1.0)
+    acc.reset()
+    parts = []
+    for a in range(0, n, 333):
+        sl = slice(a, min(a + 333, n))
+        parts += acc.update(bk.BankOutput(t[sl], x[sl], 2 * x[sl], W * t[sl],
+                                          np.full(t[sl].size, W)))
+    assert len(parts) == len(whole)
+    for p, w in zip(parts, whole):
+        np.testing.assert_array_equal(p.indicators.std_x, w.indicators.std_x)
+    tumbling = ind.IndicatorAccumulator(dataclasses.replace(s, hop_s=1.0), 1e-3).update(out)
+    assert len(tumbling) == 4
+
+
+@pytest.fixture(scope='module')
+def bank_model():
+    model = build_model(load_rig())
+    reduced = reduce_model(model, 6)
+    bank = bk.ObserverBank(model, (6, 16, 26), reduced=reduced)
+    return model, bank
+
+
+def test_detector_false_alarm_rate_matches_chi_square(bank_model):
+    # healthy linear rotor + white probe noise: the statistic must be chi-square(6)
+    model, bank = bank_model
+    noise = 1e-7
+    rec = linear_rig.linear_record(model, 121.0, noise_m=noise, seed=3)
+    out = bank.update(rec)
+    det = ind.HarmonicDetector(bank.designs, ind.DetectorSettings(probe_noise_m=noise), 1000)
+    acc = ind.IndicatorAccumulator(ind.IndicatorSettings(window_s=1.0, hop_s=1.0), 1e-3, det)
+    stats = np.array([r.statistic for r in acc.update(out)])   # (120, 3)
+    assert stats.shape == (120, 3)
+    # mean of chi2(6) is 6; 360 values: standard error 6 * sqrt(2 / 6) / sqrt(360) = 0.18
+    assert stats.mean() == pytest.approx(6.0, abs=0.8)
+    # per-candidate exceedance of the 10 % quantile: binomial(360, 0.1) -> 36 +- 6
+    exceed = int(np.sum(stats > scipy.stats.chi2.isf(0.1, 6)))
+    assert 18 <= exceed <= 56
+
+
+def test_detector_flags_crack_not_healthy(bank_model):
+    model, bank = bank_model
+    rig_cfg = load_rig()
+    settings = rig_mod.SimulationSettings(noise_std_m=1e-7, seed=5)
+    amb = rig_mod.load_simulation().amb
+    verdict = {}
+    for name, depth in (('healthy', 0.0), ('cracked', 0.4)):
+        rec = rig_mod.simulate(rig_cfg, rig_mod.CrackSpec(element=16, depth=depth), 2.0,
+                               amb, settings)
+        bank.reset()
+        det = ind.HarmonicDetector(bank.designs, ind.DetectorSettings(), 1000)
+        res = ind.IndicatorAccumulator(ind.IndicatorSettings(window_s=1.0), 1e-3, det).update(
+            bank.update(rec))
+        verdict[name] = (res[0].detected, res[0].statistic.max(), res[0].threshold)
+    assert verdict['healthy'][0] is False
+    assert verdict['cracked'][0] is True
+    assert verdict['cracked'][1] > 100 * verdict['cracked'][2]
+
+
+def test_empirical_threshold_quantile():
+    rng = np.random.default_rng(0)
+    stats = rng.chisquare(6, size=(20000, 1))
+    thr = ind.empirical_threshold(stats, 0.01)
+    assert thr == pytest.approx(scipy.stats.chi2.isf(0.01, 6), rel=0.05)
