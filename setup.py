@@ -9,17 +9,15 @@ from setuptools import setup
 package_name = 'rotor_crack_monitor'
 CONFIG_FILES = sorted(f for f in glob('config/*') if os.path.isfile(f))
 
-# Console scripts. Node executables (one per node module, each a ``main(args=None)``) go in
-# NODE_SCRIPTS once their modules exist under rotor_crack_monitor/nodes/, e.g.
-#   'rig = rotor_crack_monitor.nodes.rig:main',
-#   'observer = rotor_crack_monitor.nodes.observer:main',
-#   'observer_bank = rotor_crack_monitor.nodes.observer_bank:main',
-#   'localiser = rotor_crack_monitor.nodes.localiser:main',
-#   'recorder = rotor_crack_monitor.nodes.recorder:main',
-#   'player = rotor_crack_monitor.nodes.player:main',
-# Only add an entry when the module it names exists.
+# Node executables: one per module under rotor_crack_monitor/nodes/, each a main(args=None).
+# setup.cfg puts them in lib/rotor_crack_monitor/, where `ros2 run` looks.
 NODE_SCRIPTS = [
-    # --- node executables go here ---
+    'rig = rotor_crack_monitor.nodes.rig:main',
+    'observer = rotor_crack_monitor.nodes.observer:main',
+    'observer_bank = rotor_crack_monitor.nodes.observer_bank:main',
+    'localiser = rotor_crack_monitor.nodes.localiser:main',
+    'recorder = rotor_crack_monitor.nodes.recorder:main',
+    'player = rotor_crack_monitor.nodes.player:main',
 ]
 
 CLI_SCRIPTS = [

@@ -24,6 +24,8 @@ COMMANDS = {
     'bench': ('rotor_crack_monitor.commands.bench', 'run a benchmark (bench --list)'),
     'analyze': ('rotor_crack_monitor.commands.analyze', 'run the observer bank on a rig bag'),
     'reproduce': ('rotor_crack_monitor.commands.reproduce', "regenerate the paper's Figs 6-17"),
+    'demo': ('rotor_crack_monitor.commands.demo',
+             'run the whole monitoring graph on the simulated rig and locate the crack'),
 }
 
 EXIT_USAGE = 2

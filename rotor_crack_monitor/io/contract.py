@@ -353,3 +353,89 @@ def rig_record_blocks(record):
         SHAFT.topic: np.hstack((t, np.asarray(record.shaft_angle_rad, dtype=np.float64)[:, None],
                                 np.asarray(record.shaft_speed_rad_s, dtype=np.float64)[:, None])),
     }
+
+
+# -- indicator and location topics -----------------------------------------------------------
+#: Scalar fields of one candidate's window indicators, in row order after t[s] (the window
+#: end); `core.indicators.Indicators` attribute names with their units.
+INDICATOR_FIELDS = (
+    ('t_start_s', 't_start', 's'), ('mean_x', 'mean_x', 'm'), ('abs_mean_x', 'abs_mean_x', 'm'),
+    ('mean_abs_x', 'mean_abs_x', 'm'), ('std_x', 'std_x', 'm'), ('mean_v', 'mean_v', 'm/s'),
+    ('abs_mean_v', 'abs_mean_v', 'm/s'), ('mean_abs_v', 'mean_abs_v', 'm/s'),
+    ('std_v', 'std_v', 'm/s'), ('offset_x', 'offset_x', 'm'),
+    ('speed_rad_s', 'speed', 'rad/s'), ('n_samples', 'n_samples', '1'),
+)
+
+
+def indicator_channels(n_harmonics: int) -> tuple:
+    """
+    Return the channels of an indicator row: t (window end), the scalars, then per order k.
+
+    Order k contributes amp_kx[m] (|C_k|, for dashboards) and re_kx[m], im_kx[m] (the complex
+    coefficient, so that a subscriber rebuilds exactly what the observer computed).
+    """
+    channels = [TIME] + [Channel(name, unit) for _attr, name, unit in INDICATOR_FIELDS]
+    for k in range(1, n_harmonics + 1):
+        channels += [Channel(f'amp_{k}x', 'm'), Channel(f're_{k}x', 'm'),
+                     Channel(f'im_{k}x', 'm')]
+    return tuple(channels)
+
+
+def indicators_to_rows(ind) -> np.ndarray:
+    """
+    Return the rows (c, n_channels) of a `core.indicators.Indicators` for its c candidates.
+
+    Row j is candidate j's message body on its indicators topic.
+    """
+    c = np.asarray(ind.mean_x).shape[0]
+    cols = [np.full(c, ind.t_end_s)]
+    for attr, _name, _unit in INDICATOR_FIELDS:
+        cols.append(np.broadcast_to(np.asarray(getattr(ind, attr), dtype=float), (c,)))
+    h = np.asarray(ind.harmonics_x).reshape(c, -1)
+    for k in range(h.shape[1]):
+        cols += [np.abs(h[:, k]), h[:, k].real, h[:, k].imag]
+    return np.column_stack(cols)
+
+
+def indicators_from_rows(rows: np.ndarray, indicators_cls):
+    """
+    Rebuild an `Indicators` (class `indicators_cls`) of c candidates from rows (c, k).
+
+    Inverse of `indicators_to_rows`; the window limits, speed and sample count are taken from
+    the first row (all candidates of one window share them).
+    """
+    rows = np.atleast_2d(np.asarray(rows, dtype=float))
+    n_fixed = 1 + len(INDICATOR_FIELDS)
+    if (rows.shape[1] - n_fixed) % 3:
+        raise BlockDecodeError(f'indicator rows have {rows.shape[1]} columns; expected '
+                               f'{n_fixed} + 3 per harmonic order')
+    values = {attr: rows[:, 1 + i] for i, (attr, _n, _u) in enumerate(INDICATOR_FIELDS)}
+    harm = rows[:, n_fixed:].reshape(rows.shape[0], -1, 3)
+    return indicators_cls(
+        t_start_s=float(values.pop('t_start_s')[0]), t_end_s=float(rows[0, 0]),
+        speed_rad_s=float(values.pop('speed_rad_s')[0]),
+        n_samples=int(values.pop('n_samples')[0]),
+        harmonics_x=harm[:, :, 1] + 1j * harm[:, :, 2], **values)
+
+
+def candidate_namespace(node: int) -> str:
+    """Topic namespace of candidate node q: /crack_monitor/q07 (two digits, 1-based)."""
+    return f'/crack_monitor/q{node:02d}'
+
+
+#: Auxiliary-state estimates of one candidate, blocks (n, 3).
+ESTIMATE_CHANNELS = (TIME, Channel('xa', 'm'), Channel('va', 'm/s'))
+LOCATION_TOPIC = '/crack_monitor/location'
+
+
+def location_channels(candidates) -> tuple:
+    """
+    Return the channels of a location row: window end, verdict, location, per-candidate scores.
+
+    detected and ambiguous are 0/1 flags; element is the located element (0: none); the
+    scores sum to one over the candidates (`core.localise.Location`).
+    """
+    fixed = (TIME, Channel('detected', '1'), Channel('element', '1'),
+             Channel('position', 'm'), Channel('confidence', '1'), Channel('ambiguous', '1'),
+             Channel('statistic_max', '1'), Channel('threshold', '1'))
+    return fixed + tuple(Channel(f'score_q{q:02d}', '1') for q in candidates)

@@ -32,7 +32,7 @@ PARAMS = (
     common.Param('loop', False, 'start again at the end of the bag'),
     common.Param('publish_clock', True, 'publish the bag time on /clock'),
     common.Param('wait_for_subscribers', 0,
-                 'number of /rig/probes subscribers to wait for before starting [-]', 0, 1000),
+                 'subscribers to wait for on every rig stream before starting [-]', 0, 1000),
     common.Param('topics', [''], 'topics to replay; [""] replays every topic of the bag'),
 )
 
@@ -82,10 +82,10 @@ class Player(Node):
         return None
 
     def _ready(self) -> bool:
-        probes = self._topic_pubs.get(contract.PROBES.topic)
-        if self._wait_for and probes is not None:
-            return probes.get_subscription_count() >= self._wait_for
-        return True
+        # Every rig stream must be matched: subscribers create their three subscriptions a
+        # few ms apart, and a block published before the last one matches is lost to it.
+        streams = [self._topic_pubs[t] for t in contract.RIG_STREAMS if t in self._topic_pubs]
+        return all(pub.get_subscription_count() >= self._wait_for for pub in streams)
 
     def _tick(self):
         if self._done_at is not None:

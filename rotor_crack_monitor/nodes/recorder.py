@@ -10,6 +10,7 @@ be started before the publishers. It never overwrites an existing bag: with `bag
 makes a new timestamped directory, and an explicit name that exists is an error.
 """
 
+import fnmatch
 import importlib
 import pathlib
 import time
@@ -30,7 +31,7 @@ PARAMS = (
     common.Param('output_dir', 'bags', 'directory that receives the bag directory'),
     common.Param('bag_name', '', 'bag directory name; empty: run_<UTC time>; never overwritten'),
     common.Param('topics', DEFAULT_TOPICS,
-                 'topics to record; a name ending in /* records every topic under it'),
+                 "topics to record, shell-style patterns ('/rig/*' records every rig topic)"),
     common.Param('discovery_period_s', 0.5, 'period of looking for new topics [s]',
                  0.05, 60.0),
 )
@@ -43,13 +44,8 @@ def message_class(msgtype: str):
 
 
 def topic_matches(topic: str, patterns) -> bool:
-    """Return True if `topic` is one of `patterns` or under a pattern ending in '/*'."""
-    for pattern in patterns:
-        if pattern.endswith('/*') and topic.startswith(pattern[:-1]):
-            return True
-        if topic == pattern:
-            return True
-    return False
+    """Return True if `topic` matches one of the shell-style `patterns` ('/rig/*')."""
+    return any(fnmatch.fnmatchcase(topic, pattern) for pattern in patterns)
 
 
 class Recorder(Node):

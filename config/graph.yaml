@@ -1,0 +1,35 @@
+# ROS 2 parameters of the monitoring graph (`--ros-args --params-file config/graph.yaml`).
+# Read by `rotor-crack-monitor demo` and launch/monitor.launch.py. Every parameter, its unit
+# and range is listed in the README (Parameters); `ros2 param describe` shows the same.
+rig:
+  ros__parameters:
+    rig_config: ''                  # '' = packaged config/rig.yaml
+    simulation_config: ''           # '' = packaged config/simulation.yaml
+    crack_element: 16               # paper: element 16
+    crack_depth: 0.4                # mu = a/(2R) [-]; 0 = healthy
+    crack_phase_rad: 0.0
+    speed_hz: 27.0                  # paper: 1620 rpm
+    noise_std_m: 0.0
+    seed: 0
+    block_size: 50                  # samples per message: 20 messages/s per topic at 1 kHz
+    rate: 1.0                       # 1 = real time
+    duration_s: 0.0                 # 0 = until stopped
+    wait_for_subscribers: 0
+observer_bank:
+  ros__parameters:
+    rig_config: ''
+    monitor_config: ''              # '' = packaged config/monitor.yaml
+    candidates: [0]                 # [0] = all candidates
+localiser:
+  ros__parameters:
+    rig_config: ''
+    monitor_config: ''
+    candidates: [0]
+    stale_timeout_s: 5.0
+    danger_windows: 3
+recorder:
+  ros__parameters:
+    output_dir: bags
+    bag_name: ''                    # '' = run_<UTC time>; an existing bag is never overwritten
+    topics: ['/rig/*', '/crack_monitor/location', '/crack_monitor/q*/indicators', '/diagnostics']
+    discovery_period_s: 0.5

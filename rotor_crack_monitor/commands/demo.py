@@ -1,0 +1,147 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor demo``: the whole monitoring graph on the simulated rig.
+
+Starts, as separate processes with `config/graph.yaml` (as `launch/monitor.launch.py` does on
+a ROS install): the recorder (bag under ``--out``), the localiser, the observer bank (all 31
+candidates in one process) and the rig with a crack. It prints every location update and ends
+with the located crack and the bag's path.
+
+Security defaults: a DDS domain of its own (a free-looking ID from the PID unless
+ROS_DOMAIN_ID is set) and localhost-only discovery (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST),
+so nothing leaves the machine.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('--crack-element', type=int, default=16, metavar='E',
+                        help='cracked element of the simulated rig (1..31; default 16)')
+    parser.add_argument('--crack-depth', type=float, default=0.4, metavar='MU',
+                        help='crack depth a/D (default 0.4, the paper\'s 40 %% crack)')
+    parser.add_argument('--duration', type=float, default=8.0, metavar='S',
+                        help='rig time to simulate [s] (default 8)')
+    parser.add_argument('--rate', type=float, default=2.0, metavar='X',
+                        help='rig time per wall time (default 2: twice real time)')
+    parser.add_argument('--out', default='bags', metavar='DIR',
+                        help='directory for the recorded bag (default bags/)')
+    parser.add_argument('--timeout', type=float, default=300.0, metavar='S',
+                        help='give up after this many wall seconds (default 300)')
+
+
+def _node(module, params_file, overrides, log):
+    """Start a node process with the graph's params file and `-p` overrides."""
+    cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', '--ros-args',
+           '--params-file', str(params_file)]
+    for key, value in overrides.items():
+        cmd += ['-p', f'{key}:={value}']
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
+
+
+def run(args):
+    """Run the graph until the rig has published --duration seconds; print the location."""
+    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    import pathlib
+
+    import rclpy
+    from std_msgs.msg import Float64MultiArray
+
+    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.io import contract
+    from rotor_crack_monitor.nodes.common import status_qos
+    from rotor_crack_monitor.paths import config_path
+
+    if not 0.0 <= args.crack_depth <= 0.5:
+        raise ValueError(f'--crack-depth {args.crack_depth!r}: must be in [0, 0.5]')
+    if args.duration < 4.0:
+        raise ValueError('--duration must be >= 4 s (1 s settling + 2 s window + 1 s hop)')
+    n_elements = load_rig().shaft.n_elements
+    if not 1 <= args.crack_element <= n_elements:
+        raise ValueError(f'--crack-element {args.crack_element}: not in 1..{n_elements}')
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    name = time.strftime('demo_%Y%m%d_%H%M%S', time.gmtime())
+    params = config_path('graph.yaml')
+    logs = out / f'{name}_logs'
+    logs.mkdir()
+    print(f'demo: ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, localhost-only discovery; '
+          f'logs in {logs}')
+    print(f'demo: crack {args.crack_depth:g} a/D in element {args.crack_element}, '
+          f'{args.duration:g} s of rig time at {args.rate:g}x real time')
+
+    procs = {}
+
+    def start(module, **overrides):
+        procs[module] = _node(module, params, overrides, open(logs / f'{module}.log', 'w'))
+
+    rclpy.init()
+    node = rclpy.create_node('demo_listener')
+    locations = []
+    node.create_subscription(Float64MultiArray, contract.LOCATION_TOPIC,
+                             lambda m: locations.append(contract.decode_multiarray(m)),
+                             status_qos())
+    try:
+        start('recorder', output_dir=str(out), bag_name=name)
+        start('localiser')
+        start('observer_bank')
+        # 31 observers and the recorder must see the first block (volatile QoS).
+        start('rig', crack_element=args.crack_element, crack_depth=args.crack_depth,
+              duration_s=args.duration, rate=args.rate,
+              wait_for_subscribers=n_elements + 1)
+        deadline = time.monotonic() + args.timeout
+        shown = 0
+        while procs['rig'].poll() is None:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            for name_, p in procs.items():
+                if p.poll() not in (None, 0):
+                    raise RuntimeError(f'{name_} exited with {p.returncode}; see {logs}')
+            for block, channels in locations[shown:]:
+                _print_location(block[0], channels)
+            shown = len(locations)
+            if time.monotonic() > deadline:
+                raise RuntimeError(f'timeout after {args.timeout} s; see {logs}')
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:  # the last windows' locations
+            rclpy.spin_once(node, timeout_sec=0.1)
+        for block, channels in locations[shown:]:
+            _print_location(block[0], channels)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs.values():
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if not locations:
+        print('demo: no location was published (see the logs)', file=sys.stderr)
+        return 1
+    row, channels = locations[-1][0][0], locations[-1][1]
+    values = dict(zip((c.name for c in channels), row))
+    print(f'demo: recorded {out / name}')
+    if values['detected']:
+        print(f'demo: CRACK DETECTED, located at element {int(values["element"])} '
+              f'(z = {values["position"]:.3f} m), confidence {values["confidence"]:.2f}'
+              f' (true: element {args.crack_element})')
+    else:
+        print('demo: no crack detected')
+    return 0
+
+
+def _print_location(row, channels):
+    """Print one location row (`io.contract.location_channels`)."""
+    values = dict(zip((c.name for c in channels), row))
+    verdict = (f'crack at element {int(values["element"])}, confidence '
+               f'{values["confidence"]:.2f}' if values['detected'] else 'no crack')
+    print(f'  t = {values["t"]:6.2f} s  statistic {values["statistic_max"]:10.4g} '
+          f'(threshold {values["threshold"]:.3g})  {verdict}')

@@ -1,0 +1,58 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`observer_bank`: many `observer` nodes (one per candidate) in one process.
+
+The nodes are separate ROS nodes (`observer_q01`, ...), each with its own topics and
+parameters, exactly as if started one by one; sharing the process saves 31 interpreters and
+builds the rig model and its reduction once. Several banks can split the candidates across
+processes or hosts (`candidates` parameter, docs/multihost.md).
+"""
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from rotor_crack_monitor.nodes import common
+from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
+from rotor_crack_monitor.nodes.observer import Observer
+from rotor_crack_monitor.nodes.observer import SharedModels
+
+PARAMS = CONFIG_PARAMS + (
+    common.Param('candidates', [0], 'candidate nodes (1-based) hosted here; [0]: every '
+                 'candidate of the monitor config (all nodes 1..n_elements when it lists none)',
+                 read_only=True),
+)
+
+
+def make_bank_nodes() -> list:
+    """Build the bank's parameter node and one Observer node per candidate."""
+    holder = Node('observer_bank')
+    p = common.declare_parameters(holder, PARAMS)
+    shared = SharedModels(p['rig_config'], p['monitor_config'])
+    candidates = [q for q in p['candidates'] if q]
+    if not candidates:
+        candidates = list(shared.monitor.candidates) or list(
+            range(1, shared.rig.shaft.n_elements + 1))
+    n_nodes = shared.rig.shaft.n_nodes
+    bad = [q for q in candidates if not 1 <= q <= n_nodes]
+    if bad:
+        raise ValueError(f'observer_bank: candidates {bad} are not nodes of the shaft '
+                         f'(1..{n_nodes})')
+    nodes = [holder]
+    for q in candidates:
+        overrides = [Parameter('candidate', value=int(q)),
+                     Parameter('rig_config', value=p['rig_config']),
+                     Parameter('monitor_config', value=p['monitor_config'])]
+        nodes.append(Observer(shared, node_name=f'observer_q{q:02d}',
+                              parameter_overrides=overrides))
+    holder.get_logger().info(f'{len(candidates)} observers: candidates {candidates}')
+    return nodes
+
+
+def main(args=None):
+    """Run the bank until SIGINT/SIGTERM."""
+    return common.run(make_bank_nodes, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

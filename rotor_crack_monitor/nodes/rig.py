@@ -1,0 +1,166 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`rig`: the simulated rig, publishing the rig's topic contract in real time (or faster).
+
+Publishes stamped blocks of `block_size` samples on `/rig/probes`, `/rig/amb_force` and
+`/rig/shaft` (`io.contract`), the run description as JSON on the latched `/rig/info`, and its
+health on `/diagnostics`. The samples come from `core.rig.RigSimulator`, the same simulator
+that `rotor-crack-monitor simulate` writes to bags, so a live run and a bag of the same
+parameters carry identical samples.
+
+Pacing: blocks are due when the rig time of their last sample, divided by `rate`, has passed on
+the wall clock since the start; a late timer publishes the blocks that are due (at most
+`MAX_CATCH_UP` per tick), so the average rate holds.
+"""
+
+import dataclasses
+import json
+import time
+
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from rotor_crack_monitor.core import config as config_mod
+from rotor_crack_monitor.core import rig as rig_mod
+from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.nodes import common
+
+MAX_CATCH_UP = 20  # blocks published per timer tick at most [-]
+LINGER_S = 1.0     # wait after the last block before exiting [s]
+LAG_WARN_S = 1.0   # rig time behind the wall clock that raises WARN [s]
+
+PARAMS = (
+    common.Param('rig_config', '', 'rig YAML (section rig:); empty: the packaged rig.yaml',
+                 read_only=True),
+    common.Param('simulation_config', '',
+                 'simulation YAML (section simulation:); empty: the packaged simulation.yaml',
+                 read_only=True),
+    common.Param('crack_element', 16, 'cracked element (1-based)', 1, 10000, read_only=True),
+    common.Param('crack_depth', 0.4, 'crack depth mu = a/(2R) [-]; 0 = healthy rotor',
+                 0.0, 0.5, read_only=True),
+    common.Param('crack_phase_rad', 0.0, 'crack phase relative to the unbalance [rad]',
+                 -10.0, 10.0, read_only=True),
+    common.Param('speed_hz', 27.0, 'running speed [Hz]', 0.0, 500.0, read_only=True),
+    common.Param('noise_std_m', 0.0, 'white probe noise std [m]', 0.0, 1e-2, read_only=True),
+    common.Param('seed', 0, 'probe-noise seed [-]', 0, 2**31 - 1, read_only=True),
+    common.Param('block_size', 50, 'samples per published block [-]', 1, 100000,
+                 read_only=True),
+    common.Param('rate', 1.0, 'rig time per wall time [-] (1 = real time)', 0.01, 100.0),
+    common.Param('duration_s', 0.0, 'rig time to simulate [s]; 0 runs until stopped',
+                 0.0, 1e7, read_only=True),
+    common.Param('wait_for_subscribers', 0,
+                 'start only when this many subscribers are matched on every rig stream [-]',
+                 0, 10000, read_only=True),
+)
+
+
+def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
+    """Build the RigSimulator of the node parameters `p` (config files plus overrides)."""
+    rig_cfg = config_mod.load_rig(p['rig_config'] or None)
+    sim_cfg = rig_mod.load_simulation(p['simulation_config'] or None)
+    crack = dataclasses.replace(sim_cfg.crack, element=p['crack_element'],
+                                depth=p['crack_depth'], phase_rad=p['crack_phase_rad'])
+    settings = dataclasses.replace(sim_cfg.settings, noise_std_m=p['noise_std_m'],
+                                   seed=p['seed'])
+    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, p['speed_hz'])
+
+
+class Rig(Node):
+    """Publish the simulated rig's blocks at `rate` times real time."""
+
+    def __init__(self, **kwargs):
+        """Declare parameters, build the simulator, create publishers and the pacing timer."""
+        super().__init__('rig', **kwargs)
+        p = common.declare_parameters(self, PARAMS)
+        self._params = p
+        try:
+            self.sim = simulator_from_parameters(p)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f'rig: {exc}') from exc
+        self._block = p['block_size']
+        self._block_s = self._block * self.sim.sample_period_s
+        n_total = int(round(p['duration_s'] * self.sim.settings.sample_rate_hz))
+        self._n_blocks = -(-n_total // self._block) if n_total else None  # None: forever
+        self._pubs = {spec.topic: self.create_publisher(
+            common.Float64MultiArray, spec.topic, common.stream_qos())
+            for spec in (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)}
+        self._info_pub = self.create_publisher(String, contract.RIG_INFO_TOPIC,
+                                               common.latched_qos())
+        self._info_pub.publish(String(data=json.dumps(rig_mod.run_info(self.sim),
+                                                      sort_keys=True)))
+        self._diagnostics = common.DiagnosticsPublisher(self)
+        self.blocks_published = 0
+        self.finished = False
+        self._start_wall = None
+        self._done_at = None
+        self.create_timer(min(0.01, self._block_s / p['rate'] / 2.0), self._tick)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.get_logger().info(
+            f'crack element {p["crack_element"]} depth {p["crack_depth"]}, '
+            f'{self.sim.rig.speed_hz} Hz, {self.sim.settings.sample_rate_hz} Hz sampling, '
+            f'blocks of {self._block}, rate {p["rate"]}')
+
+    def _ready(self) -> bool:
+        want = self._params['wait_for_subscribers']
+        return all(pub.get_subscription_count() >= want for pub in self._pubs.values())
+
+    def _tick(self):
+        if self._done_at is not None:
+            self.finished = time.monotonic() - self._done_at > LINGER_S
+            return
+        if self._start_wall is None:
+            if not self._ready():
+                return
+            self._start_wall = time.monotonic()
+        rate = self.get_parameter('rate').value
+        due = int((time.monotonic() - self._start_wall) * rate / self._block_s)
+        if self._n_blocks is not None:
+            due = min(due, self._n_blocks)
+        for _ in range(min(due - self.blocks_published, MAX_CATCH_UP)):
+            self._publish_block()
+        if self._n_blocks is not None and self.blocks_published >= self._n_blocks:
+            self.get_logger().info(f'done: {self.blocks_published} blocks, '
+                                   f'{self.sim.time_s:.3f} s of rig time')
+            self._done_at = time.monotonic()
+
+    def _publish_block(self):
+        n = self._block
+        if self._n_blocks is not None and self.blocks_published == self._n_blocks - 1:
+            total = int(round(self._params['duration_s'] * self.sim.settings.sample_rate_hz))
+            n = total - self.blocks_published * self._block
+        record = self.sim.advance(n)
+        for spec, block in contract.rig_record_blocks(record).items():
+            self._pubs[spec].publish(common.block_message(block, contract.RIG_STREAMS[spec]
+                                                          .channels))
+        self.blocks_published += 1
+
+    def _publish_diagnostics(self):
+        if self._start_wall is None:
+            level, message = common.OK, 'waiting for subscribers'
+            lag = 0.0
+        else:
+            rate = self.get_parameter('rate').value
+            lag = (time.monotonic() - self._start_wall) * rate - self.sim.time_s
+            level, message = common.OK, 'running'
+            if self._done_at is not None:
+                message, lag = 'finished', 0.0
+            elif lag > LAG_WARN_S * rate:
+                level, message = common.WARN, f'falling behind real time by {lag:.2f} s'
+        self._diagnostics.publish([common.diagnostic_status(self, level, message, {
+            'rig time (s)': f'{self.sim.time_s:.3f}',
+            'blocks published': self.blocks_published,
+            'lag behind schedule (s)': f'{max(lag, 0.0):.3f}',
+            'crack element': self._params['crack_element'],
+            'crack depth (-)': self._params['crack_depth'],
+            'speed (Hz)': self.sim.rig.speed_hz,
+        })])
+
+
+def main(args=None):
+    """Run the simulated rig until `duration_s` is published or SIGINT/SIGTERM."""
+    return common.run(lambda: [Rig()], args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,81 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The monitoring graph across processes on a real ROS graph (no mocks).
+
+Live: rig -> observer_bank (31 observers) -> localiser, recorded by the recorder. Replay: the
+recorded bag -> player -> a fresh bank and localiser. Offline: `analyze` on the same bag. The
+three must give the same detector statistics and localiser scores (to 1e-9 relative), and
+the crack must be detected. Where the paper's localiser puts it is measured, not assumed:
+see docs/observer_design.md (it does not find element 16 on this rig).
+"""
+
+from graph_helpers import Listener
+from graph_helpers import NodeProcess
+import numpy as np
+import pytest
+from std_msgs.msg import Float64MultiArray
+
+from rotor_crack_monitor.commands.analyze import analyze_record
+from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.nodes.common import status_qos
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+N_CANDIDATES = 31
+DURATION_S = 4.0   # 1 s settling, windows of 2 s every 1 s: windows ending at 3 s and 4 s
+
+
+def _locations(listener):
+    rows = [contract.decode_multiarray(m) for m in listener.messages[contract.LOCATION_TOPIC]]
+    return np.vstack([r[0] for r in rows]), rows[0][1]
+
+
+def _run_bank_and_localiser(tmp_path, tag, source, listener, extra):
+    """Start a bank and a localiser, then the source; wait for both windows' locations."""
+    bank = NodeProcess('observer_bank', {}, tmp_path, node_name=f'bank_{tag}')
+    localiser = NodeProcess('localiser', {}, tmp_path, node_name=f'localiser_{tag}')
+    src = NodeProcess(*source, tmp_path, node_name=f'{source[0]}_{tag}')
+    procs = [bank, localiser, src] + extra
+    try:
+        listener.spin_until(lambda: len(listener.messages[contract.LOCATION_TOPIC]) >= 2,
+                            180.0, f'{tag}: two location updates', procs)
+    finally:
+        for p in (src, bank, localiser):
+            assert p.stop() == 0, p.log()
+    return _locations(listener)
+
+
+def test_live_replay_and_analyze_agree(tmp_path):
+    """Live graph, its replay and offline analyze give the same numbers; crack detected."""
+    listener = Listener('graph_test_listener')
+    listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
+    recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'live',
+                                        'topics': ['/rig/*']}, tmp_path)
+    try:
+        live, channels = _run_bank_and_localiser(
+            tmp_path, 'live', ('rig', {'duration_s': DURATION_S, 'rate': 2.0,
+                                       'wait_for_subscribers': N_CANDIDATES + 1}),
+            listener, [recorder])
+    finally:
+        assert recorder.stop() == 0
+    names = [c.name for c in channels]
+    assert live[-1, names.index('detected')] == 1.0          # a 40 % crack is detected
+    assert live[-1, names.index('statistic_max')] > 10 * live[-1, names.index('threshold')]
+
+    listener.messages[contract.LOCATION_TOPIC].clear()
+    replay, _ = _run_bank_and_localiser(
+        tmp_path, 'replay', ('player', {'bag': str(tmp_path / 'live'), 'rate': 2.0,
+                                        'wait_for_subscribers': N_CANDIDATES}),
+        listener, [])
+    listener.close()
+    np.testing.assert_allclose(replay[:2], live[:2], rtol=1e-9, atol=0.0)
+
+    offline = analyze_record(bagio.read_rig_record(tmp_path / 'live'))
+    last = live[1]
+    scores = last[names.index('score_q01'):]
+    np.testing.assert_allclose(scores, offline['scores'], rtol=1e-9)
+    np.testing.assert_allclose(last[names.index('statistic_max')], max(offline['statistic']),
+                               rtol=1e-9)
+    assert int(last[names.index('element')]) == offline['located_element']
