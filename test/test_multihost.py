@@ -67,7 +67,7 @@ def test_replay_on_one_host_is_recorded_on_two_others(hosts, tmp_path):
         full.wait_for_output(f'recording {topic} ', 20.0)
     probes_only = hosts.start_on(3, 'recorder', {'output_dir': str(tmp_path),
                                                  'bag_name': 'on_h3',
-                                                 'topics': ['/rig/probes']},
+                                                 'topics': ['/rig/*']},
                                  node_name='probes_recorder')
     assert player.wait(30.0) == 0, player.log()
     assert full.stop() == 0, full.log()
@@ -82,7 +82,7 @@ def test_replay_on_one_host_is_recorded_on_two_others(hosts, tmp_path):
     np.testing.assert_array_equal(on_h2.shaft_angle_rad, record.shaft_angle_rad)
     np.testing.assert_array_equal(on_h2.shaft_speed_rad_s, record.shaft_speed_rad_s)
     assert bagio.read_rig_info(tmp_path / 'on_h2') == {'case': 'multihost'}
-    assert [raw for *_, raw in bagio.read_raw(tmp_path / 'on_h3')] == \
+    assert [raw for *_, raw in bagio.read_raw(tmp_path / 'on_h3', ['/rig/probes'])] == \
         [raw for *_, raw in bagio.read_raw(source, ['/rig/probes'])]
 
     # Each recorder's host received at least the CDR of what it recorded (plus RTPS headers

@@ -31,7 +31,8 @@ def test_replay_is_recorded_sample_for_sample(tmp_path):
     bagio.write_rig_record(source, record, block_size=50, info={'case': 'synthetic'})
 
     listener = Listener()
-    listener.subscribe(Float64MultiArray, '/rig/probes')
+    for topic in ('/rig/probes', '/rig/amb_force', '/rig/shaft'):  # player waits for all
+        listener.subscribe(Float64MultiArray, topic)
     recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'recorded',
                                         'topics': ['/rig/*']}, tmp_path)
     player = NodeProcess('player', {'bag': str(source), 'rate': 4.0,

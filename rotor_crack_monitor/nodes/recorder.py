@@ -80,10 +80,13 @@ class Recorder(Node):
             latched = topic == contract.RIG_INFO_TOPIC
             qos_spec = contract.QOS_LATCHED if latched else contract.QOS_BLOCK_STREAM
             self._bag.add_raw_connection(topic, msgtype, qos_spec)
-            # BEST_AVAILABLE matches reliable and best-effort publishers, and transient-local
-            # ones as transient local (so the latched /rig/info is recorded too).
-            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_AVAILABLE,
-                             durability=DurabilityPolicy.BEST_AVAILABLE)
+            # Explicit QoS, not BEST_AVAILABLE: that one is resolved once, when the subscription
+            # is made, and a publisher not yet fully discovered turned it transient-local
+            # (incompatible with the volatile streams). Volatile + reliable matches every
+            # reliable publisher; latched topics ask for transient local to get the last value.
+            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                         else DurabilityPolicy.VOLATILE))
             self._topic_subs[topic] = self.create_subscription(
                 cls, topic, lambda raw, t=topic: self._write(t, raw), qos, raw=True)
             self.get_logger().info(f'recording {topic} ({msgtype})')
