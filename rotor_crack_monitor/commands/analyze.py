@@ -47,7 +47,7 @@ def analyze_record(record, monitor=None, rig=None):
     dt = 1.0 / monitor.observer.sample_rate_hz
     if abs(record.sample_period_s - dt) > 1e-6 * dt:
         raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
-                         f'observers\' {dt!r} s (observer.sample_rate_hz)')
+                         f"observers' {dt!r} s (observer.sample_rate_hz)")
     bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
     window = int(round(monitor.indicators.window_s / dt))
     speed = float(np.mean(record.shaft_speed_rad_s))

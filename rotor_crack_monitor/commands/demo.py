@@ -19,12 +19,13 @@ import subprocess
 import sys
 import time
 
+
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
     parser.add_argument('--crack-element', type=int, default=16, metavar='E',
                         help='cracked element of the simulated rig (1..31; default 16)')
     parser.add_argument('--crack-depth', type=float, default=0.4, metavar='MU',
-                        help='crack depth a/D (default 0.4, the paper\'s 40 %% crack)')
+                        help="crack depth a/D (default 0.4, the paper's 40 %% crack)")
     parser.add_argument('--duration', type=float, default=8.0, metavar='S',
                         help='rig time to simulate [s] (default 8)')
     parser.add_argument('--rate', type=float, default=2.0, metavar='X',

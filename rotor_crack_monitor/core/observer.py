@@ -404,7 +404,7 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
         raise ObserverDesignError(
             f'candidate node {node}: (Aer, Cer) is not observable (scaled PBH margin '
             f'{margin:.3g} < {settings.min_observability:.3g}); the auxiliary state does not '
-            f'reach the probes (coupling Kar = Tr\' Ka has norm '
+            f"reach the probes (coupling Kar = Tr' Ka has norm "
             f'{np.linalg.norm(aug.coupling):.3g})')
     r = aug.n_modes
     riccati = None

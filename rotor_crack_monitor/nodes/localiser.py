@@ -63,7 +63,7 @@ class Localiser(Node):
         self.detector = None  # built at the first window, at its measured speed
         self._channels = contract.location_channels(self.candidates)
         self._pending = {}    # window end [s] -> {candidate: row}
-        self._last_seen = {q: None for q in self.candidates}
+        self._last_seen = dict.fromkeys(self.candidates)
         self._started = time.monotonic()
         self.location = None
         self.windows_located = 0

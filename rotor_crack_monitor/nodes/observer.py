@@ -105,8 +105,7 @@ class Observer(Node):
     def _process(self, record):
         out = self.bank.update(record)
         self.samples_processed += len(out)
-        est = np.column_stack([out.t_s, out.aux_displacement[:, 0],
-                                      out.aux_velocity[:, 0]])
+        est = np.column_stack([out.t_s, out.aux_displacement[:, 0], out.aux_velocity[:, 0]])
         self._estimates_pub.publish(common.block_message(est, contract.ESTIMATE_CHANNELS))
         for window in self.accumulator.update(out):
             rows = contract.indicators_to_rows(window.indicators)
