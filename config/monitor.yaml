@@ -34,5 +34,6 @@ monitor:
     false_alarm_rate: 1.0e-3          # per window, whole bank
     harmonics: [2, 3, 4]
   localiser:
+    method: matched                   # matched (core/localise_matched.py) | paper (Figs 14-15)
     score: x_mean_sigma
     ambiguity_ratio: 0.9

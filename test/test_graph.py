@@ -6,8 +6,8 @@ The monitoring graph across processes on a real ROS graph (no mocks).
 Live: rig -> observer_bank (31 observers) -> localiser, recorded by the recorder. Replay: the
 recorded bag -> player -> a fresh bank and localiser. Offline: `analyze` on the same bag. The
 three must give the same detector statistics and localiser scores (to 1e-9 relative), and
-the crack must be detected. Where the paper's localiser puts it is measured, not assumed:
-see docs/observer_design.md (it does not find element 16 on this rig).
+the 40 % crack in element 16 must be detected and located within one element (the default
+matched localiser; the paper's does not find it on this rig, docs/observer_design.md).
 """
 
 from graph_helpers import Listener
@@ -63,6 +63,7 @@ def test_live_replay_and_analyze_agree(tmp_path):
     names = [c.name for c in channels]
     assert live[-1, names.index('detected')] == 1.0          # a 40 % crack is detected
     assert live[-1, names.index('statistic_max')] > 10 * live[-1, names.index('threshold')]
+    assert abs(live[-1, names.index('element')] - 16) <= 1
 
     listener.messages[contract.LOCATION_TOPIC].clear()
     replay, _ = _run_bank_and_localiser(
@@ -74,7 +75,7 @@ def test_live_replay_and_analyze_agree(tmp_path):
 
     offline = analyze_record(bagio.read_rig_record(tmp_path / 'live'))
     last = live[1]
-    scores = last[names.index('score_q01'):]
+    scores = last[names.index('score_01'):]
     np.testing.assert_allclose(scores, offline['scores'], rtol=1e-9)
     np.testing.assert_allclose(last[names.index('statistic_max')], max(offline['statistic']),
                                rtol=1e-9)

@@ -39,8 +39,9 @@ def analyze_record(record, monitor=None, rig=None):
     from rotor_crack_monitor.core.config import load_rig
     from rotor_crack_monitor.core.indicators import HarmonicDetector
     from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-    from rotor_crack_monitor.core.localise import PaperLocaliser
+    from rotor_crack_monitor.core.localise import build_localiser
     from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
     model = build_model(load_rig() if rig is None else rig)
@@ -54,17 +55,19 @@ def analyze_record(record, monitor=None, rig=None):
     det = HarmonicDetector(bank.designs, monitor.detector, window, speed)
     acc = IndicatorAccumulator(monitor.indicators, dt, det)
     windows = []
-    for block in record.blocks(1000):
+    for block in progress(record.blocks(1000), 'analyze', -(-len(record) // 1000), 'blocks'):
         windows += acc.update(bank.update(block))
     if not windows:
         raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
                          f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
                          ' s')
     last = windows[-1]
-    loc = PaperLocaliser(bank.candidates, model.node_positions_m, monitor.localiser)
+    loc = build_localiser(model, bank, monitor.localiser, monitor.detector.probe_noise_m,
+                          window, speed)
     location = loc.locate(last.indicators, last.detected)
     out = location.as_dict()
-    out.update(statistic=last.statistic.tolist(), threshold=last.threshold,
+    out.update(localiser=monitor.localiser.method,
+               statistic=last.statistic.tolist(), threshold=last.threshold,
                n_windows=len(windows),
                detected_windows=int(sum(bool(w.detected) for w in windows)),
                indicators=last.indicators.as_dict())
@@ -95,7 +98,7 @@ def run(args):
     print(f'crack {verdict} (max T {max(res["statistic"]):.4g}, threshold '
           f'{res["threshold"]:.4g}; {res["detected_windows"]} of {res["n_windows"]} windows)')
     if res['detected']:
-        print(f'located element (paper localiser): {res["located_element"]} at '
+        print(f'located element ({res["localiser"]} localiser): {res["located_element"]} at '
               f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f}'
               + (f', ambiguous with {res["ambiguous"]}' if res['ambiguous'] else ''))
     return 0

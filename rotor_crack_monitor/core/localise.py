@@ -21,13 +21,17 @@ import numpy as np
 
 from rotor_crack_monitor.core.indicators import Indicators
 
+METHODS = ('matched', 'paper')
 SCORES = ('x_mean_sigma', 'x_mean', 'x_sigma', 'v_mean_sigma', 'v_mean', 'v_sigma')
 
 
 @dataclass(frozen=True)
 class LocaliserSettings:
-    """Settings of the paper's localiser."""
+    """Which localiser, and the settings of the paper's localiser."""
 
+    method: str = field(default='matched', metadata={
+        'doc': "'matched' (core.localise_matched: the element whose crack load explains the "
+               "bank's 2X/3X best) or 'paper' (largest indicator over the bank, Figs 14-15)"})
     score: str = field(default='x_mean_sigma', metadata={
         'doc': "indicator ranked: 'x_mean_sigma' (mean of the normalised |mean| and std of "
                "x_hat_a), 'x_mean', 'x_sigma', or the same for v_hat_a"})
@@ -36,7 +40,9 @@ class LocaliserSettings:
         'doc': 'candidates scoring at least this fraction of the top score are ambiguous [-]'})
 
     def __post_init__(self):
-        """Check the score name."""
+        """Check the method and score names."""
+        if self.method not in METHODS:
+            raise ValueError(f'method {self.method!r}: use one of {METHODS}')
         if self.score not in SCORES:
             raise ValueError(f'score {self.score!r}: use one of {SCORES}')
 
@@ -130,3 +136,33 @@ class PaperLocaliser:
                         position_m=float(self.positions[top]) if detected else float('nan'),
                         candidates=self.candidates.copy(), scores=s, confidence=conf,
                         detected=bool(detected), ambiguous=amb, top_element=top_el)
+
+
+def build_localiser(model, bank, settings: LocaliserSettings, probe_noise_m: float,
+                    window_samples: int, speed_rad_s: float = None):
+    """
+    Return the localiser chosen by `settings.method` for an `ObserverBank`.
+
+    Parameters
+    ----------
+    model : RotorModel
+        The rig model the bank was designed on.
+    bank : ObserverBank
+        Its candidates and designs.
+    settings : LocaliserSettings
+        `method` and the paper localiser's settings.
+    probe_noise_m : float
+        Probe noise standard deviation [m] the matched fit is weighted for.
+    window_samples : int
+        Samples per indicator window [-].
+    speed_rad_s : float, optional
+        Running speed [rad/s]; the observers' design speed by default.
+
+    """
+    if settings.method == 'paper':
+        return PaperLocaliser(bank.candidates, model.node_positions_m, settings)
+    from rotor_crack_monitor.core.localise_matched import MatchedLocaliser
+    from rotor_crack_monitor.core.localise_matched import MatchedLocaliserSettings
+    return MatchedLocaliser(model, bank.designs,
+                            settings=MatchedLocaliserSettings(probe_noise_m=probe_noise_m),
+                            window_samples=window_samples, speed_rad_s=speed_rad_s)

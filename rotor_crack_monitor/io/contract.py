@@ -433,9 +433,10 @@ def location_channels(candidates) -> tuple:
     Return the channels of a location row: window end, verdict, location, per-candidate scores.
 
     detected and ambiguous are 0/1 flags; element is the located element (0: none); the
-    scores sum to one over the candidates (`core.localise.Location`).
+    scores sum to one over the localiser's candidates (`core.localise.Location`): elements for
+    the matched localiser, nodes for the paper's.
     """
     fixed = (TIME, Channel('detected', '1'), Channel('element', '1'),
              Channel('position', 'm'), Channel('confidence', '1'), Channel('ambiguous', '1'),
              Channel('statistic_max', '1'), Channel('threshold', '1'))
-    return fixed + tuple(Channel(f'score_q{q:02d}', '1') for q in candidates)
+    return fixed + tuple(Channel(f'score_{q:02d}', '1') for q in candidates)

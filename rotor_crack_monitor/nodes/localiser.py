@@ -6,7 +6,8 @@
 Subscribes to `/crack_monitor/qNN/indicators` of each candidate. When all candidates have
 reported the same window (same window end time), it runs the detector
 (`core.indicators.HarmonicDetector`, chi-square on the 2X..4X coefficients of x_hat_a) and the
-localiser (`core.localise.PaperLocaliser` by default), and publishes one row on
+localiser (`core.localise.build_localiser`: the matched localiser by default, the paper's as
+an option), and publishes one row on
 `/crack_monitor/location` (`io.contract.location_channels`) and a status on `/diagnostics`:
 
 - OK: no crack detected; WARN: crack detected in the latest window (alert);
@@ -24,7 +25,7 @@ from std_msgs.msg import Float64MultiArray
 from rotor_crack_monitor.core import bank as bank_mod
 from rotor_crack_monitor.core.indicators import HarmonicDetector
 from rotor_crack_monitor.core.indicators import Indicators
-from rotor_crack_monitor.core.localise import PaperLocaliser
+from rotor_crack_monitor.core.localise import build_localiser
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.nodes import common
@@ -56,12 +57,12 @@ class Localiser(Node):
         self.bank = bank_mod.ObserverBank(shared.model, candidates, self.monitor.auxiliary,
                                           self.monitor.observer, reduced=shared.reduced)
         self.candidates = [int(q) for q in self.bank.candidates]
-        self.localiser = PaperLocaliser(self.bank.candidates, shared.model.node_positions_m,
-                                        self.monitor.localiser)
+        self._model = shared.model
+        self.localiser = None  # built with the detector, at the first window's speed
         self._window_samples = int(round(self.monitor.indicators.window_s
                                          / self.bank.sample_period_s))
         self.detector = None  # built at the first window, at its measured speed
-        self._channels = contract.location_channels(self.candidates)
+        self._channels = None
         self._pending = {}    # window end [s] -> {candidate: row}
         self._last_seen = dict.fromkeys(self.candidates)
         self._started = time.monotonic()
@@ -98,6 +99,9 @@ class Localiser(Node):
         if self.detector is None:
             self.detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
                                              self._window_samples, ind.speed_rad_s)
+            self.localiser = build_localiser(self._model, self.bank, self.monitor.localiser,
+                                             self.monitor.detector.probe_noise_m,
+                                             self._window_samples, ind.speed_rad_s)
         detected, statistic = self.detector.detect(ind)
         loc = self.localiser.locate(ind, detected)
         self._consecutive = self._consecutive + 1 if detected else 0
@@ -107,6 +111,8 @@ class Localiser(Node):
                float(loc.position_m), float(loc.confidence), float(bool(loc.ambiguous)),
                float(np.max(statistic)), float(self.detector.threshold),
                *map(float, loc.scores)]
+        if self._channels is None:  # scores are over the localiser's candidates
+            self._channels = contract.location_channels(loc.candidates)
         self._pub.publish(common.block_message(np.array([row]), self._channels))
 
     def _stale(self) -> list:
