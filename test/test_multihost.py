@@ -11,6 +11,7 @@ host whose cable is unplugged sees nothing.
 import json
 import os
 import subprocess
+import time
 
 import netns
 import numpy as np
@@ -166,3 +167,41 @@ def test_harness_leaves_root_namespace_alone_and_always_cleans_up(tmp_path):
         assert alive in netns.list_namespaces()
     finally:
         subprocess.run(['ip', 'netns', 'delete', alive], timeout=30)
+
+
+def test_bank_split_over_two_hosts_locates_the_crack(hosts, tmp_path):
+    """
+    Two observer banks on hosts 1 and 2 split the 31 candidates; rig and localiser on host 3.
+
+    The localiser must receive every candidate's indicators over the links and locate the
+    40 % crack of element 16 within one element; hosts 1 and 2 must have received the rig
+    streams on their veth0 (about 20 kB/s of rig data each at 1 kHz).
+    """
+    before = hosts.all_counters()
+    procs = [
+        hosts.start_on(1, 'observer_bank', {'candidates': list(range(1, 17))},
+                       node_name='bank_a'),
+        hosts.start_on(2, 'observer_bank', {'candidates': list(range(17, 32))},
+                       node_name='bank_b'),
+        hosts.start_on(3, 'localiser', {}),
+        hosts.start_on(3, 'recorder', {'output_dir': str(tmp_path), 'bag_name': 'location',
+                                       'topics': ['/crack_monitor/location']}),
+    ]
+    rig = hosts.start_on(3, 'rig', {'duration_s': 4.0, 'rate': 2.0,
+                                    'wait_for_subscribers': 31})
+    assert rig.wait(120.0) == 0, rig.log()
+    procs[3].wait_for_output('recording /crack_monitor/location', 20.0)
+    time.sleep(2.0)  # the last window's location
+    for p in procs:
+        assert p.stop() == 0, p.log()
+    grown = {i: c - before[i] for i, c in hosts.all_counters().items()}
+    located = list(bagio.read_blocks(tmp_path / 'location', ['/crack_monitor/location']))
+    assert located, 'no location reached the recorder'
+    _topic, _t, last_block, channels = located[-1]
+    names = [c.name for c in channels]
+    last = last_block[-1]
+    assert last[names.index('detected')] == 1.0
+    assert abs(last[names.index('element')] - 16) <= 1
+    rig_bytes = 4.0 * 1000 * 8 * (7 + 3 + 3)  # samples x bytes x channels, all three streams
+    for host in (1, 2):
+        assert grown[host].rx_bytes > rig_bytes, (host, grown[host])
