@@ -18,6 +18,7 @@ NODE_SCRIPTS = [
     'localiser = rotor_crack_monitor.nodes.localiser:main',
     'recorder = rotor_crack_monitor.nodes.recorder:main',
     'player = rotor_crack_monitor.nodes.player:main',
+    'bridge = rotor_crack_monitor.nodes.bridge:main',
 ]
 
 CLI_SCRIPTS = [

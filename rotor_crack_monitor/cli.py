@@ -24,6 +24,7 @@ COMMANDS = {
     'bench': ('rotor_crack_monitor.commands.bench', 'run a benchmark (bench --list)'),
     'analyze': ('rotor_crack_monitor.commands.analyze', 'run the observer bank on a rig bag'),
     'reproduce': ('rotor_crack_monitor.commands.reproduce', "regenerate the paper's Figs 6-17"),
+    'report': ('rotor_crack_monitor.commands.report', 'HTML report of a recorded run'),
     'demo': ('rotor_crack_monitor.commands.demo',
              'run the whole monitoring graph on the simulated rig and locate the crack'),
 }

@@ -20,6 +20,18 @@ if [ ! -x "$VENV/bin/python" ]; then
     rm -f "$STAMP"
 fi
 
+# Headless Chromium renders the HTML report in test/test_report.py; a Debian package, not a
+# pip one. Installed only when missing and we are root; otherwise say what to do.
+if [ ! -x /usr/bin/chromium ]; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get > /dev/null; then
+        echo "setup: apt-get install chromium (for test/test_report.py)"
+        apt-get update && apt-get install -y --no-install-recommends chromium
+    else
+        echo "setup: /usr/bin/chromium is missing; test/test_report.py needs it: run" \
+             "'sudo apt-get install -y --no-install-recommends chromium'" >&2
+    fi
+fi
+
 up_to_date=1
 if [ ! -f "$STAMP" ]; then
     up_to_date=0

@@ -13,6 +13,8 @@ import os
 import statistics
 import time
 
+from rotor_crack_monitor.progress import progress
+
 
 @dataclass(frozen=True)
 class Timing:
@@ -50,7 +52,7 @@ def measure(label: str, func, repeat: int = 3, warmup: bool = True) -> Timing:
         func()
     times = []
     result = None
-    for _ in range(repeat):
+    for _ in progress(range(repeat), f'bench: {label}', unit='runs'):  # terminal only
         start = time.perf_counter()
         result = func()
         times.append(time.perf_counter() - start)

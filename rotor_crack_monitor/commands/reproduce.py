@@ -69,6 +69,7 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
     from rotor_crack_monitor.core.model import build_model
     from rotor_crack_monitor.core.observer import AuxiliaryParams
     from rotor_crack_monitor.core.reduction import reduce_model
+    from rotor_crack_monitor.progress import progress
 
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -144,7 +145,7 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
 
     # Figs 8-13: one observer per parameter set, healthy vs cracked
     sets = []
-    for i, (ma, ka, kf, q) in enumerate(PARAMETER_SETS):
+    for i, (ma, ka, kf, q) in enumerate(progress(PARAMETER_SETS, 'reproduce: Figs 8-13')):
         aux = AuxiliaryParams(ma, ka, 0.0, kf, kf)
         runs = {k: aux_run(model, reduced, rec, aux, monitor.observer, q)
                 for k, rec in records.items()}
@@ -265,7 +266,8 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
 
     # localisation along the span (the known risk)
     loc_rows = []
-    for el in (LOCALISATION_CRACKS if crack_positions is None else crack_positions):
+    cracks = LOCALISATION_CRACKS if crack_positions is None else crack_positions
+    for el in progress(cracks, 'reproduce: localisation', unit='cracks'):
         if el == 16:
             rec = records['cracked']
         else:

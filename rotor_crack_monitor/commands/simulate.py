@@ -57,15 +57,6 @@ def _load_configs(path):
     return (config.load_rig(path) if has_rig else config.load_rig()), sim
 
 
-def _progress(done, total, started):
-    """Rewrite one status line on stderr (only called on a terminal)."""
-    elapsed = time.monotonic() - started
-    rate = done / elapsed if elapsed > 0 else 0.0
-    sys.stderr.write(f'\rsimulate: {done:.1f}/{total:.1f} s simulated '
-                     f'({rate:.1f} s/s wall)  ')
-    sys.stderr.flush()
-
-
 def run(args):
     """
     Simulate and write the bag.
@@ -79,6 +70,7 @@ def run(args):
     from rotor_crack_monitor.core import rig
     from rotor_crack_monitor.core.records import RigRecord
     from rotor_crack_monitor.io import bag
+    from rotor_crack_monitor.progress import Progress
 
     out = pathlib.Path(args.out)
     if out.exists():
@@ -110,19 +102,16 @@ def run(args):
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')
     chunk = max(1, int(round(settings.sample_rate_hz)))  # one simulated second per chunk
-    show = sys.stderr.isatty()
     started = time.monotonic()
+    bar = Progress('simulate', n_total / settings.sample_rate_hz, 's')  # terminal only
     parts = []
     done = 0
     while done < n_total:
         m = min(chunk, n_total - done)
         parts.append(sim.advance(m))
         done += m
-        if show:
-            _progress(done / settings.sample_rate_hz, n_total / settings.sample_rate_hz,
-                      started)
-    if show:
-        sys.stderr.write('\n')
+        bar.update(done / settings.sample_rate_hz)
+    bar.close()
     record = RigRecord.concatenate(parts)
     info = rig.run_info(sim)  # the same metadata the live rig node publishes on /rig/info
     info['source'] = 'rotor-crack-monitor simulate'

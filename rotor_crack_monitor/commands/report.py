@@ -1,0 +1,544 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor report BAG --out DIR``: a self-contained HTML report of a recorded run.
+
+``DIR/report.html`` (one file: figures embedded as base64 PNG, no external resource, no
+script to run) and ``DIR/analysis.json``. Contents, for a condition-monitoring engineer:
+
+- the Campbell diagram of the rig model with the 1X and 2X lines and the running speed;
+- orbits of the three probe pairs (unfiltered and 1X-filtered, equal axis scales, a dot at
+  every pass of the shaft reference angle);
+- 1X and 2X amplitude and phase trends per probe over the run;
+- spectra of the probes and of x_hat_a of the located candidate, and its x_hat_a trace;
+- the bank's indicators over the candidates (chi-square statistic against the threshold,
+  |2X..4X| and mean/std of x_hat_a), the localiser's scores and the located crack with its
+  confidence;
+- the alarm history: every window's statistic and level (OK / WARN / ERROR as the localiser
+  node grades them), and the ``/diagnostics`` transitions when the bag recorded them.
+
+Numbers: the verdict, location, confidence, statistics and indicators are those of
+`commands.analyze.analyze_record` on the same bag and configuration, i.e. of ``analyze
+--json``; they are embedded verbatim as ``<script type="application/json" id="analysis">``.
+The per-window history (``id="history"``) comes from a second pass of the same bank over the
+same blocks (analyze_record returns only the last window); its last window is the one
+analyze reports.
+
+Conventions (stated in the report too): displacement amplitudes are peak-to-peak [um pp]
+= 2 x the 0-peak amplitude |C_k| of the harmonic fit; the phase is the lag phi_k = -arg C_k
+[deg] in [0, 360), relative to the measured shaft angle: the kX component of a probe peaks
+when k x (shaft angle) = phi_k, the shaft reference mark being angle 0 (a Keyphasor at the
+probe's angular position would read the same numbers); the kX phase is in degrees of the kX
+cycle. Field units (um, Hz, deg) appear only here, at the edge; the JSON stays SI. x_hat_a
+is the auxiliary oscillator's state, not a shaft displacement: it stays in m.
+"""
+
+import base64
+import html
+import io
+import json
+import pathlib
+
+import numpy as np
+
+#: Figures of the report, in order: (id, title).
+FIGURES = (
+    ('campbell', 'Campbell diagram'),
+    ('orbits', 'Orbits of the probe pairs'),
+    ('vector_trends', '1X and 2X amplitude and phase trends'),
+    ('spectra', 'Spectra and x_hat_a'),
+    ('indicators', "The bank's indicators over the candidates"),
+    ('location', 'Located crack'),
+    ('alarms', 'Alarm history'),
+)
+PROBE_NAMES = ('y1 (pair 1 x)', 'y2 (pair 1 y)', 'y3 (pair 2 x)', 'y4 (pair 2 y)',
+               'y5 (pair 3 x)', 'y6 (pair 3 y)')
+PAIR_NAMES = ('pair 1, near bearing 1', 'pair 2, at the AMB', 'pair 3, near bearing 2')
+UM = 1e6                     # m -> um (display only)
+DANGER_WINDOWS = 3           # the localiser node's default danger_windows [-]
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+LEVEL_COLOURS = {0: '#2e7d32', 1: '#ef6c00', 2: '#c62828', 3: '#757575'}
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory with the rig streams')
+    parser.add_argument('--out', metavar='DIR', required=True,
+                        help='directory for report.html and analysis.json (created)')
+    parser.add_argument('--config', metavar='YAML', default=None,
+                        help='monitor configuration (default config/monitor.yaml)')
+    parser.add_argument('--rig-config', metavar='YAML', default=None,
+                        help='rig configuration (default config/rig.yaml)')
+    parser.add_argument('--trend-window', type=float, default=0.25, metavar='S',
+                        help='window of the 1X/2X vector trends [s] (default 0.25)')
+    parser.add_argument('--danger-windows', type=int, default=DANGER_WINDOWS, metavar='N',
+                        help='consecutive detections graded ERROR, as the localiser node '
+                             f'(default {DANGER_WINDOWS})')
+
+
+def vector_trends(record, window_s, orders=(1, 2)):
+    """
+    Return the kX vectors of every probe over tumbling windows of `window_s` [s].
+
+    Returns
+    -------
+    dict
+        ``t_s`` (w,) window centres [s], ``speed_hz`` (w,), and per order k ``amp_pp_m_<k>``
+        (w, 6) peak-to-peak amplitude [m] (2 |C_k|) and ``lag_deg_<k>`` (w, 6) phase lag
+        -arg C_k [deg] in [0, 360).
+
+    """
+    from rotor_crack_monitor.core.indicators import harmonic_fit
+
+    n = max(2, int(round(window_s / record.sample_period_s)))
+    if len(record) < n:
+        raise ValueError(f'record of {len(record)} samples is shorter than the trend window '
+                         f'({n} samples)')
+    out = {'t_s': [], 'speed_hz': []}
+    out.update({f'{q}_{k}': [] for k in orders for q in ('amp_pp_m', 'lag_deg')})
+    kmax = max(orders)
+    for start in range(0, len(record) - n + 1, n):
+        sl = slice(start, start + n)
+        _off, coef = harmonic_fit(record.probes_m[sl], record.shaft_angle_rad[sl], kmax)
+        out['t_s'].append(float(np.mean(record.t_s[sl])))
+        out['speed_hz'].append(float(np.mean(record.shaft_speed_rad_s[sl]) / (2 * np.pi)))
+        for k in orders:
+            c = coef[:, k - 1]
+            out[f'amp_pp_m_{k}'].append(2.0 * np.abs(c))
+            out[f'lag_deg_{k}'].append(np.mod(-np.degrees(np.angle(c)), 360.0))
+    return {key: np.asarray(v) for key, v in out.items()}
+
+
+def bank_history(record, monitor, rig, danger_windows):
+    """
+    Run the bank over `record` as analyze_record does; return the windows and x_hat_a.
+
+    Returns
+    -------
+    dict
+        ``candidates`` (c,) bank nodes, ``t_s`` (n,), ``xa`` (n, c) [m], ``threshold``,
+        ``windows``: one dict per window (t_start_s, t_end_s, statistic_max, argmax
+        candidate, detected, level graded as the localiser node does: WARN when detected,
+        ERROR after `danger_windows` consecutive detections).
+
+    """
+    from rotor_crack_monitor.core.bank import BankOutput
+    from rotor_crack_monitor.core.bank import ObserverBank
+    from rotor_crack_monitor.core.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.model import build_model
+
+    model = build_model(rig)
+    dt = 1.0 / monitor.observer.sample_rate_hz
+    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+    window = int(round(monitor.indicators.window_s / dt))
+    det = HarmonicDetector(bank.designs, monitor.detector, window,
+                           float(np.mean(record.shaft_speed_rad_s)))
+    acc = IndicatorAccumulator(monitor.indicators, dt, det)
+    outs, results = [], []
+    for block in record.blocks(1000):   # the blocks analyze_record uses: identical numbers
+        out = bank.update(block)
+        outs.append(out)
+        results += acc.update(out)
+    allout = BankOutput.concatenate(outs)
+    windows, run = [], 0
+    for w in results:
+        run = run + 1 if w.detected else 0
+        level = 0 if not w.detected else (2 if run >= danger_windows else 1)
+        windows.append({'t_start_s': float(w.indicators.t_start_s),
+                        't_end_s': float(w.indicators.t_end_s),
+                        'statistic_max': float(np.max(w.statistic)),
+                        'argmax_candidate': int(bank.candidates[int(np.argmax(w.statistic))]),
+                        'detected': bool(w.detected), 'level': level,
+                        'level_name': LEVEL_NAMES[level]})
+    return {'candidates': np.asarray(bank.candidates), 't_s': allout.t_s,
+            'xa': allout.aux_displacement, 'threshold': float(det.threshold),
+            'windows': windows, 'model': model}
+
+
+def read_diagnostics(path):
+    """
+    Return the ``/diagnostics`` statuses of a bag as dicts, or [] when it has none.
+
+    Each: ``t_s`` (log time, s), ``name``, ``level``, ``level_name``, ``message``.
+    """
+    from rotor_crack_monitor.io import bag as bagio
+
+    if '/diagnostics' not in bagio.bag_topics(path):
+        return []
+    ts = bagio.typestore()
+    rows = []
+    for _topic, msgtype, log_time, raw in bagio.read_raw(path, ['/diagnostics']):
+        msg = ts.deserialize_cdr(raw, msgtype)
+        for s in msg.status:
+            level = int(s.level)
+            rows.append({'t_s': log_time * 1e-9, 'name': s.name, 'level': level,
+                         'level_name': LEVEL_NAMES.get(level, str(level)),
+                         'message': s.message})
+    return rows
+
+
+def _png(fig) -> str:
+    """Return the figure as a base64 PNG string and close it."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format='png', dpi=80)
+    plt.close(fig)
+    return base64.b64encode(buf.getvalue()).decode('ascii')
+
+
+def _fig_campbell(plt, model, running_hz):
+    from rotor_crack_monitor.core.analysis import campbell
+
+    top = max(80.0, 3.0 * running_hz)
+    camp = campbell(model, np.linspace(0.0, top, 41), n_modes=6)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for whirl, style in (('forward', '-'), ('backward', '--')):
+        br = camp.branches(whirl)
+        for j in range(min(3, br.shape[1])):
+            ax.plot(camp.speeds_hz, br[:, j], style, color='C0' if whirl == 'forward' else 'C1',
+                    label=f'{whirl} whirl' if j == 0 else None)
+    s = camp.speeds_hz
+    ax.plot(s, s, ':', color='k', label='1X')
+    ax.plot(s, 2 * s, '-.', color='0.4', label='2X')
+    ax.axvline(running_hz, color='C3', lw=2, label=f'running speed {running_hz:.2f} Hz')
+    ax.set_xlim(0, top)
+    second = np.nanmax(camp.branches('forward')[:, :2])   # show the second critical speed
+    ax.set_ylim(0, max(2.2 * top, 1.1 * second))
+    ax.set_xlabel('shaft speed [Hz]')
+    ax.set_ylabel('natural frequency [Hz]')
+    ax.set_title('Campbell diagram (rig model): where 1X and 2X cross the modes')
+    ax.legend(fontsize=7, loc='upper left')
+    return fig
+
+
+def _fig_orbits(plt, record, n_rev=5):
+    from rotor_crack_monitor.core.indicators import harmonic_fit
+
+    speed = float(np.mean(record.shaft_speed_rad_s))
+    n = max(8, int(round(n_rev * 2 * np.pi / max(speed, 1e-9) / record.sample_period_s)))
+    n = min(n, len(record))
+    sl = slice(len(record) - n, len(record))
+    phi = record.shaft_angle_rad[sl]
+    off, coef = harmonic_fit(record.probes_m[sl], phi, 1)
+    filt = off[None, :] + np.real(coef[:, 0][None, :] * np.exp(1j * phi)[:, None])
+    marks = np.flatnonzero(np.diff(np.floor(phi / (2 * np.pi))) > 0) + 1  # reference passes
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.9))
+    for p, ax in enumerate(axes):
+        x, y = record.probes_m[sl, 2 * p] * UM, record.probes_m[sl, 2 * p + 1] * UM
+        fx, fy = filt[:, 2 * p] * UM, filt[:, 2 * p + 1] * UM
+        ax.plot(x, y, lw=0.8, color='C0', label='unfiltered')
+        ax.plot(fx, fy, lw=1.2, color='C3', label='1X filtered')
+        ax.plot(x[marks], y[marks], 'o', ms=4, color='k', label='reference mark')
+        ax.set_aspect('equal', adjustable='datalim')
+        ax.set_xlabel(f'{PROBE_NAMES[2 * p].split()[0]} [um]')
+        ax.set_ylabel(f'{PROBE_NAMES[2 * p + 1].split()[0]} [um]')
+        ax.set_title(PAIR_NAMES[p], fontsize=9)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f'Orbits, last {n_rev} revolutions (equal scales)')
+    fig.tight_layout()
+    return fig
+
+
+def _fig_trends(plt, trends):
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    t = trends['t_s']
+    for col, k in enumerate((1, 2)):
+        for p in range(6):
+            axes[0, col].plot(t, trends[f'amp_pp_m_{k}'][:, p] * UM, '.-', lw=0.8,
+                              label=PROBE_NAMES[p])
+            axes[1, col].plot(t, trends[f'lag_deg_{k}'][:, p], '.', label=PROBE_NAMES[p])
+        axes[0, col].set_ylabel(f'{k}X amplitude [um pp]')
+        axes[0, col].set_yscale('log')
+        axes[1, col].set_ylabel(f'{k}X phase lag [deg]')
+        axes[1, col].set_ylim(0, 360)
+        axes[1, col].set_yticks(range(0, 361, 90))
+        axes[1, col].set_xlabel('t [s]')
+        axes[0, col].set_title(f'{k}X vector per probe')
+    axes[0, 0].legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_spectra(plt, record, hist, q_index, window_s):
+    from rotor_crack_monitor.core.indicators import amplitude_spectrum
+
+    dt = record.sample_period_s
+    n = min(len(record), int(round(window_s / dt)))
+    f, amp = amplitude_spectrum(record.probes_m[-n:], dt)
+    fx, ax_amp = amplitude_spectrum(hist['xa'][-n:, q_index], dt)
+    running = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
+    q = int(hist['candidates'][q_index])
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8))
+    floor = 1e-7 * np.max(amp)          # 140 dB of range: below is numerical noise
+    for p in range(6):
+        axes[0].semilogy(f, np.maximum(2 * amp[:, p], floor) * UM, lw=0.8, label=PROBE_NAMES[p])
+    axes[0].set_ylabel('probe [um pp]')
+    axes[0].legend(fontsize=6, ncol=3)
+    # x_hat_a is the auxiliary oscillator's state, not a shaft displacement: kept in SI [m]
+    axes[1].semilogy(fx, np.maximum(2 * ax_amp, 1e-7 * np.max(ax_amp)), lw=0.8, color='C3')
+    axes[1].set_ylabel(f'x_hat_a q{q:02d} [m pp]')
+    for ax in axes[:2]:
+        for k in range(1, 5):
+            ax.axvline(k * running, color='0.6', lw=0.6, ls=':')
+            ax.text(k * running, 1.0, f'{k}X', transform=ax.get_xaxis_transform(), fontsize=7,
+                    ha='center', va='bottom')
+        ax.set_xlim(0, min(f[-1], 5.5 * running))
+        ax.set_xlabel('frequency [Hz]')
+    tt = hist['t_s'][-n:]
+    axes[2].plot(tt, hist['xa'][-n:, q_index], lw=0.7, color='C3')
+    axes[2].set_xlabel('t [s]')
+    axes[2].set_ylabel(f'x_hat_a q{q:02d} [m]')
+    axes[0].set_title(f'Hann-windowed spectra of the last {n * dt:.3g} s; x_hat_a of the '
+                      f'candidate with the largest statistic (q{q:02d})', fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_indicators(plt, res, candidates):
+    ind = res['indicators']
+    c = np.asarray(candidates)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
+    stat = np.asarray(res['statistic'])
+    colours = ['C3' if s > res['threshold'] else 'C0' for s in stat]
+    axes[0].bar(c, stat, color=colours)
+    axes[0].axhline(res['threshold'], color='k', ls='--',
+                    label=f'threshold {res["threshold"]:.3g}')
+    axes[0].set_yscale('log')
+    axes[0].set_ylabel('statistic T_q [-]')
+    axes[0].legend(fontsize=7)
+    harm = np.asarray(ind['harmonic_amplitudes_x'])       # (c, H) |C_k| [m]
+    width = 0.8 / max(1, harm.shape[1] - 1)
+    for j, k in enumerate(range(2, harm.shape[1] + 1)):
+        axes[1].bar(c + (j - (harm.shape[1] - 2) / 2) * width, 2 * harm[:, k - 1], width,
+                    label=f'{k}X')
+    axes[1].set_yscale('log')
+    axes[1].set_ylabel('x_hat_a harmonics [m pp]')
+    axes[1].legend(fontsize=7, ncol=3)
+    axes[2].bar(c - 0.2, np.asarray(ind['abs_mean_x']), 0.4, label='|mean x_hat_a|')
+    axes[2].bar(c + 0.2, np.asarray(ind['std_x']), 0.4, label='std x_hat_a')
+    axes[2].set_yscale('log')
+    axes[2].set_ylabel('x_hat_a [m]')
+    axes[2].set_xlabel('candidate node q')
+    axes[2].legend(fontsize=7)
+    axes[0].set_title('Last window, every candidate of the bank')
+    fig.tight_layout()
+    return fig
+
+
+def _fig_location(plt, res, true_element):
+    cand = np.asarray(res['candidates'])
+    scores = np.asarray(res['scores'])
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    colours = ['C3' if q == res['located_element'] else 'C0' for q in cand]
+    ax.bar(cand, scores, color=colours)
+    if true_element is not None:
+        ax.axvline(true_element, color='k', ls='--', label=f'simulated crack: element '
+                   f'{true_element}')
+        ax.legend(fontsize=7)
+    unit = 'element' if res.get('localiser') == 'matched' else 'node'
+    ax.set_xlabel(f'candidate {unit}')
+    ax.set_ylabel('score [-]')
+    where = (f'element {res["located_element"]} at z = {res["position_m"]:.3f} m, confidence '
+             f'{res["confidence"]:.2f}' if res['detected'] else 'no crack detected')
+    ax.set_title(f'{res.get("localiser", "")} localiser: {where}', fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _fig_alarms(plt, hist, diagnostics):
+    w = hist['windows']
+    t = np.array([x['t_end_s'] for x in w])
+    s = np.array([x['statistic_max'] for x in w])
+    levels = [x['level'] for x in w]
+    rows = 2 if diagnostics else 1
+    fig, axes = plt.subplots(rows, 1, figsize=(10, 3.2 * rows), squeeze=False)
+    ax = axes[0, 0]
+    ax.plot(t, s, '-', color='0.5', lw=0.8)
+    for lev in sorted(set(levels)):
+        m = np.array(levels) == lev
+        ax.plot(t[m], s[m], 'o', color=LEVEL_COLOURS[lev], label=LEVEL_NAMES[lev])
+    ax.axhline(hist['threshold'], color='k', ls='--', label='threshold (WARN)')
+    ax.set_yscale('log')
+    ax.set_xlabel('window end t [s]')
+    ax.set_ylabel('max_q T_q [-]')
+    ax.legend(fontsize=7)
+    ax.set_title('Detection per window, graded as the localiser node does')
+    if diagnostics:
+        ax2 = axes[1, 0]
+        names = sorted({d['name'] for d in diagnostics})
+        for i, name in enumerate(names):
+            pts = [d for d in diagnostics if d['name'] == name]
+            ax2.scatter([d['t_s'] for d in pts], [i] * len(pts),
+                        c=[LEVEL_COLOURS.get(d['level'], 'k') for d in pts], s=12)
+        ax2.set_yticks(range(len(names)), names, fontsize=7)
+        ax2.set_xlabel('log time [s]')
+        ax2.set_title('/diagnostics (colour = level)', fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _table(header, rows) -> str:
+    head = ''.join(f'<th>{html.escape(str(h))}</th>' for h in header)
+    body = ''.join('<tr>' + ''.join(f'<td>{html.escape(str(v))}</td>' for v in r) + '</tr>'
+                   for r in rows)
+    return f'<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _json_script(element_id, obj) -> str:
+    text = json.dumps(obj).replace('</', '<\\/')   # never closes the script element early
+    return f'<script type="application/json" id="{element_id}">{text}</script>'
+
+
+CSS = """
+body { font-family: sans-serif; margin: 2em auto; max-width: 1150px; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.15em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.85em; }
+td, th { border: 1px solid #ccc; padding: 2px 8px; text-align: right; }
+img { max-width: 100%; display: block; margin: 0.5em 0; }
+.verdict { font-size: 1.2em; padding: 0.5em; border-left: 6px solid; }
+.note { color: #555; font-size: 0.85em; }
+"""
+
+
+def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> str:
+    """Return the HTML page of the report (figures: {id: base64 PNG})."""
+    crack = info.get('crack', {}) if isinstance(info, dict) else {}
+    level = hist['windows'][-1]['level'] if hist['windows'] else 0
+    verdict = (f'Crack detected: element {res["located_element"]} at z = '
+               f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f} '
+               f'({res.get("localiser", "")} localiser)'
+               + (f', ambiguous with {res["ambiguous"]}' if res['ambiguous'] else '')
+               if res['detected'] else 'No crack detected')
+    speed_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
+    run_rows = [('bag', str(bag_path)), ('samples', len(record)),
+                ('duration [s]', f'{len(record) * record.sample_period_s:.3f}'),
+                ('running speed [Hz]', f'{speed_hz:.3f}'),
+                ('running speed [rpm]', f'{60 * speed_hz:.0f}'),
+                ('source', info.get('source', 'unknown'))]
+    if crack:
+        run_rows.append(('simulated crack', f'element {crack.get("element")}, depth '
+                         f'{crack.get("depth")}' if crack.get('depth') else 'none (healthy)'))
+    loc_rows = [('detected', res['detected']), ('located element', res['located_element']),
+                ('position [m]', res['position_m']), ('confidence [-]', res['confidence']),
+                ('ambiguous with', res['ambiguous'] or '-'),
+                ('top element', res['top_element']), ('localiser', res.get('localiser')),
+                ('max statistic [-]', max(res['statistic'])), ('threshold [-]', res['threshold']),
+                ('windows detected', f'{res["detected_windows"]} of {res["n_windows"]}')]
+    vec_rows = []
+    for p in range(6):
+        vec_rows.append((PROBE_NAMES[p],
+                         *(f'{trends[f"amp_pp_m_{k}"][-1, p] * UM:.4g}' for k in (1, 2)),
+                         *(f'{trends[f"lag_deg_{k}"][-1, p]:.1f}' for k in (1, 2))))
+    alarm_rows = [(f'{w["t_start_s"]:.3f}', f'{w["t_end_s"]:.3f}', f'{w["statistic_max"]:.4g}',
+                   f'q{w["argmax_candidate"]:02d}', w['detected'], w['level_name'])
+                  for w in hist['windows']]
+    parts = ['<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
+             f'<title>rotor_crack_monitor report: {html.escape(str(bag_path))}</title>',
+             f'<style>{CSS}</style></head><body>',
+             '<h1>rotor_crack_monitor: report of a recorded run</h1>',
+             f'<p class="verdict" style="border-color:{LEVEL_COLOURS[level]}" id="verdict">'
+             f'{html.escape(verdict)}. Alarm level of the last window: '
+             f'<b>{LEVEL_NAMES[level]}</b>.</p>',
+             _table(('run', ''), run_rows),
+             '<p class="note">Conventions: displacement amplitudes in um peak-to-peak (2 x the '
+             '0-peak amplitude of the harmonic fit); phase = lag in degrees [0, 360) relative '
+             'to the measured shaft angle (the reference mark at angle 0): the kX component '
+             'peaks when k x shaft angle = lag, kX phase in degrees of the kX cycle. The '
+             'numbers of the verdict, location and indicators are those of '
+             '<code>rotor-crack-monitor analyze --json</code> on this bag (embedded below '
+             'as JSON).</p>']
+    captions = {
+        'vector_trends': _table(('probe', '1X [um pp]', '2X [um pp]', '1X lag [deg]',
+                                 '2X lag [deg]'), vec_rows)
+        + '<p class="note">Last trend window.</p>',
+        'location': _table(('location', ''), loc_rows),
+        'alarms': _table(('window start [s]', 'end [s]', 'max T [-]', 'at', 'detected',
+                          'level'), alarm_rows)
+        + ('' if diagnostics else '<p class="note">The bag holds no /diagnostics.</p>')
+        + (_table(('log time [s]', 'status', 'level', 'message'),
+                  [(f'{d["t_s"]:.3f}', d['name'], d['level_name'], d['message'])
+                   for d in _transitions(diagnostics)]) if diagnostics else ''),
+    }
+    for fid, title in FIGURES:
+        parts.append(f'<section id="section-{fid}"><h2>{html.escape(title)}</h2>')
+        parts.append(f'<img id="fig-{fid}" data-figure="{fid}" alt="{html.escape(title)}" '
+                     f'src="data:image/png;base64,{figures[fid]}">')
+        parts.append(captions.get(fid, ''))
+        parts.append('</section>')
+    parts.append(_json_script('analysis', res))
+    parts.append(_json_script('history', hist['windows']))
+    parts.append('</body></html>')
+    return '\n'.join(parts)
+
+
+def _transitions(diagnostics):
+    """Keep the statuses whose level or message differs from the previous one of that name."""
+    last, out = {}, []
+    for d in diagnostics:
+        key = (d['level'], d['message'])
+        if last.get(d['name']) != key:
+            out.append(d)
+            last[d['name']] = key
+    return out
+
+
+def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
+                 danger_windows=DANGER_WINDOWS):
+    """
+    Analyse a rig bag and return ``(html, analysis)``.
+
+    `analysis` is the dict of `analyze_record` (what ``analyze --json`` prints).
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from rotor_crack_monitor.commands.analyze import analyze_record
+    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.bag import read_rig_record
+
+    monitor = load_monitor() if monitor is None else monitor
+    rig = load_rig() if rig is None else rig
+    record = read_rig_record(bag_path)
+    info = read_rig_info(bag_path)
+    res = analyze_record(record, monitor, rig)
+    hist = bank_history(record, monitor, rig, danger_windows)
+    trends = vector_trends(record, trend_window_s)
+    diagnostics = read_diagnostics(bag_path)
+    q_index = int(np.argmax(res['statistic']))
+    crack = info.get('crack', {})
+    true_el = crack.get('element') if crack.get('depth') else None
+    running_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
+    figures = {
+        'campbell': _png(_fig_campbell(plt, hist['model'], running_hz)),
+        'orbits': _png(_fig_orbits(plt, record)),
+        'vector_trends': _png(_fig_trends(plt, trends)),
+        'spectra': _png(_fig_spectra(plt, record, hist, q_index, monitor.indicators.window_s)),
+        'indicators': _png(_fig_indicators(plt, res, hist['candidates'])),
+        'location': _png(_fig_location(plt, res, true_el)),
+        'alarms': _png(_fig_alarms(plt, hist, diagnostics)),
+    }
+    return render(bag_path, record, info, res, hist, trends, diagnostics, figures), res
+
+
+def run(args):
+    """Write DIR/report.html and DIR/analysis.json; return 0."""
+    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.config import load_rig
+
+    if args.trend_window <= 0:
+        raise ValueError(f'--trend-window must be > 0 s, got {args.trend_window!r}')
+    if args.danger_windows < 1:
+        raise ValueError(f'--danger-windows must be >= 1, got {args.danger_windows!r}')
+    page, res = build_report(args.bag, load_monitor(args.config), load_rig(args.rig_config),
+                             args.trend_window, args.danger_windows)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'report.html').write_text(page, encoding='utf-8')
+    (out / 'analysis.json').write_text(json.dumps(res) + '\n', encoding='utf-8')
+    print(f'wrote {out / "report.html"} ({len(page) / 1e6:.2f} MB)')
+    return 0
