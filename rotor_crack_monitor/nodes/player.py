@@ -31,6 +31,10 @@ PARAMS = (
     common.Param('rate', 1.0, 'replay speed as a multiple of real time [-]', 0.01, 1000.0),
     common.Param('loop', False, 'start again at the end of the bag'),
     common.Param('publish_clock', True, 'publish the bag time on /clock'),
+    common.Param('start_delay_s', 1.0,
+                 'wait this long after the subscribers matched before publishing [s]: a '
+                 'publisher sees a match before the subscriber is ready to receive', 0.0, 60.0,
+                 read_only=True),
     common.Param('wait_for_subscribers', 0,
                  'subscribers to wait for on every rig stream before starting [-]', 0, 1000),
     common.Param('topics', [''], 'topics to replay; [""] replays every topic of the bag'),
@@ -47,6 +51,8 @@ class Player(Node):
         self._rate = p['rate']
         self._loop = p['loop']
         self._wait_for = p['wait_for_subscribers']
+        self._start_delay = p['start_delay_s']
+        self._ready_at = None
         topics = [t for t in p['topics'] if t]
         # The whole bag is read up front: rig bags are small (about 0.3 MB per minute of
         # data), and this keeps the publishing timer free of file I/O.
@@ -94,6 +100,10 @@ class Player(Node):
             return
         if self._t0_wall is None:
             if not self._ready():
+                self._ready_at = None
+                return
+            self._ready_at = self._ready_at or time.monotonic()
+            if time.monotonic() - self._ready_at < self._start_delay:
                 return
             self._t0_wall = time.monotonic()
         elapsed_bag_ns = (time.monotonic() - self._t0_wall) * self._rate * 1e9

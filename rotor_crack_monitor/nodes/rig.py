@@ -49,6 +49,10 @@ PARAMS = (
     common.Param('rate', 1.0, 'rig time per wall time [-] (1 = real time)', 0.01, 100.0),
     common.Param('duration_s', 0.0, 'rig time to simulate [s]; 0 runs until stopped',
                  0.0, 1e7, read_only=True),
+    common.Param('start_delay_s', 1.0,
+                 'wait this long after the subscribers matched before publishing [s]: a '
+                 'publisher sees a match before the subscriber is ready to receive', 0.0, 60.0,
+                 read_only=True),
     common.Param('wait_for_subscribers', 0,
                  'start only when this many subscribers are matched on every rig stream [-]',
                  0, 10000, read_only=True),
@@ -93,6 +97,7 @@ class Rig(Node):
         self.blocks_published = 0
         self.finished = False
         self._start_wall = None
+        self._ready_at = None
         self._done_at = None
         self.create_timer(min(0.01, self._block_s / p['rate'] / 2.0), self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -111,6 +116,10 @@ class Rig(Node):
             return
         if self._start_wall is None:
             if not self._ready():
+                self._ready_at = None
+                return
+            self._ready_at = self._ready_at or time.monotonic()
+            if time.monotonic() - self._ready_at < self._params['start_delay_s']:
                 return
             self._start_wall = time.monotonic()
         rate = self.get_parameter('rate').value
