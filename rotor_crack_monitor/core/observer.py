@@ -108,6 +108,10 @@ class ObserverSettings:
                "one unit = first modal stiffness) or 'si' (the raw xa)"})
     sample_rate_hz: float = field(default=1000.0, metadata=positive('sample rate [Hz]'))
     hold: str = field(default='foh', metadata={'doc': "'foh' or 'zoh' sample hold"})
+    static_correction: bool = field(default=True, metadata={
+        'doc': 'correct the outputs for the static response of the truncated modes to the '
+               'known loads (residual flexibility, module docstring); False: the paper\'s '
+               'plain modal truncation'})
     min_observability: float = field(default=1e-8, metadata=positive(
         'least scaled PBH margin accepted [-]'))
 
@@ -181,6 +185,21 @@ def known_input_matrix(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
     """Reduced input matrix Tr' [g, B_disk, B_amb] (r, 5) of the known inputs u."""
     full = np.column_stack([model.gravity_force, model.disk_selection, model.amb_selection])
     return reduced.project_force(full)
+
+
+def residual_feedthrough(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
+    """
+    Return D (6, 5): the probes' static response to the known inputs u from the left-out modes.
+
+    D = Cx (K^-1 - Tr Kr^-1 Tr') [g, B_disk, B_amb] on the lateral DOFs (the mode-acceleration
+    or residual-flexibility correction of a truncated modal model). The left-out modes are above
+    270 Hz, so at the 27 Hz of the unbalance their response is static to within about 1 %.
+    """
+    lat = model.lateral_dofs
+    full = np.column_stack([model.gravity_force, model.disk_selection, model.amb_selection])
+    static = np.linalg.solve(model.stiffness[np.ix_(lat, lat)], full[lat])
+    modal = reduced.basis[lat] @ np.linalg.solve(reduced.stiffness, reduced.basis.T @ full)
+    return model.probe_selection[:, lat] @ (static - modal)
 
 
 def augment(model: RotorModel, reduced: ReducedModel, node: int, aux: AuxiliaryParams,
@@ -453,7 +472,12 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
                                   f'(max Re pole {poles.real.max():.3g} 1/s)')
     dt = 1.0 / settings.sample_rate_hz
     f = aug.a - gain @ aug.c
-    g = np.hstack([aug.b, gain])
+    b_obs = aug.b
+    if settings.static_correction:
+        # y = Cer z + D u: the observer compares the probes with Cer z + D u, i.e. its input
+        # matrix for u becomes B - L D (the y columns are unchanged)
+        b_obs = aug.b - gain @ residual_feedthrough(model, reduced)
+    g = np.hstack([b_obs, gain])
     phi, gamma0, gamma1 = discretise(f, g, dt, settings.hold)
     return ObserverDesign(model=aug, gain=gain, poles=poles, observability_margin=margin,
                           method=settings.gain_design, riccati=riccati,

@@ -1,0 +1,103 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""The localisation benchmark on a tiny configuration: outputs exist and are consistent."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from rotor_crack_monitor.benchmarks import localisation as bench_mod
+
+
+@pytest.fixture(scope='module')
+def result(tmp_path_factory):
+    out = tmp_path_factory.mktemp('loc')
+    info = bench_mod.run_benchmark(bench_mod.QUICK, out, make_plots=True, log=None)
+    return out, info
+
+
+def test_outputs_written(result):
+    """Table (CSV + Markdown), confusion CSVs, calibration and every plot are written."""
+    out, _info = result
+    for name in ('cases.csv', 'summary.csv', 'summary.md', 'summary.json', 'calibration.csv',
+                 'identifiability.csv', 'detection.png', 'accuracy.png', 'calibration.png',
+                 'identifiability.png', 'confusion_27hz_1s.png'):
+        assert (out / name).stat().st_size > 0, name
+    head = json.loads((out / 'summary.json').read_text())
+    assert set(head['thresholds']) >= {'27hz_1s_bank', '27hz_1s_glrt', '27hz_2s_baseline'}
+
+
+def test_case_counts_and_confusion_row_sums(result):
+    """Every (element, depth, seed) is one case per localiser; confusion rows sum to it."""
+    out, info = result
+    q = bench_mod.QUICK
+    rows = info['rows']
+    short = [r for r in rows if r['depth'] > 0 and r['seed'] >= 0
+             and r['window_s'] == q.short_window_s]
+    assert len(short) == len(q.elements) * len(q.depths) * q.seeds
+    for name in bench_mod.LOCALISERS:
+        m = bench_mod.confusion(rows, 27.0, q.short_window_s, name)
+        assert m.shape == (31, 32)
+        for e in range(1, 32):
+            expected = len(q.depths) * q.seeds if e in q.elements else 0
+            assert m[e - 1].sum() == expected
+        on_disk = np.loadtxt(out / f'confusion_{name}_27hz_1s.csv', delimiter=',')
+        np.testing.assert_array_equal(on_disk, m)
+    with open(out / 'cases.csv') as f:
+        assert sum(1 for _ in csv.DictReader(f)) == len(rows)
+
+
+def test_thresholds_give_the_false_alarm_rate_on_healthy_runs(result):
+    """At most alpha (+ one run) of the healthy runs exceed each calibrated threshold."""
+    _out, info = result
+    rows = info['rows']
+    healthy = [r for r in rows if r['depth'] == 0 and r['window_s'] == 1.0]
+    assert len(healthy) == bench_mod.QUICK.healthy_short
+    for st in bench_mod.STATISTICS:
+        frac = np.mean([r[f'detected_{st}'] for r in healthy])
+        assert frac <= bench_mod.QUICK.false_alarm + 1.0 / len(healthy)
+
+
+def test_healthy_baseline_statistic_follows_its_noise_model(result):
+    """The benchmark's noise is the one the baseline assumes: mean of chi-square(24) ~ 24."""
+    _out, info = result
+    tot = [r['stat_baseline'] for r in info['rows'] if r['depth'] == 0 and r['seed'] >= 0]
+    assert np.mean(tot) == pytest.approx(24.0, abs=4 * np.sqrt(48 / len(tot)))
+
+
+def test_summary_rates_are_fractions_of_the_cases(result):
+    """Rates lie in [0, 1]; within one element >= top 1; located implies detected."""
+    _out, info = result
+    for s in info['summary']:
+        for k, v in s.items():
+            if k.startswith(('det_', 'paper_', 'matched', 'baseline_')) and v == v:
+                assert 0.0 <= v <= 1.0, k
+        for name in bench_mod.LOCALISERS:
+            assert s[f'{name}_within1'] >= s[f'{name}_top1']
+            assert s[f'{name}_within1'] <= s[f'det_{bench_mod.LOCALISER_DETECTOR[name]}']
+
+
+def test_annotate_and_threshold_logic_on_synthetic_rows():
+    """Quantile thresholds, detection gating, within-one and confident-wrong flags."""
+    def row(depth, element, stat, located, conf=0.9, amb=''):
+        r = {'speed_hz': 27.0, 'window_s': 2.0, 'depth': depth, 'element': element,
+             'seed': 1}
+        for st in bench_mod.STATISTICS:
+            r[f'stat_{st}'] = stat
+        for n in bench_mod.LOCALISERS:
+            r.update({f'{n}_element': located, f'{n}_confidence': conf, f'{n}_ambiguous': amb})
+        return r
+    rows = [row(0.0, 0, float(i), 1) for i in range(100)]
+    rows += [row(0.4, 16, 1e3, 17), row(0.4, 16, 1e3, 20), row(0.4, 16, 1e3, 20, amb='20'),
+             row(0.4, 16, 1.0, 16)]
+    thr = bench_mod.thresholds(rows, 0.01)
+    assert thr[(27.0, 2.0, 'bank')] == pytest.approx(np.quantile(np.arange(100.0), 0.99))
+    bench_mod.annotate(rows, thr)
+    near, far, far_amb, weak = rows[-4:]
+    assert near['matched_within1'] and not near['matched_top1']
+    assert far['matched_confident_wrong'] and not far_amb['matched_confident_wrong']
+    assert not weak['detected_glrt'] and not weak['matched_within1']
+    summ = [s for s in bench_mod.summary_table(rows) if s['region'] == 'all'][0]
+    assert summ['cases'] == 4 and summ['matched_within1'] == pytest.approx(0.25)
