@@ -53,7 +53,7 @@ def test_two_separated_peaks_are_ambiguous():
     assert res.ambiguous == () and res.confidence > 0.5
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the paper's localiser peaks at candidate 21 "
+@pytest.mark.xfail(strict=True, reason="measured: the paper's localiser peaks at candidate 9 "
                    'for a crack in element 16 on this rig (docs/observer_design.md)')
 def test_paper_localiser_finds_element_16():
     rig_cfg = load_rig()
