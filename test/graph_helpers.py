@@ -9,6 +9,7 @@ DDS domain and localhost-only discovery come from the environment set in conftes
 """
 
 import os
+import pathlib
 import signal
 import subprocess
 import sys
@@ -17,24 +18,18 @@ import time
 import yaml
 
 
-class NodeProcess:
-    """A node executable running in its own process; stop() sends SIGINT and waits."""
+class ProcessHandle:
+    """A process whose output goes to a log file; stop() sends SIGINT and waits."""
 
-    def __init__(self, module, params, tmp_path, node_name=None, extra_args=()):
-        """Start `rotor_crack_monitor.nodes.<module>` with ros__parameters `params`."""
-        self.module = module
-        name = node_name or module
-        params_file = tmp_path / f'{name}_params.yaml'
-        params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}))
-        self.log_path = tmp_path / f'{name}.log'
+    def __init__(self, cmd, env, log_path, label):
+        """Start `cmd` (argv list) with `env`, stdout and stderr to `log_path`."""
+        self.module = label
+        self.log_path = pathlib.Path(log_path)
         self._log = open(self.log_path, 'w')
-        cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', *extra_args,
-               '--ros-args', '--params-file', str(params_file)]
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
-                                     env=dict(os.environ))
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env)
 
     def log(self) -> str:
-        """Everything the process printed so far."""
+        """Return everything the process printed so far."""
         if not self._log.closed:
             self._log.flush()
         return self.log_path.read_text()
@@ -45,6 +40,18 @@ class NodeProcess:
             return self.proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             raise AssertionError(f'{self.module} did not finish in {timeout} s:\n{self.log()}')
+
+    def wait_for_output(self, text, timeout):
+        """Wait until the process has printed `text` [timeout in s]; fail if it exits first."""
+        deadline = time.monotonic() + timeout
+        while text not in self.log():
+            if self.proc.poll() is not None:
+                raise AssertionError(f'{self.module} exited with {self.proc.returncode} '
+                                     f'before printing {text!r}:\n{self.log()}')
+            if time.monotonic() > deadline:
+                raise AssertionError(f'{self.module} did not print {text!r} in {timeout} s:'
+                                     f'\n{self.log()}')
+            time.sleep(0.05)
 
     def stop(self, timeout=15.0):
         """SIGINT, wait for a clean exit; kill if it hangs. Returns the exit code."""
@@ -65,6 +72,19 @@ class NodeProcess:
             self.proc.kill()
             self.proc.wait()
         self._log.close()
+
+
+class NodeProcess(ProcessHandle):
+    """A node executable running in its own process, parameters from a params file."""
+
+    def __init__(self, module, params, tmp_path, node_name=None, extra_args=()):
+        """Start `rotor_crack_monitor.nodes.<module>` with ros__parameters `params`."""
+        name = node_name or module
+        params_file = tmp_path / f'{name}_params.yaml'
+        params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}))
+        cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', *extra_args,
+               '--ros-args', '--params-file', str(params_file)]
+        super().__init__(cmd, dict(os.environ), tmp_path / f'{name}.log', module)
 
 
 class Listener:

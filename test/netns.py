@@ -43,8 +43,8 @@ import signal
 import subprocess
 import sys
 import tempfile
-import time
 
+from graph_helpers import ProcessHandle
 import yaml
 
 PREFIX = 'rcmt'
@@ -137,7 +137,7 @@ class LinkCounters:
                               for f in dataclasses.fields(self)))
 
 
-class HostProcess:
+class HostProcess(ProcessHandle):
     """
     A process running inside a test host; same interface as graph_helpers.NodeProcess.
 
@@ -148,56 +148,8 @@ class HostProcess:
     def __init__(self, host, argv, env, log_path, name):
         """Start `argv` inside `host`, its output going to `log_path`."""
         self.host = host
-        self.module = f'{name}@h{host.index}'
-        self.log_path = pathlib.Path(log_path)
-        self._log = open(self.log_path, 'w')
-        self.proc = subprocess.Popen(['ip', 'netns', 'exec', host.ns, *argv], env=env,
-                                     stdout=self._log, stderr=subprocess.STDOUT)
-
-    def log(self) -> str:
-        """Everything the process printed so far."""
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text()
-
-    def wait(self, timeout):
-        """Wait for the process to exit by itself; return its exit code."""
-        try:
-            return self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            raise AssertionError(f'{self.module} did not finish in {timeout} s:\n{self.log()}')
-
-    def wait_for_output(self, text, timeout):
-        """Wait until the process has printed `text` [timeout in s]; fail if it exits first."""
-        deadline = time.monotonic() + timeout
-        while text not in self.log():
-            if self.proc.poll() is not None:
-                raise AssertionError(f'{self.module} exited with {self.proc.returncode} '
-                                     f'before printing {text!r}:\n{self.log()}')
-            if time.monotonic() > deadline:
-                raise AssertionError(f'{self.module} did not print {text!r} in {timeout} s:'
-                                     f'\n{self.log()}')
-            time.sleep(0.05)
-
-    def stop(self, timeout=15.0):
-        """SIGINT, wait for a clean exit; kill if it hangs. Returns the exit code."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-                raise AssertionError(f'{self.module} ignored SIGINT:\n{self.log()}')
-        self._log.close()
-        return self.proc.returncode
-
-    def kill(self):
-        """SIGKILL (a crash)."""
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
-        self._log.close()
+        super().__init__(['ip', 'netns', 'exec', host.ns, *argv], env, log_path,
+                         f'{name}@h{host.index}')
 
 
 class TestHosts:

@@ -9,9 +9,9 @@ All candidates share the reduced model and the inputs; they differ only in the c
     z_q[k+1] = Phi_q z_q[k] + Gamma0_q w[k] + Gamma1_q w[k+1]       q = 1..c
 
 costs one GEMM per block for the input terms (all samples, all candidates) and one small
-batched product per sample. The per-sample recursion runs in a numba kernel when numba is
-importable (measured ~2 us per sample for 31 x 14 states) and in numpy otherwise (~6 us);
-both give the same numbers to rounding. Blocks carry the state, so any block split gives the
+batched product per sample. The per-sample recursion runs in a numba kernel (measured ~2 us
+per sample for 31 x 14 states); the numpy loop (~6 us) is kept as its reference, and both
+give the same numbers to rounding. Blocks carry the state, so any block split gives the
 one-shot result.
 
 `MonitorConfig` gathers the parameter sets of the monitor (observer, auxiliary oscillator,
@@ -21,6 +21,7 @@ indicators, detector, localiser) and loads them strictly from `config/monitor.ya
 from dataclasses import dataclass
 from dataclasses import field
 
+import numba  # pinned: the compiled recursion reaches > 200x real time
 import numpy as np
 
 from rotor_crack_monitor.core import config as cfg
@@ -39,11 +40,6 @@ from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.reduction import reduce_model
 from rotor_crack_monitor.core.reduction import ReducedModel
 
-try:  # optional accelerator; the numpy path gives the same numbers
-    import numba
-except ImportError:  # pragma: no cover - depends on the environment
-    numba = None
-
 
 @dataclass(frozen=True)
 class MonitorConfig:
@@ -58,16 +54,9 @@ class MonitorConfig:
     localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
 
 
-def default_monitor_path():
-    """Path of the packaged `config/monitor.yaml`."""
-    from rotor_crack_monitor.paths import config_path
-    return config_path('monitor.yaml')
-
-
 def load_monitor(path=None) -> MonitorConfig:
     """Load the monitor configuration (strict; `ConfigError` names the key)."""
-    return cfg.load_yaml(default_monitor_path() if path is None else path, MonitorConfig,
-                         section='monitor')
+    return cfg.load_section(MonitorConfig, 'monitor.yaml', 'monitor', path)
 
 
 @dataclass
@@ -117,25 +106,23 @@ def _recursion_numpy(phi, drive, z):
     return out
 
 
-if numba is not None:
-    @numba.njit(cache=True)
-    def _recursion_numba(phi, drive, z0):  # pragma: no cover - compiled
-        m, c, n = drive.shape
-        out = np.empty_like(drive)
-        z = z0.copy()
-        for k in range(m):
-            for o in range(c):
-                for i in range(n):
-                    s = drive[k, o, i]
-                    for j in range(n):
-                        s += phi[o, i, j] * z[o, j]
-                    out[k, o, i] = s
-            for o in range(c):
-                for i in range(n):
-                    z[o, i] = out[k, o, i]
-        return out
-else:  # pragma: no cover
-    _recursion_numba = None
+@numba.njit(cache=True)
+def _recursion_numba(phi, drive, z0):  # pragma: no cover - compiled
+    """z[k] = Phi z[k-1] + drive[k], compiled; same arguments as `_recursion_numpy`."""
+    m, c, n = drive.shape
+    out = np.empty_like(drive)
+    z = z0.copy()
+    for k in range(m):
+        for o in range(c):
+            for i in range(n):
+                s = drive[k, o, i]
+                for j in range(n):
+                    s += phi[o, i, j] * z[o, j]
+                out[k, o, i] = s
+        for o in range(c):
+            for i in range(n):
+                z[o, i] = out[k, o, i]
+    return out
 
 
 class ObserverBank:
@@ -153,7 +140,7 @@ class ObserverBank:
         Design one observer per candidate.
 
         :param candidates: node numbers (1-based); None or empty = 1..n_elements (31).
-        :param backend: 'auto' (numba if importable), 'numba' or 'numpy'.
+        :param backend: 'auto' or 'numba' (compiled), 'numpy' (the reference loop).
         :raises ObserverDesignError: a candidate whose design fails (named in the message).
         """
         self.model = model
@@ -176,9 +163,7 @@ class ObserverBank:
         self._ia = self.designs[0].model.aux_index
         self._iv = self.designs[0].model.aux_velocity_index
         if backend == 'auto':
-            backend = 'numba' if _recursion_numba is not None else 'numpy'
-        if backend == 'numba' and _recursion_numba is None:
-            raise ValueError('backend numba requested but numba is not importable')
+            backend = 'numba'
         if backend not in ('numba', 'numpy'):
             raise ValueError(f"backend {backend!r}: use 'auto', 'numba' or 'numpy'")
         self.backend = backend

@@ -267,12 +267,23 @@ def load_yaml(path, cls=RigConfig, section=None):
         raise ConfigError(f'{path}: {exc}') from None
 
 
+def packaged_config_path(file_name: str) -> Path:
+    """Return the path of a packaged file under `config/` (installed share dir or source tree)."""
+    from rotor_crack_monitor.paths import config_path  # no ROS import
+    return config_path(file_name)
+
+
+def load_section(cls, file_name: str, section: str, path=None):
+    """Load dataclass `cls` from `section` of `path`, or of the packaged config/`file_name`."""
+    return load_yaml(packaged_config_path(file_name) if path is None else path, cls,
+                     section=section)
+
+
 def default_rig_path() -> Path:
-    """Path of the packaged `config/rig.yaml` (the paper's rig)."""
-    from rotor_crack_monitor.paths import config_path  # no ROS import; resolves share or tree
-    return config_path('rig.yaml')
+    """Return the path of the packaged `config/rig.yaml` (the paper's rig)."""
+    return packaged_config_path('rig.yaml')
 
 
 def load_rig(path=None) -> RigConfig:
     """Load the rig configuration, the paper's rig by default."""
-    return load_yaml(default_rig_path() if path is None else path, RigConfig, section='rig')
+    return load_section(RigConfig, 'rig.yaml', 'rig', path)

@@ -31,12 +31,8 @@ positive definite, so no pivoting is needed) and the step runs in one compiled l
 A - E dK8 E' every step): the tests' independent reference and the benchmark's baseline.
 """
 
+import numba  # pinned: without it the step loop runs ~400x slower, so fail loudly instead
 import numpy as np
-
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a pinned dependency
-    numba = None
 
 
 def consistent_acceleration(mass, damping, stiffness, q, v, force):
@@ -201,10 +197,7 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
     return iout
 
 
-if numba is not None:
-    _compiled_kernel = numba.njit(cache=True, nogil=True, fastmath=True)(_newmark_kernel)
-else:  # pragma: no cover
-    _compiled_kernel = _newmark_kernel
+_compiled_kernel = numba.njit(cache=True, nogil=True, fastmath=True)(_newmark_kernel)
 
 
 class NewmarkIntegrator:

@@ -110,7 +110,7 @@ class ObserverSettings:
     hold: str = field(default='foh', metadata={'doc': "'foh' or 'zoh' sample hold"})
     static_correction: bool = field(default=True, metadata={
         'doc': 'correct the outputs for the static response of the truncated modes to the '
-               'known loads (residual flexibility, module docstring); False: the paper\'s '
+               "known loads (residual flexibility, module docstring); False: the paper's "
                'plain modal truncation'})
     min_observability: float = field(default=1e-8, metadata=positive(
         'least scaled PBH margin accepted [-]'))

@@ -104,15 +104,13 @@ class SimulationConfig:
 
 
 def default_simulation_path():
-    """Path of the packaged config/simulation.yaml."""
-    from rotor_crack_monitor.paths import config_path
-    return config_path('simulation.yaml')
+    """Return the path of the packaged config/simulation.yaml."""
+    return config_mod.packaged_config_path('simulation.yaml')
 
 
 def load_simulation(path=None) -> SimulationConfig:
     """Load the `simulation` section of a YAML file (config/simulation.yaml by default)."""
-    return config_mod.load_yaml(default_simulation_path() if path is None else path,
-                                SimulationConfig, section='simulation')
+    return config_mod.load_section(SimulationConfig, 'simulation.yaml', 'simulation', path)
 
 
 class RigSimulator:
