@@ -27,9 +27,16 @@ N_CANDIDATES = 31
 DURATION_S = 4.0   # 1 s settling, windows of 2 s every 1 s: windows ending at 3 s and 4 s
 
 
-def _locations(listener):
-    rows = [contract.decode_multiarray(m) for m in listener.messages[contract.LOCATION_TOPIC]]
+INDICATORS_Q16 = f'{contract.candidate_namespace(16)}/indicators'
+
+
+def _rows(listener, topic):
+    rows = [contract.decode_multiarray(m) for m in listener.messages[topic]]
     return np.vstack([r[0] for r in rows]), rows[0][1]
+
+
+def _locations(listener):
+    return _rows(listener, contract.LOCATION_TOPIC)
 
 
 def _run_bank_and_localiser(tmp_path, tag, source, listener, extra):
@@ -51,6 +58,7 @@ def test_live_replay_and_analyze_agree(tmp_path):
     """Live graph, its replay and offline analyze give the same numbers; crack detected."""
     listener = Listener('graph_test_listener')
     listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
+    listener.subscribe(Float64MultiArray, INDICATORS_Q16, status_qos())
     recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'live',
                                         'topics': ['/rig/*']}, tmp_path)
     try:
@@ -65,13 +73,17 @@ def test_live_replay_and_analyze_agree(tmp_path):
     assert live[-1, names.index('statistic_max')] > 10 * live[-1, names.index('threshold')]
     assert abs(live[-1, names.index('element')] - 16) <= 1
 
+    live_q16, q16_channels = _rows(listener, INDICATORS_Q16)
     listener.messages[contract.LOCATION_TOPIC].clear()
+    listener.messages[INDICATORS_Q16].clear()
     replay, _ = _run_bank_and_localiser(
         tmp_path, 'replay', ('player', {'bag': str(tmp_path / 'live'), 'rate': 2.0,
                                         'wait_for_subscribers': N_CANDIDATES}),
         listener, [])
+    replay_q16, _ = _rows(listener, INDICATORS_Q16)
     listener.close()
     np.testing.assert_allclose(replay[:2], live[:2], rtol=1e-9, atol=0.0)
+    np.testing.assert_allclose(replay_q16[:2], live_q16[:2], rtol=1e-9, atol=0.0)
 
     offline = analyze_record(bagio.read_rig_record(tmp_path / 'live'))
     last = live[1]
@@ -80,3 +92,7 @@ def test_live_replay_and_analyze_agree(tmp_path):
     np.testing.assert_allclose(last[names.index('statistic_max')], max(offline['statistic']),
                                rtol=1e-9)
     assert int(last[names.index('element')]) == offline['located_element']
+    # the indicator values themselves, candidate 16 (index 15), last window
+    q16 = dict(zip((c.name for c in q16_channels), live_q16[1]))
+    for name in ('abs_mean_x', 'std_x', 'abs_mean_v', 'std_v'):
+        np.testing.assert_allclose(q16[name], offline['indicators'][name][15], rtol=1e-9)
