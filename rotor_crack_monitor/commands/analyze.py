@@ -8,11 +8,17 @@ Offline, no ROS graph: the bag's rig streams are read into one record, the obser
 settling) go to the chi-square detector and the paper's localiser. Text output: one line per
 candidate and the located crack; ``--json``: an object with ``located_element`` (int or
 null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
-``threshold`` and ``indicators`` (per-candidate lists).
+``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of str, also
+printed to stderr: windows whose shaft speed departs from the design speed by more than
+`SPEED_TOLERANCE`). Bad input is an error naming what is wrong (exit 2): an unreadable,
+truncated or empty bag, a bag without the rig streams, non-finite samples, a gap in the
+sample times.
 """
 
 import json
 import sys
+
+SPEED_TOLERANCE = 0.05  # as the nodes' speed_tolerance parameter [-]
 
 
 def add_arguments(parser):
@@ -49,6 +55,12 @@ def analyze_record(record, monitor=None, rig=None):
     if abs(record.sample_period_s - dt) > 1e-6 * dt:
         raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
                          f"observers' {dt!r} s (observer.sample_rate_hz)")
+    steps = np.diff(record.t_s)
+    if steps.size and (np.abs(steps - dt) > 1e-3 * dt).any():
+        i = int(np.argmax(np.abs(steps - dt) > 1e-3 * dt))
+        raise ValueError(f'record has a gap or uneven step of {float(steps[i])!r} s after t = '
+                         f'{float(record.t_s[i])!r} s (sample period {dt!r} s): the observers '
+                         'need evenly spaced samples; analyze the parts separately')
     bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
     window = int(round(monitor.indicators.window_s / dt))
     speed = float(np.mean(record.shaft_speed_rad_s))
@@ -61,6 +73,18 @@ def analyze_record(record, monitor=None, rig=None):
         raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
                          f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
                          ' s')
+    design = float(bank.designs[0].model.speed_rad_s)
+    off = [w.indicators for w in windows
+           if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
+    warnings = []
+    if off:
+        warnings.append(
+            f'shaft speed departs from the design speed {design / (2 * np.pi):.3f} Hz by more '
+            f'than {100 * SPEED_TOLERANCE:g} % in {len(off)} of {len(windows)} windows (ending '
+            f'at {off[0].t_end_s:.3f}..{off[-1].t_end_s:.3f} s, '
+            f'{min(i.speed_rad_s for i in off) / (2 * np.pi):.3f}..'
+            f'{max(i.speed_rad_s for i in off) / (2 * np.pi):.3f} Hz): the observers are '
+            'designed at one speed; those windows are not valid')
     last = windows[-1]
     loc = build_localiser(model, bank, monitor.localiser, monitor.detector.probe_noise_m,
                           window, speed)
@@ -70,7 +94,7 @@ def analyze_record(record, monitor=None, rig=None):
                statistic=last.statistic.tolist(), threshold=last.threshold,
                n_windows=len(windows),
                detected_windows=int(sum(bool(w.detected) for w in windows)),
-               indicators=last.indicators.as_dict())
+               indicators=last.indicators.as_dict(), warnings=warnings)
     return out
 
 
@@ -82,6 +106,8 @@ def run(args):
 
     record = read_rig_record(args.bag)
     res = analyze_record(record, load_monitor(args.config), load_rig(args.rig_config))
+    for warning in res['warnings']:
+        print(f'warning: {warning}', file=sys.stderr)
     if args.json:
         json.dump(res, sys.stdout)
         sys.stdout.write('\n')

@@ -35,7 +35,8 @@ alternative: a quantile of T over healthy windows.
 
 Windows (`IndicatorAccumulator`): fixed length window_s, a new window every hop_s (tumbling
 when hop_s = window_s, sliding when hop_s < window_s), the first settle_s after the first
-sample skipped (observer start-up transient).
+sample skipped (observer start-up transient), windows starting on multiples of hop_s of the
+rig clock (so that observers started at different times share window ends).
 """
 
 from dataclasses import dataclass
@@ -299,8 +300,9 @@ class IndicatorAccumulator:
     """
     Streaming windows over bank outputs (`BankOutput` blocks); emits `WindowResult`s.
 
-    Samples of the first settle_s after the first sample are dropped; then a window of
-    round(window_s / dt) samples is emitted every round(hop_s / dt) samples.
+    Samples of the first settle_s after the first sample are dropped, and those up to the next
+    multiple of hop_s on the rig clock; then a window of round(window_s / dt) samples is
+    emitted every round(hop_s / dt) samples.
     """
 
     def __init__(self, settings: IndicatorSettings = None, sample_period_s: float = 1e-3,
@@ -326,7 +328,12 @@ class IndicatorAccumulator:
         if t.size == 0:
             return []
         if self._t0 is None:
-            self._t0 = float(t[0])
+            # Windows start on a grid of the rig clock (multiples of hop_s), so that an
+            # observer started (or restarted) mid-run emits windows with the same end times
+            # as the rest of the bank; from t = 0 this is the first sample after settle_s.
+            hop_s = self.hop * self.dt
+            k = np.ceil((float(t[0]) + self.settings.settle_s) / hop_s - 0.5 * self.dt / hop_s)
+            self._t0 = k * hop_s - self.settings.settle_s
         keep = t >= self._t0 + self.settings.settle_s - 0.5 * self.dt
         parts = (t[keep], out.aux_displacement[keep], out.aux_velocity[keep],
                  out.shaft_angle_rad[keep], out.shaft_speed_rad_s[keep])

@@ -106,15 +106,19 @@ class BagWriter:
     connection is stored in the metadata and the MCAP channel.
     """
 
-    def __init__(self, path, *, custom_data=None):
+    def __init__(self, path, *, custom_data=None, chunk_bytes=None):
         """
         Prepare a writer; nothing is created until the context is entered.
 
         :param path: bag directory to create; must not exist.
         :param custom_data: optional ``dict[str, str]`` stored in ``metadata.yaml``.
+        :param chunk_bytes: close an MCAP chunk (write it to the file) once it holds this
+            many bytes [B]; None: rosbags' 1 MiB. A smaller chunk bounds what a killed writer
+            loses (see :meth:`flush`).
         :raises BagError: when ``path`` already exists.
         """
         self.path = pathlib.Path(path)
+        self._chunk_bytes = chunk_bytes
         if self.path.exists():
             raise BagError(f'{self.path}: already exists; refusing to overwrite a bag')
         self._custom = {'rotor_crack_monitor.version': __version__}
@@ -154,7 +158,8 @@ class BagWriter:
             raise BagError(f'{self.path}: bag is not open (use BagWriter as a context manager)')
         return self._writer
 
-    def add_raw_connection(self, topic, msgtype, qos=None, *, msgdef=None, rihs01=None):
+    def add_raw_connection(self, topic, msgtype, qos=None, *, msgdef=None, rihs01=None,
+                           profiles=None):
         """
         Register a topic whose messages are written as pre-serialised CDR.
 
@@ -162,11 +167,13 @@ class BagWriter:
         :param msgtype: e.g. ``std_msgs/msg/Float64MultiArray``; types outside the Jazzy
             type store need ``msgdef`` (ros2msg text) and ``rihs01`` (type hash).
         :param qos: contract QoS dict of the publisher (offered profile), or None.
+        :param profiles: rosbags ``Qos`` list, instead of ``qos`` (copying a bag).
         """
         writer = self._require_open()
         if topic in self._connections:
             raise BagError(f'{self.path}: topic {topic} is already registered')
-        profiles = [qos_to_rosbags(qos)] if qos is not None else []
+        if profiles is None:
+            profiles = [qos_to_rosbags(qos)] if qos is not None else []
         kwargs = {'msgdef': msgdef, 'rihs01': rihs01} if msgdef else {'typestore': typestore()}
         try:
             conn = writer.add_connection(topic, msgtype, offered_qos_profiles=profiles,
@@ -188,6 +195,35 @@ class BagWriter:
         except KeyError:
             raise BagError(f'{self.path}: topic {topic} was not registered') from None
         writer.write(conn, int(log_time_ns), cdr_bytes)
+        if self._chunk_bytes is not None:
+            storage = self._storage()
+            if storage is not None and storage.chunk.bio.tell() > self._chunk_bytes:
+                storage.close_chunk()
+
+    def _storage(self):
+        """Return rosbags' MCAP storage writer (its chunk buffer is private API, pinned)."""
+        storage = getattr(self._writer, 'storage', None)
+        ok = all(hasattr(storage, a) for a in ('chunk', 'close_chunk', 'bio'))
+        return storage if ok else None
+
+    def flush(self):
+        """
+        Write the pending MCAP chunk and flush the file to the operating system.
+
+        rosbags keeps messages in memory until a chunk is full, and writes the summary and
+        ``metadata.yaml`` only at close. After :meth:`flush`, every message written so far
+        is in the ``.mcap`` file as a complete chunk with its message index, so a process
+        killed later loses at most what it wrote since (and :func:`reindex` rebuilds
+        ``metadata.yaml``). A killed process does not lose data the OS already has; a power
+        cut may (no fsync: it would stall the recorder on slow disks).
+        """
+        self._require_open()
+        storage = self._storage()
+        if storage is None:
+            raise BagError(f'{self.path}: this rosbags version has no MCAP chunk to flush')
+        if storage.chunk.msgs:
+            storage.close_chunk()
+        storage.bio.flush()
 
     def add_stream(self, spec, qos=None):
         """
@@ -254,7 +290,11 @@ def _open_reader(path):
         reader = Reader(path)
         reader.open()
     except Exception as exc:
-        raise BagError(f'{path}: cannot open bag: {exc}') from exc
+        hint = ''
+        if any(path.glob('*.mcap')):
+            hint = (f' (if the recording was interrupted: rotor-crack-monitor reindex {path}'
+                    ' recovers what the .mcap holds)')
+        raise BagError(f'{path}: cannot open bag: {exc}{hint}') from exc
     return reader
 
 
@@ -379,9 +419,10 @@ def read_rig_record(path):
     :param path: rosbag2 directory holding ``/rig/probes``, ``/rig/amb_force`` and
         ``/rig/shaft`` (and optionally ``/rig/info``).
     :return: :class:`rotor_crack_monitor.core.records.RigRecord`, blocks concatenated in
-        time order.
+        time order, over the time span all three streams cover (a live recording may begin or
+        end with whole blocks that only some streams hold).
     :raises BagError: missing topics, empty streams, channels that differ from the
-        contract, or time bases that do not line up sample for sample.
+        contract, non-finite samples, or time bases that do not line up sample for sample.
     """
     path = pathlib.Path(path)
     specs = (PROBES, AMB_FORCE, SHAFT)
@@ -400,11 +441,27 @@ def read_rig_record(path):
         # Order by first sample time (log times may be receive times in a live recording).
         parts.sort(key=lambda b: b[0, 0])
         arr = np.concatenate(parts, axis=0)
+        finite = np.isfinite(arr)
+        if not finite.all():
+            row, col = np.argwhere(~finite)[0]
+            raise BagError(f'{path}: {spec.topic} has a non-finite value '
+                           f'({float(arr[row, col])}) in channel {spec.channels[col].label} '
+                           f'at t = {float(arr[row, 0])!r} s')
         if (np.diff(arr[:, 0]) <= 0).any():
             bad = int(np.argmax(np.diff(arr[:, 0]) <= 0)) + 1
             raise BagError(f'{path}: {spec.topic} sample times not increasing at sample '
                            f'{bad} (t = {arr[bad, 0]!r} s): overlapping or duplicate blocks')
         data[spec.topic] = arr
+    # A live recording may start or end with whole blocks of one stream that the others lack
+    # (a recorder started after the rig, or killed mid-block-set): keep the samples common to
+    # all three, but only when that cuts at block boundaries of every stream (anything else
+    # is a misalignment, reported below).
+    lo = max(arr[0, 0] for arr in data.values())
+    hi = min(arr[-1, 0] for arr in data.values())
+    cuts_whole_blocks = all(any(b[0, 0] == lo for b in blocks[k])
+                            and any(b[-1, 0] == hi for b in blocks[k]) for k in data)
+    if lo <= hi and cuts_whole_blocks:
+        data = {k: arr[(arr[:, 0] >= lo) & (arr[:, 0] <= hi)] for k, arr in data.items()}
     t = data[PROBES.topic][:, 0]
     for spec in (AMB_FORCE, SHAFT):
         other = data[spec.topic][:, 0]
@@ -442,3 +499,125 @@ def read_rig_info(path):
         if not isinstance(info, dict):
             raise BagError(f'{path}: {RIG_INFO_TOPIC} holds {type(info).__name__}, not an object')
     return info
+
+
+def _recover_mcap(mcap_path):
+    """
+    Read what an MCAP file holds, up to the first damaged record (no summary needed).
+
+    :return: ``(schemas {id: name}, channels {id: (topic, schema_id, metadata)}, messages
+        [(channel_id, log_time_ns, bytes)], problem)``; ``problem`` is '' for a complete file,
+        else where and why reading stopped.
+    """
+    from mcap.records import Channel
+    from mcap.records import Footer
+    from mcap.records import Message
+    from mcap.records import Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas, channels, messages, problem = {}, {}, [], ''
+    size = mcap_path.stat().st_size
+    with open(mcap_path, 'rb') as fh:
+        reader = StreamReader(fh, record_size_limit=max(size, 1))
+        complete = False
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Channel):
+                    channels[record.id] = (record.topic, record.schema_id, record.metadata)
+                elif isinstance(record, Message):
+                    messages.append((record.channel_id, record.log_time, bytes(record.data)))
+                elif isinstance(record, Footer):
+                    complete = True
+        except Exception as exc:  # noqa: B902 - any damage ends the readable part
+            problem = (f'{mcap_path.name}: readable up to byte {fh.tell()} of {size} '
+                       f'({type(exc).__name__}: {str(exc) or "end of file"})')
+        if not complete and not problem:
+            problem = f'{mcap_path.name}: no MCAP footer'
+    return schemas, channels, messages, problem
+
+
+def reindex(path):
+    """
+    Make an interrupted or damaged recording readable again; keep the original files.
+
+    A recorder killed before closing its bag leaves a ``.mcap`` without summary and footer and
+    no ``metadata.yaml`` (rosbags writes both at close). This reads every complete chunk of
+    the ``.mcap`` files in ``path`` (the MCAP records are self-describing: schemas, channels
+    and messages precede any index), writes them as a new ``.mcap`` with ``metadata.yaml``,
+    and keeps the originals as ``*.orig``. A bag that already opens is left alone.
+
+    :param path: rosbag2 directory.
+    :return: dict: ``status`` ('readable' or 'reindexed'), ``messages`` per topic,
+        ``problems`` (list of str: damage found, topics not recovered).
+    :raises BagError: no such directory, no ``.mcap`` file, or nothing recoverable.
+    """
+    path = pathlib.Path(path)
+    if not path.is_dir():
+        raise BagError(f'{path}: no such bag directory')
+    try:
+        return {'status': 'readable', 'messages': _count_messages(path), 'problems': []}
+    except BagError:
+        pass
+    sources = sorted(p for p in path.glob('*.mcap'))
+    if not sources:
+        raise BagError(f'{path}: no .mcap file to reindex')
+    if any(path.glob('*.orig')):
+        raise BagError(f'{path}: holds *.orig files of an earlier reindex; move them away first')
+    problems, recovered = [], []
+    for source in sources:
+        schemas, channels, messages, problem = _recover_mcap(source)
+        if problem:
+            problems.append(problem)
+        recovered.append((schemas, channels, messages))
+    if not any(messages for _s, _c, messages in recovered):
+        raise BagError(f'{path}: no complete message in {", ".join(p.name for p in sources)}'
+                       + (f' ({"; ".join(problems)})' if problems else ''))
+    from rosbags.rosbag2.metadata import parse_qos
+
+    tmp = path / 'reindex_tmp'
+    if tmp.exists():
+        raise BagError(f'{tmp}: exists (an interrupted reindex?); remove it first')
+    tmp.mkdir()
+    out_dir = tmp / path.name
+    counts = {}
+    ts = typestore()
+    with BagWriter(out_dir) as out:
+        for schemas, channels, messages in recovered:
+            usable = {}
+            for cid, (topic, schema_id, metadata) in channels.items():
+                msgtype = schemas.get(schema_id, '')
+                if msgtype not in ts.types:
+                    problems.append(f'{topic}: type {msgtype or "unknown"!r} is not in the '
+                                    'Jazzy type store; not recovered (kept in *.orig)')
+                    continue
+                if topic not in out._connections:
+                    try:
+                        profiles = parse_qos(metadata.get('offered_qos_profiles', '') or [])
+                    except Exception:  # noqa: B902 - a damaged QoS string loses only the QoS
+                        profiles = []
+                    out.add_raw_connection(topic, msgtype, profiles=profiles)
+                usable[cid] = topic
+            for cid, log_time, data in sorted(messages, key=lambda m: m[1]):
+                if cid in usable:
+                    out.write_raw(usable[cid], data, log_time)
+                    counts[usable[cid]] = counts.get(usable[cid], 0) + 1
+    for source in sources:
+        source.rename(source.with_name(source.name + '.orig'))
+    old_meta = path / 'metadata.yaml'
+    if old_meta.exists():
+        old_meta.rename(path / 'metadata.yaml.orig')
+    for produced in out_dir.iterdir():
+        produced.rename(path / produced.name)
+    out_dir.rmdir()
+    tmp.rmdir()
+    return {'status': 'reindexed', 'messages': counts, 'problems': problems}
+
+
+def _count_messages(path):
+    """Return {topic: message count} of a readable bag (reads every message)."""
+    counts = {}
+    for topic, _msgtype, _t, _raw in read_raw(path):
+        counts[topic] = counts.get(topic, 0) + 1
+    return counts

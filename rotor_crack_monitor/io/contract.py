@@ -344,6 +344,41 @@ def check_block(block, spec, *, previous_t=None):
             f'{previous_t!r} s')
 
 
+def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3):
+    """
+    Validate a decoded block of a rig stream strictly, as a live consumer must.
+
+    On top of :func:`check_block` (shape, finite values): the channel labels must be the
+    spec's (a block with the right count but another layout is rejected), the sample times
+    strictly increasing (a repeated time is a duplicated sample), and, when
+    ``sample_period_s`` [s] is given, evenly spaced at that period within ``rel_tol`` [-]
+    (the observers are discretised at one sample period).
+
+    :param block: array (n_samples, n_channels) from :func:`decode_multiarray`.
+    :param channels: the decoded channels (list of :class:`Channel`).
+    :param spec: the stream's :class:`BlockSpec`.
+    :raises ValueError: naming the topic and what is wrong.
+    """
+    if tuple(channels) != spec.channels:
+        raise ValueError(f'{spec.topic}: channels {format_channel_label(channels)!r}, '
+                         f'expected {spec.label!r}')
+    check_block(block, spec)
+    t = np.asarray(block)[:, 0]
+    if t.size < 2:
+        return
+    steps = np.diff(t)
+    if (steps <= 0).any():
+        row = int(np.argmax(steps <= 0)) + 1
+        raise ValueError(f'{spec.topic}: sample {row} repeats or precedes the previous one '
+                         f'({float(t[row - 1])!r} -> {float(t[row])!r} s)')
+    if sample_period_s is not None:
+        bad = np.abs(steps - sample_period_s) > rel_tol * sample_period_s
+        if bad.any():
+            row = int(np.argmax(bad)) + 1
+            raise ValueError(f'{spec.topic}: sample spacing {float(steps[row - 1])!r} s at sample '
+                             f'{row}, expected {sample_period_s!r} s')
+
+
 def rig_record_blocks(record):
     """Return ``{topic: (n, c) block}`` of the three rig streams of a RigRecord (t first)."""
     t = np.asarray(record.t_s, dtype=np.float64)[:, None]

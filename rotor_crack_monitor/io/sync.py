@@ -9,9 +9,17 @@ order, so a subscriber hands each decoded block to `RigBlockAssembler.add` and g
 `RigRecord`s that became complete, oldest first. Blocks are matched on their first sample
 time (bit-identical on the three topics, since one rig writes them).
 
-A block that never finds its partners (a topic missing or lost) is dropped once `max_pending`
-newer blocks have completed or arrived, and counted in `dropped`, so that memory stays bounded
-and the caller can report it.
+A block that never finds its partners (a topic missing or lost) is dropped, and counted in
+`dropped` (and per missing topic in `missing`), as soon as it is known to be dead or once
+`max_pending` newer blocks are waiting, so that memory stays bounded and the caller can
+report it. Known dead: each topic is delivered in order (reliable QoS, one publisher), so
+when a newer block of a topic has arrived, an older incomplete block that lacks that topic
+will never get it. A late topic (its blocks arrive after the others', fewer than
+`max_pending` blocks late) loses nothing.
+
+Errors (`ValueError`, naming the topic): an unknown topic, a block with no samples, a block
+that is not newer than the last one of its topic (duplicate or out of order) or than the last
+assembled sample. The assembler state is unchanged by a rejected block.
 """
 
 from collections import OrderedDict
@@ -24,6 +32,7 @@ from rotor_crack_monitor.io.contract import PROBES
 from rotor_crack_monitor.io.contract import SHAFT
 
 TOPICS = (PROBES.topic, AMB_FORCE.topic, SHAFT.topic)
+_SPECS = {spec.topic: spec for spec in (PROBES, AMB_FORCE, SHAFT)}
 
 
 class RigBlockAssembler:
@@ -36,35 +45,67 @@ class RigBlockAssembler:
         self.max_pending = max_pending
         self._pending = OrderedDict()  # first sample time [s] -> {topic: block (n, c)}
         self.dropped = 0               # incomplete blocks given up [-]
+        self.missing = dict.fromkeys(TOPICS, 0)  # dropped blocks lacking each topic [-]
         self.last_t_s = None           # time of the last sample handed out [s]
+        self._last_key = {}            # topic -> first sample time of its newest block [s]
+
+    def reset(self):
+        """Forget pending blocks and the time order (a new run, e.g. a restarted rig)."""
+        self._pending.clear()
+        self._last_key.clear()
+        self.last_t_s = None
 
     def add(self, topic: str, block: np.ndarray) -> list:
         """
         Add one decoded block (n, c) of `topic` (with its t column); return completed records.
 
-        Raises ValueError for an unknown topic or a block with no samples.
+        Raises ValueError (module docstring) for a block it cannot use; the state is then
+        unchanged.
         """
         if topic not in TOPICS:
             raise ValueError(f'not a rig stream: {topic!r} (expected one of {TOPICS})')
+        block = np.asarray(block)
+        n_channels = _SPECS[topic].n_channels
+        if block.ndim != 2 or block.shape[1] != n_channels:
+            raise ValueError(f'{topic}: block shape {block.shape}, expected (n, {n_channels})')
         if block.shape[0] == 0:
             raise ValueError(f'{topic}: block has no samples')
         key = float(block[0, 0])
+        if not np.isfinite(key):
+            raise ValueError(f'{topic}: block starts at a non-finite time {key!r}')
+        last = self._last_key.get(topic)
+        if last is not None and key <= last:
+            raise ValueError(f'{topic}: block starting at t = {key!r} s is a duplicate or out '
+                             f'of order (last block of this topic started at {last!r} s)')
         if self.last_t_s is not None and key <= self.last_t_s:
             raise ValueError(f'{topic}: block starting at t = {key!r} s is not newer than the '
                              f'last assembled sample (t = {self.last_t_s!r} s)')
+        self._last_key[topic] = key
         parts = self._pending.setdefault(key, {})
         parts[topic] = block
+        if len(self._pending) > 1 and next(reversed(self._pending)) != key:
+            # Blocks of different topics may arrive in any order: keep pending sorted by time
+            self._pending = OrderedDict(sorted(self._pending.items()))
         done = []
         while self._pending:
             first_key, first = next(iter(self._pending.items()))
+            if self.last_t_s is not None and first_key <= self.last_t_s:
+                self._pending.popitem(last=False)   # overlapped by an assembled block
+                self.dropped += 1
+                continue
             if len(first) == len(TOPICS):
                 self._pending.popitem(last=False)
                 record = self._record(first)
                 if record is not None:
                     done.append(record)
-            elif len(self._pending) > self.max_pending:
+                continue
+            lacking = [t for t in TOPICS if t not in first]
+            dead = any(self._last_key.get(t, -np.inf) > first_key for t in lacking)
+            if dead or len(self._pending) > self.max_pending:
                 self._pending.popitem(last=False)
                 self.dropped += 1
+                for t in lacking:
+                    self.missing[t] += 1
             else:
                 break
         return done

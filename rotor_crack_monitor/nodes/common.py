@@ -20,6 +20,7 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -121,15 +122,38 @@ class Param:
         return d
 
 
-def declare_parameters(node, params, validate=None) -> dict:
+def unknown_overrides(node, known_elsewhere=()) -> list:
+    """
+    Return the names given to `node` (params file, -p) that it does not declare, sorted.
+
+    rclpy silently ignores such overrides, so a misspelt key in a params file would go
+    unnoticed; `known_elsewhere` lists names declared by other nodes sharing the process (a
+    '/**' section reaches every node). rclpy's own `qos_overrides.*` are not reported.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})  # rclpy keeps no public accessor
+    return sorted(name for name in overrides
+                  if not node.has_parameter(name) and name not in known_elsewhere
+                  and not name.startswith('qos_overrides.'))
+
+
+def declare_parameters(node, params, validate=None, known_elsewhere=()) -> dict:
     """
     Declare `params` (a sequence of Param) on `node` and return {name: value}.
 
     `validate(values: dict) -> str | None` is called on every later set with the would-be
-    values; a returned message rejects the set (the node keeps its old values).
+    values; a returned message rejects the set (the node keeps its old values). A value of
+    the wrong type or out of range, or an override the node does not declare (a misspelt
+    key; see `unknown_overrides`), raises ValueError naming the parameter.
     """
     for p in params:
-        node.declare_parameter(p.name, p.default, p.descriptor())
+        try:
+            node.declare_parameter(p.name, p.default, p.descriptor())
+        except ParameterException as exc:
+            raise ValueError(f'{node.get_name()}: parameter {p.name}: {exc}') from None
+    unknown = unknown_overrides(node, known_elsewhere)
+    if unknown:
+        raise ValueError(f'{node.get_name()}: unknown parameter(s) {", ".join(unknown)} '
+                         f'(declared: {", ".join(p.name for p in params)})')
     values = {p.name: node.get_parameter(p.name).value for p in params}
     if validate is not None:
         problem = validate(values)
@@ -220,8 +244,10 @@ def run(make_nodes, args=None) -> int:
     """
     `main(args=None)` body of every executable: init, build nodes, spin, clean shutdown.
 
-    `make_nodes()` returns a list of nodes. A ValueError while building them (a bad parameter)
-    is reported on the log and gives exit code 2 instead of a traceback.
+    `make_nodes()` returns a list of nodes. A ValueError while building them (a bad parameter,
+    a config file with an unknown key or an impossible value, an unobservable observer design,
+    an unreadable bag) is reported on the log, naming what is wrong, and gives exit code 2
+    instead of a traceback.
     """
     rclpy.init(args=args)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())

@@ -13,7 +13,16 @@ an option), and publishes one row on
 - OK: no crack detected; WARN: crack detected in the latest window (alert);
 - ERROR: detected in `danger_windows` consecutive windows (danger);
 - STALE: some candidates have not reported for `stale_timeout_s` (named in the message); the
-  location is not updated from an incomplete bank, never guessed.
+  location is not updated from an incomplete bank, never guessed. A candidate that reports
+  again (an observer restarted) is matched by window end time: its windows lie on the rig
+  clock's hop_s grid, so the bank is complete again after the restarted observer's settling
+  and first window.
+
+Bad input is rejected, counted and named (WARN in the period it happened, unless STALE):
+indicator messages that break the contract or carry another column layout, non-finite window
+times, and windows whose measured speed departs from the design speed by more than
+`speed_tolerance` (the detector's noise model and the observers are designed at one speed:
+such windows are not located rather than located wrongly).
 """
 
 import time
@@ -40,6 +49,8 @@ PARAMS = CONFIG_PARAMS + (
     common.Param('stale_timeout_s', 5.0, 'a candidate silent this long is STALE [s]',
                  0.1, 3600.0),
     common.Param('danger_windows', 3, 'consecutive detections that raise ERROR [-]', 1, 1000),
+    common.Param('speed_tolerance', 0.05, 'relative departure of the measured speed of a '
+                 'window from the design speed beyond which it is not located [-]', 0.0, 10.0),
 )
 
 
@@ -57,6 +68,11 @@ class Localiser(Node):
         self.bank = bank_mod.ObserverBank(shared.model, candidates, self.monitor.auxiliary,
                                           self.monitor.observer, reduced=shared.reduced)
         self.candidates = [int(q) for q in self.bank.candidates]
+        self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
+        self._expected = contract.indicator_channels(self.monitor.indicators.n_harmonics)
+        self.rejected = 0
+        self.off_speed_windows = 0
+        self._problems = []   # problems since the last diagnostics message
         self._model = shared.model
         self.localiser = None  # built with the detector, at the first window's speed
         self._window_samples = int(round(self.monitor.indicators.window_s
@@ -78,11 +94,22 @@ class Localiser(Node):
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.create_timer(1.0, self._publish_diagnostics)
 
+    def _problem(self, text):
+        self._problems.append(text)
+        self.get_logger().warning(text, throttle_duration_sec=1.0)  # diagnostics count all
+
     def _on_indicators(self, q, msg):
         try:
-            rows, _channels = contract.decode_multiarray(msg)
+            rows, channels = contract.decode_multiarray(msg)
+            if tuple(channels) != self._expected:
+                got = contract.format_channel_label(channels)
+                want = contract.format_channel_label(self._expected)
+                raise BlockDecodeError(f'channels {got!r}, expected {want!r}')
+            if not np.isfinite(rows[:, :2]).all():
+                raise BlockDecodeError('non-finite window time')
         except BlockDecodeError as exc:
-            self.get_logger().warning(f'q{q:02d}: rejected indicators: {exc}')
+            self.rejected += 1
+            self._problem(f'q{q:02d}: rejected indicators: {exc}')
             return
         self._last_seen[q] = time.monotonic()
         for row in rows:
@@ -96,6 +123,19 @@ class Localiser(Node):
     def _locate(self, rows_by_candidate):
         rows = np.stack([rows_by_candidate[q] for q in self.candidates])
         ind = contract.indicators_from_rows(rows, Indicators)
+        tol = self.get_parameter('speed_tolerance').value
+        if abs(ind.speed_rad_s - self.design_speed_rad_s) > tol * abs(self.design_speed_rad_s):
+            self.off_speed_windows += 1
+            self._problem(f'window ending at {ind.t_end_s:.3f} s not located: shaft speed '
+                          f'{ind.speed_rad_s / (2 * np.pi):.3f} Hz departs from the design '
+                          f'speed {self.design_speed_rad_s / (2 * np.pi):.3f} Hz by more than '
+                          f'{100 * tol:.3g} %')
+            return
+        if not all(np.isfinite(v).all() for v in (ind.harmonics_x, ind.mean_x, ind.std_x)):
+            self.rejected += 1
+            self._problem(f'window ending at {ind.t_end_s:.3f} s not located: non-finite '
+                          'indicators')
+            return
         if self.detector is None:
             self.detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
                                              self._window_samples, ind.speed_rad_s)
@@ -136,9 +176,19 @@ class Localiser(Node):
             level = common.ERROR if danger else common.WARN
             message = (f'crack detected near element {loc.element} '
                        f'(z = {loc.position_m:.3f} m), confidence {loc.confidence:.2f}')
+        if self._problems:
+            level = max(level, common.WARN)
+            more = len(self._problems) - 1
+            message = (self._problems[-1] + (f' (and {more} more problems)' if more else '')
+                       + f'; {message}')
+        problems = ' | '.join(dict.fromkeys(self._problems))[:2000]   # distinct, in order
+        self._problems = []
         values = {'windows located': self.windows_located,
+                  'rejected indicator messages': self.rejected,
+                  'off-speed windows': self.off_speed_windows,
                   'consecutive detections': self._consecutive,
-                  'stale candidates': ','.join(map(str, stale))}
+                  'stale candidates': ','.join(map(str, stale)),
+                  'problems this period': problems}
         if loc is not None:
             values.update({'located element': loc.element, 'position (m)': loc.position_m,
                            'confidence (-)': f'{loc.confidence:.3f}',

@@ -14,8 +14,29 @@ publishes, under `/crack_monitor/qNN/`:
 
 The observer state starts from the first block it receives, so for windows that line up over
 the bank every observer must see the record from the same first sample (the rig's and the
-player's `wait_for_subscribers`).
+player's `wait_for_subscribers`); windows start on a grid of the rig clock (multiples of
+hop_s, `core.indicators.IndicatorAccumulator`), so an observer restarted mid-run lines its
+windows up with the others' again after settling.
+
+Bad input never stops the node; each case is counted, named on the log and on `/diagnostics`
+(WARN in the period it happened, OK again once good data flows):
+
+- a block that breaks the contract (layout, channel labels, NaN/Inf, no samples, times not
+  strictly increasing or not at the sample period) is rejected; a block of one topic that
+  is a duplicate or older than the last one is rejected (`io.sync.RigBlockAssembler`);
+- samples whose partner topic is missing are dropped (named per topic); a late topic, up to
+  50 blocks late, loses nothing;
+- a gap in the sample times (lost or rejected blocks) restarts the observer at the next
+  block: state from the new samples, settling again, windows on the grid;
+- a measured shaft speed off the design speed by more than `speed_tolerance` (the observer
+  is designed at one speed; its estimates are not valid elsewhere) is flagged for as long as
+  it lasts; the windows carry the speed, and the localiser does not locate from them;
+- estimates that are not finite (e.g. absurd but finite inputs) restart the observer;
+- no rig data for `stale_timeout_s` (rig stopped or killed) is STALE; data that then
+  arrives is a new run (times may start again from zero) and restarts the observer.
 """
+
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -39,7 +60,12 @@ CONFIG_PARAMS = (
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidate', 16, 'candidate node q of this observer (1-based)', 1, 10000,
                  read_only=True),
+    common.Param('speed_tolerance', 0.05, 'relative departure of the measured shaft speed from '
+                 'the design speed that raises WARN [-]', 0.0, 10.0),
+    common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
+                 'STALE; later data is a new run [s]', 0.1, 3600.0),
 )
+GAP_FACTOR = 1.5  # a step between blocks above this many sample periods is a gap [-]
 
 
 class SharedModels:
@@ -56,11 +82,12 @@ class SharedModels:
 class Observer(Node):
     """Observer of one candidate node; see the module docstring for its topics."""
 
-    def __init__(self, shared: SharedModels = None, node_name: str = None, **kwargs):
+    def __init__(self, shared: SharedModels = None, node_name: str = None,
+                 known_elsewhere=(), **kwargs):
         """Declare parameters, design the observer, subscribe to the rig streams."""
         p_name = node_name or 'observer'
         super().__init__(p_name, **kwargs)
-        p = common.declare_parameters(self, PARAMS)
+        p = common.declare_parameters(self, PARAMS, known_elsewhere=known_elsewhere)
         self.candidate = p['candidate']
         if shared is None:
             shared = SharedModels(p['rig_config'], p['monitor_config'])
@@ -70,6 +97,7 @@ class Observer(Node):
                                               monitor.observer, reduced=shared.reduced)
         except ValueError as exc:
             raise ValueError(f'{self.get_name()}: {exc}') from exc
+        self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
         self.accumulator = IndicatorAccumulator(monitor.indicators, self.bank.sample_period_s)
         self._indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
         self.assembler = RigBlockAssembler()
@@ -86,24 +114,70 @@ class Observer(Node):
         self.samples_processed = 0
         self.windows_published = 0
         self.rejected_blocks = 0
-        self._last_problem = ''
+        self.gaps = 0               # observer restarts after a gap in the samples [-]
+        self.restarts = 0           # observer restarts for any reason [-]
+        self.off_speed_blocks = 0   # blocks whose mean speed is off the design speed [-]
+        self.measured_speed_rad_s = None
+        self._last_t = None         # last processed sample time [s]
+        self._last_data = None      # monotonic time of the last rig block [s]
+        self._stale = False
+        self._problems = []         # problems since the last diagnostics message
+        self._reported_drops = 0
+        self._reported_missing = {}
         self.create_timer(1.0, self._publish_diagnostics)
 
+    def _problem(self, text):
+        self._problems.append(text)
+        self.get_logger().warning(text, throttle_duration_sec=1.0)  # diagnostics count all
+
+    def _restart(self, reason):
+        """Start the observer afresh at the next sample (state, settling, window grid)."""
+        self.bank.reset()
+        self.accumulator.reset()
+        self._last_t = None
+        self.restarts += 1
+        self._problem(f'observer restarted: {reason}')
+
     def _on_block(self, spec, msg):
+        now = time.monotonic()
+        if self._stale:   # the rig was silent: this is a new run, times may start over
+            self._stale = False
+            self.assembler.reset()
+            self._restart('rig data resumed after silence')
+        self._last_data = now
         try:
-            block, _channels = contract.decode_multiarray(msg)
-            contract.check_block(block, spec)
+            block, channels = contract.decode_multiarray(msg)
+            contract.check_stream_block(block, channels, spec, self.bank.sample_period_s)
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
             self.rejected_blocks += 1
-            self._last_problem = f'{spec.topic}: {exc}'
-            self.get_logger().warning(f'rejected block: {self._last_problem}')
+            self._problem(f'rejected block: {spec.topic}: {exc}'
+                          if not str(exc).startswith(spec.topic) else f'rejected block: {exc}')
             return
         for record in records:
             self._process(record)
 
     def _process(self, record):
+        dt = self.bank.sample_period_s
+        if self._last_t is not None and record.t_s[0] - self._last_t > GAP_FACTOR * dt:
+            self.gaps += 1
+            self._restart(f'gap of {record.t_s[0] - self._last_t - dt:.4g} s in the samples '
+                          f'before t = {record.t_s[0]:.4f} s')
+        speed = float(np.mean(record.shaft_speed_rad_s))
+        self.measured_speed_rad_s = speed
+        tol = self.get_parameter('speed_tolerance').value
+        if abs(speed - self.design_speed_rad_s) > tol * abs(self.design_speed_rad_s):
+            self.off_speed_blocks += 1
+            self._problems.append(
+                f'shaft speed {speed / (2 * np.pi):.3f} Hz departs from the design speed '
+                f'{self.design_speed_rad_s / (2 * np.pi):.3f} Hz by more than '
+                f'{100 * tol:.3g} %: estimates not valid')
         out = self.bank.update(record)
+        if not (np.isfinite(out.aux_displacement).all() and np.isfinite(out.aux_velocity).all()):
+            self._restart(f'estimates not finite at t = {record.t_s[0]:.4f} s (input out of '
+                          'the range of the model)')
+            return
+        self._last_t = float(record.t_s[-1])
         self.samples_processed += len(out)
         est = np.column_stack([out.t_s, out.aux_displacement[:, 0], out.aux_velocity[:, 0]])
         self._estimates_pub.publish(common.block_message(est, contract.ESTIMATE_CHANNELS))
@@ -113,16 +187,44 @@ class Observer(Node):
             self.windows_published += 1
 
     def _publish_diagnostics(self):
-        problems = self.rejected_blocks + self.assembler.dropped
-        level = common.WARN if problems else common.OK
-        message = self._last_problem or ('waiting for rig data' if not self.samples_processed
-                                         else 'running')
+        timeout = self.get_parameter('stale_timeout_s').value
+        silent_s = None if self._last_data is None else time.monotonic() - self._last_data
+        if silent_s is not None and silent_s > timeout:
+            self._stale = True
+        drops = self.assembler.dropped - self._reported_drops
+        self._reported_drops = self.assembler.dropped
+        missing_now = dict(self.assembler.missing)
+        missing = [t for t, n in missing_now.items() if n > self._reported_missing.get(t, 0)]
+        self._reported_missing = missing_now
+        if drops:
+            self._problems.append(f'{drops} incomplete blocks dropped (topics missing or late: '
+                                  f'{", ".join(missing) or "none, time columns differ"})')
+        if self._stale:
+            level = common.STALE
+            message = f'no rig data for {silent_s:.1f} s'
+        elif self._problems:
+            level = common.WARN
+            message = self._problems[-1]
+            if len(self._problems) > 1:
+                message += f' (and {len(self._problems) - 1} more problems)'
+        else:
+            level = common.OK
+            message = 'waiting for rig data' if not self.samples_processed else 'running'
+        problems = ' | '.join(dict.fromkeys(self._problems))[:2000]   # distinct, in order
+        self._problems = []
+        speed = self.measured_speed_rad_s
         self._diagnostics.publish([common.diagnostic_status(self, level, message, {
             'candidate node': self.candidate,
             'samples processed': self.samples_processed,
             'windows published': self.windows_published,
             'rejected blocks': self.rejected_blocks,
             'incomplete blocks dropped': self.assembler.dropped,
+            'gaps': self.gaps,
+            'restarts': self.restarts,
+            'off-speed blocks': self.off_speed_blocks,
+            'measured speed (Hz)': '' if speed is None else f'{speed / (2 * np.pi):.4f}',
+            'design speed (Hz)': f'{self.design_speed_rad_s / (2 * np.pi):.4f}',
+            'problems this period': problems,
         })])
 
 

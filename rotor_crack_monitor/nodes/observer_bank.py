@@ -15,6 +15,7 @@ from rclpy.parameter import Parameter
 from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
 from rotor_crack_monitor.nodes.observer import Observer
+from rotor_crack_monitor.nodes.observer import PARAMS as OBSERVER_PARAMS
 from rotor_crack_monitor.nodes.observer import SharedModels
 
 PARAMS = CONFIG_PARAMS + (
@@ -27,7 +28,8 @@ PARAMS = CONFIG_PARAMS + (
 def make_bank_nodes() -> list:
     """Build the bank's parameter node and one Observer node per candidate."""
     holder = Node('observer_bank')
-    p = common.declare_parameters(holder, PARAMS)
+    p = common.declare_parameters(holder, PARAMS,
+                                  known_elsewhere=[par.name for par in OBSERVER_PARAMS])
     shared = SharedModels(p['rig_config'], p['monitor_config'])
     candidates = [q for q in p['candidates'] if q]
     if not candidates:
@@ -44,6 +46,7 @@ def make_bank_nodes() -> list:
                      Parameter('rig_config', value=p['rig_config']),
                      Parameter('monitor_config', value=p['monitor_config'])]
         nodes.append(Observer(shared, node_name=f'observer_q{q:02d}',
+                              known_elsewhere=[par.name for par in PARAMS],
                               parameter_overrides=overrides))
     holder.get_logger().info(f'{len(candidates)} observers: candidates {candidates}')
     return nodes

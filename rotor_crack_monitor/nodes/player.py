@@ -56,6 +56,13 @@ class Player(Node):
         topics = [t for t in p['topics'] if t]
         # The whole bag is read up front: rig bags are small (about 0.3 MB per minute of
         # data), and this keeps the publishing timer free of file I/O.
+        if not topics:
+            present = bagio.bag_topics(p['bag'])
+            if not set(present) & set(contract.RIG_STREAMS):
+                raise bagio.BagError(
+                    f'{p["bag"]}: no rig streams ({", ".join(contract.RIG_STREAMS)}) in the bag '
+                    f'(has {", ".join(sorted(present)) or "no topics"}); set the parameter '
+                    'topics to replay other topics')
         self._messages = list(bagio.read_raw(p['bag'], topics or None))
         if not self._messages:
             raise ValueError(f'{p["bag"]}: no messages to replay')

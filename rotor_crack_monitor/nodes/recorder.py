@@ -7,7 +7,14 @@ The stand-in for `ros2 bag record` (not installable from the package index): raw
 subscriptions, so any message type is recorded without decoding, written by
 `rotor_crack_monitor.io.bag.BagWriter`. Topics are discovered periodically, so the recorder can
 be started before the publishers. It never overwrites an existing bag: with `bag_name` empty it
-makes a new timestamped directory, and an explicit name that exists is an error.
+makes a new timestamped directory (`run_<UTC time>`, then `_1`, `_2`, ... when a restart within
+the same second finds it taken), and an explicit name that exists is an error.
+
+Crash safety: MCAP chunks of at most `CHUNK_BYTES` are written, and every `flush_period_s` the
+pending chunk is written and the file flushed (`io.bag.BagWriter.flush`). A recorder killed
+with SIGKILL therefore loses at most the messages it received in the last `flush_period_s`
+(plus those still in DDS queues); the bag has no `metadata.yaml` then, and
+`rotor-crack-monitor reindex BAG` rebuilds it from the .mcap (`io.bag.reindex`).
 """
 
 import fnmatch
@@ -34,7 +41,28 @@ PARAMS = (
                  "topics to record, shell-style patterns ('/rig/*' records every rig topic)"),
     common.Param('discovery_period_s', 0.5, 'period of looking for new topics [s]',
                  0.05, 60.0),
+    common.Param('flush_period_s', 1.0, 'period of writing buffered messages to the file: '
+                 'the most a killed recorder loses [s]', 0.05, 60.0),
 )
+CHUNK_BYTES = 64 * 1024  # MCAP chunk size [B]: about 0.6 s of the rig streams
+
+
+def new_bag_path(output_dir, bag_name='') -> pathlib.Path:
+    """
+    Return the bag directory to create: `bag_name`, or run_<UTC time>[_N] when empty.
+
+    An explicit name is returned as is (the writer refuses an existing one); a generated
+    name gets the first free suffix, so a restarted recorder never collides.
+    """
+    output_dir = pathlib.Path(output_dir)
+    if bag_name:
+        return output_dir / bag_name
+    base = time.strftime('run_%Y%m%d_%H%M%S', time.gmtime())
+    path, n = output_dir / base, 0
+    while path.exists():
+        n += 1
+        path = output_dir / f'{base}_{n}'
+    return path
 
 
 def message_class(msgtype: str):
@@ -55,16 +83,20 @@ class Recorder(Node):
         """Declare parameters, open the bag, start topic discovery."""
         super().__init__('recorder', **kwargs)
         p = common.declare_parameters(self, PARAMS)
-        name = p['bag_name'] or time.strftime('run_%Y%m%d_%H%M%S', time.gmtime())
-        self.path = pathlib.Path(p['output_dir']) / name
+        self.path = new_bag_path(p['output_dir'], p['bag_name'])
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._bag = bagio.BagWriter(self.path).__enter__()
+        self._bag = bagio.BagWriter(self.path, chunk_bytes=CHUNK_BYTES).__enter__()
         self._patterns = list(p['topics'])
         self._topic_subs = {}
         self.n_messages = 0
         self.get_logger().info(f'recording to {self.path}')
         self._discover()
         self.create_timer(p['discovery_period_s'], self._discover)
+        self.create_timer(p['flush_period_s'], self._flush)
+
+    def _flush(self):
+        if self._bag is not None:
+            self._bag.flush()
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():

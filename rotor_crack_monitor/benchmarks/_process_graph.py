@@ -1,0 +1,137 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Run the monitoring graph as processes and watch it: the shared part of `graph` and `soak`.
+
+Not a benchmark itself (leading underscore: `discover` skips it). `start_node` starts one node
+executable as `python -m rotor_crack_monitor.nodes.<module> --ros-args -p ...`, `cpu_s` and
+`rss_bytes` read a process's CPU time [s] and resident memory [B] from /proc, and
+`GraphWatch` is an rclpy node in this process that records what the graph publishes: probe
+block arrivals, location rows, and the observers' own counters from /diagnostics.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+N_CANDIDATES = 31  # observers of the default bank [-]
+
+
+def ros_environment() -> None:
+    """Use a private DDS domain and localhost-only discovery unless the caller set them."""
+    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def cpu_s(pid: int) -> float:
+    """Return user + system CPU time [s] of a process, from /proc/<pid>/stat."""
+    with open(f'/proc/{pid}/stat') as fh:
+        fields = fh.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def rss_bytes(pid: int) -> int:
+    """Return the resident set size [B] of a process, from /proc/<pid>/status (VmRSS)."""
+    with open(f'/proc/{pid}/status') as fh:
+        for line in fh:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) * 1024
+    raise ValueError(f'no VmRSS for pid {pid}')
+
+
+def start_node(module: str, params: dict, log_dir: str) -> subprocess.Popen:
+    """Start node executable `module` with `params` (-p key:=value); log to log_dir/module.log."""
+    cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', '--ros-args']
+    for key, value in params.items():
+        if isinstance(value, list):
+            value = '[' + ','.join(repr(v) for v in value) + ']'
+        cmd += ['-p', f'{key}:={value}']
+    log = open(os.path.join(log_dir, f'{module}.log'), 'w')
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
+
+
+def stop_all(procs: dict, timeout_s: float = 30.0) -> None:
+    """SIGINT every process still running, then wait for all of them."""
+    for p in procs.values():
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    for p in procs.values():
+        try:
+            p.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+class GraphWatch:
+    """
+    Subscribe (in this process) to what the graph publishes and keep it.
+
+    Attributes: `probe_arrival` {last sample time [s] (rounded to 1 us): wall time [s]},
+    `locations` [(wall time [s], row (k,))] with `location_channels` their labels,
+    `processed` and `rejected` {observer name: samples processed, blocks rejected + dropped}.
+    """
+
+    def __init__(self, name: str = 'bench_graph_watch'):
+        """Initialise rclpy (global context) and create the subscriptions."""
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import Float64MultiArray
+
+        from rotor_crack_monitor.io import contract
+        from rotor_crack_monitor.nodes.common import status_qos
+        from rotor_crack_monitor.nodes.common import stream_subscriber_qos
+
+        self._rclpy = rclpy
+        self._contract = contract
+        rclpy.init()
+        self.node = rclpy.create_node(name)
+        self.probe_arrival = {}
+        self.locations = []
+        self.location_channels = None
+        self.processed = {}
+        self.rejected = {}
+        self.node.create_subscription(Float64MultiArray, contract.PROBES.topic,
+                                      self._on_probes, stream_subscriber_qos())
+        self.node.create_subscription(Float64MultiArray, contract.LOCATION_TOPIC,
+                                      self._on_location, status_qos())
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      status_qos())
+
+    def _on_probes(self, msg):
+        t_last = round(float(self._contract.decode_multiarray(msg)[0][-1, 0]), 6)
+        self.probe_arrival.setdefault(t_last, time.monotonic())
+
+    def _on_location(self, msg):
+        rows, channels = self._contract.decode_multiarray(msg)
+        self.location_channels = [c.name for c in channels]
+        self.locations.append((time.monotonic(), rows[0].copy()))
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if 'observer_q' in status.name:
+                values = {kv.key: kv.value for kv in status.values}
+                self.processed[status.name] = int(values['samples processed'])
+                self.rejected[status.name] = (int(values['rejected blocks'])
+                                              + int(values['incomplete blocks dropped']))
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for `seconds` [s] of wall time."""
+        end = time.monotonic() + seconds
+        while True:
+            left = max(end - time.monotonic(), 0.0)
+            self._rclpy.spin_once(self.node, timeout_sec=min(0.05, left))
+            if time.monotonic() >= end:
+                return
+
+    def dropped_blocks(self, n_samples: int, block: int = 50) -> int:
+        """Return rig blocks some observer did not process or rejected, summed over observers."""
+        return (sum(max(n_samples - v, 0) for v in self.processed.values()) // block
+                + sum(self.rejected.values()))
+
+    def close(self) -> None:
+        """Destroy the node and shut rclpy down."""
+        self.node.destroy_node()
+        self._rclpy.try_shutdown()
