@@ -162,7 +162,9 @@ def _windows(ctx, rec, bench):
     w_s = ctx['window'] * ctx['dt']
     bank = ctx['bank']
     bank.reset()
-    acc = IndicatorAccumulator(IndicatorSettings(window_s=w_s, hop_s=w_s,
+    # windows start on multiples of hop_s on the rig clock (IndicatorAccumulator): a hop
+    # equal to the settling time puts the record's one window right after the settling
+    acc = IndicatorAccumulator(IndicatorSettings(window_s=w_s, hop_s=bench.settle_s,
                                                  settle_s=bench.settle_s,
                                                  n_harmonics=4), ctx['dt'], ctx['det'])
     windows = []
