@@ -11,6 +11,7 @@ publish. Nothing numerical lives here.
 import array
 from dataclasses import dataclass
 import signal
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -258,3 +259,54 @@ def run(make_nodes, args=None) -> int:
         rclpy.try_shutdown()
         return 2
     return spin_nodes(nodes, args)
+
+
+class StartGate:
+    """
+    When a publisher of recorded or simulated streams may start, and when it may exit.
+
+    Start: every publisher in `publishers` has at least `wait_for` matched subscriptions
+    (subscribers create their subscriptions a few ms apart, and a block published before the
+    last one matches is lost to it), and that has held for `delay_s` (a publisher sees a match
+    before the subscriber is ready to receive). Exit: `linger_s` after `done()`, so reliable
+    transports deliver the last messages before the process ends.
+    """
+
+    def __init__(self, publishers, wait_for: int, delay_s: float, linger_s: float = 1.0):
+        """Gate on `publishers` (rclpy Publisher list), `wait_for` [-], `delay_s` [s]."""
+        self._publishers = list(publishers)
+        self._wait_for = int(wait_for)
+        self._delay_s = float(delay_s)
+        self._linger_s = float(linger_s)
+        self._ready_at = None
+        self._done_at = None
+        self.started_at = None  # time.monotonic() of the start [s]
+
+    def ready(self) -> bool:
+        """Return True once started; start when the subscribers have matched long enough."""
+        if self.started_at is not None:
+            return True
+        now = time.monotonic()
+        if not all(p.get_subscription_count() >= self._wait_for for p in self._publishers):
+            self._ready_at = None
+            return False
+        self._ready_at = self._ready_at or now
+        if now - self._ready_at < self._delay_s:
+            return False
+        self.started_at = now
+        return True
+
+    def done(self) -> None:
+        """Mark the last message published; `finished` turns True `linger_s` later."""
+        if self._done_at is None:
+            self._done_at = time.monotonic()
+
+    @property
+    def is_done(self) -> bool:
+        """Return True once `done()` was called."""
+        return self._done_at is not None
+
+    @property
+    def finished(self) -> bool:
+        """Return True when the publisher may exit."""
+        return self._done_at is not None and time.monotonic() - self._done_at > self._linger_s

@@ -24,7 +24,6 @@ from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.recorder import message_class
 
-LINGER_S = 1.0  # wait after the last message before exiting [s]
 
 PARAMS = (
     common.Param('bag', '', 'rosbag2 directory to replay'),
@@ -50,9 +49,6 @@ class Player(Node):
         p = common.declare_parameters(self, PARAMS, validate=self._validate)
         self._rate = p['rate']
         self._loop = p['loop']
-        self._wait_for = p['wait_for_subscribers']
-        self._start_delay = p['start_delay_s']
-        self._ready_at = None
         topics = [t for t in p['topics'] if t]
         # The whole bag is read up front: rig bags are small (about 0.3 MB per minute of
         # data), and this keeps the publishing timer free of file I/O.
@@ -78,8 +74,9 @@ class Player(Node):
                                                                 qos)
         self._clock_pub = (self.create_publisher(Clock, '/clock', 10)
                            if p['publish_clock'] else None)
-        self.finished = False
-        self._done_at = None
+        self._gate = common.StartGate(
+            [pub for topic, pub in self._topic_pubs.items() if topic in contract.RIG_STREAMS],
+            p['wait_for_subscribers'], p['start_delay_s'])
         self.n_published = 0
         self._index = 0
         self._t0_bag = self._messages[0][2]
@@ -94,25 +91,16 @@ class Player(Node):
             return 'parameter bag: give the rosbag2 directory to replay'
         return None
 
-    def _ready(self) -> bool:
-        # Every rig stream must be matched: subscribers create their three subscriptions a
-        # few ms apart, and a block published before the last one matches is lost to it.
-        streams = [self._topic_pubs[t] for t in contract.RIG_STREAMS if t in self._topic_pubs]
-        return all(pub.get_subscription_count() >= self._wait_for for pub in streams)
+    @property
+    def finished(self) -> bool:
+        """Return True when the bag is replayed and delivered (the process may exit)."""
+        return self._gate.finished
 
     def _tick(self):
-        if self._done_at is not None:
-            # Linger so reliable transports deliver the last messages before shutdown.
-            self.finished = time.monotonic() - self._done_at > LINGER_S
+        if self._gate.is_done or not self._gate.ready():
             return
         if self._t0_wall is None:
-            if not self._ready():
-                self._ready_at = None
-                return
-            self._ready_at = self._ready_at or time.monotonic()
-            if time.monotonic() - self._ready_at < self._start_delay:
-                return
-            self._t0_wall = time.monotonic()
+            self._t0_wall = self._gate.started_at
         elapsed_bag_ns = (time.monotonic() - self._t0_wall) * self._rate * 1e9
         while self._index < len(self._messages):
             topic, _msgtype, t_ns, raw = self._messages[self._index]
@@ -130,7 +118,7 @@ class Player(Node):
                 self._index, self._t0_wall = 0, time.monotonic()
             else:
                 self.get_logger().info(f'replay done: {self.n_published} messages')
-                self._done_at = time.monotonic()
+                self._gate.done()
 
 
 def main(args=None):

@@ -27,7 +27,6 @@ from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 
 MAX_CATCH_UP = 20  # blocks published per timer tick at most [-]
-LINGER_S = 1.0     # wait after the last block before exiting [s]
 LAG_WARN_S = 1.0   # rig time behind the wall clock that raises WARN [s]
 
 PARAMS = (
@@ -95,10 +94,8 @@ class Rig(Node):
                                                       sort_keys=True)))
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.blocks_published = 0
-        self.finished = False
-        self._start_wall = None
-        self._ready_at = None
-        self._done_at = None
+        self._gate = common.StartGate(self._pubs.values(), p['wait_for_subscribers'],
+                                      p['start_delay_s'])
         self.create_timer(min(0.01, self._block_s / p['rate'] / 2.0), self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
@@ -106,24 +103,16 @@ class Rig(Node):
             f'{self.sim.rig.speed_hz} Hz, {self.sim.settings.sample_rate_hz} Hz sampling, '
             f'blocks of {self._block}, rate {p["rate"]}')
 
-    def _ready(self) -> bool:
-        want = self._params['wait_for_subscribers']
-        return all(pub.get_subscription_count() >= want for pub in self._pubs.values())
+    @property
+    def finished(self) -> bool:
+        """Return True when `duration_s` is published and delivered (the process may exit)."""
+        return self._gate.finished
 
     def _tick(self):
-        if self._done_at is not None:
-            self.finished = time.monotonic() - self._done_at > LINGER_S
+        if self._gate.is_done or not self._gate.ready():
             return
-        if self._start_wall is None:
-            if not self._ready():
-                self._ready_at = None
-                return
-            self._ready_at = self._ready_at or time.monotonic()
-            if time.monotonic() - self._ready_at < self._params['start_delay_s']:
-                return
-            self._start_wall = time.monotonic()
         rate = self.get_parameter('rate').value
-        due = int((time.monotonic() - self._start_wall) * rate / self._block_s)
+        due = int((time.monotonic() - self._gate.started_at) * rate / self._block_s)
         if self._n_blocks is not None:
             due = min(due, self._n_blocks)
         for _ in range(min(due - self.blocks_published, MAX_CATCH_UP)):
@@ -131,7 +120,7 @@ class Rig(Node):
         if self._n_blocks is not None and self.blocks_published >= self._n_blocks:
             self.get_logger().info(f'done: {self.blocks_published} blocks, '
                                    f'{self.sim.time_s:.3f} s of rig time')
-            self._done_at = time.monotonic()
+            self._gate.done()
 
     def _publish_block(self):
         n = self._block
@@ -145,14 +134,14 @@ class Rig(Node):
         self.blocks_published += 1
 
     def _publish_diagnostics(self):
-        if self._start_wall is None:
+        if self._gate.started_at is None:
             level, message = common.OK, 'waiting for subscribers'
             lag = 0.0
         else:
             rate = self.get_parameter('rate').value
-            lag = (time.monotonic() - self._start_wall) * rate - self.sim.time_s
+            lag = (time.monotonic() - self._gate.started_at) * rate - self.sim.time_s
             level, message = common.OK, 'running'
-            if self._done_at is not None:
+            if self._gate.is_done:
                 message, lag = 'finished', 0.0
             elif lag > LAG_WARN_S * rate:
                 level, message = common.WARN, f'falling behind real time by {lag:.2f} s'
