@@ -15,6 +15,7 @@ rigid-body modes; they are decoupled from bending and invisible to the lateral p
 that need lateral modes use `lateral_dofs`.
 """
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -28,22 +29,34 @@ N_PROBES = 6  # y1..y6: (x, y) at each of the three probe pairs
 
 
 @dataclass(frozen=True)
-class RotorModel:
+class BearingSupport:
+    """Isotropic support at one node: stiffness [N/m] and damping [N s/m] on x and y."""
+
+    node: int
+    stiffness_n_per_m: float
+    damping_n_s_per_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class RotorMatrices:
     """
-    Assembled matrices of the rig, all (n_dof, n_dof) in SI units.
+    Assembled matrices of a general rotor (no rig configuration), all (n_dof, n_dof), SI.
+
+    The lower-level result of `assemble`; `RotorModel` adds the rig's actuators and sensors.
+    The analyses in `analysis.py` accept either (they use only the attributes below).
 
     Attributes
     ----------
-    config : the rig it was built from
+    n_nodes : number of nodes [-]
     mass : M [kg, kg m, kg m^2]
-    stiffness : K of the intact rotor [N/m, N, N m]
-    damping : Dd, bearings plus Rayleigh damping [N s/m, ...]
-    gyroscopic : G (Cd in the paper); the damping at speed Omega is Dd + Omega G
-    section : the intact shaft section (for cracked-element stiffness)
+    stiffness : K [N/m, N, N m]
+    damping : Dd [N s/m, ...]
+    gyroscopic : G; the damping at speed Omega [rad/s] is Dd + Omega G
+    section : the shaft section
 
     """
 
-    config: RigConfig
+    n_nodes: int
     mass: np.ndarray
     stiffness: np.ndarray
     damping: np.ndarray
@@ -51,14 +64,41 @@ class RotorModel:
     section: elements.ShaftSection
 
     @property
-    def n_nodes(self) -> int:
-        """Number of nodes [-]."""
-        return self.config.shaft.n_nodes
-
-    @property
     def n_dof(self) -> int:
         """Number of degrees of freedom [-] (6 per node)."""
         return DOF_PER_NODE * self.n_nodes
+
+    @cached_property
+    def lateral_dofs(self) -> np.ndarray:
+        """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
+        return _lateral_dofs(self.n_nodes)
+
+    def damping_at(self, speed_rad_s: float) -> np.ndarray:
+        """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
+        return self.damping + speed_rad_s * self.gyroscopic
+
+
+def _lateral_dofs(n_nodes: int) -> np.ndarray:
+    """Global indices (4 n_nodes,) of x, y, alpha, beta of every node, node by node."""
+    local = np.array(elements.LATERAL)
+    return (DOF_PER_NODE * np.arange(n_nodes)[:, None] + local[None, :]).ravel()
+
+
+@dataclass(frozen=True)
+class RotorModel(RotorMatrices):
+    """
+    The rig's assembled matrices (`RotorMatrices`) with its layout, actuators and sensors.
+
+    The matrices (mass M, stiffness K of the intact rotor, damping Dd of bearings plus
+    Rayleigh, gyroscopic G, the paper's Cd) and the intact shaft section are inherited.
+
+    Attributes
+    ----------
+    config : the rig it was built from (node layout, probes, AMB, disk, speed)
+
+    """
+
+    config: RigConfig
 
     @property
     def element_length_m(self) -> float:
@@ -91,15 +131,6 @@ class RotorModel:
         n = self.config.shaft.n_elements
         if not 1 <= element <= n:
             raise ValueError(f'element {element} is not on the shaft (1..{n})')
-
-    @cached_property
-    def lateral_dofs(self) -> np.ndarray:
-        """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
-        return _lateral_dofs(self.n_nodes)
-
-    def damping_at(self, speed_rad_s: float) -> np.ndarray:
-        """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
-        return self.damping + speed_rad_s * self.gyroscopic
 
     @cached_property
     def probe_selection(self) -> np.ndarray:
@@ -162,62 +193,6 @@ class RotorModel:
     def disk_selection(self) -> np.ndarray:
         """Input matrix (n_dof, 2) of a lateral force [Fx, Fy] [N] at the disk."""
         return self.force_selection(self.config.disk.node)
-
-
-@dataclass(frozen=True)
-class BearingSupport:
-    """Isotropic support at one node: stiffness [N/m] and damping [N s/m] on x and y."""
-
-    node: int
-    stiffness_n_per_m: float
-    damping_n_s_per_m: float = 0.0
-
-
-@dataclass(frozen=True)
-class RotorMatrices:
-    """
-    Assembled matrices of a general rotor (no rig configuration), all (n_dof, n_dof), SI.
-
-    The lower-level result of `assemble`; `RotorModel` adds the rig's actuators and sensors.
-    The analyses in `analysis.py` accept either (they use only the attributes below).
-
-    Attributes
-    ----------
-    n_nodes : number of nodes [-]
-    mass : M [kg, kg m, kg m^2]
-    stiffness : K [N/m, N, N m]
-    damping : Dd [N s/m, ...]
-    gyroscopic : G; the damping at speed Omega [rad/s] is Dd + Omega G
-    section : the shaft section
-
-    """
-
-    n_nodes: int
-    mass: np.ndarray
-    stiffness: np.ndarray
-    damping: np.ndarray
-    gyroscopic: np.ndarray
-    section: elements.ShaftSection
-
-    @property
-    def n_dof(self) -> int:
-        """Number of degrees of freedom [-] (6 per node)."""
-        return DOF_PER_NODE * self.n_nodes
-
-    @cached_property
-    def lateral_dofs(self) -> np.ndarray:
-        """Global indices of the bending DOFs (x, y, alpha, beta of every node)."""
-        return _lateral_dofs(self.n_nodes)
-
-    def damping_at(self, speed_rad_s: float) -> np.ndarray:
-        """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
-        return self.damping + speed_rad_s * self.gyroscopic
-
-
-def _lateral_dofs(n_nodes: int) -> np.ndarray:
-    """Global indices (4 n_nodes,) of x, y, alpha, beta of every node, node by node."""
-    local = np.array(elements.LATERAL)
-    return (DOF_PER_NODE * np.arange(n_nodes)[:, None] + local[None, :]).ravel()
 
 
 def assemble(section: elements.ShaftSection, n_elements: int, length_m: float,
@@ -300,5 +275,5 @@ def build_model(config: RigConfig) -> RotorModel:
                     disks=[(config.disk.node, rig_disk(config))], bearings=config.bearings,
                     rayleigh_mass_per_s=config.damping.rayleigh_mass_per_s,
                     rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s)
-    return RotorModel(config=config, mass=mats.mass, stiffness=mats.stiffness,
-                      damping=mats.damping, gyroscopic=mats.gyroscopic, section=mats.section)
+    return RotorModel(config=config,
+                      **{f.name: getattr(mats, f.name) for f in dataclasses.fields(mats)})
