@@ -3,26 +3,17 @@
 """
 Run the monitoring graph as processes and watch it: the shared part of `graph` and `soak`.
 
-Not a benchmark itself (leading underscore: `discover` skips it). `start_node` starts one node
-executable as `python -m rotor_crack_monitor.nodes.<module> --ros-args -p ...`, `cpu_s` and
-`rss_bytes` read a process's CPU time [s] and resident memory [B] from /proc, and
-`GraphWatch` is an rclpy node in this process that records what the graph publishes: probe
-block arrivals, location rows, and the observers' own counters from /diagnostics.
+Not a benchmark itself (leading underscore: `discover` skips it). The processes are started
+and stopped with `rotor_crack_monitor.launcher` (as `demo` does); `cpu_s` and `rss_bytes`
+read a process's CPU time [s] and resident memory [B] from /proc, and `GraphWatch` is an rclpy
+node in this process that records what the graph publishes: probe block arrivals, location
+rows, and the observers' own counters from /diagnostics.
 """
 
 import os
-import signal
-import subprocess
-import sys
 import time
 
 N_CANDIDATES = 31  # observers of the default bank [-]
-
-
-def ros_environment() -> None:
-    """Use a private DDS domain and localhost-only discovery unless the caller set them."""
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
 def cpu_s(pid: int) -> float:
@@ -39,30 +30,6 @@ def rss_bytes(pid: int) -> int:
             if line.startswith('VmRSS:'):
                 return int(line.split()[1]) * 1024
     raise ValueError(f'no VmRSS for pid {pid}')
-
-
-def start_node(module: str, params: dict, log_dir: str) -> subprocess.Popen:
-    """Start node executable `module` with `params` (-p key:=value); log to log_dir/module.log."""
-    cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', '--ros-args']
-    for key, value in params.items():
-        if isinstance(value, list):
-            value = '[' + ','.join(repr(v) for v in value) + ']'
-        cmd += ['-p', f'{key}:={value}']
-    log = open(os.path.join(log_dir, f'{module}.log'), 'w')
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
-
-
-def stop_all(procs: dict, timeout_s: float = 30.0) -> None:
-    """SIGINT every process still running, then wait for all of them."""
-    for p in procs.values():
-        if p.poll() is None:
-            p.send_signal(signal.SIGINT)
-    for p in procs.values():
-        try:
-            p.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 class GraphWatch:

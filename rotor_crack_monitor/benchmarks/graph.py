@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from rotor_crack_monitor import launcher
 from rotor_crack_monitor.benchmarks import _process_graph as pg
 from rotor_crack_monitor.benchmarks import common
 
@@ -58,15 +59,16 @@ def run(args):
     """Run the graph, collect the numbers, print them; 0 when no block was dropped."""
     if args.duration < 4.0:
         raise ValueError('--duration must be >= 4 s (settling + one window)')
-    pg.ros_environment()
+    launcher.ros_environment()
     common.print_header(NAME, DESCRIPTION)
     n_candidates = pg.N_CANDIDATES
     log_dir = tempfile.mkdtemp(prefix='rcm_bench_graph_')
     watch = pg.GraphWatch('bench_graph')
-    procs = {'localiser': pg.start_node('localiser', {}, log_dir),
-             'observer_bank': pg.start_node('observer_bank', {}, log_dir)}
-    procs['rig'] = pg.start_node('rig', {'duration_s': args.duration, 'rate': 1.0,
-                                         'wait_for_subscribers': n_candidates}, log_dir)
+    procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
+             'observer_bank': launcher.start_node('observer_bank', {}, log_dir)}
+    rig_params = {'duration_s': args.duration, 'rate': 1.0,
+                  'wait_for_subscribers': n_candidates}
+    procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     try:
         cpu0 = None
         while procs['rig'].poll() is None:
@@ -76,7 +78,7 @@ def run(args):
         cpu1 = pg.cpu_s(procs['observer_bank'].pid)
         watch.spin(3.0)   # last windows and diagnostics
     finally:
-        pg.stop_all(procs)
+        launcher.stop_all(procs)
         watch.close()
     n_samples = int(round(args.duration * 1000.0))
     processed = watch.processed

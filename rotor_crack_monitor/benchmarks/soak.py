@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+from rotor_crack_monitor import launcher
 from rotor_crack_monitor.benchmarks import _process_graph as pg
 from rotor_crack_monitor.benchmarks import common
 
@@ -100,17 +101,19 @@ def run(args):
         raise ValueError(f'--duration must be >= {WARMUP_S + 10.0:g} s (warm-up + 10 s)')
     if args.sample_period <= 0:
         raise ValueError('--sample-period must be > 0')
-    pg.ros_environment()
+    launcher.ros_environment()
     common.print_header(NAME, DESCRIPTION)
     log_dir = tempfile.mkdtemp(prefix='rcm_bench_soak_')
     watch = pg.GraphWatch('bench_soak')
-    procs = {'localiser': pg.start_node('localiser', {}, log_dir),
-             'observer_bank': pg.start_node('observer_bank', {}, log_dir),
-             'recorder': pg.start_node('recorder', {'output_dir': log_dir, 'bag_name': 'soak',
-                                                    'topics': ['/rig/*']}, log_dir)}
+    procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
+             'observer_bank': launcher.start_node('observer_bank', {}, log_dir),
+             'recorder': launcher.start_node(
+                 'recorder', {'output_dir': log_dir, 'bag_name': 'soak', 'topics': ['/rig/*']},
+                 log_dir)}
     # every observer and the recorder on every rig stream
-    procs['rig'] = pg.start_node('rig', {'duration_s': args.duration, 'rate': 1.0,
-                                         'wait_for_subscribers': pg.N_CANDIDATES + 1}, log_dir)
+    rig_params = {'duration_s': args.duration, 'rate': 1.0,
+                  'wait_for_subscribers': pg.N_CANDIDATES + 1}
+    procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     samples = {name: [] for name in procs}   # (wall since start [s], cpu [s], rss [B])
     t_start = None
     try:
@@ -129,7 +132,7 @@ def run(args):
                         samples[name].append((now, pg.cpu_s(p.pid), pg.rss_bytes(p.pid)))
         watch.spin(3.0)   # last windows and diagnostics
     finally:
-        pg.stop_all(procs)
+        launcher.stop_all(procs)
         watch.close()
     n_samples = int(round(args.duration * 1000.0))
     n_blocks = -(-n_samples // 50)

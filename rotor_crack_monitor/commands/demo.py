@@ -14,8 +14,6 @@ so nothing leaves the machine.
 """
 
 import os
-import signal
-import subprocess
 import sys
 import time
 
@@ -36,19 +34,10 @@ def add_arguments(parser):
                         help='give up after this many wall seconds (default 300)')
 
 
-def _node(module, params_file, overrides, log):
-    """Start a node process with the graph's params file and `-p` overrides."""
-    cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', '--ros-args',
-           '--params-file', str(params_file)]
-    for key, value in overrides.items():
-        cmd += ['-p', f'{key}:={value}']
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=dict(os.environ))
-
-
 def run(args):
     """Run the graph until the rig has published --duration seconds; print the location."""
-    os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    from rotor_crack_monitor import launcher
+    launcher.ros_environment()  # before rclpy is imported
     import pathlib
 
     import rclpy
@@ -80,7 +69,7 @@ def run(args):
     procs = {}
 
     def start(module, **overrides):
-        procs[module] = _node(module, params, overrides, open(logs / f'{module}.log', 'w'))
+        procs[module] = launcher.start_node(module, overrides, logs, params_file=params)
 
     rclpy.init()
     node = rclpy.create_node('demo_listener')
@@ -114,14 +103,7 @@ def run(args):
         for block, channels in locations[shown:]:
             _print_location(block[0], channels)
     finally:
-        for p in procs.values():
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        for p in procs.values():
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        launcher.stop_all(procs, timeout_s=20.0)
         node.destroy_node()
         rclpy.try_shutdown()
     if not locations:
