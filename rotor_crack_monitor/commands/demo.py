@@ -26,8 +26,9 @@ def add_arguments(parser):
                         help="crack depth a/D (default 0.4, the paper's 40 %% crack)")
     parser.add_argument('--duration', type=float, default=8.0, metavar='S',
                         help='rig time to simulate [s] (default 8)')
-    parser.add_argument('--rate', type=float, default=2.0, metavar='X',
-                        help='rig time per wall time (default 2: twice real time)')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='X',
+                        help='rig time per wall time (default 1: real time, what the monitor '
+                             'must keep up with on a machine like this one)')
     parser.add_argument('--out', default='bags', metavar='DIR',
                         help='directory for the recorded bag (default bags/)')
     parser.add_argument('--timeout', type=float, default=300.0, metavar='S',

@@ -194,6 +194,17 @@ class ObserverBank:
         """Current states (c, n) at the last processed sample, or None."""
         return None if self._z is None else self._z.copy()
 
+    def warm_up(self) -> None:
+        """
+        Compile the numba recursion now (on a one-sample dummy), leaving the state as it is.
+
+        A live observer calls this before it subscribes: on a fresh install the first compile
+        takes seconds, during which its callbacks would not run and blocks would be lost.
+        """
+        if self.backend == 'numba':
+            shape = (self.n_candidates, self.n_states)
+            _recursion_numba(self.phi, np.zeros((1,) + shape), np.zeros(shape))
+
     def _initial_state(self, u0):
         return np.stack([static_initial_state(d, u0) for d in self.designs])
 

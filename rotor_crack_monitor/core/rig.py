@@ -219,6 +219,24 @@ class RigSimulator:
         return self.loads.total(t_s, self.shaft_angle(t_s), self.speed_rad_s)
 
     # -- streaming ----------------------------------------------------------------------------
+    def _integrate(self, q, v, first_step: int, n_samples: int) -> np.ndarray:
+        """Integrate (q, v) in place over n_samples samples from step first_step; probes (n, 6)."""
+        steps = n_samples * self.decimation
+        t = (first_step + np.arange(steps + 1)) * self.step_s
+        phi = self.shaft_angle(t)
+        point = np.hstack([self.loads.unbalance(phi, self.speed_rad_s), self.loads.amb_force(t)])
+        return self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
+                                   self.decimation, self._probe_index)
+
+    def warm_up(self) -> None:
+        """
+        Compile the integration kernel now (numba, cached on disk), leaving the state as it is.
+
+        A live rig calls this before publishing: on a fresh install the first compile takes
+        about a second, which would otherwise stall the first block.
+        """
+        self._integrate(self.q.copy(), self.v.copy(), self._step, 1)
+
     def advance(self, n_samples: int) -> RigRecord:
         """Return the next n_samples samples (a `RigRecord`) and advance the state."""
         n_samples = int(n_samples)
@@ -229,15 +247,8 @@ class RigSimulator:
         done = 0
         while done < n_samples:
             m = min(per_chunk, n_samples - done)
-            steps = m * self.decimation
-            t = (self._step + np.arange(steps + 1)) * self.step_s
-            phi = self.shaft_angle(t)
-            point = np.hstack([self.loads.unbalance(phi, self.speed_rad_s),
-                               self.loads.amb_force(t)])
-            probes[done:done + m] = self.integrator.run(
-                self.q, self.v, phi, self._point_index, point, self._gravity,
-                self.decimation, self._probe_index)
-            self._step += steps
+            probes[done:done + m] = self._integrate(self.q, self.v, self._step, m)
+            self._step += m * self.decimation
             done += m
         k = self.sample_index + np.arange(n_samples)
         t_s = (k * self.decimation) * self.step_s  # the integrator's own time grid

@@ -97,6 +97,7 @@ class Observer(Node):
                                               monitor.observer, reduced=shared.reduced)
         except ValueError as exc:
             raise ValueError(f'{self.get_name()}: {exc}') from exc
+        self.bank.warm_up()  # compile before subscribing, not in the first block's callback
         self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
         self.accumulator = IndicatorAccumulator(monitor.indicators, self.bank.sample_period_s)
         self._indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)

@@ -81,6 +81,7 @@ class Rig(Node):
             self.sim = simulator_from_parameters(p)
         except (ValueError, OSError) as exc:
             raise ValueError(f'rig: {exc}') from exc
+        self.sim.warm_up()  # compile before the first block is due
         self._block = p['block_size']
         self._block_s = self._block * self.sim.sample_period_s
         n_total = int(round(p['duration_s'] * self.sim.settings.sample_rate_hz))
