@@ -1,4 +1,4 @@
-# Crack monitor defaults: observers, indicators, detector, localiser (core/bank.py
+# Crack monitor defaults: observers, indicators, detector, localiser (core/monitor/bank.py
 # MonitorConfig). Paper numbers: Kulesza & Sawicki (2011), sections 7.2-8.
 # Decisions and their reasons: docs/observer_design.md.
 monitor:
@@ -34,6 +34,6 @@ monitor:
     false_alarm_rate: 1.0e-3          # per window, whole bank
     harmonics: [2, 3, 4]
   localiser:
-    method: matched                   # matched (core/localise_matched.py) | paper (Figs 14-15)
+    method: matched                   # matched (core/monitor/localise_matched.py) | paper (Figs 14-15)
     score: x_mean_sigma
     ambiguity_ratio: 0.9

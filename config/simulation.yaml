@@ -1,5 +1,5 @@
 # Simulated rig (issue 3): crack, AMB diagnostic force, integration and output settings.
-# Loaded by rotor_crack_monitor.core.rig.load_simulation (strict: unknown keys are errors).
+# Loaded by rotor_crack_monitor.core.rig.simulator.load_simulation (strict: unknown keys are errors).
 # The rig itself (geometry, layout, speed) is config/rig.yaml.
 simulation:
   crack:

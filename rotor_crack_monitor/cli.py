@@ -84,7 +84,7 @@ def main(argv=None, commands=None):
     try:
         rc = module.run(args)
     except (ValueError, FileNotFoundError) as exc:
-        # Bad input: ValueError covers core.config.ConfigError and io.bag.BagError.
+        # Bad input: ValueError covers core.model.config.ConfigError and io.bag.BagError.
         print(f'error: {exc}', file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:

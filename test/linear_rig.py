@@ -11,8 +11,8 @@ Newmark rig simulator and of the observer code.
 
 import numpy as np
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.rig.records import RigRecord
 
 
 def harmonic_response(model, speed_rad_s, force, omega_rad_s):
@@ -72,9 +72,10 @@ def cracked_record(model, crack, duration_s, rate_hz=1000.0, n_harmonics=12, amb
     Return a RigRecord of the steady periodic response of the rotor with a breathing crack.
 
     Harmonic balance (independent of the Newmark rig): x(t) = Re sum_h X_h e^{i (nu + h W) t},
-    h = -H..H, for the loss(phi) = sum_j C_j e^{i j phi} of `crack` (a `core.crack.CrackStiffness`
-    or None for the healthy rotor) at phi = W t. The family nu = 0 carries gravity and the
-    unbalance; an AMB tone (a `core.loads.AmbTone`) adds the family nu = 2 pi f.
+    h = -H..H, for the loss(phi) = sum_j C_j e^{i j phi} of `crack` (a
+    `core.rig.crack.CrackStiffness` or None for the healthy rotor) at phi = W t. The family
+    nu = 0 carries gravity and the unbalance; an AMB tone (a `core.rig.loads.AmbTone`) adds
+    the family nu = 2 pi f.
     """
     import scipy.sparse
     import scipy.sparse.linalg

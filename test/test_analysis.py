@@ -9,17 +9,17 @@ import pytest
 import scipy.linalg
 
 from rotor_crack_monitor import cli
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.analysis import campbell
-from rotor_crack_monitor.core.analysis import critical_speeds
-from rotor_crack_monitor.core.analysis import frequency_response
-from rotor_crack_monitor.core.analysis import modal_analysis
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
-from rotor_crack_monitor.core.layout import synchronous_critical_speeds_hz
-from rotor_crack_monitor.core.model import assemble
-from rotor_crack_monitor.core.model import BearingSupport
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.analysis import campbell
+from rotor_crack_monitor.core.model.analysis import critical_speeds
+from rotor_crack_monitor.core.model.analysis import frequency_response
+from rotor_crack_monitor.core.model.analysis import modal_analysis
+from rotor_crack_monitor.core.model.assembly import assemble
+from rotor_crack_monitor.core.model.assembly import BearingSupport
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
+from rotor_crack_monitor.core.model.layout import synchronous_critical_speeds_hz
 
 RPM = 2 * np.pi / 60
 
@@ -172,7 +172,7 @@ def test_campbell_command_bad_config_exits_2(tmp_path, capsys):
 
 def test_unbalance_response_is_a_forward_circular_orbit_and_quasi_static_when_slow():
     """Isotropic rig: Y = -i X at each probe; at 2 Hz, m e W^2 times the static flexibility."""
-    from rotor_crack_monitor.core.analysis import unbalance_response
+    from rotor_crack_monitor.core.model.analysis import unbalance_response
 
     model = build_model(load_rig())
     c = model.probe_selection

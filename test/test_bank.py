@@ -6,12 +6,12 @@ import linear_rig
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core import bank as bk
-from rotor_crack_monitor.core import observer as ob
-from rotor_crack_monitor.core.config import ConfigError
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor import bank as bk
+from rotor_crack_monitor.core.monitor import observer as ob
 
 CANDIDATES = (3, 9, 16, 24)
 

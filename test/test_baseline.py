@@ -5,10 +5,10 @@
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core.baseline import BaselineSettings
-from rotor_crack_monitor.core.baseline import coefficient_variance
-from rotor_crack_monitor.core.baseline import probe_coefficients
-from rotor_crack_monitor.core.baseline import ProbeBaseline
+from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
+from rotor_crack_monitor.core.monitor.probe_baseline import coefficient_variance
+from rotor_crack_monitor.core.monitor.probe_baseline import probe_coefficients
+from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
 
 N = 2000
 FS = 1000.0

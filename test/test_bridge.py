@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 import websockets
 
-from rotor_crack_monitor.core.indicators import Indicators
+from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.bag import typestore
 from rotor_crack_monitor.nodes import bridge as bridge_mod

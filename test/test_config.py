@@ -7,9 +7,9 @@ import copy
 import pytest
 import yaml
 
-from rotor_crack_monitor.core.config import ConfigError
-from rotor_crack_monitor.core.config import default_rig_path
-from rotor_crack_monitor.core.config import load_rig
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import default_rig_path
+from rotor_crack_monitor.core.model.config import load_rig
 
 
 @pytest.fixture

@@ -10,10 +10,10 @@ import scipy.integrate
 import scipy.linalg
 import scipy.optimize
 
-from rotor_crack_monitor.core import crack
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.rig import crack
 
 
 @pytest.fixture(scope='module')

@@ -5,13 +5,13 @@
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.elements import ALPHA
-from rotor_crack_monitor.core.elements import AXIAL
-from rotor_crack_monitor.core.elements import BETA
-from rotor_crack_monitor.core.elements import TORSION
-from rotor_crack_monitor.core.elements import X
-from rotor_crack_monitor.core.elements import Y
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.elements import ALPHA
+from rotor_crack_monitor.core.model.elements import AXIAL
+from rotor_crack_monitor.core.model.elements import BETA
+from rotor_crack_monitor.core.model.elements import TORSION
+from rotor_crack_monitor.core.model.elements import X
+from rotor_crack_monitor.core.model.elements import Y
 
 E, NU, RHO, D = 201.1e9, 0.3, 7850.0, 0.015875
 

@@ -175,8 +175,8 @@ def test_new_bag_path_never_reuses(tmp_path):
 
 def test_restarted_accumulator_windows_line_up():
     """Windows of an accumulator started mid-run end at the same rig times as the bank's."""
-    from rotor_crack_monitor.core.bank import BankOutput
-    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.monitor.bank import BankOutput
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 
     def output(t):
         x = np.sin(170.0 * t)[:, None]

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from rotor_crack_monitor.core import bank as bk
-from rotor_crack_monitor.core import indicators as ind
-from rotor_crack_monitor.core import rig as rig_mod
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor import bank as bk
+from rotor_crack_monitor.core.monitor import indicators as ind
+from rotor_crack_monitor.core.rig import simulator as rig_mod
 
 W = 2 * np.pi * 27.0
 

@@ -5,13 +5,13 @@
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core import crack
-from rotor_crack_monitor.core import harmonic
-from rotor_crack_monitor.core import integrate
-from rotor_crack_monitor.core import loads
-from rotor_crack_monitor.core import rig
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.rig import crack
+from rotor_crack_monitor.core.rig import harmonic
+from rotor_crack_monitor.core.rig import integrate
+from rotor_crack_monitor.core.rig import loads
+from rotor_crack_monitor.core.rig import simulator as rig
 
 SPEED = 2.0 * np.pi * 27.0
 

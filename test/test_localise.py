@@ -5,13 +5,13 @@
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core import bank as bk
-from rotor_crack_monitor.core import rig as rig_mod
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.indicators import window_indicators
-from rotor_crack_monitor.core.localise import LocaliserSettings
-from rotor_crack_monitor.core.localise import PaperLocaliser
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import bank as bk
+from rotor_crack_monitor.core.monitor.indicators import window_indicators
+from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
+from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
+from rotor_crack_monitor.core.rig import simulator as rig_mod
 
 
 def fake_indicators(mean, std):

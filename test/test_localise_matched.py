@@ -8,22 +8,22 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from rotor_crack_monitor.core import crack as crack_mod
-from rotor_crack_monitor.core.bank import load_monitor
-from rotor_crack_monitor.core.bank import ObserverBank
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.indicators import HarmonicDetector
-from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-from rotor_crack_monitor.core.indicators import probe_to_aux_gain2
-from rotor_crack_monitor.core.localise import PaperLocaliser
-from rotor_crack_monitor.core.localise_matched import element_load_basis
-from rotor_crack_monitor.core.localise_matched import MatchedLocaliser
-from rotor_crack_monitor.core.localise_matched import MatchedLocaliserSettings
-from rotor_crack_monitor.core.localise_matched import observer_probe_transfer
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.rig import CrackSpec
-from rotor_crack_monitor.core.rig import simulate
-from rotor_crack_monitor.core.rig import SimulationSettings
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor.bank import load_monitor
+from rotor_crack_monitor.core.monitor.bank import ObserverBank
+from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+from rotor_crack_monitor.core.monitor.indicators import probe_to_aux_gain2
+from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
+from rotor_crack_monitor.core.monitor.localise_matched import element_load_basis
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
+from rotor_crack_monitor.core.rig import crack as crack_mod
+from rotor_crack_monitor.core.rig.simulator import CrackSpec
+from rotor_crack_monitor.core.rig.simulator import simulate
+from rotor_crack_monitor.core.rig.simulator import SimulationSettings
 
 NOISE_M = 1.5e-6   # ~1 % of the 1X probe amplitude (~1.5e-4 m) of the rig
 

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
-from rotor_crack_monitor.core.model import assemble
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import assemble
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 E, NU, RHO = 201.1e9, 0.3, 7850.0
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core import observer as ob
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.records import RigRecord
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor import observer as ob
+from rotor_crack_monitor.core.rig.records import RigRecord
 
 W = 2.0 * np.pi * 27.0
 AUX = ob.AuxiliaryParams(1.0, 5.12e4, 0.0, 1.0, 1.0)

@@ -18,12 +18,12 @@ import dataclasses
 import numpy as np
 import scipy.linalg
 
-from rotor_crack_monitor.core.analysis import fig6_comparison
-from rotor_crack_monitor.core.analysis import frequency_response
-from rotor_crack_monitor.core.analysis import modal_analysis
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model.analysis import fig6_comparison
+from rotor_crack_monitor.core.model.analysis import frequency_response
+from rotor_crack_monitor.core.model.analysis import modal_analysis
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.reduction import reduce_model
 
 SECOND_CRITICAL_HZ = 229.05
 

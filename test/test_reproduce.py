@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from rotor_crack_monitor.commands import reproduce
-from rotor_crack_monitor.core import rig as rig_mod
-from rotor_crack_monitor.core.bank import load_monitor
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.indicators import window_indicators
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.observer import AuxiliaryParams
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor.bank import load_monitor
+from rotor_crack_monitor.core.monitor.indicators import window_indicators
+from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+from rotor_crack_monitor.core.rig import simulator as rig_mod
 
 
 @pytest.fixture(scope='module')
@@ -52,8 +52,8 @@ def test_spectrum_healthy_1x_only_cracked_2x_to_4x(results):
 
 
 def _indicators(model, reduced, rec, settings, window_s):
-    from rotor_crack_monitor.core.observer import design_observer
-    from rotor_crack_monitor.core.observer import StreamingObserver
+    from rotor_crack_monitor.core.monitor.observer import design_observer
+    from rotor_crack_monitor.core.monitor.observer import StreamingObserver
     d = design_observer(model, reduced, 16, AuxiliaryParams(1.0, 5.12e4, 0.0, 1.0, 1.0),
                         settings)
     out = StreamingObserver(model, d).update(rec)

@@ -7,14 +7,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core import crack
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core import loads
-from rotor_crack_monitor.core import rig
-from rotor_crack_monitor.core.config import ConfigError
-from rotor_crack_monitor.core.config import from_dict
-from rotor_crack_monitor.core.config import load_rig
-from rotor_crack_monitor.core.model import build_model
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import from_dict
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.rig import crack
+from rotor_crack_monitor.core.rig import loads
+from rotor_crack_monitor.core.rig import simulator as rig
 
 
 @pytest.fixture(scope='module')

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from rotor_crack_monitor import cli
-from rotor_crack_monitor.core import rig
-from rotor_crack_monitor.core.config import load_rig
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.rig import simulator as rig
 from rotor_crack_monitor.io import bag
 
 

@@ -30,12 +30,12 @@ def add_arguments(parser):
 
 def run(args):
     """Time the bank against the per-observer loop; print x real time; return 0 or 1."""
-    from rotor_crack_monitor.core import rig as rig_mod
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.model import build_model
-    from rotor_crack_monitor.core.observer import StreamingObserver
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.observer import StreamingObserver
+    from rotor_crack_monitor.core.rig import simulator as rig_mod
 
     common.print_header(NAME, DESCRIPTION)
     rig_cfg = load_rig()

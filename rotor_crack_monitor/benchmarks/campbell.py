@@ -49,9 +49,9 @@ def naive_campbell(model, speeds_hz, n_modes):
 
 def run(args):
     """Run the benchmark; print times, the speed-up and the agreement of the two."""
-    from rotor_crack_monitor.core.analysis import campbell
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.model.analysis import campbell
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
 
     if args.speeds < 2 or args.modes < 1 or args.max_speed_hz <= 0:
         raise ValueError('need --speeds >= 2, --modes >= 1 and --max-speed-hz > 0')

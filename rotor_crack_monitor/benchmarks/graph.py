@@ -37,12 +37,12 @@ def add_arguments(parser):
 
 def _offline_cpu_s(duration_s: float) -> float:
     """CPU [s] of the bank offline on `duration_s` of the same rig data, in 50-sample blocks."""
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.model import build_model
-    from rotor_crack_monitor.core.rig import CrackSpec
-    from rotor_crack_monitor.core.rig import simulate
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.rig.simulator import CrackSpec
+    from rotor_crack_monitor.core.rig.simulator import simulate
 
     rig = load_rig()
     monitor = load_monitor()

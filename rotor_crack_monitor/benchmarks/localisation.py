@@ -8,10 +8,12 @@ crack in every element (the overhang 1..7 and between the bearings 8..31), depth
 at the paper's speed (27 Hz) and near half the first critical (18.5 Hz), with probe noise and
 model error, plus healthy runs for the false-alarm calibration, and analyses every record with
 
-- the paper's localiser (largest x_hat_a indicator, `core.localise.PaperLocaliser`) after the
-  bank's chi-square detector (`core.indicators.HarmonicDetector`, max over the candidates);
-- the matched localiser (`core.localise_matched.MatchedLocaliser`) after the same detector;
-- the industry baseline (`core.baseline.ProbeBaseline`: 1X vector change + 2X at the probes).
+- the paper's localiser (largest x_hat_a indicator, `core.monitor.localise.PaperLocaliser`)
+  after the bank's chi-square detector (`core.monitor.indicators.HarmonicDetector`, max over
+  the candidates);
+- the matched localiser (`core.monitor.localise_matched.MatchedLocaliser`) after the same detector;
+- the industry baseline (`core.monitor.probe_baseline.ProbeBaseline`: 1X vector change + 2X at
+  the probes).
 
 Each case is simulated once, noise-free (the probe noise is additive and independent of the
 rotor, so a noisy record is the noise-free one plus white noise: one simulation serves every
@@ -111,17 +113,17 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     key = (speed_hz, window_s, noise_m)
     if key in _CTX:
         return _CTX[key]
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.baseline import BaselineSettings
-    from rotor_crack_monitor.core.baseline import ProbeBaseline
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.indicators import HarmonicDetector
-    from rotor_crack_monitor.core.localise import PaperLocaliser
-    from rotor_crack_monitor.core.localise_matched import MatchedLocaliser
-    from rotor_crack_monitor.core.localise_matched import MatchedLocaliserSettings
-    from rotor_crack_monitor.core.model import build_model
-    from rotor_crack_monitor.core.rig import load_simulation
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+    from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
+    from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
+    from rotor_crack_monitor.core.rig.simulator import load_simulation
 
     rig = load_rig().with_speed(speed_hz)
     mon = load_monitor()
@@ -157,8 +159,8 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
 
 
 def _windows(ctx, rec, bench):
-    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-    from rotor_crack_monitor.core.indicators import IndicatorSettings
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
     w_s = ctx['window'] * ctx['dt']
     bank = ctx['bank']
     bank.reset()
@@ -174,9 +176,9 @@ def _windows(ctx, rec, bench):
 
 
 def _simulate(ctx, element, depth, window_s, bench):
-    from rotor_crack_monitor.core.rig import CrackSpec
-    from rotor_crack_monitor.core.rig import simulate
-    from rotor_crack_monitor.core.rig import SimulationSettings
+    from rotor_crack_monitor.core.rig.simulator import CrackSpec
+    from rotor_crack_monitor.core.rig.simulator import simulate
+    from rotor_crack_monitor.core.rig.simulator import SimulationSettings
     speed = ctx['rig'].speed_hz * (1.0 + bench.speed_error)
     crack = CrackSpec(element=max(int(element), 1), depth=float(depth))
     return simulate(ctx['rig_err'], crack, bench.settle_s + window_s, ctx['amb'],
@@ -184,7 +186,7 @@ def _simulate(ctx, element, depth, window_s, bench):
 
 
 def _noisy(rec, noise_m, seed):
-    from rotor_crack_monitor.core.records import RigRecord
+    from rotor_crack_monitor.core.rig.records import RigRecord
     rng = np.random.default_rng(seed)
     return RigRecord(rec.t_s, rec.probes_m + rng.normal(0.0, noise_m, rec.probes_m.shape),
                      rec.amb_force_n, rec.shaft_angle_rad, rec.shaft_speed_rad_s)
@@ -192,8 +194,8 @@ def _noisy(rec, noise_m, seed):
 
 def _evaluate(ctx, rec, bench, noise_free=False) -> dict:
     """All statistics and all three locations of the one window of `rec`."""
-    from rotor_crack_monitor.core.baseline import probe_coefficients
-    from rotor_crack_monitor.core.identifiability import noncentralities
+    from rotor_crack_monitor.core.monitor.identifiability import noncentralities
+    from rotor_crack_monitor.core.monitor.probe_baseline import probe_coefficients
     win = _windows(ctx, rec, bench)[-1]
     ind = win.indicators
     coef = probe_coefficients(rec.probes_m[-ctx['window']:], rec.shaft_angle_rad[-ctx['window']:])
@@ -235,7 +237,7 @@ def run_job(job) -> list:
 
 def _calibrate_baseline(speed_hz, bench):
     """Healthy noise-free 1X / 2X probe coefficients of the rig at this speed (6, 2)."""
-    from rotor_crack_monitor.core.baseline import probe_coefficients
+    from rotor_crack_monitor.core.monitor.probe_baseline import probe_coefficients
     ctx = _context(speed_hz, bench.short_window_s, 1.0, bench)
     rec = _simulate(ctx, 1, 0.0, bench.short_window_s, bench)
     coef = probe_coefficients(rec.probes_m[-ctx['window']:], rec.shaft_angle_rad[-ctx['window']:])
@@ -424,7 +426,7 @@ def calibration(rows, name) -> list:
 
 def identifiability_table(rows) -> list:
     """Noise-free rows: snr, the true element's and the best far rival's noncentrality."""
-    from rotor_crack_monitor.core.identifiability import separation_margin
+    from rotor_crack_monitor.core.monitor.identifiability import separation_margin
     out = []
     for r in rows:
         if r['seed'] != -1 or r['depth'] == 0:

@@ -30,7 +30,7 @@ def add_arguments(parser):
 
 def _baseline(sim, n_steps):
     """Dense Newmark on the simulator's lateral system from its current state; (n, 6) probes."""
-    from rotor_crack_monitor.core import integrate
+    from rotor_crack_monitor.core.rig import integrate
 
     dn = integrate.DenseNewmark(sim._mass, sim._damping, sim._stiffness, sim.step_s,
                                 sim.integrator.stiffness_at)
@@ -57,8 +57,8 @@ def _baseline(sim, n_steps):
 
 def run(args):
     """Run the benchmark; print the real-time factors and the ratio to the baseline."""
-    from rotor_crack_monitor.core import rig
-    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.rig import simulator as rig
 
     common.print_header(NAME, DESCRIPTION)
     rig_cfg = load_rig()

@@ -40,13 +40,13 @@ def analyze_record(record, monitor=None, rig=None):
     """
     import numpy as np
 
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.indicators import HarmonicDetector
-    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-    from rotor_crack_monitor.core.localise import build_localiser
-    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.monitor.localise import build_localiser
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
@@ -100,8 +100,8 @@ def analyze_record(record, monitor=None, rig=None):
 
 def run(args):
     """Analyze the bag; print text or JSON; return 0."""
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
     record = read_rig_record(args.bag)

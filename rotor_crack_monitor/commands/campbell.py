@@ -134,12 +134,12 @@ def run(args):
     """
     import numpy as np
 
-    from rotor_crack_monitor.core.analysis import campbell
-    from rotor_crack_monitor.core.analysis import critical_speeds
-    from rotor_crack_monitor.core.analysis import fig6_comparison
-    from rotor_crack_monitor.core.analysis import modal_analysis
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.model.analysis import campbell
+    from rotor_crack_monitor.core.model.analysis import critical_speeds
+    from rotor_crack_monitor.core.model.analysis import fig6_comparison
+    from rotor_crack_monitor.core.model.analysis import modal_analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
 
     lo, hi, n = _speed_grid(args.speeds_hz)
     config = load_rig(args.config)

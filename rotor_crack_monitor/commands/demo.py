@@ -44,7 +44,7 @@ def run(args):
     import rclpy
     from std_msgs.msg import Float64MultiArray
 
-    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.io import contract
     from rotor_crack_monitor.nodes.common import status_qos
     from rotor_crack_monitor.paths import config_path

@@ -88,7 +88,7 @@ def vector_trends(record, window_s, orders=(1, 2)):
         -arg C_k [deg] in [0, 360).
 
     """
-    from rotor_crack_monitor.core.indicators import harmonic_fit
+    from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 
     n = max(2, int(round(window_s / record.sample_period_s)))
     if len(record) < n:
@@ -122,11 +122,11 @@ def bank_history(record, monitor, rig, danger_windows):
         ERROR after `danger_windows` consecutive detections).
 
     """
-    from rotor_crack_monitor.core.bank import BankOutput
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.indicators import HarmonicDetector
-    from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.monitor.bank import BankOutput
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 
     model = build_model(rig)
     dt = 1.0 / monitor.observer.sample_rate_hz
@@ -189,7 +189,7 @@ def _png(fig) -> str:
 
 
 def _fig_campbell(plt, model, running_hz):
-    from rotor_crack_monitor.core.analysis import campbell
+    from rotor_crack_monitor.core.model.analysis import campbell
 
     top = max(80.0, 3.0 * running_hz)
     camp = campbell(model, np.linspace(0.0, top, 41), n_modes=6)
@@ -214,7 +214,7 @@ def _fig_campbell(plt, model, running_hz):
 
 
 def _fig_orbits(plt, record, n_rev=5):
-    from rotor_crack_monitor.core.indicators import harmonic_fit
+    from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 
     speed = float(np.mean(record.shaft_speed_rad_s))
     n = max(8, int(round(n_rev * 2 * np.pi / max(speed, 1e-9) / record.sample_period_s)))
@@ -262,7 +262,7 @@ def _fig_trends(plt, trends):
 
 
 def _fig_spectra(plt, record, hist, q_index, window_s):
-    from rotor_crack_monitor.core.indicators import amplitude_spectrum
+    from rotor_crack_monitor.core.monitor.indicators import amplitude_spectrum
 
     dt = record.sample_period_s
     n = min(len(record), int(round(window_s / dt)))
@@ -496,8 +496,8 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
     import matplotlib.pyplot as plt
 
     from rotor_crack_monitor.commands.analyze import analyze_record
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -527,8 +527,8 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
 
 def run(args):
     """Write DIR/report.html and DIR/analysis.json; return 0."""
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.config import load_rig
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
 
     if args.trend_window <= 0:
         raise ValueError(f'--trend-window must be > 0 s, got {args.trend_window!r}')

@@ -43,8 +43,8 @@ def _ratio(a, b):
 
 def aux_run(model, reduced, record, aux, settings, node):
     """x_hat_a, v_hat_a (n,) of one observer at `node` over `record`."""
-    from rotor_crack_monitor.core.observer import design_observer
-    from rotor_crack_monitor.core.observer import StreamingObserver
+    from rotor_crack_monitor.core.monitor.observer import design_observer
+    from rotor_crack_monitor.core.monitor.observer import StreamingObserver
     d = design_observer(model, reduced, node, aux, settings)
     out = StreamingObserver(model, d).update(record)
     return out.aux_displacement, out.aux_velocity
@@ -58,17 +58,17 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
     'bank' (per-candidate indicators, located element), 'spectrum' (1X..4X amplitudes of
     x_hat_a healthy/cracked at q = 16), 'localisation' (crack element -> top element).
     """
-    from rotor_crack_monitor.core import analysis
-    from rotor_crack_monitor.core import rig as rig_mod
-    from rotor_crack_monitor.core.bank import load_monitor
-    from rotor_crack_monitor.core.bank import ObserverBank
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.indicators import amplitude_spectrum
-    from rotor_crack_monitor.core.indicators import window_indicators
-    from rotor_crack_monitor.core.localise import PaperLocaliser
-    from rotor_crack_monitor.core.model import build_model
-    from rotor_crack_monitor.core.observer import AuxiliaryParams
-    from rotor_crack_monitor.core.reduction import reduce_model
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.model.reduction import reduce_model
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.indicators import amplitude_spectrum
+    from rotor_crack_monitor.core.monitor.indicators import window_indicators
+    from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
+    from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+    from rotor_crack_monitor.core.rig import simulator as rig_mod
     from rotor_crack_monitor.progress import progress
 
     out_dir = pathlib.Path(out_dir)
@@ -331,7 +331,7 @@ def _write_summary(path, res, monitor):
 
 def run(args):
     """Regenerate the figures; returns 0."""
-    from rotor_crack_monitor.core.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
     monitor = load_monitor(args.monitor_config)
     res = compute(args.out, args.duration, monitor)
     print(pathlib.Path(args.out, 'summary.md').read_text())

@@ -43,8 +43,8 @@ def _load_configs(path):
     """Return (RigConfig, SimulationConfig) from --config (or the packaged defaults)."""
     import yaml
 
-    from rotor_crack_monitor.core import config
-    from rotor_crack_monitor.core import rig
+    from rotor_crack_monitor.core.model import config
+    from rotor_crack_monitor.core.rig import simulator as rig
 
     if path is None:
         return config.load_rig(), rig.load_simulation()
@@ -66,9 +66,9 @@ def run(args):
     """
     import pathlib
 
-    from rotor_crack_monitor.core import config
-    from rotor_crack_monitor.core import rig
-    from rotor_crack_monitor.core.records import RigRecord
+    from rotor_crack_monitor.core.model import config
+    from rotor_crack_monitor.core.rig import simulator as rig
+    from rotor_crack_monitor.core.rig.records import RigRecord
     from rotor_crack_monitor.io import bag
     from rotor_crack_monitor.progress import Progress
 

@@ -27,7 +27,7 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from rotor_crack_monitor import __version__
-from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.io.contract import BlockSpec
@@ -390,7 +390,7 @@ def write_rig_record(path, record, block_size, info=None):
     the first sample's time as log time.
 
     :param path: bag directory to create (must not exist).
-    :param record: :class:`rotor_crack_monitor.core.records.RigRecord`.
+    :param record: :class:`rotor_crack_monitor.core.rig.records.RigRecord`.
     :param block_size: samples per block (the last block may be shorter).
     :param info: optional JSON-serialisable dict of run metadata (rig config, crack, seed).
     """
@@ -418,7 +418,7 @@ def read_rig_record(path):
 
     :param path: rosbag2 directory holding ``/rig/probes``, ``/rig/amb_force`` and
         ``/rig/shaft`` (and optionally ``/rig/info``).
-    :return: :class:`rotor_crack_monitor.core.records.RigRecord`, blocks concatenated in
+    :return: :class:`rotor_crack_monitor.core.rig.records.RigRecord`, blocks concatenated in
         time order, over the time span all three streams cover (a live recording may begin or
         end with whole blocks that only some streams hold).
     :raises BagError: missing topics, empty streams, channels that differ from the

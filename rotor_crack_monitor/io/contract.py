@@ -392,7 +392,7 @@ def rig_record_blocks(record):
 
 # -- indicator and location topics -----------------------------------------------------------
 #: Scalar fields of one candidate's window indicators, in row order after t[s] (the window
-#: end); `core.indicators.Indicators` attribute names with their units.
+#: end); `core.monitor.indicators.Indicators` attribute names with their units.
 INDICATOR_FIELDS = (
     ('t_start_s', 't_start', 's'), ('mean_x', 'mean_x', 'm'), ('abs_mean_x', 'abs_mean_x', 'm'),
     ('mean_abs_x', 'mean_abs_x', 'm'), ('std_x', 'std_x', 'm'), ('mean_v', 'mean_v', 'm/s'),
@@ -418,7 +418,7 @@ def indicator_channels(n_harmonics: int) -> tuple:
 
 def indicators_to_rows(ind) -> np.ndarray:
     """
-    Return the rows (c, n_channels) of a `core.indicators.Indicators` for its c candidates.
+    Return the rows (c, n_channels) of a `core.monitor.indicators.Indicators` for its c candidates.
 
     Row j is candidate j's message body on its indicators topic.
     """
@@ -468,8 +468,8 @@ def location_channels(candidates) -> tuple:
     Return the channels of a location row: window end, verdict, location, per-candidate scores.
 
     detected and ambiguous are 0/1 flags; element is the located element (0: none); the
-    scores sum to one over the localiser's candidates (`core.localise.Location`): elements for
-    the matched localiser, nodes for the paper's.
+    scores sum to one over the localiser's candidates (`core.monitor.location.Location`):
+    elements for the matched localiser, nodes for the paper's.
     """
     fixed = (TIME, Channel('detected', '1'), Channel('element', '1'),
              Channel('position', 'm'), Channel('confidence', '1'), Channel('ambiguous', '1'),

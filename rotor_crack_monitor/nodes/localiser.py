@@ -5,9 +5,9 @@
 
 Subscribes to `/crack_monitor/qNN/indicators` of each candidate. When all candidates have
 reported the same window (same window end time), it runs the detector
-(`core.indicators.HarmonicDetector`, chi-square on the 2X..4X coefficients of x_hat_a) and the
-localiser (`core.localise.build_localiser`: the matched localiser by default, the paper's as
-an option), and publishes one row on
+(`core.monitor.indicators.HarmonicDetector`, chi-square on the 2X..4X coefficients of
+x_hat_a) and the localiser (`core.monitor.localise.build_localiser`: the matched localiser by
+default, the paper's as an option), and publishes one row on
 `/crack_monitor/location` (`io.contract.location_channels`) and a status on `/diagnostics`:
 
 - OK: no crack detected; WARN: crack detected in the latest window (alert);
@@ -31,10 +31,10 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from rotor_crack_monitor.core import bank as bank_mod
-from rotor_crack_monitor.core.indicators import HarmonicDetector
-from rotor_crack_monitor.core.indicators import Indicators
-from rotor_crack_monitor.core.localise import build_localiser
+from rotor_crack_monitor.core.monitor import bank as bank_mod
+from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.nodes import common

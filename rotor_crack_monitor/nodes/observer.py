@@ -4,7 +4,7 @@
 `observer`: one augmented-state observer for one candidate node q (paper Figure 4).
 
 Subscribes to the three rig streams, assembles them into sample blocks
-(`io.sync.RigBlockAssembler`), runs `core.bank.ObserverBank` for its single candidate and
+(`io.sync.RigBlockAssembler`), runs `core.monitor.bank.ObserverBank` for its single candidate and
 publishes, under `/crack_monitor/qNN/`:
 
 - `estimates`: blocks (n, 3) of t [s], x_hat_a [m], v_hat_a [m/s];
@@ -15,7 +15,7 @@ publishes, under `/crack_monitor/qNN/`:
 The observer state starts from the first block it receives, so for windows that line up over
 the bank every observer must see the record from the same first sample (the rig's and the
 player's `wait_for_subscribers`); windows start on a grid of the rig clock (multiples of
-hop_s, `core.indicators.IndicatorAccumulator`), so an observer restarted mid-run lines its
+hop_s, `core.monitor.indicators.IndicatorAccumulator`), so an observer restarted mid-run lines its
 windows up with the others' again after settling.
 
 Bad input never stops the node; each case is counted, named on the log and on `/diagnostics`
@@ -42,11 +42,11 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
-from rotor_crack_monitor.core import bank as bank_mod
-from rotor_crack_monitor.core import config as config_mod
-from rotor_crack_monitor.core.indicators import IndicatorAccumulator
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.reduction import reduce_model
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor import bank as bank_mod
+from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.io.sync import RigBlockAssembler

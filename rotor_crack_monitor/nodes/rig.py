@@ -5,8 +5,8 @@
 
 Publishes stamped blocks of `block_size` samples on `/rig/probes`, `/rig/amb_force` and
 `/rig/shaft` (`io.contract`), the run description as JSON on the latched `/rig/info`, and its
-health on `/diagnostics`. The samples come from `core.rig.RigSimulator`, the same simulator
-that `rotor-crack-monitor simulate` writes to bags, so a live run and a bag of the same
+health on `/diagnostics`. The samples come from `core.rig.simulator.RigSimulator`, the same
+simulator that `rotor-crack-monitor simulate` writes to bags, so a live run and a bag of the same
 parameters carry identical samples.
 
 Pacing: blocks are due when the rig time of their last sample, divided by `rate`, has passed on
@@ -21,8 +21,8 @@ import time
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from rotor_crack_monitor.core import config as config_mod
-from rotor_crack_monitor.core import rig as rig_mod
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.rig import simulator as rig_mod
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
-from rotor_crack_monitor.core.model import RotorModel
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import RotorModel
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 
 @dataclass(frozen=True)

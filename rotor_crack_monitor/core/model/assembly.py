@@ -21,9 +21,9 @@ from functools import cached_property
 
 import numpy as np
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.config import RigConfig
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.config import RigConfig
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 N_PROBES = 6  # y1..y6: (x, y) at each of the three probe pairs
 

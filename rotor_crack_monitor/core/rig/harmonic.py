@@ -186,11 +186,11 @@ def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float 
 
     Parameters
     ----------
-    model : core.model.RotorModel
+    model : core.model.assembly.RotorModel
         The rotor.
-    loads : core.loads.RigLoads
+    loads : core.rig.loads.RigLoads
         Gravity, unbalance and AMB tones.
-    crack : core.crack.CrackStiffness or None
+    crack : core.rig.crack.CrackStiffness or None
         The crack (None or depth 0: healthy).
     speed_rad_s : float
         Constant speed Omega [rad/s].

@@ -45,8 +45,8 @@ from dataclasses import field
 import numpy as np
 import scipy.stats
 
-from rotor_crack_monitor.core.config import non_negative
-from rotor_crack_monitor.core.config import positive
+from rotor_crack_monitor.core.model.config import non_negative
+from rotor_crack_monitor.core.model.config import positive
 
 
 @dataclass(frozen=True)

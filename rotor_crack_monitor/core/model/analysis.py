@@ -440,7 +440,7 @@ def fig6_comparison(model, reduced=None, freqs_hz=None, speed_rad_s: float | Non
     Defaults: `reduced = reduce_model(model, n_modes)`, 0.5..400 Hz in 800 steps, the
     configured running speed.
     """
-    from rotor_crack_monitor.core.reduction import reduce_model
+    from rotor_crack_monitor.core.model.reduction import reduce_model
 
     if reduced is None:
         reduced = reduce_model(model, n_modes)

@@ -11,8 +11,8 @@ next to the bearings (inboard side) and at the AMB once the bearings are fixed.
 
 Run the search (reproducible, about a minute on one core)::
 
-    python -m rotor_crack_monitor.core.layout                # the plausible family
-    python -m rotor_crack_monitor.core.layout --family wide  # every node for each part
+    python -m rotor_crack_monitor.core.model.layout                # the plausible family
+    python -m rotor_crack_monitor.core.model.layout --family wide  # every node for each part
 
 The criterion is the synchronous (1X) forward whirl of the undamped rotor, computed exactly
 and quickly from one real eigenproblem per plane (`synchronous_critical_speeds_hz`). The
@@ -29,12 +29,12 @@ import sys
 import numpy as np
 import scipy.linalg
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.config import RigConfig
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
-from rotor_crack_monitor.core.model import assemble
-from rotor_crack_monitor.core.model import rig_disk
-from rotor_crack_monitor.core.model import shaft_section
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import assemble
+from rotor_crack_monitor.core.model.assembly import rig_disk
+from rotor_crack_monitor.core.model.assembly import shaft_section
+from rotor_crack_monitor.core.model.config import RigConfig
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 TARGET_CRITICAL_SPEEDS_HZ = (37.05, 229.05)  # paper, section 7 / Fig 7
 
@@ -239,12 +239,12 @@ def _format(c: LayoutCandidate, config: RigConfig) -> str:
 
 def main(argv=None) -> int:
     """Command line: run the search and print the best candidates and the configured one."""
-    from rotor_crack_monitor.core.analysis import critical_speeds
-    from rotor_crack_monitor.core.config import load_rig
-    from rotor_crack_monitor.core.model import build_model
+    from rotor_crack_monitor.core.model.analysis import critical_speeds
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
 
     parser = argparse.ArgumentParser(
-        prog='python -m rotor_crack_monitor.core.layout',
+        prog='python -m rotor_crack_monitor.core.model.layout',
         description='Search the rig node layout (docs/layout_search.md).')
     parser.add_argument('--config', default=None, help='rig YAML (default: config/rig.yaml)')
     parser.add_argument('--family', choices=('plausible', 'wide'), default='plausible')

@@ -78,11 +78,11 @@ from dataclasses import field
 
 import numpy as np
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.analysis import frequency_response
-from rotor_crack_monitor.core.indicators import hann
-from rotor_crack_monitor.core.indicators import Indicators
-from rotor_crack_monitor.core.localise import Location
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.analysis import frequency_response
+from rotor_crack_monitor.core.monitor.indicators import hann
+from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.location import Location
 
 FORCE_MODELS = ('equilibrated', 'node_force', 'two_node_force', 'moment_pair')
 

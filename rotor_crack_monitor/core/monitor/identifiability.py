@@ -3,7 +3,7 @@
 """
 Which elements this sensor layout can tell apart: separation of the predicted crack responses.
 
-The matched localiser (`core.localise_matched`) explains the probe coefficients y_k (6,)
+The matched localiser (`core.monitor.localise_matched`) explains the probe coefficients y_k (6,)
 complex of harmonic k by y_k = A_e,k F_k + noise, A_e,k = H(k Omega) B_e (6, n_u) the probe
 response to the crack load basis of element e and F_k unknown. Under white probe noise the
 coefficients have the variance s^2 per real part (`coef_variance`), so for a true crack in

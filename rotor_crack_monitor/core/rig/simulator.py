@@ -25,17 +25,17 @@ from dataclasses import field
 
 import numpy as np
 
-from rotor_crack_monitor.core import config as config_mod
-from rotor_crack_monitor.core import crack as crack_mod
-from rotor_crack_monitor.core import harmonic
-from rotor_crack_monitor.core import integrate
-from rotor_crack_monitor.core import loads as loads_mod
-from rotor_crack_monitor.core.config import ConfigError
-from rotor_crack_monitor.core.config import non_negative
-from rotor_crack_monitor.core.config import positive
-from rotor_crack_monitor.core.loads import AmbExcitation
-from rotor_crack_monitor.core.model import build_model
-from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import non_negative
+from rotor_crack_monitor.core.model.config import positive
+from rotor_crack_monitor.core.rig import crack as crack_mod
+from rotor_crack_monitor.core.rig import harmonic
+from rotor_crack_monitor.core.rig import integrate
+from rotor_crack_monitor.core.rig import loads as loads_mod
+from rotor_crack_monitor.core.rig.loads import AmbExcitation
+from rotor_crack_monitor.core.rig.records import RigRecord
 
 STARTS = ('steady', 'static', 'rest')
 _CHUNK_STEPS = 1 << 16  # bounds the per-step load arrays (~4 MB)
@@ -119,7 +119,7 @@ class RigSimulator:
 
     Parameters
     ----------
-    rig : core.config.RigConfig (node layout, speed_hz)
+    rig : core.model.config.RigConfig (node layout, speed_hz)
     crack : CrackSpec, or None / depth 0 for the healthy rotor
     amb : AmbExcitation (default off)
     settings : SimulationSettings
@@ -127,9 +127,9 @@ class RigSimulator:
 
     Attributes
     ----------
-    model : core.model.RotorModel
-    loads : core.loads.RigLoads, the known loads (what the observers are given)
-    crack_stiffness : core.crack.CrackStiffness or None
+    model : core.model.assembly.RotorModel
+    loads : core.rig.loads.RigLoads, the known loads (what the observers are given)
+    crack_stiffness : core.rig.crack.CrackStiffness or None
     speed_rad_s : Omega [rad/s]
     decimation : integration steps per sample
     sample_index : index k of the next sample advance() returns

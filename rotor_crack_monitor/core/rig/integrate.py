@@ -209,7 +209,7 @@ class NewmarkIntegrator:
     mass, damping, stiffness : (n, n) M, D = Dd + Omega G, K0 (intact) [SI], banded in the
         node-major lateral order
     step_s : dt [s]
-    crack : core.crack.CrackStiffness or None (healthy); its `lateral_index` must be 8
+    crack : core.rig.crack.CrackStiffness or None (healthy); its `lateral_index` must be 8
         consecutive indices (true in the node-major lateral order)
     compiled : use the numba kernel (False runs the same loop in Python, for debugging)
 

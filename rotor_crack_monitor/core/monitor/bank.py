@@ -24,21 +24,21 @@ from dataclasses import field
 import numba  # pinned: the compiled recursion reaches > 200x real time
 import numpy as np
 
-from rotor_crack_monitor.core import config as cfg
-from rotor_crack_monitor.core.indicators import DetectorSettings
-from rotor_crack_monitor.core.indicators import IndicatorSettings
-from rotor_crack_monitor.core.localise import LocaliserSettings
-from rotor_crack_monitor.core.model import RotorModel
-from rotor_crack_monitor.core.observer import AuxiliaryParams
-from rotor_crack_monitor.core.observer import design_observer
-from rotor_crack_monitor.core.observer import N_KNOWN_INPUTS
-from rotor_crack_monitor.core.observer import observer_inputs
-from rotor_crack_monitor.core.observer import ObserverDesign
-from rotor_crack_monitor.core.observer import ObserverSettings
-from rotor_crack_monitor.core.observer import static_initial_state
-from rotor_crack_monitor.core.records import RigRecord
-from rotor_crack_monitor.core.reduction import reduce_model
-from rotor_crack_monitor.core.reduction import ReducedModel
+from rotor_crack_monitor.core.model import config as cfg
+from rotor_crack_monitor.core.model.assembly import RotorModel
+from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.model.reduction import ReducedModel
+from rotor_crack_monitor.core.monitor.indicators import DetectorSettings
+from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
+from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
+from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+from rotor_crack_monitor.core.monitor.observer import design_observer
+from rotor_crack_monitor.core.monitor.observer import N_KNOWN_INPUTS
+from rotor_crack_monitor.core.monitor.observer import observer_inputs
+from rotor_crack_monitor.core.monitor.observer import ObserverDesign
+from rotor_crack_monitor.core.monitor.observer import ObserverSettings
+from rotor_crack_monitor.core.monitor.observer import static_initial_state
+from rotor_crack_monitor.core.rig.records import RigRecord
 
 
 @dataclass(frozen=True)

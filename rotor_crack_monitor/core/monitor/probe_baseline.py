@@ -37,9 +37,9 @@ from dataclasses import field
 import numpy as np
 import scipy.stats
 
-from rotor_crack_monitor.core.indicators import hann
-from rotor_crack_monitor.core.indicators import harmonic_fit
-from rotor_crack_monitor.core.localise import Location
+from rotor_crack_monitor.core.monitor.indicators import hann
+from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
+from rotor_crack_monitor.core.monitor.location import Location
 
 
 @dataclass(frozen=True)

@@ -59,8 +59,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.elements import DOF_PER_NODE
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 ROUTES = ('mayes_davies', 'segment', 'mayes_davies_face')
 DEFAULT_ROUTE = 'mayes_davies'
@@ -272,7 +272,7 @@ def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,
 
     Parameters
     ----------
-    model : core.model.RotorModel
+    model : core.model.assembly.RotorModel
         The rotor (its section, element length and DOF map).
     element : int
         Cracked element, 1..n_elements.

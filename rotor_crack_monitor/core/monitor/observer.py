@@ -49,12 +49,12 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from rotor_crack_monitor.core import elements
-from rotor_crack_monitor.core.config import non_negative
-from rotor_crack_monitor.core.config import positive
-from rotor_crack_monitor.core.model import RotorModel
-from rotor_crack_monitor.core.records import RigRecord
-from rotor_crack_monitor.core.reduction import ReducedModel
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import RotorModel
+from rotor_crack_monitor.core.model.config import non_negative
+from rotor_crack_monitor.core.model.config import positive
+from rotor_crack_monitor.core.model.reduction import ReducedModel
+from rotor_crack_monitor.core.rig.records import RigRecord
 
 N_KNOWN_INPUTS = 5  # [gravity switch, unbalance Fx, Fy, AMB Fx, Fy]
 GAIN_DESIGNS = ('lq', 'place')

@@ -20,8 +20,8 @@ from dataclasses import field
 
 import numpy as np
 
-from rotor_crack_monitor.core.config import ConfigError
-from rotor_crack_monitor.core.config import non_negative
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import non_negative
 
 WAVEFORMS = ('off', 'sine', 'multisine')
 DIRECTIONS = ('x', 'y', 'rotating')
@@ -104,7 +104,7 @@ class RigLoads:
     """
 
     def __init__(self, model, amb: AmbExcitation):
-        """Bind the loads to a `core.model.RotorModel` and an AMB waveform."""
+        """Bind the loads to a `core.model.assembly.RotorModel` and an AMB waveform."""
         self.model = model
         self.amb = amb
         self.gravity = np.array(model.gravity_force)

@@ -19,7 +19,10 @@ import typing
 
 import numpy as np
 
-from rotor_crack_monitor.core.indicators import Indicators
+from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+from rotor_crack_monitor.core.monitor.location import Location
 
 METHODS = ('matched', 'paper')
 SCORES = ('x_mean_sigma', 'x_mean', 'x_sigma', 'v_mean_sigma', 'v_mean', 'v_sigma')
@@ -30,8 +33,8 @@ class LocaliserSettings:
     """Which localiser, and the settings of the paper's localiser."""
 
     method: str = field(default='matched', metadata={
-        'doc': "'matched' (core.localise_matched: the element whose crack load explains the "
-               "bank's 2X/3X best) or 'paper' (largest indicator over the bank, Figs 14-15)"})
+        'doc': "'matched' (core.monitor.localise_matched: the element whose crack load explains "
+               "the bank's 2X/3X best) or 'paper' (largest indicator over the bank, Figs 14-15)"})
     score: str = field(default='x_mean_sigma', metadata={
         'doc': "indicator ranked: 'x_mean_sigma' (mean of the normalised |mean| and std of "
                "x_hat_a), 'x_mean', 'x_sigma', or the same for v_hat_a"})
@@ -45,43 +48,6 @@ class LocaliserSettings:
             raise ValueError(f'method {self.method!r}: use one of {METHODS}')
         if self.score not in SCORES:
             raise ValueError(f'score {self.score!r}: use one of {SCORES}')
-
-
-@dataclass
-class Location:
-    """
-    A localisation result.
-
-    Attributes
-    ----------
-    element : located element number (1-based), None when nothing is detected
-    position_m : axial position [m] of the located candidate node (nan when None)
-    candidates : (c,) candidate node numbers
-    scores : (c,) non-negative scores summing to one
-    confidence : (top - best separable) / top [-], 0 when ambiguous, 1 when alone
-    detected : the detector's verdict
-    ambiguous : elements more than one element from the top scoring within ambiguity_ratio
-        of the top (empty when the top is separable)
-    top_element : best-scoring element whether or not detected
-
-    """
-
-    element: typing.Optional[int]
-    position_m: float
-    candidates: np.ndarray
-    scores: np.ndarray
-    confidence: float
-    detected: bool
-    ambiguous: tuple
-    top_element: int
-
-    def as_dict(self) -> dict:
-        """Plain types for JSON."""
-        return {'located_element': self.element, 'position_m': self.position_m,
-                'detected': self.detected, 'scores': np.asarray(self.scores).tolist(),
-                'candidates': np.asarray(self.candidates).tolist(),
-                'confidence': self.confidence, 'ambiguous': list(self.ambiguous),
-                'top_element': self.top_element}
 
 
 class Localiser(typing.Protocol):
@@ -161,8 +127,6 @@ def build_localiser(model, bank, settings: LocaliserSettings, probe_noise_m: flo
     """
     if settings.method == 'paper':
         return PaperLocaliser(bank.candidates, model.node_positions_m, settings)
-    from rotor_crack_monitor.core.localise_matched import MatchedLocaliser
-    from rotor_crack_monitor.core.localise_matched import MatchedLocaliserSettings
     return MatchedLocaliser(model, bank.designs,
                             settings=MatchedLocaliserSettings(probe_noise_m=probe_noise_m),
                             window_samples=window_samples, speed_rad_s=speed_rad_s)
