@@ -37,3 +37,9 @@ monitor:
     method: matched                   # matched (core/monitor/localise_matched.py) | paper (Figs 14-15)
     score: x_mean_sigma
     ambiguity_ratio: 0.9
+  change:                             # detection as change against a learned baseline (docs/baseline.md)
+    alarm_statistic: glr              # glr (matched likelihood ratio, 2X/3X) | hotelling (2X..4X)
+    min_windows_per_dimension: 10.0   # independent calibration windows per covariance dimension (12)
+    monte_carlo_draws: 20000          # null-distribution draws for the thresholds
+    seed: 0                           # threshold Monte Carlo seed
+    evidence_windows: 1               # windows averaged for the location

@@ -23,6 +23,8 @@ COMMANDS = {
     'simulate': ('rotor_crack_monitor.commands.simulate', 'simulate the cracked rig to a bag'),
     'bench': ('rotor_crack_monitor.commands.bench', 'run a benchmark (bench --list)'),
     'analyze': ('rotor_crack_monitor.commands.analyze', 'run the observer bank on a rig bag'),
+    'calibrate': ('rotor_crack_monitor.commands.calibrate',
+                  "learn the machine's baseline from healthy rig bags"),
     'reproduce': ('rotor_crack_monitor.commands.reproduce', "regenerate the paper's Figs 6-17"),
     'report': ('rotor_crack_monitor.commands.report', 'HTML report of a recorded run'),
     'reindex': ('rotor_crack_monitor.commands.reindex', 'make an interrupted recording readable'),

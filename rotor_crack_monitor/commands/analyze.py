@@ -19,6 +19,11 @@ import json
 import sys
 
 SPEED_TOLERANCE = 0.05  # as the nodes' speed_tolerance parameter [-]
+NO_BASELINE_WARNING = (
+    'no baseline: the thresholds come from the configured probe noise '
+    '(detector.probe_noise_m = {noise:g} m) and assume a rotor with no 2X..4X of its own; probe '
+    "runout, shaft asymmetry or misalignment will raise alarms. Learn the machine's baseline "
+    'with `rotor-crack-monitor calibrate` and pass it with --baseline')
 
 
 def add_arguments(parser):
@@ -29,12 +34,17 @@ def add_arguments(parser):
                         help='monitor configuration (default config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
                         help='rig configuration (default config/rig.yaml)')
+    parser.add_argument('--baseline', metavar='FILE', default=None,
+                        help='learned baseline (`rotor-crack-monitor calibrate`): detect and '
+                             'locate the change against it')
 
 
-def analyze_record(record, monitor=None, rig=None):
+def analyze_record(record, monitor=None, rig=None, baseline=None):
     """
     Run the bank over a `RigRecord`; return a JSON-ready dict (see module docstring).
 
+    :param baseline: a `core.monitor.change.LearnedBaseline` (already checked against `rig`
+        and `monitor`), or None for the configured-noise detector.
     :raises ValueError: a record too short for one window after settling, or a sample rate
         that differs from the observers'.
     """
@@ -43,32 +53,22 @@ def analyze_record(record, monitor=None, rig=None):
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.change import ChangeMonitor
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
-    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
+    from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
     model = build_model(load_rig() if rig is None else rig)
     dt = 1.0 / monitor.observer.sample_rate_hz
-    if abs(record.sample_period_s - dt) > 1e-6 * dt:
-        raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
-                         f"observers' {dt!r} s (observer.sample_rate_hz)")
-    steps = np.diff(record.t_s)
-    if steps.size and (np.abs(steps - dt) > 1e-3 * dt).any():
-        i = int(np.argmax(np.abs(steps - dt) > 1e-3 * dt))
-        raise ValueError(f'record has a gap or uneven step of {float(steps[i])!r} s after t = '
-                         f'{float(record.t_s[i])!r} s (sample period {dt!r} s): the observers '
-                         'need evenly spaced samples; analyze the parts separately')
-    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
-    window = int(round(monitor.indicators.window_s / dt))
+    check_record(record, dt)
+    offline = OfflineMonitor.build(model, monitor)
+    bank, window = offline.bank, offline.window_samples
     speed = float(np.mean(record.shaft_speed_rad_s))
     det = HarmonicDetector(bank.designs, monitor.detector, window, speed)
-    acc = IndicatorAccumulator(monitor.indicators, dt, det)
-    windows = []
-    for block in progress(record.blocks(1000), 'analyze', -(-len(record) // 1000), 'blocks'):
-        windows += acc.update(bank.update(block))
+    windows = offline.windows(record, monitor, det, lambda blocks, n: progress(
+        blocks, 'analyze', n, 'blocks'))
     if not windows:
         raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
                          f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
@@ -88,14 +88,61 @@ def analyze_record(record, monitor=None, rig=None):
     last = windows[-1]
     loc = build_localiser(model, bank, monitor.localiser, monitor.detector.probe_noise_m,
                           window, speed)
-    location = loc.locate(last.indicators, last.detected)
+    if baseline is None:
+        warnings.append(NO_BASELINE_WARNING.format(noise=monitor.detector.probe_noise_m))
+        location = loc.locate(last.indicators, last.detected)
+        statistic, threshold = last.statistic.tolist(), last.threshold
+        detected_windows = int(sum(bool(w.detected) for w in windows))
+        baseline_info = None
+    else:
+        change = ChangeMonitor(baseline, matched_of(model, bank, monitor, window, speed),
+                               monitor.detector.harmonics, monitor.change)
+        name = monitor.change.alarm_statistic
+        detected_windows = 0
+        for w in windows:   # every window, in order: the location averages the last ones
+            y = offline.probe_map.probe_coefficients(w.indicators)
+            detected, stats = change.detect(y)
+            detected_windows += int(detected)
+            location = change.locate(y, detected)
+        statistic = (stats['glr_elements'].tolist() if name == 'glr'
+                     else [stats['hotelling']])
+        threshold = change.threshold
+        baseline_info = {'alarm_statistic': name,
+                         'statistics': {k: stats[k] for k in ('glr', 'hotelling', 't1x')},
+                         'thresholds': dict(baseline.thresholds),
+                         'learned_from_s': baseline.record_s,
+                         'sources': list(baseline.sources)}
     out = location.as_dict()
-    out.update(localiser=monitor.localiser.method,
-               statistic=last.statistic.tolist(), threshold=last.threshold,
-               n_windows=len(windows),
-               detected_windows=int(sum(bool(w.detected) for w in windows)),
-               indicators=last.indicators.as_dict(), warnings=warnings)
+    out.update(localiser=monitor.localiser.method if baseline is None else 'matched_change',
+               statistic=statistic, threshold=threshold, n_windows=len(windows),
+               detected_windows=detected_windows, indicators=last.indicators.as_dict(),
+               baseline=baseline_info, warnings=warnings)
     return out
+
+
+def matched_of(model, bank, monitor, window_samples, speed_rad_s):
+    """Return the `MatchedLocaliser` the change monitor fits with (at the design speed)."""
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+
+    return MatchedLocaliser(model, bank.designs, settings=MatchedLocaliserSettings(
+        probe_noise_m=monitor.detector.probe_noise_m), window_samples=window_samples,
+        speed_rad_s=speed_rad_s)
+
+
+def check_record(record, dt):
+    """Raise ValueError for a record the observers cannot take (rate, gaps)."""
+    import numpy as np
+
+    if abs(record.sample_period_s - dt) > 1e-6 * dt:
+        raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
+                         f"observers' {dt!r} s (observer.sample_rate_hz)")
+    steps = np.diff(record.t_s)
+    if steps.size and (np.abs(steps - dt) > 1e-3 * dt).any():
+        i = int(np.argmax(np.abs(steps - dt) > 1e-3 * dt))
+        raise ValueError(f'record has a gap or uneven step of {float(steps[i])!r} s after t = '
+                         f'{float(record.t_s[i])!r} s (sample period {dt!r} s): the observers '
+                         'need evenly spaced samples; analyze the parts separately')
 
 
 def run(args):
@@ -104,8 +151,15 @@ def run(args):
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
+    from rotor_crack_monitor.core.monitor.change import fingerprint
+    from rotor_crack_monitor.core.monitor.change import LearnedBaseline
+
+    monitor, rig = load_monitor(args.config), load_rig(args.rig_config)
+    baseline = None
+    if args.baseline is not None:   # checked before the bag is read: a bad file costs nothing
+        baseline = LearnedBaseline.load(args.baseline, *fingerprint(rig, monitor))
     record = read_rig_record(args.bag)
-    res = analyze_record(record, load_monitor(args.config), load_rig(args.rig_config))
+    res = analyze_record(record, monitor, rig, baseline)
     for warning in res['warnings']:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:
@@ -113,15 +167,21 @@ def run(args):
         sys.stdout.write('\n')
         return 0
     ind = res['indicators']
+    base = res['baseline']
     print(f'{"q":>3} {"|mean x_a|":>12} {"std x_a":>12} {"|mean v_a|":>12} {"std v_a":>12} '
-          f'{"2X x_a":>12} {"T":>10} {"score":>7}')
-    for j, q in enumerate(res['candidates']):
+          f'{"2X x_a":>12}' + ('' if base else f' {"T":>10} {"score":>7}'))
+    for j, q in enumerate(res['candidates'] if not base else ind['abs_mean_x']):
+        q = q if not base else j + 1
         print(f'{q:>3} {ind["abs_mean_x"][j]:12.4g} {ind["std_x"][j]:12.4g} '
               f'{ind["abs_mean_v"][j]:12.4g} {ind["std_v"][j]:12.4g} '
-              f'{ind["harmonic_amplitudes_x"][j][1]:12.4g} {res["statistic"][j]:10.4g} '
-              f'{res["scores"][j]:7.3f}')
+              f'{ind["harmonic_amplitudes_x"][j][1]:12.4g}'
+              + ('' if base else f' {res["statistic"][j]:10.4g} {res["scores"][j]:7.3f}'))
     verdict = 'detected' if res['detected'] else 'not detected'
-    print(f'crack {verdict} (max T {max(res["statistic"]):.4g}, threshold '
+    if base:
+        stats = ', '.join(f'{k} {v:.4g} (threshold {base["thresholds"][k]:.4g})'
+                          for k, v in base['statistics'].items())
+        print(f'change against the baseline: {stats}; alarm on {base["alarm_statistic"]}')
+    print(f'crack {verdict} (max statistic {max(res["statistic"]):.4g}, threshold '
           f'{res["threshold"]:.4g}; {res["detected_windows"]} of {res["n_windows"]} windows)')
     if res['detected']:
         print(f'located element ({res["localiser"]} localiser): {res["located_element"]} at '

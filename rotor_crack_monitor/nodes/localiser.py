@@ -25,6 +25,9 @@ times, and windows whose measured speed departs from the design speed by more th
 such windows are not located rather than located wrongly).
 """
 
+import datetime
+from pathlib import Path
+import threading
 import time
 
 import numpy as np
@@ -32,9 +35,9 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from rotor_crack_monitor.core.monitor import bank as bank_mod
-from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.indicators import Indicators
-from rotor_crack_monitor.core.monitor.localise import build_localiser
+from rotor_crack_monitor.core.monitor.online import WindowJudge
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.nodes import common
@@ -51,6 +54,14 @@ PARAMS = CONFIG_PARAMS + (
     common.Param('danger_windows', 3, 'consecutive detections that raise ERROR [-]', 1, 1000),
     common.Param('speed_tolerance', 0.05, 'relative departure of the measured speed of a '
                  'window from the design speed beyond which it is not located [-]', 0.0, 10.0),
+    common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
+                 "detect and locate the change against it; '' = none", read_only=True),
+    common.Param('learn_baseline_s', 0.0, 'learn the baseline from the first this many '
+                 'seconds of windows (the run must be healthy), save it to baseline_out, then '
+                 'monitor [s]; 0 = do not learn', 0.0, 1e6, read_only=True),
+    common.Param('baseline_out', '', "file the learned baseline is saved to; '' = "
+                 'baseline_<UTC time>.json in the working directory (never overwritten)',
+                 read_only=True),
 )
 
 
@@ -73,16 +84,30 @@ class Localiser(Node):
         self.rejected = 0
         self.off_speed_windows = 0
         self._problems = []   # problems since the last diagnostics message
-        self._model = shared.model
-        self.localiser = None  # built with the detector, at the first window's speed
         self._window_samples = int(round(self.monitor.indicators.window_s
                                          / self.bank.sample_period_s))
-        self.detector = None  # built at the first window, at its measured speed
+        baseline = None
+        if p['baseline']:
+            if p['learn_baseline_s'] > 0:
+                raise ValueError('localiser: give baseline or learn_baseline_s, not both')
+            baseline = change.LearnedBaseline.load(
+                p['baseline'], *change.fingerprint(shared.rig, self.monitor))
+        save = None
+        if p['learn_baseline_s'] > 0:
+            stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+            save = Path(p['baseline_out'] or f'baseline_{stamp}.json')
+            if save.exists():
+                raise ValueError(f'localiser: baseline_out {save} exists (never overwritten)')
+        self.judge = WindowJudge(shared.model, self.bank, self.monitor, shared.rig,
+                                 self._window_samples, baseline, p['learn_baseline_s'], save)
+        self._baseline_name = p['baseline'] or (str(save) if save else '')
+        self._learner = None   # thread running judge.learn()
         self._channels = None
         self._pending = {}    # window end [s] -> {candidate: row}
         self._last_seen = dict.fromkeys(self.candidates)
         self._started = time.monotonic()
         self.location = None
+        self.verdict = None
         self.windows_located = 0
         self._consecutive = 0
         self._pub = self.create_publisher(Float64MultiArray, contract.LOCATION_TOPIC,
@@ -136,24 +161,44 @@ class Localiser(Node):
             self._problem(f'window ending at {ind.t_end_s:.3f} s not located: non-finite '
                           'indicators')
             return
-        if self.detector is None:
-            self.detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
-                                             self._window_samples, ind.speed_rad_s)
-            self.localiser = build_localiser(self._model, self.bank, self.monitor.localiser,
-                                             self.monitor.detector.probe_noise_m,
-                                             self._window_samples, ind.speed_rad_s)
-        detected, statistic = self.detector.detect(ind)
-        loc = self.localiser.locate(ind, detected)
-        self._consecutive = self._consecutive + 1 if detected else 0
-        self.location, self.statistic = loc, statistic
+        for verdict in self.judge.add(ind):
+            self._publish(verdict)
+        if self.judge.ready_to_learn and self._learner is None:
+            self._learner = threading.Thread(target=self._learn, daemon=True)
+            self._learner.start()
+
+    def _learn(self):
+        ok = self.judge.learn()
+        self._learner = None
+        if ok:
+            self.get_logger().info(f'baseline learned from {self.judge.learned_s:.0f} s and '
+                                   f'saved to {self.judge.save_path}; monitoring')
+        else:
+            self._problem(f'baseline not learned yet: {self.judge.learn_error}')
+
+    def _publish(self, verdict):
+        loc = verdict.location
+        self._consecutive = self._consecutive + 1 if verdict.detected else 0
+        self.location, self.verdict = loc, verdict
         self.windows_located += 1
-        row = [ind.t_end_s, float(detected), float(loc.element or 0),
+        row = [verdict.t_end_s, float(verdict.detected), float(loc.element or 0),
                float(loc.position_m), float(loc.confidence), float(bool(loc.ambiguous)),
-               float(np.max(statistic)), float(self.detector.threshold),
-               *map(float, loc.scores)]
+               verdict.statistic_max, verdict.threshold, *map(float, loc.scores)]
         if self._channels is None:  # scores are over the localiser's candidates
             self._channels = contract.location_channels(loc.candidates)
         self._pub.publish(common.block_message(np.array([row]), self._channels))
+
+    def _mode_text(self) -> str:
+        judge = self.judge
+        if judge.mode == 'absolute':
+            return ('no baseline: thresholds from the configured probe noise '
+                    f'({self.monitor.detector.probe_noise_m:g} m); runout, shaft asymmetry or '
+                    'misalignment will raise alarms')
+        if judge.mode == 'learning':
+            text = (f'learning the baseline: {judge.learned_s:.0f} of {judge.learn_s:.0f} s '
+                    'of healthy windows')
+            return text + (f' ({judge.learn_error})' if judge.learn_error else '')
+        return f'monitoring against the baseline {self._baseline_name}'
 
     def _stale(self) -> list:
         timeout = self.get_parameter('stale_timeout_s').value
@@ -167,6 +212,8 @@ class Localiser(Node):
         if stale:
             level = common.STALE
             message = f'no indicators from candidates {stale}'
+        elif self.judge.mode == 'learning':
+            level, message = common.OK, self._mode_text()
         elif loc is None:
             level, message = common.OK, 'waiting for the first complete window'
         elif not loc.detected:
@@ -176,6 +223,8 @@ class Localiser(Node):
             level = common.ERROR if danger else common.WARN
             message = (f'crack detected near element {loc.element} '
                        f'(z = {loc.position_m:.3f} m), confidence {loc.confidence:.2f}')
+        if self.judge.mode == 'absolute' and not stale:
+            message += f' ({self._mode_text()})'
         if self._problems:
             level = max(level, common.WARN)
             more = len(self._problems) - 1
@@ -188,12 +237,13 @@ class Localiser(Node):
                   'off-speed windows': self.off_speed_windows,
                   'consecutive detections': self._consecutive,
                   'stale candidates': ','.join(map(str, stale)),
-                  'problems this period': problems}
+                  'problems this period': problems,
+                  'mode': self.judge.mode, 'baseline': self._mode_text()}
         if loc is not None:
             values.update({'located element': loc.element, 'position (m)': loc.position_m,
                            'confidence (-)': f'{loc.confidence:.3f}',
-                           'statistic max (-)': f'{np.max(self.statistic):.4g}',
-                           'threshold (-)': f'{self.detector.threshold:.4g}'})
+                           'statistic max (-)': f'{self.verdict.statistic_max:.4g}',
+                           'threshold (-)': f'{self.verdict.threshold:.4g}'})
         self._diagnostics.publish([common.diagnostic_status(self, level, message, values)])
 
 

@@ -28,6 +28,7 @@ from rotor_crack_monitor.core.model import config as cfg
 from rotor_crack_monitor.core.model.assembly import RotorModel
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.model.reduction import ReducedModel
+from rotor_crack_monitor.core.monitor.change import ChangeSettings
 from rotor_crack_monitor.core.monitor.indicators import DetectorSettings
 from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
 from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
@@ -52,6 +53,7 @@ class MonitorConfig:
     indicators: IndicatorSettings = field(default_factory=IndicatorSettings)
     detector: DetectorSettings = field(default_factory=DetectorSettings)
     localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
+    change: ChangeSettings = field(default_factory=ChangeSettings)
 
 
 def load_monitor(path=None) -> MonitorConfig:

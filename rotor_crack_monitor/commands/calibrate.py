@@ -1,0 +1,148 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor calibrate BAG [BAG ...] --out FILE [--slow-roll BAG]``: learn a baseline.
+
+The bags are recordings of the healthy machine at its running speed (rig streams, as
+`simulate` or the recorder write them). Each goes through the observer bank as in `analyze`;
+the probe coefficients behind the bank's 1X..4X of every window are pooled, and
+`core.monitor.change.learn_baseline` learns their reference vectors, their window-to-window
+covariance (noise, drift, jitter as measured) and the thresholds of every detection statistic
+at the configured false-alarm rate. With ``--slow-roll BAG`` the runout vectors are fitted on
+a slow-roll recording and stored too. The file (JSON: arrays as lists, complex numbers as
+[re, im]) records the rig and monitor configurations it was learned with; `analyze
+--baseline` and the localiser's ``baseline`` parameter refuse it under others.
+
+Refused (exit 2, nothing written): a record too short for the covariance (the message says
+how many seconds more), windows off the design speed, an existing ``--out`` file, any bag
+`analyze` would refuse.
+"""
+
+import json
+import sys
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('bags', metavar='BAG', nargs='+',
+                        help='rosbag2 directories recorded on the healthy machine')
+    parser.add_argument('--out', required=True, metavar='FILE',
+                        help='baseline file to write (JSON; must not exist)')
+    parser.add_argument('--slow-roll', metavar='BAG', default=None,
+                        help='slow-roll recording: fit the probe runout vectors on it')
+    parser.add_argument('--config', metavar='YAML', default=None,
+                        help='monitor configuration (default config/monitor.yaml)')
+    parser.add_argument('--rig-config', metavar='YAML', default=None,
+                        help='rig configuration (default config/rig.yaml)')
+    parser.add_argument('--json', action='store_true', help='print the summary as JSON')
+
+
+def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
+    """
+    Learn a `LearnedBaseline` from healthy `RigRecord`s (and a slow-roll record or None).
+
+    :raises ValueError: (`BaselineError` and the record checks of analyze) with the reason.
+    """
+    import numpy as np
+
+    from rotor_crack_monitor.commands.analyze import check_record
+    from rotor_crack_monitor.commands.analyze import matched_of
+    from rotor_crack_monitor.commands.analyze import SPEED_TOLERANCE
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+    from rotor_crack_monitor.progress import progress
+
+    model = build_model(rig)
+    offline = OfflineMonitor.build(model, monitor)
+    design = offline.probe_map.speed_rad_s
+    ys, record_s = [], 0.0
+    for i, record in enumerate(records):
+        name = sources[i] if i < len(sources) else f'record {i + 1}'
+        check_record(record, offline.sample_period_s)
+        windows = offline.windows(record, monitor, progress=lambda b, n: progress(
+            b, 'calibrate', n, 'blocks'))
+        off = [w for w in windows
+               if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
+        if off:
+            raise change.BaselineError(
+                f'{name}: {len(off)} of {len(windows)} windows depart from the design speed '
+                f'{design / (2 * np.pi):.3f} Hz by more than {100 * SPEED_TOLERANCE:g} %: '
+                'calibrate on records at the running speed')
+        if windows:
+            ys.append(offline.probe_coefficients(windows))
+        record_s += len(record) * record.sample_period_s
+    y = np.concatenate(ys) if ys else np.zeros((0, monitor.indicators.n_harmonics, 6), complex)
+    runout = None
+    if slow_roll is not None:
+        runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
+    rig_fp, mon_fp = change.fingerprint(rig, monitor)
+    return change.learn_baseline(
+        y, window_s=monitor.indicators.window_s, hop_s=monitor.indicators.hop_s,
+        speed_rad_s=design, matched=matched_of(model, offline.bank, monitor,
+                                               offline.window_samples, design),
+        detector_harmonics=monitor.detector.harmonics,
+        false_alarm_rate=monitor.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
+        settings=monitor.change, runout=runout, sources=sources, record_s=record_s)
+
+
+def summary(baseline, window_samples: int) -> dict:
+    """Return what a user checks after calibrating (JSON-ready; units in the keys)."""
+    import numpy as np
+
+    # Hann-weighted fit: Var(Re y_k) = 3 sigma^2 / na for white noise of std sigma
+    white = baseline.probe_noise_m() / np.sqrt(3.0 / window_samples)
+    ref = baseline.compensated_reference()
+    return {
+        'windows': baseline.n_windows, 'independent_windows': baseline.n_independent,
+        'record_s': baseline.record_s, 'speed_hz': baseline.speed_rad_s / (2 * np.pi),
+        'equivalent_white_noise_um_rms_at_2x': (1e6 * white[1]).round(4).tolist(),
+        'reference_2x_um_pp': (2e6 * np.abs(ref[1])).round(4).tolist(),
+        'reference_2x_phase_deg': np.degrees(np.angle(ref[1])).round(1).tolist(),
+        'runout_subtracted': baseline.runout is not None,
+        'false_alarm_rate': baseline.false_alarm_rate,
+        'thresholds': baseline.thresholds,
+        'healthy_quantiles': baseline.healthy_quantiles,
+        'calibration_exceedance': baseline.calibration_exceedance,
+    }
+
+
+def run(args):
+    """Learn the baseline, write it, print the summary; return 0."""
+    from pathlib import Path
+
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.io.bag import read_rig_record
+
+    out = Path(args.out)
+    if out.exists():
+        raise ValueError(f'{out} exists: choose another --out (a baseline is never '
+                         'overwritten)')
+    monitor, rig = load_monitor(args.config), load_rig(args.rig_config)
+    records = [read_rig_record(b) for b in args.bags]
+    slow = read_rig_record(args.slow_roll) if args.slow_roll else None
+    baseline = calibrate_records(records, monitor, rig, tuple(args.bags), slow)
+    baseline.save(out)
+    window = int(round(monitor.indicators.window_s * monitor.observer.sample_rate_hz))
+    info = summary(baseline, window)
+    info['file'] = str(out)
+    if args.json:
+        json.dump(info, sys.stdout)
+        sys.stdout.write('\n')
+        return 0
+    print(f'baseline written to {out}: {info["windows"]} windows '
+          f'({info["independent_windows"]} independent) from {info["record_s"]:.0f} s at '
+          f'{info["speed_hz"]:.3f} Hz')
+    print('equivalent white probe noise at 2X [um rms]: '
+          + ', '.join(f'{v:.3g}' for v in info['equivalent_white_noise_um_rms_at_2x']))
+    note = ' (runout subtracted)' if baseline.runout is not None else ''
+    vectors = zip(info['reference_2x_um_pp'], info['reference_2x_phase_deg'])
+    print(f'reference 2X [um pp @ deg]{note}: '
+          + ', '.join(f'{a:.3g}@{p:.0f}' for a, p in vectors))
+    for name, thr in info['thresholds'].items():
+        q = info['healthy_quantiles'][name]
+        print(f'{name:>9}: threshold {thr:.4g} at {baseline.false_alarm_rate:g} per window; '
+              f'healthy median {q["0.5"]:.4g}, 99 % {q["0.99"]:.4g}; calibration windows '
+              f'above: {100 * info["calibration_exceedance"][name]:.2f} %')
+    return 0

@@ -1,0 +1,571 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Crack detection and localisation as a change against the machine's own learned baseline.
+
+A real machine's probes carry runout (1X..4X locked to the shaft angle), shaft asymmetry and
+misalignment give a constant 2X, and the noise level is unknown (`docs/baseline.md`). A crack
+is a *change* on top of that. The observers and their indicators stay the core; what changes
+is what they are compared with:
+
+1. **Probe coefficients behind the bank** (`BankProbeMap`). Observer q is a linear filter of
+   the six probes, so its k-th harmonic is C_k,q = G_k,q . y_k (+ its response to the known
+   inputs, which carry no 2X..4X), G_k (c, 6) the discrete transfer probe -> x_hat_a at
+   theta = k Omega dt (`localise_matched.observer_probe_transfer`). With c >= 6 candidates
+   W_k = pinv(G_k) maps the bank's coefficients back to the probe coefficients
+   y_k = W_k C_k (6,) complex [m], the space in which noise, runout and the crack's load are
+   described. For k = 1 the known unbalance input adds a constant, which the baseline absorbs.
+2. **Learned baseline** (`learn_baseline`): from healthy windows, per harmonic k = 1..H, the
+   mean y_ref,k and the 12 x 12 covariance S_k of [Re y_k; Im y_k] window to window (noise,
+   1/f, drift and jitter as measured; no assumption of circular or white noise). Harmonics
+   are taken as uncorrelated with each other (block-diagonal covariance: white and 1/f noise
+   at k Omega are independent between orders; this keeps the estimated dimension at 12).
+3. **Change statistics** (`ChangeMonitor.statistics`), of d_k = y_k - y_ref,k:
+   - ``hotelling`` = sum over the detector's harmonics (2X..4X) of d_k' S_k^-1 d_k
+     (chi-square with 12 per harmonic if S were exact);
+   - ``glr``: the matched likelihood ratio of a crack load (`localise_matched`), with the
+     learned covariance: max over elements e of sum over the localiser's harmonics (2X, 3X)
+     of the projection of the whitened d_k on the whitened predicted response of element e;
+   - ``t1x`` = d_1' S_1^-1 d_1, the 1X vector change: reported, never alarmed on by default
+     (thermal unbalance drift moves the 1X on every real machine).
+   The alarm statistic is ``change.alarm_statistic`` (default ``glr``: measured to detect
+   more than the bank chi-square at the same false-alarm rate, `docs/localisation.md`).
+4. **Thresholds** at the configured false-alarm rate alpha per window. With hundreds of
+   calibration windows an empirical 1e-3 quantile cannot be estimated, so the threshold is
+   the exact (1 - alpha) quantile of each statistic under the Gaussian null *including the
+   error of the estimated mean and covariance* (the statistics are invariant to the true
+   covariance, so the null distribution depends only on the number of independent
+   calibration windows n and on the geometry): Monte Carlo with S ~ Wishart(n - 1, I)/(n - 1),
+   y_ref ~ N(0, I/n), a new window ~ N(0, I) (`monte_carlo_draws` draws, seeded). The
+   statistics of the calibration windows themselves are stored as the healthy distribution
+   (quantiles) next to the thresholds, so a user sees whether the Gaussian model fits.
+   Decision: n is the number of *non-overlapping* windows of the calibration record
+   (record / window_s); sliding windows are correlated, so counting them all would
+   understate the estimation error.
+5. **Localisation** (`ChangeMonitor.locate`): the matched localiser's generalised
+   least-squares fit of each element's crack load to d_k, weighted with S_k plus the
+   model-error term gamma^2 |d_k|^2 / 6 per real coordinate (as `localise_matched`, where
+   S_k = s^2 I); scores, confidence and ambiguity as there.
+
+A record too short for its covariance is refused (`BaselineError`, saying how much more is
+needed): at least ``min_windows_per_dimension`` x 12 independent windows (the dimension of one
+harmonic's covariance). Slow-roll runout (`runout_from_slow_roll`): the probes' 1X..HX vectors
+at a speed where the dynamic response is negligible are the runout; they are stored in the
+baseline and subtracted from the reported absolute vectors. They cancel in the change
+statistics (the reference contains them), which is why the change test needs no slow roll.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import datetime
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import scipy.stats
+
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
+from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
+from rotor_crack_monitor.core.monitor.location import Location
+
+FORMAT = 'rotor_crack_monitor learned baseline'
+FORMAT_VERSION = 1
+STATISTICS = ('glr', 'hotelling', 't1x')
+N_PROBES = 6
+BLOCK_DIM = 2 * N_PROBES   # [Re y; Im y] of one harmonic [-]
+QUANTILES = (0.5, 0.9, 0.99, 0.999)
+
+
+class BaselineError(ValueError):
+    """A baseline file or calibration record is unusable; the message says why and what to do."""
+
+
+@dataclass(frozen=True)
+class ChangeSettings:
+    """Learning the baseline and testing against it (`config/monitor.yaml`, `change:`)."""
+
+    alarm_statistic: str = field(default='glr', metadata={
+        'doc': "statistic the alarm is raised on: 'glr' (matched likelihood ratio, 2X/3X) or "
+               "'hotelling' (2X..4X probe-coefficient change)"})
+    min_windows_per_dimension: float = field(default=10.0, metadata=config_mod._spec(
+        2.0, None, doc="independent calibration windows per dimension of one harmonic's "
+                       'covariance (12) required [-]'))
+    monte_carlo_draws: int = field(default=20000, metadata=config_mod._spec(
+        1000, 10_000_000, doc='Monte Carlo draws of the null distribution for thresholds [-]'))
+    seed: int = field(default=0, metadata=config_mod._spec(
+        0, None, doc='seed of the threshold Monte Carlo [-]'))
+    evidence_windows: int = field(default=1, metadata=config_mod._spec(
+        1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
+                      'window alone)'))
+
+    def __post_init__(self):
+        """Check the statistic name."""
+        if self.alarm_statistic not in ('glr', 'hotelling'):
+            raise config_mod.ConfigError(
+                f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
+
+
+def _real(y: np.ndarray) -> np.ndarray:
+    """[Re y; Im y] along the last axis: (..., 6) complex -> (..., 12) real."""
+    return np.concatenate([y.real, y.imag], axis=-1)
+
+
+def _real_operator(p: np.ndarray) -> np.ndarray:
+    """Real form (..., 12, 2u) of a complex map (..., 6, u): [[Re, -Im], [Im, Re]]."""
+    top = np.concatenate([p.real, -p.imag], axis=-1)
+    bottom = np.concatenate([p.imag, p.real], axis=-1)
+    return np.concatenate([top, bottom], axis=-2)
+
+
+class BankProbeMap:
+    """
+    Map a bank window's harmonics C_k (c,) to the probe coefficients y_k (6,) [m].
+
+    :param designs: the bank's ObserverDesigns (c >= 6), in the indicators' order.
+    :param speed_rad_s: Omega [rad/s] at which the transfers are evaluated.
+    :param n_harmonics: H, harmonics 1X..HX mapped [-].
+    """
+
+    def __init__(self, designs, speed_rad_s: float, n_harmonics: int = 4):
+        """Precompute W_k = pinv(G_k) (6, c) for k = 1..H."""
+        designs = list(designs)
+        if len(designs) < N_PROBES:
+            raise ValueError(f'the probe coefficients need >= {N_PROBES} candidates, the bank '
+                             f'has {len(designs)}')
+        dt = designs[0].sample_period_s
+        self.speed_rad_s = float(speed_rad_s)
+        self.n_harmonics = int(n_harmonics)
+        self.gain = np.stack([np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt)
+                                        for d in designs])
+                              for k in range(1, self.n_harmonics + 1)])   # (H, c, 6)
+        self.whitening = np.linalg.pinv(self.gain)                       # (H, 6, c)
+
+    def probe_coefficients(self, ind: Indicators) -> np.ndarray:
+        """Return y (H, 6) complex [m] of one window."""
+        c = np.asarray(ind.harmonics_x)[:, :self.n_harmonics]             # (c, H)
+        if c.shape[1] < self.n_harmonics:
+            raise ValueError(f'indicators hold {c.shape[1]} harmonics, {self.n_harmonics} '
+                             'needed')
+        return np.einsum('kpc,ck->kp', self.whitening, c)
+
+
+def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float = 20.0):
+    """
+    Return the probes' slow-roll vectors (H, 6) complex [m]: the runout.
+
+    Hann-weighted least-squares fit of 1X..HX on the measured shaft angle over the whole
+    record (`indicators.harmonic_fit`). At slow roll the dynamic response is negligible, so
+    what remains locked to the angle is mechanical and electrical runout (and the static
+    gravity 2X of an asymmetric shaft, which slow-roll compensation removes too).
+
+    :raises BaselineError: fewer than `min_revolutions` shaft revolutions in the record.
+    """
+    angle = np.asarray(record.shaft_angle_rad, float)
+    revs = float(abs(angle[-1] - angle[0]) / (2 * np.pi)) if angle.size else 0.0
+    if revs < min_revolutions:
+        speed = float(np.mean(np.abs(record.shaft_speed_rad_s))) if angle.size else 0.0
+        more = (min_revolutions - revs) * 2 * np.pi / speed if speed > 0 else float('inf')
+        raise BaselineError(
+            f'slow-roll record spans {revs:.1f} shaft revolutions; the runout fit needs '
+            f'{min_revolutions:g}: record {more:.0f} s more at this speed')
+    _off, coef = harmonic_fit(np.asarray(record.probes_m, float), angle, n_harmonics)
+    return coef.T.copy()   # (H, 6)
+
+
+def _wishart_null(n_independent: int, draws: int, rng, blocks: int):
+    """Draws of (S^-1, d) per block under the null: (draws, blocks, 12, 12), (..., 12)."""
+    n = int(n_independent)
+    scale = np.eye(BLOCK_DIM) / (n - 1)
+    s = scipy.stats.wishart(df=n - 1, scale=scale).rvs(size=(draws * blocks,),
+                                                       random_state=rng)
+    s_inv = np.linalg.inv(s.reshape(draws, blocks, BLOCK_DIM, BLOCK_DIM))
+    mean = rng.standard_normal((draws, blocks, BLOCK_DIM)) / math.sqrt(n)
+    new = rng.standard_normal((draws, blocks, BLOCK_DIM))
+    return s_inv, new - mean
+
+
+def _glr_from(s_inv, d, a):
+    """
+    GLR per element: sum over blocks of d' S^-1 A (A' S^-1 A)^-1 A' S^-1 d.
+
+    s_inv (..., b, 12, 12), d (..., b, 12), a (b, n_el, 12, 2u); returns (..., n_el).
+    """
+    sa = s_inv[..., None, :, :] @ a                                  # S^-1 A (..., b, e, 12, 2u)
+    m = np.swapaxes(a, -1, -2) @ sa                                  # A' S^-1 A
+    g = (np.swapaxes(sa, -1, -2) @ d[..., None, :, None])[..., 0]   # A' S^-1 d (..., b, e, 2u)
+    f = np.linalg.solve(m, g[..., None])[..., 0]
+    return np.sum(g * f, axis=(-3, -1))
+
+
+@dataclass
+class LearnedBaseline:
+    """
+    A machine's healthy harmonic content and its scatter, with the thresholds learned from it.
+
+    Arrays: ``reference`` (H, 6) complex [m], ``covariance`` (H, 12, 12) [m^2] of
+    [Re y_k; Im y_k], ``runout`` (H, 6) complex [m] or None. ``thresholds`` and
+    ``healthy_quantiles`` per statistic name [-]. ``rig`` and ``monitor`` are the
+    configurations it was learned with (plain dicts; a monitor with others refuses it).
+    """
+
+    reference: np.ndarray
+    covariance: np.ndarray
+    n_windows: int
+    n_independent: int
+    record_s: float
+    speed_rad_s: float
+    false_alarm_rate: float
+    thresholds: dict
+    healthy_quantiles: dict
+    calibration_exceedance: dict
+    rig: dict
+    monitor: dict
+    runout: np.ndarray = None
+    sources: tuple = ()
+    created_utc: str = ''
+
+    @property
+    def n_harmonics(self) -> int:
+        """H, harmonics 1X..HX held [-]."""
+        return int(self.reference.shape[0])
+
+    def probe_noise_m(self) -> np.ndarray:
+        """Scatter (H, 6) of each probe coefficient, sqrt((var Re + var Im) / 2) [m]."""
+        var = np.diagonal(self.covariance, axis1=1, axis2=2)              # (H, 12)
+        return np.sqrt(0.5 * (var[:, :N_PROBES] + var[:, N_PROBES:]))
+
+    def compensated_reference(self) -> np.ndarray:
+        """Return the reference minus the slow-roll runout (H, 6) complex [m] (as is if none)."""
+        return self.reference - (0 if self.runout is None else self.runout)
+
+    # -- file -----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain JSON types; complex arrays as [re, im] pairs."""
+        def cplx(a):
+            return None if a is None else np.stack([a.real, a.imag], axis=-1).tolist()
+        return {'format': FORMAT, 'format_version': FORMAT_VERSION,
+                'created_utc': self.created_utc, 'sources': list(self.sources),
+                'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
+                          'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
+                'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
+                'n_windows': self.n_windows, 'n_independent': self.n_independent,
+                'false_alarm_rate': self.false_alarm_rate,
+                'thresholds': self.thresholds, 'healthy_quantiles': self.healthy_quantiles,
+                'calibration_exceedance': self.calibration_exceedance,
+                'probe_noise_m': self.probe_noise_m().tolist(),
+                'reference': cplx(self.reference), 'runout': cplx(self.runout),
+                'covariance': self.covariance.tolist(),
+                'rig': self.rig, 'monitor': self.monitor}
+
+    def save(self, path) -> Path:
+        """Write the JSON file atomically (a temporary file renamed); return its path."""
+        path = Path(path)
+        tmp = path.with_name(path.name + '.tmp')
+        tmp.write_text(json.dumps(self.to_dict(), indent=1) + '\n')
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = 'baseline') -> 'LearnedBaseline':
+        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+        if not isinstance(data, dict) or data.get('format') != FORMAT:
+            raise BaselineError(f'{source}: not a rotor_crack_monitor baseline file (no '
+                                f'"format": "{FORMAT}")')
+        if data.get('format_version') != FORMAT_VERSION:
+            raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
+                                f'this monitor reads {FORMAT_VERSION}')
+        try:
+            ref = np.asarray(data['reference'], float)
+            reference = ref[..., 0] + 1j * ref[..., 1]
+            cov = np.asarray(data['covariance'], float)
+            run = data.get('runout')
+            runout = None if run is None else (np.asarray(run, float)[..., 0]
+                                               + 1j * np.asarray(run, float)[..., 1])
+            out = cls(reference=reference, covariance=cov,
+                      n_windows=int(data['n_windows']),
+                      n_independent=int(data['n_independent']),
+                      record_s=float(data['record_s']),
+                      speed_rad_s=float(data['speed_rad_s']),
+                      false_alarm_rate=float(data['false_alarm_rate']),
+                      thresholds={k: float(v) for k, v in data['thresholds'].items()},
+                      healthy_quantiles=dict(data['healthy_quantiles']),
+                      calibration_exceedance=dict(data['calibration_exceedance']),
+                      rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
+                      sources=tuple(data.get('sources', ())),
+                      created_utc=str(data.get('created_utc', '')))
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            name = exc.args[0] if isinstance(exc, KeyError) else exc
+            raise BaselineError(f'{source}: malformed baseline ({name!r})') from None
+        h = out.reference.shape[0] if out.reference.ndim == 2 else -1
+        if (out.reference.shape != (h, N_PROBES) or out.covariance.shape
+                != (h, BLOCK_DIM, BLOCK_DIM)
+                or (out.runout is not None and out.runout.shape != (h, N_PROBES))):
+            raise BaselineError(f'{source}: malformed baseline (array shapes '
+                                f'{out.reference.shape}, {out.covariance.shape})')
+        if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
+            raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
+        missing = [s for s in STATISTICS if s not in out.thresholds]
+        if missing:
+            raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+        return out
+
+    @classmethod
+    def load(cls, path, rig: dict = None, monitor: dict = None) -> 'LearnedBaseline':
+        """
+        Read a baseline file and check it was learned with the given configurations.
+
+        :param rig: the monitor's rig configuration as a plain dict (`config.to_dict`).
+        :param monitor: the monitor configuration as a plain dict.
+        :raises BaselineError: missing, unreadable, corrupt, or learned with other
+            configurations (the differing keys are named).
+        """
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
+        try:
+            data = json.loads(text)
+        except ValueError as exc:
+            raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
+        out = cls.from_dict(data, str(path))
+        for name, want in (('rig', rig), ('monitor', monitor)):
+            if want is None:
+                continue
+            diff = config_differences(getattr(out, name), want)
+            if diff:
+                shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
+                                               else '')
+                raise BaselineError(
+                    f'{path}: learned with another {name} configuration (differs in {shown});'
+                    ' calibrate again with this configuration')
+        return out
+
+
+def fingerprint(rig, monitor) -> tuple:
+    """
+    Return the (rig, monitor) configurations a baseline is tied to, as plain dicts.
+
+    Everything except ``detector.probe_noise_m``: the baseline replaces the configured noise
+    with the measured one, so restating the noise must not invalidate it.
+    """
+    mon = config_mod.to_dict(monitor)
+    mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
+    return config_mod.to_dict(rig), json.loads(json.dumps(mon))
+
+
+def config_differences(a, b, prefix: str = '') -> list:
+    """Return the dotted keys where two plain config trees differ (floats to 1e-12)."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b), key=str):
+            key = f'{prefix}.{k}' if prefix else str(k)
+            if k not in a or k not in b:
+                out.append(key)
+            else:
+                out += config_differences(a[k], b[k], key)
+        return out
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        if len(a) != len(b):
+            return [prefix]
+        return [d for i, (x, y) in enumerate(zip(a, b))
+                for d in config_differences(x, y, f'{prefix}[{i}]')]
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
+            and not isinstance(a, bool) and not isinstance(b, bool):
+        return [] if math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0) else [prefix]
+    return [] if a == b else [prefix]
+
+
+class ChangeMonitor:
+    """
+    Change statistics, thresholds and location against a `LearnedBaseline`.
+
+    :param baseline: the learned baseline.
+    :param matched: a `MatchedLocaliser` of the same bank (its probe-space predictions,
+        harmonics and model-error settings are used).
+    :param detector_harmonics: harmonic orders of the ``hotelling`` statistic.
+    :param settings: `ChangeSettings`.
+    """
+
+    def __init__(self, baseline: LearnedBaseline, matched, detector_harmonics=(2, 3, 4),
+                 settings: ChangeSettings = None):
+        """Whiten the predictions with the learned covariance."""
+        self.baseline = baseline
+        self.matched = matched
+        self.settings = ChangeSettings() if settings is None else settings
+        self.detector_orders = tuple(int(k) for k in detector_harmonics)
+        self.glr_orders = tuple(int(k) for k in matched.orders)
+        h = baseline.n_harmonics
+        bad = [k for k in self.detector_orders + self.glr_orders + (1,) if not 1 <= k <= h]
+        if bad:
+            raise BaselineError(f'the baseline holds harmonics 1..{h}; {sorted(set(bad))} '
+                                'needed')
+        self.elements = matched.elements
+        self.positions = matched.positions
+        self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 12, 12)
+        # real forms of the predicted probe responses, (b, n_el, 12, 2u)
+        self._a = np.stack([_real_operator(matched.probe_predictions[k])
+                            for k in self.glr_orders])
+        self.threshold = float(baseline.thresholds[self.settings.alarm_statistic])
+        self._history = []
+
+    def change(self, y: np.ndarray) -> np.ndarray:
+        """Return d = y - y_ref (H, 6) complex [m] of a window's probe coefficients y."""
+        return np.asarray(y) - self.baseline.reference
+
+    def statistics(self, y: np.ndarray) -> dict:
+        """Return {'glr', 'hotelling', 't1x'} [-] and 'glr_elements' (n_el,) of one window."""
+        d = _real(self.change(y))                                          # (H, 12)
+        quad = np.einsum('ki,kij,kj->k', d, self._cov_inv, d)
+        idx = [k - 1 for k in self.glr_orders]
+        glr = _glr_from(self._cov_inv[idx], d[idx], self._a)
+        return {'glr': float(glr.max()), 'glr_elements': glr,
+                'hotelling': float(sum(quad[k - 1] for k in self.detector_orders)),
+                't1x': float(quad[0])}
+
+    def detect(self, y: np.ndarray):
+        """Return (detected, statistics dict) of one window."""
+        stats = self.statistics(y)
+        return bool(stats[self.settings.alarm_statistic] > self.threshold), stats
+
+    def locate(self, y: np.ndarray, detected: bool) -> Location:
+        """
+        Locate the change of one window (averaged over `evidence_windows` windows).
+
+        Generalised least squares per element with the learned covariance plus the matched
+        localiser's model-error term (module docstring).
+        """
+        self._history.append(self.change(y))
+        self._history = self._history[-self.settings.evidence_windows:]
+        d_all = np.mean(self._history, axis=0)
+        n_avg = len(self._history)
+        gamma = self.matched.settings.model_error
+        chi2 = np.zeros(self.elements.size)
+        for b, k in enumerate(self.glr_orders):
+            d = _real(d_all[k - 1])
+            # averaging n windows divides the noise covariance by n (the model error stays)
+            cov = self.baseline.covariance[k - 1] / n_avg \
+                + gamma ** 2 * float(d @ d) / N_PROBES * np.eye(BLOCK_DIM)
+            lw = np.linalg.cholesky(np.linalg.inv(cov))                     # W' W = cov^-1
+            z = d @ lw                                                      # whitened (12,)
+            a = np.einsum('ij,eik->ejk', lw, self._a[b])                   # (n_el, 12, 2u)
+            m = np.einsum('eij,eik->ejk', a, a)
+            g = np.einsum('eij,i->ej', a, z)
+            coef = np.linalg.solve(m, g[..., None])[..., 0]
+            chi2 += float(z @ z) - np.einsum('ej,ej->e', g, coef)
+        loglik = -0.5 * (chi2 - chi2.min())
+        lik = np.exp(loglik)
+        s = lik / lik.sum()
+        top = int(np.argmax(s))
+        far = np.abs(self.elements - self.elements[top]) > 1
+        close = lik >= self.matched.settings.ambiguity_likelihood_ratio * lik[top]
+        top_el = int(self.elements[top])
+        return Location(element=top_el if detected else None,
+                        position_m=float(self.positions[top]) if detected else float('nan'),
+                        candidates=self.elements.copy(), scores=s,
+                        confidence=float(s[~far].sum()), detected=bool(detected),
+                        ambiguous=tuple(int(e) for e in self.elements[far & close]),
+                        top_element=top_el)
+
+    def reset_evidence(self):
+        """Forget the windows averaged for the location (after a restart or a gap)."""
+        self._history = []
+
+
+def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
+                    detector_harmonics, covariance: np.ndarray, settings: ChangeSettings,
+                    statistics=STATISTICS):
+    """
+    Thresholds {statistic: value} [-] at `false_alarm_rate` under the Gaussian null.
+
+    Monte Carlo with the estimation error of a baseline learned from `n_independent`
+    windows (module docstring, item 4). The glr geometry is the predictions whitened with
+    `covariance` (H, 12, 12), the learned one (the statistic is invariant to the true one).
+    Only the names in `statistics` are computed.
+    """
+    rng = np.random.default_rng(settings.seed)
+    draws = int(settings.monte_carlo_draws)
+    det = tuple(int(k) for k in detector_harmonics)
+    glr_orders = tuple(int(k) for k in matched.orders)
+    out = {}
+    # hotelling and t1x: whitened by their own estimated covariance
+    s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1)
+    quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
+    out['hotelling'] = float(np.quantile(quad[:, :len(det)].sum(axis=1),
+                                         1.0 - false_alarm_rate))
+    out['t1x'] = float(np.quantile(quad[:, -1], 1.0 - false_alarm_rate))
+    if 'glr' not in statistics:
+        return out
+    # glr: predictions in the coordinates where the learned covariance is the identity
+    a = []
+    for k in glr_orders:
+        lower = np.linalg.cholesky(covariance[k - 1])
+        a.append(np.linalg.solve(lower, _real_operator(matched.probe_predictions[k])))
+    a = np.stack(a)                                                        # (b, n_el, 12, 2u)
+    glr = np.empty(draws)
+    chunk = 2000
+    for i in range(0, draws, chunk):
+        s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders))
+        glr[i:i + chunk] = _glr_from(s_inv, d, a).max(axis=-1)
+    out['glr'] = float(np.quantile(glr, 1.0 - false_alarm_rate))
+    return out
+
+
+def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s: float,
+                   matched, detector_harmonics, false_alarm_rate: float, rig: dict,
+                   monitor: dict, settings: ChangeSettings = None, runout=None,
+                   sources=(), record_s: float = None) -> LearnedBaseline:
+    """
+    Learn a baseline from healthy windows' probe coefficients y (n, H, 6) complex [m].
+
+    :param window_s, hop_s: the windows' length and spacing [s].
+    :param record_s: calibration record length [s]; default n hop_s + window_s - hop_s.
+    :param runout: (H, 6) complex slow-roll vectors [m] or None.
+    :raises BaselineError: fewer independent windows than the covariance needs (the message
+        says how many seconds more to record).
+    """
+    settings = ChangeSettings() if settings is None else settings
+    y = np.asarray(y, complex)
+    if y.ndim != 3 or y.shape[2] != N_PROBES:
+        raise ValueError(f'y must be (n, H, {N_PROBES}), got {y.shape}')
+    n = y.shape[0]
+    record = (n - 1) * hop_s + window_s if record_s is None else float(record_s)
+    n_indep = int(math.floor(n * min(1.0, hop_s / window_s) + 1e-9))
+    need = int(math.ceil(settings.min_windows_per_dimension * BLOCK_DIM))
+    if n_indep < need:
+        more = (need - n_indep) * max(window_s, hop_s)
+        raise BaselineError(
+            f'calibration record of {record:.0f} s gives {n_indep} independent {window_s:g} s '
+            f'windows; the {BLOCK_DIM}-dimensional covariance of each harmonic needs {need} '
+            f'(change.min_windows_per_dimension = {settings.min_windows_per_dimension:g} x '
+            f'{BLOCK_DIM}): record at least {more:.0f} s more of the healthy machine')
+    reference = y.mean(axis=0)                                             # (H, 6)
+    r = _real(y - reference)                                               # (n, H, 12)
+    cov = np.einsum('nki,nkj->kij', r, r) / (n - 1)
+    cond = np.linalg.cond(cov)
+    if not np.all(np.isfinite(cond)) or np.max(cond) > 1e12:
+        raise BaselineError('calibration windows do not span every probe coefficient '
+                            f'(covariance condition number {np.max(cond):.3g}): a probe is '
+                            'constant or missing, or the record is noise-free')
+    thresholds = null_thresholds(n_indep, false_alarm_rate, matched, detector_harmonics,
+                                 cov, settings)
+    base = LearnedBaseline(
+        reference=reference, covariance=cov, n_windows=int(n), n_independent=n_indep,
+        record_s=float(record), speed_rad_s=float(speed_rad_s),
+        false_alarm_rate=float(false_alarm_rate), thresholds=thresholds,
+        healthy_quantiles={}, calibration_exceedance={}, rig=rig, monitor=monitor,
+        runout=None if runout is None else np.asarray(runout, complex),
+        sources=tuple(str(s) for s in sources),
+        created_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(
+            timespec='seconds'))
+    mon = ChangeMonitor(base, matched, detector_harmonics, settings)
+    stats = [mon.statistics(w) for w in y]
+    for name in STATISTICS:
+        values = np.array([s[name] for s in stats])
+        base.healthy_quantiles[name] = {str(q): float(np.quantile(values, q))
+                                        for q in QUANTILES}
+        base.calibration_exceedance[name] = float(np.mean(values > thresholds[name]))
+    return base

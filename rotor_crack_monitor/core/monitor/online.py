@@ -1,0 +1,174 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The localiser's decision logic, window by window: configured-noise, learning or monitoring.
+
+`WindowJudge` takes the bank's complete windows (`Indicators` over every candidate) in order
+and returns `Verdict`s. Its mode (``mode``):
+
+- ``absolute``: no baseline; the bank chi-square detector with the configured probe noise
+  and the localiser of ``localiser.method`` (today's monitor; runout or asymmetry alarm it);
+- ``learning``: the first ``learn_s`` seconds of windows (of the rig clock, from the first
+  window) are the healthy machine's; their probe coefficients are kept, no verdict is given;
+  then `learn()` (seconds of Monte Carlo: the node runs it in a thread) learns the baseline
+  exactly as ``calibrate`` does and saves it;
+- ``monitoring``: change against the baseline (`change.ChangeMonitor`). Windows that arrive
+  while `learn()` runs are kept and judged as soon as it has finished.
+"""
+
+from dataclasses import dataclass
+import threading
+
+import numpy as np
+
+from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+from rotor_crack_monitor.core.monitor.localise import build_localiser
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+from rotor_crack_monitor.core.monitor.location import Location
+
+MODES = ('absolute', 'learning', 'monitoring')
+
+
+@dataclass
+class Verdict:
+    """One judged window: detection, statistic against its threshold, location."""
+
+    t_end_s: float
+    detected: bool
+    statistic_max: float
+    threshold: float
+    location: Location
+    statistics: dict
+
+
+class WindowJudge:
+    """
+    Detection and location of each complete bank window (module docstring).
+
+    :param model: RotorModel; ``bank``: its ObserverBank; ``monitor``: MonitorConfig;
+    :param rig: RigConfig (tied to a learned baseline).
+    :param window_samples: na of the windows [-].
+    :param baseline: a `LearnedBaseline` (monitoring from the start) or None.
+    :param learn_s: learn the baseline from the first `learn_s` seconds [s] (0: do not).
+    :param save_path: where `learn()` writes the learned baseline (None: not saved).
+    """
+
+    def __init__(self, model, bank, monitor, rig, window_samples: int, baseline=None,
+                 learn_s: float = 0.0, save_path=None):
+        """Build the probe map; the detectors are built at the first window's speed."""
+        if baseline is not None and learn_s > 0:
+            raise ValueError('give a baseline or learn one (learn_baseline_s > 0), not both')
+        self.model, self.bank, self.monitor, self.rig = model, bank, monitor, rig
+        self.window_samples = int(window_samples)
+        self.design_speed_rad_s = float(bank.designs[0].model.speed_rad_s)
+        self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
+                                             monitor.indicators.n_harmonics)
+        self.learn_s = float(learn_s)
+        self.save_path = save_path
+        self.baseline = baseline
+        self.mode = 'monitoring' if baseline is not None else (
+            'learning' if learn_s > 0 else 'absolute')
+        self._learning_y, self._learning_t0, self._learning_t = [], None, None
+        self._backlog = []
+        self.learn_error = None
+        self._lock = threading.Lock()
+        self._detector = self._localiser = self._change = None
+        self._matched = None
+
+    # -- learning ---------------------------------------------------------------------------
+    @property
+    def learned_s(self) -> float:
+        """Rig time covered by the learning windows so far [s]."""
+        if self._learning_t0 is None:
+            return 0.0
+        return float(self._learning_t - self._learning_t0 + self.monitor.indicators.hop_s)
+
+    @property
+    def ready_to_learn(self) -> bool:
+        """Whether enough windows have been collected and `learn()` should run now."""
+        return self.mode == 'learning' and self.learned_s >= self.learn_s
+
+    def _matched_localiser(self):
+        if self._matched is None:
+            self._matched = MatchedLocaliser(
+                self.model, self.bank.designs, settings=MatchedLocaliserSettings(
+                    probe_noise_m=self.monitor.detector.probe_noise_m),
+                window_samples=self.window_samples, speed_rad_s=self.design_speed_rad_s)
+        return self._matched
+
+    def learn(self) -> bool:
+        """
+        Learn the baseline from the collected windows, save it, switch to monitoring.
+
+        Return True on success. On a `BaselineError` (too few windows for the covariance)
+        `learn_error` holds the reason, False is returned, and the judge collects more
+        windows (the windows that arrived meanwhile included) before it is due again.
+        """
+        with self._lock:
+            y = np.stack(self._learning_y)
+            record_s = self.learned_s
+        rig_fp, mon_fp = change.fingerprint(self.rig, self.monitor)
+        try:
+            base = change.learn_baseline(
+                y, window_s=self.monitor.indicators.window_s,
+                hop_s=self.monitor.indicators.hop_s, speed_rad_s=self.design_speed_rad_s,
+                matched=self._matched_localiser(),
+                detector_harmonics=self.monitor.detector.harmonics,
+                false_alarm_rate=self.monitor.detector.false_alarm_rate, rig=rig_fp,
+                monitor=mon_fp, settings=self.monitor.change, record_s=record_s,
+                sources=('online learning',))
+        except change.BaselineError as exc:
+            with self._lock:
+                self.learn_error = str(exc)
+                self.learn_s = record_s + 10.0 * self.monitor.indicators.window_s
+                backlog, self._backlog = self._backlog, []
+            for ind in backlog:
+                self.add(ind)
+            return False
+        if self.save_path is not None:
+            base.save(self.save_path)
+        with self._lock:
+            self.baseline, self.learn_error = base, None
+            self.mode = 'monitoring'
+        return True
+
+    # -- judging ----------------------------------------------------------------------------
+    def add(self, ind) -> list:
+        """Take one complete window; return the `Verdict`s now available (oldest first)."""
+        with self._lock:
+            if self.mode == 'learning':
+                if self.ready_to_learn:   # learn() is due or running: judge this one later
+                    self._backlog.append(ind)
+                    return []
+                if self._learning_t0 is None:
+                    self._learning_t0 = ind.t_end_s
+                self._learning_t = ind.t_end_s
+                self._learning_y.append(self.probe_map.probe_coefficients(ind))
+                return []
+            pending, self._backlog = self._backlog + [ind], []
+        return [self._judge(i) for i in pending]
+
+    def _judge(self, ind) -> Verdict:
+        if self.mode == 'absolute':
+            if self._detector is None:   # the noise model at the measured speed
+                self._detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
+                                                  self.window_samples, ind.speed_rad_s)
+                self._localiser = build_localiser(
+                    self.model, self.bank, self.monitor.localiser,
+                    self.monitor.detector.probe_noise_m, self.window_samples, ind.speed_rad_s)
+            detected, stat = self._detector.detect(ind)
+            loc = self._localiser.locate(ind, detected)
+            return Verdict(ind.t_end_s, detected, float(np.max(stat)),
+                           float(self._detector.threshold), loc, {'chi2': float(np.max(stat))})
+        if self._change is None:
+            self._change = change.ChangeMonitor(self.baseline, self._matched_localiser(),
+                                                self.monitor.detector.harmonics,
+                                                self.monitor.change)
+        y = self.probe_map.probe_coefficients(ind)
+        detected, stats = self._change.detect(y)
+        loc = self._change.locate(y, detected)
+        name = self.monitor.change.alarm_statistic
+        return Verdict(ind.t_end_s, detected, float(stats[name]), self._change.threshold, loc,
+                       {k: stats[k] for k in change.STATISTICS})

@@ -1,0 +1,206 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Learned baseline and change detection (core.monitor.change) against independent numbers.
+
+- the Monte Carlo threshold of one harmonic's change equals the closed-form Hotelling
+  prediction quantile (n + 1) p (n - 1) / (n (n - p)) F(p, n - p);
+- for a long calibration the sum over three harmonics tends to chi-square(36);
+- the learned coefficient scatter of white probe noise equals 3 sigma^2 / na (Hann fit) and
+  the learned reference equals the runout put on the probes, through the real bank;
+- learning and testing on Gaussian windows gives the configured false-alarm rate;
+- a change shaped like element e's crack response is located at e;
+- files round-trip, and bad files, other configurations and short records are refused.
+"""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import scipy.stats
+
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor.bank import load_monitor
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+from rotor_crack_monitor.core.rig.records import RigRecord
+
+FS = 1000.0
+OMEGA = 2 * np.pi * 27.0
+P = change.BLOCK_DIM
+
+
+@pytest.fixture(scope='module')
+def setup():
+    rig, mon = load_rig(), load_monitor()
+    model = build_model(rig)
+    offline = OfflineMonitor.build(model, mon)
+    matched = MatchedLocaliser(model, offline.bank.designs,
+                               window_samples=offline.window_samples)
+    return rig, mon, model, offline, matched
+
+
+def _learn(y, setup, settings=None, **kw):
+    rig, mon, _model, _off, matched = setup
+    rig_fp, mon_fp = change.fingerprint(rig, mon)
+    return change.learn_baseline(
+        y, window_s=2.0, hop_s=2.0, speed_rad_s=OMEGA, matched=matched,
+        detector_harmonics=(2, 3, 4), false_alarm_rate=kw.pop('alpha', 1e-3), rig=rig_fp,
+        monitor=mon_fp, settings=settings or mon.change, **kw)
+
+
+def _gaussian_windows(n, cov_factors, rng, mean=None):
+    """Windows y (n, 4, 6) complex whose [Re; Im] per harmonic is N(mean, L L')."""
+    z = rng.standard_normal((n, 4, P))
+    r = np.einsum('kij,nkj->nki', cov_factors, z)
+    y = r[..., :6] + 1j * r[..., 6:]
+    return y if mean is None else y + mean
+
+
+def test_single_harmonic_threshold_is_the_hotelling_prediction_quantile(setup):
+    """t1x's Monte Carlo quantile vs the F-distribution closed form (n = 150, p = 12)."""
+    n, alpha = 150, 1e-2
+    mon = setup[1]
+    settings = dataclasses.replace(mon.change, monte_carlo_draws=200000, seed=3)
+    eye = np.stack([np.eye(P)] * 4)
+    thr = change.null_thresholds(n, alpha, setup[4], (2, 3, 4), eye, settings, ('t1x',))
+    closed = (n + 1) * P * (n - 1) / (n * (n - P)) * scipy.stats.f.isf(alpha, P, n - P)
+    assert thr['t1x'] == pytest.approx(closed, rel=0.02)
+    # a long calibration: three harmonics sum to chi-square(36)
+    thr_long = change.null_thresholds(100000, alpha, setup[4], (2, 3, 4), eye, settings,
+                                      ('hotelling',))
+    assert thr_long['hotelling'] == pytest.approx(scipy.stats.chi2.isf(alpha, 3 * P),
+                                                  rel=0.02)
+    assert thr['hotelling'] > thr_long['hotelling']   # estimation error widens the tail
+
+
+def test_learned_rate_is_the_configured_false_alarm_rate(setup):
+    """Learn on n windows, test on fresh ones, over many calibrations: rate = alpha."""
+    rng = np.random.default_rng(7)
+    alpha, n_cal, n_test, reps = 2e-2, 130, 300, 8
+    settings = dataclasses.replace(setup[1].change, monte_carlo_draws=5000)
+    factors = rng.standard_normal((4, P, P)) * 1e-8 + np.eye(P) * 3e-8   # correlated noise
+    mean = 1e-6 * (rng.standard_normal((4, 6)) + 1j * rng.standard_normal((4, 6)))
+    hits = {'glr': 0, 'hotelling': 0}
+    for _ in range(reps):
+        base = _learn(_gaussian_windows(n_cal, factors, rng, mean), setup, settings,
+                      alpha=alpha)
+        cm = change.ChangeMonitor(base, setup[4], (2, 3, 4), settings)
+        for y in _gaussian_windows(n_test, factors, rng, mean):
+            st = cm.statistics(y)
+            for name in hits:
+                hits[name] += st[name] > base.thresholds[name]
+    total = reps * n_test
+    for name, k in hits.items():
+        lo, hi = scipy.stats.binom.interval(0.999, total, alpha)
+        # calibrations are a random effect: allow a factor 1.5 around the binomial interval
+        assert lo / 1.5 <= k <= hi * 1.5, (name, k / total)
+
+
+def test_bank_learns_runout_as_reference_and_white_noise_as_3_sigma2_over_na(setup):
+    """Probes = runout + white noise only: the baseline is the runout and 3 sigma^2 / na."""
+    _rig, mon, _model, offline, _matched = setup
+    rng = np.random.default_rng(1)
+    sigma, duration = 3e-7, 260.0
+    n = int(duration * FS)
+    t = np.arange(n) / FS
+    phi = OMEGA * t
+    runout = 1e-6 * rng.random((4, 6)) * np.exp(2j * np.pi * rng.random((4, 6)))
+    probes = np.real(np.exp(1j * np.outer(phi, np.arange(1, 5))) @ runout)
+    probes = probes + rng.normal(0.0, sigma, probes.shape)
+    rec = RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
+                    shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, OMEGA))
+    windows = offline.windows(rec, mon)
+    y = offline.probe_coefficients(windows)
+    base = _learn(y, setup)
+    # 2X..4X: the bank's observers carry no known input there, so y is the probe content
+    np.testing.assert_allclose(base.reference[1:], runout[1:], atol=5 * sigma / np.sqrt(
+        len(windows) * offline.window_samples))
+    expected = np.sqrt(3 * sigma ** 2 / offline.window_samples)
+    np.testing.assert_allclose(base.probe_noise_m()[1:], expected, rtol=0.15)
+
+
+def test_a_change_shaped_like_an_element_is_located_there(setup):
+    """d_k = P_e f_k (element e's predicted crack response) + noise: located at e."""
+    rng = np.random.default_rng(4)
+    factors = np.stack([np.eye(P) * 1e-8] * 4)
+    base = _learn(_gaussian_windows(130, factors, rng), setup)
+    matched = setup[4]
+    cm = change.ChangeMonitor(base, matched, (2, 3, 4), setup[1].change)
+    for e in (10, 16, 24, 29):
+        y = np.zeros((4, 6), complex)
+        for k in matched.orders:
+            f = 1.0 * np.exp(1j * k)                         # N m of the moment pair
+            y[k - 1] = matched.probe_predictions[k][e - 1] @ np.array([f, 1j * f])
+        y = y * (3e-7 / np.abs(y[1]).max()) + _gaussian_windows(1, factors, rng)[0]
+        detected, stats = cm.detect(y)
+        assert detected and stats['glr'] > 10 * base.thresholds['glr']
+        loc = cm.locate(y, detected)
+        assert abs(loc.element - e) <= 1
+        cm.reset_evidence()
+
+
+def test_file_round_trip_and_refusals(setup, tmp_path):
+    rng = np.random.default_rng(2)
+    base = _learn(_gaussian_windows(130, np.stack([np.eye(P) * 1e-8] * 4), rng), setup,
+                  runout=np.full((4, 6), 1e-7 + 2e-7j))
+    path = base.save(tmp_path / 'b.json')
+    rig, mon = setup[0], setup[1]
+    back = change.LearnedBaseline.load(path, *change.fingerprint(rig, mon))
+    np.testing.assert_array_equal(back.reference, base.reference)
+    np.testing.assert_array_equal(back.covariance, base.covariance)
+    np.testing.assert_array_equal(back.runout, base.runout)
+    assert back.thresholds == base.thresholds
+    # the configured probe noise is not part of the fingerprint; bearings are
+    noisy = dataclasses.replace(mon, detector=dataclasses.replace(mon.detector,
+                                                                  probe_noise_m=3e-7))
+    change.LearnedBaseline.load(path, *change.fingerprint(rig, noisy))
+    stiff = dataclasses.replace(rig, bearings=tuple(
+        dataclasses.replace(b, stiffness_n_per_m=4e6) for b in rig.bearings))
+    with pytest.raises(change.BaselineError, match=r'bearings\[0\]\.stiffness_n_per_m'):
+        change.LearnedBaseline.load(path, *change.fingerprint(stiff, mon))
+    other = dataclasses.replace(mon, change=dataclasses.replace(mon.change,
+                                                                alarm_statistic='hotelling'))
+    with pytest.raises(change.BaselineError, match='change.alarm_statistic'):
+        change.LearnedBaseline.load(path, *change.fingerprint(rig, other))
+    for text, match in (('{', 'invalid JSON'), ('{"format": "x"}', 'not a rotor_crack'),
+                        (path.read_text()[:-200], 'invalid JSON')):
+        bad = tmp_path / 'bad.json'
+        bad.write_text(text)
+        with pytest.raises(change.BaselineError, match=match):
+            change.LearnedBaseline.load(bad)
+    data = json.loads(path.read_text())
+    del data['covariance']
+    (tmp_path / 'nocov.json').write_text(json.dumps(data))
+    with pytest.raises(change.BaselineError, match='covariance'):
+        change.LearnedBaseline.load(tmp_path / 'nocov.json')
+    with pytest.raises(change.BaselineError, match='cannot read'):
+        change.LearnedBaseline.load(tmp_path / 'missing.json')
+
+
+def test_short_record_is_refused_saying_how_much_more(setup):
+    rng = np.random.default_rng(0)
+    y = _gaussian_windows(100, np.stack([np.eye(P) * 1e-8] * 4), rng)
+    # 100 windows of 2 s every 2 s: 100 independent; 120 needed -> 40 s more
+    with pytest.raises(change.BaselineError, match='record at least 40 s more'):
+        _learn(y, setup)
+
+
+def test_slow_roll_runout_is_the_angle_locked_content():
+    rng = np.random.default_rng(9)
+    speed = 2 * np.pi * 2.0
+    n = int(15.0 * FS)
+    t = np.arange(n) / FS
+    phi = speed * t + 0.3
+    runout = 1e-6 * rng.random((4, 6)) * np.exp(2j * np.pi * rng.random((4, 6)))
+    probes = np.real(np.exp(1j * np.outer(phi, np.arange(1, 5))) @ runout) + 1e-4
+    rec = RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
+                    shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, speed))
+    np.testing.assert_allclose(change.runout_from_slow_roll(rec, 4), runout, atol=1e-12)
+    short = RigRecord(t_s=t[:5000], probes_m=probes[:5000], amb_force_n=np.zeros((5000, 2)),
+                      shaft_angle_rad=phi[:5000], shaft_speed_rad_s=np.full(5000, speed))
+    with pytest.raises(change.BaselineError, match='record 5 s more'):
+        change.runout_from_slow_roll(short, 4)
