@@ -25,6 +25,8 @@ COMMANDS = {
     'analyze': ('rotor_crack_monitor.commands.analyze', 'run the observer bank on a rig bag'),
     'reproduce': ('rotor_crack_monitor.commands.reproduce', "regenerate the paper's Figs 6-17"),
     'report': ('rotor_crack_monitor.commands.report', 'HTML report of a recorded run'),
+    'import-daq': ('rotor_crack_monitor.commands.import_daq',
+                   'turn a DAQ export (CSV/NPZ + channel map) into a rig bag'),
     'reindex': ('rotor_crack_monitor.commands.reindex', 'make an interrupted recording readable'),
     'demo': ('rotor_crack_monitor.commands.demo',
              'run the whole monitoring graph on the simulated rig and locate the crack'),

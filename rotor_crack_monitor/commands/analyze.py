@@ -35,8 +35,11 @@ def analyze_record(record, monitor=None, rig=None):
     """
     Run the bank over a `RigRecord`; return a JSON-ready dict (see module docstring).
 
-    :raises ValueError: a record too short for one window after settling, or a sample rate
-        that differs from the observers'.
+    A record at another rate than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz) is
+    first resampled to it (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle).
+
+    :raises ValueError: a record too short for one window after settling, uneven or gapped
+        sample times, or a rate that is not a small rational multiple of the observers'.
     """
     import numpy as np
 
@@ -47,20 +50,16 @@ def analyze_record(record, monitor=None, rig=None):
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
+    from rotor_crack_monitor.core.monitor.resample import record_rate_hz
+    from rotor_crack_monitor.core.monitor.resample import resample_record
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
     model = build_model(load_rig() if rig is None else rig)
-    dt = 1.0 / monitor.observer.sample_rate_hz
-    if abs(record.sample_period_s - dt) > 1e-6 * dt:
-        raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
-                         f"observers' {dt!r} s (observer.sample_rate_hz)")
-    steps = np.diff(record.t_s)
-    if steps.size and (np.abs(steps - dt) > 1e-3 * dt).any():
-        i = int(np.argmax(np.abs(steps - dt) > 1e-3 * dt))
-        raise ValueError(f'record has a gap or uneven step of {float(steps[i])!r} s after t = '
-                         f'{float(record.t_s[i])!r} s (sample period {dt!r} s): the observers '
-                         'need evenly spaced samples; analyze the parts separately')
+    rate = monitor.observer.sample_rate_hz
+    dt = 1.0 / rate
+    rate_in = record_rate_hz(record)  # raises on a gap or uneven step
+    record = resample_record(record, rate)
     bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
     window = int(round(monitor.indicators.window_s / dt))
     speed = float(np.mean(record.shaft_speed_rad_s))
@@ -92,7 +91,7 @@ def analyze_record(record, monitor=None, rig=None):
     out = location.as_dict()
     out.update(localiser=monitor.localiser.method,
                statistic=last.statistic.tolist(), threshold=last.threshold,
-               n_windows=len(windows),
+               n_windows=len(windows), record_rate_hz=rate_in, monitor_rate_hz=rate,
                detected_windows=int(sum(bool(w.detected) for w in windows)),
                indicators=last.indicators.as_dict(), warnings=warnings)
     return out

@@ -31,6 +31,11 @@ Bad input never stops the node; each case is counted, named on the log and on `/
 - a measured shaft speed off the design speed by more than `speed_tolerance` (the observer
   is designed at one speed; its estimates are not valid elsewhere) is flagged for as long as
   it lasts; the windows carry the speed, and the localiser does not locate from them;
+- rig streams at another sample rate than the observers' (`observer.sample_rate_hz` of the
+  monitor config, 1 kHz; a DAQ at 2.56 kHz...): every block is rejected and the node reports
+  ERROR on `/diagnostics` naming both rates and the remedy (the live observers do not
+  resample: set `observer.sample_rate_hz` in `monitor_config` to the rig's rate to design
+  the bank at that rate, or record the rig and run `analyze`, which resamples to 1 kHz);
 - estimates that are not finite (e.g. absurd but finite inputs) restart the observer;
 - no rig data for `stale_timeout_s` (rig stopped or killed) is STALE; data that then
   arrives is a new run (times may start again from zero) and restarts the observer.
@@ -118,6 +123,8 @@ class Observer(Node):
         self.gaps = 0               # observer restarts after a gap in the samples [-]
         self.restarts = 0           # observer restarts for any reason [-]
         self.off_speed_blocks = 0   # blocks whose mean speed is off the design speed [-]
+        self.rate_mismatch_blocks = 0  # blocks evenly spaced at another sample rate [-]
+        self._rate_problem = None   # rate mismatch seen since the last diagnostics message
         self.measured_speed_rad_s = None
         self._last_t = None         # last processed sample time [s]
         self._last_data = None      # monotonic time of the last rig block [s]
@@ -148,6 +155,13 @@ class Observer(Node):
         self._last_data = now
         try:
             block, channels = contract.decode_multiarray(msg)
+            rate = _other_rate_hz(block, self.bank.sample_period_s)
+            if rate is not None:
+                self.rejected_blocks += 1
+                self.rate_mismatch_blocks += 1
+                self._rate_problem = rate_mismatch_message(rate, 1.0 / self.bank.sample_period_s)
+                self.get_logger().error(self._rate_problem, throttle_duration_sec=5.0)
+                return
             contract.check_stream_block(block, channels, spec, self.bank.sample_period_s)
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
@@ -203,6 +217,10 @@ class Observer(Node):
         if self._stale:
             level = common.STALE
             message = f'no rig data for {silent_s:.1f} s'
+        elif self._rate_problem:
+            level = common.ERROR
+            message = self._rate_problem
+            self._problems.append(self._rate_problem)
         elif self._problems:
             level = common.WARN
             message = self._problems[-1]
@@ -213,6 +231,7 @@ class Observer(Node):
             message = 'waiting for rig data' if not self.samples_processed else 'running'
         problems = ' | '.join(dict.fromkeys(self._problems))[:2000]   # distinct, in order
         self._problems = []
+        self._rate_problem = None
         speed = self.measured_speed_rad_s
         self._diagnostics.publish([common.diagnostic_status(self, level, message, {
             'candidate node': self.candidate,
@@ -223,10 +242,32 @@ class Observer(Node):
             'gaps': self.gaps,
             'restarts': self.restarts,
             'off-speed blocks': self.off_speed_blocks,
+            'rate mismatch blocks': self.rate_mismatch_blocks,
             'measured speed (Hz)': '' if speed is None else f'{speed / (2 * np.pi):.4f}',
             'design speed (Hz)': f'{self.design_speed_rad_s / (2 * np.pi):.4f}',
             'problems this period': problems,
         })])
+
+
+def _other_rate_hz(block, sample_period_s, rel_tol=1e-3):
+    """Return the rate [Hz] of a block evenly spaced at another period, else None."""
+    t = np.asarray(block)[:, 0] if np.ndim(block) == 2 and np.shape(block)[1] else ()
+    if len(t) < 2:
+        return None
+    steps = np.diff(t)
+    step = float(np.median(steps))
+    even = step > 0 and (np.abs(steps - step) <= rel_tol * step).all()
+    if even and abs(step - sample_period_s) > rel_tol * sample_period_s:
+        return 1.0 / step
+    return None
+
+
+def rate_mismatch_message(rate_hz, observer_rate_hz):
+    """Return the diagnostic for rig streams at `rate_hz` and observers at another rate."""
+    return (f'rig streams at {rate_hz:.6g} Hz, observers designed at {observer_rate_hz:.6g} '
+            'Hz (monitor observer.sample_rate_hz): every block rejected. Set '
+            f'observer.sample_rate_hz: {rate_hz:.6g} in monitor_config, or record the rig '
+            'and run analyze (resamples offline)')
 
 
 def main(args=None):

@@ -1,0 +1,63 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor import-daq FILE.csv|.npz --map MAP.yaml --out BAG``: DAQ export to bag.
+
+Reads a data-acquisition export, converts it with the map file (`io.daq`; units, probe
+mounting angles, keyphasor to shaft angle and speed; `docs/import_daq.md`) and writes a rig
+bag with the streams the simulator writes (``/rig/probes`` y1..y6 [m], ``/rig/amb_force``
+fx, fy [N], ``/rig/shaft`` angle [rad], speed [rad/s]) at the export's sample rate, plus
+``/rig/info`` naming the source. `analyze`, `report` and `player` read it; `analyze`
+resamples a rate other than the observers' (`core.monitor.resample`). Bad input (a missing
+channel, NaN, uneven or non-monotonic time, too few or irregular keyphasor pulses, an
+unknown map key) is an error naming the problem (exit 2); nothing is written then.
+"""
+
+import shutil
+import sys
+
+DEFAULT_BLOCK_SIZE = 50  # samples per message, as simulate
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('file', metavar='FILE', help='DAQ export (.csv with a header, or .npz)')
+    parser.add_argument('--map', required=True, metavar='MAP.yaml',
+                        help='channel map (section daq_map; docs/import_daq.md)')
+    parser.add_argument('--out', required=True, metavar='BAG',
+                        help='bag directory to create (must not exist)')
+    parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
+                        help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
+
+
+def run(args):
+    """Import the export; return 0 (bad input raises ValueError, exit 2)."""
+    import pathlib
+
+    from rotor_crack_monitor.io import bag
+    from rotor_crack_monitor.io import daq
+
+    out = pathlib.Path(args.out)
+    if out.exists():
+        raise ValueError(f'{out}: already exists; refusing to overwrite')
+    if args.block_size < 1:
+        raise ValueError(f'--block-size must be >= 1, got {args.block_size}')
+    daq_map = daq.load_daq_map(args.map)
+    table = daq.read_daq_table(args.file, daq_map['delimiter'])
+    record, notes = daq.daq_to_record(table, daq_map, source=str(args.file))
+    for note in notes:
+        print(f'import-daq: {note}', file=sys.stderr)
+    info = {'source': 'rotor-crack-monitor import-daq', 'file': str(args.file),
+            'map': str(args.map), 'sample_rate_hz': 1.0 / record.sample_period_s,
+            'notes': notes}
+    try:
+        bag.write_rig_record(out, record, args.block_size, info=info)
+    except BaseException:
+        if out.exists():
+            shutil.rmtree(out, ignore_errors=True)
+            print(f'import-daq: writing {out} failed; the partial bag was deleted',
+                  file=sys.stderr)
+        raise
+    print(f'wrote {out}: {len(record)} samples at {1.0 / record.sample_period_s:g} Hz '
+          f'({record.t_s[-1] - record.t_s[0]:g} s)')
+    return 0

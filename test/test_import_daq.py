@@ -1,0 +1,266 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""import-daq: map file, units, probe rotation, keyphasor, bad files, round trip via analyze."""
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+import yaml
+
+from rotor_crack_monitor import cli
+from rotor_crack_monitor.io import daq
+from rotor_crack_monitor.io.bag import read_rig_record
+
+SQ = 1.0 / math.sqrt(2.0)
+UM = 1e-6
+MIL = 25.4e-6
+NOTCH_DEG = 30.0
+SPEED_HZ = 27.0
+
+
+# -- the exporter of the test: independent of io.daq ------------------------------------------
+def _pulse(angle, notch_rad, volts=5.0, ramp=0.6, width=1.0):
+    """Keyphasor voltage: rises through volts/2 at angle = notch (mod 2 pi), linear ramps."""
+    psi = np.mod(angle - notch_rad + np.pi, 2 * np.pi) - np.pi
+    rise = np.clip(0.5 + psi / ramp, 0.0, 1.0)
+    fall = np.clip(0.5 + (width - psi) / ramp, 0.0, 1.0)
+    return volts * rise * fall
+
+
+def export_csv(record, path):
+    """Write a RigRecord as a DAQ CSV: um, probes at +45/-45 deg, keyphasor, no angle."""
+    cols = {'Time': record.t_s}
+    for i in range(3):
+        x, y = record.probes_m[:, 2 * i], record.probes_m[:, 2 * i + 1]
+        cols[f'P{i + 1}A'] = (x + y) * SQ / UM     # at +45 deg: x sin45 + y cos45
+        cols[f'P{i + 1}B'] = (y - x) * SQ / UM     # at -45 deg: -x sin45 + y cos45
+    cols['FX'] = record.amb_force_n[:, 0]
+    cols['FY'] = record.amb_force_n[:, 1]
+    cols['KP'] = _pulse(record.shaft_angle_rad, math.radians(NOTCH_DEG))
+    data = np.column_stack(list(cols.values()))
+    np.savetxt(path, data, delimiter=',', header=','.join(cols), comments='', fmt='%.12g')
+
+
+def write_map(path, **changes):
+    """Write the map that matches `export_csv`, with top-level `changes` to daq_map."""
+    m = {'time': {'column': 'Time', 'unit': 's'},
+         'probes': [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'um'}
+                    for i in (1, 2, 3)],
+         'amb': {'fx': 'FX', 'fy': 'FY', 'unit': 'N'},
+         'keyphasor': {'channel': 'KP', 'threshold_v': 2.5, 'edge': 'rising',
+                       'notch_angle_deg': NOTCH_DEG}}
+    m.update(changes)
+    path.write_text(yaml.safe_dump({'daq_map': m}))
+    return path
+
+
+def _synthetic_csv(path, n=600, rate=1000.0, edit=None):
+    """Write a short export: probes at known positions, 27 Hz keyphasor."""
+    t = np.arange(n) / rate
+    angle = 2 * np.pi * SPEED_HZ * t
+    x, y = 10.0 * np.cos(angle), 20.0 * np.sin(angle)   # um
+    cols = {'Time': t}
+    for i in range(1, 4):
+        cols[f'P{i}A'] = (x + y) * SQ
+        cols[f'P{i}B'] = (y - x) * SQ
+    cols.update(FX=np.ones(n), FY=-np.ones(n), KP=_pulse(angle, math.radians(NOTCH_DEG)))
+    if edit:
+        edit(cols)
+    data = np.column_stack(list(cols.values()))
+    np.savetxt(path, data, delimiter=',', header=','.join(cols), comments='', fmt='%.12g')
+    return path
+
+
+# -- unit tests --------------------------------------------------------------------------------
+def test_rotation_of_a_known_vector():
+    x, y = 3.0, 4.0
+    r = daq.probe_rotation([45, -45])
+    np.testing.assert_allclose(r @ [(x + y) * SQ, (y - x) * SQ], [x, y], rtol=1e-12)
+    # probe at 90 deg reads x, at 0 deg reads y
+    np.testing.assert_allclose(daq.probe_rotation([90, 0]) @ [x, y], [x, y], atol=1e-12)
+    # non-orthogonal pair: 30 deg and -60 deg
+    a, b = math.radians(30), math.radians(-60)
+    s = [x * math.sin(a) + y * math.cos(a), x * math.sin(b) + y * math.cos(b)]
+    np.testing.assert_allclose(daq.probe_rotation([30, -60]) @ s, [x, y], rtol=1e-12)
+    with pytest.raises(daq.DaqError, match='parallel'):
+        daq.probe_rotation([45, 225])
+
+
+@pytest.mark.parametrize('pair, volts, expected_m', [
+    ({'unit': 'V', 'sensitivity_mv_per_um': 7.87}, 0.787, 100 * UM),
+    ({'unit': 'V', 'sensitivity_mv_per_mil': 200.0, 'offset': -10.0, 'sign': -1}, -10.4,
+     2.0 * MIL),
+    ({'unit': 'mils'}, 3.0, 3.0 * MIL),
+    ({'unit': 'm'}, 2e-5, 2e-5),
+])
+def test_units_to_metres(tmp_path, pair, volts, expected_m):
+    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [90, 0], 'unit': 'um'}
+              for i in (1, 2, 3)]
+    probes[0] = dict(probes[0], **pair)
+    m = daq.load_daq_map(write_map(tmp_path / 'map.yaml', probes=probes, amb='none'))
+    n = 200
+    t = np.arange(n) / 1000.0
+    table = {'Time': t, 'KP': _pulse(2 * np.pi * SPEED_HZ * t, 0.0)}
+    for i in (1, 2, 3):
+        table[f'P{i}A'] = np.full(n, volts if i == 1 else 1.0)
+        table[f'P{i}B'] = np.zeros(n)
+    rec, notes = daq.daq_to_record(table, m)
+    np.testing.assert_allclose(rec.probes_m[:, 0], expected_m, rtol=1e-12)
+    np.testing.assert_allclose(rec.probes_m[:, 2], UM, rtol=1e-12)
+    np.testing.assert_array_equal(rec.amb_force_n, 0.0)
+    assert any('zeros' in note for note in notes)
+
+
+def test_keyphasor_angle_and_speed_at_constant_speed():
+    t = np.arange(2000) / 2560.0
+    true = 2 * np.pi * SPEED_HZ * t
+    notch = math.radians(NOTCH_DEG)
+    pulses = daq.keyphasor_pulses(t, _pulse(true, notch), 2.5, 'rising')
+    # pulses at true angle = notch + 2 pi k
+    np.testing.assert_allclose(pulses, (notch + 2 * np.pi * np.arange(pulses.size))
+                               / (2 * np.pi * SPEED_HZ), atol=1e-12)
+    angle, speed = daq.keyphasor_angle(t, pulses, notch)
+    err = np.mod(angle - true + np.pi, 2 * np.pi) - np.pi
+    assert np.abs(err).max() < 1e-9
+    np.testing.assert_allclose(speed, 2 * np.pi * SPEED_HZ, rtol=1e-9)
+    # falling edge: 1 rad later (the pulse width)
+    fall = daq.keyphasor_pulses(t, _pulse(true, notch), 2.5, 'falling')
+    np.testing.assert_allclose(fall[0], (notch + 1.0) / (2 * np.pi * SPEED_HZ), atol=1e-12)
+
+
+def test_keyphasor_angle_with_speed_jitter_errs_by_twice_the_ripple():
+    """1X speed ripple eps: phi = W t + eps (1 - cos W t); linear angle errs by <= 2 eps."""
+    eps = 1e-3
+    w = 2 * np.pi * SPEED_HZ
+    t = np.arange(20000) / 25600.0
+    true = w * t + eps * (1 - np.cos(w * t))
+    pulses = daq.keyphasor_pulses(t, _pulse(true, 0.0, ramp=0.05), 2.5)
+    angle, _speed = daq.keyphasor_angle(t, pulses, 0.0)
+    inside = (t > pulses[0]) & (t < pulses[-1])
+    err = np.abs(np.mod(angle - true + np.pi, 2 * np.pi) - np.pi)[inside]
+    assert eps < err.max() <= 2 * eps * 1.01
+
+
+def test_unknown_map_key_is_named(tmp_path):
+    with pytest.raises(daq.DaqError, match="unknown key 'sample_rate'"):
+        daq.load_daq_map(write_map(tmp_path / 'm.yaml', sample_rate=1000))
+    m = yaml.safe_load(write_map(tmp_path / 'n.yaml').read_text())
+    m['daq_map']['keyphasor']['treshold_v'] = 1.0
+    (tmp_path / 'n.yaml').write_text(yaml.safe_dump(m))
+    with pytest.raises(daq.DaqError, match="unknown key 'treshold_v'"):
+        daq.load_daq_map(tmp_path / 'n.yaml')
+
+
+def test_example_map_in_config_loads():
+    from rotor_crack_monitor.paths import config_path
+    m = daq.load_daq_map(config_path('daq_map.yaml'))
+    assert m['keyphasor']['edge'] == 'falling'
+    # 200 mV/mil, sign -1: m per V = -25.4e-6 / 0.2
+    assert m['probes'][0]['scale_m'] == pytest.approx(-25.4e-6 / 0.2)
+
+
+def _nan(cols):
+    cols['P2B'][100] = np.nan
+
+
+def _uneven(cols):
+    cols['Time'][300:] += 0.0004
+
+
+def _backwards(cols):
+    cols['Time'][200], cols['Time'][201] = cols['Time'][201], cols['Time'][200]
+
+
+def _no_pulses(cols):
+    cols['KP'][:] = 0.0
+
+
+def _missed_pulse(cols):
+    t = cols['Time']
+    cols['KP'][(t > 0.2) & (t < 0.24)] = 0.0
+
+
+@pytest.mark.parametrize('edit, map_changes, message', [
+    (None, {'amb': {'fx': 'FX', 'fy': 'F_Y'}}, "channel 'F_Y' .AMB force fy. not in the export"),
+    (_nan, {}, "channel 'P2B' .probe pair 2 channel 2. has a non-finite value .nan. at sample "
+               '100'),
+    (_uneven, {}, 'uneven time step'),
+    (_backwards, {}, 'time not increasing at sample 201'),
+    (_no_pulses, {}, '0 keyphasor pulses found; need at least 3'),
+    (None, {'keyphasor': {'channel': 'KP', 'threshold_v': 9.0}}, '0 keyphasor pulses found'),
+    (_missed_pulse, {}, 'a missed pulse'),
+    (None, {'probes': []}, 'expected a list of 3 probe pairs'),
+    (None, {'wrong': 1}, "unknown key 'wrong'"),
+])
+def test_bad_files_exit_2_naming_the_problem(tmp_path, capsys, edit, map_changes, message):
+    src = _synthetic_csv(tmp_path / 'x.csv', edit=edit)
+    mp = write_map(tmp_path / 'map.yaml', **map_changes)
+    out = tmp_path / 'bag'
+    assert cli.main(['import-daq', str(src), '--map', str(mp), '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: ') and 'Traceback' not in err
+    assert re.search(message, err), err
+    assert not out.exists()
+
+
+def test_too_few_pulses(tmp_path, capsys):
+    src = _synthetic_csv(tmp_path / 'x.csv', n=60)   # 60 ms: 2 pulses at 27 Hz
+    mp = write_map(tmp_path / 'map.yaml')
+    assert cli.main(['import-daq', str(src), '--map', str(mp), '--out',
+                     str(tmp_path / 'b')]) == 2
+    assert '2 keyphasor pulses found; need at least 3' in capsys.readouterr().err
+
+
+def test_npz_and_sample_rate(tmp_path):
+    src = _synthetic_csv(tmp_path / 'x.csv')
+    header = src.read_text().splitlines()[0].split(',')
+    data = np.loadtxt(src, delimiter=',', skiprows=1)
+    np.savez(tmp_path / 'x.npz', **{h: data[:, j] for j, h in enumerate(header)})
+    mp = write_map(tmp_path / 'map.yaml', time=None)
+    m = yaml.safe_load(mp.read_text())
+    del m['daq_map']['time']
+    m['daq_map']['sample_rate_hz'] = 1000.0
+    mp.write_text(yaml.safe_dump(m))
+    out = tmp_path / 'bag'
+    assert cli.main(['import-daq', str(tmp_path / 'x.npz'), '--map', str(mp),
+                     '--out', str(out)]) == 0
+    rec = read_rig_record(out)
+    assert len(rec) == 600
+    t = np.arange(600) / 1000.0
+    np.testing.assert_allclose(rec.probes_m[:, 0], 10e-6 * np.cos(2 * np.pi * SPEED_HZ * t),
+                               atol=1e-15)
+    np.testing.assert_allclose(rec.probes_m[:, 1], 20e-6 * np.sin(2 * np.pi * SPEED_HZ * t),
+                               atol=1e-15)
+    np.testing.assert_allclose(rec.amb_force_n, np.tile([1.0, -1.0], (600, 1)))
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, 2 * np.pi * SPEED_HZ, rtol=1e-9)
+
+
+# -- acceptance: simulate -> CSV (um, 45 deg, keyphasor) -> import-daq -> analyze ------------
+@pytest.mark.slow
+def test_round_trip_analyze_agrees_with_the_simulated_bag(tmp_path, capsys):
+    bag = tmp_path / 'sim'
+    assert cli.main(['simulate', '--crack-element', '16', '--crack-depth', '0.4',
+                     '--duration', '12', '--noise-std', '1e-7', '--out', str(bag)]) == 0
+    original = read_rig_record(bag)
+    export_csv(original, tmp_path / 'daq.csv')
+    mp = write_map(tmp_path / 'map.yaml')
+    back = tmp_path / 'imported'
+    assert cli.main(['import-daq', str(tmp_path / 'daq.csv'), '--map', str(mp),
+                     '--out', str(back)]) == 0
+    imported = read_rig_record(back)
+    np.testing.assert_allclose(imported.probes_m, original.probes_m, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.cos(imported.shaft_angle_rad),
+                               np.cos(original.shaft_angle_rad), atol=1e-9)
+    capsys.readouterr()
+    results = []
+    for path in (bag, back):
+        assert cli.main(['analyze', str(path), '--json']) == 0
+        results.append(json.loads(capsys.readouterr().out))
+    a, b = results
+    assert a['located_element'] == 16 and b['located_element'] == 16
+    assert a['detected'] and b['detected']
+    np.testing.assert_allclose(b['statistic'], a['statistic'], rtol=0.01)
+    np.testing.assert_allclose(b['scores'], a['scores'], rtol=0.01, atol=1e-3)

@@ -1,0 +1,102 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""Records at DAQ rates: resampling to the observers' 1 kHz (core/monitor/resample.py)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rotor_crack_monitor.commands.analyze import analyze_record
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor.bank import load_monitor
+from rotor_crack_monitor.core.monitor.resample import rate_ratio
+from rotor_crack_monitor.core.monitor.resample import record_rate_hz
+from rotor_crack_monitor.core.monitor.resample import resample_record
+from rotor_crack_monitor.core.rig import simulator
+from rotor_crack_monitor.core.rig.records import RigRecord
+
+W = 2 * np.pi * 27.0   # shaft speed [rad/s]
+
+
+@pytest.mark.parametrize('rate_in, up, down', [
+    (2560.0, 25, 64), (5120.0, 25, 128), (10240.0, 25, 256), (25600.0, 5, 128),
+    (500.0, 2, 1)])
+def test_rate_ratio(rate_in, up, down):
+    assert rate_ratio(rate_in, 1000.0) == (up, down)
+
+
+def test_irrational_rate_is_an_error():
+    with pytest.raises(ValueError, match='not a fraction up/down'):
+        rate_ratio(1000.0 * np.sqrt(2.0), 1000.0)
+
+
+def _tones(rate_hz, seconds=2.0, tones=((27.0, 1e-5, 0.3), (81.0, 2e-6, 1.1))):
+    t = np.arange(int(seconds * rate_hz)) / rate_hz
+    x = sum(a * np.cos(2 * np.pi * f * t + p) for f, a, p in tones)
+    probes = np.column_stack([x] * 6)
+    return RigRecord(t, probes, np.column_stack([np.sin(70 * 2 * np.pi * t)] * 2), W * t,
+                     np.full(t.size, W))
+
+
+def test_tones_keep_amplitude_and_phase_angle_is_interpolated():
+    rec = resample_record(_tones(2560.0), 1000.0)
+    assert record_rate_hz(rec) == pytest.approx(1000.0, rel=1e-12)
+    assert rec.t_s[0] == 0.0 and rec.t_s[-1] <= 2.0
+    expected = _tones(1000.0)
+    n = len(rec)
+    np.testing.assert_allclose(rec.t_s, expected.t_s[:n], atol=1e-12)
+    inner = slice(20, n - 20)   # the ends see the line extension
+    np.testing.assert_allclose(rec.probes_m[inner], expected.probes_m[:n][inner],
+                               rtol=0, atol=1e-3 * 1e-5)
+    np.testing.assert_allclose(rec.amb_force_n[inner], expected.amb_force_n[:n][inner],
+                               rtol=0, atol=1e-3)
+    # the unwrapped angle is interpolated, not filtered: exact for a constant speed
+    np.testing.assert_allclose(rec.shaft_angle_rad, W * rec.t_s, rtol=1e-13)
+
+
+def test_content_above_the_new_nyquist_is_filtered_not_aliased():
+    # 800 Hz at 2560 Hz would alias to 200 Hz at 1000 Hz; the FIR stops it
+    rec = resample_record(_tones(2560.0, tones=((800.0, 1e-5, 0.0),)), 1000.0)
+    assert np.abs(rec.probes_m[20:-20]).max() < 1e-2 * 1e-5
+
+
+def test_same_rate_is_unchanged_and_uneven_is_an_error():
+    rec = _tones(1000.0)
+    assert resample_record(rec, 1000.0) is rec
+    t = rec.t_s.copy()
+    t[500:] += 0.5e-3
+    bad = RigRecord(t, rec.probes_m, rec.amb_force_n, rec.shaft_angle_rad,
+                    rec.shaft_speed_rad_s)
+    with pytest.raises(ValueError, match='gap or uneven step'):
+        resample_record(bad, 1000.0)
+
+
+@pytest.mark.slow
+def test_2560_hz_record_gives_the_1khz_result():
+    """
+    The same run at 1000 and 2560 Hz (one Newmark step, 1/64000 s, so one trajectory).
+
+    Resampled: same element, every statistic within 1 % (measured 0.27 %). Designing the bank
+    at 2560 Hz instead scales the statistic with the rate (measured 2.55x): the reason for
+    resampling (module docstring of core/monitor/resample.py).
+    """
+    rig, sim, monitor = load_rig(), simulator.load_simulation(), load_monitor()
+    crack = dataclasses.replace(sim.crack, element=16, depth=0.4)
+    results = {}
+    records = {}
+    for rate in (1000.0, 2560.0):
+        settings = dataclasses.replace(sim.settings, integration_step_s=1 / 64000,
+                                       sample_rate_hz=rate, noise_std_m=0.0)
+        records[rate] = simulator.simulate(rig, crack, 6.0, sim.amb, settings)
+        results[rate] = analyze_record(records[rate], monitor, rig)
+    ref, res = results[1000.0], results[2560.0]
+    assert res['record_rate_hz'] == pytest.approx(2560.0)
+    assert ref['located_element'] == res['located_element'] == 16
+    assert res['n_windows'] == ref['n_windows']
+    np.testing.assert_allclose(res['statistic'], ref['statistic'], rtol=0.01)
+    at_rate = dataclasses.replace(monitor, observer=dataclasses.replace(
+        monitor.observer, sample_rate_hz=2560.0))
+    designed = analyze_record(records[2560.0], at_rate, rig)
+    assert designed['located_element'] == 16
+    assert max(designed['statistic']) > 2.0 * max(ref['statistic'])
