@@ -498,14 +498,20 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
     from rotor_crack_monitor.commands.analyze import analyze_record
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.resample import record_rate_hz
+    from rotor_crack_monitor.core.monitor.resample import resample_record
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.bag import read_rig_record
 
     monitor = load_monitor() if monitor is None else monitor
     rig = load_rig() if rig is None else rig
+    # a record at a DAQ rate is shown as the bank sees it: resampled to the observers' rate
     record = read_rig_record(bag_path)
+    rate_in = record_rate_hz(record)
+    record = resample_record(record, monitor.observer.sample_rate_hz)
     info = read_rig_info(bag_path)
     res = analyze_record(record, monitor, rig)
+    res['record_rate_hz'] = rate_in
     hist = bank_history(record, monitor, rig, danger_windows)
     trends = vector_trends(record, trend_window_s)
     diagnostics = read_diagnostics(bag_path)
