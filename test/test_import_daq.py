@@ -30,13 +30,14 @@ def _pulse(angle, notch_rad, volts=5.0, ramp=0.6, width=1.0):
     return volts * rise * fall
 
 
-def export_csv(record, path):
-    """Write a RigRecord as a DAQ CSV: um, probes at +45/-45 deg, keyphasor, no angle."""
+def export_csv(record, path, volts_per_m=None):
+    """Write a RigRecord as a DAQ CSV: um (or V), probes at +45/-45 deg, keyphasor, no angle."""
+    scale = 1.0 / UM if volts_per_m is None else volts_per_m
     cols = {'Time': record.t_s}
     for i in range(3):
         x, y = record.probes_m[:, 2 * i], record.probes_m[:, 2 * i + 1]
-        cols[f'P{i + 1}A'] = (x + y) * SQ / UM     # at +45 deg: x sin45 + y cos45
-        cols[f'P{i + 1}B'] = (y - x) * SQ / UM     # at -45 deg: -x sin45 + y cos45
+        cols[f'P{i + 1}A'] = (x + y) * SQ * scale     # at +45 deg: x sin45 + y cos45
+        cols[f'P{i + 1}B'] = (y - x) * SQ * scale     # at -45 deg: -x sin45 + y cos45
     cols['FX'] = record.amb_force_n[:, 0]
     cols['FY'] = record.amb_force_n[:, 1]
     cols['KP'] = _pulse(record.shaft_angle_rad, math.radians(NOTCH_DEG))

@@ -7,6 +7,10 @@ import dataclasses
 import numpy as np
 import pytest
 
+from test_import_daq import export_csv
+from test_import_daq import write_map
+
+from rotor_crack_monitor import cli
 from rotor_crack_monitor.commands.analyze import analyze_record
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor.bank import load_monitor
@@ -15,8 +19,10 @@ from rotor_crack_monitor.core.monitor.resample import record_rate_hz
 from rotor_crack_monitor.core.monitor.resample import resample_record
 from rotor_crack_monitor.core.rig import simulator
 from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.io.bag import read_rig_record
 
 W = 2 * np.pi * 27.0   # shaft speed [rad/s]
+VOLTS_PER_M = 0.2 / 25.4e-6   # 200 mV/mil [V/m]
 
 
 @pytest.mark.parametrize('rate_in, up, down', [
@@ -73,13 +79,14 @@ def test_same_rate_is_unchanged_and_uneven_is_an_error():
 
 
 @pytest.mark.slow
-def test_2560_hz_record_gives_the_1khz_result():
+def test_2560_hz_record_gives_the_1khz_result(tmp_path):
     """
     The same run at 1000 and 2560 Hz (one Newmark step, 1/64000 s, so one trajectory).
 
     Resampled: same element, every statistic within 1 % (measured 0.27 %). Designing the bank
     at 2560 Hz instead scales the statistic with the rate (measured 2.55x): the reason for
-    resampling (module docstring of core/monitor/resample.py).
+    resampling (module docstring of core/monitor/resample.py). The 2560 Hz record exported
+    as a DAQ CSV (volts, 45 degree probes, keyphasor) and imported gives the same numbers.
     """
     rig, sim, monitor = load_rig(), simulator.load_simulation(), load_monitor()
     crack = dataclasses.replace(sim.crack, element=16, depth=0.4)
@@ -100,3 +107,14 @@ def test_2560_hz_record_gives_the_1khz_result():
     designed = analyze_record(records[2560.0], at_rate, rig)
     assert designed['located_element'] == 16
     assert max(designed['statistic']) > 2.0 * max(ref['statistic'])
+    # the same 2560 Hz record as a DAQ export (probes in V at +-45 deg, keyphasor), imported
+    export_csv(records[2560.0], tmp_path / 'daq.csv', volts_per_m=VOLTS_PER_M)
+    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'V',
+               'sensitivity_mv_per_mil': 200.0} for i in (1, 2, 3)]
+    mp = write_map(tmp_path / 'map.yaml', probes=probes)
+    assert cli.main(['import-daq', str(tmp_path / 'daq.csv'), '--map', str(mp), '--out',
+                     str(tmp_path / 'bag')]) == 0
+    imported = analyze_record(read_rig_record(tmp_path / 'bag'), monitor, rig)
+    assert imported['record_rate_hz'] == pytest.approx(2560.0)
+    assert imported['located_element'] == 16
+    np.testing.assert_allclose(imported['statistic'], res['statistic'], rtol=1e-6)

@@ -25,8 +25,9 @@ which columns hold what; `load_daq_map` reads it, `read_daq_table` reads the exp
   between pulses k, k+1 (linear; extrapolated with the first/last revolution's speed before
   the first and after the last pulse) and the speed 2 pi / (t_k+1 - t_k) over that
   revolution. Exact for a constant speed; with speed jitter inside a revolution the angle
-  error is the integral of the speed departure from the revolution mean (a 0.1 % 1X speed
-  ripple at 27 Hz gives ~0.2 mrad), and the speed is the revolution mean.
+  error is the integral of the speed's departure from the revolution mean: a 1X speed ripple
+  of relative amplitude eps errs by up to 2 eps rad (2 mrad for 0.1 %), and the speed is the
+  revolution mean.
 """
 
 import csv
