@@ -265,3 +265,24 @@ def test_round_trip_analyze_agrees_with_the_simulated_bag(tmp_path, capsys):
     assert a['detected'] and b['detected']
     np.testing.assert_allclose(b['statistic'], a['statistic'], rtol=0.01)
     np.testing.assert_allclose(b['scores'], a['scores'], rtol=0.01, atol=1e-3)
+
+
+@pytest.mark.parametrize('line, message', [
+    ('0.003,1,2', 'line 5 has 3 fields, the header 4'),
+    ('0.003,1,x,3', 'line 5: non-numeric field'),
+])
+def test_csv_ragged_or_non_numeric_lines_are_named(tmp_path, line, message):
+    src = tmp_path / 'x.csv'
+    src.write_text('# exported by a DAQ\nTime,A,B,C\n0.000,1,2,3\n0.001,1,2,3\n' + line + '\n')
+    with pytest.raises(daq.DaqError, match=message):
+        daq.read_daq_table(src)
+
+
+def test_csv_empty_field_reads_as_nan_and_is_reported(tmp_path):
+    src = tmp_path / 'x.csv'
+    src.write_text('Time,A\n0.000,1\n0.001,\n0.002,3\n')
+    table = daq.read_daq_table(src)
+    np.testing.assert_array_equal(table['Time'], [0.0, 0.001, 0.002])
+    assert np.isnan(table['A'][1]) and table['A'][2] == 3.0
+    with pytest.raises(daq.DaqError, match="channel 'A' .x. has a non-finite value"):
+        daq._get(table, 'A', 'x', 'src')

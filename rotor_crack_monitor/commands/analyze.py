@@ -10,9 +10,13 @@ candidate and the located crack; ``--json``: an object with ``located_element`` 
 null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
 ``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of str, also
 printed to stderr: windows whose shaft speed departs from the design speed by more than
-`SPEED_TOLERANCE`). Bad input is an error naming what is wrong (exit 2): an unreadable,
-truncated or empty bag, a bag without the rig streams, non-finite samples, a gap in the
-sample times.
+`SPEED_TOLERANCE`), ``record_rate_hz`` and ``monitor_rate_hz``. A bag at another sample rate
+than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz, e.g. from ``import-daq``) is
+resampled to it first (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle;
+the decision and its measurement are in that module and the README). Bad input is an error
+naming what is wrong (exit 2): an unreadable, truncated or empty bag, a bag without the rig
+streams, non-finite samples, a gap in the sample times, a rate that is not a small rational
+multiple of the observers'.
 """
 
 import json

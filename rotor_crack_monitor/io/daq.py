@@ -31,6 +31,7 @@ which columns hold what; `load_daq_map` reads it, `read_daq_table` reads the exp
 """
 
 import csv
+import io
 import math
 import pathlib
 
@@ -234,21 +235,33 @@ def read_daq_table(path, delimiter=','):
         header = [h.strip() for h in header]
         if len(set(header)) != len(header):
             raise DaqError(f'{path}: duplicate channel names in the header {header}')
-        rows = []
-        for lineno, row in enumerate(csv.reader(fh, delimiter=delimiter), skipped + 1):
-            if not row:
-                continue
-            if len(row) != len(header):
-                raise DaqError(f'{path}: line {lineno} has {len(row)} fields, the header '
-                               f'{len(header)}')
-            try:
-                rows.append([float(v) if v.strip() else math.nan for v in row])
-            except ValueError:
-                raise DaqError(f'{path}: line {lineno}: non-numeric field in {row}') from None
-    if not rows:
+        body = fh.read()
+    try:   # fast path: numpy's parser (NaN written as 'nan' reads as NaN)
+        data = np.loadtxt(io.StringIO(body), delimiter=delimiter, dtype=float, ndmin=2)
+        if data.shape[1] != len(header):
+            raise ValueError('field count')
+    except ValueError:   # slow path: find and name the bad line, empty fields read as NaN
+        data = _parse_rows(path, body, header, delimiter, skipped)
+    if data.shape[0] == 0:
         raise DaqError(f'{path}: no data rows')
-    data = np.array(rows, dtype=float)
     return {name: data[:, j] for j, name in enumerate(header)}
+
+
+def _parse_rows(path, body, header, delimiter, skipped):
+    """Parse CSV rows one by one; empty fields are NaN; name the first bad line."""
+    rows = []
+    for lineno, row in enumerate(csv.reader(io.StringIO(body), delimiter=delimiter),
+                                 skipped + 1):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise DaqError(f'{path}: line {lineno} has {len(row)} fields, the header '
+                           f'{len(header)}')
+        try:
+            rows.append([float(v) if v.strip() else math.nan for v in row])
+        except ValueError:
+            raise DaqError(f'{path}: line {lineno}: non-numeric field in {row}') from None
+    return np.array(rows, dtype=float).reshape(len(rows), len(header))
 
 
 def _get(table, name, what, source):
