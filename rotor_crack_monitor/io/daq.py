@@ -122,6 +122,8 @@ def load_daq_map(path):
                 ['probes', 'amb', 'keyphasor'], ['time', 'sample_rate_hz', 'delimiter'])
     where = f'{path}: daq_map'
     out = {'delimiter': m.get('delimiter', ',')}
+    if not isinstance(out['delimiter'], str) or len(out['delimiter']) != 1:
+        raise DaqError(f'{where}.delimiter: expected one character, got {out["delimiter"]!r}')
     if ('time' in m) == ('sample_rate_hz' in m):
         raise DaqError(f'{where}: give exactly one of time (a column) and sample_rate_hz')
     if 'time' in m:
