@@ -136,10 +136,13 @@ def test_speed_change_is_flagged(tmp_path, capsys):
     code, out, err = analyze(capsys, spliced, '--json')
     assert code == 0
     res = json.loads(out)
-    assert len(res['warnings']) == 1 and 'warning: shaft speed departs' in err
+    speed = [w for w in res['warnings'] if w.startswith('shaft speed departs')]
+    assert len(speed) == 1 and 'warning: shaft speed departs' in err
     assert '27.000 Hz' in err and '35.000 Hz' in err and '3 of 4 windows' in err
     code, out, err = analyze(capsys, HEALTHY, '--json')
-    assert code == 0 and json.loads(out)['warnings'] == [] and 'warning' not in err
+    # at 27 Hz the only warning is that there is no learned baseline
+    assert code == 0 and [w[:12] for w in json.loads(out)['warnings']] == ['no baseline:']
+    assert 'shaft speed' not in err
 
 
 def test_interrupted_recording_is_reindexed(tmp_path, capsys):

@@ -10,9 +10,13 @@ candidate and the located crack; ``--json``: an object with ``located_element`` 
 null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
 ``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of str, also
 printed to stderr: windows whose shaft speed departs from the design speed by more than
-`SPEED_TOLERANCE`). Bad input is an error naming what is wrong (exit 2): an unreadable,
-truncated or empty bag, a bag without the rig streams, non-finite samples, a gap in the
-sample times.
+`SPEED_TOLERANCE`), ``record_rate_hz`` and ``monitor_rate_hz``. A bag at another sample rate
+than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz, e.g. from ``import-daq``) is
+resampled to it first (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle;
+the decision and its measurement are in that module and the README). Bad input is an error
+naming what is wrong (exit 2): an unreadable, truncated or empty bag, a bag without the rig
+streams, non-finite samples, a gap in the sample times, a rate that is not a small rational
+multiple of the observers'.
 """
 
 import json
@@ -43,10 +47,13 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     """
     Run the bank over a `RigRecord`; return a JSON-ready dict (see module docstring).
 
+    A record at another rate than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz) is
+    first resampled to it (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle).
+
     :param baseline: a `core.monitor.change.LearnedBaseline` (already checked against `rig`
         and `monitor`), or None for the configured-noise detector.
-    :raises ValueError: a record too short for one window after settling, or a sample rate
-        that differs from the observers'.
+    :raises ValueError: a record too short for one window after settling, uneven or gapped
+        sample times, or a rate that is not a small rational multiple of the observers'.
     """
     import numpy as np
 
@@ -61,8 +68,9 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
 
     monitor = load_monitor() if monitor is None else monitor
     model = build_model(load_rig() if rig is None else rig)
-    dt = 1.0 / monitor.observer.sample_rate_hz
-    check_record(record, dt)
+    record, rate_in = at_monitor_rate(record, monitor)
+    rate = monitor.observer.sample_rate_hz
+    dt = 1.0 / rate
     offline = OfflineMonitor.build(model, monitor)
     bank, window = offline.bank, offline.window_samples
     speed = float(np.mean(record.shaft_speed_rad_s))
@@ -115,6 +123,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     out = location.as_dict()
     out.update(localiser=monitor.localiser.method if baseline is None else 'matched_change',
                statistic=statistic, threshold=threshold, n_windows=len(windows),
+               record_rate_hz=rate_in, monitor_rate_hz=rate,
                detected_windows=detected_windows, indicators=last.indicators.as_dict(),
                baseline=baseline_info, warnings=warnings)
     return out
@@ -130,19 +139,17 @@ def matched_of(model, bank, monitor, window_samples, speed_rad_s):
         speed_rad_s=speed_rad_s)
 
 
-def check_record(record, dt):
-    """Raise ValueError for a record the observers cannot take (rate, gaps)."""
-    import numpy as np
+def at_monitor_rate(record, monitor):
+    """
+    Return (record at ``observer.sample_rate_hz``, the record's own rate [Hz]).
 
-    if abs(record.sample_period_s - dt) > 1e-6 * dt:
-        raise ValueError(f'record sample period {record.sample_period_s!r} s differs from the '
-                         f"observers' {dt!r} s (observer.sample_rate_hz)")
-    steps = np.diff(record.t_s)
-    if steps.size and (np.abs(steps - dt) > 1e-3 * dt).any():
-        i = int(np.argmax(np.abs(steps - dt) > 1e-3 * dt))
-        raise ValueError(f'record has a gap or uneven step of {float(steps[i])!r} s after t = '
-                         f'{float(record.t_s[i])!r} s (sample period {dt!r} s): the observers '
-                         'need evenly spaced samples; analyze the parts separately')
+    :raises ValueError: gapped or uneven sample times, or an unsupported rate ratio.
+    """
+    from rotor_crack_monitor.core.monitor.resample import record_rate_hz
+    from rotor_crack_monitor.core.monitor.resample import resample_record
+
+    rate_in = record_rate_hz(record)  # raises on a gap or uneven step
+    return resample_record(record, monitor.observer.sample_rate_hz), rate_in
 
 
 def run(args):

@@ -45,7 +45,7 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     """
     import numpy as np
 
-    from rotor_crack_monitor.commands.analyze import check_record
+    from rotor_crack_monitor.commands.analyze import at_monitor_rate
     from rotor_crack_monitor.commands.analyze import matched_of
     from rotor_crack_monitor.commands.analyze import SPEED_TOLERANCE
     from rotor_crack_monitor.core.model.assembly import build_model
@@ -59,7 +59,7 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     ys, record_s = [], 0.0
     for i, record in enumerate(records):
         name = sources[i] if i < len(sources) else f'record {i + 1}'
-        check_record(record, offline.sample_period_s)
+        record, _rate = at_monitor_rate(record, monitor)
         windows = offline.windows(record, monitor, progress=lambda b, n: progress(
             b, 'calibrate', n, 'blocks'))
         off = [w for w in windows
