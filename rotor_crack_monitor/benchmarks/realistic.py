@@ -1,0 +1,371 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The monitor on a realistic machine: learned baseline, false alarms, crack growth.
+
+Per nuisance preset (`core.rig.nuisances`: runout, sensitivity error, white + 1/f noise the
+monitor is not told, shaft asymmetry, misalignment, unbalance drift, speed jitter), on one
+simulated *machine* (its runout and probe gains drawn from one machine seed):
+
+1. calibration: ``--calibration-min`` minutes of a healthy run (its own noise seed) ->
+   `core.monitor.change.learn_baseline`, exactly as ``rotor-crack-monitor calibrate``;
+2. healthy monitoring: ``--hours`` of healthy running against that baseline, as independent
+   one-hour runs of the same machine (other noise, drift and jitter seeds; each starts from
+   its steady state), every window judged as the live localiser judges it: raw detections per
+   window, locations published (only when the persistence rule holds), ERROR alarms;
+3. crack growth: at each of ``--positions`` a run of ``--growth-min`` minutes in which the
+   depth grows linearly from 0 to ``--depth-final``: the depth at the first raw detection and
+   at the first ERROR, the depth from which the location stays within one element, and the
+   confident wrong answers (confidence >= 0.9, more than one element off).
+
+The persistence rule is the localiser's: ERROR after ``danger_windows`` consecutive detected
+windows; a location (element) is published only then. Its healthy rate is derived in the
+README: windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows every 1 s), so
+under the null they exceed independently and P(ERROR) <= alpha^3 per window.
+
+Output (``--out``): ``summary.json``, ``windows_<preset>.csv`` (every growth window),
+``realistic_<preset>.png`` (statistic and location against time with the depth) and a
+markdown table (also printed). Ratios: the wall time of each job against the rig time it
+simulates (x real time), measured in the same run.
+"""
+
+import concurrent.futures
+import csv
+import dataclasses
+import json
+import multiprocessing
+from pathlib import Path
+import time
+
+import numpy as np
+
+DESCRIPTION = ('learned baseline on a machine with runout, noise, asymmetry, drift and jitter: '
+               'false alarms over hours, crack growth along the span')
+DEFAULT_POSITIONS = (9, 12, 15, 18, 21, 24, 27, 30)   # elements between the bearings (8, 32)
+CHUNK_S = 60.0          # rig time simulated and judged per step [s]
+CONFIDENT = 0.9         # confidence of a "confident" answer [-]
+DANGER_WINDOWS = 5      # the localiser's default persistence rule [-]
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+    """One simulated run: what kind, which machine and noise, how long."""
+
+    kind: str               # 'calibrate' | 'healthy' | 'growth'
+    preset: str
+    machine_seed: int
+    run_seed: int
+    duration_s: float
+    element: int = 16
+    depth_final: float = 0.0
+
+
+_CTX = {}
+
+
+def _context():
+    """Per process: rig, monitor, model, the offline bank and the matched localiser."""
+    if not _CTX:
+        from rotor_crack_monitor.commands.analyze import matched_of
+        from rotor_crack_monitor.core.model.assembly import build_model
+        from rotor_crack_monitor.core.model.config import load_rig
+        from rotor_crack_monitor.core.monitor.bank import load_monitor
+        from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+        from rotor_crack_monitor.core.rig import simulator
+
+        rig, monitor = load_rig(), load_monitor()
+        model = build_model(rig)
+        offline = OfflineMonitor.build(model, monitor)
+        _CTX.update(rig=rig, monitor=monitor, model=model, offline=offline,
+                    sim_cfg=simulator.load_simulation(),
+                    matched=matched_of(model, offline.bank, monitor, offline.window_samples,
+                                       offline.probe_map.speed_rad_s))
+    return _CTX
+
+
+def _simulator(job: Job):
+    from rotor_crack_monitor.core.rig import nuisances
+    from rotor_crack_monitor.core.rig import simulator
+
+    ctx = _context()
+    nz = dataclasses.replace(nuisances.preset(job.preset), seed=job.run_seed,
+                             machine_seed=job.machine_seed)
+    growth = None
+    crack = simulator.CrackSpec(element=job.element, depth=0.0)
+    if job.kind == 'growth':
+        growth = simulator.CrackGrowth(final_depth=job.depth_final, duration_s=job.duration_s)
+    settings = dataclasses.replace(ctx['sim_cfg'].settings, noise_std_m=0.0)
+    return simulator.RigSimulator(ctx['rig'], crack, ctx['sim_cfg'].amb, settings,
+                                  nuisances=nz, growth=growth)
+
+
+def _stream(job: Job, sim):
+    """Yield the `WindowResult`s of the run, chunk by chunk, the bank running throughout."""
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+
+    ctx = _context()
+    offline = ctx['offline']
+    offline.bank.reset()
+    acc = IndicatorAccumulator(ctx['monitor'].indicators, offline.sample_period_s)
+    n_total = int(round(job.duration_s * sim.settings.sample_rate_hz))
+    chunk = int(round(CHUNK_S * sim.settings.sample_rate_hz))
+    done = 0
+    while done < n_total:
+        rec = sim.advance(min(chunk, n_total - done))
+        done += len(rec)
+        for block in rec.blocks(1000):
+            yield from acc.update(offline.bank.update(block))
+
+
+def run_job(job: Job, baseline_dict=None) -> dict:
+    """Run one job in this process; return its result (JSON-ready)."""
+    from rotor_crack_monitor.core.monitor import change
+
+    ctx = _context()
+    start = time.perf_counter()
+    sim = _simulator(job)
+    offline = ctx['offline']
+    if job.kind == 'calibrate':
+        y = np.stack([offline.probe_map.probe_coefficients(w.indicators)
+                      for w in _stream(job, sim)])
+        rig_fp, mon_fp = change.fingerprint(ctx['rig'], ctx['monitor'])
+        mon = ctx['monitor']
+        base = change.learn_baseline(
+            y, window_s=mon.indicators.window_s, hop_s=mon.indicators.hop_s,
+            speed_rad_s=offline.probe_map.speed_rad_s, matched=ctx['matched'],
+            detector_harmonics=mon.detector.harmonics,
+            false_alarm_rate=mon.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
+            settings=mon.change, record_s=job.duration_s,
+            sources=(f'bench realistic {job.preset} machine {job.machine_seed}',))
+        return {'job': dataclasses.asdict(job), 'baseline': base.to_dict(),
+                'wall_s': time.perf_counter() - start}
+    base = change.LearnedBaseline.from_dict(baseline_dict)
+    cm = change.ChangeMonitor(base, ctx['matched'], ctx['monitor'].detector.harmonics,
+                              ctx['monitor'].change)
+    rows, consecutive, errors = [], 0, 0
+    for w in _stream(job, sim):
+        y = offline.probe_map.probe_coefficients(w.indicators)
+        detected, stats = cm.detect(y)
+        loc = cm.locate(y, detected)
+        consecutive = consecutive + 1 if detected else 0
+        errors += int(consecutive == DANGER_WINDOWS)          # a new ERROR alarm
+        t = w.indicators.t_end_s
+        rows.append({'t_s': t, 'depth': float(sim.depth_at(t)), 'detected': int(detected),
+                     'error': int(consecutive >= DANGER_WINDOWS), 'glr': stats['glr'],
+                     'hotelling': stats['hotelling'], 't1x': stats['t1x'],
+                     'top_element': loc.top_element, 'confidence': loc.confidence})
+    out = {'job': dataclasses.asdict(job), 'n_windows': len(rows),
+           'raw_detections': int(sum(r['detected'] for r in rows)),
+           'error_alarms': errors, 'wall_s': time.perf_counter() - start,
+           'thresholds': base.thresholds}
+    if job.kind == 'healthy':
+        out['locations_published'] = int(sum(r['error'] for r in rows))
+        out['max_glr'] = float(max(r['glr'] for r in rows))
+        out['hotelling_detections'] = int(sum(r['hotelling'] > base.thresholds['hotelling']
+                                              for r in rows))
+    else:
+        out.update(growth_metrics(rows, job.element))
+        out['rows'] = rows
+    return out
+
+
+def growth_metrics(rows, element: int) -> dict:
+    """Depths at first detection / first ERROR / stable location; confident wrong answers."""
+    def first(key):
+        hit = [r['depth'] for r in rows if r[key]]
+        return hit[0] if hit else None
+    ok = [abs(r['top_element'] - element) <= 1 and r['error'] for r in rows]
+    stable = None
+    for i in range(len(rows) - 1, -1, -1):   # earliest depth after which every window is ok
+        if not ok[i]:
+            break
+        stable = rows[i]['depth']
+    wrong = sum(1 for r in rows if r['error'] and r['confidence'] >= CONFIDENT
+                and abs(r['top_element'] - element) > 1)
+    return {'depth_first_detection': first('detected'), 'depth_first_error': first('error'),
+            'depth_located_from': stable, 'confident_wrong_windows': int(wrong)}
+
+
+def add_arguments(parser):
+    """Add this benchmark's options."""
+    parser.add_argument('--presets', default='typical,severe',
+                        help='nuisance presets, comma separated (default typical,severe)')
+    parser.add_argument('--hours', type=float, default=1.0,
+                        help='healthy monitoring per preset [h] (default 1)')
+    parser.add_argument('--calibration-min', type=float, default=10.0,
+                        help='healthy calibration record [min] (default 10)')
+    parser.add_argument('--growth-min', type=float, default=30.0,
+                        help='crack-growth run length [min] (default 30)')
+    parser.add_argument('--depth-final', type=float, default=0.4,
+                        help='depth at the end of the growth runs [-] (default 0.4)')
+    parser.add_argument('--positions', default=','.join(map(str, DEFAULT_POSITIONS)),
+                        help='cracked elements of the growth runs (default: 8 between the '
+                             'bearings)')
+    parser.add_argument('--machine-seed', type=int, default=11,
+                        help='seed of the machine (runout, probe gains)')
+    parser.add_argument('--workers', type=int, default=2, help='processes (default 2)')
+    parser.add_argument('--out', default='bench_out/realistic', help='output directory')
+
+
+def _pool(workers):
+    return concurrent.futures.ProcessPoolExecutor(
+        max(1, workers), mp_context=multiprocessing.get_context('spawn'))
+
+
+def _fmt(x, spec='.3f'):
+    return '-' if x is None else format(x, spec)
+
+
+def summarise(preset, healthy, growth, alpha, hours) -> dict:
+    """Aggregate one preset's results (JSON-ready)."""
+    n = sum(h['n_windows'] for h in healthy)
+    raw = sum(h['raw_detections'] for h in healthy)
+    between = [g for g in growth]
+    det_ok = [g for g in between if g['depth_first_error'] is not None
+              and g['depth_first_error'] <= 0.25]
+    loc_ok = [g for g in between if g['depth_located_from'] is not None
+              and g['depth_located_from'] <= 0.35]
+    return {
+        'preset': preset, 'healthy_hours': hours, 'healthy_windows': n,
+        'false_alarm_rate_per_window': raw / n if n else None,
+        'configured_rate_per_window': alpha,
+        'raw_false_alarms_per_hour': raw / hours if hours else None,
+        'hotelling_false_alarm_rate_per_window':
+            sum(h['hotelling_detections'] for h in healthy) / n if n else None,
+        'error_alarms_healthy': sum(h['error_alarms'] for h in healthy),
+        'locations_published_healthy': sum(h['locations_published'] for h in healthy),
+        'growth': [{k: g[k] for k in ('depth_first_detection', 'depth_first_error',
+                                      'depth_located_from', 'confident_wrong_windows')}
+                   | {'element': g['job']['element']} for g in growth],
+        'detected_by_0.25': f'{len(det_ok)}/{len(between)}',
+        'located_from_0.35': f'{len(loc_ok)}/{len(between)}',
+    }
+
+
+def markdown(summaries) -> str:
+    """Return the README table of the summaries."""
+    lines = ['| preset | healthy h | false alarms / window (configured) | ERROR alarms | '
+             'locations while healthy | detected by 0.25 | located from 0.35 | confident '
+             'wrong windows |', '|---|---|---|---|---|---|---|---|']
+    for s in summaries:
+        wrong = sum(g['confident_wrong_windows'] for g in s['growth'])
+        lines.append(
+            f'| {s["preset"]} | {s["healthy_hours"]:g} | '
+            f'{_fmt(s["false_alarm_rate_per_window"], ".2e")} '
+            f'({s["configured_rate_per_window"]:.0e}) | {s["error_alarms_healthy"]} | '
+            f'{s["locations_published_healthy"]} | {s["detected_by_0.25"]} | '
+            f'{s["located_from_0.35"]} | {wrong} |')
+    lines += ['', '| preset | element | depth at first detection | at first ERROR | '
+              'located within one element from |', '|---|---|---|---|---|']
+    for s in summaries:
+        for g in s['growth']:
+            lines.append(f'| {s["preset"]} | {g["element"]} | '
+                         f'{_fmt(g["depth_first_detection"])} | {_fmt(g["depth_first_error"])}'
+                         f' | {_fmt(g["depth_located_from"])} |')
+    return '\n'.join(lines)
+
+
+def plot_growth(path: Path, preset: str, growth: list, threshold: float):
+    """Statistic and location against time with the depth, one panel pair per position."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    n = len(growth)
+    fig, axes = plt.subplots(2, n, figsize=(2.6 * n, 5.2), sharex=True, squeeze=False)
+    for j, g in enumerate(growth):
+        rows = g['rows']
+        t = np.array([r['t_s'] for r in rows]) / 60.0
+        depth = np.array([r['depth'] for r in rows])
+        ax = axes[0, j]
+        ax.semilogy(t, [max(r['glr'], 1e-3) for r in rows], lw=0.6)
+        ax.axhline(threshold, color='k', ls='--', lw=0.8)
+        ax.set_title(f'element {g["job"]["element"]}', fontsize=9)
+        twin = ax.twinx()
+        twin.plot(t, depth, color='tab:red', lw=0.8)
+        twin.set_ylim(0, 0.5)
+        if j == n - 1:
+            twin.set_ylabel('depth mu [-]', color='tab:red')
+        ax2 = axes[1, j]
+        err = np.array([r['error'] for r in rows], bool)
+        top = np.array([r['top_element'] for r in rows])
+        ax2.plot(t[~err], top[~err], '.', color='0.7', ms=1.5, label='not confirmed')
+        ax2.plot(t[err], top[err], '.', color='tab:blue', ms=1.5, label='ERROR (published)')
+        ax2.axhline(g['job']['element'], color='k', lw=0.8)
+        ax2.set_ylim(0, 32)
+        ax2.set_xlabel('time [min]')
+        if j == 0:
+            ax.set_ylabel('glr statistic [-]')
+            ax2.set_ylabel('located element')
+            ax2.legend(fontsize=6, markerscale=4)
+    fig.suptitle(f'crack growth 0 -> {growth[0]["job"]["depth_final"]:g}, preset {preset}')
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(args):
+    """Run every preset's jobs on the worker pool; print and write the results."""
+    from rotor_crack_monitor.benchmarks.common import print_header
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+
+    print_header('realistic', DESCRIPTION)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    presets = [p.strip() for p in args.presets.split(',') if p.strip()]
+    positions = [int(p) for p in args.positions.split(',') if p.strip()]
+    alpha = load_monitor().detector.false_alarm_rate
+    started = time.perf_counter()
+    with _pool(args.workers) as pool:
+        cal = {p: pool.submit(run_job, Job('calibrate', p, args.machine_seed, 1000,
+                                           60.0 * args.calibration_min)) for p in presets}
+        baselines = {p: f.result()['baseline'] for p, f in cal.items()}
+        for p, b in baselines.items():
+            print(f'  {p}: baseline from {b["record_s"]:.0f} s, thresholds '
+                  + ', '.join(f'{k} {v:.4g}' for k, v in b['thresholds'].items()), flush=True)
+        futures = {}
+        n_hours = int(np.ceil(args.hours))
+        for p in presets:
+            for h in range(n_hours):
+                dur = 3600.0 * min(1.0, args.hours - h)
+                futures[pool.submit(run_job, Job('healthy', p, args.machine_seed, 2000 + h,
+                                                 dur), baselines[p])] = p
+            for e in positions:
+                futures[pool.submit(run_job, Job('growth', p, args.machine_seed, 3000 + e,
+                                                 60.0 * args.growth_min, e, args.depth_final),
+                                    baselines[p])] = p
+        results = {p: [] for p in presets}
+        for i, f in enumerate(concurrent.futures.as_completed(futures), 1):
+            r = f.result()
+            results[futures[f]].append(r)
+            j = r['job']
+            speed = j['duration_s'] / r['wall_s']
+            print(f'  [{i}/{len(futures)}] {j["preset"]} {j["kind"]} '
+                  f'{"element " + str(j["element"]) if j["kind"] == "growth" else ""} '
+                  f'{j["duration_s"]:.0f} s rig time: {r["raw_detections"]} raw detections, '
+                  f'{r["error_alarms"]} ERROR; {speed:.1f}x real time', flush=True)
+    summaries = []
+    for p in presets:
+        healthy = [r for r in results[p] if r['job']['kind'] == 'healthy']
+        growth = sorted((r for r in results[p] if r['job']['kind'] == 'growth'),
+                        key=lambda r: r['job']['element'])
+        summaries.append(summarise(p, healthy, growth, alpha, args.hours))
+        with open(out / f'windows_{p}.csv', 'w', newline='') as fh:
+            writer = csv.DictWriter(fh, ['element'] + list(growth[0]['rows'][0]))
+            writer.writeheader()
+            for g in growth:
+                for row in g['rows']:
+                    writer.writerow({'element': g['job']['element'], **row})
+        plot_growth(out / f'realistic_{p}.png', p, growth, baselines[p]['thresholds']['glr'])
+    table = markdown(summaries)
+    wall = time.perf_counter() - started
+    rig_s = sum(r['job']['duration_s'] for rs in results.values() for r in rs) \
+        + sum(60.0 * args.calibration_min for _ in presets)
+    (out / 'summary.json').write_text(json.dumps(
+        {'summaries': summaries, 'wall_s': wall, 'rig_time_s': rig_s,
+         'args': vars(args)}, indent=1))
+    (out / 'summary.md').write_text(table + '\n')
+    print(table)
+    print(f'  {rig_s / 3600:.1f} h of rig time in {wall / 60:.1f} min wall on {args.workers} '
+          f'workers: {rig_s / wall:.1f}x real time overall')
+    return 0
