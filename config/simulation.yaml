@@ -24,3 +24,9 @@ simulation:
     seed: 0                           # noise seed
     start: steady                     # steady (harmonic balance) | static | rest
     harmonics: 20                     # harmonic-balance orders for the steady start
+  nuisances:
+    # What a real machine adds (docs/nuisances.md, core/rig/nuisances.py). `preset` is none |
+    # typical | severe (`simulate --nuisances`, rig parameter `nuisances`); any field given
+    # here replaces the preset's, e.g. noise: {white_rms_m: 1.0e-6}. none = the ideal rig.
+    preset: none
+    seed: 0                           # seed of the drawn runout, sensitivities and processes

@@ -131,3 +131,38 @@ def test_config_file_with_rig_and_simulation_sections(tmp_path):
     rec = bag.read_rig_record(out)
     assert np.all(rec.amb_force_n == 0.0)
     assert rec.shaft_speed_rad_s[0] == pytest.approx(2 * np.pi * 21.0)
+
+
+def test_nuisances_preset_and_seed_reach_the_bag(tmp_path):
+    from rotor_crack_monitor.core.rig import nuisances
+
+    out = tmp_path / 'bag'
+    assert cli.main(['simulate', '--duration', '0.3', '--nuisances', 'typical',
+                     '--nuisance-seed', '3', '--out', str(out)]) == 0
+    cfg = rig.load_simulation()
+    typical = nuisances.NuisanceSettings(**{**nuisances.preset('typical').__dict__, 'seed': 3})
+    expected = rig.simulate(load_rig(), cfg.crack, 0.3, cfg.amb, cfg.settings, None, typical)
+    rec = bag.read_rig_record(out)
+    np.testing.assert_array_equal(rec.probes_m, expected.probes_m)
+    info = bag.read_rig_info(out)
+    assert info['nuisances']['seed'] == 3
+    assert info['nuisances']['runout']['peak_to_peak_m'] == [3e-6, 1.5e-6, 0.5e-6, 0.3e-6]
+    truth = nuisances.ProbeNuisances(typical, 1000.0)
+    np.testing.assert_array_equal(info['nuisance_truth']['sensitivity'], truth.sensitivity)
+    np.testing.assert_array_equal(info['nuisance_truth']['runout'][1]['real_m'],
+                                  truth.runout_m[:, 1].real)
+    # the default config has no nuisances: an empty truth
+    plain = tmp_path / 'plain'
+    assert cli.main(['simulate', '--duration', '0.1', '--out', str(plain)]) == 0
+    assert bag.read_rig_info(plain)['nuisance_truth'] == {}
+
+
+def test_bad_nuisance_options_exit_2(tmp_path, capsys):
+    out = tmp_path / 'bag'
+    assert cli.main(['simulate', '--duration', '0.1', '--nuisances', 'awful',
+                     '--out', str(out)]) == 2
+    assert "invalid choice: 'awful'" in capsys.readouterr().err
+    assert cli.main(['simulate', '--duration', '0.1', '--nuisance-seed', '-2',
+                     '--out', str(out)]) == 2
+    assert '--nuisance-seed' in capsys.readouterr().err
+    assert not out.exists()

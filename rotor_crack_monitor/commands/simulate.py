@@ -30,6 +30,13 @@ def add_arguments(parser):
     parser.add_argument('--noise-std', type=float, metavar='M',
                         help='white probe noise std [m]')
     parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
+    parser.add_argument('--nuisances', choices=('none', 'typical', 'severe'), metavar='PRESET',
+                        help='real-machine nuisances (probe runout, sensitivity, white + 1/f '
+                             'noise; docs/nuisances.md): none | typical | severe; replaces '
+                             "the config's nuisances section; default that section (none)")
+    parser.add_argument('--nuisance-seed', type=int, metavar='N',
+                        help='seed of the drawn runout vectors, sensitivities and nuisance '
+                             "processes; default the config's (0)")
     parser.add_argument('--config', metavar='FILE',
                         help='YAML with a `simulation:` section (and optionally `rig:`); '
                              'default config/simulation.yaml and config/rig.yaml')
@@ -67,6 +74,7 @@ def run(args):
     import pathlib
 
     from rotor_crack_monitor.core.model import config
+    from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
     from rotor_crack_monitor.core.rig import simulator as rig
     from rotor_crack_monitor.core.rig.records import RigRecord
     from rotor_crack_monitor.io import bag
@@ -96,8 +104,16 @@ def run(args):
         settings = dataclasses.replace(settings, seed=args.seed)
     if args.speed is not None and not args.speed >= 0.0:
         raise config.ConfigError(f'--speed: {args.speed!r} must be >= 0')
+    nuisances = sim_cfg.nuisances
+    if args.nuisances is not None:
+        nuisances = dataclasses.replace(nuisance_mod.preset(args.nuisances, '--nuisances'),
+                                        seed=nuisances.seed)
+    if args.nuisance_seed is not None:
+        if args.nuisance_seed < 0:
+            raise config.ConfigError(f'--nuisance-seed: {args.nuisance_seed!r} must be >= 0')
+        nuisances = dataclasses.replace(nuisances, seed=args.nuisance_seed)
 
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed)
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')

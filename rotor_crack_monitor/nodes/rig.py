@@ -22,6 +22,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
 from rotor_crack_monitor.core.rig import simulator as rig_mod
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
@@ -43,6 +44,13 @@ PARAMS = (
     common.Param('speed_hz', 27.0, 'running speed [Hz]', 0.0, 500.0, read_only=True),
     common.Param('noise_std_m', 0.0, 'white probe noise std [m]', 0.0, 1e-2, read_only=True),
     common.Param('seed', 0, 'probe-noise seed [-]', 0, 2**31 - 1, read_only=True),
+    common.Param('nuisances', '',
+                 "real-machine nuisances preset: 'none', 'typical' or 'severe' "
+                 "(docs/nuisances.md); empty: the simulation config's nuisances section",
+                 read_only=True),
+    common.Param('nuisance_seed', -1,
+                 'seed of the drawn runout, sensitivities and nuisance processes [-]; -1: the '
+                 "simulation config's", -1, 2**31 - 1, read_only=True),
     common.Param('block_size', 50, 'samples per published block [-]', 1, 100000,
                  read_only=True),
     common.Param('rate', 1.0, 'rig time per wall time [-] (1 = real time)', 0.01, 100.0),
@@ -66,7 +74,14 @@ def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
                                 depth=p['crack_depth'], phase_rad=p['crack_phase_rad'])
     settings = dataclasses.replace(sim_cfg.settings, noise_std_m=p['noise_std_m'],
                                    seed=p['seed'])
-    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, p['speed_hz'])
+    nuisances = sim_cfg.nuisances
+    if p['nuisances']:
+        nuisances = dataclasses.replace(nuisance_mod.preset(p['nuisances'], 'nuisances'),
+                                        seed=nuisances.seed)
+    if p['nuisance_seed'] >= 0:
+        nuisances = dataclasses.replace(nuisances, seed=p['nuisance_seed'])
+    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, p['speed_hz'],
+                                nuisances)
 
 
 class Rig(Node):

@@ -160,7 +160,8 @@ def _coerce(value, typ, path):
     """Convert a YAML value to the annotated type, or raise ConfigError naming `path`."""
     origin = typing.get_origin(typ)
     if dataclasses.is_dataclass(typ):
-        return from_dict(typ, value, path)
+        hook = getattr(typ, 'from_config', None)  # a type with its own YAML forms (presets)
+        return hook(value, path) if hook is not None else from_dict(typ, value, path)
     if origin is tuple:
         (item_type, _ellipsis) = typing.get_args(typ)
         if not isinstance(value, (list, tuple)):

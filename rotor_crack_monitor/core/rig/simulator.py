@@ -34,7 +34,9 @@ from rotor_crack_monitor.core.rig import crack as crack_mod
 from rotor_crack_monitor.core.rig import harmonic
 from rotor_crack_monitor.core.rig import integrate
 from rotor_crack_monitor.core.rig import loads as loads_mod
+from rotor_crack_monitor.core.rig import nuisances as nuisances_mod
 from rotor_crack_monitor.core.rig.loads import AmbExcitation
+from rotor_crack_monitor.core.rig.nuisances import NuisanceSettings
 from rotor_crack_monitor.core.rig.records import RigRecord
 
 STARTS = ('steady', 'static', 'rest')
@@ -101,6 +103,7 @@ class SimulationConfig:
     crack: CrackSpec = field(default_factory=CrackSpec)
     amb: AmbExcitation = field(default_factory=AmbExcitation)
     settings: SimulationSettings = field(default_factory=SimulationSettings)
+    nuisances: NuisanceSettings = field(default_factory=NuisanceSettings)
 
 
 def default_simulation_path():
@@ -124,6 +127,7 @@ class RigSimulator:
     amb : AmbExcitation (default off)
     settings : SimulationSettings
     speed_hz : running speed [Hz]; default rig.speed_hz
+    nuisances : core.rig.nuisances.NuisanceSettings (default: none, the ideal rig)
 
     Attributes
     ----------
@@ -132,12 +136,14 @@ class RigSimulator:
     crack_stiffness : core.rig.crack.CrackStiffness or None
     speed_rad_s : Omega [rad/s]
     decimation : integration steps per sample
+    probe_nuisances : core.rig.nuisances.ProbeNuisances (drawn runout, gains, noise) or None
     sample_index : index k of the next sample advance() returns
 
     """
 
     def __init__(self, rig, crack: CrackSpec | None = None, amb: AmbExcitation | None = None,
-                 settings: SimulationSettings | None = None, speed_hz: float | None = None):
+                 settings: SimulationSettings | None = None, speed_hz: float | None = None,
+                 nuisances: NuisanceSettings | None = None):
         """Build the model, the crack, the integrator and the initial state."""
         self.rig = rig if speed_hz is None else rig.with_speed(float(speed_hz))
         if not self.rig.speed_hz >= 0.0:
@@ -145,6 +151,7 @@ class RigSimulator:
         self.crack = crack if crack is not None else CrackSpec(depth=0.0)
         self.amb = amb if amb is not None else AmbExcitation()
         self.settings = settings if settings is not None else SimulationSettings()
+        self.nuisances = nuisances if nuisances is not None else NuisanceSettings()
         n_el = self.rig.shaft.n_elements
         if not 1 <= self.crack.element <= n_el:
             raise ConfigError(f'crack.element: {self.crack.element} is not on the shaft '
@@ -175,6 +182,10 @@ class RigSimulator:
         probes = self.model.probe_selection
         self._probe_index = np.array([pos[int(np.flatnonzero(row)[0])] for row in probes])
         self._rng = np.random.default_rng(self.settings.seed)
+        self.probe_nuisances = None
+        if not self.nuisances.probe_side_is_zero:
+            self.probe_nuisances = nuisances_mod.ProbeNuisances(
+                self.nuisances, self.settings.sample_rate_hz, self._probe_index.size)
         self._step = 0
         self.sample_index = 0
         self.q, self.v = self._initial_state()
@@ -252,19 +263,25 @@ class RigSimulator:
             done += m
         k = self.sample_index + np.arange(n_samples)
         t_s = (k * self.decimation) * self.step_s  # the integrator's own time grid
+        angle = self.shaft_angle(t_s)
+        pn = self.probe_nuisances
+        if pn is not None:
+            probes = pn.measure(probes, angle)
         if self.settings.noise_std_m > 0.0:
             probes += self._rng.normal(0.0, self.settings.noise_std_m, size=probes.shape)
+        if pn is not None and not self.nuisances.noise.is_zero:
+            probes += pn.noise.draw(n_samples)
         self.sample_index += n_samples
         return RigRecord(t_s=t_s, probes_m=probes, amb_force_n=self.loads.amb_force(t_s),
-                         shaft_angle_rad=self.shaft_angle(t_s),
+                         shaft_angle_rad=angle,
                          shaft_speed_rad_s=np.full(n_samples, self.speed_rad_s))
 
 
 def simulate(rig, crack: CrackSpec | None, duration_s: float, amb: AmbExcitation | None = None,
-             settings: SimulationSettings | None = None,
-             speed_hz: float | None = None) -> RigRecord:
+             settings: SimulationSettings | None = None, speed_hz: float | None = None,
+             nuisances: NuisanceSettings | None = None) -> RigRecord:
     """Simulate `duration_s` seconds (round(duration * fs) samples) in one record."""
-    sim = RigSimulator(rig, crack, amb, settings, speed_hz)
+    sim = RigSimulator(rig, crack, amb, settings, speed_hz, nuisances)
     n = int(round(duration_s * sim.settings.sample_rate_hz))
     if n < 1:
         raise ValueError(f'duration {duration_s!r} s gives no sample at '
@@ -281,4 +298,7 @@ def run_info(sim: RigSimulator) -> dict:
         'amb': config_mod.to_dict(sim.amb),
         'settings': dataclasses.asdict(sim.settings),
         'speed_hz': sim.rig.speed_hz,
+        'nuisances': nuisances_mod.describe(sim.nuisances),
+        'nuisance_truth': ({} if sim.probe_nuisances is None
+                           else sim.probe_nuisances.describe()),
     }
