@@ -195,3 +195,239 @@ def test_rig_node_parameters_select_the_preset_and_seed():
     assert sim.nuisances == dataclasses.replace(nz.PRESETS['severe'], seed=8)
     with pytest.raises(ConfigError, match="nuisances: unknown preset 'bad'"):
         rig_node.simulator_from_parameters({**p, 'nuisances': 'bad'})
+
+
+def _pp(rec, k, y=None):
+    """Peak-to-peak amplitude [m] of order k per probe over whole turns."""
+    y = rec.probes_m if y is None else y
+    return 2.0 * np.abs(_dft(y, rec.shaft_angle_rad, k))
+
+
+def test_asymmetry_2x_is_the_quasi_static_2x_of_k_phi_inverse_gravity(rig_cfg):
+    # 0.5 Hz (2X at 1 Hz, 1/37 of the first critical): the response is quasi-static, so its 2X
+    # is the 2X of the static solutions K(phi)^-1 g over a turn (64 direct solves), and a
+    # non-breathing asymmetry has no 3X.
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    asym = nz.ShaftAsymmetry(elements=(20,), relative_difference=0.16, phase_rad=0.7)
+    only = _only(asymmetry=asym)
+    sim = rig.RigSimulator(rig_cfg, None, OFF, None, 0.5, only)
+    rec = sim.advance(2000)  # one turn
+    model = build_model(rig_cfg)
+    lat = model.lateral_dofs
+    k0 = model.stiffness[np.ix_(lat, lat)]
+    g = model.gravity_force[lat]
+    c = model.probe_selection[:, lat]
+    block = sim.asymmetry[0]
+    phis = 2 * np.pi * np.arange(64) / 64
+    static = np.zeros((64, 6))
+    for i, phi in enumerate(phis):
+        k = k0.copy()
+        k[np.ix_(block.lateral_index, block.lateral_index)] -= block.loss(phi)
+        static[i] = c @ np.linalg.solve(k, g)
+    two_static = _dft(static, phis, 2)
+    two_sim = _dft(rec.probes_m, rec.shaft_angle_rad, 2)
+    np.testing.assert_allclose(two_sim, two_static, rtol=0.01)
+    assert np.all(np.abs(_dft(rec.probes_m, rec.shaft_angle_rad, 3)) < 1e-3 * np.abs(two_sim))
+
+
+def test_asymmetry_preset_magnitudes_at_27_hz(rig_cfg):
+    # typical about 0.5 um pp of 2X at the probes, severe about 2 um pp (crack of 40 %: 1.2-3.2)
+    ideal = rig.RigSimulator(rig_cfg, None, OFF, None, 27.0).advance(1000)
+    for name, target in (('typical', 0.5e-6), ('severe', 2.0e-6)):
+        only = _only(asymmetry=nz.preset(name).asymmetry)
+        rec = rig.RigSimulator(rig_cfg, None, OFF, None, 27.0, only).advance(1000)
+        two = _pp(rec, 2, rec.probes_m - ideal.probes_m)
+        assert 0.8 * target < two.max() < 1.25 * target, (name, two)
+
+
+def test_asymmetry_integration_is_second_order(rig_cfg):
+    # Newmark with the asymmetry block: the 2X error against a dt/8 reference falls 4x per
+    # halving of dt (order 2), like the crack's (test_integrate)
+    asym = nz.ShaftAsymmetry(elements=(20,), relative_difference=0.16, phase_rad=0.7)
+    only = _only(asymmetry=asym)
+    crack = rig.CrackSpec(16, 0.3)
+    twos = {}
+    for dt in (5e-4, 2.5e-4, 1.25e-4, 6.25e-5):
+        settings = rig.SimulationSettings(integration_step_s=dt, sample_rate_hz=1000.0)
+        rec = rig.RigSimulator(rig_cfg, crack, OFF, settings, 25.0, only).advance(400)
+        twos[dt] = _dft(rec.probes_m[200:], rec.shaft_angle_rad[200:], 2)
+    ref = twos[6.25e-5]
+    errs = [np.abs(twos[dt] - ref).max() for dt in (5e-4, 2.5e-4, 1.25e-4)]
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 1.8), orders
+
+
+def test_misalignment_response_is_the_frequency_response_at_1x_and_2x(rig_cfg):
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    mis = nz.preset('typical').misalignment
+    only = _only(misalignment=mis)
+    speed = 25.0
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, speed, only).advance(1000)
+    ref = rig.RigSimulator(rig_cfg, None, OFF, None, speed).advance(1000)
+    model = build_model(rig_cfg.with_speed(speed))
+    h = analysis.frequency_response(model, [speed, 2 * speed], model.force_selection(mis.node),
+                                    model.probe_selection, 2 * np.pi * speed)
+    f = mis.phasors()
+    for k in (1, 2):
+        expected = h[k - 1] @ f[k - 1]
+        measured = _dft(rec.probes_m - ref.probes_m, rec.shaft_angle_rad, k)
+        np.testing.assert_allclose(measured, expected, rtol=2e-3)
+
+
+def test_ou_process_statistics():
+    # stationary std and correlation time of the process alone over 1e6 s (3333 T): standard
+    # errors ~1.2 % (std) and ~0.02 (correlation at lag T); tolerances are 4 of them
+    ou = nz.OrnsteinUhlenbeck([0.1, np.deg2rad(5.0)], 300.0, 1.0, np.random.default_rng(1))
+    x = np.concatenate([ou.draw(100_000) for _ in range(10)])
+    np.testing.assert_allclose(x.std(axis=0), [0.1, np.deg2rad(5.0)], rtol=0.05)
+    for j in range(2):
+        z = x[:, j] - x[:, j].mean()
+        rho = np.dot(z[:-300], z[300:]) / np.dot(z, z)
+        assert rho == pytest.approx(np.exp(-1.0), abs=0.08)
+        rho1 = np.dot(z[:-1], z[1:]) / np.dot(z, z)
+        assert -1.0 / np.log(rho1) == pytest.approx(300.0, rel=0.1)
+    assert abs(np.corrcoef(x[:, 0], x[:, 1])[0, 1]) < 0.1
+
+
+def test_unbalance_force_follows_the_drift(rig_cfg):
+    # A larger, faster drift than the presets' (T = 60 s, 30 % and 0.3 rad): the 1X at the
+    # probes in windows of 0.2 s is H(1X) m e Omega^2 (1 + dm) e^{i dp}, dm and dp re-drawn
+    # from the seed's stream. Quasi-steady: the rough OU modulation also excites the lightly
+    # damped first mode (a real effect, up to ~7 % of the 1X here) while the drift moves the 1X
+    # by 30-60 %; the first window (no history yet) agrees to 1e-3.
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    drift = nz.UnbalanceDrift(magnitude_std=0.3, phase_std_rad=0.3, time_constant_s=60.0)
+    only = _only(unbalance_drift=drift, seed=21)
+    speed = 25.0
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, speed, only).advance(20000)
+    ref = rig.RigSimulator(rig_cfg, None, OFF, None, speed).advance(200)
+    replica = nz.OrnsteinUhlenbeck([0.3, 0.3], 60.0, 1e-3, nz.streams(21)[nz.STREAM_DRIFT])
+    d = np.vstack([replica.value, replica.draw(19999)])
+    factor = (1.0 + d[:, 0]) * np.exp(1j * d[:, 1])
+    assert np.ptp(np.abs(factor)) > 0.1  # the drift is visible
+    nominal = _dft(ref.probes_m, ref.shaft_angle_rad, 1)  # 1X of the undrifted unbalance
+    model = build_model(rig_cfg.with_speed(speed))
+    h = analysis.frequency_response(model, [speed], model.disk_selection,
+                                    model.probe_selection, 2 * np.pi * speed)[0]
+    me = model.unbalance_mass_eccentricity_kg_m * (2 * np.pi * speed)**2
+    np.testing.assert_allclose(nominal, h @ (me * np.array([1.0, -1j])), rtol=2e-3)
+    errs, ones, expected = [], [], []
+    for start in range(0, 20000, 200):
+        w = slice(start, start + 200)
+        ones.append(_dft(rec.probes_m[w], rec.shaft_angle_rad[w], 1))
+        expected.append(nominal * factor[w].mean())
+        errs.append(np.abs(ones[-1] - expected[-1]).max() / np.abs(nominal).max())
+    assert errs[0] < 2e-3 and max(errs) < 0.08, errs
+    ones, expected = np.array(ones), np.array(expected)
+    assert np.ptp(np.abs(expected[:, 2])) / np.abs(nominal[2]) > 0.3
+    assert np.corrcoef(np.abs(ones[:, 2]), np.abs(expected[:, 2]))[0, 1] > 0.95
+    assert np.corrcoef(np.angle(ones[:, 2]), np.angle(expected[:, 2]))[0, 1] > 0.95
+
+
+def test_speed_jitter_angle_is_the_integral_of_the_published_speed(rig_cfg):
+    import scipy.integrate
+
+    typical = nz.preset('typical')
+    only = _only(speed_jitter=typical.speed_jitter, seed=4)
+    cfg = rig.load_simulation()
+    sim = rig.RigSimulator(rig_cfg, cfg.crack, cfg.amb, cfg.settings, None, only)
+    rec = rig.RigRecord.concatenate([sim.advance(n) for n in (700, 1300)])
+    angle = scipy.integrate.cumulative_trapezoid(rec.shaft_speed_rad_s, rec.t_s, initial=0.0)
+    np.testing.assert_allclose(rec.shaft_angle_rad, angle, rtol=0, atol=1e-10)
+    rel = rec.shaft_speed_rad_s / (2 * np.pi * 27.0) - 1.0
+    assert 0.0 < np.ptp(rel) and np.all(np.abs(rel) < 6e-3)
+    # the process alone: std 0.1 %, T = 20 s (1e5 s long draw, 2500 T: std se ~1.4 %)
+    ou = nz.OrnsteinUhlenbeck([1e-3], 20.0, 0.1, np.random.default_rng(3))
+    x = ou.draw(1_000_000)[:, 0]
+    assert x.std() == pytest.approx(1e-3, rel=0.06)
+    z = x - x.mean()
+    assert np.dot(z[:-200], z[200:]) / np.dot(z, z) == pytest.approx(np.exp(-1.0), abs=0.08)
+
+
+def test_speed_jitter_unbalance_uses_the_instantaneous_speed(rig_cfg):
+    # A large wander (3 %, T = 10 s) for the test: the 1X at the probes over 0.2 s windows
+    # is H(Omega) m e Omega^2 at the window's mean published speed (frequency response with
+    # the gyroscopic matrix at the set speed, as the rig keeps it).
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    only = _only(speed_jitter=nz.SpeedJitter(relative_std=0.03, time_constant_s=10.0), seed=2)
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, 25.0, only).advance(12000)
+    model = build_model(rig_cfg.with_speed(25.0))
+    me = model.unbalance_mass_eccentricity_kg_m
+    errs = []
+    speeds = []
+    for start in range(2000, 12000, 200):
+        w = slice(start, start + 200)
+        omega = rec.shaft_speed_rad_s[w].mean()
+        speeds.append(omega)
+        y = rec.probes_m[w] - rec.probes_m[w].mean(axis=0)
+        # whole turns are not whole windows any more: least squares on cos/sin of the angle
+        phi = rec.shaft_angle_rad[w]
+        basis = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=1)
+        coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+        one = coef[0] - 1j * coef[1]
+        h = analysis.frequency_response(model, [omega / (2 * np.pi)], model.disk_selection,
+                                        model.probe_selection, 2 * np.pi * 25.0)[0]
+        expected = h @ (me * omega**2 * np.array([1.0, -1j]))
+        errs.append(np.abs(one - expected).max() / np.abs(expected).max())
+    assert np.ptp(speeds) / (2 * np.pi * 25.0) > 0.01
+    assert max(errs) < 0.02, max(errs)
+
+
+def test_crack_growth_2x_matches_constant_depth_runs(rig_cfg):
+    # 0.2 -> 0.4 over 8 s, stiffness recomputed every 0.2 s (a whole number of 25 Hz turns):
+    # the 2X over the growth interval around t equals the 2X of a steady constant-depth run at
+    # depth_at(t) within 3 % (the depth steps of 0.005 leave small transients).
+    growth = rig.CrackGrowth(final_depth=0.4, duration_s=8.0, interval_s=0.2)
+    sim = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, 0.2), OFF, None, 25.0, None, growth)
+    rec = sim.advance(8000)
+    assert sim.depth_at(0.0) == pytest.approx(0.2 + 0.2 * 0.1 / 8.0)
+    assert sim.depth_at(8.0) == 0.4 and sim.depth_at(7.99) < 0.4
+    np.testing.assert_allclose(sim.depth_at(rec.t_s[::200] + 0.1),
+                               0.2 + 0.2 * (rec.t_s[::200] + 0.1) / 8.0, rtol=1e-12)
+    info = rig.run_info(sim)['crack_growth']
+    assert info['final_depth'] == 0.4 and info['initial_depth'] == 0.2
+    for t in (2.0, 5.0, 7.6):
+        k = int(round(t * 1000))
+        w = slice(k, k + 200)
+        two = _dft(rec.probes_m[w], rec.shaft_angle_rad[w], 2)
+        depth = sim.depth_at(t + 0.1)
+        const = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, depth), OFF, None, 25.0).advance(200)
+        ref = _dft(const.probes_m, const.shaft_angle_rad, 2)
+        assert np.abs(two - ref).max() < 0.03 * np.abs(ref).max(), (t, two, ref)
+    # the 2X grows: the last interval's 2X is well above the first's
+    first = np.abs(_dft(rec.probes_m[:200], rec.shaft_angle_rad[:200], 2)).max()
+    last = np.abs(_dft(rec.probes_m[-200:], rec.shaft_angle_rad[-200:], 2)).max()
+    assert last > 2.0 * first
+
+
+def test_crack_growth_streaming_equals_one_shot_and_errors(rig_cfg):
+    growth = rig.CrackGrowth(final_depth=0.4, duration_s=1.0)
+    typ = nz.preset('typical')
+    one = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, 0.0), None, None, None, typ,
+                           growth).advance(1000)
+    sim = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, 0.0), None, None, None, typ, growth)
+    joined = rig.RigRecord.concatenate([sim.advance(n) for n in (33, 250, 17, 700)])
+    np.testing.assert_array_equal(joined.probes_m, one.probes_m)
+    np.testing.assert_array_equal(joined.shaft_speed_rad_s, one.shaft_speed_rad_s)
+    with pytest.raises(ConfigError, match='duration'):
+        rig.CrackGrowth(final_depth=0.3, duration_s=0.0)
+    with pytest.raises(ConfigError, match='crack_depth_final'):
+        rig.CrackGrowth(final_depth=0.7, duration_s=1.0)
+    with pytest.raises(ConfigError, match='interval_s'):
+        rig.RigSimulator(rig_cfg, None, None, None, None, None,
+                         rig.CrackGrowth(0.3, 1.0, interval_s=0.00025))
+    from rotor_crack_monitor.nodes import rig as rig_node
+
+    p = {param.name: param.default for param in rig_node.PARAMS}
+    with pytest.raises(ConfigError, match='duration_s, which must then be > 0'):
+        rig_node.simulator_from_parameters({**p, 'crack_depth_final': 0.3})
+    sim = rig_node.simulator_from_parameters({**p, 'crack_depth_final': 0.3,
+                                              'duration_s': 5.0})
+    assert sim.growth == rig.CrackGrowth(0.3, 5.0)

@@ -23,6 +23,10 @@ def add_arguments(parser):
                         help='cracked element (1-based); default from the simulation config')
     parser.add_argument('--crack-depth', type=float, metavar='MU',
                         help='crack depth mu = a/(2R) in [0, 0.5]; 0 = healthy rotor')
+    parser.add_argument('--crack-depth-final', type=float, metavar='MU',
+                        help='grow the depth linearly from --crack-depth at t = 0 to this at '
+                             'the end of --duration (stiffness recomputed every 0.1 s; '
+                             'run_info gives the law); default constant depth')
     parser.add_argument('--duration', type=float, required=True, metavar='S',
                         help='simulated time [s]')
     parser.add_argument('--speed', type=float, metavar='HZ',
@@ -113,7 +117,15 @@ def run(args):
             raise config.ConfigError(f'--nuisance-seed: {args.nuisance_seed!r} must be >= 0')
         nuisances = dataclasses.replace(nuisances, seed=args.nuisance_seed)
 
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances)
+    growth = None
+    if args.crack_depth_final is not None:
+        if not 0.0 <= args.crack_depth_final <= 0.5:
+            raise config.ConfigError(f'--crack-depth-final: {args.crack_depth_final!r} is '
+                                     f'outside [0, 0.5]')
+        growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
+
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances,
+                           growth)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')
@@ -143,5 +155,7 @@ def run(args):
     wall = time.monotonic() - started
     print(f'wrote {out}: {len(record)} samples at {settings.sample_rate_hz:g} Hz '
           f'({record.t_s[-1] + 1.0 / settings.sample_rate_hz:g} s), crack element '
-          f'{crack.element} depth {crack.depth:g}, {wall:.1f} s wall')
+          f'{crack.element} depth {crack.depth:g}'
+          + (f' -> {growth.final_depth:g}' if growth is not None else '')
+          + f', {wall:.1f} s wall')
     return 0

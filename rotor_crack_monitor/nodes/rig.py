@@ -39,6 +39,9 @@ PARAMS = (
     common.Param('crack_element', 16, 'cracked element (1-based)', 1, 10000, read_only=True),
     common.Param('crack_depth', 0.4, 'crack depth mu = a/(2R) [-]; 0 = healthy rotor',
                  0.0, 0.5, read_only=True),
+    common.Param('crack_depth_final', -1.0,
+                 'grow the depth linearly from crack_depth at t = 0 to this at duration_s '
+                 '(which must be > 0) [-]; -1: constant depth', -1.0, 0.5, read_only=True),
     common.Param('crack_phase_rad', 0.0, 'crack phase relative to the unbalance [rad]',
                  -10.0, 10.0, read_only=True),
     common.Param('speed_hz', 27.0, 'running speed [Hz]', 0.0, 500.0, read_only=True),
@@ -80,8 +83,16 @@ def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
                                         seed=nuisances.seed)
     if p['nuisance_seed'] >= 0:
         nuisances = dataclasses.replace(nuisances, seed=p['nuisance_seed'])
+    growth = None
+    final = p.get('crack_depth_final', -1.0)
+    if final is not None and final >= 0.0:
+        if not p['duration_s'] > 0.0:
+            raise config_mod.ConfigError(
+                f'crack_depth_final: {final!r} grows the crack over duration_s, which must '
+                f'then be > 0 s (got {p["duration_s"]!r})')
+        growth = rig_mod.CrackGrowth(final_depth=float(final), duration_s=p['duration_s'])
     return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, p['speed_hz'],
-                                nuisances)
+                                nuisances, growth)
 
 
 class Rig(Node):

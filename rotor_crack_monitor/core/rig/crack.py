@@ -235,6 +235,12 @@ class CrackStiffness:
         jkj = j @ k @ j.T
         return 0.5 * (k + jkj), 0.5 * (k - jkj), 0.5 * (j @ k + k @ j.T)
 
+    def weights(self, angle_rad) -> np.ndarray:
+        """Return f(psi) (1, cos 2psi, sin 2psi), shape (n, 3), at shaft angles phi [rad]."""
+        psi = np.atleast_1d(np.asarray(angle_rad, dtype=float)) - self.phase_rad
+        f = 0.5 * (1.0 - np.cos(psi))
+        return np.stack([f, f * np.cos(2.0 * psi), f * np.sin(2.0 * psi)], axis=1)
+
     def rotated(self, angle_rad: float) -> np.ndarray:
         """Open-crack loss T(psi) kc8 T(psi)' (8, 8) in inertial axes at shaft angle phi [rad]."""
         psi = angle_rad - self.phase_rad

@@ -73,9 +73,9 @@ class HarmonicBalance:
     ----------
     mass, damping, stiffness : (n, n) M, D (= Dd + Omega G), K0 of the intact rotor [SI]
     speed_rad_s : Omega [rad/s]
-    crack_coefficients : (7, 8, 8) complex C with dK8(phi) = sum_{j=-3..3} C[j+3] e^{i j phi},
-        or None for a healthy rotor
-    crack_index : (8,) indices into the n DOFs of the crack block
+    crack_coefficients : (7, m, m) complex C with dK(phi) = sum_{j=-3..3} C[j+3] e^{i j phi},
+        or None for a healthy rotor (m = 8 for one crack; more for crack plus asymmetry)
+    crack_index : (m,) distinct indices into the n DOFs of the time-varying block
     angle0_rad : shaft angle phi0 at t = 0 [rad]
     harmonics : H, the orders -H..H kept
 
@@ -121,7 +121,8 @@ class HarmonicBalance:
                 raise ValueError(f'forcing order {k} is beyond the {h} harmonics kept')
         x_forced = np.zeros((orders.size, n), dtype=complex)
         cracked = self.crack_coefficients is not None
-        z_e = np.zeros((orders.size, n, 8), dtype=complex)
+        m_c = 0 if not cracked else self.crack_index.size
+        z_e = np.zeros((orders.size, n, m_c), dtype=complex)
         for i, w in enumerate(omegas):
             dyn = self.stiffness - w**2 * self.mass + 1j * w * self.damping
             f = np.zeros(n, dtype=complex)
@@ -130,8 +131,8 @@ class HarmonicBalance:
                     f = f + np.asarray(fk, dtype=complex)
             rhs = f[:, None]
             if cracked:
-                e = np.zeros((n, 8))
-                e[self.crack_index, np.arange(8)] = 1.0
+                e = np.zeros((n, m_c))
+                e[self.crack_index, np.arange(m_c)] = 1.0
                 rhs = np.hstack([rhs, e])
             sol = scipy.linalg.solve(dyn, rhs)
             x_forced[i] = sol[:, 0]
@@ -142,20 +143,20 @@ class HarmonicBalance:
                                     x_forced)
         c = self.crack_coefficients
         idx = self.crack_index
-        size = 8 * orders.size
+        size = m_c * orders.size
         big = np.eye(size, dtype=complex)
         rhs = np.zeros(size, dtype=complex)
         for i in range(orders.size):
-            g = z_e[i][idx]  # E' Z_k^-1 E (8, 8)
-            rhs[8 * i:8 * i + 8] = x_forced[i][idx]
+            g = z_e[i][idx]  # E' Z_k^-1 E (m, m)
+            rhs[m_c * i:m_c * i + m_c] = x_forced[i][idx]
             for j in range(-3, 4):
                 m = i - j
                 if 0 <= m < orders.size:
-                    big[8 * i:8 * i + 8, 8 * m:8 * m + 8] -= g @ c[j + 3]
-        y = np.linalg.solve(big, rhs).reshape(orders.size, 8)
+                    big[m_c * i:m_c * i + m_c, m_c * m:m_c * m + m_c] -= g @ c[j + 3]
+        y = np.linalg.solve(big, rhs).reshape(orders.size, m_c)
         coeffs = x_forced.copy()
         for i in range(orders.size):
-            s = np.zeros(8, dtype=complex)
+            s = np.zeros(m_c, dtype=complex)
             for j in range(-3, 4):
                 m = i - j
                 if 0 <= m < orders.size:
@@ -179,8 +180,28 @@ class SteadyState:
         return sum(f.velocity(t_s) for f in self.families)
 
 
+def fourier_coefficients(loss) -> np.ndarray:
+    """Return C (7, p, p) with loss(phi) = sum_{j=-3..3} C[j + 3] e^{i j phi} (16 samples)."""
+    n = 16
+    samples = np.array([loss(p) for p in 2.0 * np.pi * np.arange(n) / n])
+    spec = np.fft.fft(samples, axis=0) / n
+    return np.array([spec[j % n] for j in range(-3, 4)])
+
+
+def _union_coefficients(blocks):
+    """Return (index (m,), C (7, m, m)) of the summed angle-dependent losses of `blocks`."""
+    index = np.unique(np.concatenate([b.lateral_index for b in blocks]))
+    where = {int(d): i for i, d in enumerate(index)}
+    coeffs = np.zeros((7, index.size, index.size), dtype=complex)
+    for b in blocks:
+        rows = np.array([where[int(d)] for d in b.lateral_index])
+        coeffs[:, rows[:, None], rows[None, :]] += fourier_coefficients(b.loss)
+    return index, coeffs
+
+
 def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float = 0.0,
-                     harmonics: int = 20) -> SteadyState:
+                     harmonics: int = 20, blocks=(), unbalance_factor: complex = 1.0,
+                     extra_forcing=None, damping_speed_rad_s=None) -> SteadyState:
     """
     Return the periodic steady state of the rig on its lateral DOFs (`model.lateral_dofs`).
 
@@ -198,16 +219,32 @@ def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float 
         Shaft angle at t = 0 [rad].
     harmonics : int
         H, the orders -H..H kept.
+    blocks : sequence
+        Further angle-dependent losses (`nuisances.AsymmetryStiffness`: `lateral_index`,
+        `loss(phi)`), added to the crack's.
+    unbalance_factor : complex
+        The unbalance is m e times this (drifted magnitude and phase) [-].
+    extra_forcing : dict or None
+        {k: (n_dof,) complex F_k}: more forces Re(F_k e^{i k phi}) on the full DOFs [N]
+        (the misalignment's 1X and 2X).
+    damping_speed_rad_s : float or None
+        Speed of the gyroscopic term Dd + Omega G [rad/s]; default speed_rad_s.
 
     """
     lat = model.lateral_dofs
     m = model.mass[np.ix_(lat, lat)]
-    d = model.damping_at(speed_rad_s)[np.ix_(lat, lat)]
+    gyro_speed = speed_rad_s if damping_speed_rad_s is None else damping_speed_rad_s
+    d = model.damping_at(gyro_speed)[np.ix_(lat, lat)]
     k = model.stiffness[np.ix_(lat, lat)]
     cracked = crack is not None and not crack.is_zero
-    hb = HarmonicBalance(m, d, k, speed_rad_s,
-                         crack.fourier_coefficients() if cracked else None,
-                         crack.lateral_index if cracked else None, angle0_rad, harmonics)
+    active = ([crack] if cracked else []) + [b for b in blocks if not b.is_zero]
+    if len(active) > 1 or (active and not cracked):
+        index, coeffs = _union_coefficients(active)
+        hb = HarmonicBalance(m, d, k, speed_rad_s, coeffs, index, angle0_rad, harmonics)
+    else:
+        hb = HarmonicBalance(m, d, k, speed_rad_s,
+                             crack.fourier_coefficients() if cracked else None,
+                             crack.lateral_index if cracked else None, angle0_rad, harmonics)
     pos = {dof: i for i, dof in enumerate(lat)}
     n = lat.size
     gravity = loads.gravity[lat].astype(complex)
@@ -215,10 +252,17 @@ def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float 
     # m e Omega^2 [cos, sin](phi + u) = Re(m e Omega^2 e^{i(phi0 + u)} [1, -i] e^{i Omega t})
     me = model.unbalance_mass_eccentricity_kg_m
     amp = me * speed_rad_s**2 * np.exp(1j * (angle0_rad + model.config.disk.unbalance_phase_rad))
+    if unbalance_factor != 1.0:
+        amp = amp * unbalance_factor
     ix, iy = (pos[d] for d in loads.disk_dofs)
     unb[ix] += amp
     unb[iy] += -1j * amp
-    families = [hb.solve(0.0, {0: gravity, 1: unb})]
+    forcing = {0: gravity, 1: unb}
+    for order, vec in (extra_forcing or {}).items():
+        # Re(F e^{i k phi}) with phi = phi0 + Omega t
+        f = np.asarray(vec, dtype=complex)[lat] * np.exp(1j * order * angle0_rad)
+        forcing[order] = forcing[order] + f if order in forcing else f
+    families = [hb.solve(0.0, forcing)]
     ax, ay = (pos[d] for d in loads.amb_dofs)
     for tone in loads.amb.active_tones():
         f = np.zeros(n, dtype=complex)

@@ -20,6 +20,12 @@ an 8 x 8 solve per step, exact for any dK8. dK8(t) = w0 KA + w1 KB + w2 KC with
 (w0, w1, w2) = f(psi) (1, cos 2psi, sin 2psi) (`crack.CrackStiffness.rotation_terms`), so the
 per-step products dK8 S are combinations of three precomputed 8 x 8 matrices.
 
+Further angle-dependent element losses (the shaft asymmetry of `nuisances.py`, weights
+(1, cos 2psi, sin 2psi), rank 4 on a fixed basis of 4 columns) are more blocks of the same
+update, E = [E_crack, E_1 B_1, ...]: an m x m solve per step (m = 8 + 4 per asymmetric
+element), still exact and implicit, in a second kernel (`_newmark_blocks_kernel`); the crack
+alone keeps the 8 x 8 kernel, so the ideal rig is unchanged bit for bit.
+
 Which DOFs: only the lateral DOFs are loaded (gravity, unbalance, AMB, crack) and the
 axial/torsional DOFs are uncoupled from them in M, D, G and K, so those stay exactly zero;
 the integrator works on the lateral subsystem (n = 4 per node, node-major [x, y, alpha,
@@ -197,25 +203,174 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
     return iout
 
 
+def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, bstart, ident,
+                           ka, kb, kc, pa, pb, pc, weights, gvec, pidx, ploads, a1, a2, decim,
+                           oidx, out):  # pragma: no cover
+    """
+    Run `_newmark_kernel` with several low-rank blocks (weights (n_steps + 1, b, 3)).
+
+    Block b acts on the 8 DOFs bidx[b] through the basis columns bas[bstart[b]:bstart[b + 1]]
+    (each (8,)): its loss is E_b (w0 KA + w1 KB + w2 KC) E_b', E_b[bidx[b, a], c] = bas[c, a];
+    ident[b] marks an identity basis (a crack), whose products are skipped.
+    """
+    n = q.shape[0]
+    hb = lb.shape[1]
+    nnz = cols.shape[1]
+    nsteps = weights.shape[0] - 1
+    m = bas.shape[0]
+    nblocks = bstart.shape[0] - 1
+    r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
+    mat = np.empty((m, m))
+    rhsm = np.empty(m)
+    qc = np.empty(m)
+    tc = np.empty(m)
+    iout = 0
+    for step in range(nsteps):
+        if step % decim == 0:
+            for p in range(oidx.shape[0]):
+                out[iout, p] = q[oidx[p]]
+            iout += 1
+        # rhs of (A - dK_{n+1}) dq = F_n + F_{n+1} + a2 M v_n - 2 K0 q_n + (dK_n + dK_{n+1}) q_n
+        for i in range(n):
+            s = gvec[i]
+            for k in range(nnz):
+                j = cols[i, k]
+                s += mval[i, k] * v[j] + kval[i, k] * q[j]
+            r[hb + i] = s
+        for p in range(pidx.shape[0]):
+            r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+        for b in range(nblocks):
+            u0 = weights[step + 1, b, 0] + weights[step, b, 0]
+            u1 = weights[step + 1, b, 1] + weights[step, b, 1]
+            u2 = weights[step + 1, b, 2] + weights[step, b, 2]
+            lo = bstart[b]
+            hi = bstart[b + 1]
+            if ident[b]:
+                for c in range(lo, hi):
+                    qc[c] = q[bidx[b, c - lo]]
+            else:
+                for c in range(lo, hi):
+                    s = 0.0
+                    for a in range(8):
+                        s += bas[c, a] * q[bidx[b, a]]
+                    qc[c] = s
+            for c in range(lo, hi):
+                s = 0.0
+                for c2 in range(lo, hi):
+                    s += (u0 * ka[c, c2] + u1 * kb[c, c2] + u2 * kc[c, c2]) * qc[c2]
+                tc[c] = s
+            if ident[b]:
+                for c in range(lo, hi):
+                    r[hb + bidx[b, c - lo]] += tc[c]
+            else:
+                for a in range(8):
+                    s = 0.0
+                    for c in range(lo, hi):
+                        s += bas[c, a] * tc[c]
+                    r[hb + bidx[b, a]] += s
+        # banded LU solve A y = rhs (unit lower, then upper), in the padded vector
+        for i in range(n):
+            s = r[hb + i]
+            for k in range(hb):
+                s -= lb[i, k] * r[i + k]
+            r[hb + i] = s
+        for i in range(n - 1, -1, -1):
+            s = r[hb + i]
+            for k in range(1, hb + 1):
+                s -= ub[i, k] * r[hb + i + k]
+            r[hb + i] = s * uinv[i]
+        if m > 0:
+            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
+            for b in range(nblocks):
+                w0 = weights[step + 1, b, 0]
+                w1 = weights[step + 1, b, 1]
+                w2 = weights[step + 1, b, 2]
+                lo = bstart[b]
+                hi = bstart[b + 1]
+                if ident[b]:
+                    for c in range(lo, hi):
+                        qc[c] = r[hb + bidx[b, c - lo]]
+                else:
+                    for c in range(lo, hi):
+                        s = 0.0
+                        for a in range(8):
+                            s += bas[c, a] * r[hb + bidx[b, a]]
+                        qc[c] = s
+                for c in range(lo, hi):
+                    s = 0.0
+                    for c2 in range(lo, hi):
+                        s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
+                    for j in range(m):
+                        mat[c, j] = -(w0 * pa[c, j] + w1 * pb[c, j] + w2 * pc[c, j])
+                    mat[c, c] += 1.0
+                    rhsm[c] = s
+            for col in range(m):  # Gaussian elimination, partial pivoting
+                piv = col
+                big = abs(mat[col, col])
+                for i in range(col + 1, m):
+                    if abs(mat[i, col]) > big:
+                        big = abs(mat[i, col])
+                        piv = i
+                if piv != col:
+                    for j in range(m):
+                        tmp = mat[col, j]
+                        mat[col, j] = mat[piv, j]
+                        mat[piv, j] = tmp
+                    tmp = rhsm[col]
+                    rhsm[col] = rhsm[piv]
+                    rhsm[piv] = tmp
+                for i in range(col + 1, m):
+                    fac = mat[i, col] / mat[col, col]
+                    for j in range(col, m):
+                        mat[i, j] -= fac * mat[col, j]
+                    rhsm[i] -= fac * rhsm[col]
+            for i in range(m - 1, -1, -1):
+                s = rhsm[i]
+                for j in range(i + 1, m):
+                    s -= mat[i, j] * rhsm[j]
+                rhsm[i] = s / mat[i, i]
+            for i in range(n):
+                s = 0.0
+                for j in range(m):
+                    s += z[i, j] * rhsm[j]
+                r[hb + i] += s
+        for i in range(n):
+            dq = r[hb + i]
+            q[i] += dq
+            v[i] = a1 * dq - v[i]
+    return iout
+
+
 _compiled_kernel = numba.njit(cache=True, nogil=True, fastmath=True)(_newmark_kernel)
+_compiled_blocks_kernel = numba.njit(cache=True, nogil=True, fastmath=True)(
+    _newmark_blocks_kernel)
 
 
 class NewmarkIntegrator:
     """
-    Newmark average-acceleration stepper of the lateral subsystem with an implicit crack.
+    Newmark average-acceleration stepper of the lateral subsystem with implicit low-rank terms.
 
     Parameters
     ----------
     mass, damping, stiffness : (n, n) M, D = Dd + Omega G, K0 (intact) [SI], banded in the
         node-major lateral order
     step_s : dt [s]
-    crack : core.rig.crack.CrackStiffness or None (healthy); its `lateral_index` must be 8
-        consecutive indices (true in the node-major lateral order)
+    crack : core.rig.crack.CrackStiffness or None (healthy)
     compiled : use the numba kernel (False runs the same loop in Python, for debugging)
+    blocks : further angle-dependent stiffness losses on 8 DOFs each (e.g.
+        core.rig.nuisances.AsymmetryStiffness): objects with `lateral_index` (8,),
+        `weights(angle)` (n, 3), `rotation_terms()` (KA, KB, KC), each (r, r), and optionally
+        `basis` (8, r) (default the identity), the loss on the 8 DOFs being
+        basis (w0 KA + w1 KB + w2 KC) basis'; `loss(phi)` (8, 8) for `stiffness_at`
+    crack_varies : keep the crack slot even when its depth is 0 now (`set_crack` later)
+
+    All blocks enter one Woodbury update with E = [E_1 B_1, ..., E_b B_b] (sum of the ranks r
+    columns; blocks may share DOFs): an m x m solve per step, exact for any weights.
 
     """
 
-    def __init__(self, mass, damping, stiffness, step_s, crack=None, compiled=True):
+    def __init__(self, mass, damping, stiffness, step_s, crack=None, compiled=True, blocks=(),
+                 crack_varies=False):
         """Factorise the effective stiffness once and precompute the Woodbury terms."""
         if not step_s > 0.0:
             raise ValueError(f'integration step must be > 0 s, got {step_s!r}')
@@ -230,43 +385,77 @@ class NewmarkIntegrator:
         self._cols, (self._mval, self._kval) = to_ell(self.a2 * self.mass,
                                                       -2.0 * self.stiffness)
         self._lb, self._ub, self._uinv = band_lu(eff, self.hb)
-        self.crack = None if crack is None or crack.is_zero else crack
+        keep = crack is not None and (crack_varies or not crack.is_zero)
+        self.crack = crack if keep else None
+        self.blocks = ([self.crack] if keep else []) + [b for b in blocks if not b.is_zero]
         n = self.mass.shape[0]
-        if self.crack is not None:
-            idx = np.asarray(self.crack.lateral_index)
-            if not np.array_equal(idx, idx[0] + np.arange(8)):
-                raise ValueError('crack DOFs must be 8 consecutive lateral indices')
-            self._c0 = int(idx[0])
-            e = np.zeros((n, 8))
-            e[idx, np.arange(8)] = 1.0
-            self._z = np.ascontiguousarray(np.linalg.solve(eff, e))
-            s = self._z[idx]
-            self._ka, self._kb, self._kc = (np.ascontiguousarray(m)
-                                            for m in self.crack.rotation_terms())
-            self._pa, self._pb, self._pc = (np.ascontiguousarray(m @ s)
-                                            for m in (self._ka, self._kb, self._kc))
-        else:
-            self._c0 = 0
-            self._z = np.zeros((n, 0))
-            self._ka = self._kb = self._kc = np.zeros((8, 8))
-            self._pa = self._pb = self._pc = np.zeros((8, 8))
+        nb = len(self.blocks)
+        bases = [np.asarray(getattr(b, 'basis', np.eye(8)), dtype=float) for b in self.blocks]
+        self._bidx = np.array([b.lateral_index for b in self.blocks],
+                              dtype=np.int64).reshape(nb, 8)
+        self._bas = np.ascontiguousarray(np.vstack([bb.T for bb in bases]) if nb
+                                         else np.zeros((0, 8)))
+        self._bstart = np.concatenate([[0], np.cumsum([bb.shape[1] for bb in bases])]
+                                      ).astype(np.int64)
+        m = int(self._bstart[-1])
+        self._ident = np.array([bb.shape == (8, 8) and np.array_equal(bb, np.eye(8))
+                                for bb in bases], dtype=np.bool_)
+        self._single = nb == 1 and self.blocks[0] is self.crack and m == 8 and np.array_equal(
+            bases[0], np.eye(8))
+        if self._single and not np.array_equal(self._bidx[0], self._bidx[0, 0] + np.arange(8)):
+            raise ValueError('crack DOFs must be 8 consecutive lateral indices')
+        e = np.zeros((n, m))  # E: columns of every block's basis scattered to its DOFs
+        for i in range(nb):
+            lo, hi = self._bstart[i], self._bstart[i + 1]
+            e[self._bidx[i], lo:hi] += bases[i]
+        self._z = np.ascontiguousarray(np.linalg.solve(eff, e)) if m else np.zeros((n, 0))
+        self._s = e.T @ self._z
+        self._ka, self._kb, self._kc = (np.zeros((m, m)) for _ in range(3))
+        self._pa, self._pb, self._pc = (np.zeros((m, m)) for _ in range(3))
+        for i, block in enumerate(self.blocks):
+            self._set_block(i, block)
         self._kernel = _compiled_kernel if compiled else _newmark_kernel
+        self._blocks_kernel = _compiled_blocks_kernel if compiled else _newmark_blocks_kernel
+
+    def _set_block(self, i, block):
+        """Write block i's rotation terms and their Woodbury products."""
+        rows = slice(int(self._bstart[i]), int(self._bstart[i + 1]))
+        for k_all, p_all, k in zip((self._ka, self._kb, self._kc),
+                                   (self._pa, self._pb, self._pc), block.rotation_terms()):
+            k_all[rows, rows] = k
+            p_all[rows] = k @ self._s[rows]
+
+    def set_crack(self, crack) -> None:
+        """Replace the crack (same element; e.g. a deeper crack) without refactorising."""
+        if self.crack is None:
+            raise ValueError('this integrator has no crack slot (build it with crack_varies)')
+        if not np.array_equal(crack.lateral_index, self.crack.lateral_index):
+            raise ValueError('set_crack: the crack must stay in the same element')
+        self.crack = crack
+        self.blocks[0] = crack
+        self._set_block(0, crack)
 
     def crack_weights(self, angle_rad) -> np.ndarray:
         """(n_steps, 3) weights f(psi) (1, cos 2psi, sin 2psi) at shaft angles phi [rad]."""
         angle = np.atleast_1d(np.asarray(angle_rad, dtype=float))
         if self.crack is None:
             return np.zeros((angle.size, 3))
-        psi = angle - self.crack.phase_rad
-        f = 0.5 * (1.0 - np.cos(psi))
-        return np.stack([f, f * np.cos(2.0 * psi), f * np.sin(2.0 * psi)], axis=1)
+        return self.crack.weights(angle)
+
+    def block_weights(self, angle_rad) -> np.ndarray:
+        """(n_steps, n_blocks, 3) weights of every block at shaft angles phi [rad]."""
+        angle = np.atleast_1d(np.asarray(angle_rad, dtype=float))
+        out = np.zeros((angle.size, len(self.blocks), 3))
+        for i, block in enumerate(self.blocks):
+            out[:, i] = block.weights(angle)
+        return out
 
     def stiffness_at(self, angle_rad: float) -> np.ndarray:
-        """K(phi) (n, n): intact stiffness minus the crack's loss at shaft angle phi [rad]."""
+        """K(phi) (n, n): intact stiffness minus every block's loss at shaft angle phi [rad]."""
         k = self.stiffness.copy()
-        if self.crack is not None:
-            idx = self.crack.lateral_index
-            k[np.ix_(idx, idx)] -= self.crack.loss(angle_rad)
+        for block in self.blocks:
+            idx = block.lateral_index
+            k[np.ix_(idx, idx)] -= block.loss(angle_rad)
         return k
 
     def run(self, q, v, angles_rad, point_index, point_loads, constant_force, decimation,
@@ -312,14 +501,23 @@ class NewmarkIntegrator:
             if arr.dtype != np.float64 or not arr.flags.c_contiguous:
                 raise TypeError(f'{name} must be a C-contiguous float64 array')
         out = np.zeros((n_steps // decimation, len(output_index)))
-        weights = np.ascontiguousarray(self.crack_weights(angles_rad))
-        self._kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub, self._uinv,
-                     self._z, self._c0, self._ka, self._kb, self._kc, self._pa, self._pb,
-                     self._pc, weights,
-                     np.ascontiguousarray(2.0 * np.asarray(constant_force, dtype=float)),
-                     np.ascontiguousarray(point_index, dtype=np.int64),
-                     np.ascontiguousarray(point_loads, dtype=float), self.a1, self.a2,
-                     decimation, np.ascontiguousarray(output_index, dtype=np.int64), out)
+        weights = np.ascontiguousarray(self.block_weights(angles_rad))
+        tail = (np.ascontiguousarray(2.0 * np.asarray(constant_force, dtype=float)),
+                np.ascontiguousarray(point_index, dtype=np.int64),
+                np.ascontiguousarray(point_loads, dtype=float), self.a1, self.a2,
+                decimation, np.ascontiguousarray(output_index, dtype=np.int64), out)
+        if self._single or not self.blocks:  # one crack or none: the 8 x 8 kernel
+            c0 = int(self._bidx[0, 0]) if self.blocks else 0
+            self._kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub,
+                         self._uinv, self._z, c0, self._ka, self._kb, self._kc, self._pa,
+                         self._pb, self._pc, np.ascontiguousarray(weights.reshape(-1, 3))
+                         if self.blocks else np.zeros((weights.shape[0], 3)), *tail)
+        else:
+            self._blocks_kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub,
+                                self._uinv, self._z, self._bidx, self._bas, self._bstart,
+                                self._ident, self._ka,
+                                self._kb, self._kc, self._pa, self._pb, self._pc, weights,
+                                *tail)
         return out
 
 

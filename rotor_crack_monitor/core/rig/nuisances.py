@@ -43,6 +43,49 @@ Probe noise (`ProbeNoise`)
     superposition-of-relaxations construction). Each is an exact AR(1) at the sample rate,
     started from its stationary distribution. typical: sigma_w = 0.3 um (3x what the monitor
     assumes), severe 1 um.
+
+Shaft asymmetry (`ShaftAsymmetry`)
+    Keyway, flat or asymmetric hub fit: a non-breathing difference of the two principal bending
+    stiffnesses in the listed elements. In the shaft-fixed frame the second moment about one
+    axis is J0 (1 - d) (weak direction at psi = phi - phase_rad); in the fixed frame the loss
+    T(psi) Ka T(psi)' = KA + cos 2psi KB + sin 2psi KC has 0X and 2X angle dependence (Ka is
+    the crack's element construction with dJ_par = d J0, dJ_perp = 0), so under gravity it gives
+    a constant 2X, resonant at half a critical speed, and no 3X/4X. Treated exactly: each
+    element is a rank-4 block (kc8 = V L V' has rank 2; T(psi) V = [V, J V] [cos I; sin I]) of
+    the integrator's Woodbury update (`integrate.py`) and a block of the harmonic-balance
+    start. Default element 20, beside the disk (node 20): the hub of a keyed disk, where the
+    gravity moment is large. typical d = 4 %, severe 16 % (a keyway of about a quarter of the
+    diameter): about 0.5 and 2 um pp of 2X at the probes at 27 Hz (measured in
+    test_nuisances); the rotating-frame stiffness change also moves the 1X (about 5 um pp at the
+    AMB probes for typical).
+
+Coupling misalignment (`CouplingMisalignment`)
+    A misaligned coupling at the shaft end (node 1) loads the shaft with 1X and 2X forces:
+    [Fx, Fy] = Re(F1 e^{i phi}) + Re(F2 e^{2 i phi}), F_k = A_k e^{i p_k} per direction (x and y
+    in quadrature, forward). typical |F1| = 0.4 N, |F2| = 0.6 N: 1-4 um pp of 1X and 0.8-1.7
+    um pp of 2X at the probes at 27 Hz, the order of the runout (3 and 1.5 um pp); severe 3x.
+
+Unbalance drift (`UnbalanceDrift`)
+    Thermal and load-dependent change of the unbalance: its magnitude and phase are m e (1 +
+    dm(t)) and u + dp(t), dm and dp independent Ornstein-Uhlenbeck processes (bounded random
+    walks: stationary, std sigma, correlation exp(-|tau| / T)), exact AR(1) per output sample,
+    linear in between. typical sigma_m = 10 %, sigma_p = 5 deg, T = 300 s; severe 20 %, 10 deg.
+    The time derivative of the drifting unbalance (relative rate sigma / T = 3e-4 /s) is
+    neglected against Omega.
+
+Speed jitter (`SpeedJitter`)
+    A constant-speed machine wanders by a few tenths of a percent: Omega(t) = Omega_set (1 +
+    e(t)), e an OU process (std 0.1 %, so about +-0.2 %, T = 20 s; severe 0.3 %), exact AR(1) per
+    output sample and linear between samples, so the true angle phi = int Omega dt is exact:
+    at the samples it is the cumulative trapezoid of the published speed, between them the
+    integral of the linear speed. The unbalance force uses the instantaneous speed:
+    m e (Omega^2 [cos, sin] + Omega' [-sin, cos]), Omega' the slope of the sample interval
+    (the interval ending at a sample time for the sample itself; 0 at t = 0). The crack and
+    the asymmetry breathe and turn on the true angle; runout is locked to it. The published
+    /rig/shaft carries the true angle and speed (a keyphasor measures them). The gyroscopic
+    matrix stays at the set speed (D = Dd + Omega_set G): the error is the change of Omega G
+    by 0.2 %, which moves the probe 1X and 2X by less than 1e-4 of their amplitude at 27 Hz
+    (docs/nuisances.md).
 """
 
 from dataclasses import dataclass
@@ -60,7 +103,7 @@ POLES_PER_DECADE = 3   # pink-noise relaxation processes per decade of frequency
 PINK_TOP_FACTOR = 10.0  # the highest pink corner is this times pink_corner_hz [-]
 N_HARMONICS_MAX = 8    # runout orders 1X..8X at most [-]
 # Independent random streams (SeedSequence.spawn order; append new ones at the end only)
-STREAM_RUNOUT, STREAM_SENSITIVITY, STREAM_NOISE = range(3)
+STREAM_RUNOUT, STREAM_SENSITIVITY, STREAM_NOISE, STREAM_DRIFT, STREAM_SPEED = range(5)
 N_STREAMS = 8
 
 
@@ -151,6 +194,103 @@ class ProbeNoise:
 
 
 @dataclass(frozen=True)
+class ShaftAsymmetry:
+    """Non-breathing difference of the principal bending stiffnesses in some elements."""
+
+    elements: tuple[int, ...] = field(default=(20,), metadata={
+        'doc': 'asymmetric elements (1-based); element 20 carries the disk hub'})
+    relative_difference: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 0.5, doc='d: the weak axis has second moment J0 (1 - d) [-]'))
+    phase_rad: float = field(default=0.0, metadata={
+        'doc': 'angle of the weak direction from the shaft reference mark [rad]'})
+
+    def __post_init__(self):
+        """Check the element numbers (>= 1, distinct)."""
+        if len(set(self.elements)) != len(self.elements):
+            raise ConfigError(f'elements: {list(self.elements)} repeats an element')
+        for i, e in enumerate(self.elements):
+            if e < 1:
+                raise ConfigError(f'elements[{i}]: {e} is not an element number (>= 1)')
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the shaft is axisymmetric."""
+        return self.relative_difference == 0.0 or not self.elements
+
+
+@dataclass(frozen=True)
+class CouplingMisalignment:
+    """1X and 2X forces of a misaligned coupling at one node."""
+
+    node: int = field(default=1, metadata=config_mod._spec(
+        1, None, doc='node of the coupling (1-based); 1 is the shaft end'))
+    force_1x_n: tuple[float, ...] = field(default=(0.0, 0.0), metadata={
+        'doc': 'amplitudes [A_x, A_y] of the 1X force [N]'})
+    phase_1x_rad: tuple[float, ...] = field(default=(0.0, 0.0), metadata={
+        'doc': 'phases [p_x, p_y] of the 1X force, F = A cos(phi + p) [rad]'})
+    force_2x_n: tuple[float, ...] = field(default=(0.0, 0.0), metadata={
+        'doc': 'amplitudes [A_x, A_y] of the 2X force [N]'})
+    phase_2x_rad: tuple[float, ...] = field(default=(0.0, 0.0), metadata={
+        'doc': 'phases [p_x, p_y] of the 2X force, F = A cos(2 phi + p) [rad]'})
+
+    def __post_init__(self):
+        """Check that every vector has two finite entries (amplitudes >= 0)."""
+        for name in ('force_1x_n', 'force_2x_n'):
+            _check_tuple(getattr(self, name), name, 2, 0.0)
+        for name in ('phase_1x_rad', 'phase_2x_rad'):
+            _check_tuple(getattr(self, name), name, 2)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when no force is applied."""
+        return not any(self.force_1x_n) and not any(self.force_2x_n)
+
+    def phasors(self) -> np.ndarray:
+        """(2, 2) complex F_k [N]: row k-1 = [F_x, F_y] of order k, force Re(F_k e^{i k phi})."""
+        return np.array([np.asarray(self.force_1x_n) * np.exp(1j * np.asarray(self.phase_1x_rad)),
+                         np.asarray(self.force_2x_n) * np.exp(1j * np.asarray(self.phase_2x_rad))])
+
+    def force(self, angle_rad) -> np.ndarray:
+        """Force [Fx, Fy] (n, 2) [N] at shaft angles phi (n,) [rad]."""
+        phi = np.atleast_1d(np.asarray(angle_rad, dtype=float))
+        f = self.phasors()
+        return (np.real(np.exp(1j * phi)[:, None] * f[0])
+                + np.real(np.exp(2j * phi)[:, None] * f[1]))
+
+
+@dataclass(frozen=True)
+class UnbalanceDrift:
+    """Slow random walk of the disk unbalance's magnitude and phase (OU processes)."""
+
+    magnitude_std: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 0.5, doc='stationary std of the relative magnitude change dm [-]'))
+    phase_std_rad: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, np.pi, doc='stationary std of the phase change dp [rad]'))
+    time_constant_s: float = field(default=300.0, metadata=positive(
+        'correlation time T: correlation exp(-|tau| / T) [s]'))
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the unbalance is constant."""
+        return self.magnitude_std == 0.0 and self.phase_std_rad == 0.0
+
+
+@dataclass(frozen=True)
+class SpeedJitter:
+    """Random walk (OU) of the speed around the set speed."""
+
+    relative_std: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 0.05, doc='stationary std of (Omega - Omega_set) / Omega_set [-]'))
+    time_constant_s: float = field(default=20.0, metadata=positive(
+        'correlation time T [s]'))
+
+    @property
+    def is_zero(self) -> bool:
+        """True at constant speed."""
+        return self.relative_std == 0.0
+
+
+@dataclass(frozen=True)
 class NuisanceSettings:
     """Every nuisance of the simulated rig; the default (all zero) is the ideal rig."""
 
@@ -159,6 +299,10 @@ class NuisanceSettings:
     runout: ProbeRunout = field(default_factory=ProbeRunout)
     sensitivity: ProbeSensitivity = field(default_factory=ProbeSensitivity)
     noise: ProbeNoise = field(default_factory=ProbeNoise)
+    asymmetry: ShaftAsymmetry = field(default_factory=ShaftAsymmetry)
+    misalignment: CouplingMisalignment = field(default_factory=CouplingMisalignment)
+    unbalance_drift: UnbalanceDrift = field(default_factory=UnbalanceDrift)
+    speed_jitter: SpeedJitter = field(default_factory=SpeedJitter)
 
     @classmethod
     def from_config(cls, value, path=''):
@@ -187,7 +331,8 @@ class NuisanceSettings:
     @property
     def is_zero(self) -> bool:
         """True for the ideal rig (no nuisance at all)."""
-        return self.probe_side_is_zero
+        return (self.probe_side_is_zero and self.asymmetry.is_zero and self.misalignment.is_zero
+                and self.unbalance_drift.is_zero and self.speed_jitter.is_zero)
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -201,18 +346,39 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+TYPICAL_ASYMMETRY = 0.04  # relative stiffness difference d [-]: ~0.5 um pp 2X at the probes
+SEVERE_ASYMMETRY = 0.16    # ~2 um pp
+
 PRESETS = {
     'none': NuisanceSettings(),
     'typical': NuisanceSettings(
         runout=ProbeRunout(peak_to_peak_m=(3.0e-6, 1.5e-6, 0.5e-6, 0.3e-6),
                            amplitude_spread=0.3),
         sensitivity=ProbeSensitivity(spread=0.03),
-        noise=ProbeNoise(white_rms_m=0.3e-6, pink_corner_hz=1.0, pink_lowest_hz=1.0e-3)),
+        noise=ProbeNoise(white_rms_m=0.3e-6, pink_corner_hz=1.0, pink_lowest_hz=1.0e-3),
+        asymmetry=ShaftAsymmetry(elements=(20,), relative_difference=TYPICAL_ASYMMETRY,
+                                 phase_rad=0.7),
+        misalignment=CouplingMisalignment(node=1, force_1x_n=(0.4, 0.4),
+                                          phase_1x_rad=(0.3, 0.3 - 0.5 * np.pi),
+                                          force_2x_n=(0.6, 0.6),
+                                          phase_2x_rad=(1.1, 1.1 - 0.5 * np.pi)),
+        unbalance_drift=UnbalanceDrift(magnitude_std=0.1, phase_std_rad=np.deg2rad(5.0),
+                                       time_constant_s=300.0),
+        speed_jitter=SpeedJitter(relative_std=1.0e-3, time_constant_s=20.0)),
     'severe': NuisanceSettings(
         runout=ProbeRunout(peak_to_peak_m=(9.0e-6, 4.5e-6, 1.5e-6, 0.9e-6),
                            amplitude_spread=0.3),
         sensitivity=ProbeSensitivity(spread=0.06),
-        noise=ProbeNoise(white_rms_m=1.0e-6, pink_corner_hz=1.0, pink_lowest_hz=1.0e-3)),
+        noise=ProbeNoise(white_rms_m=1.0e-6, pink_corner_hz=1.0, pink_lowest_hz=1.0e-3),
+        asymmetry=ShaftAsymmetry(elements=(20,), relative_difference=SEVERE_ASYMMETRY,
+                                 phase_rad=0.7),
+        misalignment=CouplingMisalignment(node=1, force_1x_n=(1.2, 1.2),
+                                          phase_1x_rad=(0.3, 0.3 - 0.5 * np.pi),
+                                          force_2x_n=(1.8, 1.8),
+                                          phase_2x_rad=(1.1, 1.1 - 0.5 * np.pi)),
+        unbalance_drift=UnbalanceDrift(magnitude_std=0.2, phase_std_rad=np.deg2rad(10.0),
+                                       time_constant_s=300.0),
+        speed_jitter=SpeedJitter(relative_std=3.0e-3, time_constant_s=20.0)),
 }
 
 
@@ -331,3 +497,110 @@ class ProbeNuisances:
 def describe(settings: NuisanceSettings) -> dict:
     """Return the settings as a plain dict (for run_info)."""
     return config_mod.to_dict(settings)
+
+
+class OrnsteinUhlenbeck:
+    """
+    Streaming Ornstein-Uhlenbeck processes sampled every `sample_period_s` (exact AR(1)).
+
+    x_{k+1} = a x_k + std sqrt(1 - a^2) w_k, a = exp(-Ts / T), x_0 drawn from the stationary
+    N(0, std^2); `draw(n)` returns x_{k+1}..x_{k+n} and keeps x_{k+n}. Draws (n, n_proc) normals
+    per call, sample after sample.
+
+    Parameters
+    ----------
+    std : (n_proc,) stationary standard deviations [unit of x]
+    time_constant_s : correlation time T [s]
+    sample_period_s : Ts [s]
+    rng : numpy.random.Generator of this process only
+
+    """
+
+    def __init__(self, std, time_constant_s: float, sample_period_s: float, rng):
+        """Draw the stationary initial value."""
+        self.std = np.atleast_1d(np.asarray(std, dtype=float))
+        self.a = float(np.exp(-sample_period_s / time_constant_s))
+        self._b = self.std * np.sqrt(1.0 - self.a**2)
+        self._rng = rng
+        self.value = self.std * rng.standard_normal(self.std.size)
+
+    def draw(self, n_samples: int) -> np.ndarray:
+        """Return the next (n_samples, n_proc) values; the last becomes `value`."""
+        n = int(n_samples)
+        if n <= 0:
+            return np.zeros((0, self.std.size))
+        w = self._rng.standard_normal((n, self.std.size)) * self._b
+        x, _zf = scipy.signal.lfilter([1.0], [1.0, -self.a], w, axis=0,
+                                      zi=(self.a * self.value)[None, :])
+        self.value = x[-1].copy()
+        return x
+
+
+class AsymmetryStiffness:
+    """
+    Non-breathing stiffness loss of one asymmetric element (an 8-DOF integrator block).
+
+    The element's loss in shaft-fixed axes is the crack construction with dJ_par = d J0 and
+    dJ_perp = 0 (`crack.crack_stiffness` machinery); in fixed axes
+    T(psi) kc8 T(psi)' = KA + cos 2psi KB + sin 2psi KC, psi = phi - phase, no breathing.
+    """
+
+    def __init__(self, model, element: int, relative_difference: float, phase_rad: float):
+        """Build the element loss of `model` (core.model.assembly.RotorModel)."""
+        from rotor_crack_monitor.core.model import elements as elements_mod
+        from rotor_crack_monitor.core.rig import crack as crack_mod
+
+        n_el = model.config.shaft.n_elements
+        if not 1 <= element <= n_el:
+            raise ConfigError(f'nuisances.asymmetry.elements: {element} is not on the shaft '
+                              f'(elements 1..{n_el})')
+        section, length = model.section, model.element_length_m
+        j0 = section.second_moment_m4
+        kc12 = (elements_mod.shaft_element_stiffness(section, length)
+                - elements_mod.shaft_element_stiffness(
+                    section, length, second_moment_yz_m4=j0 * (1.0 - relative_difference)))
+        lat8 = crack_mod.LATERAL_LOCAL
+        kc8 = kc12[np.ix_(lat8, lat8)]
+        self.kc8 = 0.5 * (kc8 + kc8.T)
+        self.element = int(element)
+        self.relative_difference = float(relative_difference)
+        self.phase_rad = float(phase_rad)
+        dofs = model.element_dofs(element)[lat8]
+        self.lateral_index = np.searchsorted(model.lateral_dofs, dofs)
+        self._crack = crack_mod.CrackStiffness(
+            element=self.element, depth=0.0, phase_rad=self.phase_rad, route='segment',
+            loss_parallel_m4=j0 * relative_difference, loss_perpendicular_m4=0.0, kc12=kc12,
+            kc8=self.kc8, dofs=dofs, lateral_index=self.lateral_index)
+        # kc8 = V L V' has rank 2 (bending in one plane); T(psi) V = [V, J V] [cos I; sin I],
+        # so the fixed-frame loss lives on the 4 columns [V, J V]: a rank-4 Woodbury block
+        lam, vec = np.linalg.eigh(self.kc8)
+        keep = np.abs(lam) > 1e-9 * np.abs(lam).max() if np.any(lam) else lam != 0.0
+        v, lam = vec[:, keep], lam[keep]
+        self.basis = np.hstack([v, crack_mod._J8 @ v])
+        r = lam.size
+        big, zero = np.diag(lam), np.zeros((r, r))
+        self._terms = (0.5 * np.block([[big, zero], [zero, big]]),
+                       0.5 * np.block([[big, zero], [zero, -big]]),
+                       0.5 * np.block([[zero, big], [big, zero]]))
+
+    @property
+    def is_zero(self) -> bool:
+        """True for a symmetric element."""
+        return not np.any(self.kc8)
+
+    def rotation_terms(self) -> tuple:
+        """
+        Return (KA, KB, KC), each (2r, 2r) [SI], on the columns of `basis` (8, 2r).
+
+        basis (KA + cos 2psi KB + sin 2psi KC) basis' = T(psi) kc8 T(psi)' (tested).
+        """
+        return self._terms
+
+    def weights(self, angle_rad) -> np.ndarray:
+        """Return (1, cos 2psi, sin 2psi), shape (n, 3), at shaft angles phi [rad]."""
+        psi = np.atleast_1d(np.asarray(angle_rad, dtype=float)) - self.phase_rad
+        return np.stack([np.ones_like(psi), np.cos(2.0 * psi), np.sin(2.0 * psi)], axis=1)
+
+    def loss(self, angle_rad: float) -> np.ndarray:
+        """Return the stiffness loss [SI], (8, 8), in fixed axes at shaft angle phi [rad]."""
+        return self._crack.rotated(angle_rad)

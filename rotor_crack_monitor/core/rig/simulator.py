@@ -16,7 +16,12 @@ AMB tone), so no start-up transient pollutes the record (the remaining transient
 O(dt^2) gap between the exact and the discrete steady state); 'static' starts from the
 static deflection of K(phi0) under gravity at rest, 'rest' from zero.
 
-Speed: constant (the shaft angle is phi(t) = Omega t, unwrapped; `initial_angle_rad` is 0).
+Speed: constant (the shaft angle is phi(t) = Omega t, unwrapped; `initial_angle_rad` is 0),
+unless the speed-jitter nuisance is on. Nuisances (`nuisances.py`, default none = the ideal
+rig bit for bit): probe runout, sensitivity and noise act on the measured samples; asymmetry
+(integrator blocks), misalignment (point forces), unbalance drift and speed jitter (the true
+angle and speed, published on /rig/shaft) act on the rotor. Crack growth (`CrackGrowth`):
+the crack stiffness follows the depth, piecewise constant over `interval_s`.
 """
 
 import dataclasses
@@ -106,6 +111,35 @@ class SimulationConfig:
     nuisances: NuisanceSettings = field(default_factory=NuisanceSettings)
 
 
+@dataclass(frozen=True)
+class CrackGrowth:
+    """
+    Linear growth of the crack depth from the CrackSpec depth at t = 0 to `final_depth`.
+
+    The simulated stiffness is piecewise constant: on [i dt_g, (i + 1) dt_g) (dt_g =
+    `interval_s`, a whole number of samples) the depth is the law at the interval's midpoint
+    (clipped to `duration_s`), mu_0 + (final - mu_0) min(1, (i + 1/2) dt_g / duration); from
+    `duration_s` on it is `final_depth`. `RigSimulator.depth_at` gives it for any time.
+    """
+
+    final_depth: float = field(metadata=config_mod._spec(
+        0.0, crack_mod.MAX_DEPTH, doc='depth mu at t = duration_s [-]'))
+    duration_s: float = field(metadata=positive('growth time [s] (the run length)'))
+    interval_s: float = field(default=0.1, metadata=positive(
+        'the stiffness is recomputed every interval_s [s]'))
+
+    def __post_init__(self):
+        """Check the final depth, the duration and the interval."""
+        if not 0.0 <= self.final_depth <= crack_mod.MAX_DEPTH:
+            raise ConfigError(f'crack_depth_final: {self.final_depth!r} is outside '
+                              f'[0, {crack_mod.MAX_DEPTH}]')
+        if not self.duration_s > 0.0:
+            raise ConfigError(f'duration_s: crack growth needs a duration > 0 s, got '
+                              f'{self.duration_s!r}')
+        if not self.interval_s > 0.0:
+            raise ConfigError(f'interval_s: {self.interval_s!r} must be > 0 s')
+
+
 def default_simulation_path():
     """Return the path of the packaged config/simulation.yaml."""
     return config_mod.packaged_config_path('simulation.yaml')
@@ -128,6 +162,7 @@ class RigSimulator:
     settings : SimulationSettings
     speed_hz : running speed [Hz]; default rig.speed_hz
     nuisances : core.rig.nuisances.NuisanceSettings (default: none, the ideal rig)
+    growth : CrackGrowth or None (constant depth)
 
     Attributes
     ----------
@@ -143,8 +178,8 @@ class RigSimulator:
 
     def __init__(self, rig, crack: CrackSpec | None = None, amb: AmbExcitation | None = None,
                  settings: SimulationSettings | None = None, speed_hz: float | None = None,
-                 nuisances: NuisanceSettings | None = None):
-        """Build the model, the crack, the integrator and the initial state."""
+                 nuisances: NuisanceSettings | None = None, growth: CrackGrowth | None = None):
+        """Build the model, the crack, the nuisances, the integrator and the initial state."""
         self.rig = rig if speed_hz is None else rig.with_speed(float(speed_hz))
         if not self.rig.speed_hz >= 0.0:
             raise ConfigError(f'speed_hz: {self.rig.speed_hz!r} must be >= 0')
@@ -162,23 +197,63 @@ class RigSimulator:
         self.decimation = self.settings.decimation
         self.step_s = self.settings.integration_step_s
         self.sample_period_s = self.decimation * self.step_s
+        self.growth = growth
+        self._growth_samples = 0
+        if growth is not None:
+            self._growth_samples = int(round(growth.interval_s * self.settings.sample_rate_hz))
+            if self._growth_samples < 1 or abs(self._growth_samples - growth.interval_s
+                                               * self.settings.sample_rate_hz) > 1e-6:
+                raise ConfigError(f'growth.interval_s: {growth.interval_s!r} s is not a whole '
+                                  f'number of sample periods')
         self.crack_stiffness = None
-        if self.crack.depth > 0.0:
+        self._depth_now = self.depth_at(0.0)
+        if self._depth_now > 0.0 or growth is not None:
             self.crack_stiffness = crack_mod.crack_stiffness(
-                self.model, self.crack.element, self.crack.depth, self.crack.phase_rad,
+                self.model, self.crack.element, self._depth_now, self.crack.phase_rad,
                 self.crack.route)
+        nz = self.nuisances
+        self.asymmetry = []
+        if not nz.asymmetry.is_zero:
+            self.asymmetry = [nuisances_mod.AsymmetryStiffness(
+                self.model, e, nz.asymmetry.relative_difference, nz.asymmetry.phase_rad)
+                for e in nz.asymmetry.elements]
         lat = self.model.lateral_dofs
         self._lat = lat
         pos = {int(d): i for i, d in enumerate(lat)}
         self._mass = self.model.mass[np.ix_(lat, lat)]
         self._damping = self.model.damping_at(self.speed_rad_s)[np.ix_(lat, lat)]
         self._stiffness = self.model.stiffness[np.ix_(lat, lat)]
-        self.integrator = integrate.NewmarkIntegrator(self._mass, self._damping,
-                                                      self._stiffness, self.step_s,
-                                                      self.crack_stiffness)
+        self.integrator = integrate.NewmarkIntegrator(
+            self._mass, self._damping, self._stiffness, self.step_s, self.crack_stiffness,
+            blocks=self.asymmetry, crack_varies=growth is not None)
         self._gravity = np.ascontiguousarray(self.loads.gravity[lat])
-        self._point_index = np.array([pos[int(d)] for d in
-                                      list(self.loads.disk_dofs) + list(self.loads.amb_dofs)])
+        point_dofs = list(self.loads.disk_dofs) + list(self.loads.amb_dofs)
+        if not nz.misalignment.is_zero:
+            node = nz.misalignment.node
+            if not 1 <= node <= self.model.n_nodes:
+                raise ConfigError(f'nuisances.misalignment.node: {node} is not on the shaft '
+                                  f'(nodes 1..{self.model.n_nodes})')
+            point_dofs += list(np.flatnonzero(self.model.force_selection(node).any(axis=1)))
+        self._point_index = np.array([pos[int(d)] for d in point_dofs])
+        rngs = nuisances_mod.streams(nz.seed)
+        self._drift = None
+        if not nz.unbalance_drift.is_zero:
+            drift = nz.unbalance_drift
+            self._drift = nuisances_mod.OrnsteinUhlenbeck(
+                [drift.magnitude_std, drift.phase_std_rad], drift.time_constant_s,
+                self.sample_period_s, rngs[nuisances_mod.STREAM_DRIFT])
+        self._jitter = None
+        if not nz.speed_jitter.is_zero:
+            self._jitter = nuisances_mod.OrnsteinUhlenbeck(
+                [nz.speed_jitter.relative_std], nz.speed_jitter.time_constant_s,
+                self.sample_period_s, rngs[nuisances_mod.STREAM_SPEED])
+        self._slow = self._drift is not None or self._jitter is not None
+        # state of the true shaft at the next sample: angle, speed, slope of the last interval
+        self._angle_k = 0.0
+        self._speed_k = self.speed_rad_s * (1.0 + (self._jitter.value[0] if self._jitter
+                                                   else 0.0))
+        self._slope_prev = 0.0
+        self._drift_k = self._drift.value.copy() if self._drift else np.zeros(2)
         probes = self.model.probe_selection
         self._probe_index = np.array([pos[int(np.flatnonzero(row)[0])] for row in probes])
         self._rng = np.random.default_rng(self.settings.seed)
@@ -204,9 +279,45 @@ class RigSimulator:
                 np.ascontiguousarray(ss.velocity([0.0])[0]))
 
     def steady_state(self) -> harmonic.SteadyState:
-        """Periodic steady state (harmonic balance) on the lateral DOFs, t = 0 at phi = 0."""
-        return harmonic.rig_steady_state(self.model, self.loads, self.crack_stiffness,
-                                         self.speed_rad_s, 0.0, self.settings.harmonics)
+        """
+        Periodic steady state (harmonic balance) on the lateral DOFs, t = 0 at phi = 0.
+
+        With nuisances: the asymmetry and the misalignment forces are in it, the unbalance has
+        its drifted magnitude and phase of t = 0 and the speed is the jittered speed of t = 0
+        (the gyroscopic matrix stays at the set speed, as in the integration).
+        """
+        nz = self.nuisances
+        if nz.is_zero:
+            return harmonic.rig_steady_state(self.model, self.loads, self.crack_stiffness,
+                                             self.speed_rad_s, 0.0, self.settings.harmonics)
+        forcing = {}
+        if not nz.misalignment.is_zero:
+            f = nz.misalignment.phasors()
+            x, y = np.flatnonzero(self.model.force_selection(nz.misalignment.node).any(axis=1))
+            for k in (1, 2):
+                vec = np.zeros(self.model.n_dof, dtype=complex)
+                vec[[x, y]] = f[k - 1]
+                forcing[k] = vec
+        dm, dp = self._drift_k if self._drift is not None else (0.0, 0.0)
+        return harmonic.rig_steady_state(
+            self.model, self.loads, self.crack_stiffness, self._speed_k, 0.0,
+            self.settings.harmonics, blocks=self.asymmetry,
+            unbalance_factor=(1.0 + dm) * np.exp(1j * dp), extra_forcing=forcing,
+            damping_speed_rad_s=self.speed_rad_s)
+
+    def depth_at(self, t_s) -> np.ndarray | float:
+        """Crack depth mu [-] simulated at time(s) t [s] (`CrackGrowth`; constant without)."""
+        t = np.asarray(t_s, dtype=float)
+        g = self.growth
+        if g is None:
+            out = np.full(t.shape, float(self.crack.depth))
+        else:
+            period = self._growth_samples / self.settings.sample_rate_hz
+            i = np.floor(t / period + 1e-9)
+            frac = np.minimum(1.0, (i + 0.5) * period / g.duration_s)
+            out = self.crack.depth + (g.final_depth - self.crack.depth) * frac
+            out = np.where(t >= g.duration_s - 1e-9, g.final_depth, out)
+        return float(out) if out.ndim == 0 else out
 
     @property
     def time_s(self) -> float:
@@ -222,22 +333,96 @@ class RigSimulator:
         return q, v
 
     def shaft_angle(self, t_s) -> np.ndarray:
-        """Shaft angle phi(t) = Omega t [rad] (unwrapped)."""
+        """Shaft angle phi(t) = Omega t [rad] (unwrapped) at the set speed (no speed jitter)."""
         return self.speed_rad_s * np.asarray(t_s, dtype=float)
 
     def known_forces(self, t_s) -> np.ndarray:
-        """External loads F(t) (n, n_dof) [N] the rig applies (gravity, unbalance, AMB)."""
+        """Known loads F(t) (n, n_dof) [N] (gravity, unbalance, AMB) at the set speed."""
         return self.loads.total(t_s, self.shaft_angle(t_s), self.speed_rad_s)
 
     # -- streaming ----------------------------------------------------------------------------
-    def _integrate(self, q, v, first_step: int, n_samples: int) -> np.ndarray:
-        """Integrate (q, v) in place over n_samples samples from step first_step; probes (n, 6)."""
+    def _slow_samples(self, n_samples: int) -> dict:
+        """
+        Draw the slow processes of the next n_samples sample intervals and advance their state.
+
+        Returns arrays on the sample nodes k..k+n (n + 1 rows): 'angle', 'speed', 'drift'
+        (n + 1, 2) and 'slope' (n,) the speed slope of each interval [rad/s^2].
+        """
+        n = n_samples
+        speed = np.full(n + 1, self._speed_k)
+        if self._jitter is not None:
+            speed[1:] = self.speed_rad_s * (1.0 + self._jitter.draw(n)[:, 0])
+        ts = self.sample_period_s
+        incr = 0.5 * ts * (speed[:-1] + speed[1:])
+        angle = np.add.accumulate(np.concatenate([[self._angle_k], incr]))
+        drift = np.tile(self._drift_k, (n + 1, 1))
+        if self._drift is not None:
+            drift[1:] = self._drift.draw(n)
+        slope = (speed[1:] - speed[:-1]) / ts
+        self._angle_k, self._speed_k, self._drift_k = angle[-1], speed[-1], drift[-1].copy()
+        return {'angle': angle, 'speed': speed, 'drift': drift, 'slope': slope}
+
+    def _step_loads(self, slow: dict, n_samples: int):
+        """Return the true angle, speed, speed slope and drift (dm, dp) on every step node."""
+        decim = self.decimation
+        j = np.arange(n_samples * decim + 1)
+        i = np.minimum(j // decim, n_samples - 1)
+        tau = (j - i * decim) * self.step_s
+        at_sample = (j % decim) == 0
+        speed0 = slow['speed'][i]
+        slope = slow['slope'][i]
+        angle = slow['angle'][i] + speed0 * tau + 0.5 * slope * tau**2
+        speed = speed0 + slope * tau
+        angle[at_sample] = slow['angle'][j[at_sample] // decim]
+        speed[at_sample] = slow['speed'][j[at_sample] // decim]
+        accel = slope.copy()  # at a sample time: the slope of the interval ending there
+        accel[0] = self._slope_prev
+        accel[at_sample & (j > 0)] = slow['slope'][j[at_sample & (j > 0)] // decim - 1]
+        frac = (tau / self.sample_period_s)[:, None]
+        drift = slow['drift'][i] + (slow['drift'][i + 1] - slow['drift'][i]) * frac
+        drift[at_sample] = slow['drift'][j[at_sample] // decim]
+        self._slope_prev = slow['slope'][-1]
+        return angle, speed, accel, drift
+
+    def _integrate(self, q, v, first_step: int, n_samples: int) -> tuple:
+        """
+        Integrate (q, v) in place over n_samples samples from step first_step.
+
+        Returns (probes (n, 6) [m], true angle (n,) [rad], true speed (n,) [rad/s]) at the
+        samples.
+        """
         steps = n_samples * self.decimation
         t = (first_step + np.arange(steps + 1)) * self.step_s
-        phi = self.shaft_angle(t)
-        point = np.hstack([self.loads.unbalance(phi, self.speed_rad_s), self.loads.amb_force(t)])
-        return self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
-                                   self.decimation, self._probe_index)
+        nz = self.nuisances
+        if not self._slow:
+            phi = self.shaft_angle(t)
+            unb = self.loads.unbalance(phi, self.speed_rad_s)
+            speed_s = np.full(n_samples, self.speed_rad_s)
+        else:
+            slow = self._slow_samples(n_samples)
+            phi, speed, accel, drift = self._step_loads(slow, n_samples)
+            me = self.model.unbalance_mass_eccentricity_kg_m * (1.0 + drift[:, 0])
+            ph = phi + self.rig.disk.unbalance_phase_rad + drift[:, 1]
+            cos, sin = np.cos(ph), np.sin(ph)
+            w2 = speed**2
+            unb = np.stack([me * (w2 * cos - accel * sin), me * (w2 * sin + accel * cos)], axis=1)
+            speed_s = slow['speed'][:-1]
+        parts = [unb, self.loads.amb_force(t)]
+        if not nz.misalignment.is_zero:
+            parts.append(nz.misalignment.force(phi))
+        point = np.hstack(parts)
+        probes = self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
+                                     self.decimation, self._probe_index)
+        return probes, phi[:-1:self.decimation], speed_s
+
+    def _update_crack(self) -> None:
+        """Set the crack stiffness of the growth interval that starts at the next sample."""
+        depth = self.depth_at(self.time_s)
+        if depth != self._depth_now:
+            self._depth_now = depth
+            self.crack_stiffness = crack_mod.crack_stiffness(
+                self.model, self.crack.element, depth, self.crack.phase_rad, self.crack.route)
+            self.integrator.set_crack(self.crack_stiffness)
 
     def warm_up(self) -> None:
         """
@@ -246,7 +431,10 @@ class RigSimulator:
         A live rig calls this before publishing: on a fresh install the first compile takes
         about a second, which would otherwise stall the first block.
         """
-        self._integrate(self.q.copy(), self.v.copy(), self._step, 1)
+        integ = self.integrator
+        integ.run(self.q.copy(), self.v.copy(), np.zeros(self.decimation + 1),
+                  self._point_index, np.zeros((self.decimation + 1, self._point_index.size)),
+                  self._gravity, self.decimation, self._probe_index)
 
     def advance(self, n_samples: int) -> RigRecord:
         """Return the next n_samples samples (a `RigRecord`) and advance the state."""
@@ -254,16 +442,23 @@ class RigSimulator:
         if n_samples < 0:
             raise ValueError(f'n_samples must be >= 0, got {n_samples}')
         probes = np.zeros((n_samples, 6))
+        angle = np.zeros(n_samples)
+        speed = np.zeros(n_samples)
         per_chunk = max(1, _CHUNK_STEPS // self.decimation)
         done = 0
         while done < n_samples:
             m = min(per_chunk, n_samples - done)
-            probes[done:done + m] = self._integrate(self.q, self.v, self._step, m)
+            if self.growth is not None:  # the depth is constant within a growth interval
+                self._update_crack()
+                k_next = self.sample_index + done
+                m = min(m, self._growth_samples - k_next % self._growth_samples)
+            rows = slice(done, done + m)
+            probes[rows], angle[rows], speed[rows] = self._integrate(self.q, self.v,
+                                                                     self._step, m)
             self._step += m * self.decimation
             done += m
         k = self.sample_index + np.arange(n_samples)
         t_s = (k * self.decimation) * self.step_s  # the integrator's own time grid
-        angle = self.shaft_angle(t_s)
         pn = self.probe_nuisances
         if pn is not None:
             probes = pn.measure(probes, angle)
@@ -273,15 +468,15 @@ class RigSimulator:
             probes += pn.noise.draw(n_samples)
         self.sample_index += n_samples
         return RigRecord(t_s=t_s, probes_m=probes, amb_force_n=self.loads.amb_force(t_s),
-                         shaft_angle_rad=angle,
-                         shaft_speed_rad_s=np.full(n_samples, self.speed_rad_s))
+                         shaft_angle_rad=angle, shaft_speed_rad_s=speed)
 
 
 def simulate(rig, crack: CrackSpec | None, duration_s: float, amb: AmbExcitation | None = None,
              settings: SimulationSettings | None = None, speed_hz: float | None = None,
-             nuisances: NuisanceSettings | None = None) -> RigRecord:
+             nuisances: NuisanceSettings | None = None,
+             growth: CrackGrowth | None = None) -> RigRecord:
     """Simulate `duration_s` seconds (round(duration * fs) samples) in one record."""
-    sim = RigSimulator(rig, crack, amb, settings, speed_hz, nuisances)
+    sim = RigSimulator(rig, crack, amb, settings, speed_hz, nuisances, growth)
     n = int(round(duration_s * sim.settings.sample_rate_hz))
     if n < 1:
         raise ValueError(f'duration {duration_s!r} s gives no sample at '
@@ -301,4 +496,9 @@ def run_info(sim: RigSimulator) -> dict:
         'nuisances': nuisances_mod.describe(sim.nuisances),
         'nuisance_truth': ({} if sim.probe_nuisances is None
                            else sim.probe_nuisances.describe()),
+        'crack_growth': None if sim.growth is None else {
+            **dataclasses.asdict(sim.growth), 'initial_depth': sim.crack.depth,
+            'law': 'depth(t) = initial + (final - initial) min(1, (floor(t / interval) + 1/2) '
+                   'interval / duration) for t < duration, final after; piecewise constant '
+                   'over each interval'},
     }
