@@ -84,8 +84,8 @@ Speed jitter (`SpeedJitter`)
     the asymmetry breathe and turn on the true angle; runout is locked to it. The published
     /rig/shaft carries the true angle and speed (a keyphasor measures them). The gyroscopic
     matrix stays at the set speed (D = Dd + Omega_set G): the error is the change of Omega G
-    by 0.2 %, which moves the probe 1X and 2X by less than 1e-4 of their amplitude at 27 Hz
-    (docs/nuisances.md).
+    by 0.2 %, which moves the probe receptances at 1X, 2X and 3X by less than 1e-6 of their
+    amplitude at 27 Hz (frequency_response with G at 1.002 Omega; docs/nuisances.md).
 """
 
 from dataclasses import dataclass
