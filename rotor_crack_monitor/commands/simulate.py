@@ -36,7 +36,8 @@ def add_arguments(parser):
     parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
     parser.add_argument('--nuisances', choices=('none', 'typical', 'severe'), metavar='PRESET',
                         help='real-machine nuisances (probe runout, sensitivity, white + 1/f '
-                             'noise; docs/nuisances.md): none | typical | severe; replaces '
+                             'noise, shaft asymmetry, coupling misalignment, unbalance drift, '
+                             'speed jitter; docs/nuisances.md): none | typical | severe; replaces '
                              "the config's nuisances section; default that section (none)")
     parser.add_argument('--nuisance-seed', type=int, metavar='N',
                         help='seed of the drawn runout vectors, sensitivities and nuisance '
