@@ -23,6 +23,10 @@ def add_arguments(parser):
                         help='cracked element (1-based); default from the simulation config')
     parser.add_argument('--crack-depth', type=float, metavar='MU',
                         help='crack depth mu = a/(2R) in [0, 0.5]; 0 = healthy rotor')
+    parser.add_argument('--crack-depth-final', type=float, metavar='MU',
+                        help='grow the depth linearly from --crack-depth at t = 0 to this at '
+                             'the end of --duration (stiffness recomputed every 0.1 s; '
+                             'run_info gives the law); default constant depth')
     parser.add_argument('--duration', type=float, required=True, metavar='S',
                         help='simulated time [s]')
     parser.add_argument('--speed', type=float, metavar='HZ',
@@ -30,6 +34,14 @@ def add_arguments(parser):
     parser.add_argument('--noise-std', type=float, metavar='M',
                         help='white probe noise std [m]')
     parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
+    parser.add_argument('--nuisances', choices=('none', 'typical', 'severe'), metavar='PRESET',
+                        help='real-machine nuisances (probe runout, sensitivity, white + 1/f '
+                             'noise, shaft asymmetry, coupling misalignment, unbalance drift, '
+                             'speed jitter; docs/nuisances.md): none | typical | severe; replaces '
+                             "the config's nuisances section; default that section (none)")
+    parser.add_argument('--nuisance-seed', type=int, metavar='N',
+                        help='seed of the drawn runout vectors, sensitivities and nuisance '
+                             "processes; default the config's (0)")
     parser.add_argument('--config', metavar='FILE',
                         help='YAML with a `simulation:` section (and optionally `rig:`); '
                              'default config/simulation.yaml and config/rig.yaml')
@@ -67,6 +79,7 @@ def run(args):
     import pathlib
 
     from rotor_crack_monitor.core.model import config
+    from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
     from rotor_crack_monitor.core.rig import simulator as rig
     from rotor_crack_monitor.core.rig.records import RigRecord
     from rotor_crack_monitor.io import bag
@@ -96,8 +109,24 @@ def run(args):
         settings = dataclasses.replace(settings, seed=args.seed)
     if args.speed is not None and not args.speed >= 0.0:
         raise config.ConfigError(f'--speed: {args.speed!r} must be >= 0')
+    nuisances = sim_cfg.nuisances
+    if args.nuisances is not None:
+        nuisances = dataclasses.replace(nuisance_mod.preset(args.nuisances, '--nuisances'),
+                                        seed=nuisances.seed)
+    if args.nuisance_seed is not None:
+        if args.nuisance_seed < 0:
+            raise config.ConfigError(f'--nuisance-seed: {args.nuisance_seed!r} must be >= 0')
+        nuisances = dataclasses.replace(nuisances, seed=args.nuisance_seed)
 
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed)
+    growth = None
+    if args.crack_depth_final is not None:
+        if not 0.0 <= args.crack_depth_final <= 0.5:
+            raise config.ConfigError(f'--crack-depth-final: {args.crack_depth_final!r} is '
+                                     f'outside [0, 0.5]')
+        growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
+
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances,
+                           growth)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')
@@ -127,5 +156,7 @@ def run(args):
     wall = time.monotonic() - started
     print(f'wrote {out}: {len(record)} samples at {settings.sample_rate_hz:g} Hz '
           f'({record.t_s[-1] + 1.0 / settings.sample_rate_hz:g} s), crack element '
-          f'{crack.element} depth {crack.depth:g}, {wall:.1f} s wall')
+          f'{crack.element} depth {crack.depth:g}'
+          + (f' -> {growth.final_depth:g}' if growth is not None else '')
+          + f', {wall:.1f} s wall')
     return 0
