@@ -39,6 +39,7 @@ import time
 
 import numpy as np
 
+NAME = 'realistic'
 DESCRIPTION = ('learned baseline on a machine with runout, noise, asymmetry, drift and jitter: '
                'false alarms over hours, crack growth along the span')
 DEFAULT_POSITIONS = (9, 12, 15, 18, 21, 24, 27, 30)   # elements between the bearings (8, 32)

@@ -108,7 +108,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
         name = monitor.change.alarm_statistic
         detected_windows = 0
         for w in windows:   # every window, in order: the location averages the last ones
-            y = offline.probe_map.probe_coefficients(w.indicators)
+            y = offline.probe_coefficients([w])[0]
             detected, stats = change.detect(y)
             detected_windows += int(detected)
             location = change.locate(y, detected)

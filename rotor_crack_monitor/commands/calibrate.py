@@ -55,7 +55,7 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
 
     model = build_model(rig)
     offline = OfflineMonitor.build(model, monitor)
-    design = offline.probe_map.speed_rad_s
+    design = float(offline.bank.designs[0].model.speed_rad_s)
     ys, record_s = [], 0.0
     for i, record in enumerate(records):
         name = sources[i] if i < len(sources) else f'record {i + 1}'

@@ -14,6 +14,7 @@ import numpy as np
 
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.change import BankProbeMap
+from rotor_crack_monitor.core.monitor.change import N_PROBES
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 
@@ -24,7 +25,8 @@ class OfflineMonitor:
     A bank with its windowing, for records at the monitor's sample rate.
 
     Attributes: ``bank`` (ObserverBank), ``window_samples`` [-], ``sample_period_s`` [s],
-    ``probe_map`` (BankProbeMap at the design speed).
+    ``probe_map`` (BankProbeMap at the design speed; None for a bank of fewer than 6
+    candidates, which cannot be mapped back to the six probes).
     """
 
     bank: ObserverBank
@@ -38,8 +40,10 @@ class OfflineMonitor:
         bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
         dt = bank.sample_period_s
         window = int(round(monitor.indicators.window_s / dt))
-        pmap = BankProbeMap(bank.designs, float(bank.designs[0].model.speed_rad_s),
-                            monitor.indicators.n_harmonics)
+        pmap = None
+        if len(bank.designs) >= N_PROBES:
+            pmap = BankProbeMap(bank.designs, float(bank.designs[0].model.speed_rad_s),
+                                monitor.indicators.n_harmonics)
         return cls(bank, window, dt, pmap)
 
     def windows(self, record, monitor, detector: HarmonicDetector = None, progress=None,
@@ -61,4 +65,7 @@ class OfflineMonitor:
 
     def probe_coefficients(self, windows) -> np.ndarray:
         """Return y (n, H, 6) complex [m] of `WindowResult`s (`change.BankProbeMap`)."""
+        if self.probe_map is None:
+            raise ValueError(f'a baseline needs >= {N_PROBES} candidates, the bank has '
+                             f'{len(self.bank.designs)} (monitor.candidates)')
         return np.stack([self.probe_map.probe_coefficients(w.indicators) for w in windows])

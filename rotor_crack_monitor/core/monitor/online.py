@@ -63,8 +63,10 @@ class WindowJudge:
         self.model, self.bank, self.monitor, self.rig = model, bank, monitor, rig
         self.window_samples = int(window_samples)
         self.design_speed_rad_s = float(bank.designs[0].model.speed_rad_s)
-        self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
-                                             monitor.indicators.n_harmonics)
+        self.probe_map = None   # only a baseline needs the probe coefficients (>= 6 candidates)
+        if baseline is not None or learn_s > 0:
+            self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
+                                                 monitor.indicators.n_harmonics)
         self.learn_s = float(learn_s)
         self.save_path = save_path
         self.baseline = baseline

@@ -296,6 +296,10 @@ class NuisanceSettings:
 
     seed: int = field(default=0, metadata=config_mod._spec(
         0, None, doc='seed of the drawn runout, sensitivities and random processes (>= 0)'))
+    machine_seed: int = field(default=-1, metadata=config_mod._spec(
+        -1, None, doc='seed of what belongs to the machine, not the run (runout vectors, '
+                      'probe gains); -1: seed. Runs of one machine share it, so a baseline '
+                      'learned on one run holds for the others'))
     runout: ProbeRunout = field(default_factory=ProbeRunout)
     sensitivity: ProbeSensitivity = field(default_factory=ProbeSensitivity)
     noise: ProbeNoise = field(default_factory=ProbeNoise)
@@ -453,13 +457,14 @@ class ProbeNuisances:
         """Draw the runout vectors and gains; set up the noise stream."""
         self.settings = settings
         rngs = streams(settings.seed)
+        machine = rngs if settings.machine_seed < 0 else streams(settings.machine_seed)
         run = settings.runout
         pp = np.asarray(run.peak_to_peak_m, dtype=float)
-        u = rngs[STREAM_RUNOUT].uniform(-1.0, 1.0, (n_probes, pp.size))
-        phase = rngs[STREAM_RUNOUT].uniform(0.0, 2.0 * np.pi, (n_probes, pp.size))
+        u = machine[STREAM_RUNOUT].uniform(-1.0, 1.0, (n_probes, pp.size))
+        phase = machine[STREAM_RUNOUT].uniform(0.0, 2.0 * np.pi, (n_probes, pp.size))
         self.runout_m = 0.5 * pp * (1.0 + run.amplitude_spread * u) * np.exp(1j * phase)
-        self.sensitivity = 1.0 + settings.sensitivity.spread * rngs[STREAM_SENSITIVITY].uniform(
-            -1.0, 1.0, n_probes)
+        self.sensitivity = 1.0 + settings.sensitivity.spread * machine[
+            STREAM_SENSITIVITY].uniform(-1.0, 1.0, n_probes)
         self.noise = ProbeNoiseStream(settings.noise, sample_rate_hz, rngs[STREAM_NOISE],
                                       n_probes)
 
