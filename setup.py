@@ -21,6 +21,27 @@ NODE_SCRIPTS = [
     'bridge = rotor_crack_monitor.nodes.bridge:main',
 ]
 
+# Runtime dependencies as ranges (requirements.txt pins the versions verified together): from
+# the pinned minor up to the next major; for 0.x releases, whose minor versions may break the
+# API, up to the next minor (rosbags: io/bag.py uses its storage-writer interface). numba's
+# 0.x minors add numpy support without breaking the API used here, so < 1. colcon installs
+# with --no-deps / --single-version-externally-managed and does not pip-install these.
+INSTALL_REQUIRES = [
+    'setuptools',
+    'ros-jazzy-rclpy[fastrtps]>=7.1.6,<8',
+    'ros-jazzy-common-interfaces>=5.3.6,<6',
+    'numpy>=2.4,<3',
+    'scipy>=1.17,<2',
+    'control>=0.10.2,<0.11',
+    'mcap>=1.6,<2',
+    'mcap-ros2-support>=0.6,<0.7',
+    'rosbags>=0.11.9,<0.12',
+    'pyyaml>=6.0,<7',
+    'matplotlib>=3.11,<4',
+    'numba>=0.68,<1',
+    'foxglove-sdk>=0.30.3,<0.31',
+]
+
 CLI_SCRIPTS = [
     'rotor-crack-monitor = rotor_crack_monitor.cli:main',
 ]
@@ -35,7 +56,7 @@ setup(
         ('share/' + package_name + '/config', CONFIG_FILES),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
-    install_requires=['setuptools'],
+    install_requires=INSTALL_REQUIRES,
     zip_safe=True,
     maintainer='rotor_crack_monitor developers',
     maintainer_email='rotor-crack-monitor@example.invalid',
