@@ -96,6 +96,83 @@ def seconds_to_ns(t):
     return int(round(t * 1e9))
 
 
+class _McapStorage:
+    """
+    rosbags' MCAP storage-writer interface on the ``mcap`` library's writer.
+
+    rosbags' own MCAP writer stores 0 as every chunk CRC ("none"), so a damaged chunk reads
+    back silently; ``mcap.writer.Writer`` computes the CRC-32 of every chunk (and of the
+    summary). rosbags still writes ``metadata.yaml`` and hands the serialised metadata to
+    :meth:`close`, which stores it as the ``rosbag2`` metadata record rosbag2 writes.
+    """
+
+    def __init__(self, path, compression, *, chunk_bytes=None):
+        """Create ``path/<name>.mcap`` (path: the bag directory rosbags just made)."""
+        from mcap.writer import CompressionType
+        from mcap.writer import Writer as McapWriter
+
+        from rosbags.rosbag2.enums import CompressionMode
+
+        if compression == CompressionMode.FILE:
+            raise BagError(f'{path}: file compression is not supported')
+        self.path = path / f'{path.name}.mcap'
+        self._file = self.path.open('xb')
+        self._mcap = McapWriter(
+            self._file, chunk_size=int(chunk_bytes or 2**20), enable_crcs=True,
+            compression=(CompressionType.ZSTD if compression == CompressionMode.STORAGE
+                         else CompressionType.NONE))
+        self._mcap.start(profile='ros2', library=f'rotor_crack_monitor-{__version__}')
+        self._schemas = {}
+        self._channels = {}
+
+    def add_msgtype(self, connection):
+        """Register the schema (message definition) of a connection's type."""
+        from rosbags.interfaces import MessageDefinitionFormat
+
+        msgdef = connection.msgdef
+        encoding = 'ros2msg' if msgdef.format == MessageDefinitionFormat.MSG else 'ros2idl'
+        self._schemas[connection.msgtype] = self._mcap.register_schema(
+            connection.msgtype, encoding, msgdef.data.encode())
+
+    def add_connection(self, connection, offered_qos_profiles):
+        """Register a connection as an MCAP channel with its offered QoS profiles."""
+        self._channels[connection.id] = self._mcap.register_channel(
+            connection.topic, connection.ext.serialization_format,
+            self._schemas[connection.msgtype],
+            {'offered_qos_profiles': offered_qos_profiles})
+
+    def write(self, connection, timestamp, data):
+        """Write one serialised message with log (and publish) time ``timestamp`` [ns]."""
+        self._mcap.add_message(self._channels[connection.id], int(timestamp), bytes(data),
+                               int(timestamp))
+
+    def flush(self):
+        """Write the pending chunk (with its CRC and message index) and flush the file."""
+        self._mcap.flush()
+
+    def close(self, version, metadata):
+        """Write the rosbag2 metadata record, the summary and the footer; close the file."""
+        del version
+        self._mcap.add_metadata('rosbag2', {'serialized_metadata': metadata})
+        self._mcap.finish()
+        self._file.close()
+
+    def abort(self):
+        """Close the file without summary and footer (what was flushed stays readable)."""
+        self._file.close()
+
+
+class _Rosbag2Writer(Writer):
+    """rosbags' rosbag2 writer with the MCAP storage on the ``mcap`` library (chunk CRCs)."""
+
+    def __init__(self, path, *, chunk_bytes=None, **kwargs):
+        """As ``rosbags.rosbag2.Writer``; ``chunk_bytes``: chunk size [B] (None: 1 MiB)."""
+        super().__init__(path, **kwargs)
+        self.STORAGE_PLUGINS = {
+            **Writer.STORAGE_PLUGINS,
+            StoragePlugin.MCAP: lambda p, c: _McapStorage(p, c, chunk_bytes=chunk_bytes)}
+
+
 class BagWriter:
     """
     Write a rosbag2 directory (MCAP storage, metadata version 9). Use as a context manager.
@@ -112,9 +189,9 @@ class BagWriter:
 
         :param path: bag directory to create; must not exist.
         :param custom_data: optional ``dict[str, str]`` stored in ``metadata.yaml``.
-        :param chunk_bytes: close an MCAP chunk (write it to the file) once it holds this
-            many bytes [B]; None: rosbags' 1 MiB. A smaller chunk bounds what a killed writer
-            loses (see :meth:`flush`).
+        :param chunk_bytes: close an MCAP chunk (write it to the file, with its CRC-32) once
+            it holds this many bytes [B]; None: 1 MiB. A smaller chunk bounds what a killed
+            writer loses (see :meth:`flush`).
         :raises BagError: when ``path`` already exists.
         """
         self.path = pathlib.Path(path)
@@ -136,8 +213,9 @@ class BagWriter:
     def __enter__(self):
         """Create the bag directory and open the MCAP file."""
         try:
-            self._writer = Writer(self.path, version=BAG_VERSION,
-                                  storage_plugin=StoragePlugin.MCAP)
+            self._writer = _Rosbag2Writer(self.path, version=BAG_VERSION,
+                                          storage_plugin=StoragePlugin.MCAP,
+                                          chunk_bytes=self._chunk_bytes)
             for key, value in self._custom.items():
                 self._writer.set_custom_data(str(key), str(value))
             self._writer.open()
@@ -195,35 +273,20 @@ class BagWriter:
         except KeyError:
             raise BagError(f'{self.path}: topic {topic} was not registered') from None
         writer.write(conn, int(log_time_ns), cdr_bytes)
-        if self._chunk_bytes is not None:
-            storage = self._storage()
-            if storage is not None and storage.chunk.bio.tell() > self._chunk_bytes:
-                storage.close_chunk()
-
-    def _storage(self):
-        """Return rosbags' MCAP storage writer (its chunk buffer is private API, pinned)."""
-        storage = getattr(self._writer, 'storage', None)
-        ok = all(hasattr(storage, a) for a in ('chunk', 'close_chunk', 'bio'))
-        return storage if ok else None
 
     def flush(self):
         """
         Write the pending MCAP chunk and flush the file to the operating system.
 
-        rosbags keeps messages in memory until a chunk is full, and writes the summary and
-        ``metadata.yaml`` only at close. After :meth:`flush`, every message written so far
-        is in the ``.mcap`` file as a complete chunk with its message index, so a process
+        The MCAP writer keeps messages in memory until a chunk is full, and the summary and
+        ``metadata.yaml`` are written only at close. After :meth:`flush`, every message
+        written so far is in the ``.mcap`` file as a complete chunk (with its CRC-32) and its
+        message index, so a process
         killed later loses at most what it wrote since (and :func:`reindex` rebuilds
         ``metadata.yaml``). A killed process does not lose data the OS already has; a power
         cut may (no fsync: it would stall the recorder on slow disks).
         """
-        self._require_open()
-        storage = self._storage()
-        if storage is None:
-            raise BagError(f'{self.path}: this rosbags version has no MCAP chunk to flush')
-        if storage.chunk.msgs:
-            storage.close_chunk()
-        storage.bio.flush()
+        self._require_open().storage.flush()
 
     def add_stream(self, spec, qos=None):
         """
@@ -339,6 +402,11 @@ def read_raw(path, topics=None):
     except BagError:
         raise
     except Exception as exc:
+        damaged = _chunk_damage(path)
+        if damaged:
+            raise BagError(f'{path}: corrupt bag: {"; ".join(damaged)}: the messages of that '
+                           f'time range cannot be trusted (rotor-crack-monitor reindex {path} '
+                           'keeps the other chunks)') from exc
         raise BagError(f'{path}: corrupt or truncated bag: {type(exc).__name__}: {exc}') \
             from exc
     finally:
@@ -501,41 +569,105 @@ def read_rig_info(path):
     return info
 
 
+def _describe_chunk(mcap_path, index, offset, chunk):
+    """Name a chunk of an MCAP file: number, byte offset and the log times it holds."""
+    return (f'{mcap_path.name}: chunk {index} at byte {offset} (log time '
+            f'{chunk.message_start_time * 1e-9:.9g}..{chunk.message_end_time * 1e-9:.9g} s)')
+
+
+def _scan_mcap(mcap_path, on_records=None):
+    """
+    Read an MCAP file record by record (no summary needed), checking every chunk's CRC-32.
+
+    :param on_records: called with each readable top-level record and with every record of
+        each chunk whose CRC matches (or that has none).
+    :return: ``(damaged, problem)``: damaged chunks (list of str naming the chunk, its byte
+        offset and log-time range); ``problem`` is '' for a complete file, else where and why
+        reading stopped (a damaged record structure ends the readable part).
+    """
+    from mcap.records import Chunk
+    from mcap.records import Footer
+    from mcap.stream_reader import breakup_chunk
+    from mcap.stream_reader import CRCValidationError
+    from mcap.stream_reader import StreamReader
+
+    damaged, problem, complete = [], '', False
+    size = mcap_path.stat().st_size
+    with open(mcap_path, 'rb') as fh:
+        reader = StreamReader(fh, emit_chunks=True, record_size_limit=max(size, 1))
+        n_chunks, offset = 0, 8  # after the magic
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    n_chunks += 1
+                    try:
+                        records = breakup_chunk(record, validate_crc=True)
+                    except CRCValidationError as exc:
+                        damaged.append(f'{_describe_chunk(mcap_path, n_chunks, offset, record)}'
+                                       f' fails its CRC check (CRC-32 recorded '
+                                       f'{exc.expected:#010x}, computed {exc.actual:#010x})')
+                        records = []
+                    except Exception as exc:  # noqa: B902 - undecodable content: damaged too
+                        damaged.append(f'{_describe_chunk(mcap_path, n_chunks, offset, record)}'
+                                       f' cannot be decoded ({type(exc).__name__}: {exc})')
+                        records = []
+                    if on_records is not None:
+                        for inner in records:
+                            on_records(inner)
+                elif on_records is not None:
+                    on_records(record)
+                if isinstance(record, Footer):
+                    complete = True
+                offset = fh.tell()
+        except Exception as exc:  # noqa: B902 - any damage ends the readable part
+            problem = (f'{mcap_path.name}: readable up to byte {fh.tell()} of {size} '
+                       f'({type(exc).__name__}: {str(exc) or "end of file"})')
+    if not complete and not problem:
+        problem = f'{mcap_path.name}: no MCAP footer'
+    return damaged, problem
+
+
+def _chunk_damage(path):
+    """Return the damaged chunks of every ``.mcap`` of a bag directory (list of str)."""
+    damaged = []
+    for mcap_path in sorted(pathlib.Path(path).glob('*.mcap')):
+        try:
+            damaged += _scan_mcap(mcap_path)[0]
+        except OSError:
+            pass
+    return damaged
+
+
 def _recover_mcap(mcap_path):
     """
     Read what an MCAP file holds, up to the first damaged record (no summary needed).
 
+    Chunks whose CRC-32 does not match are dropped (named in ``problems``); the other
+    chunks' messages are kept.
+
     :return: ``(schemas {id: name}, channels {id: (topic, schema_id, metadata)}, messages
-        [(channel_id, log_time_ns, bytes)], problem)``; ``problem`` is '' for a complete file,
-        else where and why reading stopped.
+        [(channel_id, log_time_ns, bytes)], problems)``; ``problems`` (list of str) is empty
+        for a complete, undamaged file, else names each damaged chunk and where and why
+        reading stopped.
     """
     from mcap.records import Channel
-    from mcap.records import Footer
     from mcap.records import Message
     from mcap.records import Schema
-    from mcap.stream_reader import StreamReader
 
-    schemas, channels, messages, problem = {}, {}, [], ''
-    size = mcap_path.stat().st_size
-    with open(mcap_path, 'rb') as fh:
-        reader = StreamReader(fh, record_size_limit=max(size, 1))
-        complete = False
-        try:
-            for record in reader.records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record.name
-                elif isinstance(record, Channel):
-                    channels[record.id] = (record.topic, record.schema_id, record.metadata)
-                elif isinstance(record, Message):
-                    messages.append((record.channel_id, record.log_time, bytes(record.data)))
-                elif isinstance(record, Footer):
-                    complete = True
-        except Exception as exc:  # noqa: B902 - any damage ends the readable part
-            problem = (f'{mcap_path.name}: readable up to byte {fh.tell()} of {size} '
-                       f'({type(exc).__name__}: {str(exc) or "end of file"})')
-        if not complete and not problem:
-            problem = f'{mcap_path.name}: no MCAP footer'
-    return schemas, channels, messages, problem
+    schemas, channels, messages = {}, {}, []
+
+    def keep(record):
+        if isinstance(record, Schema):
+            schemas[record.id] = record.name
+        elif isinstance(record, Channel):
+            channels[record.id] = (record.topic, record.schema_id, record.metadata)
+        elif isinstance(record, Message):
+            messages.append((record.channel_id, record.log_time, bytes(record.data)))
+
+    damaged, problem = _scan_mcap(mcap_path, keep)
+    problems = [f'{d}: dropped (its messages are lost; the other chunks are kept)'
+                for d in damaged]
+    return schemas, channels, messages, problems + ([problem] if problem else [])
 
 
 def reindex(path):
@@ -546,7 +678,9 @@ def reindex(path):
     no ``metadata.yaml`` (rosbags writes both at close). This reads every complete chunk of
     the ``.mcap`` files in ``path`` (the MCAP records are self-describing: schemas, channels
     and messages precede any index), writes them as a new ``.mcap`` with ``metadata.yaml``,
-    and keeps the originals as ``*.orig``. A bag that already opens is left alone.
+    and keeps the originals as ``*.orig``. A chunk whose CRC-32 does not match (a damaged
+    file) is dropped and named in ``problems`` (number, byte offset, log-time range); every
+    other chunk's messages are kept. A bag that reads without error is left alone.
 
     :param path: rosbag2 directory.
     :return: dict: ``status`` ('readable' or 'reindexed'), ``messages`` per topic,
@@ -567,9 +701,8 @@ def reindex(path):
         raise BagError(f'{path}: holds *.orig files of an earlier reindex; move them away first')
     problems, recovered = [], []
     for source in sources:
-        schemas, channels, messages, problem = _recover_mcap(source)
-        if problem:
-            problems.append(problem)
+        schemas, channels, messages, found = _recover_mcap(source)
+        problems += found
         recovered.append((schemas, channels, messages))
     if not any(messages for _s, _c, messages in recovered):
         raise BagError(f'{path}: no complete message in {", ".join(p.name for p in sources)}'
