@@ -10,7 +10,9 @@ candidate and the located crack; ``--json``: an object with ``located_element`` 
 null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
 ``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of str, also
 printed to stderr: windows whose shaft speed departs from the design speed by more than
-`SPEED_TOLERANCE`). Bad input is an error naming what is wrong (exit 2): an unreadable,
+`SPEED_TOLERANCE`, a ``--rig-config`` that differs from the bag's). The rig model is the
+bag's own (the ``rig`` of ``/rig/info``), else config/rig.yaml; ``--rig-config`` overrides
+it (`bag_rig`). Bad input is an error naming what is wrong (exit 2): an unreadable,
 truncated or empty bag, a bag without the rig streams, non-finite samples, a gap in the
 sample times.
 """
@@ -28,7 +30,50 @@ def add_arguments(parser):
     parser.add_argument('--config', metavar='YAML', default=None,
                         help='monitor configuration (default config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
-                        help='rig configuration (default config/rig.yaml)')
+                        help="rig configuration (default: the bag's own, from /rig/info, "
+                             'else config/rig.yaml)')
+
+
+def bag_rig(bag_path, rig_config=None, info=None):
+    """
+    Return ``(rig, warnings)``: the rig model to analyse a bag with.
+
+    The bag's own rig configuration (the ``rig`` of its ``/rig/info`` JSON, validated as
+    YAML loading is) when it has one, else the packaged config/rig.yaml; ``rig_config`` (a
+    YAML path, ``--rig-config``) overrides both, with a warning naming the fields in which it
+    differs from the bag's.
+
+    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :raises ConfigError: the bag's rig configuration is invalid (and not overridden), or
+        ``rig_config`` is.
+    """
+    from rotor_crack_monitor.core.model.config import config_differences
+    from rotor_crack_monitor.core.model.config import ConfigError
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.model.config import rig_from_dict
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+
+    info = read_rig_info(bag_path) if info is None else info
+    source = f'{bag_path}: {RIG_INFO_TOPIC} rig'
+    if rig_config is None:
+        if info.get('rig') is None:
+            return load_rig(), []
+        return rig_from_dict(info['rig'], source), []
+    rig = load_rig(rig_config)
+    if info.get('rig') is None:
+        return rig, []
+    try:
+        own = rig_from_dict(info['rig'], source)
+    except ConfigError as exc:
+        return rig, [f'the rig configuration in the bag is invalid ({exc}); using '
+                     f'--rig-config {rig_config}']
+    differ = config_differences(own, rig)
+    if not differ:
+        return rig, []
+    return rig, [f'--rig-config {rig_config} differs from the rig configuration the bag was '
+                 f'recorded with ({RIG_INFO_TOPIC}) in {", ".join(differ)}; analysing with '
+                 '--rig-config']
 
 
 def analyze_record(record, monitor=None, rig=None):
@@ -70,9 +115,16 @@ def analyze_record(record, monitor=None, rig=None):
     for block in progress(record.blocks(1000), 'analyze', -(-len(record) // 1000), 'blocks'):
         windows += acc.update(bank.update(block))
     if not windows:
-        raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
-                         f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
-                         ' s')
+        ind = monitor.indicators
+        start, last = acc.first_window_span_s(record.t_s[0])
+        raise ValueError(
+            f'no complete indicator window in the record (t = {float(record.t_s[0]):.6g}..'
+            f'{float(record.t_s[-1]):.6g} s, {len(record) * dt:.6g} s): windows start on '
+            f'multiples of hop_s = {ind.hop_s:g} s of the rig clock, at least settle_s = '
+            f'{ind.settle_s:g} s after the first sample, so the first window starts at t = '
+            f'{start:.6g} s and needs samples up to t = {last:.6g} s (window_s = '
+            f'{ind.window_s:g} s); record a longer run or shorten hop_s, settle_s or window_s '
+            '(monitor.yaml indicators)')
     design = float(bank.designs[0].model.speed_rad_s)
     off = [w.indicators for w in windows
            if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
@@ -100,12 +152,13 @@ def analyze_record(record, monitor=None, rig=None):
 
 def run(args):
     """Analyze the bag; print text or JSON; return 0."""
-    from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
     record = read_rig_record(args.bag)
-    res = analyze_record(record, load_monitor(args.config), load_rig(args.rig_config))
+    rig, rig_warnings = bag_rig(args.bag, args.rig_config)
+    res = analyze_record(record, load_monitor(args.config), rig)
+    res['warnings'] = rig_warnings + res['warnings']
     for warning in res['warnings']:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:

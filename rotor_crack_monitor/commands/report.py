@@ -68,7 +68,8 @@ def add_arguments(parser):
     parser.add_argument('--config', metavar='YAML', default=None,
                         help='monitor configuration (default config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
-                        help='rig configuration (default config/rig.yaml)')
+                        help="rig configuration (default: the bag's own, from /rig/info, "
+                             'else config/rig.yaml)')
     parser.add_argument('--trend-window', type=float, default=0.25, metavar='S',
                         help='window of the 1X/2X vector trends [s] (default 0.25)')
     parser.add_argument('--danger-windows', type=int, default=DANGER_WINDOWS, metavar='N',
@@ -404,7 +405,7 @@ img { max-width: 100%; display: block; margin: 0.5em 0; }
 
 def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> str:
     """Return the HTML page of the report (figures: {id: base64 PNG})."""
-    crack = info.get('crack', {}) if isinstance(info, dict) else {}
+    crack = (info.get('crack') if isinstance(info, dict) else None) or {}
     level = hist['windows'][-1]['level'] if hist['windows'] else 0
     verdict = (f'Crack detected: element {res["located_element"]} at z = '
                f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f} '
@@ -485,32 +486,37 @@ def _transitions(diagnostics):
 
 
 def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
-                 danger_windows=DANGER_WINDOWS):
+                 danger_windows=DANGER_WINDOWS, rig_config=None):
     """
     Analyse a rig bag and return ``(html, analysis)``.
 
-    `analysis` is the dict of `analyze_record` (what ``analyze --json`` prints).
+    `analysis` is the dict of `analyze_record` (what ``analyze --json`` prints). The rig model:
+    ``rig`` (a RigConfig) if given, else as analyze chooses it (`commands.analyze.bag_rig`:
+    the bag's own, ``rig_config`` overriding it with a warning, else config/rig.yaml).
     """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     from rotor_crack_monitor.commands.analyze import analyze_record
-    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.commands.analyze import bag_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.bag import read_rig_record
 
     monitor = load_monitor() if monitor is None else monitor
-    rig = load_rig() if rig is None else rig
     record = read_rig_record(bag_path)
     info = read_rig_info(bag_path)
+    rig_warnings = []
+    if rig is None:
+        rig, rig_warnings = bag_rig(bag_path, rig_config, info)
     res = analyze_record(record, monitor, rig)
+    res['warnings'] = rig_warnings + res['warnings']
     hist = bank_history(record, monitor, rig, danger_windows)
     trends = vector_trends(record, trend_window_s)
     diagnostics = read_diagnostics(bag_path)
     q_index = int(np.argmax(res['statistic']))
-    crack = info.get('crack', {})
+    crack = info.get('crack') or {}
     true_el = crack.get('element') if crack.get('depth') else None
     running_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
     figures = {
@@ -527,15 +533,18 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
 
 def run(args):
     """Write DIR/report.html and DIR/analysis.json; return 0."""
-    from rotor_crack_monitor.core.model.config import load_rig
+    import sys
+
     from rotor_crack_monitor.core.monitor.bank import load_monitor
 
     if args.trend_window <= 0:
         raise ValueError(f'--trend-window must be > 0 s, got {args.trend_window!r}')
     if args.danger_windows < 1:
         raise ValueError(f'--danger-windows must be >= 1, got {args.danger_windows!r}')
-    page, res = build_report(args.bag, load_monitor(args.config), load_rig(args.rig_config),
-                             args.trend_window, args.danger_windows)
+    page, res = build_report(args.bag, load_monitor(args.config), None, args.trend_window,
+                             args.danger_windows, rig_config=args.rig_config)
+    for warning in res['warnings']:
+        print(f'warning: {warning}', file=sys.stderr)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'report.html').write_text(page, encoding='utf-8')

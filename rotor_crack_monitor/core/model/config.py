@@ -242,6 +242,38 @@ def to_dict(obj) -> dict:
     return {k: plain(v) for k, v in dataclasses.asdict(obj).items()}
 
 
+def rig_from_dict(data, source='') -> RigConfig:
+    """
+    Build a `RigConfig` from a mapping (e.g. the ``rig`` of a bag's ``/rig/info`` JSON).
+
+    Validation is that of `load_rig` (`from_dict`): a ConfigError names ``source`` and the key.
+    """
+    try:
+        return from_dict(RigConfig, data)
+    except ConfigError as exc:
+        raise ConfigError(f'{source}: {exc}' if source else str(exc)) from None
+
+
+def config_differences(a, b) -> list:
+    """
+    Return the dotted key paths at which two parameter sets (dataclasses) differ.
+
+    A list of different length is one difference at its key (``bearings``); otherwise lists
+    are compared item by item (``bearings[0].stiffness_n_per_m``).
+    """
+    def walk(x, y, path):
+        if isinstance(x, dict) and isinstance(y, dict):
+            out = []
+            for key in sorted(set(x) | set(y)):
+                sub = f'{path}.{key}' if path else key
+                out += walk(x.get(key), y.get(key), sub) if key in x and key in y else [sub]
+            return out
+        if isinstance(x, list) and isinstance(y, list) and len(x) == len(y):
+            return [d for i, (u, v) in enumerate(zip(x, y)) for d in walk(u, v, f'{path}[{i}]')]
+        return [] if x == y else [path]
+    return walk(to_dict(a), to_dict(b), '')
+
+
 def load_yaml(path, cls=RigConfig, section=None):
     """
     Load dataclass `cls` from a YAML file (optionally from one top-level `section`).

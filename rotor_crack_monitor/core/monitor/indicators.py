@@ -317,6 +317,19 @@ class IndicatorAccumulator:
         self.detector = detector
         self.reset()
 
+    def first_window_span_s(self, t_first_s: float) -> tuple:
+        """
+        Return where the first window lies for samples starting at ``t_first_s`` [s].
+
+        :return: ``(start, last)``: rig time of the first window's first sample (the first
+            multiple of hop_s at or after ``t_first_s + settle_s``) and of its last sample,
+            start + (window - 1) dt [s]; a record must reach ``last`` for one window.
+        """
+        hop_s = self.hop * self.dt
+        k = np.ceil((float(t_first_s) + self.settings.settle_s) / hop_s - 0.5 * self.dt / hop_s)
+        start = float(k * hop_s)
+        return start, start + (self.window - 1) * self.dt
+
     def reset(self):
         """Forget buffered samples and the start time."""
         self._t0 = None
@@ -331,9 +344,7 @@ class IndicatorAccumulator:
             # Windows start on a grid of the rig clock (multiples of hop_s), so that an
             # observer started (or restarted) mid-run emits windows with the same end times
             # as the rest of the bank; from t = 0 this is the first sample after settle_s.
-            hop_s = self.hop * self.dt
-            k = np.ceil((float(t[0]) + self.settings.settle_s) / hop_s - 0.5 * self.dt / hop_s)
-            self._t0 = k * hop_s - self.settings.settle_s
+            self._t0 = self.first_window_span_s(t[0])[0] - self.settings.settle_s
         keep = t >= self._t0 + self.settings.settle_s - 0.5 * self.dt
         parts = (t[keep], out.aux_displacement[keep], out.aux_velocity[keep],
                  out.shaft_angle_rad[keep], out.shaft_speed_rad_s[keep])
