@@ -86,8 +86,9 @@ def test_flipped_byte_is_detected_on_read(chunked, capsys):
     path, mcap, chunks = chunked
     offset, chunk, _msgs = chunks[3]
     _flip(mcap, offset, chunk)
-    t0, t1 = chunk.message_start_time * 1e-9, chunk.message_end_time * 1e-9
-    words = ['chunk 4', f'at byte {offset}', f'log time {t0:.9g}..{t1:.9g} s', 'CRC',
+    t0, t1 = chunk.message_start_time, chunk.message_end_time
+    assert t0 % 1_000_000 == 0 and t1 % 1_000_000 == 0      # whole ms of rig time
+    words = ['chunk 4', f'at byte {offset}', f'log time {t0 / 1e9:g}..{t1 / 1e9:g} s', 'CRC',
              'reindex']
     with pytest.raises(bagio.BagError) as exc:
         bagio.read_rig_record(path)

@@ -569,10 +569,15 @@ def read_rig_info(path):
     return info
 
 
+def _ns_as_s(ns):
+    """Format an integer time in ns as seconds, exactly (``59000000`` -> ``'0.059'``)."""
+    return f'{ns // 10**9}.{ns % 10**9:09d}'.rstrip('0').rstrip('.')
+
+
 def _describe_chunk(mcap_path, index, offset, chunk):
     """Name a chunk of an MCAP file: number, byte offset and the log times it holds."""
     return (f'{mcap_path.name}: chunk {index} at byte {offset} (log time '
-            f'{chunk.message_start_time * 1e-9:.9g}..{chunk.message_end_time * 1e-9:.9g} s)')
+            f'{_ns_as_s(chunk.message_start_time)}..{_ns_as_s(chunk.message_end_time)} s)')
 
 
 def _scan_mcap(mcap_path, on_records=None):
