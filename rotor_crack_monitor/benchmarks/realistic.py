@@ -221,7 +221,7 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
     """Aggregate one preset's results (JSON-ready)."""
     n = sum(h['n_windows'] for h in healthy)
     raw = sum(h['raw_detections'] for h in healthy)
-    between = [g for g in growth]
+    between = list(growth)
     det_ok = [g for g in between if g['depth_first_error'] is not None
               and g['depth_first_error'] <= 0.25]
     loc_ok = [g for g in between if g['depth_located_from'] is not None

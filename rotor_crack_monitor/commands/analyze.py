@@ -16,7 +16,9 @@ resampled to it first (`core.monitor.resample`: anti-alias FIR, interpolated sha
 the decision and its measurement are in that module and the README). Bad input is an error
 naming what is wrong (exit 2): an unreadable, truncated or empty bag, a bag without the rig
 streams, non-finite samples, a gap in the sample times, a rate that is not a small rational
-multiple of the observers'.
+multiple of the observers'. The rig model is the
+bag's own (the ``rig`` of ``/rig/info``), else config/rig.yaml; ``--rig-config`` overrides
+it (`bag_rig`), with a warning naming the fields that differ from the bag's.
 """
 
 import json
@@ -37,10 +39,50 @@ def add_arguments(parser):
     parser.add_argument('--config', metavar='YAML', default=None,
                         help='monitor configuration (default config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
-                        help='rig configuration (default config/rig.yaml)')
-    parser.add_argument('--baseline', metavar='FILE', default=None,
-                        help='learned baseline (`rotor-crack-monitor calibrate`): detect and '
-                             'locate the change against it')
+                        help="rig configuration (default: the bag's own, from /rig/info, "
+                             'else config/rig.yaml)')
+
+
+def bag_rig(bag_path, rig_config=None, info=None):
+    """
+    Return ``(rig, warnings)``: the rig model to analyse a bag with.
+
+    The bag's own rig configuration (the ``rig`` of its ``/rig/info`` JSON, validated as
+    YAML loading is) when it has one, else the packaged config/rig.yaml; ``rig_config`` (a
+    YAML path, ``--rig-config``) overrides both, with a warning naming the fields in which it
+    differs from the bag's.
+
+    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :raises ConfigError: the bag's rig configuration is invalid (and not overridden), or
+        ``rig_config`` is.
+    """
+    from rotor_crack_monitor.core.model.config import config_differences
+    from rotor_crack_monitor.core.model.config import ConfigError
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.model.config import rig_from_dict
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+
+    info = read_rig_info(bag_path) if info is None else info
+    source = f'{bag_path}: {RIG_INFO_TOPIC} rig'
+    if rig_config is None:
+        if info.get('rig') is None:
+            return load_rig(), []
+        return rig_from_dict(info['rig'], source), []
+    rig = load_rig(rig_config)
+    if info.get('rig') is None:
+        return rig, []
+    try:
+        own = rig_from_dict(info['rig'], source)
+    except ConfigError as exc:
+        return rig, [f'the rig configuration in the bag is invalid ({exc}); using '
+                     f'--rig-config {rig_config}']
+    differ = config_differences(own, rig)
+    if not differ:
+        return rig, []
+    return rig, [f'--rig-config {rig_config} differs from the rig configuration the bag was '
+                 f'recorded with ({RIG_INFO_TOPIC}) in {", ".join(differ)}; analysing with '
+                 '--rig-config']
 
 
 def analyze_record(record, monitor=None, rig=None, baseline=None):
@@ -62,6 +104,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.change import ChangeMonitor
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
     from rotor_crack_monitor.progress import progress
@@ -78,9 +121,16 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     windows = offline.windows(record, monitor, det, lambda blocks, n: progress(
         blocks, 'analyze', n, 'blocks'))
     if not windows:
-        raise ValueError(f'record of {len(record) * dt:.3g} s is shorter than settle_s + '
-                         f'window_s = {monitor.indicators.settle_s + monitor.indicators.window_s}'
-                         ' s')
+        ind = monitor.indicators
+        start, last = IndicatorAccumulator(ind, dt).first_window_span_s(record.t_s[0])
+        raise ValueError(
+            f'no complete indicator window in the record (t = {float(record.t_s[0]):.6g}..'
+            f'{float(record.t_s[-1]):.6g} s, {len(record) * dt:.6g} s): windows start on '
+            f'multiples of hop_s = {ind.hop_s:g} s of the rig clock, at least settle_s = '
+            f'{ind.settle_s:g} s after the first sample, so the first window starts at t = '
+            f'{start:.6g} s and needs samples up to t = {last:.6g} s (window_s = '
+            f'{ind.window_s:g} s); record a longer run or shorten hop_s, settle_s or window_s '
+            '(monitor.yaml indicators)')
     design = float(bank.designs[0].model.speed_rad_s)
     off = [w.indicators for w in windows
            if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
@@ -154,19 +204,20 @@ def at_monitor_rate(record, monitor):
 
 def run(args):
     """Analyze the bag; print text or JSON; return 0."""
-    from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
     from rotor_crack_monitor.core.monitor.change import fingerprint
     from rotor_crack_monitor.core.monitor.change import LearnedBaseline
 
-    monitor, rig = load_monitor(args.config), load_rig(args.rig_config)
+    monitor = load_monitor(args.config)
+    rig, rig_warnings = bag_rig(args.bag, args.rig_config)
     baseline = None
     if args.baseline is not None:   # checked before the bag is read: a bad file costs nothing
         baseline = LearnedBaseline.load(args.baseline, *fingerprint(rig, monitor))
     record = read_rig_record(args.bag)
     res = analyze_record(record, monitor, rig, baseline)
+    res['warnings'] = rig_warnings + res['warnings']
     for warning in res['warnings']:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:

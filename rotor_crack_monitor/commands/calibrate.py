@@ -33,7 +33,8 @@ def add_arguments(parser):
     parser.add_argument('--config', metavar='YAML', default=None,
                         help='monitor configuration (default config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
-                        help='rig configuration (default config/rig.yaml)')
+                        help="rig configuration (default: the bags' own, from /rig/info, else "
+                             'config/rig.yaml)')
     parser.add_argument('--json', action='store_true', help='print the summary as JSON')
 
 
@@ -111,7 +112,8 @@ def run(args):
     """Learn the baseline, write it, print the summary; return 0."""
     from pathlib import Path
 
-    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.commands.analyze import bag_rig
+    from rotor_crack_monitor.core.model.config import config_differences
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -119,7 +121,16 @@ def run(args):
     if out.exists():
         raise ValueError(f'{out} exists: choose another --out (a baseline is never '
                          'overwritten)')
-    monitor, rig = load_monitor(args.config), load_rig(args.rig_config)
+    monitor = load_monitor(args.config)
+    rigs = [bag_rig(b, args.rig_config) for b in args.bags]   # as analyze chooses the model
+    rig = rigs[0][0]
+    for bag, (other, warnings) in zip(args.bags, rigs):
+        for warning in warnings:
+            print(f'warning: {bag}: {warning}', file=sys.stderr)
+        differ = config_differences(rig, other)
+        if differ:
+            raise ValueError(f'{bag} was recorded on another rig than {args.bags[0]} (differs '
+                             f'in {", ".join(differ[:5])}): calibrate one machine at a time')
     records = [read_rig_record(b) for b in args.bags]
     slow = read_rig_record(args.slow_roll) if args.slow_roll else None
     baseline = calibrate_records(records, monitor, rig, tuple(args.bags), slow)

@@ -335,7 +335,7 @@ class LearnedBaseline:
         for name, want in (('rig', rig), ('monitor', monitor)):
             if want is None:
                 continue
-            diff = config_differences(getattr(out, name), want)
+            diff = config_mod.config_differences(getattr(out, name), want)
             if diff:
                 shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
                                                else '')
@@ -355,28 +355,6 @@ def fingerprint(rig, monitor) -> tuple:
     mon = config_mod.to_dict(monitor)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     return config_mod.to_dict(rig), json.loads(json.dumps(mon))
-
-
-def config_differences(a, b, prefix: str = '') -> list:
-    """Return the dotted keys where two plain config trees differ (floats to 1e-12)."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(set(a) | set(b), key=str):
-            key = f'{prefix}.{k}' if prefix else str(k)
-            if k not in a or k not in b:
-                out.append(key)
-            else:
-                out += config_differences(a[k], b[k], key)
-        return out
-    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
-        if len(a) != len(b):
-            return [prefix]
-        return [d for i, (x, y) in enumerate(zip(a, b))
-                for d in config_differences(x, y, f'{prefix}[{i}]')]
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) \
-            and not isinstance(a, bool) and not isinstance(b, bool):
-        return [] if math.isclose(a, b, rel_tol=1e-12, abs_tol=0.0) else [prefix]
-    return [] if a == b else [prefix]
 
 
 class ChangeMonitor:
