@@ -75,9 +75,10 @@ def test_analyze_uses_the_bags_rig(soft, capsys):
     """Default: the bag's own rig; --rig-config of the packaged rig differs, with a warning."""
     bag, rig_yaml = soft
     own, err = _analyze(capsys, bag)
-    assert own['warnings'] == [] and 'warning' not in err
+    assert [w[:12] for w in own['warnings']] == ['no baseline:']   # no rig warning
+    assert '--rig-config' not in err
     explicit, err = _analyze(capsys, bag, '--rig-config', rig_yaml)
-    assert explicit == own and 'warning' not in err        # same rig: no warning
+    assert explicit == own and '--rig-config' not in err   # same rig: no rig warning
     packaged, err = _analyze(capsys, bag, '--rig-config', default_rig_path())
     assert not np.allclose(packaged['statistic'], own['statistic'], rtol=1e-6, atol=0.0)
     rig_warnings = [w for w in packaged['warnings'] if '--rig-config' in w]

@@ -41,6 +41,9 @@ def add_arguments(parser):
     parser.add_argument('--rig-config', metavar='YAML', default=None,
                         help="rig configuration (default: the bag's own, from /rig/info, "
                              'else config/rig.yaml)')
+    parser.add_argument('--baseline', metavar='FILE', default=None,
+                        help='learned baseline (`rotor-crack-monitor calibrate`): detect and '
+                             'locate the change against it')
 
 
 def bag_rig(bag_path, rig_config=None, info=None):
