@@ -295,9 +295,8 @@ def test_ou_process_statistics():
 def test_unbalance_force_follows_the_drift(rig_cfg):
     # A larger, faster drift than the presets' (T = 60 s, 30 % and 0.3 rad): the 1X at the
     # probes in windows of 0.2 s is H(1X) m e Omega^2 (1 + dm) e^{i dp}, dm and dp re-drawn
-    # from the seed's stream. Quasi-steady: the rough OU modulation also excites the lightly
-    # damped first mode (a real effect, up to ~7 % of the 1X here) while the drift moves the 1X
-    # by 30-60 %; the first window (no history yet) agrees to 1e-3.
+    # from the seed's stream (an OU drawn every 1 s, a C1 spline in between). Quasi-steady:
+    # the rotor lags the drifting force a little.
     from rotor_crack_monitor.core.model import analysis
     from rotor_crack_monitor.core.model.assembly import build_model
 
@@ -306,8 +305,9 @@ def test_unbalance_force_follows_the_drift(rig_cfg):
     speed = 25.0
     rec = rig.RigSimulator(rig_cfg, None, OFF, None, speed, only).advance(20000)
     ref = rig.RigSimulator(rig_cfg, None, OFF, None, speed).advance(200)
-    replica = nz.OrnsteinUhlenbeck([0.3, 0.3], 60.0, 1e-3, nz.streams(21)[nz.STREAM_DRIFT])
-    d = np.vstack([replica.value, replica.draw(19999)])
+    replica = nz.KnottedProcess(nz.OrnsteinUhlenbeck(
+        [0.3, 0.3], 60.0, drift.update_period_s, nz.streams(21)[nz.STREAM_DRIFT]), 1000)
+    d = replica.values(0, 20000)
     factor = (1.0 + d[:, 0]) * np.exp(1j * d[:, 1])
     assert np.ptp(np.abs(factor)) > 0.1  # the drift is visible
     nominal = _dft(ref.probes_m, ref.shaft_angle_rad, 1)  # 1X of the undrifted unbalance
@@ -322,9 +322,9 @@ def test_unbalance_force_follows_the_drift(rig_cfg):
         ones.append(_dft(rec.probes_m[w], rec.shaft_angle_rad[w], 1))
         expected.append(nominal * factor[w].mean())
         errs.append(np.abs(ones[-1] - expected[-1]).max() / np.abs(nominal).max())
-    assert errs[0] < 2e-3 and max(errs) < 0.08, errs
+    assert max(errs) < 0.03, errs
     ones, expected = np.array(ones), np.array(expected)
-    assert np.ptp(np.abs(expected[:, 2])) / np.abs(nominal[2]) > 0.3
+    assert np.ptp(np.abs(expected[:, 2])) / np.abs(nominal[2]) > 0.15
     assert np.corrcoef(np.abs(ones[:, 2]), np.abs(expected[:, 2]))[0, 1] > 0.95
     assert np.corrcoef(np.angle(ones[:, 2]), np.angle(expected[:, 2]))[0, 1] > 0.95
 

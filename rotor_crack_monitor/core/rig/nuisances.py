@@ -68,24 +68,29 @@ Coupling misalignment (`CouplingMisalignment`)
 Unbalance drift (`UnbalanceDrift`)
     Thermal and load-dependent change of the unbalance: its magnitude and phase are m e (1 +
     dm(t)) and u + dp(t), dm and dp independent Ornstein-Uhlenbeck processes (bounded random
-    walks: stationary, std sigma, correlation exp(-|tau| / T)), exact AR(1) per output sample,
-    linear in between. typical sigma_m = 10 %, sigma_p = 5 deg, T = 300 s; severe 20 %, 10 deg.
+    walks: stationary, std sigma, correlation exp(-|tau| / T)), an exact AR(1) drawn every
+    `update_period_s` (1 s) and a C1 quadratic B-spline in between (`KnottedProcess`):
+    thermal drift is smooth, while an OU path is rough at short times (drawn every 1 ms its
+    modulation of the 1X force excited the first mode to 46 um pp at the AMB probe, and with
+    linear interpolation between 1 s knots the kinks still gave 8 um pp; now 0.17 um pp).
+    typical sigma_m = 10 %, sigma_p = 5 deg, T = 300 s; severe 20 %, 10 deg.
     The time derivative of the drifting unbalance (relative rate sigma / T = 3e-4 /s) is
     neglected against Omega.
 
 Speed jitter (`SpeedJitter`)
     A constant-speed machine wanders by a few tenths of a percent: Omega(t) = Omega_set (1 +
-    e(t)), e an OU process (std 0.1 %, so about +-0.2 %, T = 20 s; severe 0.3 %), exact AR(1) per
-    output sample and linear between samples, so the true angle phi = int Omega dt is exact:
-    at the samples it is the cumulative trapezoid of the published speed, between them the
-    integral of the linear speed. The unbalance force uses the instantaneous speed:
-    m e (Omega^2 [cos, sin] + Omega' [-sin, cos]), Omega' the slope of the sample interval
-    (the interval ending at a sample time for the sample itself; 0 at t = 0). The crack and
-    the asymmetry breathe and turn on the true angle; runout is locked to it. The published
-    /rig/shaft carries the true angle and speed (a keyphasor measures them). The gyroscopic
-    matrix stays at the set speed (D = Dd + Omega_set G): the error is the change of Omega G
-    by 0.2 %, which moves the probe receptances at 1X, 2X and 3X by less than 1e-6 of their
-    amplitude at 27 Hz (frequency_response with G at 1.002 Omega; docs/nuisances.md).
+    e(t)), e an OU process (std 0.1 %, so about +-0.2 %, T = 20 s; severe 0.3 %), an exact
+    AR(1) drawn every `update_period_s` (0.1 s: the rotor's inertia smooths the speed), a C1
+    quadratic B-spline at the samples and linear between samples, so the true angle phi = int
+    Omega dt is exact: at the samples it is the cumulative trapezoid of the published speed,
+    between them the integral of the linear speed. The unbalance force uses the instantaneous
+    speed: m e (Omega^2 [cos, sin] + Omega' [-sin, cos]), Omega' the slope of the sample
+    interval (the interval ending at a sample time for the sample itself; 0 at t = 0). The
+    crack and the asymmetry breathe and turn on the true angle; runout is locked to it. The
+    published /rig/shaft carries the true angle and speed (a keyphasor measures them). The
+    gyroscopic matrix stays at the set speed (D = Dd + Omega_set G): the error is the change of
+    Omega G by 0.2 %, which moves the probe receptances at 1X, 2X and 3X by less than 1e-6 of
+    their amplitude at 27 Hz (frequency_response with G at 1.002 Omega; docs/nuisances.md).
 """
 
 from dataclasses import dataclass
@@ -268,6 +273,9 @@ class UnbalanceDrift:
         0.0, np.pi, doc='stationary std of the phase change dp [rad]'))
     time_constant_s: float = field(default=300.0, metadata=positive(
         'correlation time T: correlation exp(-|tau| / T) [s]'))
+    update_period_s: float = field(default=1.0, metadata=positive(
+        'the OU process is drawn every update_period_s (a whole number of samples), a C1 '
+        'quadratic B-spline in between [s]'))
 
     @property
     def is_zero(self) -> bool:
@@ -283,6 +291,9 @@ class SpeedJitter:
         0.0, 0.05, doc='stationary std of (Omega - Omega_set) / Omega_set [-]'))
     time_constant_s: float = field(default=20.0, metadata=positive(
         'correlation time T [s]'))
+    update_period_s: float = field(default=0.1, metadata=positive(
+        'the OU process is drawn every update_period_s (a whole number of samples), a C1 '
+        'quadratic B-spline in between [s]'))
 
     @property
     def is_zero(self) -> bool:
@@ -363,8 +374,9 @@ PRESETS = {
                                           force_2x_n=(0.6, 0.6),
                                           phase_2x_rad=(1.1, 1.1 - 0.5 * np.pi)),
         unbalance_drift=UnbalanceDrift(magnitude_std=0.1, phase_std_rad=np.deg2rad(5.0),
-                                       time_constant_s=300.0),
-        speed_jitter=SpeedJitter(relative_std=1.0e-3, time_constant_s=20.0)),
+                                       time_constant_s=300.0, update_period_s=1.0),
+        speed_jitter=SpeedJitter(relative_std=1.0e-3, time_constant_s=20.0,
+                                 update_period_s=0.1)),
     'severe': NuisanceSettings(
         runout=ProbeRunout(peak_to_peak_m=(9.0e-6, 4.5e-6, 1.5e-6, 0.9e-6),
                            amplitude_spread=0.3),
@@ -377,8 +389,9 @@ PRESETS = {
                                           force_2x_n=(1.8, 1.8),
                                           phase_2x_rad=(1.1, 1.1 - 0.5 * np.pi)),
         unbalance_drift=UnbalanceDrift(magnitude_std=0.2, phase_std_rad=np.deg2rad(10.0),
-                                       time_constant_s=300.0),
-        speed_jitter=SpeedJitter(relative_std=3.0e-3, time_constant_s=20.0)),
+                                       time_constant_s=300.0, update_period_s=1.0),
+        speed_jitter=SpeedJitter(relative_std=3.0e-3, time_constant_s=20.0,
+                                 update_period_s=0.1)),
 }
 
 
@@ -604,3 +617,41 @@ class AsymmetryStiffness:
     def loss(self, angle_rad: float) -> np.ndarray:
         """Return the stiffness loss [SI], (8, 8), in fixed axes at shaft angle phi [rad]."""
         return self._crack.rotated(angle_rad)
+
+
+class KnottedProcess:
+    """
+    An `OrnsteinUhlenbeck` drawn every L = `samples_per_knot` samples, smooth in between.
+
+    Sample j lies in knot interval K = j // L at u = (j - K L) / L; its value is the quadratic
+    B-spline of the knots, (1 - u)^2 / 2 x_{K-1} + (1/2 + u - u^2) x_K + u^2 / 2 x_{K+1}: C1
+    (continuous slope: no kinks to excite the lightly damped modes), bounded like the knots,
+    and a function of j and the knots only. Knots x_{-1}, x_0, ... are drawn in order as the
+    samples need them, so any split into blocks gives the same values.
+    """
+
+    def __init__(self, process: OrnsteinUhlenbeck, samples_per_knot: int):
+        """Knot -1 is the process's stationary initial value; knots 0 and 1 are drawn."""
+        self.process = process
+        self.samples_per_knot = int(samples_per_knot)
+        self._k = 0
+        self._knots = [process.value.copy(), process.draw(1)[0], process.draw(1)[0]]
+
+    def values(self, first: int, n_samples: int) -> np.ndarray:
+        """Return the (n_samples, n_proc) values of samples first..first+n-1 (in order)."""
+        length = self.samples_per_knot
+        out = np.empty((int(n_samples), self._knots[0].size))
+        j = first + np.arange(int(n_samples))
+        knot = j // length
+        for kk in np.unique(knot):
+            if kk < self._k:
+                raise ValueError('KnottedProcess.values: samples must be asked for in order')
+            while self._k < kk:
+                self._k += 1
+                self._knots = [self._knots[1], self._knots[2], self.process.draw(1)[0]]
+            rows = knot == kk
+            u = ((j[rows] - kk * length) / length)[:, None]
+            left, mid, right = self._knots
+            out[rows] = (0.5 * (1.0 - u)**2 * left + (0.5 + u - u**2) * mid
+                         + 0.5 * u**2 * right)
+        return out

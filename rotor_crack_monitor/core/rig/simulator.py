@@ -239,21 +239,21 @@ class RigSimulator:
         self._drift = None
         if not nz.unbalance_drift.is_zero:
             drift = nz.unbalance_drift
-            self._drift = nuisances_mod.OrnsteinUhlenbeck(
-                [drift.magnitude_std, drift.phase_std_rad], drift.time_constant_s,
-                self.sample_period_s, rngs[nuisances_mod.STREAM_DRIFT])
+            self._drift = self._knotted(
+                'unbalance_drift', [drift.magnitude_std, drift.phase_std_rad],
+                drift.time_constant_s, drift.update_period_s, rngs[nuisances_mod.STREAM_DRIFT])
         self._jitter = None
         if not nz.speed_jitter.is_zero:
-            self._jitter = nuisances_mod.OrnsteinUhlenbeck(
-                [nz.speed_jitter.relative_std], nz.speed_jitter.time_constant_s,
-                self.sample_period_s, rngs[nuisances_mod.STREAM_SPEED])
+            jit = nz.speed_jitter
+            self._jitter = self._knotted('speed_jitter', [jit.relative_std], jit.time_constant_s,
+                                         jit.update_period_s, rngs[nuisances_mod.STREAM_SPEED])
         self._slow = self._drift is not None or self._jitter is not None
         # state of the true shaft at the next sample: angle, speed, slope of the last interval
         self._angle_k = 0.0
-        self._speed_k = self.speed_rad_s * (1.0 + (self._jitter.value[0] if self._jitter
-                                                   else 0.0))
+        self._speed_k = self.speed_rad_s * (1.0 + (self._jitter.values(0, 1)[0, 0]
+                                                   if self._jitter else 0.0))
         self._slope_prev = 0.0
-        self._drift_k = self._drift.value.copy() if self._drift else np.zeros(2)
+        self._drift_k = self._drift.values(0, 1)[0] if self._drift else np.zeros(2)
         probes = self.model.probe_selection
         self._probe_index = np.array([pos[int(np.flatnonzero(row)[0])] for row in probes])
         self._rng = np.random.default_rng(self.settings.seed)
@@ -264,6 +264,16 @@ class RigSimulator:
         self._step = 0
         self.sample_index = 0
         self.q, self.v = self._initial_state()
+
+    def _knotted(self, name, std, time_constant_s, update_period_s, rng):
+        """Return the KnottedProcess of an OU drawn every update_period_s (whole samples)."""
+        per = update_period_s / self.sample_period_s
+        length = int(round(per))
+        if length < 1 or abs(per - length) > 1e-6 * per:
+            raise ConfigError(f'nuisances.{name}.update_period_s: {update_period_s!r} s is not '
+                              f'a whole number of sample periods ({self.sample_period_s!r} s)')
+        ou = nuisances_mod.OrnsteinUhlenbeck(std, time_constant_s, update_period_s, rng)
+        return nuisances_mod.KnottedProcess(ou, length)
 
     # -- state --------------------------------------------------------------------------------
     def _initial_state(self):
@@ -349,18 +359,23 @@ class RigSimulator:
         (n + 1, 2) and 'slope' (n,) the speed slope of each interval [rad/s^2].
         """
         n = n_samples
+        first = self.sample_index_of_step(self._step) + 1
         speed = np.full(n + 1, self._speed_k)
         if self._jitter is not None:
-            speed[1:] = self.speed_rad_s * (1.0 + self._jitter.draw(n)[:, 0])
+            speed[1:] = self.speed_rad_s * (1.0 + self._jitter.values(first, n)[:, 0])
         ts = self.sample_period_s
         incr = 0.5 * ts * (speed[:-1] + speed[1:])
         angle = np.add.accumulate(np.concatenate([[self._angle_k], incr]))
         drift = np.tile(self._drift_k, (n + 1, 1))
         if self._drift is not None:
-            drift[1:] = self._drift.draw(n)
+            drift[1:] = self._drift.values(first, n)
         slope = (speed[1:] - speed[:-1]) / ts
         self._angle_k, self._speed_k, self._drift_k = angle[-1], speed[-1], drift[-1].copy()
         return {'angle': angle, 'speed': speed, 'drift': drift, 'slope': slope}
+
+    def sample_index_of_step(self, step: int) -> int:
+        """Return the sample index k of integration step `step` (a multiple of decimation)."""
+        return int(step) // self.decimation
 
     def _step_loads(self, slow: dict, n_samples: int):
         """Return the true angle, speed, speed slope and drift (dm, dp) on every step node."""
