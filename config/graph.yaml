@@ -26,7 +26,7 @@ localiser:
     monitor_config: ''
     candidates: [0]
     stale_timeout_s: 5.0
-    danger_windows: 3
+    danger_windows: 5               # consecutive detected windows: ERROR + location
 recorder:
   ros__parameters:
     output_dir: bags

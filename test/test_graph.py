@@ -42,7 +42,9 @@ def _locations(listener):
 def _run_bank_and_localiser(tmp_path, tag, source, listener, extra):
     """Start a bank and a localiser, then the source; wait for both windows' locations."""
     bank = NodeProcess('observer_bank', {}, tmp_path, node_name=f'bank_{tag}')
-    localiser = NodeProcess('localiser', {}, tmp_path, node_name=f'localiser_{tag}')
+    # danger_windows 1: the location of every detected window (the run has two)
+    localiser = NodeProcess('localiser', {'danger_windows': 1}, tmp_path,
+                            node_name=f'localiser_{tag}')
     src = NodeProcess(*source, tmp_path, node_name=f'{source[0]}_{tag}')
     procs = [bank, localiser, src] + extra
     try:

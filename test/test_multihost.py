@@ -183,7 +183,7 @@ def test_bank_split_over_two_hosts_locates_the_crack(hosts, tmp_path):
                        node_name='bank_a'),
         hosts.start_on(2, 'observer_bank', {'candidates': list(range(17, 32))},
                        node_name='bank_b'),
-        hosts.start_on(3, 'localiser', {}),
+        hosts.start_on(3, 'localiser', {'danger_windows': 1}),
         hosts.start_on(3, 'recorder', {'output_dir': str(tmp_path), 'bag_name': 'location',
                                        'topics': ['/crack_monitor/location']}),
     ]

@@ -125,7 +125,12 @@ def run(args):
 def _print_location(row, channels):
     """Print one location row (`io.contract.location_channels`)."""
     values = dict(zip((c.name for c in channels), row))
-    verdict = (f'crack at element {int(values["element"])}, confidence '
-               f'{values["confidence"]:.2f}' if values['detected'] else 'no crack')
+    if not values['detected']:
+        verdict = 'no crack'
+    elif values['element'] > 0:
+        verdict = (f'crack at element {int(values["element"])}, confidence '
+                   f'{values["confidence"]:.2f}')
+    else:
+        verdict = 'crack detected, confirming (location after danger_windows windows)'
     print(f'  t = {values["t"]:6.2f} s  statistic {values["statistic_max"]:10.4g} '
           f'(threshold {values["threshold"]:.3g})  {verdict}')

@@ -55,7 +55,7 @@ PROBE_NAMES = ('y1 (pair 1 x)', 'y2 (pair 1 y)', 'y3 (pair 2 x)', 'y4 (pair 2 y)
                'y5 (pair 3 x)', 'y6 (pair 3 y)')
 PAIR_NAMES = ('pair 1, near bearing 1', 'pair 2, at the AMB', 'pair 3, near bearing 2')
 UM = 1e6                     # m -> um (display only)
-DANGER_WINDOWS = 3           # the localiser node's default danger_windows [-]
+DANGER_WINDOWS = 5           # the localiser node's default danger_windows [-]
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
 LEVEL_COLOURS = {0: '#2e7d32', 1: '#ef6c00', 2: '#c62828', 3: '#757575'}
 

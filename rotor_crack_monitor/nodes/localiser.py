@@ -11,12 +11,21 @@ default, the paper's as an option), and publishes one row on
 `/crack_monitor/location` (`io.contract.location_channels`) and a status on `/diagnostics`:
 
 - OK: no crack detected; WARN: crack detected in the latest window (alert);
-- ERROR: detected in `danger_windows` consecutive windows (danger);
+- ERROR: detected in `danger_windows` consecutive windows (danger); only then does the
+  location row carry the element and position (0 and nan before): a single window exceeds
+  its threshold at the false-alarm rate, the persistence rule is what a user acts on;
 - STALE: some candidates have not reported for `stale_timeout_s` (named in the message); the
   location is not updated from an incomplete bank, never guessed. A candidate that reports
   again (an observer restarted) is matched by window end time: its windows lie on the rig
   clock's hop_s grid, so the bank is complete again after the restarted observer's settling
   and first window.
+
+Baseline (`core.monitor.online.WindowJudge`): without one the detector is the bank chi-square
+with the configured probe noise (`/diagnostics` says so: runout or asymmetry will alarm);
+``baseline`` loads a learned one (`rotor-crack-monitor calibrate`, refused under another
+rig or monitor configuration, exit 2); ``learn_baseline_s`` learns it from the first seconds
+of a run the user declares healthy (in a thread: seconds of Monte Carlo), saves it to
+``baseline_out`` and then monitors the change; the mode is on `/diagnostics`.
 
 Bad input is rejected, counted and named (WARN in the period it happened, unless STALE):
 indicator messages that break the contract or carry another column layout, non-finite window
@@ -51,7 +60,8 @@ PARAMS = CONFIG_PARAMS + (
                  read_only=True),
     common.Param('stale_timeout_s', 5.0, 'a candidate silent this long is STALE [s]',
                  0.1, 3600.0),
-    common.Param('danger_windows', 3, 'consecutive detections that raise ERROR [-]', 1, 1000),
+    common.Param('danger_windows', 5, 'consecutive detected windows that raise ERROR and '
+                 'publish the location [-]', 1, 1000),
     common.Param('speed_tolerance', 0.05, 'relative departure of the measured speed of a '
                  'window from the design speed beyond which it is not located [-]', 0.0, 10.0),
     common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
@@ -181,8 +191,14 @@ class Localiser(Node):
         self._consecutive = self._consecutive + 1 if verdict.detected else 0
         self.location, self.verdict = loc, verdict
         self.windows_located += 1
-        row = [verdict.t_end_s, float(verdict.detected), float(loc.element or 0),
-               float(loc.position_m), float(loc.confidence), float(bool(loc.ambiguous)),
+        # The location is published once the persistence rule confirms the detection: a
+        # single window exceeds the threshold at the false-alarm rate (3.6 an hour at 1e-3),
+        # danger_windows in a row is what a user acts on (README, Alarm rate).
+        confirmed = self._consecutive >= self.get_parameter('danger_windows').value
+        element = float(loc.element or 0) if confirmed else 0.0
+        position = float(loc.position_m) if confirmed else float('nan')
+        row = [verdict.t_end_s, float(verdict.detected), element, position,
+               float(loc.confidence), float(bool(loc.ambiguous)),
                verdict.statistic_max, verdict.threshold, *map(float, loc.scores)]
         if self._channels is None:  # scores are over the localiser's candidates
             self._channels = contract.location_channels(loc.candidates)
@@ -219,10 +235,15 @@ class Localiser(Node):
         elif not loc.detected:
             level, message = common.OK, 'no crack detected'
         else:
-            danger = self._consecutive >= self.get_parameter('danger_windows').value
-            level = common.ERROR if danger else common.WARN
-            message = (f'crack detected near element {loc.element} '
-                       f'(z = {loc.position_m:.3f} m), confidence {loc.confidence:.2f}')
+            need = self.get_parameter('danger_windows').value
+            if self._consecutive >= need:
+                level = common.ERROR
+                message = (f'crack detected near element {loc.element} '
+                           f'(z = {loc.position_m:.3f} m), confidence {loc.confidence:.2f}')
+            else:
+                level = common.WARN
+                message = (f'change detected in {self._consecutive} consecutive windows (the '
+                           f'location is published after {need})')
         if self.judge.mode == 'absolute' and not stale:
             message += f' ({self._mode_text()})'
         if self._problems:
