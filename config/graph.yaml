@@ -1,7 +1,9 @@
 # ROS 2 parameters of the monitoring graph (`--ros-args --params-file config/graph.yaml`).
 # Read by `rotor-crack-monitor demo` and launch/monitor.launch.py. Every parameter, its unit
 # and range is listed in the README (Parameters); `ros2 param describe` shows the same.
-rig:
+# Keys are '/**/<node>': a node of that name in any namespace (one namespace per machine;
+# a plain 'rig:' matches /rig only). Relative topic patterns resolve in the node's namespace.
+/**/rig:
   ros__parameters:
     rig_config: ''                  # '' = packaged config/rig.yaml
     simulation_config: ''           # '' = packaged config/simulation.yaml
@@ -15,21 +17,21 @@ rig:
     rate: 1.0                       # 1 = real time
     duration_s: 0.0                 # 0 = until stopped
     wait_for_subscribers: 0
-observer_bank:
+/**/observer_bank:
   ros__parameters:
     rig_config: ''
     monitor_config: ''              # '' = packaged config/monitor.yaml
     candidates: [0]                 # [0] = all candidates
-localiser:
+/**/localiser:
   ros__parameters:
     rig_config: ''
     monitor_config: ''
     candidates: [0]
     stale_timeout_s: 5.0
     danger_windows: 3
-recorder:
+/**/recorder:
   ros__parameters:
     output_dir: bags
     bag_name: ''                    # '' = run_<UTC time>; an existing bag is never overwritten
-    topics: ['/rig/*', '/crack_monitor/location', '/crack_monitor/q*/indicators', '/diagnostics']
+    topics: ['rig/*', 'crack_monitor/location', 'crack_monitor/q*/indicators', '/diagnostics']
     discovery_period_s: 0.5

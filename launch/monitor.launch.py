@@ -8,6 +8,8 @@ Bring up the whole monitoring graph on a real ROS 2 Jazzy install.
 Starts the simulated rig, the observer bank (all candidates in one process), the localiser and
 the recorder, all reading `config/graph.yaml` (the same parameters `rotor-crack-monitor demo`
 gives its processes). Replace the rig by `player` (bag:=...) to run a recorded bag instead.
+`namespace:=/compressor_a` puts every node (and so every topic but /diagnostics) under that
+namespace: one launch per machine on one domain.
 `launch`/`launch_ros` are not installable from the package index, so this file is exercised
 only on a full ROS install; the demo command is its pip-user twin.
 """
@@ -28,6 +30,7 @@ def generate_launch_description():
     crack_element = LaunchConfiguration('crack_element')
     crack_depth = LaunchConfiguration('crack_depth')
     duration = LaunchConfiguration('duration_s')
+    namespace = LaunchConfiguration('namespace')
     return LaunchDescription([
         DeclareLaunchArgument('crack_element', default_value='16',
                               description='cracked element of the simulated rig (1..31)'),
@@ -35,13 +38,17 @@ def generate_launch_description():
                               description='crack depth a/D of the simulated rig [-]; 0 healthy'),
         DeclareLaunchArgument('duration_s', default_value='0.0',
                               description='simulated duration [s]; 0 runs until stopped'),
+        DeclareLaunchArgument('namespace', default_value='',
+                              description='ROS namespace of every node, one per machine '
+                                          '(e.g. /compressor_a); empty: the root'),
         Node(package='rotor_crack_monitor', executable='recorder', name='recorder',
-             parameters=[params]),
+             namespace=namespace, parameters=[params]),
         Node(package='rotor_crack_monitor', executable='localiser', name='localiser',
-             parameters=[params]),
+             namespace=namespace, parameters=[params]),
         Node(package='rotor_crack_monitor', executable='observer_bank', name='observer_bank',
-             parameters=[params]),
+             namespace=namespace, parameters=[params]),
         Node(package='rotor_crack_monitor', executable='rig', name='rig',
+             namespace=namespace,
              parameters=[params, {'crack_element': crack_element,
                                   'crack_depth': crack_depth,
                                   'duration_s': duration}]),

@@ -7,6 +7,7 @@ Used by `rotor-crack-monitor demo` and the graph benchmarks. No rclpy import.
 """
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -18,14 +19,35 @@ def ros_environment() -> None:
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
-def start_node(module: str, params: dict, log_dir, params_file=None) -> subprocess.Popen:
+def check_namespace(namespace: str) -> str:
+    """
+    Return `namespace` as a ROS node namespace (``/a`` or ``/a/b``; ``''`` or ``/``: root).
+
+    :raises ValueError: for a name ROS would reject (tokens of letters, digits and _, not
+        starting with a digit).
+    """
+    namespace = '/' + (namespace or '').strip('/')
+    tokens = namespace.strip('/').split('/') if namespace != '/' else []
+    for token in tokens:
+        if not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_]*', token):
+            raise ValueError(f'namespace {namespace!r}: {token!r} is not a valid ROS name '
+                             'token (letters, digits, _; not starting with a digit)')
+    return namespace
+
+
+def start_node(module: str, params: dict, log_dir, params_file=None,
+               namespace: str = '/') -> subprocess.Popen:
     """
     Start node executable `module` as its own process; its output goes to log_dir/module.log.
 
-    The command is `python -m rotor_crack_monitor.nodes.<module> --ros-args [--params-file
-    params_file] -p key:=value ...`, what `ros2 run` does on a ROS install.
+    The command is `python -m rotor_crack_monitor.nodes.<module> --ros-args [-r
+    __ns:=namespace] [--params-file params_file] -p key:=value ...`, what `ros2 run` does on a
+    ROS install. Every node of the process (an observer_bank's too) gets `namespace`.
     """
     cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', '--ros-args']
+    namespace = check_namespace(namespace)
+    if namespace != '/':
+        cmd += ['-r', f'__ns:={namespace}']
     if params_file is not None:
         cmd += ['--params-file', str(params_file)]
     for key, value in params.items():

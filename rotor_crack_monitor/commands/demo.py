@@ -31,6 +31,9 @@ def add_arguments(parser):
                              'must keep up with on a machine like this one)')
     parser.add_argument('--out', default='bags', metavar='DIR',
                         help='directory for the recorded bag (default bags/)')
+    parser.add_argument('--namespace', default='/', metavar='NS',
+                        help='ROS namespace of every node (default /): one per machine, so '
+                             'several monitors share a domain (topics NS/rig/probes, ...)')
     parser.add_argument('--timeout', type=float, default=300.0, metavar='S',
                         help='give up after this many wall seconds (default 300)')
 
@@ -56,6 +59,7 @@ def run(args):
     n_elements = load_rig().shaft.n_elements
     if not 1 <= args.crack_element <= n_elements:
         raise ValueError(f'--crack-element {args.crack_element}: not in 1..{n_elements}')
+    namespace = launcher.check_namespace(args.namespace)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = time.strftime('demo_%Y%m%d_%H%M%S', time.gmtime())
@@ -64,18 +68,21 @@ def run(args):
     logs.mkdir()
     print(f'demo: ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, localhost-only discovery; '
           f'logs in {logs}')
+    if namespace != '/':
+        print(f'demo: namespace {namespace}: topics {namespace}/rig/probes, ...')
     print(f'demo: crack {args.crack_depth:g} a/D in element {args.crack_element}, '
           f'{args.duration:g} s of rig time at {args.rate:g}x real time')
 
     procs = {}
 
     def start(module, **overrides):
-        procs[module] = launcher.start_node(module, overrides, logs, params_file=params)
+        procs[module] = launcher.start_node(module, overrides, logs, params_file=params,
+                                            namespace=namespace)
 
     rclpy.init()
-    node = rclpy.create_node('demo_listener')
+    node = rclpy.create_node('demo_listener', namespace=namespace)
     locations = []
-    node.create_subscription(Float64MultiArray, contract.LOCATION_TOPIC,
+    node.create_subscription(Float64MultiArray, contract.LOCATION_NAME,
                              lambda m: locations.append(contract.decode_multiarray(m)),
                              status_qos())
     try:

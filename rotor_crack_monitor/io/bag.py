@@ -38,7 +38,10 @@ from rotor_crack_monitor.io.contract import FLOAT64_MULTIARRAY
 from rotor_crack_monitor.io.contract import PROBES
 from rotor_crack_monitor.io.contract import QOS_BLOCK_STREAM
 from rotor_crack_monitor.io.contract import QOS_LATCHED
+from rotor_crack_monitor.io.contract import resolve_name
+from rotor_crack_monitor.io.contract import RIG_INFO_NAME
 from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+from rotor_crack_monitor.io.contract import rig_namespace as contract_rig_namespace
 from rotor_crack_monitor.io.contract import rig_record_blocks
 from rotor_crack_monitor.io.contract import SHAFT
 from rotor_crack_monitor.io.contract import STRING
@@ -426,13 +429,15 @@ def read_rig_record(path):
     """
     path = pathlib.Path(path)
     specs = (PROBES, AMB_FORCE, SHAFT)
+    namespace = rig_namespace(path)
+    in_bag = {resolve_name(spec.name, namespace): spec.topic for spec in specs}
     blocks = {spec.topic: [] for spec in specs}
-    for topic, _log_time, block, channels in read_blocks(path, list(blocks)):
-        spec = next(s for s in specs if s.topic == topic)
+    for topic, _log_time, block, channels in read_blocks(path, list(in_bag)):
+        spec = next(s for s in specs if s.topic == in_bag[topic])
         if tuple(channels) != spec.channels:
             raise BagError(f'{path}: {topic} has channels {spec.label!r} expected, got '
                            f'{",".join(c.label for c in channels)!r}')
-        blocks[topic].append(block)
+        blocks[spec.topic].append(block)
     data = {}
     for spec in specs:
         parts = blocks[spec.topic]
@@ -479,6 +484,27 @@ def read_rig_record(path):
     )
 
 
+def rig_namespace(path) -> str:
+    """
+    Return the namespace the rig streams of a bag were recorded under (``/`` or ``/a``).
+
+    A bag recorded by a recorder in ``/compressor_a`` holds ``/compressor_a/rig/probes``; a
+    bag without any probe stream, or with the root one, gives ``/`` (the missing topic is then
+    reported by the reader that needs it).
+
+    :raises BagError: unreadable bag, or probe streams of several namespaces.
+    """
+    topics = bag_topics(path)
+    if PROBES.topic in topics:
+        return '/'
+    try:
+        return contract_rig_namespace(topics)
+    except ValueError as exc:
+        if any(t.endswith(PROBES.topic) for t in topics):
+            raise BagError(f'{path}: {exc}') from None
+        return '/'
+
+
 def read_rig_info(path):
     """
     Return the run metadata stored on ``/rig/info`` (the last message), or ``{}``.
@@ -489,15 +515,16 @@ def read_rig_info(path):
     """
     path = pathlib.Path(path)
     info = {}
-    if RIG_INFO_TOPIC not in bag_topics(path):
+    topic = resolve_name(RIG_INFO_NAME, rig_namespace(path))
+    if topic not in bag_topics(path):
         return info
-    for _topic, msgtype, _log_time, raw in read_raw(path, [RIG_INFO_TOPIC]):
+    for _topic, msgtype, _log_time, raw in read_raw(path, [topic]):
         try:
             info = json.loads(typestore().deserialize_cdr(raw, msgtype).data)
         except Exception as exc:
-            raise BagError(f'{path}: {RIG_INFO_TOPIC} is not valid JSON: {exc}') from exc
+            raise BagError(f'{path}: {topic} is not valid JSON: {exc}') from exc
         if not isinstance(info, dict):
-            raise BagError(f'{path}: {RIG_INFO_TOPIC} holds {type(info).__name__}, not an object')
+            raise BagError(f'{path}: {topic} holds {type(info).__name__}, not an object')
     return info
 
 

@@ -13,6 +13,14 @@ row-major, shape ``(n_samples, n_channels)``:
 Column 0 is always ``t[s]``, the sample's time in seconds on the rig's clock (seconds since
 the rig's time origin, not the epoch). The message has no header: the time column stamps
 every sample. See ``docs/topic_contract.md``.
+
+Topic names: nodes use the *relative* names (``BlockSpec.name``, ``RIG_INFO_NAME``,
+``LOCATION_NAME``, ``candidate_namespace``: ``rig/probes``, ``crack_monitor/q16/...``), which
+ROS resolves in the node's namespace, so one namespace per machine (``--ros-args -r
+__ns:=/compressor_a``) keeps several machines apart on one domain. ``/diagnostics`` is the
+only absolute one. The ``topic`` attributes (``/rig/probes``, ...) are the names in the root
+namespace: what a bag written offline holds, and the keys of the block assembler; a bag
+recorded in a namespace holds ``<ns>/rig/probes`` (see ``rig_namespace``).
 """
 
 import array
@@ -75,6 +83,11 @@ class BlockSpec:
             raise ValueError(f'{self.topic}: duplicate channel names in {names}')
 
     @property
+    def name(self):
+        """Return the relative topic name nodes use (``rig/probes``), resolved in a namespace."""
+        return relative_name(self.topic)
+
+    @property
     def n_channels(self):
         """Return the number of columns, time included."""
         return len(self.channels)
@@ -107,6 +120,9 @@ SHAFT = BlockSpec('/rig/shaft', tuple(_ch(c) for c in ('t[s]', 'angle[rad]', 'sp
 RIG_STREAMS = {s.topic: s for s in (PROBES, AMB_FORCE, SHAFT)}
 #: Run metadata (rig config, crack, seed) as JSON in a std_msgs/msg/String, latched.
 RIG_INFO_TOPIC = '/rig/info'
+RIG_INFO_NAME = 'rig/info'
+#: The aggregated diagnostics topic: absolute, one for every machine (the ROS convention).
+DIAGNOSTICS_TOPIC = '/diagnostics'
 
 #: QoS for the rig block streams (publisher side). RELIABLE so that a subscriber that falls
 #: briefly behind gets retransmissions instead of gaps (every observer needs every sample);
@@ -454,13 +470,14 @@ def indicators_from_rows(rows: np.ndarray, indicators_cls):
 
 
 def candidate_namespace(node: int) -> str:
-    """Topic namespace of candidate node q: /crack_monitor/q07 (two digits, 1-based)."""
-    return f'/crack_monitor/q{node:02d}'
+    """Relative topic namespace of candidate node q: crack_monitor/q07 (two digits, 1-based)."""
+    return f'crack_monitor/q{node:02d}'
 
 
 #: Auxiliary-state estimates of one candidate, blocks (n, 3).
 ESTIMATE_CHANNELS = (TIME, Channel('xa', 'm'), Channel('va', 'm/s'))
 LOCATION_TOPIC = '/crack_monitor/location'
+LOCATION_NAME = 'crack_monitor/location'
 
 
 def location_channels(candidates) -> tuple:
@@ -475,3 +492,48 @@ def location_channels(candidates) -> tuple:
              Channel('position', 'm'), Channel('confidence', '1'), Channel('ambiguous', '1'),
              Channel('statistic_max', '1'), Channel('threshold', '1'))
     return fixed + tuple(Channel(f'score_{q:02d}', '1') for q in candidates)
+
+
+def relative_name(topic: str) -> str:
+    """Return `topic` relative (``/rig/probes`` -> ``rig/probes``): resolved in a namespace."""
+    return topic.lstrip('/')
+
+
+def resolve_name(name: str, namespace: str = '/') -> str:
+    """
+    Return the fully qualified topic name of `name` for a node in `namespace`.
+
+    Absolute names (``/diagnostics``) stay as they are; relative ones are prefixed with the
+    namespace (``rig/probes`` in ``/compressor_a`` -> ``/compressor_a/rig/probes``), as ROS
+    resolves them (the ``~`` private names are not used here).
+    """
+    if name.startswith('/'):
+        return name
+    return namespace.rstrip('/') + '/' + name
+
+
+def rig_namespace(topics) -> str:
+    """
+    Return the namespace the rig streams of `topics` (fully qualified names) were under.
+
+    ``/rig/probes`` gives ``/``; ``/compressor_a/rig/probes`` gives ``/compressor_a``.
+    :raises ValueError: when no probe stream or probe streams of several namespaces are found
+        (the message lists them).
+    """
+    suffix = PROBES.topic
+    found = sorted({t[:-len(suffix)] or '/' for t in topics if t.endswith(suffix)})
+    if len(found) != 1:
+        raise ValueError(f'{"no" if not found else "several"} rig probe streams '
+                         f'(*{suffix}) among the topics'
+                         + (f': namespaces {", ".join(found)}' if found else ''))
+    return found[0]
+
+
+def strip_namespace(topic: str, namespace: str) -> str:
+    """
+    Return `topic` relative to `namespace` if it lies under it, else unchanged (absolute).
+
+    ``/a/rig/probes`` in ``/a`` -> ``rig/probes``; ``/diagnostics`` in ``/a`` stays absolute.
+    """
+    prefix = namespace.rstrip('/') + '/'
+    return topic[len(prefix):] if topic.startswith(prefix) else topic

@@ -16,9 +16,14 @@ when any is best effort (a reliable subscription would match none of those); tra
 only when every publisher is transient local (``/rig/info``), so a dashboard started late
 still gets the rig description. The log time of a message is the node's clock at reception
 [ns] (the bag time when ``use_sim_time`` follows a player's ``/clock``).
+
+Namespaces: relative patterns (the defaults ``rig/*``, ``crack_monitor/*``) are resolved in
+the bridge's namespace, as ROS resolves relative names; ``/diagnostics`` is absolute. A topic
+under the bridge's namespace is served on the Foxglove side *without* it (``/compressor_a/
+rig/probes`` is channel ``/rig/probes``), so the one layout works for every machine: run one
+bridge per machine namespace, each on its own port. Topics outside it keep their full name.
 """
 
-import fnmatch
 import json
 import pathlib
 
@@ -28,12 +33,14 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
 from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.recorder import message_class
+from rotor_crack_monitor.nodes.recorder import topic_matches
 
 #: The rig streams and description, every candidate's estimates and indicators, the location
 #: and the alarms.
-DEFAULT_TOPICS = ['/rig/*', '/crack_monitor/*', '/diagnostics']
+DEFAULT_TOPICS = ['rig/*', 'crack_monitor/*', '/diagnostics']
 
 PARAMS = (
     common.Param('host', '127.0.0.1',
@@ -42,8 +49,9 @@ PARAMS = (
     common.Param('port', 8765, 'WebSocket port [-]; 0 picks a free one (logged)', 0, 65535,
                  read_only=True),
     common.Param('topics', DEFAULT_TOPICS,
-                 'topics to serve, shell-style patterns (/crack_monitor/* serves every '
-                 'candidate)', read_only=True),
+                 'topics to serve, shell-style patterns (crack_monitor/* serves every '
+                 'candidate); relative ones are resolved in the namespace of the bridge',
+                 read_only=True),
     common.Param('discovery_period_s', 0.5, 'period of looking for new topics [s]',
                  0.05, 60.0),
 )
@@ -72,6 +80,12 @@ def subscription_qos(publishers) -> QoSProfile:
                                   else DurabilityPolicy.VOLATILE))
 
 
+def channel_topic(topic: str, namespace: str) -> str:
+    """Return the Foxglove channel of ROS `topic`: without the bridge's `namespace` prefix."""
+    stripped = contract.strip_namespace(topic, namespace)
+    return stripped if stripped.startswith('/') else '/' + stripped
+
+
 class Bridge(Node):
     """Foxglove WebSocket server re-logging ROS topics; see the module docstring."""
 
@@ -94,9 +108,9 @@ class Bridge(Node):
         self.create_timer(p['discovery_period_s'], self._discover)
 
     def _discover(self):
+        namespace = self.get_namespace()
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._channels or not any(
-                    fnmatch.fnmatchcase(topic, pat) for pat in self._patterns):
+            if topic in self._channels or not topic_matches(topic, self._patterns, namespace):
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
@@ -110,7 +124,7 @@ class Bridge(Node):
                 self._channels[topic] = None
                 continue
             channel = self._foxglove.Channel(
-                topic, message_encoding='cdr',
+                channel_topic(topic, namespace), message_encoding='cdr',
                 schema=self._foxglove.Schema(name=msgtype, encoding='ros2msg', data=schema))
             self._channels[topic] = channel
             self._topic_subs[topic] = self.create_subscription(

@@ -174,18 +174,30 @@ def declare_parameters(node, params, validate=None, known_elsewhere=()) -> dict:
     return values
 
 
-def diagnostic_status(node, level: int, message: str, values: dict,
-                      hardware_id: str = 'rotor_crack_monitor') -> DiagnosticStatus:
+def machine_id(node) -> str:
     """
-    Build a DiagnosticStatus named after the node (`<node>: ...`).
+    Return the hardware_id of `node`'s statuses: the package, plus the namespace if any.
 
-    The values carry their units in the keys.
+    ``rotor_crack_monitor`` in the root namespace, ``rotor_crack_monitor/compressor_a`` in
+    ``/compressor_a``: the one aggregated /diagnostics topic tells the machines apart.
+    """
+    namespace = node.get_namespace().rstrip('/')
+    return f'rotor_crack_monitor{namespace}'
+
+
+def diagnostic_status(node, level: int, message: str, values: dict,
+                      hardware_id: str = None) -> DiagnosticStatus:
+    """
+    Build a DiagnosticStatus named after the node's fully qualified name (``a/localiser``).
+
+    The hardware_id is `machine_id(node)` unless given. The values carry their units in the
+    keys.
     """
     status = DiagnosticStatus()
     status.level = bytes([level])
     status.name = f'{node.get_fully_qualified_name().lstrip("/")}'
     status.message = message
-    status.hardware_id = hardware_id
+    status.hardware_id = machine_id(node) if hardware_id is None else hardware_id
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
     return status
 
@@ -196,7 +208,8 @@ class DiagnosticsPublisher:
     def __init__(self, node):
         """Create the /diagnostics publisher on `node`."""
         self._node = node
-        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', status_qos())
+        self._pub = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                          status_qos())
 
     def publish(self, statuses) -> None:
         """Publish a list of DiagnosticStatus stamped with the node's clock."""

@@ -85,7 +85,7 @@ class Localiser(Node):
         self.location = None
         self.windows_located = 0
         self._consecutive = 0
-        self._pub = self.create_publisher(Float64MultiArray, contract.LOCATION_TOPIC,
+        self._pub = self.create_publisher(Float64MultiArray, contract.LOCATION_NAME,
                                           common.status_qos())
         for q in self.candidates:
             self.create_subscription(

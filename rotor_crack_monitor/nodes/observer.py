@@ -108,7 +108,7 @@ class Observer(Node):
         self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
                                                      common.status_qos())
         for spec in (contract.PROBES, contract.AMB_FORCE, contract.SHAFT):
-            self.create_subscription(Float64MultiArray, spec.topic,
+            self.create_subscription(Float64MultiArray, spec.name,
                                      lambda msg, s=spec: self._on_block(s, msg),
                                      common.stream_subscriber_qos())
         self._diagnostics = common.DiagnosticsPublisher(self)

@@ -9,6 +9,14 @@ published as the recorded CDR bytes (no decoding), at their log-time spacing div
 `wait_for_subscribers` the replay starts only when that many subscribers are matched on
 `/rig/probes`, so that a bank started at the same time sees the record from its first sample
 (volatile topics are not replayed to late joiners).
+
+Namespaces: the bag's topics are replayed into the player's own namespace. The namespace the
+bag's rig streams were recorded under (``/a`` for ``/a/rig/probes``, ``/`` for
+``/rig/probes``) is taken off every topic under it, and the rest is published as a relative
+name: a bag recorded in ``/a`` replayed by a player in ``/b`` publishes ``/b/rig/probes``,
+``/b/crack_monitor/location``, ... Topics outside that namespace keep their absolute names,
+and ``/diagnostics`` is always absolute; so is ``/clock`` (what ``use_sim_time`` nodes read:
+run one clock-publishing player per domain).
 """
 
 import time
@@ -40,6 +48,21 @@ PARAMS = (
 )
 
 
+def replay_names(topics) -> dict:
+    """
+    Return {bag topic: name to publish} for a player: relative to the bag's rig namespace.
+
+    ``/a/rig/probes`` -> ``rig/probes`` when the rig streams are under ``/a``; topics outside
+    it and ``/diagnostics`` stay absolute. Without rig streams, the root namespace is used.
+    """
+    try:
+        namespace = contract.rig_namespace(topics)
+    except ValueError:
+        namespace = '/'
+    return {t: (t if t == contract.DIAGNOSTICS_TOPIC else contract.strip_namespace(t, namespace))
+            for t in topics}
+
+
 class Player(Node):
     """Publish the messages of a bag at their recorded timing."""
 
@@ -54,7 +77,7 @@ class Player(Node):
         # data), and this keeps the publishing timer free of file I/O.
         if not topics:
             present = bagio.bag_topics(p['bag'])
-            if not set(present) & set(contract.RIG_STREAMS):
+            if not any(t.endswith(s) for t in present for s in contract.RIG_STREAMS):
                 raise bagio.BagError(
                     f'{p["bag"]}: no rig streams ({", ".join(contract.RIG_STREAMS)}) in the bag '
                     f'(has {", ".join(sorted(present)) or "no topics"}); set the parameter '
@@ -62,21 +85,25 @@ class Player(Node):
         self._messages = list(bagio.read_raw(p['bag'], topics or None))
         if not self._messages:
             raise ValueError(f'{p["bag"]}: no messages to replay')
+        self.names = replay_names({m[0] for m in self._messages})
         self._topic_pubs = {}
+        rig_pubs = []
         for topic, msgtype, _t, _raw in self._messages:
             if topic not in self._topic_pubs:
-                latched = topic == contract.RIG_INFO_TOPIC
+                name = self.names[topic]
+                latched = name == contract.RIG_INFO_NAME
                 qos = common.latched_qos() if latched else common.stream_qos()
-                if topic == '/diagnostics':
+                if name == contract.DIAGNOSTICS_TOPIC:
                     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                      durability=DurabilityPolicy.VOLATILE)
-                self._topic_pubs[topic] = self.create_publisher(message_class(msgtype), topic,
-                                                                qos)
+                pub = self.create_publisher(message_class(msgtype), name, qos)
+                self._topic_pubs[topic] = pub
+                if '/' + name in contract.RIG_STREAMS:
+                    rig_pubs.append(pub)
         self._clock_pub = (self.create_publisher(Clock, '/clock', 10)
                            if p['publish_clock'] else None)
         self._gate = common.StartGate(
-            [pub for topic, pub in self._topic_pubs.items() if topic in contract.RIG_STREAMS],
-            p['wait_for_subscribers'], p['start_delay_s'])
+            rig_pubs, p['wait_for_subscribers'], p['start_delay_s'])
         self.n_published = 0
         self._index = 0
         self._t0_bag = self._messages[0][2]

@@ -15,6 +15,12 @@ pending chunk is written and the file flushed (`io.bag.BagWriter.flush`). A reco
 with SIGKILL therefore loses at most the messages it received in the last `flush_period_s`
 (plus those still in DDS queues); the bag has no `metadata.yaml` then, and
 `rotor-crack-monitor reindex BAG` rebuilds it from the .mcap (`io.bag.reindex`).
+
+Namespaces: a relative pattern (``rig/*``, the defaults) is resolved in the recorder's
+namespace, as ROS resolves a relative topic name (``rig/*`` in ``/compressor_a`` records
+``/compressor_a/rig/*``); an absolute one (``/diagnostics``, ``/*/rig/*``) is taken as is. The
+bag stores the topic names as they were on the graph (fully qualified), so a bag tells which
+machine it came from; `player` and `analyze` find the rig streams under any one namespace.
 """
 
 import fnmatch
@@ -31,14 +37,15 @@ from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 
-DEFAULT_TOPICS = ['/rig/probes', '/rig/amb_force', '/rig/shaft', '/rig/info',
-                  '/crack_monitor/location', '/diagnostics']
+DEFAULT_TOPICS = ['rig/probes', 'rig/amb_force', 'rig/shaft', 'rig/info',
+                  'crack_monitor/location', '/diagnostics']
 
 PARAMS = (
     common.Param('output_dir', 'bags', 'directory that receives the bag directory'),
     common.Param('bag_name', '', 'bag directory name; empty: run_<UTC time>; never overwritten'),
     common.Param('topics', DEFAULT_TOPICS,
-                 "topics to record, shell-style patterns ('/rig/*' records every rig topic)"),
+                 "topics to record, shell-style patterns ('rig/*' records every rig topic); "
+                 'relative ones are resolved in the namespace of the recorder'),
     common.Param('discovery_period_s', 0.5, 'period of looking for new topics [s]',
                  0.05, 60.0),
     common.Param('flush_period_s', 1.0, 'period of writing buffered messages to the file: '
@@ -71,9 +78,20 @@ def message_class(msgtype: str):
     return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
-def topic_matches(topic: str, patterns) -> bool:
-    """Return True if `topic` matches one of the shell-style `patterns` ('/rig/*')."""
-    return any(fnmatch.fnmatchcase(topic, pattern) for pattern in patterns)
+def topic_matches(topic: str, patterns, namespace: str = '/') -> bool:
+    """
+    Return True if `topic` matches one of the shell-style `patterns` ('rig/*', '/diagnostics').
+
+    `topic` is fully qualified (as the graph lists it); relative patterns are resolved in
+    `namespace` first (``rig/*`` in ``/a`` is ``/a/rig/*``).
+    """
+    return any(fnmatch.fnmatchcase(topic, contract.resolve_name(pattern, namespace))
+               for pattern in patterns)
+
+
+def is_latched_topic(topic: str) -> bool:
+    """Return True for a rig description topic (``/rig/info`` under any namespace)."""
+    return topic == contract.RIG_INFO_TOPIC or topic.endswith(contract.RIG_INFO_TOPIC)
 
 
 class Recorder(Node):
@@ -100,7 +118,8 @@ class Recorder(Node):
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._topic_subs or not topic_matches(topic, self._patterns):
+            if topic in self._topic_subs or not topic_matches(topic, self._patterns,
+                                                              self.get_namespace()):
                 continue
             msgtype = types[0]
             try:
@@ -109,7 +128,7 @@ class Recorder(Node):
                 self.get_logger().warning(f'cannot record {topic}: unknown type {msgtype}')
                 self._topic_subs[topic] = None
                 continue
-            latched = topic == contract.RIG_INFO_TOPIC
+            latched = is_latched_topic(topic)
             qos_spec = contract.QOS_LATCHED if latched else contract.QOS_BLOCK_STREAM
             self._bag.add_raw_connection(topic, msgtype, qos_spec)
             # Explicit QoS, not BEST_AVAILABLE: that one is resolved once, when the subscription

@@ -87,9 +87,9 @@ class Rig(Node):
         n_total = int(round(p['duration_s'] * self.sim.settings.sample_rate_hz))
         self._n_blocks = -(-n_total // self._block) if n_total else None  # None: forever
         self._pubs = {spec.topic: self.create_publisher(
-            common.Float64MultiArray, spec.topic, common.stream_qos())
+            common.Float64MultiArray, spec.name, common.stream_qos())
             for spec in (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)}
-        self._info_pub = self.create_publisher(String, contract.RIG_INFO_TOPIC,
+        self._info_pub = self.create_publisher(String, contract.RIG_INFO_NAME,
                                                common.latched_qos())
         self._info_pub.publish(String(data=json.dumps(rig_mod.run_info(self.sim),
                                                       sort_keys=True)))
