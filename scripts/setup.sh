@@ -32,6 +32,20 @@ if [ ! -x /usr/bin/chromium ]; then
     fi
 fi
 
+# test/foxglove: Foxglove's own TypeScript libraries (test/test_foxglove_js.py), pinned by
+# package-lock.json. `npm ci` only when node_modules is missing or older than the lock file
+# (npm writes node_modules/.package-lock.json on every install), so a rerun costs nothing.
+FOXGLOVE_JS="$ROOT/test/foxglove"
+if [ -f "$FOXGLOVE_JS/package-lock.json" ]; then
+    if ! command -v npm > /dev/null; then
+        echo "setup: npm is missing; test/test_foxglove_js.py needs Node.js and npm" >&2
+    elif [ ! -f "$FOXGLOVE_JS/node_modules/.package-lock.json" ] \
+            || [ "$FOXGLOVE_JS/package-lock.json" -nt "$FOXGLOVE_JS/node_modules/.package-lock.json" ]; then
+        echo "setup: npm ci in test/foxglove"
+        (cd "$FOXGLOVE_JS" && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error)
+    fi
+fi
+
 up_to_date=1
 if [ ! -f "$STAMP" ]; then
     up_to_date=0

@@ -9,6 +9,8 @@ node processes on a real graph: two rigs with cracks in different elements, two 
 localisers on one domain, each crack located on its own ``<ns>/crack_monitor/location``.
 """
 
+import pathlib
+
 from diagnostic_msgs.msg import DiagnosticArray
 from graph_helpers import Listener
 from graph_helpers import NodeProcess
@@ -27,7 +29,10 @@ from rotor_crack_monitor.nodes.recorder import topic_matches
 
 N_CANDIDATES = 31
 DURATION_S = 4.0   # windows ending at 3 s and 4 s (as test_graph.py)
-SAMPLE_BAG = 'bags/crack_e16_mu040'
+SAMPLE_BAG = pathlib.Path(__file__).resolve().parents[1] / 'bags' / 'crack_e16_mu040'
+#: Two banks of 31 observers need about 0.85 of a core at real time; the machine is shared,
+#: and a bank that falls 50 blocks behind loses samples (keep-last-50), so half real time.
+RIG_RATE = 0.5
 
 
 def _ns_args(namespace):
@@ -172,7 +177,7 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
             if p.module == 'observer_bank':
                 p.wait_for_output('observers: candidates', 180.0)
         for ns, element in machines.items():
-            procs.append(NsNode('rig', {'duration_s': DURATION_S, 'rate': 1.0,
+            procs.append(NsNode('rig', {'duration_s': DURATION_S, 'rate': RIG_RATE,
                                         'crack_element': element,
                                         # the bank's observers (and a's recorder)
                                         'wait_for_subscribers': (N_CANDIDATES
