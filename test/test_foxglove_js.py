@@ -172,7 +172,7 @@ def test_foxglove_ws_client_decodes_the_live_bridge(tmp_path):
                          extra_args=('--ros-args', '-r', f'__ns:={ns}'))
     listener = Listener('foxglove_js_publisher')
     publisher = _Publisher(listener, {f'{ns}/crack_monitor/q16/indicators': ind_msg,
-                                      f'{ns}/{contract.LOCATION_NAME}': loc_msg,
+                                      f'{ns}/crack_monitor/location': loc_msg,
                                       '/diagnostics': diag})
     topics = ['/crack_monitor/q16/indicators', '/crack_monitor/location', '/diagnostics']
     try:

@@ -22,10 +22,7 @@ from std_msgs.msg import String
 from rotor_crack_monitor import launcher
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
-from rotor_crack_monitor.nodes.bridge import channel_topic
 from rotor_crack_monitor.nodes.common import status_qos
-from rotor_crack_monitor.nodes.player import replay_names
-from rotor_crack_monitor.nodes.recorder import topic_matches
 
 N_CANDIDATES = 31
 DURATION_S = 4.0   # windows ending at 3 s and 4 s (as test_graph.py)
@@ -70,6 +67,7 @@ def test_relative_names_resolve_in_a_namespace():
 
 def test_recorder_patterns_resolve_in_its_namespace():
     """A relative pattern matches under the recorder's namespace only; absolute ones as is."""
+    from rotor_crack_monitor.nodes.recorder import topic_matches
     patterns = ['rig/*', '/diagnostics']
     assert topic_matches('/a/rig/probes', patterns, '/a')
     assert not topic_matches('/b/rig/probes', patterns, '/a')
@@ -81,6 +79,8 @@ def test_recorder_patterns_resolve_in_its_namespace():
 
 def test_player_and_bridge_names_drop_the_recorded_namespace():
     """A bag of /a replays as relative names; the bridge serves /a topics without /a."""
+    from rotor_crack_monitor.nodes.bridge import channel_topic
+    from rotor_crack_monitor.nodes.player import replay_names
     names = replay_names({'/a/rig/probes', '/a/rig/info', '/a/crack_monitor/location',
                           '/diagnostics', '/other/x'})
     assert names == {'/a/rig/probes': 'rig/probes', '/a/rig/info': 'rig/info',
@@ -109,7 +109,7 @@ def _copy_bag_into_namespace(src, dst, namespace):
     with bagio.BagWriter(dst) as out:
         seen = set()
         for topic, msgtype, t_ns, raw in bagio.read_raw(src):
-            name = contract.resolve_name(contract.relative_name(topic), namespace)
+            name = namespace + topic
             if name not in seen:
                 qos = contract.QOS_LATCHED if topic == contract.RIG_INFO_TOPIC else None
                 out.add_raw_connection(name, msgtype, qos or contract.QOS_BLOCK_STREAM)
@@ -156,11 +156,11 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
     """Cracks in elements 12 (/machine_a) and 22 (/machine_b), each located on its own topic."""
     machines = {'/machine_a': 12, '/machine_b': 22}
     listener = Listener('ns_graph_listener')
-    loc = {ns: f'{ns}/{contract.LOCATION_NAME}' for ns in machines}
+    loc = {ns: f'{ns}/crack_monitor/location' for ns in machines}
     for topic in loc.values():
         listener.subscribe(Float64MultiArray, topic, status_qos())
     listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
-    listener.subscribe(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, status_qos())
+    listener.subscribe(DiagnosticArray, '/diagnostics', status_qos())
     procs = []
     try:
         recorder = NsNode('recorder', {'output_dir': str(tmp_path), 'bag_name': 'a',
@@ -197,7 +197,7 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
         assert values['detected'] == 1.0, (ns, values)
         assert abs(values['element'] - element) <= 1, (ns, values['element'], element)
     assert not listener.messages[contract.LOCATION_TOPIC]   # nothing in the root namespace
-    statuses = [s for m in listener.messages[contract.DIAGNOSTICS_TOPIC] for s in m.status]
+    statuses = [s for m in listener.messages['/diagnostics'] for s in m.status]
     by_name = {(s.hardware_id, s.name) for s in statuses}
     for ns in machines:
         tag = ns.strip('/')
