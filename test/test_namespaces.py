@@ -212,3 +212,35 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
     record = bagio.read_rig_record(tmp_path / 'a')
     assert record.t_s.size > 0
     assert bagio.read_rig_info(tmp_path / 'a')['crack']['element'] == 12
+
+
+def test_graph_params_file_reaches_nodes_in_any_namespace():
+    """config/graph.yaml's node keys are '/**/<node>': a plain 'rig:' matches /rig only."""
+    import yaml
+
+    from rotor_crack_monitor.paths import config_path
+    keys = list(yaml.safe_load(config_path('graph.yaml').read_text()))
+    assert keys and all(k.startswith('/**/') for k in keys), keys
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_demo_in_a_namespace_locates_and_records_there(tmp_path):
+    """`demo --namespace /machine_c`: located on /machine_c's topic, bag names under it."""
+    import re
+    import subprocess
+    import sys
+    run = subprocess.run(
+        [sys.executable, '-m', 'rotor_crack_monitor.cli', 'demo', '--crack-element', '20',
+         '--duration', '4', '--rate', '1', '--out', str(tmp_path), '--namespace',
+         '/machine_c'], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    found = re.search(r'CRACK DETECTED, located at element (\d+)', run.stdout)
+    assert found, run.stdout
+    assert abs(int(found.group(1)) - 20) <= 1, run.stdout
+    bag = re.search(r'demo: recorded (\S+)', run.stdout).group(1)
+    topics = bagio.bag_topics(bag)
+    assert '/machine_c/rig/probes' in topics and '/machine_c/crack_monitor/location' in topics
+    assert not [t for t in topics if t.startswith('/rig') or t.startswith('/crack_monitor')]
+    assert len(bagio.read_rig_record(bag)) == 4000
+    assert bagio.read_rig_info(bag)['crack']['element'] == 20
