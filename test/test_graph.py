@@ -65,8 +65,8 @@ def test_live_replay_and_analyze_agree(tmp_path):
                                         'topics': ['/rig/*']}, tmp_path)
     try:
         live, channels = _run_bank_and_localiser(
-            tmp_path, 'live', ('rig', {'duration_s': DURATION_S, 'rate': 2.0,
-                                       'wait_for_subscribers': N_CANDIDATES + 1}),
+            tmp_path, 'live', ('rig', {'duration_s': DURATION_S, 'rate': 1.0,
+                                       'wait_for_subscribers': 2}),   # bank, recorder
             listener, [recorder])
     finally:
         assert recorder.stop() == 0
@@ -79,8 +79,8 @@ def test_live_replay_and_analyze_agree(tmp_path):
     listener.messages[contract.LOCATION_TOPIC].clear()
     listener.messages[INDICATORS_Q16].clear()
     replay, _ = _run_bank_and_localiser(
-        tmp_path, 'replay', ('player', {'bag': str(tmp_path / 'live'), 'rate': 2.0,
-                                        'wait_for_subscribers': N_CANDIDATES}),
+        tmp_path, 'replay', ('player', {'bag': str(tmp_path / 'live'), 'rate': 1.0,
+                                        'wait_for_subscribers': 1}),   # the bank
         listener, [])
     replay_q16, _ = _rows(listener, INDICATORS_Q16)
     listener.close()

@@ -188,7 +188,7 @@ def test_bank_split_over_two_hosts_locates_the_crack(hosts, tmp_path):
                                        'topics': ['/crack_monitor/location']}),
     ]
     rig = hosts.start_on(3, 'rig', {'duration_s': 4.0, 'rate': 2.0,
-                                    'wait_for_subscribers': 31})
+                                    'wait_for_subscribers': 2})   # the two banks
     assert rig.wait(120.0) == 0, rig.log()
     procs[3].wait_for_output('recording /crack_monitor/location', 20.0)
     time.sleep(2.0)  # the last window's location

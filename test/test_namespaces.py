@@ -179,9 +179,8 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
         for ns, element in machines.items():
             procs.append(NsNode('rig', {'duration_s': DURATION_S, 'rate': RIG_RATE,
                                         'crack_element': element,
-                                        # the bank's observers (and a's recorder)
-                                        'wait_for_subscribers': (N_CANDIDATES
-                                                                 + (ns == '/machine_a'))},
+                                        # the bank (and a's recorder)
+                                        'wait_for_subscribers': 1 + (ns == '/machine_a')},
                                 tmp_path, ns, f'rig_{ns.strip("/")}'))
         listener.spin_until(
             lambda: all(len(listener.messages[t]) >= 2 for t in loc.values()), 240.0,

@@ -82,7 +82,7 @@ def test_localiser_learns_then_monitors(tmp_path):
                                     'baseline_out': str(saved)}, tmp_path)
     # real time: the 31-node bank costs ~0.4 CPU s per rig second in per-message work
     player = NodeProcess('player', {'bag': str(bag), 'rate': 1.0,
-                                    'wait_for_subscribers': 31}, tmp_path)
+                                    'wait_for_subscribers': 1}, tmp_path)   # the bank
     procs = [bank, loc, player]
 
     def rows():

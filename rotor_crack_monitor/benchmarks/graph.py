@@ -67,7 +67,7 @@ def run(args):
     procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir)}
     rig_params = {'duration_s': args.duration, 'rate': 1.0,
-                  'wait_for_subscribers': n_candidates}
+                  'wait_for_subscribers': 1}   # the bank (one subscription per stream)
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     try:
         cpu0 = None

@@ -110,9 +110,8 @@ def run(args):
              'recorder': launcher.start_node(
                  'recorder', {'output_dir': log_dir, 'bag_name': 'soak', 'topics': ['/rig/*']},
                  log_dir)}
-    # every observer and the recorder on every rig stream
-    rig_params = {'duration_s': args.duration, 'rate': 1.0,
-                  'wait_for_subscribers': pg.N_CANDIDATES + 1}
+    # the bank and the recorder on every rig stream
+    rig_params = {'duration_s': args.duration, 'rate': 1.0, 'wait_for_subscribers': 2}
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     samples = {name: [] for name in procs}   # (wall since start [s], cpu [s], rss [B])
     t_start = None

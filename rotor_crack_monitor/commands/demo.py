@@ -89,10 +89,10 @@ def run(args):
         start('recorder', output_dir=str(out), bag_name=name)
         start('localiser')
         start('observer_bank')
-        # 31 observers and the recorder must see the first block (volatile QoS).
+        # the bank (one subscription per stream, made once every observer is built) and the
+        # recorder must see the first block (volatile QoS)
         start('rig', crack_element=args.crack_element, crack_depth=args.crack_depth,
-              duration_s=args.duration, rate=args.rate,
-              wait_for_subscribers=n_elements + 1)
+              duration_s=args.duration, rate=args.rate, wait_for_subscribers=2)
         deadline = time.monotonic() + args.timeout
         shown = 0
         while procs['rig'].poll() is None:

@@ -84,12 +84,59 @@ class SharedModels:
         self.reduced = reduce_model(self.model, self.monitor.observer.n_modes)
 
 
+RIG_STREAMS = (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)
+
+
+class SharedRigInput:
+    """
+    One subscription per rig stream for every observer node of a process (`observer_bank`).
+
+    rclpy's cost is per message and per subscription (deserialisation and the executor's
+    dispatch, ~0.4 CPU s per rig second for 31 x 3 subscriptions, against ~0.004 s for the
+    observers' arithmetic): one subscription per stream, each message handed to every
+    observer's `on_block`, keeps that cost independent of the number of candidates. The
+    observers stay separate nodes with their own topics, parameters and diagnostics.
+    `subscribe()` is called once every observer is built, so a publisher that waits for its
+    subscribers (`wait_for_subscribers`: one per bank process) starts only when the whole bank
+    is ready.
+    """
+
+    def __init__(self, node: Node):
+        """Bind to the node that holds the subscriptions (the bank's own node)."""
+        self._node = node
+        self._observers = []
+
+    def add(self, observer: 'Observer'):
+        """Deliver the rig streams to `observer` too."""
+        self._observers.append(observer)
+
+    def subscribe(self):
+        """Create the subscriptions (after the last `add`)."""
+        for spec in RIG_STREAMS:
+            self._node.create_subscription(Float64MultiArray, spec.name,
+                                           lambda msg, s=spec: self._dispatch(s, msg),
+                                           common.stream_subscriber_qos())
+
+    def _dispatch(self, spec, msg):
+        try:
+            decoded = contract.decode_multiarray(msg)   # once for the whole bank
+        except BlockDecodeError as exc:
+            decoded = exc
+        for observer in self._observers:
+            observer.on_decoded(spec, decoded)
+
+
 class Observer(Node):
     """Observer of one candidate node; see the module docstring for its topics."""
 
     def __init__(self, shared: SharedModels = None, node_name: str = None,
-                 known_elsewhere=(), **kwargs):
-        """Declare parameters, design the observer, subscribe to the rig streams."""
+                 known_elsewhere=(), rig_input: SharedRigInput = None, **kwargs):
+        """
+        Declare parameters, design the observer, subscribe to the rig streams.
+
+        :param rig_input: deliver the rig streams through this process-wide input instead of
+            three subscriptions of this node's own.
+        """
         p_name = node_name or 'observer'
         super().__init__(p_name, **kwargs)
         p = common.declare_parameters(self, PARAMS, known_elsewhere=known_elsewhere)
@@ -112,10 +159,13 @@ class Observer(Node):
                                                     common.stream_qos())
         self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
                                                      common.status_qos())
-        for spec in (contract.PROBES, contract.AMB_FORCE, contract.SHAFT):
-            self.create_subscription(Float64MultiArray, spec.name,
-                                     lambda msg, s=spec: self._on_block(s, msg),
-                                     common.stream_subscriber_qos())
+        if rig_input is not None:
+            rig_input.add(self)
+        else:
+            for spec in RIG_STREAMS:
+                self.create_subscription(Float64MultiArray, spec.name,
+                                         lambda msg, s=spec: self.on_block(s, msg),
+                                         common.stream_subscriber_qos())
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.samples_processed = 0
         self.windows_published = 0
@@ -146,7 +196,16 @@ class Observer(Node):
         self.restarts += 1
         self._problem(f'observer restarted: {reason}')
 
-    def _on_block(self, spec, msg):
+    def on_block(self, spec, msg):
+        """Take one message of rig stream `spec` (an `io.contract` stream)."""
+        try:
+            decoded = contract.decode_multiarray(msg)
+        except BlockDecodeError as exc:
+            decoded = exc
+        self.on_decoded(spec, decoded)
+
+    def on_decoded(self, spec, decoded):
+        """Take one decoded message ``(block, channels)``, or the BlockDecodeError it gave."""
         now = time.monotonic()
         if self._stale:   # the rig was silent: this is a new run, times may start over
             self._stale = False
@@ -154,7 +213,9 @@ class Observer(Node):
             self._restart('rig data resumed after silence')
         self._last_data = now
         try:
-            block, channels = contract.decode_multiarray(msg)
+            if isinstance(decoded, BlockDecodeError):
+                raise decoded
+            block, channels = decoded
             rate = _other_rate_hz(block, self.bank.sample_period_s)
             if rate is not None:
                 self.rejected_blocks += 1

@@ -4,9 +4,12 @@
 `observer_bank`: many `observer` nodes (one per candidate) in one process.
 
 The nodes are separate ROS nodes (`observer_q01`, ...), each with its own topics and
-parameters, exactly as if started one by one; sharing the process saves 31 interpreters and
-builds the rig model and its reduction once. Several banks can split the candidates across
-processes or hosts (`candidates` parameter, docs/multihost.md).
+parameters, exactly as if started one by one; sharing the process saves 31 interpreters,
+builds the rig model and its reduction once, and receives each rig stream once: the bank's
+own node holds one subscription per stream and hands every message to each observer
+(`observer.SharedRigInput`), so a publisher's `wait_for_subscribers` counts one per bank.
+Several banks can split the candidates across processes or hosts (`candidates` parameter,
+docs/multihost.md).
 """
 
 from rclpy.node import Node
@@ -17,6 +20,7 @@ from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
 from rotor_crack_monitor.nodes.observer import Observer
 from rotor_crack_monitor.nodes.observer import PARAMS as OBSERVER_PARAMS
 from rotor_crack_monitor.nodes.observer import SharedModels
+from rotor_crack_monitor.nodes.observer import SharedRigInput
 
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidates', [0], 'candidate nodes (1-based) hosted here; [0]: every '
@@ -41,13 +45,15 @@ def make_bank_nodes() -> list:
         raise ValueError(f'observer_bank: candidates {bad} are not nodes of the shaft '
                          f'(1..{n_nodes})')
     nodes = [holder]
+    rig_input = SharedRigInput(holder)
     for q in candidates:
         overrides = [Parameter('candidate', value=int(q)),
                      Parameter('rig_config', value=p['rig_config']),
                      Parameter('monitor_config', value=p['monitor_config'])]
         nodes.append(Observer(shared, node_name=f'observer_q{q:02d}',
                               known_elsewhere=[par.name for par in PARAMS],
-                              parameter_overrides=overrides))
+                              parameter_overrides=overrides, rig_input=rig_input))
+    rig_input.subscribe()   # last: a waiting rig starts only when every observer is built
     holder.get_logger().info(f'{len(candidates)} observers: candidates {candidates}')
     return nodes
 
