@@ -19,7 +19,7 @@ def test_demo_locates_the_crack_and_records_the_run(tmp_path):
     env = dict(os.environ)
     run = subprocess.run(
         [sys.executable, '-m', 'rotor_crack_monitor.cli', 'demo', '--crack-element', '20',
-         '--duration', '4', '--rate', '2', '--out', str(tmp_path)],
+         '--duration', '8', '--rate', '1', '--out', str(tmp_path)],
         capture_output=True, text=True, timeout=240, env=env)
     assert run.returncode == 0, run.stdout + run.stderr
     found = re.search(r'CRACK DETECTED, located at element (\d+)', run.stdout)
@@ -27,5 +27,5 @@ def test_demo_locates_the_crack_and_records_the_run(tmp_path):
     assert abs(int(found.group(1)) - 20) <= 1, run.stdout
     bag = re.search(r'demo: recorded (\S+)', run.stdout).group(1)
     record = bagio.read_rig_record(bag)
-    assert len(record) == 4000  # every sample of the 4 s run at 1 kHz was recorded
+    assert len(record) == 8000  # every sample of the 8 s run at 1 kHz was recorded
     assert bagio.read_rig_info(bag)['crack']['element'] == 20

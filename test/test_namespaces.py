@@ -170,7 +170,8 @@ def test_two_machines_on_one_domain_each_located_in_its_namespace(tmp_path):
         for ns, element in machines.items():
             tag = ns.strip('/')
             procs.append(NsNode('observer_bank', {}, tmp_path, ns, f'bank_{tag}'))
-            procs.append(NsNode('localiser', {}, tmp_path, ns, f'localiser_{tag}'))
+            procs.append(NsNode('localiser', {'danger_windows': 1}, tmp_path, ns,
+                                f'localiser_{tag}'))
         # The rigs start once both banks spin: a bank still building its 31 nodes on a loaded
         # machine has matched the rig before it reads, and keep-last-50 loses the first blocks.
         for p in procs:
@@ -231,7 +232,7 @@ def test_demo_in_a_namespace_locates_and_records_there(tmp_path):
     import sys
     run = subprocess.run(
         [sys.executable, '-m', 'rotor_crack_monitor.cli', 'demo', '--crack-element', '20',
-         '--duration', '4', '--rate', '1', '--out', str(tmp_path), '--namespace',
+         '--duration', '8', '--rate', '1', '--out', str(tmp_path), '--namespace',
          '/machine_c'], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     found = re.search(r'CRACK DETECTED, located at element (\d+)', run.stdout)
@@ -241,5 +242,5 @@ def test_demo_in_a_namespace_locates_and_records_there(tmp_path):
     topics = bagio.bag_topics(bag)
     assert '/machine_c/rig/probes' in topics and '/machine_c/crack_monitor/location' in topics
     assert not [t for t in topics if t.startswith('/rig') or t.startswith('/crack_monitor')]
-    assert len(bagio.read_rig_record(bag)) == 4000
+    assert len(bagio.read_rig_record(bag)) == 8000
     assert bagio.read_rig_info(bag)['crack']['element'] == 20

@@ -16,6 +16,7 @@ reports:
   /rig/probes to the location update of the window ending at that sample (p50, p99).
 """
 
+from pathlib import Path
 import tempfile
 import time
 
@@ -33,6 +34,9 @@ def add_arguments(parser):
     """Add the benchmark's options."""
     parser.add_argument('--duration', type=float, default=60.0, metavar='S',
                         help='rig time [s] at real time (default 60)')
+    parser.add_argument('--baseline', metavar='FILE', default='',
+                        help='learned baseline for the localiser (change detection, the '
+                             'matched likelihood ratio, live)')
 
 
 def _offline_cpu_s(duration_s: float) -> float:
@@ -64,7 +68,8 @@ def run(args):
     n_candidates = pg.N_CANDIDATES
     log_dir = tempfile.mkdtemp(prefix='rcm_bench_graph_')
     watch = pg.GraphWatch('bench_graph')
-    procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
+    loc_params = {'baseline': str(Path(args.baseline).resolve())} if args.baseline else {}
+    procs = {'localiser': launcher.start_node('localiser', loc_params, log_dir),
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir)}
     rig_params = {'duration_s': args.duration, 'rate': 1.0,
                   'wait_for_subscribers': 1}   # the bank (one subscription per stream)

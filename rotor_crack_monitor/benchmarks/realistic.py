@@ -10,9 +10,10 @@ simulated *machine* (its runout and probe gains drawn from one machine seed):
 1. calibration: ``--calibration-min`` minutes of a healthy run (its own noise seed) ->
    `core.monitor.change.learn_baseline`, exactly as ``rotor-crack-monitor calibrate``;
 2. healthy monitoring: ``--hours`` of healthy running against that baseline, as independent
-   one-hour runs of the same machine (other noise, drift and jitter seeds; each starts from
-   its steady state), every window judged as the live localiser judges it: raw detections per
-   window, locations published (only when the persistence rule holds), ERROR alarms;
+   15-minute runs of the same machine (other noise, drift and jitter seeds; each starts from
+   its steady state; runs of this length spread over the workers), every window judged as the
+   live localiser judges it: raw detections per window, locations published (only when the
+   persistence rule holds), ERROR alarms;
 3. crack growth: at each of ``--positions`` a run of ``--growth-min`` minutes in which the
    depth grows linearly from 0 to ``--depth-final``: the depth at the first raw detection and
    at the first ERROR, the depth from which the location stays within one element, and the
@@ -44,6 +45,7 @@ DESCRIPTION = ('learned baseline on a machine with runout, noise, asymmetry, dri
                'false alarms over hours, crack growth along the span')
 DEFAULT_POSITIONS = (9, 12, 15, 18, 21, 24, 27, 30)   # elements between the bearings (8, 32)
 CHUNK_S = 60.0          # rig time simulated and judged per step [s]
+HEALTHY_JOB_S = 900.0   # healthy monitoring is run as independent runs of this length [s]
 CONFIDENT = 0.9         # confidence of a "confident" answer [-]
 DANGER_WINDOWS = 5      # the localiser's default persistence rule [-]
 
@@ -325,10 +327,11 @@ def run(args):
             print(f'  {p}: baseline from {b["record_s"]:.0f} s, thresholds '
                   + ', '.join(f'{k} {v:.4g}' for k, v in b['thresholds'].items()), flush=True)
         futures = {}
-        n_hours = int(np.ceil(args.hours))
+        healthy_s = 3600.0 * args.hours
+        n_runs = int(np.ceil(healthy_s / HEALTHY_JOB_S - 1e-9))
         for p in presets:
-            for h in range(n_hours):
-                dur = 3600.0 * min(1.0, args.hours - h)
+            for h in range(n_runs):
+                dur = min(HEALTHY_JOB_S, healthy_s - h * HEALTHY_JOB_S)
                 futures[pool.submit(run_job, Job('healthy', p, args.machine_seed, 2000 + h,
                                                  dur), baselines[p])] = p
             for e in positions:

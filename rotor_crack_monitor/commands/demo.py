@@ -18,6 +18,8 @@ import sys
 import time
 
 
+MIN_DURATION_S = 7.0   # settle 1 s + window 2 s + (danger_windows 5 - 1) hops of 1 s [s]
+
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
     parser.add_argument('--crack-element', type=int, default=16, metavar='E',
@@ -54,8 +56,10 @@ def run(args):
 
     if not 0.0 <= args.crack_depth <= 0.5:
         raise ValueError(f'--crack-depth {args.crack_depth!r}: must be in [0, 0.5]')
-    if args.duration < 4.0:
-        raise ValueError('--duration must be >= 4 s (1 s settling + 2 s window + 1 s hop)')
+    if args.duration < MIN_DURATION_S:
+        raise ValueError(f'--duration must be >= {MIN_DURATION_S:g} s (1 s settling + 2 s window '
+                         '+ 4 more windows every 1 s: the localiser publishes the location after '
+                         '5 consecutive detected windows, config/graph.yaml danger_windows)')
     n_elements = load_rig().shaft.n_elements
     if not 1 <= args.crack_element <= n_elements:
         raise ValueError(f'--crack-element {args.crack_element}: not in 1..{n_elements}')
@@ -120,7 +124,10 @@ def run(args):
     row, channels = locations[-1][0][0], locations[-1][1]
     values = dict(zip((c.name for c in channels), row))
     print(f'demo: recorded {out / name}')
-    if values['detected']:
+    if values['detected'] and not values['element']:
+        print('demo: crack detected, not yet confirmed (the location is published after '
+              'danger_windows consecutive windows): run longer (--duration)')
+    elif values['detected']:
         print(f'demo: CRACK DETECTED, located at element {int(values["element"])} '
               f'(z = {values["position"]:.3f} m), confidence {values["confidence"]:.2f}'
               f' (true: element {args.crack_element})')
