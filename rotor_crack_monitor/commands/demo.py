@@ -17,8 +17,8 @@ import os
 import sys
 import time
 
-
 MIN_DURATION_S = 7.0   # settle 1 s + window 2 s + (danger_windows 5 - 1) hops of 1 s [s]
+
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
