@@ -85,8 +85,8 @@ def test_kill_observer_recorder_and_rig(tmp_path):
                             tmp_path)
     bank = NodeProcess('observer_bank', {'candidates': [8, 16]}, tmp_path)
     q24 = NodeProcess('observer', {'candidate': 24}, tmp_path, node_name='q24_first')
-    # 2 bank observers + q24 + recorder on every rig stream
-    rig = NodeProcess('rig', {'rate': RATE, 'wait_for_subscribers': 4}, tmp_path)
+    # the bank (one subscription per stream for its two observers) + q24 + recorder
+    rig = NodeProcess('rig', {'rate': RATE, 'wait_for_subscribers': 3}, tmp_path)
     procs = [recorder, localiser, bank, q24, rig]
     others = []
     try:
