@@ -1,0 +1,116 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+`calibrate` and `analyze --baseline` from the command line: the file, and every refusal.
+
+The healthy machine here is synthetic (probes = 1X..4X runout + white noise, no rotor
+response): the baseline must then hold the runout as its reference and the noise as its
+scatter, and a crack-like change of a few nm at 2X/3X must be detected while the same record
+is not. Bad baseline files, another configuration and a short record: exit 2, nothing written.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from rotor_crack_monitor import cli
+from rotor_crack_monitor.core.model.config import packaged_config_path
+from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.io import bag as bagio
+
+OMEGA = 2 * np.pi * 27.0
+SIGMA = 3e-7
+RUNOUT = 1e-6 * np.array([[1.5, 1.2, 0.9, 1.1, 1.4, 1.0],
+                          [0.75, 0.6, 0.8, 0.7, 0.5, 0.9],
+                          [0.25, 0.2, 0.3, 0.2, 0.25, 0.3],
+                          [0.15, 0.1, 0.12, 0.14, 0.1, 0.15]]) * np.exp(
+    1j * np.arange(24).reshape(4, 6))
+
+
+def machine(duration_s, seed, extra_2x=None):
+    """Return a record of the synthetic rotor: runout, noise and an optional extra 2X [m]."""
+    n = int(round(duration_s * 1000))
+    t = np.arange(n) * 1e-3
+    phi = OMEGA * t
+    runout = RUNOUT.copy()
+    if extra_2x is not None:
+        runout[1] = runout[1] + extra_2x
+    probes = np.real(np.exp(1j * np.outer(phi, np.arange(1, 5))) @ runout)
+    probes = probes + np.random.default_rng(seed).normal(0.0, SIGMA, probes.shape)
+    return RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
+                     shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, OMEGA))
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('calibrate')
+    paths = {}
+    for name, dur, seed, extra in (('healthy', 250.0, 1, None), ('short', 100.0, 2, None),
+                                   ('later', 12.0, 3, None),
+                                   ('changed', 12.0, 4, 5e-8 * np.ones(6))):
+        paths[name] = root / name
+        bagio.write_rig_record(paths[name], machine(dur, seed, extra), 500)
+    paths['baseline'] = root / 'baseline.json'
+    assert cli.main(['calibrate', str(paths['healthy']), '--out',
+                     str(paths['baseline'])]) == 0
+    return paths
+
+
+def test_calibrate_learns_runout_and_noise(bags, capsys):
+    data = json.loads(bags['baseline'].read_text())
+    ref = np.asarray(data['reference'])
+    ref = ref[..., 0] + 1j * ref[..., 1]
+    np.testing.assert_allclose(ref[1:], RUNOUT[1:], atol=2e-9)   # 2X..4X: the runout
+    white = np.asarray(data['probe_noise_m'])[1:] / np.sqrt(3.0 / 2000)
+    np.testing.assert_allclose(white, SIGMA, rtol=0.15)          # closed form 3 sigma^2 / na
+    assert set(data['thresholds']) == {'glr', 'hotelling', 't1x'}
+    assert data['rig']['speed_hz'] == 27.0
+
+
+def test_analyze_against_the_baseline(bags, capsys):
+    assert cli.main(['analyze', str(bags['later']), '--baseline', str(bags['baseline']),
+                     '--json']) == 0
+    quiet = json.loads(capsys.readouterr().out)
+    # absolute detector: the runout alone is ~1e3 x the configured noise
+    assert cli.main(['analyze', str(bags['later']), '--json']) == 0
+    absolute = json.loads(capsys.readouterr().out)
+    assert absolute['detected'] and absolute['warnings'][-1].startswith('no baseline')
+    assert not quiet['detected'] and quiet['detected_windows'] == 0
+    assert quiet['baseline']['alarm_statistic'] == 'glr'
+    assert cli.main(['analyze', str(bags['changed']), '--baseline', str(bags['baseline']),
+                     '--json']) == 0
+    changed = json.loads(capsys.readouterr().out)
+    # 50 nm of 2X on every probe is ~6 x the 2X scatter per window: detected every window
+    assert changed['detected'] and changed['detected_windows'] == changed['n_windows']
+    assert changed['baseline']['statistics']['hotelling'] > changed['baseline'][
+        'thresholds']['hotelling']
+
+
+def test_bad_baselines_and_records_are_refused(bags, tmp_path, capsys):
+    bad = tmp_path / 'bad.json'
+    for text in ('', '{"format": 1}', bags['baseline'].read_text()[:1000]):
+        bad.write_text(text)
+        assert cli.main(['analyze', str(bags['later']), '--baseline', str(bad)]) == 2
+        assert 'error:' in capsys.readouterr().err
+    assert cli.main(['analyze', str(bags['later']), '--baseline',
+                     str(tmp_path / 'missing.json')]) == 2
+    assert 'cannot read the baseline' in capsys.readouterr().err
+    # another monitor configuration: the same file is refused, naming the key
+    other = tmp_path / 'monitor.yaml'
+    other.write_text(packaged_config_path('monitor.yaml').read_text().replace(
+        'hop_s: 1.0', 'hop_s: 0.5'))
+    assert cli.main(['analyze', str(bags['later']), '--baseline', str(bags['baseline']),
+                     '--config', str(other)]) == 2
+    assert 'indicators.hop_s' in capsys.readouterr().err
+    # a short calibration record: refused with how much more is needed, no file written
+    out = tmp_path / 'short.json'
+    assert cli.main(['calibrate', str(bags['short']), '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert 'record at least' in err and 's more of the healthy machine' in err
+    assert not out.exists()
+    # an existing file is never overwritten
+    before = bags['baseline'].read_text()
+    assert cli.main(['calibrate', str(bags['healthy']), '--out', str(bags['baseline'])]) == 2
+    assert 'never overwritten' in capsys.readouterr().err
+    assert bags['baseline'].read_text() == before
