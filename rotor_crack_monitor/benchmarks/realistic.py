@@ -69,9 +69,9 @@ _CTX = {}
 def _context():
     """Per process: rig, monitor, model, the offline bank and the matched localiser."""
     if not _CTX:
-        from rotor_crack_monitor.commands.analyze import matched_of
         from rotor_crack_monitor.core.model.assembly import build_model
         from rotor_crack_monitor.core.model.config import load_rig
+        from rotor_crack_monitor.core.monitor import change
         from rotor_crack_monitor.core.monitor.bank import load_monitor
         from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
         from rotor_crack_monitor.core.rig import simulator
@@ -81,8 +81,9 @@ def _context():
         offline = OfflineMonitor.build(model, monitor)
         _CTX.update(rig=rig, monitor=monitor, model=model, offline=offline,
                     sim_cfg=simulator.load_simulation(),
-                    matched=matched_of(model, offline.bank, monitor, offline.window_samples,
-                                       offline.probe_map.speed_rad_s))
+                    matched=change.matched_localiser(model, offline.bank.designs, monitor,
+                                                     offline.window_samples,
+                                                     offline.probe_map.speed_rad_s))
     return _CTX
 
 
@@ -131,15 +132,9 @@ def run_job(job: Job, baseline_dict=None) -> dict:
     if job.kind == 'calibrate':
         y = np.stack([offline.probe_map.probe_coefficients(w.indicators)
                       for w in _stream(job, sim)])
-        rig_fp, mon_fp = change.fingerprint(ctx['rig'], ctx['monitor'])
-        mon = ctx['monitor']
-        base = change.learn_baseline(
-            y, window_s=mon.indicators.window_s, hop_s=mon.indicators.hop_s,
-            speed_rad_s=offline.probe_map.speed_rad_s, matched=ctx['matched'],
-            detector_harmonics=mon.detector.harmonics,
-            false_alarm_rate=mon.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
-            settings=mon.change, record_s=job.duration_s,
-            sources=(f'bench realistic {job.preset} machine {job.machine_seed}',))
+        base = change.learn_for_monitor(
+            y, ctx['monitor'], ctx['rig'], ctx['matched'], offline.probe_map.speed_rad_s,
+            job.duration_s, (f'bench realistic {job.preset} machine {job.machine_seed}',))
         return {'job': dataclasses.asdict(job), 'baseline': base.to_dict(),
                 'wall_s': time.perf_counter() - start}
     base = change.LearnedBaseline.from_dict(baseline_dict)

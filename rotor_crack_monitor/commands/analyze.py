@@ -106,6 +106,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.change import ChangeMonitor
+    from rotor_crack_monitor.core.monitor.change import matched_localiser
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
@@ -156,7 +157,8 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
         detected_windows = int(sum(bool(w.detected) for w in windows))
         baseline_info = None
     else:
-        change = ChangeMonitor(baseline, matched_of(model, bank, monitor, window, speed),
+        matched = matched_localiser(model, bank.designs, monitor, window, speed)
+        change = ChangeMonitor(baseline, matched,
                                monitor.detector.harmonics, monitor.change)
         name = monitor.change.alarm_statistic
         detected_windows = 0
@@ -180,16 +182,6 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
                detected_windows=detected_windows, indicators=last.indicators.as_dict(),
                baseline=baseline_info, warnings=warnings)
     return out
-
-
-def matched_of(model, bank, monitor, window_samples, speed_rad_s):
-    """Return the `MatchedLocaliser` the change monitor fits with (at the design speed)."""
-    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
-    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
-
-    return MatchedLocaliser(model, bank.designs, settings=MatchedLocaliserSettings(
-        probe_noise_m=monitor.detector.probe_noise_m), window_samples=window_samples,
-        speed_rad_s=speed_rad_s)
 
 
 def at_monitor_rate(record, monitor):

@@ -47,7 +47,6 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     import numpy as np
 
     from rotor_crack_monitor.commands.analyze import at_monitor_rate
-    from rotor_crack_monitor.commands.analyze import matched_of
     from rotor_crack_monitor.commands.analyze import SPEED_TOLERANCE
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.monitor import change
@@ -77,14 +76,10 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     runout = None
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
-    rig_fp, mon_fp = change.fingerprint(rig, monitor)
-    return change.learn_baseline(
-        y, window_s=monitor.indicators.window_s, hop_s=monitor.indicators.hop_s,
-        speed_rad_s=design, matched=matched_of(model, offline.bank, monitor,
-                                               offline.window_samples, design),
-        detector_harmonics=monitor.detector.harmonics,
-        false_alarm_rate=monitor.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
-        settings=monitor.change, runout=runout, sources=sources, record_s=record_s)
+    matched = change.matched_localiser(model, offline.bank.designs, monitor,
+                                       offline.window_samples, design)
+    return change.learn_for_monitor(y, monitor, rig, matched, design, record_s, sources,
+                                    runout)
 
 
 def summary(baseline, window_samples: int) -> dict:

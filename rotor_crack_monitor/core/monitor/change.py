@@ -68,6 +68,8 @@ import scipy.stats
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.location import Location
 
@@ -382,7 +384,6 @@ class ChangeMonitor:
             raise BaselineError(f'the baseline holds harmonics 1..{h}; {sorted(set(bad))} '
                                 'needed')
         self.elements = matched.elements
-        self.positions = matched.positions
         self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 12, 12)
         # real forms of the predicted probe responses, (b, n_el, 12, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
@@ -434,19 +435,7 @@ class ChangeMonitor:
             g = np.einsum('eij,i->ej', a, z)
             coef = np.linalg.solve(m, g[..., None])[..., 0]
             chi2 += float(z @ z) - np.einsum('ej,ej->e', g, coef)
-        loglik = -0.5 * (chi2 - chi2.min())
-        lik = np.exp(loglik)
-        s = lik / lik.sum()
-        top = int(np.argmax(s))
-        far = np.abs(self.elements - self.elements[top]) > 1
-        close = lik >= self.matched.settings.ambiguity_likelihood_ratio * lik[top]
-        top_el = int(self.elements[top])
-        return Location(element=top_el if detected else None,
-                        position_m=float(self.positions[top]) if detected else float('nan'),
-                        candidates=self.elements.copy(), scores=s,
-                        confidence=float(s[~far].sum()), detected=bool(detected),
-                        ambiguous=tuple(int(e) for e in self.elements[far & close]),
-                        top_element=top_el)
+        return self.matched.location_from_chi2(chi2, detected)
 
     def reset_evidence(self):
         """Forget the windows averaged for the location (after a restart or a gap)."""
@@ -547,3 +536,28 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                                         for q in QUANTILES}
         base.calibration_exceedance[name] = float(np.mean(values > thresholds[name]))
     return base
+
+
+def matched_localiser(model, designs, monitor, window_samples: int,
+                      speed_rad_s: float) -> MatchedLocaliser:
+    """Return the `MatchedLocaliser` a `ChangeMonitor` of `monitor` fits with."""
+    return MatchedLocaliser(model, designs, settings=MatchedLocaliserSettings(
+        probe_noise_m=monitor.detector.probe_noise_m), window_samples=window_samples,
+        speed_rad_s=speed_rad_s)
+
+
+def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,
+                      record_s: float, sources=(), runout=None) -> LearnedBaseline:
+    """
+    `learn_baseline` with everything the monitor configuration fixes taken from it.
+
+    :param monitor: MonitorConfig (windows, detector harmonics and rate, change settings).
+    :param rig: RigConfig the baseline is tied to (with `monitor`, `fingerprint`).
+    """
+    rig_fp, mon_fp = fingerprint(rig, monitor)
+    return learn_baseline(
+        y, window_s=monitor.indicators.window_s, hop_s=monitor.indicators.hop_s,
+        speed_rad_s=speed_rad_s, matched=matched,
+        detector_harmonics=monitor.detector.harmonics,
+        false_alarm_rate=monitor.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
+        settings=monitor.change, runout=runout, sources=sources, record_s=record_s)

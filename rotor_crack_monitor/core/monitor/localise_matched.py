@@ -283,7 +283,10 @@ class MatchedLocaliser:
 
     def locate(self, indicators: Indicators, detected: bool) -> Location:
         """Locate from one window (module docstring for scores, confidence, ambiguity)."""
-        chi2 = self.chi2(indicators)
+        return self.location_from_chi2(self.chi2(indicators), detected)
+
+    def location_from_chi2(self, chi2: np.ndarray, detected: bool) -> Location:
+        """Return the `Location` of residual chi-squares (n_el,) [-] (module docstring)."""
         loglik = -0.5 * (chi2 - chi2.min())
         lik = np.exp(loglik)
         s = lik / lik.sum()

@@ -24,8 +24,6 @@ import numpy as np
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
-from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
-from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.location import Location
 
 MODES = ('absolute', 'learning', 'monitoring')
@@ -94,10 +92,9 @@ class WindowJudge:
 
     def _matched_localiser(self):
         if self._matched is None:
-            self._matched = MatchedLocaliser(
-                self.model, self.bank.designs, settings=MatchedLocaliserSettings(
-                    probe_noise_m=self.monitor.detector.probe_noise_m),
-                window_samples=self.window_samples, speed_rad_s=self.design_speed_rad_s)
+            self._matched = change.matched_localiser(self.model, self.bank.designs,
+                                                     self.monitor, self.window_samples,
+                                                     self.design_speed_rad_s)
         return self._matched
 
     def learn(self) -> bool:
@@ -111,16 +108,10 @@ class WindowJudge:
         with self._lock:
             y = np.stack(self._learning_y)
             record_s = self.learned_s
-        rig_fp, mon_fp = change.fingerprint(self.rig, self.monitor)
         try:
-            base = change.learn_baseline(
-                y, window_s=self.monitor.indicators.window_s,
-                hop_s=self.monitor.indicators.hop_s, speed_rad_s=self.design_speed_rad_s,
-                matched=self._matched_localiser(),
-                detector_harmonics=self.monitor.detector.harmonics,
-                false_alarm_rate=self.monitor.detector.false_alarm_rate, rig=rig_fp,
-                monitor=mon_fp, settings=self.monitor.change, record_s=record_s,
-                sources=('online learning',))
+            base = change.learn_for_monitor(y, self.monitor, self.rig, self._matched_localiser(),
+                                            self.design_speed_rad_s, record_s,
+                                            ('online learning',))
         except change.BaselineError as exc:
             with self._lock:
                 self.learn_error = str(exc)
