@@ -24,10 +24,11 @@ windows; a location (element) is published only then. Its healthy rate is derive
 README: windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows every 1 s), so
 under the null they exceed independently and P(ERROR) <= alpha^3 per window.
 
-Output (``--out``): ``summary.json``, ``windows_<preset>.csv`` (every growth window),
-``realistic_<preset>.png`` (statistic and location against time with the depth) and a
-markdown table (also printed). Ratios: the wall time of each job against the rig time it
-simulates (x real time), measured in the same run.
+Output (``--out``): ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies),
+``summary.json``, ``windows_<preset>.csv`` (every growth window), ``realistic_<preset>.png``
+(statistic and location against time with the depth) and a markdown table (also printed).
+Ratios: the wall time of each job against the rig time it simulates (x real time), measured in
+the same run.
 """
 
 import concurrent.futures
@@ -334,21 +335,27 @@ def run(args):
                                                  60.0 * args.growth_min, e, args.depth_final),
                                     baselines[p])] = p
         results = {p: [] for p in presets}
+        log = open(out / 'jobs.jsonl', 'w')     # every finished job, kept if the run dies
         for i, f in enumerate(concurrent.futures.as_completed(futures), 1):
             r = f.result()
             results[futures[f]].append(r)
+            log.write(json.dumps(r) + '\n')
+            log.flush()
             j = r['job']
             speed = j['duration_s'] / r['wall_s']
             print(f'  [{i}/{len(futures)}] {j["preset"]} {j["kind"]} '
                   f'{"element " + str(j["element"]) if j["kind"] == "growth" else ""} '
                   f'{j["duration_s"]:.0f} s rig time: {r["raw_detections"]} raw detections, '
                   f'{r["error_alarms"]} ERROR; {speed:.1f}x real time', flush=True)
+        log.close()
     summaries = []
     for p in presets:
         healthy = [r for r in results[p] if r['job']['kind'] == 'healthy']
         growth = sorted((r for r in results[p] if r['job']['kind'] == 'growth'),
                         key=lambda r: r['job']['element'])
         summaries.append(summarise(p, healthy, growth, alpha, args.hours))
+        if not growth:      # --positions '': healthy monitoring only
+            continue
         with open(out / f'windows_{p}.csv', 'w', newline='') as fh:
             writer = csv.DictWriter(fh, ['element'] + list(growth[0]['rows'][0]))
             writer.writeheader()
