@@ -42,4 +42,4 @@ monitor:
     min_windows_per_dimension: 10.0   # independent calibration windows per covariance dimension (12)
     monte_carlo_draws: 20000          # null-distribution draws for the thresholds
     seed: 0                           # threshold Monte Carlo seed
-    evidence_windows: 1               # windows averaged for the location
+    evidence_windows: 10              # windows averaged for the location [-] (10 s)

@@ -10,6 +10,9 @@ Learned baseline and change detection (core.monitor.change) against independent 
   the learned reference equals the runout put on the probes, through the real bank;
 - learning and testing on Gaussian windows gives the configured false-alarm rate;
 - a change shaped like element e's crack response is located at e;
+- the variance of the mean of n sliding windows' harmonic coefficients of white noise (Monte
+  Carlo) is the one-window variance over `effective_windows` (closed form n^2 / (2n - 1) at
+  half overlap);
 - files round-trip, and bad files, other configurations and short records are refused.
 """
 
@@ -141,6 +144,22 @@ def test_a_change_shaped_like_an_element_is_located_there(setup):
         loc = cm.locate(y, detected)
         assert abs(loc.element - e) <= 1
         cm.reset_evidence()
+
+
+@pytest.mark.parametrize('window, hop', [(40, 20), (30, 20), (40, 40), (20, 30)])
+def test_averaged_sliding_windows_count_as_effective_windows(window, hop):
+    rng = np.random.default_rng(4)
+    n, trials = 7, 4000
+    x = rng.standard_normal((trials, hop * (n - 1) + window))
+    phase = np.exp(-2j * np.pi * 0.13 * np.arange(x.shape[1]))
+    coef = np.stack([(x[:, i * hop:i * hop + window] * phase[i * hop:i * hop + window])
+                     .mean(axis=1) for i in range(n)], axis=1)               # (trials, n)
+    ratio = np.var(coef[:, 0]) / np.var(coef.mean(axis=1))
+    assert ratio == pytest.approx(change.effective_windows(n, window, hop), rel=0.06)
+    if hop * 2 == window:
+        assert change.effective_windows(n, window, hop) == pytest.approx(n * n / (2 * n - 1))
+    if hop >= window:
+        assert change.effective_windows(n, window, hop) == pytest.approx(n)
 
 
 def test_file_round_trip_and_refusals(setup, tmp_path):

@@ -37,6 +37,8 @@ def add_arguments(parser):
     parser.add_argument('--baseline', metavar='FILE', default='',
                         help='learned baseline for the localiser (change detection, the '
                              'matched likelihood ratio, live)')
+    parser.add_argument('--nuisances', default='none', choices=('none', 'typical', 'severe'),
+                        help="the rig's real-machine nuisances preset (default none)")
 
 
 def _offline_cpu_s(duration_s: float) -> float:
@@ -72,7 +74,8 @@ def run(args):
     procs = {'localiser': launcher.start_node('localiser', loc_params, log_dir),
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir)}
     rig_params = {'duration_s': args.duration, 'rate': 1.0,
-                  'wait_for_subscribers': 1}   # the bank (one subscription per stream)
+                  'wait_for_subscribers': 1,   # the bank (one subscription per stream)
+                  'nuisances': args.nuisances}
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     try:
         cpu0 = None

@@ -24,11 +24,11 @@ windows; a location (element) is published only then. Its healthy rate is derive
 README: windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows every 1 s), so
 under the null they exceed independently and P(ERROR) <= alpha^3 per window.
 
-Output (``--out``): ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies),
-``summary.json``, ``windows_<preset>.csv`` (every growth window), ``realistic_<preset>.png``
-(statistic and location against time with the depth) and a markdown table (also printed).
-Ratios: the wall time of each job against the rig time it simulates (x real time), measured in
-the same run.
+Output (``--out``): ``baseline_<preset>.json`` (the learned baseline, as ``calibrate`` writes
+it), ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies), ``summary.json``,
+``windows_<preset>.csv`` (every growth window), ``realistic_<preset>.png`` (statistic and
+location against time with the depth) and a markdown table (also printed). Ratios: the wall
+time of each job against the rig time it simulates (x real time), measured in the same run.
 """
 
 import concurrent.futures
@@ -320,6 +320,7 @@ def run(args):
                                            60.0 * args.calibration_min)) for p in presets}
         baselines = {p: f.result()['baseline'] for p, f in cal.items()}
         for p, b in baselines.items():
+            (out / f'baseline_{p}.json').write_text(json.dumps(b, indent=1))
             print(f'  {p}: baseline from {b["record_s"]:.0f} s, thresholds '
                   + ', '.join(f'{k} {v:.4g}' for k, v in b['thresholds'].items()), flush=True)
         futures = {}

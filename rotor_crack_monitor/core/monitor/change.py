@@ -45,7 +45,14 @@ is what they are compared with:
 5. **Localisation** (`ChangeMonitor.locate`): the matched localiser's generalised
    least-squares fit of each element's crack load to d_k, weighted with S_k plus the
    model-error term gamma^2 |d_k|^2 / 6 per real coordinate (as `localise_matched`, where
-   S_k = s^2 I); scores, confidence and ambiguity as there.
+   S_k = s^2 I); scores, confidence and ambiguity as there. d_k is the mean change of the
+   last ``evidence_windows`` windows (default 10), with S_k divided by their effective number
+   (`effective_windows`: 5.3 for 10 half-overlapping windows, not 10). Decision, measured on
+   the typical-nuisance growth run at element 30 (`bench realistic`): one window alone put
+   12 windows at element 13 after depth 0.3 (located from 0.37, 9 confident wrong); 5 windows
+   located from 0.25, 10 and 20 from 0.23, none confident wrong. A crack grows over days, so
+   10 s of lag costs nothing; a restart or gap forgets the windows (`reset_evidence`).
+   Detection stays per window, so the alarm-rate derivation is unchanged.
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 12 independent windows (the dimension of one
@@ -99,15 +106,36 @@ class ChangeSettings:
         1000, 10_000_000, doc='Monte Carlo draws of the null distribution for thresholds [-]'))
     seed: int = field(default=0, metadata=config_mod._spec(
         0, None, doc='seed of the threshold Monte Carlo [-]'))
-    evidence_windows: int = field(default=1, metadata=config_mod._spec(
+    evidence_windows: int = field(default=10, metadata=config_mod._spec(
         1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
-                      'window alone)'))
+                      'window alone; 10 = 10 s at the default 1 s hop)'))
 
     def __post_init__(self):
         """Check the statistic name."""
         if self.alarm_statistic not in ('glr', 'hotelling'):
             raise config_mod.ConfigError(
                 f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
+
+
+def effective_windows(n: int, window_s: float, hop_s: float) -> float:
+    """
+    Independent windows worth of n consecutive windows of length window_s every hop_s [-].
+
+    The mean of n sliding-window harmonic estimates of white noise is a weighted mean of the
+    samples, weight c(t) / (n window_s) with c(t) the number of windows covering t; its
+    variance over one window's is n^2 window_s / integral c^2 dt, which this returns
+    (n for windows that do not overlap; n^2 / (2n - 1) for hop = window / 2). Averaging n
+    sliding windows therefore divides the noise covariance by this, not by n. Slow (1/f,
+    drift) noise averages less; the location's model-error term absorbs that.
+    """
+    n = int(n)
+    if n < 1 or not window_s > 0.0 or not hop_s > 0.0:
+        raise ValueError(f'need n >= 1, window_s > 0, hop_s > 0; got {n}, {window_s}, {hop_s}')
+    starts = hop_s * np.arange(n)
+    edges = np.unique(np.concatenate([starts, starts + window_s]))         # (<= 2n,)
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    cover = ((mid[:, None] >= starts) & (mid[:, None] < starts + window_s)).sum(axis=1)
+    return float(n * n * window_s / np.sum(cover ** 2 * np.diff(edges)))
 
 
 def _real(y: np.ndarray) -> np.ndarray:
@@ -351,11 +379,15 @@ def fingerprint(rig, monitor) -> tuple:
     """
     Return the (rig, monitor) configurations a baseline is tied to, as plain dicts.
 
-    Everything except ``detector.probe_noise_m``: the baseline replaces the configured noise
-    with the measured one, so restating the noise must not invalidate it.
+    Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
+    with the measured one, so restating the noise must not invalidate it) and
+    ``change.evidence_windows`` (how many windows the location averages; nothing learned
+    depends on it).
     """
     mon = config_mod.to_dict(monitor)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
+    mon['change'] = {k: v for k, v in mon.get('change', {}).items()
+                     if k != 'evidence_windows'}
     return config_mod.to_dict(rig), json.loads(json.dumps(mon))
 
 
@@ -389,6 +421,9 @@ class ChangeMonitor:
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
         self.threshold = float(baseline.thresholds[self.settings.alarm_statistic])
+        windows = baseline.monitor.get('indicators', {})
+        self._window_s = float(windows.get('window_s', 1.0))
+        self._hop_s = float(windows.get('hop_s', self._window_s))
         self._history = []
 
     def change(self, y: np.ndarray) -> np.ndarray:
@@ -420,13 +455,13 @@ class ChangeMonitor:
         self._history.append(self.change(y))
         self._history = self._history[-self.settings.evidence_windows:]
         d_all = np.mean(self._history, axis=0)
-        n_avg = len(self._history)
+        n_eff = effective_windows(len(self._history), self._window_s, self._hop_s)
         gamma = self.matched.settings.model_error
         chi2 = np.zeros(self.elements.size)
         for b, k in enumerate(self.glr_orders):
             d = _real(d_all[k - 1])
-            # averaging n windows divides the noise covariance by n (the model error stays)
-            cov = self.baseline.covariance[k - 1] / n_avg \
+            # averaging divides the noise covariance by n_eff (the model error stays)
+            cov = self.baseline.covariance[k - 1] / n_eff \
                 + gamma ** 2 * float(d @ d) / N_PROBES * np.eye(BLOCK_DIM)
             lw = np.linalg.cholesky(np.linalg.inv(cov))                     # W' W = cov^-1
             z = d @ lw                                                      # whitened (12,)

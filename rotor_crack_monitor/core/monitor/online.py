@@ -76,6 +76,7 @@ class WindowJudge:
         self._lock = threading.Lock()
         self._detector = self._localiser = self._change = None
         self._matched = None
+        self._last_judged_t = None   # end of the last judged window [s]
 
     # -- learning ---------------------------------------------------------------------------
     @property
@@ -159,6 +160,13 @@ class WindowJudge:
             self._change = change.ChangeMonitor(self.baseline, self._matched_localiser(),
                                                 self.monitor.detector.harmonics,
                                                 self.monitor.change)
+        # the location averages consecutive windows: a gap (restart, invalid windows) or a
+        # jump back (replay) starts the average afresh
+        hop = self.monitor.indicators.hop_s
+        if self._last_judged_t is not None and not (
+                0.0 < ind.t_end_s - self._last_judged_t < 1.5 * hop):
+            self._change.reset_evidence()
+        self._last_judged_t = ind.t_end_s
         y = self.probe_map.probe_coefficients(ind)
         detected, stats = self._change.detect(y)
         loc = self._change.locate(y, detected)
