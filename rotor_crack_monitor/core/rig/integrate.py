@@ -3,7 +3,7 @@
 """
 Newmark average-acceleration integration of the rotor with a breathing crack.
 
-    M q'' + D q' + (K0 - E dK8(t) E') q = F(t),   D = Dd + Omega G  (constant speed)
+    M q'' + D q' + (K0 - E dK8(t) E') q = F(t),   D = Dd + Omega(t) G
 
 Scheme: Newmark with gamma = 1/2, beta = 1/4 (unconditionally stable, second order, no
 numerical damping). With a0 = 4/dt^2, a1 = 2/dt, a2 = 4/dt and A = K0 + a0 M + a1 D:
@@ -32,6 +32,10 @@ the integrator works on the lateral subsystem (n = 4 per node, node-major [x, y,
 beta]). In that order M, D, K0 and A are banded (half bandwidth 7: one element couples two
 nodes); A is factorised as banded LU without pivoting (its symmetric part K0 + a0 M + a1 Dd is
 positive definite, so no pivoting is needed) and the step runs in one compiled loop (numba).
+
+Varying speed (`core.rig.speed_profile`): A is factorised at a reference speed and the rest
+of Omega(t) G goes to the right-hand side with an extrapolated velocity (`NewmarkIntegrator`),
+a sparse product per step in the same two kernels (`_gyro_correction`); still second order.
 
 `DenseNewmark` is the same scheme written plainly (full matrices, dense re-solve of
 A - E dK8 E' every step): the tests' independent reference and the benchmark's baseline.
@@ -104,14 +108,41 @@ def band_lu(mat, hb):
     return lower, upper, 1.0 / upper[:, 0]
 
 
+def _gyro_correction(r, hb, v, gcols, gval, d0, d1, gvp):  # pragma: no cover
+    """
+    Add the speed-change remainder of the damping to the padded rhs r and keep G v_n in gvp.
+
+    r[hb + i] -= d0 (G v_n)_i + d1 (G v*_{n+1})_i with the extrapolated v*_{n+1} = 2 v_n -
+    v_{n-1}, i.e. G v*_{n+1} = 2 G v_n - gvp (gvp holds G v_{n-1} on entry, G v_n on exit);
+    d0, d1 = Omega(t_n) - Omega_ref, Omega(t_{n+1}) - Omega_ref [rad/s]; gcols, gval (n, w)
+    the ELL storage of G.
+    """
+    for i in range(v.shape[0]):
+        s = 0.0
+        for k in range(gcols.shape[1]):
+            s += gval[i, k] * v[gcols[i, k]]
+        r[hb + i] -= (d0 + 2.0 * d1) * s - d1 * gvp[i]
+        gvp[i] = s
+
+
+_gyro_correction = numba.njit(cache=True, nogil=True, fastmath=True)(_gyro_correction)
+
+
 def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa, pb, pc,
-                    weights, gvec, pidx, ploads, a1, a2, decim, oidx, out):  # pragma: no cover
-    """Run weights.shape[0] - 1 steps on (q, v) in place; record q[oidx] every decim steps."""
+                    weights, gvec, pidx, ploads, gcols, gval, dspeed, gvp, a1, a2, decim, oidx,
+                    out):  # pragma: no cover
+    """
+    Run weights.shape[0] - 1 steps on (q, v) in place; record q[oidx] every decim steps.
+
+    dspeed (n_steps + 1,) Omega(t_j) - Omega_ref [rad/s] turns on `_gyro_correction` (empty:
+    constant speed, the loop of before the speed profiles, bit for bit).
+    """
     n = q.shape[0]
     hb = lb.shape[1]
     nnz = cols.shape[1]
     nsteps = weights.shape[0] - 1
     cracked = z.shape[1] == 8
+    varying = dspeed.shape[0] > 0
     r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
     mat = np.empty((8, 8))
     rhs8 = np.empty(8)
@@ -131,6 +162,8 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
             r[hb + i] = s
         for p in range(pidx.shape[0]):
             r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+        if varying:
+            _gyro_correction(r, hb, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
         w0 = weights[step + 1, 0]
         w1 = weights[step + 1, 1]
         w2 = weights[step + 1, 2]
@@ -204,8 +237,8 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
 
 
 def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, bstart, ident,
-                           ka, kb, kc, pa, pb, pc, weights, gvec, pidx, ploads, a1, a2, decim,
-                           oidx, out):  # pragma: no cover
+                           ka, kb, kc, pa, pb, pc, weights, gvec, pidx, ploads, gcols, gval,
+                           dspeed, gvp, a1, a2, decim, oidx, out):  # pragma: no cover
     """
     Run `_newmark_kernel` with several low-rank blocks (weights (n_steps + 1, b, 3)).
 
@@ -219,6 +252,7 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
     nsteps = weights.shape[0] - 1
     m = bas.shape[0]
     nblocks = bstart.shape[0] - 1
+    varying = dspeed.shape[0] > 0
     r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
     mat = np.empty((m, m))
     rhsm = np.empty(m)
@@ -239,6 +273,8 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
             r[hb + i] = s
         for p in range(pidx.shape[0]):
             r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+        if varying:
+            _gyro_correction(r, hb, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
         for b in range(nblocks):
             u0 = weights[step + 1, b, 0] + weights[step, b, 0]
             u1 = weights[step + 1, b, 1] + weights[step, b, 1]
@@ -363,14 +399,23 @@ class NewmarkIntegrator:
         `basis` (8, r) (default the identity), the loss on the 8 DOFs being
         basis (w0 KA + w1 KB + w2 KC) basis'; `loss(phi)` (8, 8) for `stiffness_at`
     crack_varies : keep the crack slot even when its depth is 0 now (`set_crack` later)
+    gyroscopic : (n, n) G [N s/m, ...] or None: the damping's speed derivative dD/dOmega,
+        for a varying speed (`run(..., speed_offsets=...)`, `set_damping`)
 
     All blocks enter one Woodbury update with E = [E_1 B_1, ..., E_b B_b] (sum of the ranks r
     columns; blocks may share DOFs): an m x m solve per step, exact for any weights.
 
+    Varying speed: A = K0 + a0 M + a1 D_ref is factorised at a reference speed Omega_ref
+    (D_ref = `damping`); the rest of the trapezoidal damping term, -(Omega_n - Omega_ref) G
+    v_n - (Omega_{n+1} - Omega_ref) G v_{n+1}, goes to the right-hand side with v_{n+1}
+    extrapolated as 2 v_n - v_{n-1} (local error O(dt^3): the scheme stays second order; no
+    extra solve, one sparse G product per step). The caller refactorises (`set_damping`)
+    when |Omega - Omega_ref| grows past its tolerance, which bounds the explicit part.
+
     """
 
     def __init__(self, mass, damping, stiffness, step_s, crack=None, compiled=True, blocks=(),
-                 crack_varies=False):
+                 crack_varies=False, gyroscopic=None):
         """Factorise the effective stiffness once and precompute the Woodbury terms."""
         if not step_s > 0.0:
             raise ValueError(f'integration step must be > 0 s, got {step_s!r}')
@@ -380,15 +425,21 @@ class NewmarkIntegrator:
         self.step_s = float(step_s)
         dt = self.step_s
         self.a0, self.a1, self.a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
-        eff = self.stiffness + self.a0 * self.mass + self.a1 * self.damping
-        self.hb = max(1, half_bandwidth(self.mass, self.damping, self.stiffness))
+        n = self.mass.shape[0]
+        self.gyroscopic = None if gyroscopic is None else np.asarray(gyroscopic, dtype=float)
+        extra = () if self.gyroscopic is None else (self.gyroscopic,)
+        self.hb = max(1, half_bandwidth(self.mass, self.damping, self.stiffness, *extra))
         self._cols, (self._mval, self._kval) = to_ell(self.a2 * self.mass,
                                                       -2.0 * self.stiffness)
-        self._lb, self._ub, self._uinv = band_lu(eff, self.hb)
+        if self.gyroscopic is None:
+            self._gcols, self._gval = np.zeros((n, 1), dtype=np.int64), np.zeros((n, 1))
+        else:
+            self._gcols, (self._gval,) = to_ell(self.gyroscopic)
+        self._gv_prev = np.zeros(n)  # G v_{n-1} of the speed correction [N]
+        self._has_history = False
         keep = crack is not None and (crack_varies or not crack.is_zero)
         self.crack = crack if keep else None
         self.blocks = ([self.crack] if keep else []) + [b for b in blocks if not b.is_zero]
-        n = self.mass.shape[0]
         nb = len(self.blocks)
         bases = [np.asarray(getattr(b, 'basis', np.eye(8)), dtype=float) for b in self.blocks]
         self._bidx = np.array([b.lateral_index for b in self.blocks],
@@ -404,18 +455,42 @@ class NewmarkIntegrator:
             bases[0], np.eye(8))
         if self._single and not np.array_equal(self._bidx[0], self._bidx[0, 0] + np.arange(8)):
             raise ValueError('crack DOFs must be 8 consecutive lateral indices')
-        e = np.zeros((n, m))  # E: columns of every block's basis scattered to its DOFs
+        self._e = np.zeros((n, m))  # E: columns of every block's basis scattered to its DOFs
         for i in range(nb):
             lo, hi = self._bstart[i], self._bstart[i + 1]
-            e[self._bidx[i], lo:hi] += bases[i]
-        self._z = np.ascontiguousarray(np.linalg.solve(eff, e)) if m else np.zeros((n, 0))
-        self._s = e.T @ self._z
+            self._e[self._bidx[i], lo:hi] += bases[i]
         self._ka, self._kb, self._kc = (np.zeros((m, m)) for _ in range(3))
         self._pa, self._pb, self._pc = (np.zeros((m, m)) for _ in range(3))
-        for i, block in enumerate(self.blocks):
-            self._set_block(i, block)
+        self._factorise()
         self._kernel = _compiled_kernel if compiled else _newmark_kernel
         self._blocks_kernel = _compiled_blocks_kernel if compiled else _newmark_blocks_kernel
+
+    def _factorise(self):
+        """Factorise A = K0 + a0 M + a1 D (banded LU) and redo the Woodbury Z, S and products."""
+        eff = self.stiffness + self.a0 * self.mass + self.a1 * self.damping
+        self._lb, self._ub, self._uinv = band_lu(eff, self.hb)
+        n, m = self._e.shape
+        self._z = np.ascontiguousarray(np.linalg.solve(eff, self._e)) if m else np.zeros((n, 0))
+        self._s = self._e.T @ self._z
+        for i, block in enumerate(self.blocks):
+            self._set_block(i, block)
+
+    def set_damping(self, damping) -> None:
+        """
+        Refactorise for a new reference damping D_ref (n, n) (e.g. Dd + Omega_ref G) [SI].
+
+        Costs one banded LU and an (n, m) solve (a few ms); the state and the speed
+        correction's history are kept. Its pattern must stay inside the half bandwidth.
+        """
+        damping = np.asarray(damping, dtype=float)
+        if half_bandwidth(damping) > self.hb:
+            raise ValueError('set_damping: the damping is wider than the factorised band')
+        self.damping = damping
+        self._factorise()
+
+    def reset_history(self) -> None:
+        """Forget v_{n-1} of the speed correction (the next run extrapolates v constant once)."""
+        self._has_history = False
 
     def _set_block(self, i, block):
         """Write block i's rotation terms and their Woodbury products."""
@@ -459,7 +534,7 @@ class NewmarkIntegrator:
         return k
 
     def run(self, q, v, angles_rad, point_index, point_loads, constant_force, decimation,
-            output_index):
+            output_index, speed_offsets=None):
         """
         Advance the state (q, v) in place by n_steps = len(angles_rad) - 1 steps.
 
@@ -480,6 +555,10 @@ class NewmarkIntegrator:
             multiple of it).
         output_index : numpy.ndarray
             (p,) DOF indices recorded.
+        speed_offsets : numpy.ndarray or None
+            (n_steps + 1,) Omega(t_j) - Omega_ref at t_0 .. t_{n_steps} [rad/s], the speed's
+            departure from the factorised reference (needs `gyroscopic`); None: constant
+            speed (the kernels' original loop).
 
         Returns (n_steps // decimation, p) displacements at t_0, t_decimation, ... [m].
 
@@ -502,9 +581,22 @@ class NewmarkIntegrator:
                 raise TypeError(f'{name} must be a C-contiguous float64 array')
         out = np.zeros((n_steps // decimation, len(output_index)))
         weights = np.ascontiguousarray(self.block_weights(angles_rad))
+        if speed_offsets is None:
+            dspeed = np.zeros(0)
+        else:
+            if self.gyroscopic is None:
+                raise ValueError('speed_offsets need an integrator built with gyroscopic')
+            dspeed = np.ascontiguousarray(speed_offsets, dtype=float)
+            if dspeed.shape != (n_steps + 1,):
+                raise ValueError(f'speed_offsets must be (n_steps + 1,) = ({n_steps + 1},), '
+                                 f'got {dspeed.shape}')
+            if not self._has_history:  # first step: v_{n-1} = v_n (once, O(dt^2) locally)
+                self._gv_prev = self.gyroscopic @ v
+                self._has_history = True
         tail = (np.ascontiguousarray(2.0 * np.asarray(constant_force, dtype=float)),
                 np.ascontiguousarray(point_index, dtype=np.int64),
-                np.ascontiguousarray(point_loads, dtype=float), self.a1, self.a2,
+                np.ascontiguousarray(point_loads, dtype=float), self._gcols, self._gval,
+                dspeed, self._gv_prev, self.a1, self.a2,
                 decimation, np.ascontiguousarray(output_index, dtype=np.int64), out)
         if self._single or not self.blocks:  # one crack or none: the 8 x 8 kernel
             c0 = int(self._bidx[0, 0]) if self.blocks else 0
@@ -548,16 +640,23 @@ class DenseNewmark:
         self.a0, self.a1, self.a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
         self._dyn = self.a0 * mass + self.a1 * damping
 
-    def step(self, q, v, a, angle_next_rad, force_next):
-        """Return (q, v, a) one step later; force_next (n,) is F at the end of the step."""
+    def step(self, q, v, a, angle_next_rad, force_next, damping_next=None):
+        """
+        Return (q, v, a) one step later; force_next (n,) is F at the end of the step.
+
+        damping_next (n, n): the damping D(t_{n+1}) of a varying speed, fully implicit (the
+        equation of motion holds at t_{n+1} with it); default the constant `damping`.
+        """
+        damping = self.damping if damping_next is None else damping_next
+        dyn = self._dyn if damping_next is None else self.a0 * self.mass + self.a1 * damping
         rhs = (force_next + self.mass @ (self.a0 * q + self.a2 * v + a)
-               + self.damping @ (self.a1 * q + v))
+               + damping @ (self.a1 * q + v))
         if self.lagged:
             # crack pseudo-force (K0 - K(phi_{n+1})) q_n from the previous displacement
             rhs = rhs + (self.stiffness - self.stiffness_at(angle_next_rad)) @ q
-            q_new = np.linalg.solve(self.stiffness + self._dyn, rhs)
+            q_new = np.linalg.solve(self.stiffness + dyn, rhs)
         else:
-            q_new = np.linalg.solve(self.stiffness_at(angle_next_rad) + self._dyn, rhs)
+            q_new = np.linalg.solve(self.stiffness_at(angle_next_rad) + dyn, rhs)
         a_new = self.a0 * (q_new - q) - self.a2 * v - a
         v_new = v + 0.5 * self.step_s * (a + a_new)
         return q_new, v_new, a_new
