@@ -114,18 +114,19 @@ class RigLoads:
         assert np.array_equal(model.disk_selection[self.disk_dofs], np.eye(2))
         assert np.array_equal(model.amb_selection[self.amb_dofs], np.eye(2))
 
-    def unbalance(self, angle_rad, speed_rad_s) -> np.ndarray:
-        """Unbalance force [Fx, Fy] [N] at the disk, shape (n, 2), constant speed."""
-        return np.atleast_2d(self.model.unbalance_force(np.atleast_1d(angle_rad), speed_rad_s))
+    def unbalance(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
+        """Unbalance force [Fx, Fy] [N] at the disk, shape (n, 2) (speed, dOmega/dt (n,))."""
+        return np.atleast_2d(self.model.unbalance_force(np.atleast_1d(angle_rad), speed_rad_s,
+                                                        accel_rad_s2))
 
     def amb_force(self, t_s) -> np.ndarray:
         """AMB force [Fx, Fy] [N], shape (n, 2)."""
         return self.amb.force(t_s)
 
-    def total(self, t_s, angle_rad, speed_rad_s) -> np.ndarray:
+    def total(self, t_s, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """All external loads F(t) [N], shape (n, n_dof), at times t (n,) and angles (n,)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         out = np.tile(self.gravity, (t.shape[0], 1))
-        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s)
+        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s, accel_rad_s2)
         out[:, self.amb_dofs] += self.amb_force(t)
         return out

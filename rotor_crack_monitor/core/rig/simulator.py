@@ -17,7 +17,17 @@ O(dt^2) gap between the exact and the discrete steady state); 'static' starts fr
 static deflection of K(phi0) under gravity at rest, 'rest' from zero.
 
 Speed: constant (the shaft angle is phi(t) = Omega t, unwrapped; `initial_angle_rad` is 0),
-unless the speed-jitter nuisance is on. Nuisances (`nuisances.py`, default none = the ideal
+unless a speed profile varies (`speed_profile.SpeedProfile`: a ramp or a CSV law) or the
+speed-jitter nuisance is on. A varying profile is sampled at the output samples and linear
+between them (its knots off the 1 ms grid are rounded to it, within a sample); the shaft angle
+is the exact integral of that speed, the unbalance force is m e (Omega^2 and dOmega/dt
+terms), the crack breathes on the angle, and the gyroscopic term Omega(t) G (the only speed
+dependence of the damping, `RotorModel.damping_at`) follows the profiled speed. The banded
+LU is refactorised when the speed has moved `SPEED_TOLERANCE_HZ` from the factorised
+reference; the remainder is the integrator's second-order correction (`integrate.py`;
+docs/speed_profile.md gives the measurements behind the tolerance). The steady start is the
+periodic state at Omega(0) (the ramp's acceleration leaves a small start transient). A
+constant profile is today's rig bit for bit. Nuisances (`nuisances.py`, default none = the ideal
 rig bit for bit): probe runout, sensitivity and noise act on the measured samples; asymmetry
 (integrator blocks), misalignment (point forces), unbalance drift and speed jitter (the true
 angle and speed, published on /rig/shaft) act on the rotor. Crack growth (`CrackGrowth`):
@@ -40,12 +50,18 @@ from rotor_crack_monitor.core.rig import harmonic
 from rotor_crack_monitor.core.rig import integrate
 from rotor_crack_monitor.core.rig import loads as loads_mod
 from rotor_crack_monitor.core.rig import nuisances as nuisances_mod
+from rotor_crack_monitor.core.rig import speed_profile as profile_mod
 from rotor_crack_monitor.core.rig.loads import AmbExcitation
 from rotor_crack_monitor.core.rig.nuisances import NuisanceSettings
 from rotor_crack_monitor.core.rig.records import RigRecord
 
 STARTS = ('steady', 'static', 'rest')
 _CHUNK_STEPS = 1 << 16  # bounds the per-step load arrays (~4 MB)
+# A varying speed refactorises the integrator when the set speed has moved this far from the
+# factorised reference [Hz] (docs/speed_profile.md: the error is second order at any value;
+# 0.5 Hz costs ~2 refactorisations per second of a 1 Hz/s run-up and adds < 1e-3 of the 1X
+# amplitude to the discretisation error of dt = 1e-4 s)
+SPEED_TOLERANCE_HZ = 5.0
 
 
 @dataclass(frozen=True)
@@ -163,13 +179,17 @@ class RigSimulator:
     speed_hz : running speed [Hz]; default rig.speed_hz
     nuisances : core.rig.nuisances.NuisanceSettings (default: none, the ideal rig)
     growth : CrackGrowth or None (constant depth)
+    speed_profile : core.rig.speed_profile.SpeedProfile, a SPEC string or None: the set
+        speed over time (not with `speed_hz`); None is the constant speed_hz
 
     Attributes
     ----------
     model : core.model.assembly.RotorModel
     loads : core.rig.loads.RigLoads, the known loads (what the observers are given)
     crack_stiffness : core.rig.crack.CrackStiffness or None
-    speed_rad_s : Omega [rad/s]
+    speed_rad_s : Omega [rad/s] (of t = 0 with a speed profile)
+    profile : core.rig.speed_profile.SpeedProfile (constant when none was given)
+    refactorisations : integrator refactorisations so far for a varying speed [-]
     decimation : integration steps per sample
     probe_nuisances : core.rig.nuisances.ProbeNuisances (drawn runout, gains, noise) or None
     sample_index : index k of the next sample advance() returns
@@ -178,8 +198,16 @@ class RigSimulator:
 
     def __init__(self, rig, crack: CrackSpec | None = None, amb: AmbExcitation | None = None,
                  settings: SimulationSettings | None = None, speed_hz: float | None = None,
-                 nuisances: NuisanceSettings | None = None, growth: CrackGrowth | None = None):
+                 nuisances: NuisanceSettings | None = None, growth: CrackGrowth | None = None,
+                 speed_profile=None):
         """Build the model, the crack, the nuisances, the integrator and the initial state."""
+        if speed_profile is not None:
+            if speed_hz is not None:
+                raise ConfigError('speed_hz and speed_profile: give one of them (a constant '
+                                  'speed is the profile of one number)')
+            if not isinstance(speed_profile, profile_mod.SpeedProfile):
+                speed_profile = profile_mod.SpeedProfile.parse(speed_profile)
+            speed_hz = speed_profile.initial_speed_hz
         self.rig = rig if speed_hz is None else rig.with_speed(float(speed_hz))
         if not self.rig.speed_hz >= 0.0:
             raise ConfigError(f'speed_hz: {self.rig.speed_hz!r} must be >= 0')
@@ -194,6 +222,12 @@ class RigSimulator:
         self.model = build_model(self.rig)
         self.loads = loads_mod.RigLoads(self.model, self.amb)
         self.speed_rad_s = 2.0 * np.pi * self.rig.speed_hz
+        self.profile = (speed_profile if speed_profile is not None
+                        else profile_mod.SpeedProfile.constant(self.rig.speed_hz))
+        self._varying = not self.profile.is_constant
+        self.speed_tolerance_rad_s = 2.0 * np.pi * SPEED_TOLERANCE_HZ
+        self._omega_ref = self.speed_rad_s  # the integrator's factorised speed [rad/s]
+        self.refactorisations = 0
         self.decimation = self.settings.decimation
         self.step_s = self.settings.integration_step_s
         self.sample_period_s = self.decimation * self.step_s
@@ -225,7 +259,8 @@ class RigSimulator:
         self._stiffness = self.model.stiffness[np.ix_(lat, lat)]
         self.integrator = integrate.NewmarkIntegrator(
             self._mass, self._damping, self._stiffness, self.step_s, self.crack_stiffness,
-            blocks=self.asymmetry, crack_varies=growth is not None)
+            blocks=self.asymmetry, crack_varies=growth is not None,
+            gyroscopic=self.model.gyroscopic[np.ix_(lat, lat)] if self._varying else None)
         self._gravity = np.ascontiguousarray(self.loads.gravity[lat])
         point_dofs = list(self.loads.disk_dofs) + list(self.loads.amb_dofs)
         if not nz.misalignment.is_zero:
@@ -247,7 +282,7 @@ class RigSimulator:
             jit = nz.speed_jitter
             self._jitter = self._knotted('speed_jitter', [jit.relative_std], jit.time_constant_s,
                                          jit.update_period_s, rngs[nuisances_mod.STREAM_SPEED])
-        self._slow = self._drift is not None or self._jitter is not None
+        self._slow = self._drift is not None or self._jitter is not None or self._varying
         # state of the true shaft at the next sample: angle, speed, slope of the last interval
         self._angle_k = 0.0
         self._speed_k = self.speed_rad_s * (1.0 + (self._jitter.values(0, 1)[0, 0]
@@ -343,11 +378,21 @@ class RigSimulator:
         return q, v
 
     def shaft_angle(self, t_s) -> np.ndarray:
-        """Shaft angle phi(t) = Omega t [rad] (unwrapped) at the set speed (no speed jitter)."""
+        """
+        Shaft angle phi(t) [rad] (unwrapped) of the set speed (no speed jitter).
+
+        Omega t at a constant speed; the exact integral of a varying profile (which equals the
+        simulated angle when the profile's knots are on the sample grid).
+        """
+        if self._varying:
+            return self.profile.angle(t_s)
         return self.speed_rad_s * np.asarray(t_s, dtype=float)
 
     def known_forces(self, t_s) -> np.ndarray:
         """Known loads F(t) (n, n_dof) [N] (gravity, unbalance, AMB) at the set speed."""
+        if self._varying:
+            return self.loads.total(t_s, self.shaft_angle(t_s), self.profile.speed(t_s),
+                                    self.profile.acceleration(t_s))
         return self.loads.total(t_s, self.shaft_angle(t_s), self.speed_rad_s)
 
     # -- streaming ----------------------------------------------------------------------------
@@ -355,14 +400,22 @@ class RigSimulator:
         """
         Draw the slow processes of the next n_samples sample intervals and advance their state.
 
-        Returns arrays on the sample nodes k..k+n (n + 1 rows): 'angle', 'speed', 'drift'
+        Returns arrays on the sample nodes k..k+n (n + 1 rows): 'angle', 'speed' (true),
+        'set' (the profile's set speed, which the gyroscopic term follows) [rad/s], 'drift'
         (n + 1, 2) and 'slope' (n,) the speed slope of each interval [rad/s^2].
         """
         n = n_samples
         first = self.sample_index_of_step(self._step) + 1
         speed = np.full(n + 1, self._speed_k)
+        base = self.speed_rad_s
+        set_speed = None
+        if self._varying:
+            t_nodes = ((first - 1 + np.arange(n + 1)) * self.decimation) * self.step_s
+            set_speed = self.profile.speed(t_nodes)
+            base = set_speed[1:]
+            speed[1:] = base
         if self._jitter is not None:
-            speed[1:] = self.speed_rad_s * (1.0 + self._jitter.values(first, n)[:, 0])
+            speed[1:] = base * (1.0 + self._jitter.values(first, n)[:, 0])
         ts = self.sample_period_s
         incr = 0.5 * ts * (speed[:-1] + speed[1:])
         angle = np.add.accumulate(np.concatenate([[self._angle_k], incr]))
@@ -371,14 +424,19 @@ class RigSimulator:
             drift[1:] = self._drift.values(first, n)
         slope = (speed[1:] - speed[:-1]) / ts
         self._angle_k, self._speed_k, self._drift_k = angle[-1], speed[-1], drift[-1].copy()
-        return {'angle': angle, 'speed': speed, 'drift': drift, 'slope': slope}
+        return {'angle': angle, 'speed': speed, 'set': set_speed, 'drift': drift,
+                'slope': slope}
 
     def sample_index_of_step(self, step: int) -> int:
         """Return the sample index k of integration step `step` (a multiple of decimation)."""
         return int(step) // self.decimation
 
     def _step_loads(self, slow: dict, n_samples: int):
-        """Return the true angle, speed, speed slope and drift (dm, dp) on every step node."""
+        """
+        Return the true angle, speed, speed slope, drift (dm, dp) on every step node.
+
+        And the set speed (linear between samples) on them, or None at a constant set speed.
+        """
         decim = self.decimation
         j = np.arange(n_samples * decim + 1)
         i = np.minimum(j // decim, n_samples - 1)
@@ -397,7 +455,12 @@ class RigSimulator:
         drift = slow['drift'][i] + (slow['drift'][i + 1] - slow['drift'][i]) * frac
         drift[at_sample] = slow['drift'][j[at_sample] // decim]
         self._slope_prev = slow['slope'][-1]
-        return angle, speed, accel, drift
+        set_speed = None
+        if slow['set'] is not None:
+            ref = slow['set']
+            set_speed = ref[i] + (ref[i + 1] - ref[i]) * frac[:, 0]
+            set_speed[at_sample] = ref[j[at_sample] // decim]
+        return angle, speed, accel, drift, set_speed
 
     def _integrate(self, q, v, first_step: int, n_samples: int) -> tuple:
         """
@@ -415,7 +478,7 @@ class RigSimulator:
             speed_s = np.full(n_samples, self.speed_rad_s)
         else:
             slow = self._slow_samples(n_samples)
-            phi, speed, accel, drift = self._step_loads(slow, n_samples)
+            phi, speed, accel, drift, set_speed = self._step_loads(slow, n_samples)
             me = self.model.unbalance_mass_eccentricity_kg_m * (1.0 + drift[:, 0])
             ph = phi + self.rig.disk.unbalance_phase_rad + drift[:, 1]
             cos, sin = np.cos(ph), np.sin(ph)
@@ -426,9 +489,44 @@ class RigSimulator:
         if not nz.misalignment.is_zero:
             parts.append(nz.misalignment.force(phi))
         point = np.hstack(parts)
-        probes = self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
-                                     self.decimation, self._probe_index)
+        if self._slow and set_speed is not None:
+            probes = self._run_varying(q, v, phi, point, set_speed)
+        else:
+            probes = self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
+                                         self.decimation, self._probe_index)
         return probes, phi[:-1:self.decimation], speed_s
+
+    def _run_varying(self, q, v, phi, point, set_speed) -> np.ndarray:
+        """
+        Integrate at a varying set speed, refactorising between samples when it leaves the band.
+
+        phi (n_steps + 1,) [rad], point (n_steps + 1, k) [N] and set_speed (n_steps + 1,)
+        [rad/s] are on the step nodes; returns the (n_steps // decimation, 6) probes [m]. A
+        segment runs while |Omega_set - Omega_ref| <= tolerance (at least one sample); the
+        next one starts refactorised at the set speed of its first node.
+        """
+        decim = self.decimation
+        steps = phi.shape[0] - 1
+        tol = self.speed_tolerance_rad_s
+        parts = []
+        s = 0
+        while s < steps:
+            if abs(set_speed[s] - self._omega_ref) > tol:
+                self._set_reference(float(set_speed[s]))
+            beyond = np.flatnonzero(np.abs(set_speed[s + 1:] - self._omega_ref) > tol)
+            e = steps if beyond.size == 0 else s + max(1, (int(beyond[0]) + 1) // decim) * decim
+            parts.append(self.integrator.run(
+                q, v, phi[s:e + 1], self._point_index, point[s:e + 1], self._gravity, decim,
+                self._probe_index, speed_offsets=set_speed[s:e + 1] - self._omega_ref))
+            s = e
+        return np.concatenate(parts) if parts else np.zeros((0, self._probe_index.size))
+
+    def _set_reference(self, speed_rad_s: float) -> None:
+        """Refactorise the integrator at the set speed Omega_ref [rad/s] (D = Dd + Omega G)."""
+        self._omega_ref = speed_rad_s
+        self.integrator.set_damping(self.model.damping_at(speed_rad_s)[np.ix_(self._lat,
+                                                                              self._lat)])
+        self.refactorisations += 1
 
     def _update_crack(self) -> None:
         """Set the crack stiffness of the growth interval that starts at the next sample."""
@@ -489,9 +587,9 @@ class RigSimulator:
 def simulate(rig, crack: CrackSpec | None, duration_s: float, amb: AmbExcitation | None = None,
              settings: SimulationSettings | None = None, speed_hz: float | None = None,
              nuisances: NuisanceSettings | None = None,
-             growth: CrackGrowth | None = None) -> RigRecord:
+             growth: CrackGrowth | None = None, speed_profile=None) -> RigRecord:
     """Simulate `duration_s` seconds (round(duration * fs) samples) in one record."""
-    sim = RigSimulator(rig, crack, amb, settings, speed_hz, nuisances, growth)
+    sim = RigSimulator(rig, crack, amb, settings, speed_hz, nuisances, growth, speed_profile)
     n = int(round(duration_s * sim.settings.sample_rate_hz))
     if n < 1:
         raise ValueError(f'duration {duration_s!r} s gives no sample at '
@@ -508,6 +606,7 @@ def run_info(sim: RigSimulator) -> dict:
         'amb': config_mod.to_dict(sim.amb),
         'settings': dataclasses.asdict(sim.settings),
         'speed_hz': sim.rig.speed_hz,
+        'speed_profile': sim.profile.describe(),
         'nuisances': nuisances_mod.describe(sim.nuisances),
         'nuisance_truth': ({} if sim.probe_nuisances is None
                            else sim.probe_nuisances.describe()),

@@ -39,21 +39,24 @@ class SpeedProfile:
     Attributes
     ----------
     times_s : (k,) strictly increasing knot times t_i [s], t_0 >= 0 (k >= 1)
-    speeds_rad_s : (k,) set speed at the knots Omega_i [rad/s], >= 0
+    speeds_hz : (k,) set speed at the knots f_i [Hz], >= 0, as given (so a constant profile
+        is the rig's speed_hz bit for bit)
     spec : the SPEC string it was parsed from (for run_info and messages)
+    speeds_rad_s : (k,) Omega_i = 2 pi f_i [rad/s], what every evaluation uses
 
     Before t_0 the speed is Omega_0 and after t_{k-1} it is Omega_{k-1}.
 
     """
 
     times_s: np.ndarray
-    speeds_rad_s: np.ndarray
+    speeds_hz: np.ndarray
     spec: str = ''
 
     def __post_init__(self):
         """Check the shapes, the monotonic times and the speed range."""
         t = np.atleast_1d(np.asarray(self.times_s, dtype=float))
-        w = np.atleast_1d(np.asarray(self.speeds_rad_s, dtype=float))
+        f = np.atleast_1d(np.asarray(self.speeds_hz, dtype=float))
+        w = TWO_PI * f
         where = f'speed profile {self.spec!r}: ' if self.spec else 'speed profile: '
         if t.ndim != 1 or t.shape != w.shape or t.size < 1:
             raise ConfigError(f'{where}times {t.shape} and speeds {w.shape} must be two equal '
@@ -71,13 +74,14 @@ class SpeedProfile:
                 f'ms apart)')
         if np.any(w < 0.0):
             i = int(np.flatnonzero(w < 0.0)[0])
-            raise ConfigError(f'{where}negative speed {w[i] / TWO_PI!r} Hz at t = {t[i]!r} s '
+            raise ConfigError(f'{where}negative speed {f[i]!r} Hz at t = {t[i]!r} s '
                               f'(speeds must be >= 0)')
-        if np.any(w > TWO_PI * MAX_SPEED_HZ * (1.0 + 1e-12)):
+        if np.any(f > MAX_SPEED_HZ):
             i = int(np.argmax(w))
-            raise ConfigError(f'{where}speed {w[i] / TWO_PI!r} Hz at t = {t[i]!r} s is above '
+            raise ConfigError(f'{where}speed {f[i]!r} Hz at t = {t[i]!r} s is above '
                               f'{MAX_SPEED_HZ:g} Hz')
         object.__setattr__(self, 'times_s', t)
+        object.__setattr__(self, 'speeds_hz', f)
         object.__setattr__(self, 'speeds_rad_s', w)
         # angle at the knots: exact (trapezoid) integral of the linear pieces, from t = 0
         knot_angle = w[0] * t[0] + np.concatenate(
@@ -88,7 +92,7 @@ class SpeedProfile:
     @classmethod
     def constant(cls, speed_hz: float, spec: str | None = None) -> 'SpeedProfile':
         """Return the constant profile of `speed_hz` [Hz]."""
-        return cls(np.array([0.0]), np.array([TWO_PI * float(speed_hz)]),
+        return cls(np.array([0.0]), np.array([float(speed_hz)]),
                    spec if spec is not None else f'{speed_hz:g}')
 
     @classmethod
@@ -100,7 +104,7 @@ class SpeedProfile:
             raise ConfigError(f'speed profile {spec!r}: the ramp time SECONDS must be > 0, '
                               f'got {duration_s!r}')
         return cls(np.array([0.0, float(duration_s)]),
-                   TWO_PI * np.array([float(start_hz), float(end_hz)]), spec)
+                   np.array([float(start_hz), float(end_hz)]), spec)
 
     @classmethod
     def parse(cls, spec, base_dir=None) -> 'SpeedProfile':
@@ -166,13 +170,18 @@ class SpeedProfile:
             raise ConfigError(f'speed profile {spec!r}: a CSV profile needs at least two rows '
                               f't_s,speed_hz, got {len(rows)}')
         data = np.array(rows)
-        return cls(data[:, 0], TWO_PI * data[:, 1], spec)
+        return cls(data[:, 0], data[:, 1], spec)
 
     # -- evaluation -----------------------------------------------------------------------
     @property
     def is_constant(self) -> bool:
         """True when the speed never changes (one knot, or all knots equal)."""
         return bool(np.all(self.speeds_rad_s == self.speeds_rad_s[0]))
+
+    @property
+    def initial_speed_hz(self) -> float:
+        """f(0) [Hz], as given."""
+        return float(self.speeds_hz[0])
 
     @property
     def initial_speed_rad_s(self) -> float:
@@ -212,6 +221,6 @@ class SpeedProfile:
     def describe(self) -> dict:
         """JSON-ready description (published in run_info)."""
         return {'spec': self.spec, 'times_s': self.times_s.tolist(),
-                'speeds_hz': (self.speeds_rad_s / TWO_PI).tolist(),
+                'speeds_hz': self.speeds_hz.tolist(),
                 'law': 'piecewise linear between the knots, constant outside; shaft angle = '
                        'integral of the speed from t = 0'}
