@@ -237,3 +237,47 @@ def test_speed_step_and_speeds_far_off_run_without_trouble(rig_cfg, tmp_path):
         assert np.all(np.isfinite(rec.probes_m)) and np.abs(rec.probes_m).max() < 0.05
         np.testing.assert_allclose(rec.shaft_speed_rad_s, sim.profile.speed(rec.t_s),
                                    rtol=1e-12, atol=1e-9)
+
+
+def test_simulate_cli_speed_profile_reaches_the_bag(tmp_path, capsys):
+    from rotor_crack_monitor import cli
+    from rotor_crack_monitor.io import bag
+
+    out = tmp_path / 'run_up'
+    assert cli.main(['simulate', '--duration', '0.4', '--speed-profile', 'ramp:20:30:0.2',
+                     '--out', str(out)]) == 0
+    assert 'speed profile ramp:20:30:0.2' in capsys.readouterr().out
+    rec = bag.read_rig_record(out)
+    expected = rig.simulate(load_rig(), rig.load_simulation().crack, 0.4,
+                            rig.load_simulation().amb, speed_profile='ramp:20:30:0.2')
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(rec, name), getattr(expected, name))
+    np.testing.assert_allclose(rec.shaft_speed_rad_s[[0, 100, 399]] / TWO_PI, [20, 25, 30])
+    info = bag.read_rig_info(out)
+    assert info['speed_profile']['spec'] == 'ramp:20:30:0.2' and info['speed_hz'] == 20.0
+    for argv, message in ((['--speed-profile', 'ramp:1:2'], 'three numbers'),
+                          (['--speed-profile', '30', '--speed', '30'], 'give one of them')):
+        bad = tmp_path / 'bad'
+        assert cli.main(['simulate', '--duration', '0.1', '--out', str(bad)] + argv) == 2
+        assert message in capsys.readouterr().err
+        assert not bad.exists()
+
+
+def test_rig_node_parameter_speed_profile(tmp_path):
+    from rotor_crack_monitor.nodes import rig as rig_node
+
+    p = {param.name: param.default for param in rig_node.PARAMS}
+    assert rig_node.validate_parameters(p) is None
+    assert rig_node.simulator_from_parameters(p).profile.is_constant
+    ramp = rig_node.simulator_from_parameters({**p, 'speed_profile': 'ramp:20:50:30'})
+    assert ramp.profile.spec == 'ramp:20:50:30' and ramp.rig.speed_hz == 20.0
+    csv = tmp_path / 'p.csv'
+    csv.write_text('0,27\n1,27\n')
+    const = rig_node.simulator_from_parameters({**p, 'speed_profile': str(csv),
+                                                'speed_hz': 99.0})  # the profile wins
+    assert const.rig.speed_hz == 27.0 and const.profile.is_constant
+    reason = rig_node.validate_parameters({**p, 'speed_profile': 'ramp:20:-1:5'})
+    assert reason.startswith('speed_profile:') and 'negative speed' in reason
+    with pytest.raises(ConfigError, match='speed_profile: .*strictly increasing'):
+        csv.write_text('0,27\n1,28\n0.5,29\n')
+        rig_node.simulator_from_parameters({**p, 'speed_profile': str(csv)})

@@ -31,6 +31,10 @@ def add_arguments(parser):
                         help='simulated time [s]')
     parser.add_argument('--speed', type=float, metavar='HZ',
                         help='running speed [Hz]; default the rig config (27 Hz)')
+    parser.add_argument('--speed-profile', metavar='SPEC',
+                        help='speed over time instead of --speed: a constant in Hz (27), a '
+                             'linear ramp ramp:F0_HZ:F1_HZ:SECONDS (then F1), or a CSV file '
+                             'of rows t_s,speed_hz (docs/speed_profile.md)')
     parser.add_argument('--noise-std', type=float, metavar='M',
                         help='white probe noise std [m]')
     parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
@@ -82,6 +86,7 @@ def run(args):
     from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
     from rotor_crack_monitor.core.rig import simulator as rig
     from rotor_crack_monitor.core.rig.records import RigRecord
+    from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
     from rotor_crack_monitor.io import bag
     from rotor_crack_monitor.progress import Progress
 
@@ -109,6 +114,14 @@ def run(args):
         settings = dataclasses.replace(settings, seed=args.seed)
     if args.speed is not None and not args.speed >= 0.0:
         raise config.ConfigError(f'--speed: {args.speed!r} must be >= 0')
+    profile = None
+    if args.speed_profile is not None:
+        if args.speed is not None:
+            raise config.ConfigError('--speed and --speed-profile: give one of them')
+        try:
+            profile = SpeedProfile.parse(args.speed_profile)
+        except config.ConfigError as exc:
+            raise config.ConfigError(f'--speed-profile: {exc}') from None
     nuisances = sim_cfg.nuisances
     if args.nuisances is not None:
         nuisances = dataclasses.replace(nuisance_mod.preset(args.nuisances, '--nuisances'),
@@ -126,7 +139,7 @@ def run(args):
         growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
 
     sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances,
-                           growth)
+                           growth, speed_profile=profile)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')
@@ -158,5 +171,6 @@ def run(args):
           f'({record.t_s[-1] + 1.0 / settings.sample_rate_hz:g} s), crack element '
           f'{crack.element} depth {crack.depth:g}'
           + (f' -> {growth.final_depth:g}' if growth is not None else '')
+          + (f', speed profile {profile.spec}' if profile is not None else '')
           + f', {wall:.1f} s wall')
     return 0

@@ -16,6 +16,7 @@ the wall clock since the start; a late timer publishes the blocks that are due (
 
 import dataclasses
 import json
+import math
 import time
 
 from rclpy.node import Node
@@ -24,6 +25,7 @@ from std_msgs.msg import String
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
 from rotor_crack_monitor.core.rig import simulator as rig_mod
+from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 
@@ -45,6 +47,10 @@ PARAMS = (
     common.Param('crack_phase_rad', 0.0, 'crack phase relative to the unbalance [rad]',
                  -10.0, 10.0, read_only=True),
     common.Param('speed_hz', 27.0, 'running speed [Hz]', 0.0, 500.0, read_only=True),
+    common.Param('speed_profile', '',
+                 "speed over time, replacing speed_hz: a constant in Hz ('27'), a linear ramp "
+                 "'ramp:F0_HZ:F1_HZ:SECONDS' (then F1) or a CSV file of rows t_s,speed_hz "
+                 '(docs/speed_profile.md); empty: constant speed_hz', read_only=True),
     common.Param('noise_std_m', 0.0, 'white probe noise std [m]', 0.0, 1e-2, read_only=True),
     common.Param('seed', 0, 'probe-noise seed [-]', 0, 2**31 - 1, read_only=True),
     common.Param('nuisances', '',
@@ -69,6 +75,26 @@ PARAMS = (
 )
 
 
+def speed_profile_from_parameters(p: dict) -> SpeedProfile | None:
+    """Return the parsed `speed_profile` parameter, None when empty (ConfigError if bad)."""
+    spec = (p.get('speed_profile') or '').strip()
+    if not spec:
+        return None
+    try:
+        return SpeedProfile.parse(spec)
+    except config_mod.ConfigError as exc:
+        raise config_mod.ConfigError(f'speed_profile: {exc}') from None
+
+
+def validate_parameters(p: dict) -> str | None:
+    """Return why the parameters `p` are unusable (a bad speed_profile), or None."""
+    try:
+        speed_profile_from_parameters(p)
+    except config_mod.ConfigError as exc:
+        return str(exc)
+    return None
+
+
 def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
     """Build the RigSimulator of the node parameters `p` (config files plus overrides)."""
     rig_cfg = config_mod.load_rig(p['rig_config'] or None)
@@ -91,8 +117,10 @@ def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
                 f'crack_depth_final: {final!r} grows the crack over duration_s, which must '
                 f'then be > 0 s (got {p["duration_s"]!r})')
         growth = rig_mod.CrackGrowth(final_depth=float(final), duration_s=p['duration_s'])
-    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, p['speed_hz'],
-                                nuisances, growth)
+    profile = speed_profile_from_parameters(p)
+    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings,
+                                p['speed_hz'] if profile is None else None, nuisances, growth,
+                                speed_profile=profile)
 
 
 class Rig(Node):
@@ -101,7 +129,7 @@ class Rig(Node):
     def __init__(self, **kwargs):
         """Declare parameters, build the simulator, create publishers and the pacing timer."""
         super().__init__('rig', **kwargs)
-        p = common.declare_parameters(self, PARAMS)
+        p = common.declare_parameters(self, PARAMS, validate=validate_parameters)
         self._params = p
         try:
             self.sim = simulator_from_parameters(p)
@@ -127,7 +155,9 @@ class Rig(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f'crack element {p["crack_element"]} depth {p["crack_depth"]}, '
-            f'{self.sim.rig.speed_hz} Hz, {self.sim.settings.sample_rate_hz} Hz sampling, '
+            f'{self.sim.rig.speed_hz} Hz'
+            + (f' (speed profile {self.sim.profile.spec})' if p['speed_profile'] else '')
+            + f', {self.sim.settings.sample_rate_hz} Hz sampling, '
             f'blocks of {self._block}, rate {p["rate"]}')
 
     @property
@@ -178,7 +208,8 @@ class Rig(Node):
             'lag behind schedule (s)': f'{max(lag, 0.0):.3f}',
             'crack element': self._params['crack_element'],
             'crack depth (-)': self._params['crack_depth'],
-            'speed (Hz)': self.sim.rig.speed_hz,
+            'set speed (Hz)': float(self.sim.profile.speed(self.sim.time_s)) / math.tau,
+            'speed profile': self.sim.profile.spec,
         })])
 
 
