@@ -8,6 +8,12 @@ the chosen step (config/simulation.yaml, 1e-4 s) and at 2e-4 s. Baseline, measur
 same run: the straightforward Newmark step with a dense re-solve of the effective matrix
 A - E dK8 E' every step (`integrate.DenseNewmark`, numpy), on a shorter stretch and scaled.
 The two are also compared sample for sample. Target: >= 10x real time at 1e-4 s (aim 50x).
+
+Run-up: the same rig with the speed profile ramp:20:50:DURATION (through the 37.1 Hz
+critical; the gyroscopic term follows the speed, `core/rig/speed_profile.py`), each repeat a
+fresh simulator from t = 0, reported as real-time factor and as its ratio to the
+constant-speed case of the same run (the machine's load cancels in the ratio). Target: >= 10x
+real time through the run-up too.
 """
 
 import numpy as np
@@ -92,4 +98,28 @@ def run(args):
     verdict = 'meets' if results[1e-4] >= TARGET_REALTIME else 'MISSES'
     print(f'  target >= {TARGET_REALTIME:g}x real time at 1e-4 s: {verdict} '
           f'({results[1e-4]:.1f}x; aim 50x)')
+    run_up = _run_up(rig_cfg, crack, sim_cfg.amb, args)
+    ratio = run_up / results[1e-4]
+    verdict = 'meets' if run_up >= TARGET_REALTIME else 'MISSES'
+    print(f'  run-up 20 -> 50 Hz at dt=1e-4 s: {run_up:.1f}x real time, {ratio:.2f} of the '
+          f'constant-speed case; target >= {TARGET_REALTIME:g}x: {verdict}')
     return 0
+
+
+def _run_up(rig_cfg, crack, amb, args) -> float:
+    """Time the run-up ramp:20:50:duration from t = 0 (a fresh simulator per repeat)."""
+    from rotor_crack_monitor.core.rig import simulator as rig
+
+    settings = rig.SimulationSettings(integration_step_s=1e-4, sample_rate_hz=1000.0)
+    spec = f'ramp:20:50:{args.duration:g}'
+    sims = []
+    for _ in range(args.repeat):
+        sim = rig.RigSimulator(rig_cfg, crack, amb, settings, speed_profile=spec)
+        sim.warm_up()
+        sims.append(sim)
+    n = int(round(args.duration * 1000.0))
+    t = common.measure(f'run-up {spec}, {args.duration:g} s', lambda: sims.pop().advance(n),
+                       repeat=args.repeat, warmup=False)
+    speed = args.duration / t.best_s
+    common.print_timing(t, f'{speed:.1f}x real time')
+    return speed

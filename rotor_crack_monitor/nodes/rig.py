@@ -50,7 +50,8 @@ PARAMS = (
     common.Param('speed_profile', '',
                  "speed over time, replacing speed_hz: a constant in Hz ('27'), a linear ramp "
                  "'ramp:F0_HZ:F1_HZ:SECONDS' (then F1) or a CSV file of rows t_s,speed_hz "
-                 '(docs/speed_profile.md); empty: constant speed_hz', read_only=True),
+                 '(docs/speed_profile.md); empty: constant speed_hz; a bad spec is refused '
+                 'with the reason', read_only=True),
     common.Param('noise_std_m', 0.0, 'white probe noise std [m]', 0.0, 1e-2, read_only=True),
     common.Param('seed', 0, 'probe-noise seed [-]', 0, 2**31 - 1, read_only=True),
     common.Param('nuisances', '',
