@@ -90,6 +90,7 @@ def test_rig_rejects_bad_rig_config(tmp_path, case):
     ('rig', {'crack_depth': 0.9}, ['crack_depth', 'out of range']),
     ('rig', {'nuisances': 'awful'}, ['nuisances', "unknown preset 'awful'"]),
     ('rig', {'crack_depth_final': 0.3}, ['crack_depth_final', 'duration_s']),
+    ('rig', {'speed_profile': 'ramp:20:-5:10'}, ['speed_profile', 'negative speed']),
     ('localiser', {'stale_timout_s': 1.0}, ['unknown parameter', 'stale_timout_s']),
     ('recorder', {'flush_period_s': -1.0}, ['flush_period_s']),
     ('player', {'bag': ''}, ['bag']),

@@ -168,7 +168,7 @@ def load_simulation(path=None) -> SimulationConfig:
 
 class RigSimulator:
     """
-    Streaming simulation of the cracked rig at constant speed.
+    Streaming simulation of the cracked rig at a constant speed or along a speed profile.
 
     Parameters
     ----------
