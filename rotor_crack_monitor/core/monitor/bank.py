@@ -39,6 +39,7 @@ from rotor_crack_monitor.core.monitor.observer import observer_inputs
 from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.observer import static_initial_state
+from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.rig.records import RigRecord
 
 
@@ -54,6 +55,7 @@ class MonitorConfig:
     detector: DetectorSettings = field(default_factory=DetectorSettings)
     localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
     change: ChangeSettings = field(default_factory=ChangeSettings)
+    schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
 
 
 def load_monitor(path=None) -> MonitorConfig:

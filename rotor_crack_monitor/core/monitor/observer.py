@@ -321,7 +321,7 @@ class ObserverDesign:
     gain : L (n, 6)
     poles : (n,) continuous observer poles eig(Aer - L Cer) [1/s]
     observability_margin : scaled PBH margin of (Aer, Cer) [-]
-    method : 'lq' or 'place'
+    method : 'lq' or 'place', or 'fixed' (a given gain)
     riccati : P (n, n) of the LQ design, in the design coordinates (see lq_aux_unit)
     riccati_residual : |A P + P A' - P C' R^-1 C P + Q| relative to the size of its terms [-]
     pole_error : pole placement: largest relative distance of the achieved from the
@@ -403,10 +403,14 @@ def discretise(f: np.ndarray, g: np.ndarray, dt: float, hold: str = 'foh'):
 
 def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
                     aux: AuxiliaryParams = None, settings: ObserverSettings = None,
-                    speed_rad_s: float = None, coupling: np.ndarray = None) -> ObserverDesign:
+                    speed_rad_s: float = None, coupling: np.ndarray = None,
+                    gain: np.ndarray = None) -> ObserverDesign:
     """
     Design the observer of candidate node `node` (1-based) and discretise it.
 
+    :param gain: optional L (n, 6) to use instead of designing one (the speed-scheduled bank
+        keeps the gain of its anchor speed, `scheduled.py`); its method is reported as
+        'fixed'; stability at this speed is still checked.
     :raises ObserverDesignError: (Aer, Cer) unobservable (scaled PBH margin below
         settings.min_observability), a gain that does not stabilise, or a pole placement
         that misses its poles by more than 1e-6 (relative).
@@ -430,7 +434,14 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
     residual = 0.0
     pole_error = 0.0
     wanted = None
-    if settings.gain_design == 'lq':
+    method = settings.gain_design
+    if gain is not None:
+        gain = np.array(gain, dtype=float)
+        if gain.shape != (aug.n_states, aug.c.shape[0]):
+            raise ObserverDesignError(f'candidate node {node}: gain shape {gain.shape}, '
+                                      f'expected {(aug.n_states, aug.c.shape[0])}')
+        method = 'fixed'
+    elif settings.gain_design == 'lq':
         q = np.diag(np.concatenate([np.full(r, settings.q_displacement),
                                     [settings.q_aux_displacement],
                                     np.full(r, settings.q_velocity),
@@ -480,7 +491,7 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
     g = np.hstack([b_obs, gain])
     phi, gamma0, gamma1 = discretise(f, g, dt, settings.hold)
     return ObserverDesign(model=aug, gain=gain, poles=poles, observability_margin=margin,
-                          method=settings.gain_design, riccati=riccati,
+                          method=method, riccati=riccati,
                           riccati_residual=residual, pole_error=pole_error,
                           requested_poles=wanted, sample_period_s=dt, hold=settings.hold,
                           phi=phi, gamma0=gamma0, gamma1=gamma1)

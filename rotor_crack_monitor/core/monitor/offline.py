@@ -17,6 +17,7 @@ from rotor_crack_monitor.core.monitor.change import BankProbeMap
 from rotor_crack_monitor.core.monitor.change import N_PROBES
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+from rotor_crack_monitor.core.monitor.scheduled import build_bank
 
 
 @dataclass
@@ -24,7 +25,8 @@ class OfflineMonitor:
     """
     A bank with its windowing, for records at the monitor's sample rate.
 
-    Attributes: ``bank`` (ObserverBank), ``window_samples`` [-], ``sample_period_s`` [s],
+    Attributes: ``bank`` (ObserverBank; a ScheduledObserverBank when ``monitor.schedule``
+    has a speed range), ``window_samples`` [-], ``sample_period_s`` [s],
     ``probe_map`` (BankProbeMap at the design speed; None for a bank of fewer than 6
     candidates, which cannot be mapped back to the six probes).
     """
@@ -37,7 +39,7 @@ class OfflineMonitor:
     @classmethod
     def build(cls, model, monitor) -> 'OfflineMonitor':
         """Design the bank of `monitor` (MonitorConfig) on `model` (RotorModel)."""
-        bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+        bank = build_bank(model, monitor)
         dt = bank.sample_period_s
         window = int(round(monitor.indicators.window_s / dt))
         pmap = None
