@@ -37,6 +37,15 @@ Windows (`IndicatorAccumulator`): fixed length window_s, a new window every hop_
 when hop_s = window_s, sliding when hop_s < window_s), the first settle_s after the first
 sample skipped (observer start-up transient), windows starting on multiples of hop_s of the
 rig clock (so that observers started at different times share window ends).
+
+Order domain (`window_revolutions` > 0, issue 12): a window is the samples whose measured
+shaft angle lies in [A, A + 2 pi window_revolutions), A a multiple of 2 pi hop_revolutions
+(the angle grid plays the rig clock's part), so a window holds the same number of shaft
+revolutions at any speed and a speed change never discards one. The harmonics are fitted on
+the measured angle (as in the time domain) with the Hann weight taken over the window's angle
+span, and the window reports its mean measured speed and its revolutions. The detector's
+noise variance follows the window's length and, with a speed grid, its speed
+(`HarmonicDetector(..., speed_grid=...)`).
 """
 
 from dataclasses import dataclass
@@ -60,6 +69,15 @@ class IndicatorSettings:
         'observer transient skipped after the first sample [s]'))
     n_harmonics: int = field(default=4, metadata={'min': 1, 'max': 20,
                                                   'doc': 'harmonics 1X..nX fitted [-]'})
+    window_revolutions: float = field(default=0.0, metadata={
+        'min': 0.0, 'doc': 'window length in shaft revolutions [rev]; 0: window_s (seconds)'})
+    hop_revolutions: float = field(default=27.0, metadata=positive(
+        'revolutions between window starts [rev] (with window_revolutions > 0)'))
+
+    @property
+    def order_domain(self) -> bool:
+        """Whether windows are measured in shaft revolutions."""
+        return self.window_revolutions > 0.0
 
 
 @dataclass(frozen=True)
@@ -131,6 +149,8 @@ class Indicators:
     harmonics_x : (c, H) complex C_k of x_hat_a [m], k = 1..H
     speed_rad_s : mean measured shaft speed [rad/s]
     n_samples : na [-]
+    revolutions : shaft revolutions spanned, (last - first angle) / 2 pi + one sample's
+        share [rev]
 
     """
 
@@ -148,6 +168,7 @@ class Indicators:
     harmonics_x: np.ndarray
     speed_rad_s: float
     n_samples: int
+    revolutions: float = float('nan')
 
     @property
     def harmonic_amplitudes_x(self) -> np.ndarray:
@@ -165,26 +186,33 @@ class Indicators:
         return out
 
 
-def window_indicators(t_s, x, v, angle_rad, speed_rad_s, n_harmonics: int = 4) -> Indicators:
+def window_indicators(t_s, x, v, angle_rad, speed_rad_s, n_harmonics: int = 4,
+                      weights=None) -> Indicators:
     """
     Compute the indicators of one window.
 
     :param t_s: (n,) times [s]; x, v: (n, c) x_hat_a [m], v_hat_a [m/s];
         angle_rad, speed_rad_s: (n,) measured shaft angle [rad] and speed [rad/s].
+    :param weights: (n,) weights of the harmonic fit; Hann over the samples by default.
     """
     x = np.asarray(x, dtype=float)
     v = np.asarray(v, dtype=float)
     if x.ndim == 1:
         x, v = x[:, None], v[:, None]
     mx, mv = x.mean(axis=0), v.mean(axis=0)
-    offset, coef = harmonic_fit(x, angle_rad, n_harmonics)
+    offset, coef = harmonic_fit(x, angle_rad, n_harmonics, weights)
+    phi = np.asarray(angle_rad, dtype=float)
+    revs = float('nan')
+    if phi.size >= 2:
+        span = phi[-1] - phi[0]
+        revs = float(span * phi.size / (phi.size - 1) / (2.0 * np.pi))
     return Indicators(
         t_start_s=float(t_s[0]), t_end_s=float(t_s[-1]),
         mean_x=mx, abs_mean_x=np.abs(mx), mean_abs_x=np.abs(x).mean(axis=0),
         std_x=x.std(axis=0), mean_v=mv, abs_mean_v=np.abs(mv),
         mean_abs_v=np.abs(v).mean(axis=0), std_v=v.std(axis=0),
         offset_x=offset, harmonics_x=coef, speed_rad_s=float(np.mean(speed_rad_s)),
-        n_samples=int(x.shape[0]))
+        n_samples=int(x.shape[0]), revolutions=revs)
 
 
 def probe_to_aux_gain2(design, theta: np.ndarray) -> np.ndarray:
@@ -226,12 +254,18 @@ class HarmonicDetector:
     """
 
     def __init__(self, designs, settings: DetectorSettings = None, window_samples: int = 1000,
-                 speed_rad_s: float = None):
+                 speed_rad_s: float = None, speed_grid=None):
         """
         Precompute the noise variances of each candidate.
 
         :param designs: one ObserverDesign per candidate.
-        :param window_samples: na of the windows the statistic is applied to.
+        :param window_samples: na of the windows the statistic is applied to; a window of
+            another length scales the variance by window_samples / na (exact for the
+            periodic Hann weight: 2 sum w^2 / (sum w)^2 = 3 / na).
+        :param speed_grid: optional (speeds (G,) [rad/s], designs [G][c]) of a scheduled bank
+            (`ScheduledObserverBank.grid_rad_s`, `.grid_designs`): the variance is computed at
+            each grid speed with that speed's design and interpolated linearly at the
+            window's mean speed (clamped to the grid).
         """
         self.settings = DetectorSettings() if settings is None else settings
         self.designs = list(designs)
@@ -243,6 +277,14 @@ class HarmonicDetector:
         self.variance = np.stack([
             _coef_variance(d, self.window_samples, self.speed_rad_s, self.orders,
                            self.settings.probe_noise_m) for d in self.designs])   # (c, h)
+        self.grid_rad_s = None
+        if speed_grid is not None:
+            speeds, grid_designs = speed_grid
+            self.grid_rad_s = np.asarray(speeds, dtype=float)
+            self.variance_grid = np.stack([np.stack([
+                _coef_variance(d, self.window_samples, float(w), self.orders,
+                               self.settings.probe_noise_m) for d in row])
+                for w, row in zip(self.grid_rad_s, grid_designs)])   # (G, c, h)
         self.reference = np.zeros((len(self.designs), self.orders.size), dtype=complex)
         dof = 2 * self.orders.size
         self.threshold = float(scipy.stats.chi2.isf(
@@ -265,10 +307,26 @@ class HarmonicDetector:
         """Take the healthy window's C_k as the reference (absorbs healthy harmonics)."""
         self.reference = self.coefficients(healthy).copy()
 
+    def window_variance(self, ind: Indicators) -> np.ndarray:
+        """Noise variance (c, h) [m^2] of Re C_k for this window's length and speed."""
+        var = self.variance
+        if self.grid_rad_s is not None:
+            g = self.grid_rad_s
+            s = float(np.clip(ind.speed_rad_s, g[0], g[-1]))
+            if g.size == 1:
+                var = self.variance_grid[0]
+            else:
+                i = int(np.clip(np.searchsorted(g, s, side='right') - 1, 0, g.size - 2))
+                a = (s - g[i]) / (g[i + 1] - g[i])
+                var = (1.0 - a) * self.variance_grid[i] + a * self.variance_grid[i + 1]
+        if ind.n_samples != self.window_samples:
+            var = var * (self.window_samples / ind.n_samples)
+        return var
+
     def statistic(self, ind: Indicators) -> np.ndarray:
         """T_q (c,) [-]; chi-square(2 h) distributed on a healthy rotor."""
         d = self.coefficients(ind) - self.reference
-        return np.sum(np.abs(d) ** 2 / self.variance, axis=1)
+        return np.sum(np.abs(d) ** 2 / self.window_variance(ind), axis=1)
 
     def detect(self, ind: Indicators):
         """Return (detected bool, T (c,))."""
@@ -302,7 +360,10 @@ class IndicatorAccumulator:
 
     Samples of the first settle_s after the first sample are dropped, and those up to the next
     multiple of hop_s on the rig clock; then a window of round(window_s / dt) samples is
-    emitted every round(hop_s / dt) samples.
+    emitted every round(hop_s / dt) samples. With `window_revolutions` > 0 (order domain)
+    the samples after settle_s are cut by the measured shaft angle instead: window j holds
+    the samples with angle in [A_j, A_j + 2 pi window_revolutions), A_j = (k0 + j) 2 pi
+    hop_revolutions from the first multiple at or after the first kept sample's angle.
     """
 
     def __init__(self, settings: IndicatorSettings = None, sample_period_s: float = 1e-3,
@@ -315,6 +376,9 @@ class IndicatorAccumulator:
         if self.window < 2 or self.hop < 1:
             raise ValueError('window_s and hop_s must span at least 2 and 1 samples')
         self.detector = detector
+        self._order = self.settings.order_domain
+        self._win_rad = 2.0 * np.pi * self.settings.window_revolutions
+        self._hop_rad = 2.0 * np.pi * self.settings.hop_revolutions
         self.reset()
 
     def first_window_span_s(self, t_first_s: float) -> tuple:
@@ -334,6 +398,7 @@ class IndicatorAccumulator:
         """Forget buffered samples and the start time."""
         self._t0 = None
         self._buf = None
+        self._k = None
 
     def update(self, out) -> list:
         """Add a `BankOutput` block; return the windows completed by it (oldest first)."""
@@ -352,6 +417,8 @@ class IndicatorAccumulator:
             self._buf = [np.asarray(p) for p in parts]
         else:
             self._buf = [np.concatenate([b, p]) for b, p in zip(self._buf, parts)]
+        if self._order:
+            return self._angle_windows()
         results = []
         while self._buf[0].size >= self.window:
             sl = [b[:self.window] for b in self._buf]
@@ -363,4 +430,38 @@ class IndicatorAccumulator:
                 res.threshold = self.detector.threshold
             results.append(res)
             self._buf = [b[self.hop:] for b in self._buf]
+        return results
+
+    def _result(self, sl, weights=None):
+        ind = window_indicators(sl[0], sl[1], sl[2], sl[3], sl[4], self.settings.n_harmonics,
+                                weights)
+        res = WindowResult(ind)
+        if self.detector is not None:
+            res.detected, res.statistic = self.detector.detect(ind)
+            res.threshold = self.detector.threshold
+        return res
+
+    def _angle_windows(self) -> list:
+        """Emit the complete order-domain windows in the buffer (class docstring)."""
+        phi = self._buf[3]
+        if phi.size == 0:
+            return []
+        if self._k is None:
+            self._k = int(np.ceil(phi[0] / self._hop_rad))
+        results = []
+        while True:
+            phi = self._buf[3]
+            start = self._k * self._hop_rad
+            end = start + self._win_rad
+            if phi.size == 0 or phi[-1] < end:
+                break
+            a = int(np.searchsorted(phi, start, side='left'))
+            b = int(np.searchsorted(phi, end, side='left'))
+            if b - a >= 2:
+                sl = [p[a:b] for p in self._buf]
+                w = 0.5 - 0.5 * np.cos(2.0 * np.pi * (sl[3] - start) / self._win_rad)
+                results.append(self._result(sl, w))
+            self._k += 1
+            keep = int(np.searchsorted(phi, self._k * self._hop_rad, side='left'))
+            self._buf = [p[keep:] for p in self._buf]
         return results
