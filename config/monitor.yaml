@@ -29,6 +29,8 @@ monitor:
     hop_s: 1.0                        # sliding windows, a new one every second
     settle_s: 1.0                     # observer start-up transient skipped
     n_harmonics: 4
+    window_revolutions: 0.0           # > 0: order-domain windows of this many shaft revolutions
+    hop_revolutions: 27.0             # order domain: revolutions between window starts
   detector:
     probe_noise_m: 1.0e-7             # 0.1 um rms probe noise assumed
     false_alarm_rate: 1.0e-3          # per window, whole bank
