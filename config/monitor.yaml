@@ -47,7 +47,7 @@ monitor:
     evidence_windows: 10              # windows averaged for the location [-] (10 s)
   schedule:                           # observers over a speed range (docs/speed_observers.md)
     speed_range_hz: []                # [low, high] [Hz], e.g. [12, 35]; [] = off (one design)
-    speed_grid_step_hz: 1.0           # largest step between grid speeds [Hz]
+    speed_grid_step_hz: 2.5           # largest step between grid speeds [Hz] (docs: 1 Hz no better)
     interpolation: linear             # linear (discrete matrices) | nearest (switching)
     switch_hysteresis_hz: 0.1         # nearest: past the midpoint before a switch [Hz]
     continuation_step_hz: 0.25        # gain continuation step from the anchor design [Hz]

@@ -303,7 +303,9 @@ class ScheduledObserverBank(ObserverBank):
                 a = wt[rows]
                 if np.any(a != 0.0):
                     d1 = self._drive(prev, cur, rows, i + 1)
-                    d0 = d0 + a[:, None] * (d1 - d0)   # exactly d0 where a = 0
+                    d1 -= d0
+                    d1 *= a[:, None]
+                    d0 += d1   # d0 + a (d1 - d0): exactly d0 where a = 0
                 drive[rows] = d0
             drive = drive.reshape(n_s - start, c, n)
             states[start:] = _recursion_scheduled(self.phi_grid, idx, wt, drive, self._z)

@@ -20,7 +20,7 @@ class ScheduleSettings:
     speed_range_hz: tuple[float, ...] = field(default=(), metadata={
         'doc': '[low, high] speed range [Hz] the observers are valid over; empty: scheduling '
                "off (one design at the rig's speed)"})
-    speed_grid_step_hz: float = field(default=1.0, metadata=positive(
+    speed_grid_step_hz: float = field(default=2.5, metadata=positive(
         'largest step between grid speeds [Hz]; the grid holds the anchor speed'))
     interpolation: str = field(default='linear', metadata={
         'doc': "'linear' (discrete matrices between grid speeds) or 'nearest' (switching)"})
