@@ -29,6 +29,8 @@ monitor:
     hop_s: 1.0                        # sliding windows, a new one every second
     settle_s: 1.0                     # observer start-up transient skipped
     n_harmonics: 4
+    window_revolutions: 0.0           # > 0: order-domain windows of this many shaft revolutions
+    hop_revolutions: 27.0             # order domain: revolutions between window starts
   detector:
     probe_noise_m: 1.0e-7             # 0.1 um rms probe noise assumed
     false_alarm_rate: 1.0e-3          # per window, whole bank
@@ -43,3 +45,9 @@ monitor:
     monte_carlo_draws: 20000          # null-distribution draws for the thresholds
     seed: 0                           # threshold Monte Carlo seed
     evidence_windows: 10              # windows averaged for the location [-] (10 s)
+  schedule:                           # observers over a speed range (docs/speed_observers.md)
+    speed_range_hz: []                # [low, high] [Hz], e.g. [12, 35]; [] = off (one design)
+    speed_grid_step_hz: 2.5           # largest step between grid speeds [Hz] (docs: 1 Hz no better)
+    interpolation: linear             # linear (discrete matrices) | nearest (switching)
+    switch_hysteresis_hz: 0.1         # nearest: past the midpoint before a switch [Hz]
+    continuation_step_hz: 0.25        # gain continuation step from the anchor design [Hz]
