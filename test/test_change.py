@@ -185,6 +185,20 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
                                                                 alarm_statistic='hotelling'))
     with pytest.raises(change.BaselineError, match='change.alarm_statistic'):
         change.LearnedBaseline.load(path, *change.fingerprint(rig, other))
+    # the location's averaging is not part of the fingerprint either
+    change.LearnedBaseline.load(path, *change.fingerprint(rig, dataclasses.replace(
+        mon, change=dataclasses.replace(mon.change, evidence_windows=3))))
+    # a file written before a key existed: the key is read at its default ...
+    data = json.loads(path.read_text())
+    del data['monitor']['schedule']
+    old = tmp_path / 'old.json'
+    old.write_text(json.dumps(data))
+    change.LearnedBaseline.load(old, *change.fingerprint(rig, mon))
+    # ... so a monitor that sets it otherwise refuses the file, naming it
+    scheduled = dataclasses.replace(mon, schedule=dataclasses.replace(
+        mon.schedule, speed_range_hz=(12.0, 35.0)))
+    with pytest.raises(change.BaselineError, match='schedule.speed_range_hz'):
+        change.LearnedBaseline.load(old, *change.fingerprint(rig, scheduled))
     for text, match in (('{', 'invalid JSON'), ('{"format": "x"}', 'not a rotor_crack'),
                         (path.read_text()[:-200], 'invalid JSON')):
         bad = tmp_path / 'bad.json'

@@ -85,3 +85,23 @@ def test_cracked_coast_down_2x_resonates_at_half_the_first_critical():
     # a resonance, not a trend: the 2X at the peak is several times its level 1.5 Hz away
     away = np.abs(track.speed_hz - half) > 1.5
     assert np.all(a2.max(axis=0) > 4 * np.median(a2[away], axis=0))
+
+
+@pytest.mark.slow
+def test_report_of_a_coast_down_shows_bode_polar_and_cascade(tmp_path):
+    from rotor_crack_monitor.commands import report
+    from rotor_crack_monitor.io import bag
+
+    rig = load_rig()
+    cfg = simulator.load_simulation()
+    sim = simulator.RigSimulator(rig, simulator.CrackSpec(element=16, depth=0.4), cfg.amb,
+                                 cfg.settings, speed_profile='ramp:21:17:8')
+    rec = sim.advance(8000)
+    assert report.is_transient(rec)
+    bag.write_rig_record(tmp_path / 'coast', rec, 50, info={'source': 'test coast-down'})
+    page, res = report.build_report(tmp_path / 'coast', rig=rig)
+    shown = [fid for fid, _t in report.FIGURES + report.TRANSIENT_FIGURES
+             if f'id="fig-{fid}"' in page]
+    assert shown == [fid for fid, _t in report.FIGURES + report.TRANSIENT_FIGURES]
+    # the windows off the observers' design speed are said to be invalid, not hidden
+    assert any('design speed' in w for w in res['warnings'])

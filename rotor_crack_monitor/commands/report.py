@@ -15,7 +15,11 @@ script to run) and ``DIR/analysis.json``. Contents, for a condition-monitoring e
   |2X..4X| and mean/std of x_hat_a), the localiser's scores and the located crack with its
   confidence;
 - the alarm history: every window's statistic and level (OK / WARN / ERROR as the localiser
-  node grades them), and the ``/diagnostics`` transitions when the bag recorded them.
+  node grades them), and the ``/diagnostics`` transitions when the bag recorded them;
+- for a transient (run-up, coast-down: the speed spans more than `TRANSIENT_SPAN` of its
+  mean), the transient views of `core.monitor.order_tracking`: Bode and polar plots of 1X and
+  2X per probe against speed (blocks of whole revolutions) with the first critical speed and
+  the 2X resonance at half of it marked, and the cascade of a probe with the order lines.
 
 Numbers: the verdict, location, confidence, statistics and indicators are those of
 `commands.analyze.analyze_record` on the same bag and configuration, i.e. of ``analyze
@@ -51,6 +55,15 @@ FIGURES = (
     ('location', 'Located crack'),
     ('alarms', 'Alarm history'),
 )
+#: Figures added for a transient record, after FIGURES: (id, title).
+TRANSIENT_FIGURES = (
+    ('bode', 'Bode plot: 1X and 2X against speed'),
+    ('polar', 'Polar plot: 1X and 2X vectors'),
+    ('cascade', 'Cascade: spectra against speed'),
+)
+TRANSIENT_SPAN = 0.05        # (max - min) / mean speed above which a record is a transient [-]
+TRACK_REVOLUTIONS = 8.0      # revolutions per Bode / polar point [-]
+CASCADE_BLOCK_S = 1.0        # cascade block length [s]
 PROBE_NAMES = ('y1 (pair 1 x)', 'y2 (pair 1 y)', 'y3 (pair 2 x)', 'y4 (pair 2 y)',
                'y5 (pair 3 x)', 'y6 (pair 3 y)')
 PAIR_NAMES = ('pair 1, near bearing 1', 'pair 2, at the AMB', 'pair 3, near bearing 2')
@@ -380,6 +393,91 @@ def _fig_alarms(plt, hist, diagnostics):
     return fig
 
 
+def is_transient(record) -> bool:
+    """Whether the measured speed spans more than `TRANSIENT_SPAN` of its mean."""
+    speed = np.asarray(record.shaft_speed_rad_s, float)
+    mean = float(np.mean(speed))
+    return mean > 0.0 and float(np.ptp(speed)) > TRANSIENT_SPAN * mean
+
+
+def _fig_bode(plt, track, critical_hz):
+    from rotor_crack_monitor.core.monitor.order_tracking import subharmonic_resonances
+
+    marks = {1: critical_hz, 2: subharmonic_resonances(critical_hz, (2,))[2]}
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for j, k in enumerate((1, 2)):
+        amp, lag = track.amplitude_pp_m(k) * UM, track.lag_deg(k)
+        for p in range(amp.shape[1]):
+            axes[0, j].plot(track.speed_hz, amp[:, p], lw=0.9, label=PROBE_NAMES[p])
+            axes[1, j].plot(track.speed_hz, lag[:, p], '.', ms=2)
+        for ax in axes[:, j]:
+            ax.axvline(marks[k], color='k', ls='--', lw=0.8)
+        axes[0, j].set_title(f'{k}X; dashed: {"first critical" if k == 1 else "half of it"} '
+                             f'{marks[k]:.2f} Hz', fontsize=9)
+        axes[0, j].set_ylabel(f'{k}X [um pp]')
+        axes[1, j].set_ylabel(f'{k}X lag [deg]')
+        axes[1, j].set_ylim(0, 360)
+        axes[1, j].set_xlabel('shaft speed [Hz]')
+    axes[0, 0].legend(fontsize=6)
+    fig.suptitle(f'Bode plot, {track.revolutions:g} revolutions per point')
+    fig.tight_layout()
+    return fig
+
+
+def _fig_polar(plt, track):
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.8), subplot_kw={'projection': 'polar'})
+    for j, k in enumerate((1, 2)):
+        ax = axes[j]
+        amp, lag = track.amplitude_pp_m(k) * UM, np.radians(track.lag_deg(k))
+        for p in range(amp.shape[1]):
+            ax.plot(lag[:, p], amp[:, p], lw=0.8, label=PROBE_NAMES[p])
+            ax.plot(lag[0, p], amp[0, p], 'o', ms=3, color=ax.lines[-1].get_color())
+        ax.set_title(f'{k}X [um pp] at lag [deg]; dot: {track.speed_hz[0]:.1f} Hz '
+                     f'(start), line to {track.speed_hz[-1]:.1f} Hz', fontsize=8)
+    axes[0].legend(fontsize=6, loc='lower left', bbox_to_anchor=(-0.25, -0.15))
+    fig.tight_layout()
+    return fig
+
+
+def _fig_cascade(plt, speeds_hz, freqs_hz, amp_m, critical_hz, probe_name):
+    fig, ax = plt.subplots(figsize=(10, 4.6))
+    top = min(freqs_hz[-1], 4.5 * float(np.max(speeds_hz)))
+    sel = freqs_hz <= top
+    level = 20.0 * np.log10(np.maximum(amp_m[:, sel] * UM, 1e-6))           # dB re 1 um
+    order = np.argsort(speeds_hz)
+    mesh = ax.pcolormesh(freqs_hz[sel], speeds_hz[order], level[order], shading='nearest',
+                         cmap='viridis', vmin=level.max() - 80.0)
+    for k in (1, 2, 3, 4):
+        ax.plot(k * speeds_hz[order], speeds_hz[order], 'w--', lw=0.7)
+        ax.text(k * speeds_hz[order][-1], speeds_hz[order][-1], f' {k}X', color='w',
+                fontsize=7, va='bottom')
+    ax.axvline(critical_hz, color='r', lw=0.8, label=f'first critical {critical_hz:.2f} Hz')
+    ax.set_xlim(0, top)
+    ax.set_xlabel('frequency [Hz]')
+    ax.set_ylabel('shaft speed [Hz]')
+    ax.legend(fontsize=7, loc='lower right')
+    fig.colorbar(mesh, ax=ax, label='amplitude [dB re 1 um]')
+    ax.set_title(f'Cascade of {probe_name}, {CASCADE_BLOCK_S:g} s blocks')
+    fig.tight_layout()
+    return fig
+
+
+def transient_figures(plt, record, model) -> dict:
+    """Return the Bode, polar and cascade figures {id: figure} of a transient record."""
+    from rotor_crack_monitor.core.model.analysis import critical_speeds
+    from rotor_crack_monitor.core.monitor.order_tracking import cascade
+    from rotor_crack_monitor.core.monitor.order_tracking import track_orders
+
+    critical = float(critical_speeds(model, n_forward=1, n_backward=0).forward_hz[0])
+    track = track_orders(record.t_s, record.probes_m, record.shaft_angle_rad,
+                         record.shaft_speed_rad_s, orders=(1, 2),
+                         revolutions=TRACK_REVOLUTIONS)
+    spectra = cascade(record.t_s, record.probes_m[:, 2], record.shaft_speed_rad_s,
+                      CASCADE_BLOCK_S)
+    return {'bode': _fig_bode(plt, track, critical), 'polar': _fig_polar(plt, track),
+            'cascade': _fig_cascade(plt, *spectra, critical, PROBE_NAMES[2])}
+
+
 def _table(header, rows) -> str:
     head = ''.join(f'<th>{html.escape(str(h))}</th>' for h in header)
     body = ''.join('<tr>' + ''.join(f'<td>{html.escape(str(v))}</td>' for v in r) + '</tr>'
@@ -462,7 +560,9 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
                   [(f'{d["t_s"]:.3f}', d['name'], d['level_name'], d['message'])
                    for d in _transitions(diagnostics)]) if diagnostics else ''),
     }
-    for fid, title in FIGURES:
+    for fid, title in FIGURES + TRANSIENT_FIGURES:
+        if fid not in figures:      # the transient views of a run at constant speed
+            continue
         parts.append(f'<section id="section-{fid}"><h2>{html.escape(title)}</h2>')
         parts.append(f'<img id="fig-{fid}" data-figure="{fid}" alt="{html.escape(title)}" '
                      f'src="data:image/png;base64,{figures[fid]}">')
@@ -534,6 +634,9 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
         'location': _png(_fig_location(plt, res, true_el)),
         'alarms': _png(_fig_alarms(plt, hist, diagnostics)),
     }
+    if is_transient(record):
+        figures.update({fid: _png(fig) for fid, fig in
+                        transient_figures(plt, record, hist['model']).items()})
     return render(bag_path, record, info, res, hist, trends, diagnostics, figures), res
 
 

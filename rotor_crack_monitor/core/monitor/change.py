@@ -365,7 +365,8 @@ class LearnedBaseline:
         for name, want in (('rig', rig), ('monitor', monitor)):
             if want is None:
                 continue
-            diff = config_mod.config_differences(getattr(out, name), want)
+            diff = config_mod.config_differences(
+                _with_defaults(getattr(out, name), _default_config(name)), want)
             if diff:
                 shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
                                                else '')
@@ -373,6 +374,30 @@ class LearnedBaseline:
                     f'{path}: learned with another {name} configuration (differs in {shown});'
                     ' calibrate again with this configuration')
         return out
+
+
+def _default_config(name: str) -> dict:
+    """Return the fingerprint of the default configuration `name` ({} for the rig)."""
+    if name != 'monitor':
+        return {}
+    from rotor_crack_monitor.core.monitor.bank import MonitorConfig   # bank imports this module
+    return fingerprint(None, MonitorConfig())[1]
+
+
+def _with_defaults(stored: dict, defaults: dict) -> dict:
+    """
+    Return `stored` with the keys it lacks taken from `defaults` (recursively).
+
+    A key added to the configuration after a baseline was written is read at its default, the
+    behaviour the baseline was learned with (the defaults of new keys keep the old behaviour:
+    e.g. ``schedule.speed_range_hz: []``, one design).
+    """
+    if not isinstance(stored, dict) or not isinstance(defaults, dict):
+        return stored
+    out = dict(stored)
+    for key, value in defaults.items():
+        out[key] = _with_defaults(out[key], value) if key in out else value
+    return out
 
 
 def fingerprint(rig, monitor) -> tuple:
@@ -388,7 +413,7 @@ def fingerprint(rig, monitor) -> tuple:
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()
                      if k != 'evidence_windows'}
-    return config_mod.to_dict(rig), json.loads(json.dumps(mon))
+    return (None if rig is None else config_mod.to_dict(rig)), json.loads(json.dumps(mon))
 
 
 class ChangeMonitor:
