@@ -25,10 +25,11 @@ README: windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows ever
 under the null they exceed independently and P(ERROR) <= alpha^3 per window.
 
 Output (``--out``): ``baseline_<preset>.json`` (the learned baseline, as ``calibrate`` writes
-it), ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies), ``summary.json``,
-``windows_<preset>.csv`` (every growth window), ``realistic_<preset>.png`` (statistic and
-location against time with the depth) and a markdown table (also printed). Ratios: the wall
-time of each job against the rig time it simulates (x real time), measured in the same run.
+it), ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies; ``--resume``
+reuses them), ``summary.json``, ``windows_<preset>.csv`` (every growth window),
+``realistic_<preset>.png`` (statistic and location against time with the depth) and a markdown
+table (also printed). Ratios: the wall time of each job against the rig time it simulates (x
+real time), measured in the same run.
 """
 
 import concurrent.futures
@@ -204,6 +205,22 @@ def add_arguments(parser):
                         help='seed of the machine (runout, probe gains)')
     parser.add_argument('--workers', type=int, default=2, help='processes (default 2)')
     parser.add_argument('--out', default='bench_out/realistic', help='output directory')
+    parser.add_argument('--resume', action='store_true',
+                        help='reuse the jobs an earlier run in --out finished (its jobs.jsonl) '
+                             'and run only the others')
+
+
+def _finished_jobs(path: Path) -> dict:
+    """{Job: result} of the jobs an earlier run finished (`jobs.jsonl`; a cut line skipped)."""
+    found = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                result = json.loads(line)
+                found[Job(**result['job'])] = result
+            except (ValueError, KeyError, TypeError):
+                continue
+    return found
 
 
 def _pool(workers):
@@ -315,9 +332,25 @@ def run(args):
     positions = [int(p) for p in args.positions.split(',') if p.strip()]
     alpha = load_monitor().detector.false_alarm_rate
     started = time.perf_counter()
+    done = _finished_jobs(out / 'jobs.jsonl') if args.resume else {}
+    log = open(out / 'jobs.jsonl', 'a' if args.resume else 'w')   # kept if the run dies
     with _pool(args.workers) as pool:
-        cal = {p: pool.submit(run_job, Job('calibrate', p, args.machine_seed, 1000,
-                                           60.0 * args.calibration_min)) for p in presets}
+        def submit(job, *extra):
+            if job in done:         # --resume: its result, as a completed future
+                fut = concurrent.futures.Future()
+                fut.set_result(done[job])
+                return fut
+            fut = pool.submit(run_job, job, *extra)
+            fut.add_done_callback(record)
+            return fut
+
+        def record(fut):            # in the pool's thread, as each job finishes
+            if fut.exception() is None:
+                log.write(json.dumps(fut.result()) + '\n')
+                log.flush()
+
+        cal = {p: submit(Job('calibrate', p, args.machine_seed, 1000,
+                             60.0 * args.calibration_min)) for p in presets}
         baselines = {p: f.result()['baseline'] for p, f in cal.items()}
         for p, b in baselines.items():
             (out / f'baseline_{p}.json').write_text(json.dumps(b, indent=1))
@@ -329,26 +362,24 @@ def run(args):
         for p in presets:
             for h in range(n_runs):
                 dur = min(HEALTHY_JOB_S, healthy_s - h * HEALTHY_JOB_S)
-                futures[pool.submit(run_job, Job('healthy', p, args.machine_seed, 2000 + h,
-                                                 dur), baselines[p])] = p
+                futures[submit(Job('healthy', p, args.machine_seed, 2000 + h, dur),
+                               baselines[p])] = p
             for e in positions:
-                futures[pool.submit(run_job, Job('growth', p, args.machine_seed, 3000 + e,
-                                                 60.0 * args.growth_min, e, args.depth_final),
-                                    baselines[p])] = p
+                futures[submit(Job('growth', p, args.machine_seed, 3000 + e,
+                                   60.0 * args.growth_min, e, args.depth_final),
+                               baselines[p])] = p
         results = {p: [] for p in presets}
-        log = open(out / 'jobs.jsonl', 'w')     # every finished job, kept if the run dies
         for i, f in enumerate(concurrent.futures.as_completed(futures), 1):
             r = f.result()
             results[futures[f]].append(r)
-            log.write(json.dumps(r) + '\n')
-            log.flush()
             j = r['job']
             speed = j['duration_s'] / r['wall_s']
             print(f'  [{i}/{len(futures)}] {j["preset"]} {j["kind"]} '
                   f'{"element " + str(j["element"]) if j["kind"] == "growth" else ""} '
                   f'{j["duration_s"]:.0f} s rig time: {r["raw_detections"]} raw detections, '
-                  f'{r["error_alarms"]} ERROR; {speed:.1f}x real time', flush=True)
-        log.close()
+                  f'{r["error_alarms"]} ERROR; {speed:.1f}x real time'
+                  + (' (from jobs.jsonl)' if Job(**j) in done else ''), flush=True)
+    log.close()
     summaries = []
     for p in presets:
         healthy = [r for r in results[p] if r['job']['kind'] == 'healthy']
@@ -366,8 +397,10 @@ def run(args):
         plot_growth(out / f'realistic_{p}.png', p, growth, baselines[p]['thresholds']['glr'])
     table = markdown(summaries)
     wall = time.perf_counter() - started
-    rig_s = sum(r['job']['duration_s'] for rs in results.values() for r in rs) \
-        + sum(60.0 * args.calibration_min for _ in presets)
+    ran = [r['job'] for rs in results.values() for r in rs] + [
+        dataclasses.asdict(Job('calibrate', p, args.machine_seed, 1000,
+                               60.0 * args.calibration_min)) for p in presets]
+    rig_s = sum(j['duration_s'] for j in ran if Job(**j) not in done)   # simulated in this run
     (out / 'summary.json').write_text(json.dumps(
         {'summaries': summaries, 'wall_s': wall, 'rig_time_s': rig_s,
          'args': vars(args)}, indent=1))
