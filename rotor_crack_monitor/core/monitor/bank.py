@@ -227,19 +227,27 @@ class ObserverBank:
             self._w_last = w[0]
             start = 1
         if start < n_s:
-            prev = np.vstack([self._w_last[None, :], w[start:-1]]) if n_s - start > 1 \
-                else self._w_last[None, :]
-            drive = prev @ self._g0
-            if self._foh:
-                drive += w[start:] @ self._g1
-            drive = drive.reshape(n_s - start, c, n)
-            if self.backend == 'numba':
-                states[start:] = _recursion_numba(self.phi, drive, self._z)
-            else:
-                states[start:] = _recursion_numpy(self.phi, drive, self._z)
+            prev = np.vstack([self._w_last[None, :], w[start:-1]])   # w[k-1] of each sample
+            speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)[start:]
+            states[start:] = self._propagate(prev, w[start:], speeds)
             self._z = states[-1].copy()
             self._w_last = w[-1]
         return self._output(record, states)
+
+    def _propagate(self, prev, cur, speeds_rad_s):
+        """
+        States (m, c, n) of m samples from the state self._z.
+
+        :param prev, cur: (m, n_w) observer inputs w[k-1], w[k]; ``speeds_rad_s`` (m,) the
+            measured speeds (unused by the fixed bank; a scheduled bank follows them).
+        """
+        drive = prev @ self._g0
+        if self._foh:
+            drive += cur @ self._g1
+        drive = drive.reshape(prev.shape[0], self.n_candidates, self.n_states)
+        if self.backend == 'numba':
+            return _recursion_numba(self.phi, drive, self._z)
+        return _recursion_numpy(self.phi, drive, self._z)
 
     def _output(self, record, states):
         return BankOutput(t_s=np.asarray(record.t_s, float).copy(),

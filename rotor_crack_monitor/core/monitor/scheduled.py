@@ -43,12 +43,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from rotor_crack_monitor.core.model.config import ConfigError
-from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.observer import augment
 from rotor_crack_monitor.core.monitor.observer import design_observer
 from rotor_crack_monitor.core.monitor.observer import N_KNOWN_INPUTS
-from rotor_crack_monitor.core.monitor.observer import observer_inputs
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.speed_grid import speed_grid_hz
 
@@ -275,43 +273,25 @@ class ScheduledObserverBank(ObserverBank):
         self._j = j
         return idx, np.zeros(s.size)
 
-    def update(self, record) -> BankOutput:
-        """Process one block at the measured speeds; returns x_hat_a, v_hat_a (n, c)."""
+    def _propagate(self, prev, cur, speeds_rad_s):
+        """States (m, c, n) of m samples at their measured speeds (`ObserverBank.update`)."""
         if self.grid_hz.size == 1:
-            return super().update(record)
-        w = observer_inputs(self.model, record)
-        n_s = w.shape[0]
-        c, n = self.n_candidates, self.n_states
-        states = np.empty((n_s, c, n))
-        if n_s == 0:
-            return self._output(record, states)
-        start = 0
-        if self._z is None:
-            self._z = self._initial_state(w[0, :N_KNOWN_INPUTS])
-            states[0] = self._z
-            self._w_last = w[0]
-            start = 1
-        speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)
-        if start < n_s:
-            idx, wt = self.schedule_indices(speeds[start:])
-            prev = np.vstack([self._w_last[None, :], w[start:-1]])
-            cur = w[start:]
-            drive = np.empty((n_s - start, c * n))
-            for i in np.unique(idx):
-                rows = np.flatnonzero(idx == i)
-                d0 = self._drive(prev, cur, rows, i)
-                a = wt[rows]
-                if np.any(a != 0.0):
-                    d1 = self._drive(prev, cur, rows, i + 1)
-                    d1 -= d0
-                    d1 *= a[:, None]
-                    d0 += d1   # d0 + a (d1 - d0): exactly d0 where a = 0
-                drive[rows] = d0
-            drive = drive.reshape(n_s - start, c, n)
-            states[start:] = _recursion_scheduled(self.phi_grid, idx, wt, drive, self._z)
-            self._z = states[-1].copy()
-            self._w_last = w[-1]
-        return self._output(record, states)
+            return super()._propagate(prev, cur, speeds_rad_s)
+        idx, wt = self.schedule_indices(speeds_rad_s)
+        m = prev.shape[0]
+        drive = np.empty((m, self.n_candidates * self.n_states))
+        for i in np.unique(idx):
+            rows = np.flatnonzero(idx == i)
+            d0 = self._drive(prev, cur, rows, i)
+            a = wt[rows]
+            if np.any(a != 0.0):
+                d1 = self._drive(prev, cur, rows, i + 1)
+                d1 -= d0
+                d1 *= a[:, None]
+                d0 += d1   # d0 + a (d1 - d0): exactly d0 where a = 0
+            drive[rows] = d0
+        drive = drive.reshape(m, self.n_candidates, self.n_states)
+        return _recursion_scheduled(self.phi_grid, idx, wt, drive, self._z)
 
     def _drive(self, prev, cur, rows, i):
         """Input terms w[k-1] Gamma0 + w[k] Gamma1 of grid design i on samples `rows`."""
