@@ -494,6 +494,72 @@ def location_channels(candidates) -> tuple:
     return fixed + tuple(Channel(f'score_{q:02d}', '1') for q in candidates)
 
 
+# -- order tracking topic ---------------------------------------------------------------------
+#: kX vectors of the probes against speed, one row per block of shaft revolutions
+#: (`core.monitor.order_tracking.OrderTracker`, the `order_tracker` node).
+ORDERS_TOPIC = '/crack_monitor/orders'
+ORDERS_NAME = 'crack_monitor/orders'
+_ORDER_RE = re.compile(r'(?P<probe>[A-Za-z_][A-Za-z0-9_]*?)_(?P<k>[0-9]+)x_pp')
+
+
+def order_channels(orders=(1, 2), probes=PROBES.names[1:]) -> tuple:
+    """
+    Return the channels of an order-tracking row.
+
+    ``t`` (the block's last sample), ``t_mid`` (its mean sample time: `OrderTrack.t_s`),
+    ``speed[Hz]`` (its mean measured speed), then for each order k and each probe p (default
+    y1..y6): ``p_kx_pp[m]`` the peak-to-peak amplitude 2 |C_k| and ``p_kx_lag[deg]`` the phase
+    lag -arg C_k in [0, 360), the Bode convention of `report` (`OrderTrack.amplitude_pp_m`,
+    `OrderTrack.lag_deg`); the vector is C_k = pp / 2 exp(-i lag).
+    """
+    channels = [TIME, Channel('t_mid', 's'), Channel('speed', 'Hz')]
+    for k in orders:
+        for p in probes:
+            channels += [Channel(f'{p}_{int(k)}x_pp', 'm'), Channel(f'{p}_{int(k)}x_lag', 'deg')]
+    return tuple(channels)
+
+
+def orders_to_rows(track) -> np.ndarray:
+    """
+    Return the rows (w, n_channels) of an `OrderTrack` in `order_channels(track.orders)` order.
+
+    Row j is block j's message body on the orders topic.
+    """
+    cols = [np.asarray(track.t_end_s, float), np.asarray(track.t_s, float),
+            np.asarray(track.speed_hz, float)]
+    for k in track.orders:
+        amp, lag = track.amplitude_pp_m(k), track.lag_deg(k)                 # (w, c)
+        for p in range(amp.shape[1]):
+            cols += [amp[:, p], lag[:, p]]
+    return np.column_stack(cols)
+
+
+def orders_from_rows(rows, channels) -> dict:
+    """
+    Return the content of order-tracking rows (w, n) with their `channels`.
+
+    :returns: ``t_end_s``, ``t_s`` (block mean time), ``speed_hz`` (w,) [s, s, Hz];
+        ``orders`` (tuple), ``probes`` (names); ``vectors_m`` (w, n_orders, n_probes) complex
+        C_k = pp / 2 exp(-i lag) [m], comparable with `OrderTrack.vectors_m`.
+    :raises BlockDecodeError: the channels are not an order-tracking row's.
+    """
+    rows = np.atleast_2d(np.asarray(rows, dtype=float))
+    names = [c.name for c in channels]
+    pairs = [(m['probe'], int(m['k'])) for m in map(_ORDER_RE.fullmatch, names) if m]
+    orders = tuple(dict.fromkeys(k for _p, k in pairs))
+    probes = tuple(dict.fromkeys(p for p, _k in pairs))
+    if not pairs or tuple(channels) != order_channels(orders, probes):
+        raise BlockDecodeError(f'not an order-tracking row: {format_channel_label(channels)}')
+    col = {n: i for i, n in enumerate(names)}
+    vec = np.empty((rows.shape[0], len(orders), len(probes)), complex)
+    for i, k in enumerate(orders):
+        for j, p in enumerate(probes):
+            pp, lag = rows[:, col[f'{p}_{k}x_pp']], rows[:, col[f'{p}_{k}x_lag']]
+            vec[:, i, j] = 0.5 * pp * np.exp(-1j * np.radians(lag))
+    return {'t_end_s': rows[:, 0], 't_s': rows[:, 1], 'speed_hz': rows[:, 2], 'orders': orders,
+            'probes': probes, 'vectors_m': vec}
+
+
 def relative_name(topic: str) -> str:
     """Return `topic` relative (``/rig/probes`` -> ``rig/probes``): resolved in a namespace."""
     return topic.lstrip('/')
