@@ -19,6 +19,7 @@ NODE_SCRIPTS = [
     'recorder = rotor_crack_monitor.nodes.recorder:main',
     'player = rotor_crack_monitor.nodes.player:main',
     'bridge = rotor_crack_monitor.nodes.bridge:main',
+    'order_tracker = rotor_crack_monitor.nodes.order_tracker:main',
 ]
 
 # Runtime dependencies as ranges (requirements.txt pins the versions verified together): from

@@ -29,9 +29,15 @@
     candidates: [0]
     stale_timeout_s: 5.0
     danger_windows: 5               # consecutive detected windows: ERROR + location
+/**/order_tracker:
+  ros__parameters:
+    revolutions: 8.0                # per row: one point of the Bode / polar plots
+    orders: [1, 2]
+    stale_timeout_s: 2.0
 /**/recorder:
   ros__parameters:
     output_dir: bags
     bag_name: ''                    # '' = run_<UTC time>; an existing bag is never overwritten
-    topics: ['rig/*', 'crack_monitor/location', 'crack_monitor/q*/indicators', '/diagnostics']
+    topics: ['rig/*', 'crack_monitor/location', 'crack_monitor/q*/indicators',
+             'crack_monitor/orders', '/diagnostics']
     discovery_period_s: 0.5

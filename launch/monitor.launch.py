@@ -5,11 +5,12 @@ Bring up the whole monitoring graph on a real ROS 2 Jazzy install.
 
     ros2 launch rotor_crack_monitor monitor.launch.py crack_element:=16 crack_depth:=0.4
 
-Starts the simulated rig, the observer bank (all candidates in one process), the localiser and
-the recorder, all reading `config/graph.yaml` (the same parameters `rotor-crack-monitor demo`
-gives its processes). Replace the rig by `player` (bag:=...) to run a recorded bag instead.
-`namespace:=/compressor_a` puts every node (and so every topic but /diagnostics) under that
-namespace: one launch per machine on one domain.
+Starts the simulated rig, the observer bank (all candidates in one process), the localiser,
+the order tracker (1X/2X vectors against speed for the dashboard) and the recorder, all
+reading `config/graph.yaml` (the parameters `rotor-crack-monitor demo` gives its processes;
+the demo runs at constant speed and starts no order tracker). Replace the rig by `player`
+(bag:=...) to run a recorded bag instead. `namespace:=/compressor_a` puts every node (and so
+every topic but /diagnostics) under that namespace: one launch per machine on one domain.
 `launch`/`launch_ros` are not installable from the package index, so this file is exercised
 only on a full ROS install; the demo command is its pip-user twin.
 """
@@ -24,7 +25,7 @@ from launch_ros.actions import Node
 
 
 def generate_launch_description():
-    """Rig, observer bank, localiser and recorder with the packaged parameters."""
+    """Rig, observer bank, localiser, order tracker and recorder with the packaged parameters."""
     share = get_package_share_directory('rotor_crack_monitor')
     params = os.path.join(share, 'config', 'graph.yaml')
     crack_element = LaunchConfiguration('crack_element')
@@ -44,6 +45,8 @@ def generate_launch_description():
         Node(package='rotor_crack_monitor', executable='recorder', name='recorder',
              namespace=namespace, parameters=[params]),
         Node(package='rotor_crack_monitor', executable='localiser', name='localiser',
+             namespace=namespace, parameters=[params]),
+        Node(package='rotor_crack_monitor', executable='order_tracker', name='order_tracker',
              namespace=namespace, parameters=[params]),
         Node(package='rotor_crack_monitor', executable='observer_bank', name='observer_bank',
              namespace=namespace, parameters=[params]),

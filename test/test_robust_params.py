@@ -94,6 +94,8 @@ def test_rig_rejects_bad_rig_config(tmp_path, case):
     ('localiser', {'stale_timout_s': 1.0}, ['unknown parameter', 'stale_timout_s']),
     ('recorder', {'flush_period_s': -1.0}, ['flush_period_s']),
     ('player', {'bag': ''}, ['bag']),
+    ('order_tracker', {'orders': [2, 1]}, ['orders', 'strictly increasing']),
+    ('order_tracker', {'revolutions': 0.5}, ['revolutions', 'out of range']),
 ])
 def test_nodes_reject_bad_parameters(tmp_path, module, params, words):
     """Unknown keys, wrong types, out-of-range values: exit 2 naming the parameter."""
