@@ -3,11 +3,11 @@
 """
 The Foxglove bridge on a real graph, read by a real WebSocket client on loopback.
 
-The bridge runs as its own process; this test publishes indicator, location and diagnostics
-messages with rclpy, connects with `websockets` (subprotocol ``foxglove.sdk.v1``), checks the
-advertised channels (topic, ros2msg schema, cdr), subscribes, and decodes the binary
-MessageData frames with rclpy's deserialize_message back into the published numbers. The
-layout file is checked against its builder and the topics it reads.
+The bridge runs as its own process; this test publishes indicator, location, order-tracking
+and diagnostics messages with rclpy, connects with `websockets` (subprotocol
+``foxglove.sdk.v1``), checks the advertised channels (topic, ros2msg schema, cdr), subscribes,
+and decodes the binary MessageData frames with rclpy's deserialize_message back into the
+published numbers. The layout file is checked against its builder and the topics it reads.
 """
 
 import asyncio
@@ -39,6 +39,7 @@ SUBPROTOCOL = 'foxglove.sdk.v1'
 OP_MESSAGE_DATA = 0x01          # binary opcode of a MessageData frame (foxglove.sdk.v1)
 INDICATORS = '/crack_monitor/q16/indicators'
 LOCATION = contract.LOCATION_TOPIC
+ORDERS = contract.ORDERS_TOPIC
 
 
 def _free_port():
@@ -76,6 +77,14 @@ def _location_row():
     scores[15] = 0.75
     scores[14] = 0.25
     row = np.concatenate([[12.5, 1.0, 16.0, 0.615, 0.66, 0.0, 2.4e4, 30.5], scores])
+    return row, channels
+
+
+def _orders_row():
+    """One order-tracking row with distinct, exactly representable values."""
+    channels = contract.order_channels((1, 2))
+    row = np.arange(len(channels), dtype=float) * 0.5 + 1.0
+    row[:3] = (12.5, 12.25, 24.75)                # t end, t mid [s], speed [Hz]
     return row, channels
 
 
@@ -151,9 +160,12 @@ async def _client(port, topics, n_each, timeout_s):
 
 
 @pytest.mark.ros
-def test_bridge_serves_decodable_indicators_location_and_diagnostics(tmp_path):
+def test_bridge_serves_decodable_indicators_location_orders_and_diagnostics(tmp_path):
     ind_row, ind_channels = _indicator_row()
     loc_row, loc_channels = _location_row()
+    ord_row, ord_channels = _orders_row()
+    ord_msg = Float64MultiArray()
+    contract.fill_multiarray(ord_msg, ord_row[None, :], ord_channels, MultiArrayDimension)
     ind_msg = Float64MultiArray()
     contract.fill_multiarray(ind_msg, ind_row[None, :], ind_channels, MultiArrayDimension)
     loc_msg = Float64MultiArray()
@@ -166,7 +178,7 @@ def test_bridge_serves_decodable_indicators_location_and_diagnostics(tmp_path):
     bridge = NodeProcess('bridge', {'port': port, 'discovery_period_s': 0.1}, tmp_path)
     listener = Listener('bridge_test_publisher')
     publisher = _Publisher(listener, {INDICATORS: ind_msg, LOCATION: loc_msg,
-                                      '/diagnostics': diag})
+                                      ORDERS: ord_msg, '/diagnostics': diag})
     try:
         started_ns = time.time_ns()
         # the server accepts connections once the node is up
@@ -176,7 +188,7 @@ def test_bridge_serves_decodable_indicators_location_and_diagnostics(tmp_path):
             assert time.monotonic() < deadline, f'bridge did not start:\n{bridge.log()}'
             time.sleep(0.1)
         assert _listening_addresses(port) == ['127.0.0.1'], 'bound to loopback only'
-        topics = [INDICATORS, LOCATION, '/diagnostics']
+        topics = [INDICATORS, LOCATION, ORDERS, '/diagnostics']
         try:
             info, channels, got = asyncio.run(_client(port, topics, 3, 30.0))
         except AssertionError as exc:
@@ -191,6 +203,7 @@ def test_bridge_serves_decodable_indicators_location_and_diagnostics(tmp_path):
     # advertised as ROS 2 channels with the type's full ros2msg definition
     for topic, msgtype in ((INDICATORS, contract.FLOAT64_MULTIARRAY),
                            (LOCATION, contract.FLOAT64_MULTIARRAY),
+                           (ORDERS, contract.FLOAT64_MULTIARRAY),
                            ('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray')):
         c = channels[topic]
         assert (c['encoding'], c['schemaName'], c['schemaEncoding']) == (
@@ -215,6 +228,11 @@ def test_bridge_serves_decodable_indicators_location_and_diagnostics(tmp_path):
         assert block[0, names.index('element')] == 16.0
         assert block[0, names.index('confidence')] == 0.66
         assert block[0, 8 + 15] == 0.75          # the score of candidate 16
+    for _log_time, payload in got[ORDERS]:
+        block, channels_rx = contract.decode_multiarray(
+            deserialize_message(payload, Float64MultiArray))
+        np.testing.assert_array_equal(block[0], ord_row)
+        assert contract.orders_from_rows(block, channels_rx)['speed_hz'][0] == 24.75
     for _log_time, payload in got['/diagnostics']:
         msg = deserialize_message(payload, DiagnosticArray)
         assert [(s.level, s.name, s.message) for s in msg.status] == [
@@ -244,7 +262,8 @@ def test_layout_file_is_current_and_reads_existing_topics():
         fields = re.search(r'type Output = \{(.*?)\};', code, re.S)[1]
         scripts[output] = set(re.findall(r'(\w+): number', fields))
         for topic in inputs:      # only topics of the README's topic table
-            assert (topic in contract.RIG_STREAMS or topic == contract.LOCATION_TOPIC
+            assert (topic in contract.RIG_STREAMS
+                    or topic in (contract.LOCATION_TOPIC, contract.ORDERS_TOPIC)
                     or re.fullmatch(r'/crack_monitor/q\d\d/(indicators|estimates)', topic)), topic
     panels = [d for d in _walk(layout['content']) if d.get('type') == 'panel']
     kinds = {p['panelType'] for p in panels}
@@ -263,3 +282,21 @@ def test_layout_file_is_current_and_reads_existing_topics():
     assert all(p['config']['axisScalesMode'] == 'lockedScales' for p in orbits)
     topics = {p['config'].get('topicToRender') for p in panels}
     assert '/diagnostics' in topics
+    # Bode: 1X and 2X amplitude and lag of the six probes against speed, over every row
+    bode = [p for p in panels if ' against speed ' in p.get('title', '')]
+    assert sorted(p['title'] for p in bode) == [
+        '1X amplitude against speed [um pp]', '1X phase lag against speed [deg]',
+        '2X amplitude against speed [um pp]', '2X phase lag against speed [deg]']
+    for p in bode:
+        config = p['config']
+        assert (config['xAxisVal'], config['timeRange']) == ('custom', 'all')
+        assert config['xAxisPath']['value'] == '/rcm/orders.speed_hz'
+        k = p['title'][0]
+        field = 'pp_um' if 'amplitude' in p['title'] else 'lag_deg'
+        assert [s['value'] for s in config['paths']] == [
+            f'/rcm/orders.y{q}_{k}x_{field}' for q in range(1, 7)]
+    # the script reads columns of the orders rows as the contract names them
+    names = {c.name for c in contract.order_channels((1, 2))}
+    code = layout['userScripts']['orders']['sourceCode']
+    assert {'speed', 'y1_1x_pp', 'y6_2x_lag'} <= names
+    assert 'get("speed")' in code and '`${p}_${k}x_pp`' in code and '`${p}_${k}x_lag`' in code

@@ -7,8 +7,9 @@ Node scripts in ``test/foxglove/`` (an npm project, installed by ``scripts/setup
 ``npm ci``) use what the Foxglove app uses: ``@mcap/core`` (+ ``@mcap/support``) to open the
 .mcap files, ``@foxglove/rosmsg`` + ``@foxglove/rosmsg2-serialization`` to decode every ROS 2
 message from the ros2msg schema in the file, ``@foxglove/ws-protocol``'s client for the live
-bridge, and ``typescript`` to type-check the layout's user scripts. The decoded values come
-back as JSON and are compared with our Python reader (rosbags), number for number.
+bridge, and ``typescript`` to type-check the layout's user scripts (and to transpile the
+orders script, run on order-tracking rows). The decoded values come back as JSON and are
+compared with our Python reader (rosbags), number for number.
 """
 
 import dataclasses
@@ -223,7 +224,7 @@ def test_layout_user_scripts_type_check(tmp_path):
     """The layout's TypeScript user scripts compile (tsc --strict --noEmit); a broken one not."""
     layout = json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text())
     scripts = {key: s['sourceCode'] for key, s in layout['userScripts'].items()}
-    assert len(scripts) == 4
+    assert len(scripts) == 5
     spec = tmp_path / 'spec.json'
     spec.write_text(json.dumps(_user_script_spec(scripts)))
     result = _node('check_scripts.mjs', spec, tmp_path / 'ts')
@@ -241,6 +242,46 @@ def test_layout_user_scripts_type_check(tmp_path):
     result = _node('check_scripts.mjs', spec, tmp_path / 'ts_broken')
     files = {pathlib.Path(d['file']).stem for d in result['diagnostics'] if d['file']}
     assert files == set(broken), result['diagnostics']
+
+
+def test_orders_script_gives_the_bode_values_of_each_row(tmp_path):
+    """The layout's orders script, transpiled and run, gives each row's speed, um pp and lag."""
+    import re
+
+    from rotor_crack_monitor.core.monitor.order_tracking import track_orders
+    layout = json.loads((ROOT / 'config' / 'foxglove_layout.json').read_text())
+    source = layout['userScripts']['orders']['sourceCode']
+    t = np.arange(4000) / 1000.0
+    phi = 2 * np.pi * (20.0 * t + 1.25 * t ** 2)                         # 20 -> 30 Hz
+    rng = np.random.default_rng(3)
+    amp, lag = rng.uniform(1e-7, 5e-6, (2, 6)), rng.uniform(0, 2 * np.pi, (2, 6))
+    x = sum(amp[k - 1] * np.cos(k * phi[:, None] - lag[k - 1]) for k in (1, 2))
+    track = track_orders(t, x, phi, 2 * np.pi * (20.0 + 2.5 * t), orders=(1, 2))
+    rows = contract.orders_to_rows(track)
+    channels = contract.order_channels((1, 2))
+    label = contract.format_channel_label(channels)
+    n = len(channels)
+    events = [{'topic': contract.ORDERS_TOPIC, 'message': {
+        'layout': {'dim': [{'label': 'sample', 'size': 1, 'stride': n},
+                           {'label': label, 'size': n, 'stride': n}], 'data_offset': 0},
+        'data': row.tolist()}} for row in rows]
+    spec = tmp_path / 'run.json'
+    spec.write_text(json.dumps({'source': source, 'events': events}))
+    out = _node('run_script.mjs', spec, tmp_path / 'run')
+    declared = set(re.findall(r'(\w+): number',
+                              re.search(r'type Output = \{(.*?)\};', source, re.S)[1]))
+    col = {c.name: i for i, c in enumerate(channels)}
+    assert len(out) == len(rows) == 12
+    for row, got in zip(rows, out):
+        assert set(got) == declared
+        assert got['speed_hz'] == row[col['speed']]
+        for k in (1, 2):
+            for q in range(1, 7):
+                pp = row[col[f'y{q}_{k}x_pp']]
+                assert got[f'y{q}_{k}x_pp_um'] == pytest.approx(pp * 1e6, rel=1e-15)
+                assert got[f'y{q}_{k}x_lag_deg'] == row[col[f'y{q}_{k}x_lag']]
+    # and they are the fitted vectors, in the report's units
+    np.testing.assert_allclose([g['y3_2x_pp_um'] for g in out], 2e6 * amp[1, 2], rtol=1e-9)
 
 
 def test_npm_project_is_pinned():

@@ -10,6 +10,8 @@ recorder does, subscribed raw (serialised CDR, never decoded) and re-logged unch
 Foxglove channel per topic with the ``ros2msg`` schema text of the type (from rosbags' Jazzy
 type store) and message encoding ``cdr``: the app decodes them exactly as it decodes a
 recorded bag, so `config/foxglove_layout.json` works both live and on bags.
+The bridge computes nothing: the 1X/2X vectors against speed that the layout's Bode tab plots
+are the `order_tracker` node's `crack_monitor/orders` rows, served like any other topic.
 
 QoS per topic, as foxglove_bridge does: reliable when every publisher is reliable, best effort
 when any is best effort (a reliable subscription would match none of those); transient local
@@ -38,8 +40,8 @@ from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.recorder import message_class
 from rotor_crack_monitor.nodes.recorder import topic_matches
 
-#: The rig streams and description, every candidate's estimates and indicators, the location
-#: and the alarms.
+#: The rig streams and description, every candidate's estimates and indicators, the location,
+#: the order-tracking rows (`order_tracker`: 1X/2X against speed) and the alarms.
 DEFAULT_TOPICS = ['rig/*', 'crack_monitor/*', '/diagnostics']
 
 PARAMS = (
@@ -326,21 +328,75 @@ export default function script(event: Input<"/crack_monitor/q16/estimates">): Ou
 """
 
 
+#: The orders (1X, 2X) and probes (y1..y6) the layout plots from /crack_monitor/orders.
+LAYOUT_ORDERS = (1, 2)
+LAYOUT_PROBES = tuple(f'y{p}' for p in range(1, 7))
+
+
+def _orders_fields():
+    return [f'{p}_{k}x_{q}' for k in LAYOUT_ORDERS for p in LAYOUT_PROBES
+            for q in ('pp_um', 'lag_deg')]
+
+
+def _ts_type(fields, indent='  ', width=95):
+    """Return the body lines of a TypeScript object type of number fields, wrapped."""
+    lines, line = [], indent
+    for f in fields:
+        item = f'{f}: number;'
+        if len(line) + len(item) + 1 > width:
+            lines.append(line.rstrip())
+            line = indent
+        line += item + ' '
+    return '\n'.join(lines + [line.rstrip()])
+
+
+ORDERS_TS = """import { Input } from "./types";
+""" + _COLUMNS_TS + """
+// One order-tracking row (a block of shaft revolutions, `order_tracker`): its mean speed [Hz]
+// and per probe the kX amplitude [um pp] and phase lag [deg]; the plots take every row
+// (time range "all"), which draws the Bode plot of a run-up or coast-down against speed.
+type Output = {
+%s
+};
+export const inputs = ["/crack_monitor/orders"];
+export const output = "/rcm/orders";
+const ORDERS = %s;
+const PROBES = %s;
+export default function script(event: Input<"/crack_monitor/orders">): Output {
+  const m = event.message;
+  const col = columns(m);
+  const base = (m.layout.dim[0].size - 1) * m.layout.dim[1].size;   // the last row
+  const get = (n: string) => m.data[base + col[n]];
+  const out: Record<string, number> = { speed_hz: get("speed") };
+  for (const k of ORDERS) {
+    for (const p of PROBES) {
+      out[`${p}_${k}x_pp_um`] = get(`${p}_${k}x_pp`) * 1e6;
+      out[`${p}_${k}x_lag_deg`] = get(`${p}_${k}x_lag`);
+    }
+  }
+  return out as Output;
+}
+""" % (_ts_type(['speed_hz'] + _orders_fields()), json.dumps(list(LAYOUT_ORDERS)),
+       json.dumps(list(LAYOUT_PROBES)))
+
+
 def build_layout() -> dict:
     """
     Return the Foxglove layout of the monitor (what config/foxglove_layout.json holds).
 
-    Four tabs: probe orbits and spectra; the bank's indicators over the candidates and the
-    located crack; x_hat_a traces and spectrum; diagnostics. Built with the SDK's typed
+    Five tabs: probe orbits and spectra; the bank's indicators over the candidates and the
+    located crack; x_hat_a traces and spectrum; 1X and 2X amplitude and phase lag against
+    speed (Bode, from `order_tracker`); diagnostics. Built with the SDK's typed
     `foxglove.layouts`, so the keys are the ones the app reads.
     """
     import foxglove.layouts as fl
 
-    def xy(title, x, ys, x_label, y_label, locked=False):
+    def xy(title, x, ys, x_label, y_label, locked=False, time_range='latest', lines=True):
         return fl.PlotPanel(title=title, config=fl.PlotConfig(
-            x_axis_val='custom', time_range='latest',
+            x_axis_val='custom', time_range=time_range,
             x_axis_path=fl.PlotXAxisPath(value=x, enabled=True),
-            paths=[fl.PlotSeries(value=v, label=label, enabled=True) for v, label in ys],
+            paths=[fl.PlotSeries(value=v, label=label, enabled=True,
+                                 show_line=None if lines else False) for v, label in ys],
             x_axis_label=x_label, y_axis_label=y_label, show_legend=True,
             axis_scales_mode='lockedScales' if locked else 'independent'))
 
@@ -392,6 +448,16 @@ def build_layout() -> dict:
            't [s]', 'm'),
         xy('x_hat_a spectrum q16 [m pp] (1 s, Hann)', '/rcm/xa.f_hz[:]',
            [('/rcm/xa.q16_pp[:]', 'q16')], 'frequency [Hz]', 'm pp'))
+
+    def bode(k, quantity, unit, lines):
+        return xy(f'{k}X {quantity} against speed [{unit}]', '/rcm/orders.speed_hz',
+                  [(f'/rcm/orders.{p}_{k}x_{"pp_um" if unit == "um pp" else "lag_deg"}', p)
+                   for p in LAYOUT_PROBES], 'speed [Hz]', unit, time_range='all', lines=lines)
+
+    # every row (time range all): amplitude as lines, the lag as points (it wraps at 360)
+    orders_tab = column(
+        row(*(bode(k, 'amplitude', 'um pp', True) for k in LAYOUT_ORDERS)),
+        row(*(bode(k, 'phase lag', 'deg', False) for k in LAYOUT_ORDERS)))
     diag_tab = row(
         fl.DiagnosticsSummaryPanel(config=fl.DiagnosticsSummaryConfig(
             topic_to_render='/diagnostics', sort_by_level=True, seconds_until_stale=5)),
@@ -403,13 +469,15 @@ def build_layout() -> dict:
             fl.TabItem(title='Probes: orbits, spectra', content=probe_tab),
             fl.TabItem(title='Bank: indicators, location', content=bank_tab),
             fl.TabItem(title='x_hat_a', content=xa_tab),
+            fl.TabItem(title='Orders: 1X, 2X against speed', content=orders_tab),
             fl.TabItem(title='Alarms (/diagnostics)', content=diag_tab)]),
         user_scripts={
             'orbits': fl.UserScript(name='orbits and probe spectra', source_code=ORBITS_TS),
             'indicators': fl.UserScript(name='indicators over the candidates',
                                         source_code=INDICATORS_TS),
             'location': fl.UserScript(name='located crack', source_code=LOCATION_TS),
-            'xa': fl.UserScript(name='x_hat_a traces and spectrum', source_code=XA_TS)})
+            'xa': fl.UserScript(name='x_hat_a traces and spectrum', source_code=XA_TS),
+            'orders': fl.UserScript(name='1X and 2X against speed', source_code=ORDERS_TS)})
     return json.loads(layout.to_json())
 
 
