@@ -51,3 +51,8 @@ monitor:
     interpolation: linear             # linear (discrete matrices) | nearest (switching)
     switch_hysteresis_hz: 0.1         # nearest: past the midpoint before a switch [Hz]
     continuation_step_hz: 0.25        # gain continuation step from the anchor design [Hz]
+  transient:                          # run-up / coast-down against healthy passes (docs/transients.md)
+    min_passes: 2                     # healthy transients of the same profile a baseline needs
+    speed_resolution_hz: 0.01         # window speeds this close share probe map and predictions [Hz]
+    threshold_speeds: 12              # speeds over the learned range the thresholds are computed at
+    min_speed_span: 0.05              # calibrate: relative speed span above which a record is a transient

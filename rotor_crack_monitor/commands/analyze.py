@@ -111,6 +111,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+    from rotor_crack_monitor.core.monitor.transient import TransientBaseline
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
@@ -136,9 +137,19 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
             f'{ind.window_s:g} s); record a longer run or shorten hop_s, settle_s or window_s '
             '(monitor.yaml indicators)')
     design = float(bank.designs[0].model.speed_rad_s)
-    off = [w.indicators for w in windows
-           if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
     warnings = []
+    if monitor.schedule.enabled:   # observers valid over the range, not at one speed
+        off = [w.indicators for w in windows if not bank.in_range(w.indicators.speed_rad_s)]
+        if off:
+            lo, hi = monitor.schedule.speed_range_hz
+            warnings.append(
+                f"shaft speed outside the observers' range {lo:g}-{hi:g} Hz "
+                f'(schedule.speed_range_hz) in {len(off)} of {len(windows)} windows: those '
+                'windows are not valid')
+        off = []
+    else:
+        off = [w.indicators for w in windows
+               if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
     if off:
         warnings.append(
             f'shaft speed departs from the design speed {design / (2 * np.pi):.3f} Hz by more '
@@ -156,6 +167,9 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
         statistic, threshold = last.statistic.tolist(), last.threshold
         detected_windows = int(sum(bool(w.detected) for w in windows))
         baseline_info = None
+    elif isinstance(baseline, TransientBaseline):
+        location, statistic, threshold, detected_windows, baseline_info = _judge_transient(
+            model, bank, monitor, window, windows, baseline)
     else:
         matched = matched_localiser(model, bank.designs, monitor, window, speed)
         change = ChangeMonitor(baseline, matched,
@@ -184,6 +198,50 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     return out
 
 
+def _judge_transient(model, bank, monitor, window, windows, baseline):
+    """
+    Judge every window against a transient baseline, as the live localiser does.
+
+    Returns (location, statistic [-] (1,), threshold, detected windows, baseline info). The
+    location is that of the last window in ERROR (``localiser`` danger_windows consecutive
+    detected windows), else of the last judged window: in a coast-down the last window is at
+    the lowest speed, not where the crack showed best.
+    """
+    import numpy as np
+
+    from rotor_crack_monitor.core.monitor.online import WindowJudge
+    from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
+
+    judge = WindowJudge(model, bank, monitor, None, window, baseline=baseline)
+    detected_windows = judged = streak = errors = 0
+    last = alarm = None
+    for w in windows:
+        for v in judge.add(w.indicators):
+            if not v.statistics['judged']:
+                streak = 0
+                continue
+            judged += 1
+            last = (v, w.indicators)
+            detected_windows += int(v.detected)
+            streak = streak + 1 if v.detected else 0
+            if streak >= DANGER_WINDOWS:
+                errors += 1
+                alarm = last
+    if last is None:
+        lo, hi = baseline.speed_range_hz
+        raise ValueError(f'no window of the record lies in the speeds the transient baseline '
+                         f'was learned over ({lo:.2f}-{hi:.2f} Hz)')
+    v, ind = alarm if alarm is not None else last
+    info = {'alarm_statistic': monitor.change.alarm_statistic, 'kind': 'transient',
+            'statistics': {k: v.statistics[k] for k in ('glr', 'hotelling')},
+            'thresholds': {k: baseline.thresholds[k] for k in ('glr', 'hotelling')},
+            'passes': baseline.n_passes, 'sources': list(baseline.sources),
+            'judged_windows': judged, 'error_windows': errors,
+            'located_at_speed_hz': float(ind.speed_rad_s / (2 * np.pi)),
+            'located_at_t_s': float(ind.t_end_s)}
+    return v.location, [v.statistic_max], v.threshold, detected_windows, info
+
+
 def at_monitor_rate(record, monitor):
     """
     Return (record at ``observer.sample_rate_hz``, the record's own rate [Hz]).
@@ -203,13 +261,13 @@ def run(args):
     from rotor_crack_monitor.io.bag import read_rig_record
 
     from rotor_crack_monitor.core.monitor.change import fingerprint
-    from rotor_crack_monitor.core.monitor.change import LearnedBaseline
+    from rotor_crack_monitor.core.monitor.transient import load_baseline
 
     monitor = load_monitor(args.config)
     rig, rig_warnings = bag_rig(args.bag, args.rig_config)
     baseline = None
     if args.baseline is not None:   # checked before the bag is read: a bad file costs nothing
-        baseline = LearnedBaseline.load(args.baseline, *fingerprint(rig, monitor))
+        baseline = load_baseline(args.baseline, *fingerprint(rig, monitor))
     record = read_rig_record(args.bag)
     res = analyze_record(record, monitor, rig, baseline)
     res['warnings'] = rig_warnings + res['warnings']
@@ -234,6 +292,10 @@ def run(args):
         stats = ', '.join(f'{k} {v:.4g} (threshold {base["thresholds"][k]:.4g})'
                           for k, v in base['statistics'].items())
         print(f'change against the baseline: {stats}; alarm on {base["alarm_statistic"]}')
+    if base and base.get('kind') == 'transient':
+        print(f'transient: {base["judged_windows"]} windows judged, {base["error_windows"]} '
+              f'in ERROR; location from the window ending at {base["located_at_t_s"]:.2f} s, '
+              f'{base["located_at_speed_hz"]:.2f} Hz')
     print(f'crack {verdict} (max statistic {max(res["statistic"]):.4g}, threshold '
           f'{res["threshold"]:.4g}; {res["detected_windows"]} of {res["n_windows"]} windows)')
     if res['detected']:

@@ -3,15 +3,18 @@
 """
 ``rotor-crack-monitor calibrate BAG [BAG ...] --out FILE [--slow-roll BAG]``: learn a baseline.
 
-The bags are recordings of the healthy machine at its running speed (rig streams, as
-`simulate` or the recorder write them). Each goes through the observer bank as in `analyze`;
-the probe coefficients behind the bank's 1X..4X of every window are pooled, and
+The bags are recordings of the healthy machine at its running speed (rig streams, as `simulate`
+or the recorder write them), or healthy speed transients of one profile (run-ups or coast-
+downs: window speeds spanning more than ``transient.min_speed_span``), each one pass of a
+`core.monitor.transient.TransientBaseline` (at least ``transient.min_passes``; the monitor
+config needs a ``schedule`` range, docs/transients.md). Each goes through the observer bank as
+in `analyze`; the probe coefficients behind the bank's 1X..4X of every window are pooled, and
 `core.monitor.change.learn_baseline` learns their reference vectors, their window-to-window
 covariance (noise, drift, jitter as measured) and the thresholds of every detection statistic
-at the configured false-alarm rate. With ``--slow-roll BAG`` the runout vectors are fitted on
-a slow-roll recording and stored too. The file (JSON: arrays as lists, complex numbers as
-[re, im]) records the rig and monitor configurations it was learned with; `analyze
---baseline` and the localiser's ``baseline`` parameter refuse it under others.
+at the configured false-alarm rate. With ``--slow-roll BAG`` the runout vectors are fitted on a
+slow-roll recording and stored too. The file (JSON: arrays as lists, complex numbers as [re,
+im]) records the rig and monitor configurations it was learned with; `analyze --baseline` and
+the localiser's ``baseline`` parameter refuse it under others.
 
 Refused (exit 2, nothing written): a record too short for the covariance (the message says
 how many seconds more), windows off the design speed, an existing ``--out`` file, any bag
@@ -50,18 +53,27 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     from rotor_crack_monitor.commands.analyze import SPEED_TOLERANCE
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor import transient
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
     from rotor_crack_monitor.progress import progress
 
     model = build_model(rig)
     offline = OfflineMonitor.build(model, monitor)
     design = float(offline.bank.designs[0].model.speed_rad_s)
-    ys, record_s = [], 0.0
+    runs, record_s = [], 0.0
     for i, record in enumerate(records):
-        name = sources[i] if i < len(sources) else f'record {i + 1}'
         record, _rate = at_monitor_rate(record, monitor)
-        windows = offline.windows(record, monitor, progress=lambda b, n: progress(
-            b, 'calibrate', n, 'blocks'))
+        runs.append(offline.windows(record, monitor, progress=lambda b, n: progress(
+            b, 'calibrate', n, 'blocks')))
+        record_s += len(record) * record.sample_period_s
+    names = [sources[i] if i < len(sources) else f'record {i + 1}' for i in range(len(runs))]
+    matched = change.matched_localiser(model, offline.bank.designs, monitor,
+                                       offline.window_samples, design)
+    speeds = [np.array([w.indicators.speed_rad_s for w in r]) for r in runs]
+    if any(transient.is_transient(s, monitor.transient) for s in speeds):
+        return _transient_baseline(runs, speeds, names, offline, matched, monitor, rig)
+    ys = []
+    for name, windows in zip(names, runs):
         off = [w for w in windows
                if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
         if off:
@@ -71,15 +83,40 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
                 'calibrate on records at the running speed')
         if windows:
             ys.append(offline.probe_coefficients(windows))
-        record_s += len(record) * record.sample_period_s
     y = np.concatenate(ys) if ys else np.zeros((0, monitor.indicators.n_harmonics, 6), complex)
     runout = None
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
-    matched = change.matched_localiser(model, offline.bank.designs, monitor,
-                                       offline.window_samples, design)
     return change.learn_for_monitor(y, monitor, rig, matched, design, record_s, sources,
                                     runout)
+
+
+def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
+    """Learn a `transient.TransientBaseline`: every record one healthy pass."""
+    import numpy as np
+
+    from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor import transient
+
+    steady = [n for n, s in zip(names, speeds) if not transient.is_transient(s, monitor.transient)]
+    if steady:
+        raise change.BaselineError(
+            f'{", ".join(steady)}: at constant speed while the other records are transients: '
+            'calibrate transients of one profile together, constant-speed records apart')
+    if not monitor.schedule.enabled:
+        raise change.BaselineError(
+            'the records are speed transients (window speeds '
+            f'{min(s.min() for s in speeds) / (2 * np.pi):.1f}-'
+            f'{max(s.max() for s in speeds) / (2 * np.pi):.1f} Hz) but the monitor has one '
+            'observer design: set schedule.speed_range_hz in the monitor config '
+            '(docs/transients.md)')
+    maps = transient.SpeedMaps(matched, offline.bank, monitor.indicators.n_harmonics,
+                               monitor.transient.speed_resolution_hz)
+    passes = [(s, np.stack([maps.probe_coefficients(w.indicators) for w in r]))
+              for s, r in zip(speeds, runs)]
+    rig_fp, mon_fp = change.fingerprint(rig, monitor)
+    return transient.learn_transient(passes, maps=maps, monitor=monitor, rig=rig_fp,
+                                     monitor_fp=mon_fp, sources=names)
 
 
 def summary(baseline, window_samples: int) -> dict:
@@ -101,6 +138,40 @@ def summary(baseline, window_samples: int) -> dict:
         'healthy_quantiles': baseline.healthy_quantiles,
         'calibration_exceedance': baseline.calibration_exceedance,
     }
+
+
+def _print_transient(baseline, out, as_json: bool) -> int:
+    """Print what a user checks after learning a transient baseline; return 0."""
+    import numpy as np
+
+    lo, hi = baseline.speed_range_hz
+    info = {'file': str(out), 'kind': 'transient', 'passes': baseline.n_passes,
+            'speed_range_hz': [lo, hi],
+            'windows_per_pass': [int(s.size) for s, _ in baseline.passes],
+            'noise_floor_2x_nm': (1e9 * np.sqrt(baseline.floor[1])).round(2).tolist(),
+            'speed_scatter_hz': baseline.speed_scatter_hz.round(4).tolist(),
+            'degrees_of_freedom': baseline.floor_dof,
+            'false_alarm_rate': baseline.false_alarm_rate,
+            'thresholds': {k: baseline.thresholds[k] for k in transient_statistics()}}
+    if as_json:
+        json.dump(info, sys.stdout)
+        sys.stdout.write('\n')
+        return 0
+    print(f'transient baseline written to {out}: {info["passes"]} healthy passes, '
+          f'{lo:.2f}-{hi:.2f} Hz, windows per pass {info["windows_per_pass"]}')
+    print('pass-to-pass scatter of the 2X where nothing resonates [nm]: '
+          + ', '.join(f'{v:.3g}' for v in info['noise_floor_2x_nm']))
+    print('speed offset between passes explaining the resonances, 1X..4X [Hz]: '
+          + ', '.join(f'{v:.3g}' for v in info['speed_scatter_hz']))
+    for name, thr in info['thresholds'].items():
+        print(f'{name:>9}: threshold {thr:.4g} at {baseline.false_alarm_rate:g} per window')
+    return 0
+
+
+def transient_statistics():
+    """Names of the transient baseline's statistics."""
+    from rotor_crack_monitor.core.monitor.transient import STATISTICS
+    return STATISTICS
 
 
 def run(args):
@@ -130,6 +201,8 @@ def run(args):
     slow = read_rig_record(args.slow_roll) if args.slow_roll else None
     baseline = calibrate_records(records, monitor, rig, tuple(args.bags), slow)
     baseline.save(out)
+    if hasattr(baseline, 'passes'):
+        return _print_transient(baseline, out, args.json)
     window = int(round(monitor.indicators.window_s * monitor.observer.sample_rate_hz))
     info = summary(baseline, window)
     info['file'] = str(out)

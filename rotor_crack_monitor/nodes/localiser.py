@@ -45,7 +45,9 @@ from std_msgs.msg import Float64MultiArray
 
 from rotor_crack_monitor.core.monitor import bank as bank_mod
 from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.indicators import Indicators
+from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
 from rotor_crack_monitor.core.monitor.online import WindowJudge
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -60,8 +62,8 @@ PARAMS = CONFIG_PARAMS + (
                  read_only=True),
     common.Param('stale_timeout_s', 5.0, 'a candidate silent this long is STALE [s]',
                  0.1, 3600.0),
-    common.Param('danger_windows', 5, 'consecutive detected windows that raise ERROR and '
-                 'publish the location [-]', 1, 1000),
+    common.Param('danger_windows', DANGER_WINDOWS, 'consecutive detected windows that raise '
+                 'ERROR and publish the location [-]', 1, 1000),
     common.Param('speed_tolerance', 0.05, 'relative departure of the measured speed of a '
                  'window from the design speed beyond which it is not located [-]', 0.0, 10.0),
     common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
@@ -100,7 +102,7 @@ class Localiser(Node):
         if p['baseline']:
             if p['learn_baseline_s'] > 0:
                 raise ValueError('localiser: give baseline or learn_baseline_s, not both')
-            baseline = change.LearnedBaseline.load(
+            baseline = transient.load_baseline(   # constant-speed or transient (file's kind)
                 p['baseline'], *change.fingerprint(shared.rig, self.monitor))
         save = None
         if p['learn_baseline_s'] > 0:

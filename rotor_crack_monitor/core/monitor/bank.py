@@ -40,6 +40,7 @@ from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.observer import static_initial_state
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
+from rotor_crack_monitor.core.monitor.transient import TransientSettings
 from rotor_crack_monitor.core.rig.records import RigRecord
 
 
@@ -56,6 +57,7 @@ class MonitorConfig:
     localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
     change: ChangeSettings = field(default_factory=ChangeSettings)
     schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
+    transient: TransientSettings = field(default_factory=TransientSettings)
 
 
 def load_monitor(path=None) -> MonitorConfig:
@@ -192,6 +194,10 @@ class ObserverBank:
         """Forget the state; the next block starts a new run."""
         self._z = None
         self._w_last = None
+
+    def designs_at(self, speed_rad_s: float) -> list:
+        """Return the designs the bank runs with at `speed_rad_s` [rad/s]: its own, one speed."""
+        return self.designs
 
     @property
     def state(self):

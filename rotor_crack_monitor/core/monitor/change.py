@@ -362,18 +362,28 @@ class LearnedBaseline:
         except ValueError as exc:
             raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
         out = cls.from_dict(data, str(path))
-        for name, want in (('rig', rig), ('monitor', monitor)):
-            if want is None:
-                continue
-            diff = config_mod.config_differences(
-                _with_defaults(getattr(out, name), _default_config(name)), want)
-            if diff:
-                shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
-                                               else '')
-                raise BaselineError(
-                    f'{path}: learned with another {name} configuration (differs in {shown});'
-                    ' calibrate again with this configuration')
+        check_configurations(out, path, rig, monitor)
         return out
+
+
+def check_configurations(baseline, path, rig: dict = None, monitor: dict = None) -> None:
+    """
+    Refuse a baseline (any kind) learned with other configurations than `rig`, `monitor`.
+
+    :raises BaselineError: naming the differing keys (a key the file lacks is read at its
+        default, `_with_defaults`).
+    """
+    for name, want in (('rig', rig), ('monitor', monitor)):
+        if want is None:
+            continue
+        diff = config_mod.config_differences(
+            _with_defaults(getattr(baseline, name), _default_config(name)), want)
+        if diff:
+            shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
+                                           else '')
+            raise BaselineError(
+                f'{path}: learned with another {name} configuration (differs in {shown});'
+                ' calibrate again with this configuration')
 
 
 def _default_config(name: str) -> dict:

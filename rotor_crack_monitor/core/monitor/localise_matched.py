@@ -206,23 +206,35 @@ class MatchedLocaliser:
         self.orders = tuple(int(k) for k in self.settings.harmonics)
         bases = np.stack([element_load_basis(model, int(e), self.settings.force_model)
                           for e in self.elements])                     # (n_el, n_dof, n_u)
-        n_u = bases.shape[2]
-        big_b = bases.transpose(1, 0, 2).reshape(model.n_dof, n_el * n_u)
-        self.predictions, self.whitening, self.probe_predictions = {}, {}, {}
+        self._n_u = bases.shape[2]
+        self._big_b = bases.transpose(1, 0, 2).reshape(model.n_dof, n_el * self._n_u)
+        self.probe_predictions = self.probe_predictions_at(self.speed_rad_s)
+        self.predictions, self.whitening = {}, {}
         self._gain, self._pinv = {}, {}
         for k in self.orders:
-            f_hz = k * self.speed_rad_s / (2.0 * np.pi)
-            h = frequency_response(model, [f_hz], big_b, model.probe_selection,
-                                   self.speed_rad_s)[0]                # (6, n_el n_u)
-            hp = h.reshape(6, n_el, n_u).transpose(1, 0, 2)            # (n_el, 6, n_u)
             g = np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt)
                           for d in self.designs])                      # (c, 6)
+            hp = self.probe_predictions[k]
             self._gain[k] = g
             self.whitening[k] = np.linalg.pinv(g)
-            self.probe_predictions[k] = hp
             self.predictions[k] = np.einsum('cp,epu->ecu', g, hp)
             self._pinv[k] = np.linalg.pinv(hp)                          # (n_el, n_u, 6)
         self.reference = {k: np.zeros(len(self.designs), dtype=complex) for k in self.orders}
+
+    def probe_predictions_at(self, speed_rad_s: float) -> dict:
+        """
+        Probe response {k: (n_el, 6, n_u) complex [m/N]} to each element's load at k Omega.
+
+        The rotor's frequency response (gyroscopics at `speed_rad_s` [rad/s]), independent of
+        the observers: a speed-varying monitor evaluates it at each window's speed.
+        """
+        n_el = self.elements.size
+        out = {}
+        for k in self.orders:
+            h = frequency_response(self.model, [k * speed_rad_s / (2.0 * np.pi)], self._big_b,
+                                   self.model.probe_selection, speed_rad_s)[0]
+            out[k] = h.reshape(6, n_el, self._n_u).transpose(1, 0, 2)
+        return out
 
     def _coefficients(self, ind: Indicators, k: int) -> np.ndarray:
         if k > ind.harmonics_x.shape[1]:

@@ -22,11 +22,15 @@ import threading
 import numpy as np
 
 from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
 
 MODES = ('absolute', 'learning', 'monitoring')
+# consecutive detected windows that raise ERROR and publish a location (the localiser's
+# `danger_windows` default; README, Alarm rate)
+DANGER_WINDOWS = 5
 
 
 @dataclass
@@ -90,6 +94,44 @@ class WindowJudge:
     def ready_to_learn(self) -> bool:
         """Whether enough windows have been collected and `learn()` should run now."""
         return self.mode == 'learning' and self.learned_s >= self.learn_s
+
+    def _change_monitor(self):
+        """Return the change monitor of the baseline's kind (constant speed or transient)."""
+        if isinstance(self.baseline, transient.TransientBaseline):
+            maps = transient.SpeedMaps(self._matched_localiser(), self.bank,
+                                       self.monitor.indicators.n_harmonics,
+                                       self.monitor.transient.speed_resolution_hz)
+            return transient.TransientMonitor(self.baseline, maps,
+                                              self.monitor.detector.harmonics,
+                                              self.monitor.change)
+        return change.ChangeMonitor(self.baseline, self._matched_localiser(),
+                                    self.monitor.detector.harmonics, self.monitor.change)
+
+    def _judge_transient(self, ind) -> Verdict:
+        """
+        Judge a window against a transient baseline: at its speed, or not at all.
+
+        A window outside the speeds the healthy passes covered is not judged (``judged`` 0
+        in its statistics, never detected) and restarts the location's evidence, as does a
+        gap (consecutive windows are `hop_revolutions` apart in the order domain, so the
+        gap test is on the window start: it must not precede the last end).
+        """
+        mon = self._change
+        name = self.monitor.change.alarm_statistic
+        last, self._last_judged_t = self._last_judged_t, ind.t_end_s
+        if last is not None and not (ind.t_start_s <= last < ind.t_end_s):
+            mon.reset_evidence()
+        if not mon.in_range(ind):
+            mon.reset_evidence()
+            loc = Location(None, float('nan'), mon.elements.copy(),
+                           np.full(mon.elements.size, 1.0 / mon.elements.size), 0.0, False,
+                           (), int(mon.elements[0]))
+            return Verdict(ind.t_end_s, False, float('nan'), mon.threshold, loc,
+                           {'judged': 0, 'glr': float('nan'), 'hotelling': float('nan')})
+        detected, stats = mon.detect(ind)
+        loc = mon.locate(ind, detected)
+        return Verdict(ind.t_end_s, detected, float(stats[name]), mon.threshold, loc,
+                       {'judged': 1, 'glr': stats['glr'], 'hotelling': stats['hotelling']})
 
     def _matched_localiser(self):
         if self._matched is None:
@@ -157,9 +199,9 @@ class WindowJudge:
             return Verdict(ind.t_end_s, detected, float(np.max(stat)),
                            float(self._detector.threshold), loc, {'chi2': float(np.max(stat))})
         if self._change is None:
-            self._change = change.ChangeMonitor(self.baseline, self._matched_localiser(),
-                                                self.monitor.detector.harmonics,
-                                                self.monitor.change)
+            self._change = self._change_monitor()
+        if isinstance(self.baseline, transient.TransientBaseline):
+            return self._judge_transient(ind)
         # the location averages consecutive windows: a gap (restart, invalid windows) or a
         # jump back (replay) starts the average afresh
         hop = self.monitor.indicators.hop_s

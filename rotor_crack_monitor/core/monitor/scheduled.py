@@ -38,6 +38,8 @@ A one-point grid, or scheduling off (empty `speed_range_hz`, the default), is th
 `ObserverBank`, number for number.
 """
 
+import dataclasses
+
 import numba
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -231,6 +233,25 @@ class ScheduledObserverBank(ObserverBank):
         s = np.asarray(speed_rad_s, dtype=float)
         return (s >= self.grid_rad_s[0] * (1 - 1e-12)) & (s <= self.grid_rad_s[-1] *
                                                           (1 + 1e-12))
+
+    def designs_at(self, speed_rad_s: float) -> list:
+        """
+        Return the designs (c,) the bank runs with at `speed_rad_s` [rad/s] (clamped).
+
+        'linear': Phi, Gamma0, Gamma1 blended as in `_propagate` (the window's transfer,
+        probe -> x_hat_a, is then the bank's own at that speed); 'nearest': the grid design.
+        The other fields (gain, poles, model) are the lower grid design's.
+        """
+        j = self._j   # a query is not a run: the switching index stays the run's
+        i, a = self.schedule_indices(np.array([float(speed_rad_s)]))
+        self._j = j
+        i, a = int(i[0]), float(a[0])
+        if a == 0.0:
+            return list(self.grid_designs[i])
+        return [dataclasses.replace(d0, phi=(1.0 - a) * d0.phi + a * d1.phi,
+                                    gamma0=(1.0 - a) * d0.gamma0 + a * d1.gamma0,
+                                    gamma1=(1.0 - a) * d0.gamma1 + a * d1.gamma1)
+                for d0, d1 in zip(self.grid_designs[i], self.grid_designs[i + 1])]
 
     def reset(self):
         """Forget the state and the switching index; the next block starts a new run."""

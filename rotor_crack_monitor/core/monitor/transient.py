@@ -1,0 +1,512 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Detection and location in speed transients (run-up, coast-down) against learned healthy passes.
+
+At constant speed the machine's healthy state is one reference vector per harmonic and one
+covariance (`change.py`). In a transient both depend on the speed, and strongly so: measured
+on the simulated rig with the `typical` nuisances, coast-down 35 -> 12 Hz in 60 s
+(docs/transients.md), the healthy probe 2X rises from 1-5 um to 145 um at half the first
+critical (18.5 Hz) and the 3X to 73 um at a third of it. Two healthy coast-downs of the same
+machine differ there by 36 um (2X) and 137 um (3X), while elsewhere they differ by 30-60 nm,
+the probe noise. A 0.2 crack adds 40-700 nm of 2X over the whole coast-down: far above the
+noise off the resonances and far below the pass-to-pass scatter on them.
+
+Decisions:
+
+1. **Probe space at the window's speed** (`SpeedMaps`): the bank's coefficients are mapped to
+   the probe coefficients y_k with the transfer of the bank *as it runs at the window's mean
+   speed* (`bank.designs_at`, the scheduled bank's blended matrices), and each element's
+   predicted crack response is the rotor's frequency response at k Omega of that speed
+   (`MatchedLocaliser.probe_predictions_at`). Both are computed exactly per window (cached at
+   `speed_resolution_hz`), not interpolated from a grid: near a resonance they change by
+   orders of magnitude within a grid step.
+2. **Healthy passes, not one** (`learn_transient`): the reference y_ref,k(Omega) is the mean
+   of P >= `min_passes` healthy transients of the same profile, each interpolated linearly in
+   speed. One pass cannot tell its own scatter from the signature: a reference learned from one
+   coast-down flags every resonance passage.
+3. **Scatter model** (`_scatter`), per harmonic k and real coordinate i (Re and Im of 6
+   probes, taken as independent: a few passes cannot carry a 12 x 12 covariance per speed):
+   var = floor + (dOmega_k |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's own
+   scatter. The floor is the robust (median) pass-to-pass variance over all windows, the noise
+   where nothing resonates; dOmega_k [Hz] is the speed offset between passes that explains the
+   excess on the resonances (least squares on the squared slope of the mean pass). Two numbers
+   per harmonic and coordinate learned from every window: tens of degrees of freedom, where
+   variances per speed band had 1-3 and thresholds of 10^3..10^5 (measured).
+4. **Statistics** as at constant speed, on the whitened change z = d / sd: ``glr`` (matched
+   likelihood ratio of one element's 2X/3X load, max over elements, the alarm statistic) and
+   ``hotelling`` (|z|^2 over 2X..4X). A resonance carries little weight: its scatter is large.
+   **Thresholds** at the false-alarm rate per window by Monte Carlo with the estimation error
+   of the scatter (each coordinate of z is N(0, 1) / sqrt(chi2_nu / nu), nu = ``floor_dof``),
+   with the glr geometry of the whitened predictions at `threshold_speeds` speeds over the
+   learned range; the largest of their quantiles is the threshold.
+5. **Location** with the evidence of the last ``evidence_windows`` windows, each at its own
+   speed and with its own load: the crack's load follows the speed (the breathing follows a 1X
+   that grows 50x over a coast-down), so each window's residual chi-square is fitted alone
+   and the sum over the windows, scaled by n_eff / n for the overlap of sliding windows
+   (`change.effective_windows`), is the location's. Measured: one load fitted jointly to
+   windows at different speeds put cracks at 16, 21 and 25 all at elements 10-17.
+
+Windows outside the speeds every healthy pass covered are not judged (`in_range`).
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import datetime
+import json
+from pathlib import Path
+
+import numpy as np
+
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor.change import BankProbeMap
+from rotor_crack_monitor.core.monitor.change import BaselineError
+from rotor_crack_monitor.core.monitor.change import N_PROBES
+
+FORMAT = 'rotor_crack_monitor transient baseline'
+FORMAT_VERSION = 1
+STATISTICS = ('glr', 'hotelling')
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class TransientSettings:
+    """Learning and judging speed transients (`config/monitor.yaml`, `transient:`)."""
+
+    min_passes: int = field(default=2, metadata=config_mod._spec(
+        2, 1000, doc='healthy transients of the same profile a baseline needs [-]'))
+    speed_resolution_hz: float = field(default=0.01, metadata=config_mod.positive(
+        'window speeds this close share their probe map and predictions [Hz]'))
+    threshold_speeds: int = field(default=12, metadata=config_mod._spec(
+        1, 1000, doc='speeds over the learned range the thresholds are computed at [-]'))
+    min_speed_span: float = field(default=0.05, metadata=config_mod._spec(
+        0.0, 10.0, doc='relative speed span of a record above which calibrate learns a '
+                       'transient baseline [-]'))
+
+
+def is_transient(speeds_rad_s, settings: TransientSettings = None) -> bool:
+    """Whether window speeds [rad/s] span more than `min_speed_span` of their mean."""
+    s = np.abs(np.asarray(speeds_rad_s, float))
+    settings = TransientSettings() if settings is None else settings
+    return bool(s.size and (s.max() - s.min()) > settings.min_speed_span * s.mean())
+
+
+class SpeedMaps:
+    """
+    The probe map and the matched predictions at a window's speed (module docstring, 1).
+
+    :param matched: `MatchedLocaliser` of the bank (its element bases and settings).
+    :param bank: ObserverBank or ScheduledObserverBank (`designs_at`).
+    """
+
+    def __init__(self, matched, bank, n_harmonics: int = 4, resolution_hz: float = 0.01):
+        """Keep the pieces; maps are computed on demand."""
+        self.matched = matched
+        self.bank = bank
+        self.n_harmonics = int(n_harmonics)
+        self.resolution_rad_s = TWO_PI * float(resolution_hz)
+        self._cache = {}
+
+    def at(self, speed_rad_s: float):
+        """Return (BankProbeMap, predictions {k: (n_el, 6, n_u)}) at `speed_rad_s` [rad/s]."""
+        key = int(round(float(speed_rad_s) / self.resolution_rad_s))
+        if key not in self._cache:
+            if len(self._cache) > 4096:   # a long run at ever new speeds: start over
+                self._cache.clear()
+            w = key * self.resolution_rad_s
+            self._cache[key] = (BankProbeMap(self.bank.designs_at(w), w, self.n_harmonics),
+                                self.matched.probe_predictions_at(w))
+        return self._cache[key]
+
+    def probe_coefficients(self, ind) -> np.ndarray:
+        """Return y (H, 6) complex [m] of one window, mapped at its speed."""
+        return self.at(ind.speed_rad_s)[0].probe_coefficients(ind)
+
+
+def _interp_pass(speeds_hz: np.ndarray, y: np.ndarray, s_hz: float) -> np.ndarray:
+    """Linear interpolation in speed of one pass's y (n, H, 6) at s_hz; (H, 6) complex."""
+    order = np.argsort(speeds_hz)
+    s, yy = speeds_hz[order], y[order]
+    j = int(np.clip(np.searchsorted(s, s_hz) - 1, 0, s.size - 2)) if s.size > 1 else 0
+    if s.size == 1 or s[j + 1] == s[j]:
+        return yy[j]
+    a = float(np.clip((s_hz - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0))
+    return (1.0 - a) * yy[j] + a * yy[j + 1]
+
+
+@dataclass
+class TransientBaseline:
+    """
+    Healthy passes of a transient, their pass-to-pass scatter and the thresholds.
+
+    ``passes``: [(speeds (n_p,) [Hz], y (n_p, H, 6) complex [m])]; ``floor`` (H, 12) [m^2]
+    the pass-to-pass variance of each real coordinate [Re y; Im y] where nothing resonates,
+    with ``floor_dof`` [-] degrees of freedom; ``speed_scatter_hz`` (H,) [Hz] the speed
+    offset between passes that explains the scatter on the resonances.
+    """
+
+    passes: list
+    floor: np.ndarray
+    floor_dof: float
+    speed_scatter_hz: np.ndarray
+    false_alarm_rate: float
+    thresholds: dict
+    window_s: float
+    hop_s: float
+    rig: dict
+    monitor: dict
+    sources: tuple = ()
+    created_utc: str = ''
+
+    @property
+    def n_passes(self) -> int:
+        """P, healthy passes [-]."""
+        return len(self.passes)
+
+    @property
+    def speed_range_hz(self) -> tuple:
+        """Speeds [Hz] every pass covered: (low, high)."""
+        return (max(float(s.min()) for s, _ in self.passes),
+                min(float(s.max()) for s, _ in self.passes))
+
+    def in_range(self, speed_rad_s: float) -> bool:
+        """Whether a window at `speed_rad_s` [rad/s] lies inside every pass's speeds."""
+        lo, hi = self.speed_range_hz
+        return lo <= abs(speed_rad_s) / TWO_PI <= hi
+
+    def reference(self, speed_rad_s: float) -> np.ndarray:
+        """Mean healthy y (H, 6) complex [m] at `speed_rad_s` [rad/s] over the passes."""
+        s_hz = abs(speed_rad_s) / TWO_PI
+        return np.mean([_interp_pass(s, y, s_hz) for s, y in self.passes], axis=0)
+
+    def slope(self, speed_rad_s: float) -> np.ndarray:
+        """
+        |d y_ref / d Omega| per real coordinate (H, 12) [m/Hz] of the mean pass.
+
+        The larger of the two one-sided differences over one window spacing: on the top of a
+        resonance the central difference of Re and Im nearly vanishes while the response
+        there is the most sensitive to a speed offset. Measured on the typical coast-down
+        (docs/transients.md): with the central difference two windows of a healthy pass on
+        the 2X peak exceeded the threshold (statistic 12909 and 157 against 35.6); with this
+        slope the largest was 52; the smaller one-sided difference (or the larger of it and
+        the central one) lowered the cracks' statistics further.
+        """
+        s_hz = abs(speed_rad_s) / TWO_PI
+        h = self.slope_step_hz
+        mid = self.reference(TWO_PI * s_hz)
+        up = np.abs(change._real(self.reference(TWO_PI * (s_hz + h)) - mid))
+        down = np.abs(change._real(mid - self.reference(TWO_PI * (s_hz - h))))
+        return np.maximum(up, down) / h
+
+    @property
+    def slope_step_hz(self) -> float:
+        """Speed step [Hz] of the slope's central difference: the passes' window spacing."""
+        return float(np.median(np.concatenate([np.abs(np.diff(np.sort(s)))
+                                               for s, _ in self.passes])))
+
+    def change_variance(self, speed_rad_s: float) -> np.ndarray:
+        """
+        Variance (H, 12) [m^2] of a new window's change d = y - y_ref at a speed [rad/s].
+
+        floor + (speed_scatter_hz |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's
+        own scatter (module docstring, 2).
+        """
+        var = self.floor + (self.speed_scatter_hz[:, None] * self.slope(speed_rad_s)) ** 2
+        return var * (1.0 + 1.0 / self.n_passes)
+
+    # -- file -----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain JSON types; complex arrays as [re, im] pairs."""
+        return {'format': FORMAT, 'format_version': FORMAT_VERSION,
+                'created_utc': self.created_utc, 'sources': list(self.sources),
+                'units': {'speeds_hz': 'Hz', 'y': 'm', 'floor': 'm^2',
+                          'speed_scatter_hz': 'Hz', 'window_s': 's'},
+                'passes': [{'speeds_hz': s.tolist(),
+                            'y': np.stack([y.real, y.imag], axis=-1).tolist()}
+                           for s, y in self.passes],
+                'floor': self.floor.tolist(), 'floor_dof': self.floor_dof,
+                'speed_scatter_hz': self.speed_scatter_hz.tolist(),
+                'false_alarm_rate': self.false_alarm_rate, 'thresholds': self.thresholds,
+                'window_s': self.window_s, 'hop_s': self.hop_s,
+                'rig': self.rig, 'monitor': self.monitor}
+
+    def save(self, path) -> Path:
+        """Write the JSON file atomically (a temporary file renamed); return its path."""
+        path = Path(path)
+        tmp = path.with_name(path.name + '.tmp')
+        tmp.write_text(json.dumps(self.to_dict()) + '\n')
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
+        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+        if data.get('format_version') != FORMAT_VERSION:
+            raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
+                                f'this monitor reads {FORMAT_VERSION}')
+        try:
+            passes = []
+            for p in data['passes']:
+                y = np.asarray(p['y'], float)
+                passes.append((np.asarray(p['speeds_hz'], float), y[..., 0] + 1j * y[..., 1]))
+            out = cls(passes=passes, floor=np.asarray(data['floor'], float),
+                      floor_dof=float(data['floor_dof']),
+                      speed_scatter_hz=np.asarray(data['speed_scatter_hz'], float),
+                      false_alarm_rate=float(data['false_alarm_rate']),
+                      thresholds=dict(data['thresholds']),
+                      window_s=float(data['window_s']), hop_s=float(data['hop_s']),
+                      rig=dict(data['rig']), monitor=dict(data['monitor']),
+                      sources=tuple(data.get('sources', ())),
+                      created_utc=str(data.get('created_utc', '')))
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            name = exc.args[0] if isinstance(exc, KeyError) else exc
+            raise BaselineError(f'{source}: malformed transient baseline ({name!r})') from None
+        h = out.floor.shape[0] if out.floor.ndim == 2 else -1
+        shapes_ok = (out.floor.shape == (h, 2 * N_PROBES)
+                     and out.speed_scatter_hz.shape == (h,)
+                     and all(y.shape == (s.size, h, N_PROBES) for s, y in out.passes))
+        if not shapes_ok or len(out.passes) < 2:
+            raise BaselineError(f'{source}: malformed transient baseline (array shapes or '
+                                'fewer than 2 passes)')
+        if not all(np.isfinite(a).all() for a in (out.floor, out.speed_scatter_hz)):
+            raise BaselineError(f'{source}: malformed transient baseline (non-finite numbers)')
+        missing = [s for s in STATISTICS if s not in out.thresholds]
+        if missing:
+            raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+        return out
+
+
+def load_baseline(path, rig: dict = None, monitor: dict = None):
+    """
+    Read a baseline file of either kind: `change.LearnedBaseline` or `TransientBaseline`.
+
+    The configuration check is `change.LearnedBaseline.load`'s (differing keys named).
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
+    except ValueError as exc:
+        raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
+    if not (isinstance(data, dict) and data.get('format') == FORMAT):
+        return change.LearnedBaseline.load(path, rig, monitor)
+    out = TransientBaseline.from_dict(data, str(path))
+    change.check_configurations(out, path, rig, monitor)
+    return out
+
+
+def _scatter(base: 'TransientBaseline', overlap: float):
+    """
+    Learn ``floor``, ``floor_dof`` and ``speed_scatter_hz`` of `base` from its passes.
+
+    Residuals r of every pass about the mean of the P passes at its own windows (variance
+    (P - 1) / P of the scatter). Floor: median of r^2 over the windows / 0.4549 (the median of
+    chi2_1), robust to the resonances; speed scatter per harmonic: least squares of
+    r^2 - floor on the squared slope of the mean pass, clipped at 0.
+    """
+    p = base.n_passes
+    lo, hi = base.speed_range_hz
+    r, g = [], []
+    for s, y in base.passes:
+        for s_j, y_j in zip(s, y):
+            if lo <= s_j <= hi:
+                w = TWO_PI * s_j
+                r.append(change._real(y_j - base.reference(w)))
+                g.append(base.slope(w))
+    r2 = np.array(r) ** 2 * p / (p - 1)                                  # (m, H, 12)
+    g2 = np.array(g) ** 2
+    base.floor = np.median(r2, axis=0) / 0.4549
+    if not np.all(base.floor > 0):
+        raise BaselineError('healthy passes do not span every probe coefficient (zero '
+                            'scatter): a probe is constant or missing, or the records are '
+                            'identical')
+    excess = r2 - base.floor
+    base.speed_scatter_hz = np.sqrt(np.maximum(
+        np.sum(excess * g2, axis=(0, 2)) / np.maximum(np.sum(g2 * g2, axis=(0, 2)), 1e-300),
+        0.0))
+    # median estimate: 2/pi of the (P - 1) independent windows' degrees of freedom
+    base.floor_dof = float(2.0 / np.pi * r2.shape[0] * (p - 1) / p * overlap)
+
+
+def null_thresholds(baseline: TransientBaseline, maps: SpeedMaps, detector_harmonics,
+                    glr_orders, draws: int, seed: int, n_speeds: int) -> dict:
+    """
+    Thresholds {glr, hotelling} [-] at the baseline's false-alarm rate (module docstring, 4).
+
+    At each of `n_speeds` speeds over the learned range: z_i = N(0, 1) / sqrt(chi2_nu / nu)
+    per coordinate (nu = ``floor_dof``, the degrees of freedom of the variance estimate), the
+    glr on the whitened predictions there; the largest quantile over the speeds is kept.
+    """
+    rng = np.random.default_rng(seed)
+    q = 1.0 - baseline.false_alarm_rate
+    det = [int(k) - 1 for k in detector_harmonics]
+    glr_idx = [int(k) - 1 for k in glr_orders]
+    lo, hi = baseline.speed_range_hz
+    out = {'glr': -np.inf, 'hotelling': -np.inf, 'glr_by_speed': [], 'speeds_hz': []}
+    chunk = 2000
+    for s_hz in np.linspace(lo, hi, n_speeds if hi > lo else 1):
+        w = TWO_PI * s_hz
+        var = baseline.change_variance(w)                                  # (H, 12)
+        nu = np.full(var.shape, baseline.floor_dof)
+        a = _whitened_predictions(maps.at(w)[1], glr_orders, np.sqrt(var))   # (b, n_el, 12, 2u)
+        glr, hot = np.empty(draws), np.empty(draws)
+        for i in range(0, draws, chunk):
+            m = min(chunk, draws - i)
+            z = rng.standard_normal((m,) + nu.shape)
+            z /= np.sqrt(rng.chisquare(np.broadcast_to(nu, z.shape)) / nu)
+            glr[i:i + m] = _glr_identity(z[:, glr_idx], a).max(axis=-1)
+            hot[i:i + m] = np.sum(z[:, det] ** 2, axis=(1, 2))
+        out['glr_by_speed'].append(float(np.quantile(glr, q)))
+        out['speeds_hz'].append(float(s_hz))
+        out['glr'] = max(out['glr'], out['glr_by_speed'][-1])
+        out['hotelling'] = max(out['hotelling'], float(np.quantile(hot, q)))
+    return out
+
+
+def _whitened_predictions(predictions: dict, orders, sd: np.ndarray) -> np.ndarray:
+    """Real forms of the predictions divided by the change's sd: (b, n_el, 12, 2u)."""
+    return np.stack([change._real_operator(predictions[k]) / sd[k - 1][None, :, None]
+                     for k in orders])
+
+
+def _glr_identity(z: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """GLR per element of whitened z (..., b, 12) on whitened predictions a: (..., n_el)."""
+    m = np.swapaxes(a, -1, -2) @ a                                         # (b, e, 2u, 2u)
+    g = np.einsum('beij,...bi->...bej', a, z)                               # (..., b, e, 2u)
+    f = np.linalg.solve(m, g[..., None])[..., 0]
+    return np.sum(g * f, axis=(-3, -1))
+
+
+def learn_transient(passes, *, maps: SpeedMaps, monitor, rig: dict, monitor_fp: dict,
+                    sources=()) -> TransientBaseline:
+    """
+    Learn a `TransientBaseline` from healthy passes [(speeds (n,) [rad/s], y (n, H, 6))].
+
+    :param monitor: MonitorConfig (windows, detector harmonics and rate, transient and change
+        settings); ``rig``, ``monitor_fp``: the configurations the file is tied to.
+    :raises BaselineError: fewer passes than `transient.min_passes`, no common speed range,
+        identical passes (the message says what to do).
+    """
+    settings = monitor.transient
+    if len(passes) < settings.min_passes:
+        raise BaselineError(
+            f'{len(passes)} healthy transient(s); a transient baseline needs at least '
+            f'{settings.min_passes} of the same profile (transient.min_passes): one pass '
+            'cannot tell its own scatter from the signature')
+    passes = [(np.abs(np.asarray(s, float)) / TWO_PI, np.asarray(y, complex))
+              for s, y in passes]
+    ind = monitor.indicators
+    window_s, hop_s = _window_lengths(ind, passes)
+    lo = max(float(s.min()) for s, _ in passes)
+    hi = min(float(s.max()) for s, _ in passes)
+    if not hi > lo:
+        raise BaselineError('the healthy passes share no speed range: record transients of '
+                            'the same profile')
+    base = TransientBaseline(
+        passes=passes, floor=None, floor_dof=0.0, speed_scatter_hz=None,
+        false_alarm_rate=float(monitor.detector.false_alarm_rate), thresholds={},
+        window_s=window_s, hop_s=hop_s, rig=rig, monitor=monitor_fp,
+        sources=tuple(str(s) for s in sources),
+        created_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(
+            timespec='seconds'))
+    _scatter(base, min(1.0, hop_s / window_s))
+    base.thresholds = null_thresholds(base, maps, monitor.detector.harmonics,
+                                      maps.matched.orders, monitor.change.monte_carlo_draws,
+                                      monitor.change.seed, settings.threshold_speeds)
+    return base
+
+
+def _window_lengths(ind_settings, passes) -> tuple:
+    """Window length and hop [s]: as configured, or (order domain) at the passes' mean speed."""
+    if not ind_settings.order_domain:
+        return float(ind_settings.window_s), float(ind_settings.hop_s)
+    mean_hz = float(np.mean(np.concatenate([s for s, _ in passes])))
+    return (ind_settings.window_revolutions / mean_hz,
+            ind_settings.hop_revolutions / mean_hz)
+
+
+class TransientMonitor:
+    """
+    Change statistics, thresholds and location of transient windows (module docstring).
+
+    :param baseline: `TransientBaseline`; ``maps``: `SpeedMaps` of the bank.
+    """
+
+    def __init__(self, baseline: TransientBaseline, maps: SpeedMaps,
+                 detector_harmonics=(2, 3, 4), settings: change.ChangeSettings = None):
+        """Keep the pieces; nothing depends on a speed until a window comes."""
+        self.baseline = baseline
+        self.maps = maps
+        self.matched = maps.matched
+        self.settings = change.ChangeSettings() if settings is None else settings
+        self.detector_orders = tuple(int(k) for k in detector_harmonics)
+        self.glr_orders = tuple(int(k) for k in self.matched.orders)
+        self.elements = self.matched.elements
+        self.threshold = float(baseline.thresholds[self.settings.alarm_statistic])
+        self._history = []
+
+    def in_range(self, ind) -> bool:
+        """Whether the window's speed lies in the speeds the healthy passes covered."""
+        return self.baseline.in_range(ind.speed_rad_s)
+
+    def _window(self, ind):
+        """(d (H, 6), sd (H, 12), predictions) of one window at its speed."""
+        pmap, pred = self.maps.at(ind.speed_rad_s)
+        d = pmap.probe_coefficients(ind) - self.baseline.reference(ind.speed_rad_s)
+        return d, np.sqrt(self.baseline.change_variance(ind.speed_rad_s)), pred
+
+    def statistics(self, ind) -> dict:
+        """Return {'glr', 'hotelling'} [-] and 'glr_elements' (n_el,) of one window."""
+        d, sd, pred = self._window(ind)
+        z = change._real(d) / sd                                            # (H, 12)
+        glr = _glr_identity(z[[k - 1 for k in self.glr_orders]],
+                            _whitened_predictions(pred, self.glr_orders, sd))
+        return {'glr': float(glr.max()), 'glr_elements': glr,
+                'hotelling': float(sum(z[k - 1] @ z[k - 1] for k in self.detector_orders))}
+
+    def detect(self, ind):
+        """Return (detected, statistics dict) of one window."""
+        stats = self.statistics(ind)
+        return bool(stats[self.settings.alarm_statistic] > self.threshold), stats
+
+    def locate(self, ind, detected: bool):
+        """Locate from the last `evidence_windows` windows, each at its speed (docstring, 5)."""
+        self._history.append(self._window_chi2(ind))
+        self._history = self._history[-self.settings.evidence_windows:]
+        n = len(self._history)
+        n_eff = change.effective_windows(n, self.baseline.window_s, self.baseline.hop_s)
+        chi2 = np.sum(self._history, axis=0) * (n_eff / n)
+        return self.matched.location_from_chi2(chi2, detected)
+
+    def _window_chi2(self, ind) -> np.ndarray:
+        """Residual chi-square (n_el,) of each element's own load fitted to one window."""
+        d, sd, pred = self._window(ind)
+        gamma = self.matched.settings.model_error
+        chi2 = 0.0
+        for k in self.glr_orders:
+            dk = change._real(d[k - 1])
+            w = 1.0 / np.sqrt(sd[k - 1] ** 2 + gamma ** 2 * float(dk @ dk) / N_PROBES)
+            z = dk * w
+            a = change._real_operator(pred[k]) * w[None, :, None]           # (n_el, 12, 2u)
+            g = np.einsum('eij,i->ej', a, z)
+            coef = np.linalg.solve(np.einsum('eij,eik->ejk', a, a), g[..., None])[..., 0]
+            chi2 = chi2 + float(z @ z) - np.einsum('ej,ej->e', g, coef)
+        return chi2
+
+    def reset_evidence(self):
+        """Forget the windows of the location (a restart, a gap, a window out of range)."""
+        self._history = []
+
+
+def transient_passes(offline, records, monitor, maps: SpeedMaps, progress=None) -> list:
+    """Run the bank over healthy transient records; [(speeds (n,) [rad/s], y (n, H, 6))]."""
+    out = []
+    for rec in records:
+        wins = offline.windows(rec, monitor, progress=progress)
+        if len(wins) < 2:
+            raise BaselineError(f'a healthy transient gave {len(wins)} windows: record longer')
+        out.append((np.array([w.indicators.speed_rad_s for w in wins]),
+                    np.stack([maps.probe_coefficients(w.indicators) for w in wins])))
+    return out

@@ -1,0 +1,195 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""Transient baseline (core/monitor/transient.py): scatter, thresholds, location, files."""
+
+import dataclasses
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.stats
+
+from rotor_crack_monitor.core.monitor import transient
+from rotor_crack_monitor.core.monitor.bank import MonitorConfig
+from rotor_crack_monitor.core.monitor.change import BaselineError
+from rotor_crack_monitor.core.monitor.change import ChangeSettings
+from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+
+TWO_PI = 2.0 * np.pi
+N_EL = 5
+
+
+class FakeMatched:
+    """The parts of a MatchedLocaliser the transient monitor uses, with fixed predictions."""
+
+    def __init__(self, predictions, model_error=0.0):
+        self.predictions = predictions          # {k: (n_el, 6, 2)}
+        self.orders = tuple(sorted(predictions))
+        self.elements = np.arange(1, next(iter(predictions.values())).shape[0] + 1)
+        self.positions = self.elements * 0.1
+        self.settings = MatchedLocaliserSettings(model_error=model_error)
+
+    def probe_predictions_at(self, speed_rad_s):
+        return self.predictions
+
+    def location_from_chi2(self, chi2, detected):
+        from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+        return MatchedLocaliser.location_from_chi2(self, chi2, detected)
+
+
+class FakeMaps:
+    """SpeedMaps with the probe map the identity: windows carry y directly (`ind.y`)."""
+
+    def __init__(self, matched):
+        self.matched = matched
+
+    def at(self, speed_rad_s):
+        return SimpleNamespace(probe_coefficients=lambda ind: ind.y), self.matched.predictions
+
+    def probe_coefficients(self, ind):
+        return ind.y
+
+
+def _predictions(rng, n_el=N_EL):
+    return {k: rng.standard_normal((n_el, 6, 2)) + 1j * rng.standard_normal((n_el, 6, 2))
+            for k in (2, 3)}
+
+
+def _passes(rng, p, speeds_hz, reference, sigma, offsets_hz=None):
+    """P passes of y (n, 4, 6): reference(speed + offset) + white noise sigma per coordinate."""
+    out = []
+    for i in range(p):
+        off = 0.0 if offsets_hz is None else offsets_hz[i]
+        y = np.stack([reference(s + off) for s in speeds_hz])
+        y = y + sigma * (rng.standard_normal(y.shape) + 1j * rng.standard_normal(y.shape))
+        out.append((TWO_PI * speeds_hz, y))
+    return out
+
+
+def _smooth(s_hz):
+    k = np.arange(1, 5)[:, None]
+    return 1e-6 * (1.0 + 0.05 * s_hz) * np.exp(1j * (0.1 * k * s_hz + np.arange(6)[None, :]))
+
+
+def _learn(passes, matched, draws=4000, false_alarm=1e-2):
+    mon = MonitorConfig()
+    mon = dataclasses.replace(
+        mon, detector=dataclasses.replace(mon.detector, false_alarm_rate=false_alarm),
+        change=dataclasses.replace(mon.change, monte_carlo_draws=draws),
+        # the fake predictions do not change with speed: two threshold speeds are enough
+        transient=dataclasses.replace(mon.transient, threshold_speeds=2))
+    return transient.learn_transient(passes, maps=FakeMaps(matched), monitor=mon, rig={},
+                                     monitor_fp={}), mon
+
+
+def test_floor_is_the_white_scatter_and_no_speed_scatter_without_offsets():
+    rng = np.random.default_rng(1)
+    sigma = 3e-8   # per real coordinate [m]
+    speeds = np.linspace(35.0, 12.0, 200)
+    base, _ = _learn(_passes(rng, 3, speeds, _smooth, sigma), FakeMatched(_predictions(rng)))
+    # 3 x 200 windows, the median estimate: well inside 15 %
+    assert np.allclose(base.floor, sigma ** 2, rtol=0.15)
+    # a smooth reference and no run-to-run speed offset: nothing to explain beyond the noise
+    slope = base.slope(TWO_PI * 20.0)
+    assert np.all(base.speed_scatter_hz[:, None] * slope < 0.2 * sigma)
+
+
+def test_speed_scatter_recovers_the_run_to_run_speed_offset_of_a_resonance():
+    rng = np.random.default_rng(2)
+    width = 0.3   # half-power half-width of the resonance [Hz]
+
+    def resonant(s_hz):
+        # a sharp 2X resonance at 18.5 Hz on top of the smooth content, other harmonics smooth
+        y = _smooth(s_hz)
+        y[1] = y[1] + 1e-5 * width / (18.5 - s_hz + 1j * width)
+        return y
+
+    offsets = rng.normal(0.0, 0.05, size=8)   # [Hz] run-to-run
+    speeds = np.linspace(35.0, 12.0, 400)
+    base, _ = _learn(_passes(rng, 8, speeds, resonant, 3e-8, offsets),
+                     FakeMatched(_predictions(rng)))
+    sample_sd = float(np.std(offsets, ddof=1))
+    assert base.speed_scatter_hz[1] == pytest.approx(sample_sd, rel=0.35)
+    # on the peak the scatter is the slope's, far above the noise floor; off it, the floor
+    var_peak = base.change_variance(TWO_PI * 18.45)[1]
+    var_off = base.change_variance(TWO_PI * 30.0)[1]
+    assert np.median(var_peak) > 100 * np.median(var_off)
+    assert np.allclose(var_off, base.floor[1] * (1 + 1 / 8), rtol=0.2)
+
+
+def test_thresholds_are_chi_square_quantiles_for_one_element_and_many_degrees():
+    rng = np.random.default_rng(3)
+    speeds = np.linspace(30.0, 20.0, 2000)   # many windows: the scatter is nearly exact
+    base, mon = _learn(_passes(rng, 4, speeds, _smooth, 3e-8),
+                       FakeMatched(_predictions(rng, n_el=1)), draws=40000)
+    assert base.floor_dof > 1000
+    alpha = mon.detector.false_alarm_rate
+    # hotelling: |z|^2 over 2X..4X, 36 real coordinates; glr of one element: 2 harmonics x
+    # 2 complex loads = 8 real dimensions
+    assert base.thresholds['hotelling'] == pytest.approx(
+        scipy.stats.chi2.ppf(1 - alpha, 36), rel=0.03)
+    assert base.thresholds['glr'] == pytest.approx(scipy.stats.chi2.ppf(1 - alpha, 8),
+                                                   rel=0.05)
+
+
+def test_healthy_windows_exceed_at_the_rate_and_a_load_is_located_at_any_speed():
+    rng = np.random.default_rng(4)
+    sigma = 3e-8
+    speeds = np.linspace(35.0, 12.0, 300)
+    pred = _predictions(rng)
+    matched = FakeMatched(pred)
+    base, mon = _learn(_passes(rng, 3, speeds, _smooth, sigma), matched, draws=20000,
+                       false_alarm=1e-2)
+    tm = transient.TransientMonitor(base, FakeMaps(matched), (2, 3, 4),
+                                    ChangeSettings(evidence_windows=5))
+    # healthy windows at the passes' speeds: exceedance near the 1 % rate
+    test = _passes(rng, 1, speeds, _smooth, sigma)[0][1]
+    hits = [tm.detect(SimpleNamespace(y=y, speed_rad_s=TWO_PI * s))[0]
+            for s, y in zip(speeds, test)]
+    assert np.mean(hits) < 0.04
+    # a crack load at element 3 whose size and phase change from window to window (the load
+    # follows the speed-dependent response): detected and located in every window
+    e = 2
+    for s, y in zip(speeds[::10], test[::10]):
+        load = {k: 2e-7 * (rng.standard_normal(2) + 1j * rng.standard_normal(2))
+                / np.linalg.norm(pred[k][e]) for k in (2, 3)}
+        y = y.copy()
+        for k in (2, 3):
+            y[k - 1] += pred[k][e] @ load[k]
+        ind = SimpleNamespace(y=y, speed_rad_s=TWO_PI * s)
+        detected, _ = tm.detect(ind)
+        loc = tm.locate(ind, detected)
+        assert detected and loc.element == e + 1
+
+
+def test_baseline_file_round_trip_and_refusals(tmp_path):
+    rng = np.random.default_rng(5)
+    speeds = np.linspace(35.0, 12.0, 100)
+    matched = FakeMatched(_predictions(rng))
+    base, _ = _learn(_passes(rng, 2, speeds, _smooth, 3e-8), matched, draws=2000)
+    path = base.save(tmp_path / 'coast.json')
+    again = transient.load_baseline(path)
+    assert isinstance(again, transient.TransientBaseline)
+    for w in TWO_PI * np.array([13.0, 20.0, 34.0]):
+        assert np.allclose(again.reference(w), base.reference(w))
+        assert np.allclose(again.change_variance(w), base.change_variance(w))
+    assert again.thresholds['glr'] == base.thresholds['glr']
+    assert again.in_range(TWO_PI * 20.0) and not again.in_range(TWO_PI * 36.0)
+    # one pass cannot tell its scatter from the signature
+    with pytest.raises(BaselineError, match='at least 2'):
+        _learn(_passes(rng, 1, speeds, _smooth, 3e-8), matched)
+    # passes that share no speed
+    a = _passes(rng, 1, np.linspace(35, 25, 50), _smooth, 3e-8)
+    b = _passes(rng, 1, np.linspace(20, 12, 50), _smooth, 3e-8)
+    with pytest.raises(BaselineError, match='share no speed'):
+        _learn(a + b, matched)
+    # a damaged file names what is wrong
+    data = path.read_text().replace('"floor_dof"', '"floor_dog"')
+    (tmp_path / 'bad.json').write_text(data)
+    with pytest.raises(BaselineError, match='floor_dof'):
+        transient.load_baseline(tmp_path / 'bad.json')
+
+
+def test_is_transient():
+    assert not transient.is_transient(TWO_PI * np.array([27.0, 27.05, 26.98]))
+    assert transient.is_transient(TWO_PI * np.linspace(35.0, 12.0, 10))
