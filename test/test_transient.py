@@ -193,3 +193,47 @@ def test_baseline_file_round_trip_and_refusals(tmp_path):
 def test_is_transient():
     assert not transient.is_transient(TWO_PI * np.array([27.0, 27.05, 26.98]))
     assert transient.is_transient(TWO_PI * np.linspace(35.0, 12.0, 10))
+
+
+def test_probe_map_at_the_window_speed_gives_the_probes_own_harmonics():
+    """
+    The scheduled bank mapped back at each window's speed equals the probes' own 2X fit.
+
+    The 2X (the crack's strongest harmonic) within 1 % (measured 0.1-0.3 %) on a 30 -> 24 Hz
+    ramp. Not the 1X (the bank removes the known unbalance input's response) nor the 3X here:
+    3 Omega sweeps towards the AMB's 70 Hz tone, a known input the bank removes too.
+    """
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
+    from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+    from rotor_crack_monitor.core.rig import simulator
+    from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
+
+    rig = load_rig()
+    model = build_model(rig)
+    mon = load_monitor()
+    mon = dataclasses.replace(
+        mon, candidates=(4, 8, 12, 16, 20, 24, 28, 31),
+        schedule=dataclasses.replace(mon.schedule, speed_range_hz=(22.0, 31.0)),
+        indicators=dataclasses.replace(mon.indicators, window_revolutions=16.0,
+                                       hop_revolutions=16.0))
+    offline = OfflineMonitor.build(model, mon)
+    sim_cfg = simulator.load_simulation()
+    settings = dataclasses.replace(sim_cfg.settings, noise_std_m=0.0)
+    rec = simulator.simulate(rig, simulator.CrackSpec(16, 0.4), 8.0, sim_cfg.amb, settings,
+                             speed_profile=SpeedProfile.parse('ramp:30:24:8'))
+    matched = change.matched_localiser(model, offline.bank.designs, mon, 1000,
+                                       float(offline.bank.designs[0].model.speed_rad_s))
+    maps = transient.SpeedMaps(matched, offline.bank)
+    windows = offline.windows(rec, mon)
+    assert len(windows) >= 5
+    for w in windows:
+        ind = w.indicators
+        m = (rec.t_s >= ind.t_start_s - 1e-9) & (rec.t_s <= ind.t_end_s + 1e-9)
+        _, own = harmonic_fit(rec.probes_m[m], rec.shaft_angle_rad[m], 4)      # (6, 4)
+        y = maps.probe_coefficients(ind)                                        # (4, 6)
+        err = np.linalg.norm(y[1] - own[:, 1]) / np.linalg.norm(own[:, 1])
+        assert err < 0.01, (ind.speed_rad_s / TWO_PI, err)
