@@ -69,3 +69,26 @@ def test_monitor_config_loads_and_is_strict(tmp_path):
     bad.write_text('monitor:\n  observer:\n    n_mode: 6\n')
     with pytest.raises(ConfigError, match='n_mode'):
         bk.load_monitor(bad)
+
+
+@pytest.mark.parametrize('backend', ['numpy', 'numba'])
+def test_reset_mask_restarts_only_those_candidates(setup, backend):
+    """reset(mask): the masked candidates start afresh at the next sample, the rest carry on."""
+    model, reduced, rec = setup
+    cut = 277
+    whole = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend=backend).update(rec)
+    bank = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend=backend)
+    first = bank.update(rec.samples(0, cut))
+    bank.reset(np.array([False, True, False, True]))
+    rest = bank.update(rec.samples(cut, len(rec)))
+    fresh = bk.ObserverBank(model, CANDIDATES, reduced=reduced,
+                            backend=backend).update(rec.samples(cut, len(rec)))
+    scale = np.abs(whole.aux_displacement).max()
+    np.testing.assert_array_equal(first.aux_displacement, whole.aux_displacement[:cut])
+    for j, restarted in enumerate((False, True, False, True)):
+        want = (fresh if restarted else whole).aux_displacement[-rest.t_s.size:, j]
+        np.testing.assert_allclose(rest.aux_displacement[:, j], want, rtol=0,
+                                   atol=1e-12 * scale)
+    bank.reset([0])   # indices; a full reset() afterwards restarts every candidate
+    bank.reset()
+    np.testing.assert_array_equal(bank.update(rec).aux_displacement, whole.aux_displacement)

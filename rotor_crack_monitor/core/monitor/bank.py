@@ -134,7 +134,7 @@ class ObserverBank:
     A bank of discrete observers, one per candidate node, fed with `RigRecord` blocks.
 
     Public attributes: `candidates` (c,) node numbers, `designs` (c ObserverDesign),
-    `model`, `reduced`, `settings`, `aux`. `update(block) -> BankOutput`; `reset()`.
+    `model`, `reduced`, `settings`, `aux`. `update(block) -> BankOutput`; `reset(mask=None)`.
     """
 
     def __init__(self, model: RotorModel, candidates=None, aux: AuxiliaryParams = None,
@@ -188,10 +188,23 @@ class ObserverBank:
         """Sample period the observers were discretised at [s]."""
         return self.designs[0].sample_period_s
 
-    def reset(self):
-        """Forget the state; the next block starts a new run."""
-        self._z = None
-        self._w_last = None
+    def reset(self, mask=None):
+        """
+        Forget the state; the next block starts a new run.
+
+        :param mask: (c,) bool or candidate indices: only these candidates start afresh at
+            the next sample (from the static initial state of that sample's inputs, as a full
+            reset does); the others carry on unchanged. None: every candidate.
+        """
+        if mask is None or self._z is None:
+            self._z = None
+            self._w_last = None
+            self._restart = None
+            return
+        restart = np.zeros(self.n_candidates, dtype=bool)
+        restart[mask] = True
+        self._z[restart] = 0.0   # finite: a non-finite state would only raise warnings
+        self._restart = restart if self._restart is None else self._restart | restart
 
     @property
     def state(self):
@@ -209,8 +222,10 @@ class ObserverBank:
             shape = (self.n_candidates, self.n_states)
             _recursion_numba(self.phi, np.zeros((1,) + shape), np.zeros(shape))
 
-    def _initial_state(self, u0):
-        return np.stack([static_initial_state(d, u0) for d in self.designs])
+    def _initial_state(self, u0, indices=None):
+        if indices is None:
+            indices = range(self.n_candidates)
+        return np.stack([static_initial_state(self.designs[j], u0) for j in indices])
 
     def update(self, record: RigRecord) -> BankOutput:
         """Process one block of samples; returns x_hat_a, v_hat_a (n, c) at each sample."""
@@ -220,16 +235,24 @@ class ObserverBank:
         states = np.empty((n_s, c, n))
         if n_s == 0:
             return self._output(record, states)
+        speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)
         start = 0
         if self._z is None:
             self._z = self._initial_state(w[0, :N_KNOWN_INPUTS])
             states[0] = self._z
             self._w_last = w[0]
             start = 1
+        elif self._restart is not None:   # reset(mask): the first sample, then as usual
+            states[0] = self._propagate(self._w_last[None, :], w[:1], speeds[:1])[0]
+            idx = np.flatnonzero(self._restart)
+            states[0, idx] = self._initial_state(w[0, :N_KNOWN_INPUTS], idx)
+            self._z = states[0].copy()
+            self._w_last = w[0]
+            start = 1
+        self._restart = None
         if start < n_s:
             prev = np.vstack([self._w_last[None, :], w[start:-1]])   # w[k-1] of each sample
-            speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)[start:]
-            states[start:] = self._propagate(prev, w[start:], speeds)
+            states[start:] = self._propagate(prev, w[start:], speeds[start:])
             self._z = states[-1].copy()
             self._w_last = w[-1]
         return self._output(record, states)

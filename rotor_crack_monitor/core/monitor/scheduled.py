@@ -232,10 +232,16 @@ class ScheduledObserverBank(ObserverBank):
         return (s >= self.grid_rad_s[0] * (1 - 1e-12)) & (s <= self.grid_rad_s[-1] *
                                                           (1 + 1e-12))
 
-    def reset(self):
-        """Forget the state and the switching index; the next block starts a new run."""
-        super().reset()
-        self._j = None
+    def reset(self, mask=None):
+        """
+        Forget the state and the switching index; the next block starts a new run.
+
+        With `mask` only those candidates restart (`ObserverBank.reset`); the switching index
+        follows the shared measured speed and is kept.
+        """
+        super().reset(mask)
+        if mask is None:
+            self._j = None
 
     def schedule_indices(self, speed_rad_s):
         """
