@@ -276,6 +276,12 @@ def _data_as_float64(data):
         raise BlockDecodeError(f'data is not a float64 sequence: {exc}') from None
 
 
+#: Channel labels already parsed: a stream repeats one label in every message (bounded, so
+#: that a stream of ever new labels cannot grow it) [-]
+MAX_PARSED_LABELS = 256
+_PARSED_LABELS = {}
+
+
 def decode_multiarray(msg, *, require_time=True):
     """
     Decode a Float64MultiArray block and validate its layout.
@@ -311,10 +317,16 @@ def decode_multiarray(msg, *, require_time=True):
         raise BlockDecodeError(f'dim[1].stride is {d1.stride}, expected c = {c}')
     if offset != 0:
         raise BlockDecodeError(f'layout.data_offset is {offset}, expected 0')
-    try:
-        channels = parse_channel_label(d1.label)
-    except ValueError as exc:
-        raise BlockDecodeError(f'dim[1].label: {exc}') from None
+    label = d1.label
+    channels = _PARSED_LABELS.get(label)
+    if channels is None:
+        try:
+            channels = tuple(parse_channel_label(label))
+        except ValueError as exc:
+            raise BlockDecodeError(f'dim[1].label: {exc}') from None
+        if len(_PARSED_LABELS) < MAX_PARSED_LABELS:
+            _PARSED_LABELS[label] = channels
+    channels = list(channels)
     if len(channels) != c:
         raise BlockDecodeError(
             f'dim[1].label lists {len(channels)} channels but dim[1].size is {c}')
