@@ -4,13 +4,23 @@
 `observer`: one augmented-state observer for one candidate node q (paper Figure 4).
 
 Subscribes to the three rig streams, assembles them into sample blocks
-(`io.sync.RigBlockAssembler`), runs `core.monitor.bank.ObserverBank` for its single candidate and
-publishes, under `/crack_monitor/qNN/`:
+(`io.sync.RigBlockAssembler`), runs the monitor's observer bank (`core.monitor.scheduled.
+build_bank`: speed-scheduled when `schedule.speed_range_hz` is set in the monitor config,
+else the fixed `ObserverBank`) and publishes, under `/crack_monitor/qNN/`:
 
-- `estimates`: blocks (n, 3) of t [s], x_hat_a [m], v_hat_a [m/s];
+- `estimates`: blocks (n, 3) of t [s], x_hat_a [m], v_hat_a [m/s] (only while subscribed);
 - `indicators`: one row per finished window (`io.contract.indicator_channels`): mean,
   absolute mean, mean absolute value and standard deviation of x_hat_a and v_hat_a, the 1X..4X
   coefficients of x_hat_a; and its health on `/diagnostics`.
+
+One pipeline per process (`BankPipeline`): the input checks, block assembly, gap and speed
+handling, the observer arithmetic (one bank over every candidate of the process) and the
+indicator windows are done once; each candidate stays its own node (`Observer`) with its own
+topics, parameters and `/diagnostics` status (the statuses of a process's observers go out
+together, one DiagnosticArray a second), and only publishes its column. The standalone
+`observer` executable is a pipeline of one candidate on the node's own subscriptions;
+`observer_bank` hosts many. Within one process the shared decisions (a speed step, a new run
+after silence) use the smallest `speed_step_hz` and `stale_timeout_s` of its observers.
 
 The observer state starts from the first block it receives, so for windows that line up over
 the bank every observer must see the record from the same first sample (the rig's and the
@@ -26,21 +36,32 @@ Bad input never stops the node; each case is counted, named on the log and on `/
   is a duplicate or older than the last one is rejected (`io.sync.RigBlockAssembler`);
 - samples whose partner topic is missing are dropped (named per topic); a late topic, up to
   50 blocks late, loses nothing;
-- a gap in the sample times (lost or rejected blocks) restarts the observer at the next
+- a gap in the sample times (lost or rejected blocks) restarts the observers at the next
   block: state from the new samples, settling again, windows on the grid;
-- a measured shaft speed off the design speed by more than `speed_tolerance` (the observer
-  is designed at one speed; its estimates are not valid elsewhere) is flagged for as long as
-  it lasts; the windows carry the speed, and the localiser does not locate from them;
+- a measured shaft speed outside the speed range the observers are valid over is flagged
+  (`off-speed blocks`) for as long as it lasts, estimates still published; the windows carry
+  the speed, and the localiser does not locate from them. The range: with a schedule, every
+  sample of the block inside `schedule.speed_range_hz` (`bank.in_range`); without one, the
+  block's mean speed within `speed_tolerance` of the design speed (one design, one speed);
+- a speed step (the measured speed changing by more than `speed_step_hz` from one sample to
+  the next, within a block or across blocks) restarts the observers at the step's sample
+  (bank state, settling, windows), as a gap does: the samples before it are processed with
+  the old state, none is lost; a step spread over several samples is a steep ramp and is
+  not a step;
 - rig streams at another sample rate than the observers' (`observer.sample_rate_hz` of the
   monitor config, 1 kHz; a DAQ at 2.56 kHz...): every block is rejected and the node reports
   ERROR on `/diagnostics` naming both rates and the remedy (the live observers do not
   resample: set `observer.sample_rate_hz` in `monitor_config` to the rig's rate to design
   the bank at that rate, or record the rig and run `analyze`, which resamples to 1 kHz);
-- estimates that are not finite (e.g. absurd but finite inputs) restart the observer;
+- estimates that are not finite (e.g. absurd but finite inputs) restart the observer: only
+  the candidates whose estimates are not finite (`ObserverBank.reset(mask)`, their windows
+  afresh), the others carry on;
 - no rig data for `stale_timeout_s` (rig stopped or killed) is STALE; data that then
-  arrives is a new run (times may start again from zero) and restarts the observer.
+  arrives is a new run (times may start again from zero) and restarts the observers.
 """
 
+import array
+import dataclasses
 import time
 
 import numpy as np
@@ -51,6 +72,8 @@ from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import bank as bank_mod
+from rotor_crack_monitor.core.monitor import scheduled
+from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -65,12 +88,19 @@ CONFIG_PARAMS = (
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidate', 16, 'candidate node q of this observer (1-based)', 1, 10000,
                  read_only=True),
-    common.Param('speed_tolerance', 0.05, 'relative departure of the measured shaft speed from '
-                 'the design speed that raises WARN [-]', 0.0, 10.0),
+    common.Param('speed_tolerance', 0.05, 'without a speed schedule in the monitor config: '
+                 'relative departure of the measured shaft speed from the design speed that '
+                 'raises WARN (estimates not valid) [-]; with one, its speed_range_hz is '
+                 'the valid range', 0.0, 10.0),
+    common.Param('speed_step_hz', 1.0, 'a change of the measured shaft speed between two '
+                 'consecutive samples above this is a speed step: WARN and the observers '
+                 'restart at it [Hz]', 1e-6, 1e6),
     common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
                  'STALE; later data is a new run [s]', 0.1, 3600.0),
 )
+RUNTIME_PARAMS = ('speed_tolerance', 'speed_step_hz', 'stale_timeout_s')
 GAP_FACTOR = 1.5  # a step between blocks above this many sample periods is a gap [-]
+TWO_PI = 2.0 * np.pi
 
 
 class SharedModels:
@@ -87,227 +117,407 @@ class SharedModels:
 RIG_STREAMS = (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)
 
 
-class SharedRigInput:
+class BankPipeline:
     """
-    One subscription per rig stream for every observer node of a process (`observer_bank`).
+    The rig input and the observer bank of one process, shared by its `Observer` nodes.
 
-    rclpy's cost is per message and per subscription (deserialisation and the executor's
-    dispatch, ~0.4 CPU s per rig second for 31 x 3 subscriptions, against ~0.004 s for the
-    observers' arithmetic): one subscription per stream, each message handed to every
-    observer's `on_block`, keeps that cost independent of the number of candidates. The
-    observers stay separate nodes with their own topics, parameters and diagnostics.
-    `subscribe()` is called once every observer is built, so a publisher that waits for its
-    subscribers (`wait_for_subscribers`: one per bank process) starts only when the whole bank
-    is ready.
+    rclpy's cost is per message and per subscription, and the observers' checks, assembly and
+    arithmetic are the same for every candidate: one subscription per stream (on `node`),
+    each message decoded, checked and assembled once, one bank (`scheduled.build_bank`, the
+    candidates in the given order) and one `IndicatorAccumulator` over all candidates, so the
+    cost per message does not grow with the number of candidates beyond publishing. Observer
+    j (`attach`) publishes column j. A candidate restarted alone (non-finite estimates) gets
+    windows of its own until the next restart of the whole bank. `subscribe()` is called once
+    every observer is attached, so a publisher that waits for its subscribers
+    (`wait_for_subscribers`: one per process) starts only when the whole bank is ready.
     """
 
-    def __init__(self, node: Node):
-        """Bind to the node that holds the subscriptions (the bank's own node)."""
+    def __init__(self, node: Node, shared: SharedModels, candidates):
+        """Design the bank of `candidates` (node numbers, 1-based) and compile it."""
         self._node = node
-        self._observers = []
+        self._log = node.get_logger()
+        monitor = dataclasses.replace(shared.monitor,
+                                      candidates=tuple(int(q) for q in candidates))
+        self.bank = scheduled.build_bank(shared.model, monitor, reduced=shared.reduced)
+        self.bank.warm_up()  # compile before subscribing, not in the first block's callback
+        self.scheduled = isinstance(self.bank, scheduled.ScheduledObserverBank)
+        self.candidates = [int(q) for q in self.bank.candidates]
+        self.dt = self.bank.sample_period_s
+        self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
+        self.indicator_settings = monitor.indicators
+        self.indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
+        self.accumulator = IndicatorAccumulator(monitor.indicators, self.dt)
+        self.assembler = RigBlockAssembler()
+        c = len(self.candidates)
+        self.observers = [None] * c
+        # per-candidate counters and settings as arrays: the per-block work is vectorised
+        self.samples_processed = np.zeros(c, dtype=np.int64)
+        self.off_speed_blocks = np.zeros(c, dtype=np.int64)
+        self.speed_tolerance = np.zeros(c)
+        self.alone = set()   # candidates restarted alone: windows of their own
+        self.rejected_blocks = 0
+        self.rate_mismatch_blocks = 0   # blocks evenly spaced at another sample rate [-]
+        self.rate_problem = None        # the last rate mismatch message
+        self.gaps = 0                   # restarts after a gap in the samples [-]
+        self.speed_steps = 0            # restarts at a speed step [-]
+        self.measured_speed_rad_s = None
+        self.last_data = None           # monotonic time of the last rig message [s]
+        self._stale = False
+        self._last_t = None             # last processed sample time [s]
+        self._last_speed = None         # measured speed of that sample [rad/s]
+        self.speed_step_rad_s = np.inf
 
-    def add(self, observer: 'Observer'):
-        """Deliver the rig streams to `observer` too."""
-        self._observers.append(observer)
+    def attach(self, observer: 'Observer') -> int:
+        """Publish candidate `observer.candidate` through `observer`; return its column."""
+        try:
+            j = self.candidates.index(observer.candidate)
+        except ValueError:
+            raise ValueError(f'candidate {observer.candidate} is not in this bank '
+                             f'{self.candidates}') from None
+        self.observers[j] = observer
+        observer.index = j
+        self.parameters_changed()
+        return j
+
+    def parameters_changed(self):
+        """Take the observers' current parameters (the smallest speed_step_hz governs)."""
+        attached = [o for o in self.observers if o is not None]
+        for o in attached:
+            self.speed_tolerance[o.index] = o.params['speed_tolerance']
+        steps = [o.params['speed_step_hz'] for o in attached]
+        self.speed_step_rad_s = TWO_PI * min(steps) if steps else np.inf
 
     def subscribe(self):
-        """Create the subscriptions (after the last `add`)."""
+        """Create the subscriptions and the diagnostics timer (after the last `attach`)."""
+        missing = [q for q, o in zip(self.candidates, self.observers) if o is None]
+        if missing:
+            raise ValueError(f'no observer node for candidates {missing}')
+        self._estimate_pubs = [o.estimates_pub for o in self.observers]
+        # One status per observer node, all in one message a second: a timer and a message
+        # per node would wake the executor 31 times a second, and a burst of 31 messages
+        # overruns a depth-10 /diagnostics subscriber.
+        self._diagnostics = common.DiagnosticsPublisher(self._node)
+        self._node.create_timer(1.0, self._publish_diagnostics)
         for spec in RIG_STREAMS:
             self._node.create_subscription(Float64MultiArray, spec.name,
-                                           lambda msg, s=spec: self._dispatch(s, msg),
+                                           lambda msg, s=spec: self._on_message(s, msg),
                                            common.stream_subscriber_qos())
 
-    def _dispatch(self, spec, msg):
-        try:
-            decoded = contract.decode_multiarray(msg)   # once for the whole bank
-        except BlockDecodeError as exc:
-            decoded = exc
-        for observer in self._observers:
-            observer.on_decoded(spec, decoded)
+    def valid_range_text(self) -> str:
+        """Return the speed range of a schedule, for diagnostics [Hz] ('' without one)."""
+        if self.scheduled:
+            return f'{self.bank.grid_hz[0]:.4f}..{self.bank.grid_hz[-1]:.4f}'
+        return ''
 
+    # -- state shared by every observer ------------------------------------------------------
+    def silent_s(self):
+        """Seconds since the last rig message [s], None before the first."""
+        return None if self.last_data is None else time.monotonic() - self.last_data
 
-class Observer(Node):
-    """Observer of one candidate node; see the module docstring for its topics."""
+    def _publish_diagnostics(self):
+        self._diagnostics.publish([o.diagnostic_status() for o in self.observers])
 
-    def __init__(self, shared: SharedModels = None, node_name: str = None,
-                 known_elsewhere=(), rig_input: SharedRigInput = None, **kwargs):
-        """
-        Declare parameters, design the observer, subscribe to the rig streams.
+    def mark_stale(self):
+        """Mark the rig silent (an observer's stale_timeout_s): the next data is a new run."""
+        self._stale = True
 
-        :param rig_input: deliver the rig streams through this process-wide input instead of
-            three subscriptions of this node's own.
-        """
-        p_name = node_name or 'observer'
-        super().__init__(p_name, **kwargs)
-        p = common.declare_parameters(self, PARAMS, known_elsewhere=known_elsewhere)
-        self.candidate = p['candidate']
-        if shared is None:
-            shared = SharedModels(p['rig_config'], p['monitor_config'])
-        monitor = shared.monitor
-        try:
-            self.bank = bank_mod.ObserverBank(shared.model, [self.candidate], monitor.auxiliary,
-                                              monitor.observer, reduced=shared.reduced)
-        except ValueError as exc:
-            raise ValueError(f'{self.get_name()}: {exc}') from exc
-        self.bank.warm_up()  # compile before subscribing, not in the first block's callback
-        self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
-        self.accumulator = IndicatorAccumulator(monitor.indicators, self.bank.sample_period_s)
-        self._indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
-        self.assembler = RigBlockAssembler()
-        ns = contract.candidate_namespace(self.candidate)
-        self._estimates_pub = self.create_publisher(Float64MultiArray, f'{ns}/estimates',
-                                                    common.stream_qos())
-        self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
-                                                     common.status_qos())
-        if rig_input is not None:
-            rig_input.add(self)
-        else:
-            for spec in RIG_STREAMS:
-                self.create_subscription(Float64MultiArray, spec.name,
-                                         lambda msg, s=spec: self.on_block(s, msg),
-                                         common.stream_subscriber_qos())
-        self._diagnostics = common.DiagnosticsPublisher(self)
-        self.samples_processed = 0
-        self.windows_published = 0
-        self.rejected_blocks = 0
-        self.gaps = 0               # observer restarts after a gap in the samples [-]
-        self.restarts = 0           # observer restarts for any reason [-]
-        self.off_speed_blocks = 0   # blocks whose mean speed is off the design speed [-]
-        self.rate_mismatch_blocks = 0  # blocks evenly spaced at another sample rate [-]
-        self._rate_problem = None   # rate mismatch seen since the last diagnostics message
-        self.measured_speed_rad_s = None
-        self._last_t = None         # last processed sample time [s]
-        self._last_data = None      # monotonic time of the last rig block [s]
-        self._stale = False
-        self._problems = []         # problems since the last diagnostics message
-        self._reported_drops = 0
-        self._reported_missing = {}
-        self.create_timer(1.0, self._publish_diagnostics)
+    def _problem_all(self, text, log=True):
+        for o in self.observers:
+            o.problems.append(text)
+        if log:
+            self._log.warning(text, throttle_duration_sec=1.0)  # diagnostics count all
 
-    def _problem(self, text):
-        self._problems.append(text)
-        self.get_logger().warning(text, throttle_duration_sec=1.0)  # diagnostics count all
-
-    def _restart(self, reason):
-        """Start the observer afresh at the next sample (state, settling, window grid)."""
+    def restart_all(self, reason):
+        """Start every observer afresh at the next sample (state, settling, window grid)."""
         self.bank.reset()
         self.accumulator.reset()
         self._last_t = None
-        self.restarts += 1
-        self._problem(f'observer restarted: {reason}')
+        self._last_speed = None
+        self.alone.clear()
+        for o in self.observers:
+            o.restarted(reason, alone=False)
+        self._log.warning(f'observers restarted: {reason}', throttle_duration_sec=1.0)
 
-    def on_block(self, spec, msg):
-        """Take one message of rig stream `spec` (an `io.contract` stream)."""
+    # -- input -------------------------------------------------------------------------------
+    def _on_message(self, spec, msg):
         try:
-            decoded = contract.decode_multiarray(msg)
+            decoded = contract.decode_multiarray(msg)   # once for the whole bank
         except BlockDecodeError as exc:
             decoded = exc
         self.on_decoded(spec, decoded)
 
     def on_decoded(self, spec, decoded):
         """Take one decoded message ``(block, channels)``, or the BlockDecodeError it gave."""
-        now = time.monotonic()
         if self._stale:   # the rig was silent: this is a new run, times may start over
             self._stale = False
             self.assembler.reset()
-            self._restart('rig data resumed after silence')
-        self._last_data = now
+            for o in self.observers:
+                o.stale = False
+            self.restart_all('rig data resumed after silence')
+        self.last_data = time.monotonic()
         try:
             if isinstance(decoded, BlockDecodeError):
                 raise decoded
             block, channels = decoded
-            rate = _other_rate_hz(block, self.bank.sample_period_s)
+            rate = _other_rate_hz(block, self.dt)
             if rate is not None:
                 self.rejected_blocks += 1
                 self.rate_mismatch_blocks += 1
-                self._rate_problem = rate_mismatch_message(rate, 1.0 / self.bank.sample_period_s)
-                self.get_logger().error(self._rate_problem, throttle_duration_sec=5.0)
+                self.rate_problem = rate_mismatch_message(rate, 1.0 / self.dt)
+                self._log.error(self.rate_problem, throttle_duration_sec=5.0)
                 return
-            contract.check_stream_block(block, channels, spec, self.bank.sample_period_s)
+            contract.check_stream_block(block, channels, spec, self.dt)
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
             self.rejected_blocks += 1
-            self._problem(f'rejected block: {spec.topic}: {exc}'
-                          if not str(exc).startswith(spec.topic) else f'rejected block: {exc}')
+            self._problem_all(f'rejected block: {spec.topic}: {exc}'
+                              if not str(exc).startswith(spec.topic)
+                              else f'rejected block: {exc}')
             return
         for record in records:
             self._process(record)
 
     def _process(self, record):
-        dt = self.bank.sample_period_s
-        if self._last_t is not None and record.t_s[0] - self._last_t > GAP_FACTOR * dt:
+        """Gap and speed-step handling, then the bank on the pieces between steps."""
+        t = record.t_s
+        if self._last_t is not None and t[0] - self._last_t > GAP_FACTOR * self.dt:
             self.gaps += 1
-            self._restart(f'gap of {record.t_s[0] - self._last_t - dt:.4g} s in the samples '
-                          f'before t = {record.t_s[0]:.4f} s')
-        speed = float(np.mean(record.shaft_speed_rad_s))
-        self.measured_speed_rad_s = speed
-        tol = self.get_parameter('speed_tolerance').value
-        if abs(speed - self.design_speed_rad_s) > tol * abs(self.design_speed_rad_s):
-            self.off_speed_blocks += 1
-            self._problems.append(
-                f'shaft speed {speed / (2 * np.pi):.3f} Hz departs from the design speed '
-                f'{self.design_speed_rad_s / (2 * np.pi):.3f} Hz by more than '
-                f'{100 * tol:.3g} %: estimates not valid')
-        out = self.bank.update(record)
-        if not (np.isfinite(out.aux_displacement).all() and np.isfinite(out.aux_velocity).all()):
-            self._restart(f'estimates not finite at t = {record.t_s[0]:.4f} s (input out of '
-                          'the range of the model)')
-            return
-        self._last_t = float(record.t_s[-1])
-        self.samples_processed += len(out)
-        est = np.column_stack([out.t_s, out.aux_displacement[:, 0], out.aux_velocity[:, 0]])
-        self._estimates_pub.publish(common.block_message(est, contract.ESTIMATE_CHANNELS))
-        for window in self.accumulator.update(out):
-            rows = contract.indicators_to_rows(window.indicators)
-            self._indicators_pub.publish(common.block_message(rows, self._indicator_channels))
-            self.windows_published += 1
+            self.restart_all(f'gap of {t[0] - self._last_t - self.dt:.4g} s in the samples '
+                             f'before t = {t[0]:.4f} s')
+        speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
+        before = speed[0] if self._last_speed is None else self._last_speed
+        jump = np.abs(np.diff(speed, prepend=before))
+        start = 0
+        for k in np.flatnonzero(jump > self.speed_step_rad_s):
+            if k > start:
+                self._run(record.samples(start, k))
+            prev = speed[k - 1] if k else before
+            self.speed_steps += 1
+            self.restart_all(f'speed step of {jump[k] / TWO_PI:.4g} Hz at t = {t[k]:.4f} s '
+                             f'({prev / TWO_PI:.3f} -> {speed[k] / TWO_PI:.3f} Hz, more than '
+                             f'speed_step_hz = {self.speed_step_rad_s / TWO_PI:.4g} Hz)')
+            start = k
+        self._run(record if start == 0 else record.samples(start, len(record)))
 
-    def _publish_diagnostics(self):
-        timeout = self.get_parameter('stale_timeout_s').value
-        silent_s = None if self._last_data is None else time.monotonic() - self._last_data
-        if silent_s is not None and silent_s > timeout:
-            self._stale = True
-        drops = self.assembler.dropped - self._reported_drops
-        self._reported_drops = self.assembler.dropped
-        missing_now = dict(self.assembler.missing)
+    def _run(self, record):
+        """Run the bank on consecutive samples and publish each observer's column."""
+        speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
+        mean = float(np.mean(speed))
+        self.measured_speed_rad_s = mean
+        self._check_speed(record, speed, mean)
+        out = self.bank.update(record)
+        x, v = out.aux_displacement, out.aux_velocity
+        finite = np.isfinite(x).all(axis=0) & np.isfinite(v).all(axis=0)
+        all_finite = bool(finite.all())
+        if not all_finite:
+            reason = (f'estimates not finite at t = {record.t_s[0]:.4f} s (input out of the '
+                      'range of the model)')
+            if not finite.any():
+                self.restart_all(reason)
+                return
+            bad = ~finite
+            self.bank.reset(bad)
+            x[:, bad] = 0.0   # the shared windows must stay finite; these are not published
+            v[:, bad] = 0.0
+            for j in np.flatnonzero(bad):
+                self.alone.add(int(j))
+                self.observers[j].restarted(reason, alone=True)
+        self._last_t = float(record.t_s[-1])
+        self._last_speed = float(speed[-1])
+        n = len(out)
+        self.samples_processed += n * finite
+        est = None
+        for j, pub in enumerate(self._estimate_pubs):
+            if pub.get_subscription_count() and finite[j]:   # nobody listening: no message
+                if est is None:   # (c, n, 3): t [s], x_hat_a [m], v_hat_a [m/s] per candidate
+                    est = np.empty((x.shape[1], n, 3))
+                    est[:, :, 0] = out.t_s
+                    est[:, :, 1] = x.T
+                    est[:, :, 2] = v.T
+                self.observers[j].publish_estimates(est[j])
+        windows = self.accumulator.update(out)
+        for w in windows:
+            rows = contract.indicators_to_rows(w.indicators)
+            for j, o in enumerate(self.observers):
+                if finite[j] and o.own_windows is None:
+                    o.publish_window(rows[j:j + 1])
+        for j in self.alone:
+            if finite[j]:
+                self.observers[j].own_window_update(out)
+
+    def _check_speed(self, record, speed, mean):
+        """Count and name the blocks outside the observers' valid speed range."""
+        if not self.scheduled:   # one design: the mean within each observer's tolerance
+            design = self.design_speed_rad_s
+            off = np.abs(mean - design) > self.speed_tolerance * abs(design)
+            if off.any():
+                self.off_speed_blocks += off
+                for j in np.flatnonzero(off):
+                    tol = self.speed_tolerance[j]
+                    self.observers[j].problems.append(
+                        f'shaft speed {mean / TWO_PI:.3f} Hz departs from the design speed '
+                        f'{design / TWO_PI:.3f} Hz by more than {100 * tol:.3g} %: estimates '
+                        'not valid')
+            return
+        inside = self.bank.in_range(speed)
+        if inside.all():
+            return
+        self.off_speed_blocks += 1
+        out = speed[~inside]
+        worst = out[np.argmax(np.abs(out - mean))]
+        self._problem_all(f'shaft speed {worst / TWO_PI:.3f} Hz at t = '
+                          f'{record.t_s[np.argmax(~inside)]:.4f} s is outside the speed range '
+                          f'{self.valid_range_text()} Hz of the observers (monitor '
+                          'schedule.speed_range_hz): estimates not valid', log=False)
+
+
+class Observer(Node):
+    """Observer of one candidate node; see the module docstring for its topics."""
+
+    def __init__(self, pipeline: BankPipeline = None, node_name: str = None,
+                 known_elsewhere=(), **kwargs):
+        """
+        Declare parameters, attach to the process's pipeline (or build one of its own).
+
+        :param pipeline: the process's `BankPipeline`, which must hold this node's
+            `candidate`; None: design a bank of this one candidate, subscribed on this node.
+        """
+        super().__init__(node_name or 'observer', **kwargs)
+        p = common.declare_parameters(self, PARAMS, known_elsewhere=known_elsewhere)
+        self.candidate = p['candidate']
+        self.params = {name: p[name] for name in RUNTIME_PARAMS}
+        own = pipeline is None
+        if own:
+            shared = SharedModels(p['rig_config'], p['monitor_config'])
+            try:
+                pipeline = BankPipeline(self, shared, [self.candidate])
+            except ValueError as exc:
+                raise ValueError(f'{self.get_name()}: {exc}') from exc
+        self.pipeline = pipeline
+        ns = contract.candidate_namespace(self.candidate)
+        self.estimates_pub = self.create_publisher(Float64MultiArray, f'{ns}/estimates',
+                                                   common.stream_qos())
+        self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
+                                                     common.status_qos())
+        self._estimate_msg = None   # reused while the block length stays the same
+        self.windows_published = 0
+        self.restarts = 0           # restarts of this observer for any reason [-]
+        self.problems = []          # problems since the last diagnostics message
+        self.stale = False
+        self.own_windows = None     # this candidate's accumulator after a restart alone
+        self._reported_drops = 0
+        self._reported_missing = {}
+        self._reported_rate = 0
+        self.index = pipeline.attach(self)
+        self.add_post_set_parameters_callback(self._on_parameters)
+        if own:
+            pipeline.subscribe()
+
+    @property
+    def samples_processed(self) -> int:
+        """Samples of this candidate processed [-]."""
+        return int(self.pipeline.samples_processed[self.index])
+
+    @property
+    def off_speed_blocks(self) -> int:
+        """Blocks outside the observers' valid speed range [-]."""
+        return int(self.pipeline.off_speed_blocks[self.index])
+
+    def _on_parameters(self, parameters):
+        for par in parameters:
+            if par.name in self.params:
+                self.params[par.name] = par.value
+        self.pipeline.parameters_changed()
+
+    def restarted(self, reason, alone):
+        """Count a restart; `alone`: only this candidate, its windows start afresh."""
+        self.restarts += 1
+        self.own_windows = IndicatorAccumulator(self.pipeline.indicator_settings,
+                                                self.pipeline.dt) if alone else None
+        self.problems.append(f'observer restarted: {reason}')
+        if alone:
+            self.get_logger().warning(f'observer restarted: {reason}',
+                                      throttle_duration_sec=1.0)
+
+    def publish_estimates(self, est):
+        """Publish one block est (n, 3): t [s], x_hat_a [m], v_hat_a [m/s]."""
+        msg = self._estimate_msg
+        if msg is None or msg.layout.dim[0].size != est.shape[0]:
+            msg = self._estimate_msg = common.block_message(est, contract.ESTIMATE_CHANNELS)
+        else:
+            msg.data = array.array('d', est.tobytes())
+        self.estimates_pub.publish(msg)
+
+    def publish_window(self, row):
+        """Publish one indicator row (1, k) of this candidate."""
+        self._indicators_pub.publish(common.block_message(row,
+                                                          self.pipeline.indicator_channels))
+        self.windows_published += 1
+
+    def own_window_update(self, out):
+        """Feed this candidate's column of `out` to its own windows (after a restart alone)."""
+        j = self.index
+        mine = BankOutput(out.t_s, out.aux_displacement[:, j:j + 1],
+                          out.aux_velocity[:, j:j + 1], out.shaft_angle_rad,
+                          out.shaft_speed_rad_s)
+        for window in self.own_windows.update(mine):
+            self.publish_window(contract.indicators_to_rows(window.indicators))
+
+    def diagnostic_status(self):
+        """Return this observer's /diagnostics status for the last period (`BankPipeline`)."""
+        pl = self.pipeline
+        silent_s = pl.silent_s()
+        if silent_s is not None and silent_s > self.params['stale_timeout_s']:
+            self.stale = True
+            pl.mark_stale()
+        assembler = pl.assembler
+        drops = assembler.dropped - self._reported_drops
+        self._reported_drops = assembler.dropped
+        missing_now = dict(assembler.missing)
         missing = [t for t, n in missing_now.items() if n > self._reported_missing.get(t, 0)]
         self._reported_missing = missing_now
         if drops:
-            self._problems.append(f'{drops} incomplete blocks dropped (topics missing or late: '
-                                  f'{", ".join(missing) or "none, time columns differ"})')
-        if self._stale:
+            self.problems.append(f'{drops} incomplete blocks dropped (topics missing or late: '
+                                 f'{", ".join(missing) or "none, time columns differ"})')
+        rate_problem = pl.rate_problem if pl.rate_mismatch_blocks > self._reported_rate else None
+        self._reported_rate = pl.rate_mismatch_blocks
+        samples = self.samples_processed
+        if self.stale:
             level = common.STALE
             message = f'no rig data for {silent_s:.1f} s'
-        elif self._rate_problem:
+        elif rate_problem:
             level = common.ERROR
-            message = self._rate_problem
-            self._problems.append(self._rate_problem)
-        elif self._problems:
+            message = rate_problem
+            self.problems.append(rate_problem)
+        elif self.problems:
             level = common.WARN
-            message = self._problems[-1]
-            if len(self._problems) > 1:
-                message += f' (and {len(self._problems) - 1} more problems)'
+            message = self.problems[-1]
+            if len(self.problems) > 1:
+                message += f' (and {len(self.problems) - 1} more problems)'
         else:
             level = common.OK
-            message = 'waiting for rig data' if not self.samples_processed else 'running'
-        problems = ' | '.join(dict.fromkeys(self._problems))[:2000]   # distinct, in order
-        self._problems = []
-        self._rate_problem = None
-        speed = self.measured_speed_rad_s
-        self._diagnostics.publish([common.diagnostic_status(self, level, message, {
+            message = 'waiting for rig data' if not samples else 'running'
+        problems = ' | '.join(dict.fromkeys(self.problems))[:2000]   # distinct, in order
+        self.problems = []
+        speed = pl.measured_speed_rad_s
+        design_hz = pl.design_speed_rad_s / TWO_PI
+        return common.diagnostic_status(self, level, message, {
             'candidate node': self.candidate,
-            'samples processed': self.samples_processed,
+            'samples processed': samples,
             'windows published': self.windows_published,
-            'rejected blocks': self.rejected_blocks,
-            'incomplete blocks dropped': self.assembler.dropped,
-            'gaps': self.gaps,
+            'rejected blocks': pl.rejected_blocks,
+            'incomplete blocks dropped': assembler.dropped,
+            'gaps': pl.gaps,
             'restarts': self.restarts,
+            'speed steps': pl.speed_steps,
             'off-speed blocks': self.off_speed_blocks,
-            'rate mismatch blocks': self.rate_mismatch_blocks,
-            'measured speed (Hz)': '' if speed is None else f'{speed / (2 * np.pi):.4f}',
-            'design speed (Hz)': f'{self.design_speed_rad_s / (2 * np.pi):.4f}',
+            'rate mismatch blocks': pl.rate_mismatch_blocks,
+            'measured speed (Hz)': '' if speed is None else f'{speed / TWO_PI:.4f}',
+            'design speed (Hz)': f'{design_hz:.4f}',
+            'valid speed range (Hz)': pl.valid_range_text() or (
+                f'{design_hz:.4f} +- {100 * self.params["speed_tolerance"]:.3g} %'),
             'problems this period': problems,
-        })])
+        })
 
 
 def _other_rate_hz(block, sample_period_s, rel_tol=1e-3):
@@ -316,6 +526,8 @@ def _other_rate_hz(block, sample_period_s, rel_tol=1e-3):
     if len(t) < 2:
         return None
     steps = np.diff(t)
+    if (np.abs(steps - sample_period_s) <= rel_tol * sample_period_s).all():
+        return None   # the common case, and then the median is at the period too
     step = float(np.median(steps))
     even = step > 0 and (np.abs(steps - step) <= rel_tol * step).all()
     if even and abs(step - sample_period_s) > rel_tol * sample_period_s:

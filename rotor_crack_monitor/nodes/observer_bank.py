@@ -3,11 +3,13 @@
 """
 `observer_bank`: many `observer` nodes (one per candidate) in one process.
 
-The nodes are separate ROS nodes (`observer_q01`, ...), each with its own topics and
-parameters, exactly as if started one by one; sharing the process saves 31 interpreters,
-builds the rig model and its reduction once, and receives each rig stream once: the bank's
-own node holds one subscription per stream and hands every message to each observer
-(`observer.SharedRigInput`), so a publisher's `wait_for_subscribers` counts one per bank.
+The nodes are separate ROS nodes (`observer_q01`, ...), each with its own topics, parameters
+and diagnostics, exactly as if started one by one; sharing the process saves 31 interpreters,
+builds the rig model and its reduction once, and does the work per rig message once
+(`observer.BankPipeline`): the bank's own node holds one subscription per stream, checks and
+assembles the blocks, runs one observer bank over all its candidates (speed-scheduled when the
+monitor config has a schedule) and one set of indicator windows; each observer node publishes
+its candidate's column. A publisher's `wait_for_subscribers` counts one per bank.
 Several banks can split the candidates across processes or hosts (`candidates` parameter,
 docs/multihost.md).
 """
@@ -16,11 +18,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from rotor_crack_monitor.nodes import common
+from rotor_crack_monitor.nodes.observer import BankPipeline
 from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
 from rotor_crack_monitor.nodes.observer import Observer
 from rotor_crack_monitor.nodes.observer import PARAMS as OBSERVER_PARAMS
 from rotor_crack_monitor.nodes.observer import SharedModels
-from rotor_crack_monitor.nodes.observer import SharedRigInput
 
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidates', [0], 'candidate nodes (1-based) hosted here; [0]: every '
@@ -35,7 +37,7 @@ def make_bank_nodes() -> list:
     p = common.declare_parameters(holder, PARAMS,
                                   known_elsewhere=[par.name for par in OBSERVER_PARAMS])
     shared = SharedModels(p['rig_config'], p['monitor_config'])
-    candidates = [q for q in p['candidates'] if q]
+    candidates = list(dict.fromkeys(q for q in p['candidates'] if q))
     if not candidates:
         candidates = list(shared.monitor.candidates) or list(
             range(1, shared.rig.shaft.n_elements + 1))
@@ -44,16 +46,19 @@ def make_bank_nodes() -> list:
     if bad:
         raise ValueError(f'observer_bank: candidates {bad} are not nodes of the shaft '
                          f'(1..{n_nodes})')
+    try:
+        pipeline = BankPipeline(holder, shared, candidates)
+    except ValueError as exc:
+        raise ValueError(f'observer_bank: {exc}') from exc
     nodes = [holder]
-    rig_input = SharedRigInput(holder)
-    for q in candidates:
+    for q in pipeline.candidates:
         overrides = [Parameter('candidate', value=int(q)),
                      Parameter('rig_config', value=p['rig_config']),
                      Parameter('monitor_config', value=p['monitor_config'])]
-        nodes.append(Observer(shared, node_name=f'observer_q{q:02d}',
+        nodes.append(Observer(pipeline, node_name=f'observer_q{q:02d}',
                               known_elsewhere=[par.name for par in PARAMS],
-                              parameter_overrides=overrides, rig_input=rig_input))
-    rig_input.subscribe()   # last: a waiting rig starts only when every observer is built
+                              parameter_overrides=overrides))
+    pipeline.subscribe()   # last: a waiting rig starts only when every observer is built
     holder.get_logger().info(f'{len(candidates)} observers: candidates {candidates}')
     return nodes
 
