@@ -16,7 +16,8 @@ from rotor_crack_monitor.core.monitor import bank as bk
 from rotor_crack_monitor.core.monitor import indicators as ind
 from rotor_crack_monitor.core.rig import simulator as rig_mod
 
-W = 2 * np.pi * 27.0
+TWO_PI = 2.0 * np.pi
+W = TWO_PI * 27.0
 
 
 def test_window_statistics_closed_form():
@@ -124,3 +125,30 @@ def test_empirical_threshold_quantile():
     stats = rng.chisquare(6, size=(20000, 1))
     thr = ind.empirical_threshold(stats, 0.01)
     assert thr == pytest.approx(scipy.stats.chi2.isf(0.01, 6), rel=0.05)
+
+
+@pytest.mark.parametrize('order', [False, True])
+def test_accumulator_emits_each_window_with_the_block_that_completes_it(order):
+    """Blocks are joined lazily, but a window still comes out of the block that ends it."""
+    n = 6000
+    t = np.arange(n) * 1e-3
+    phi = TWO_PI * (20.0 * t + 1.5 * t ** 2)
+    speed = TWO_PI * (20.0 + 3.0 * t)
+    x = np.random.default_rng(1).normal(size=(n, 2))
+    s = ind.IndicatorSettings(window_s=1.0, hop_s=0.5, settle_s=0.5,
+                              window_revolutions=30.0 if order else 0.0, hop_revolutions=15.0)
+    acc = ind.IndicatorAccumulator(s, 1e-3)
+    whole = acc.update(bk.BankOutput(t, x, x, phi, speed))
+    acc.reset()
+    seen = []
+    for a in range(0, n, 50):
+        sl = slice(a, a + 50)
+        for w in acc.update(bk.BankOutput(t[sl], x[sl], x[sl], phi[sl], speed[sl])):
+            # the block holds the window's last sample, or (order domain) the first sample at
+            # or past its end angle, which lies after the window's last sample
+            last = np.searchsorted(t, w.indicators.t_end_s)
+            assert a <= last + (1 if order else 0) < a + 50
+            seen.append(w)
+    assert len(seen) == len(whole) >= 5
+    for p, w in zip(seen, whole):
+        np.testing.assert_array_equal(p.indicators.harmonics_x, w.indicators.harmonics_x)

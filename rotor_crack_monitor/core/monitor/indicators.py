@@ -399,6 +399,8 @@ class IndicatorAccumulator:
         self._t0 = None
         self._buf = None
         self._k = None
+        self._pending = []    # blocks not yet joined to _buf (joined once a window is due)
+        self._n_pending = 0   # their samples [-]
 
     def update(self, out) -> list:
         """Add a `BankOutput` block; return the windows completed by it (oldest first)."""
@@ -412,11 +414,18 @@ class IndicatorAccumulator:
             self._t0 = self.first_window_span_s(t[0])[0] - self.settings.settle_s
         keep = t >= self._t0 + self.settings.settle_s - 0.5 * self.dt
         parts = (t[keep], out.aux_displacement[keep], out.aux_velocity[keep],
-                 out.shaft_angle_rad[keep], out.shaft_speed_rad_s[keep])
-        if self._buf is None:
-            self._buf = [np.asarray(p) for p in parts]
-        else:
-            self._buf = [np.concatenate([b, p]) for b, p in zip(self._buf, parts)]
+                 out.shaft_angle_rad[keep], out.shaft_speed_rad_s[keep])   # copies
+        if parts[0].size:
+            self._pending.append(parts)
+            self._n_pending += parts[0].size
+        if not self._window_due():
+            return []
+        # joined only when a window is due: joining every block would copy the whole buffer
+        # (window x candidates) per block
+        old = [] if self._buf is None else [self._buf]
+        self._buf = [np.concatenate([b[i] for b in old] + [p[i] for p in self._pending])
+                     for i in range(5)]
+        self._pending, self._n_pending = [], 0
         if self._order:
             return self._angle_windows()
         results = []
@@ -431,6 +440,17 @@ class IndicatorAccumulator:
             results.append(res)
             self._buf = [b[self.hop:] for b in self._buf]
         return results
+
+    def _window_due(self) -> bool:
+        """Whether the buffered and pending samples complete at least one window."""
+        if not self._n_pending:
+            return False
+        n_buf = 0 if self._buf is None else self._buf[0].size
+        if not self._order:
+            return n_buf + self._n_pending >= self.window
+        first = self._buf[3][0] if n_buf else self._pending[0][3][0]
+        k = int(np.ceil(first / self._hop_rad)) if self._k is None else self._k
+        return self._pending[-1][3][-1] >= k * self._hop_rad + self._win_rad
 
     def _result(self, sl, weights=None):
         ind = window_indicators(sl[0], sl[1], sl[2], sl[3], sl[4], self.settings.n_harmonics,
