@@ -390,6 +390,12 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
     if tuple(channels) != spec.channels:
         raise ValueError(f'{spec.topic}: channels {format_channel_label(channels)!r}, '
                          f'expected {spec.label!r}')
+    arr = np.asarray(block)
+    if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
+            and arr.shape[1] == len(spec.channels) and np.isfinite(arr).all()
+            and (np.abs(np.diff(arr[:, 0]) - sample_period_s)
+                 <= rel_tol * sample_period_s).all()):
+        return   # a good block, the live case: every check below would pass
     check_block(block, spec)
     t = np.asarray(block)[:, 0]
     if t.size < 2:

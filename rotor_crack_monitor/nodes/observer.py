@@ -65,6 +65,8 @@ import dataclasses
 import time
 
 import numpy as np
+from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import UnsupportedEventTypeError
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
@@ -154,7 +156,8 @@ class BankPipeline:
         self.samples_processed = np.zeros(c, dtype=np.int64)
         self.off_speed_blocks = np.zeros(c, dtype=np.int64)
         self.speed_tolerance = np.zeros(c)
-        self.alone = set()   # candidates restarted alone: windows of their own
+        self.alone = set()      # candidates restarted alone: windows of their own
+        self.listened = set()   # candidates whose estimates have subscribers
         self.rejected_blocks = 0
         self.rate_mismatch_blocks = 0   # blocks evenly spaced at another sample rate [-]
         self.rate_problem = None        # the last rate mismatch message
@@ -192,7 +195,6 @@ class BankPipeline:
         missing = [q for q, o in zip(self.candidates, self.observers) if o is None]
         if missing:
             raise ValueError(f'no observer node for candidates {missing}')
-        self._estimate_pubs = [o.estimates_pub for o in self.observers]
         # One status per observer node, all in one message a second: a timer and a message
         # per node would wake the executor 31 times a second, and a burst of 31 messages
         # overruns a depth-10 /diagnostics subscriber.
@@ -259,14 +261,19 @@ class BankPipeline:
             if isinstance(decoded, BlockDecodeError):
                 raise decoded
             block, channels = decoded
-            rate = _other_rate_hz(block, self.dt)
-            if rate is not None:
-                self.rejected_blocks += 1
-                self.rate_mismatch_blocks += 1
-                self.rate_problem = rate_mismatch_message(rate, 1.0 / self.dt)
-                self._log.error(self.rate_problem, throttle_duration_sec=5.0)
-                return
-            contract.check_stream_block(block, channels, spec, self.dt)
+            try:
+                contract.check_stream_block(block, channels, spec, self.dt)
+            except ValueError:
+                # streams at another rate (the first thing wrong with such a block) are an
+                # ERROR naming both rates; asked only of a block already found bad
+                rate = _other_rate_hz(block, self.dt)
+                if rate is not None:
+                    self.rejected_blocks += 1
+                    self.rate_mismatch_blocks += 1
+                    self.rate_problem = rate_mismatch_message(rate, 1.0 / self.dt)
+                    self._log.error(self.rate_problem, throttle_duration_sec=5.0)
+                    return
+                raise
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
             self.rejected_blocks += 1
@@ -326,15 +333,14 @@ class BankPipeline:
         self._last_speed = float(speed[-1])
         n = len(out)
         self.samples_processed += n * finite
-        est = None
-        for j, pub in enumerate(self._estimate_pubs):
-            if pub.get_subscription_count() and finite[j]:   # nobody listening: no message
-                if est is None:   # (c, n, 3): t [s], x_hat_a [m], v_hat_a [m/s] per candidate
-                    est = np.empty((x.shape[1], n, 3))
-                    est[:, :, 0] = out.t_s
-                    est[:, :, 1] = x.T
-                    est[:, :, 2] = v.T
-                self.observers[j].publish_estimates(est[j])
+        if self.listened:   # estimates only to candidates with subscribers
+            est = np.empty((x.shape[1], n, 3))   # (c, n, 3): t [s], x_hat_a [m], v_hat_a [m/s]
+            est[:, :, 0] = out.t_s
+            est[:, :, 1] = x.T
+            est[:, :, 2] = v.T
+            for j in self.listened:
+                if finite[j]:
+                    self.observers[j].publish_estimates(est[j])
         windows = self.accumulator.update(out)
         for w in windows:
             rows = contract.indicators_to_rows(w.indicators)
@@ -395,8 +401,14 @@ class Observer(Node):
                 raise ValueError(f'{self.get_name()}: {exc}') from exc
         self.pipeline = pipeline
         ns = contract.candidate_namespace(self.candidate)
-        self.estimates_pub = self.create_publisher(Float64MultiArray, f'{ns}/estimates',
-                                                   common.stream_qos())
+        try:   # follow the subscribers: a count per block would cost 31 calls per block
+            self.estimates_pub = self.create_publisher(
+                Float64MultiArray, f'{ns}/estimates', common.stream_qos(),
+                event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
+        except UnsupportedEventTypeError:   # an rmw without the event: always publish
+            self.estimates_pub = self.create_publisher(Float64MultiArray, f'{ns}/estimates',
+                                                       common.stream_qos())
+            self._listened_always = True
         self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
                                                      common.status_qos())
         self._estimate_msg = None   # reused while the block length stays the same
@@ -409,6 +421,8 @@ class Observer(Node):
         self._reported_missing = {}
         self._reported_rate = 0
         self.index = pipeline.attach(self)
+        if getattr(self, '_listened_always', False):
+            pipeline.listened.add(self.index)
         self.add_post_set_parameters_callback(self._on_parameters)
         if own:
             pipeline.subscribe()
@@ -422,6 +436,12 @@ class Observer(Node):
     def off_speed_blocks(self) -> int:
         """Blocks outside the observers' valid speed range [-]."""
         return int(self.pipeline.off_speed_blocks[self.index])
+
+    def _on_matched(self, info):
+        if info.current_count > 0:
+            self.pipeline.listened.add(self.index)
+        else:
+            self.pipeline.listened.discard(self.index)
 
     def _on_parameters(self, parameters):
         for par in parameters:
@@ -526,8 +546,6 @@ def _other_rate_hz(block, sample_period_s, rel_tol=1e-3):
     if len(t) < 2:
         return None
     steps = np.diff(t)
-    if (np.abs(steps - sample_period_s) <= rel_tol * sample_period_s).all():
-        return None   # the common case, and then the median is at the period too
     step = float(np.median(steps))
     even = step > 0 and (np.abs(steps - step) <= rel_tol * step).all()
     if even and abs(step - sample_period_s) > rel_tol * sample_period_s:
