@@ -21,12 +21,20 @@ import yaml
 class ProcessHandle:
     """A process whose output goes to a log file; stop() sends SIGINT and waits."""
 
-    def __init__(self, cmd, env, log_path, label):
-        """Start `cmd` (argv list) with `env`, stdout and stderr to `log_path`."""
+    def __init__(self, cmd, env, log_path, label, sigint_ignored=False):
+        """
+        Start `cmd` (argv list) with `env`, stdout and stderr to `log_path`.
+
+        :param sigint_ignored: start it with SIGINT ignored, as a shell script's `cmd &` does
+            (then only rclpy's own handler sees a SIGINT, once `rclpy.init` installed it).
+        """
         self.module = label
         self.log_path = pathlib.Path(log_path)
         self._log = open(self.log_path, 'w')
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env)
+        preexec = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored \
+            else None
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env,
+                                     preexec_fn=preexec)
 
     def log(self) -> str:
         """Return everything the process printed so far."""
@@ -77,14 +85,16 @@ class ProcessHandle:
 class NodeProcess(ProcessHandle):
     """A node executable running in its own process, parameters from a params file."""
 
-    def __init__(self, module, params, tmp_path, node_name=None, extra_args=()):
+    def __init__(self, module, params, tmp_path, node_name=None, extra_args=(),
+                 sigint_ignored=False):
         """Start `rotor_crack_monitor.nodes.<module>` with ros__parameters `params`."""
         name = node_name or module
         params_file = tmp_path / f'{name}_params.yaml'
         params_file.write_text(yaml.safe_dump({'/**': {'ros__parameters': params}}))
         cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', *extra_args,
                '--ros-args', '--params-file', str(params_file)]
-        super().__init__(cmd, dict(os.environ), tmp_path / f'{name}.log', module)
+        super().__init__(cmd, dict(os.environ), tmp_path / f'{name}.log', module,
+                         sigint_ignored)
 
 
 class Listener:

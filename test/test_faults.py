@@ -160,6 +160,28 @@ def test_kill_observer_recorder_and_rig(tmp_path):
         g.listener.close()
 
 
+@pytest.mark.ros
+@pytest.mark.parametrize('sigint_ignored', [False, True])
+def test_rig_waiting_for_subscribers_stops_cleanly_on_sigint(tmp_path, sigint_ignored):
+    """
+    SIGINT while the rig waits for subscribers: exit 0, no traceback.
+
+    Its fast timer (1-sample blocks at 100x) asks for the subscriber count all the time, so the
+    stop (the context shut down by rclpy's handler) lands on a running callback; started with
+    SIGINT ignored (a shell's `rig &`) only rclpy's handler sees it.
+    """
+    rig = NodeProcess('rig', {'wait_for_subscribers': 5, 'block_size': 1, 'rate': 100.0},
+                      tmp_path, sigint_ignored=sigint_ignored)
+    try:
+        rig.wait_for_output('blocks of', 120.0)
+        time.sleep(0.5)
+        code = rig.stop()
+    finally:
+        rig.kill()
+    assert code == 0, rig.log()
+    assert 'Traceback' not in rig.log(), rig.log()
+
+
 def test_new_bag_path_never_reuses(tmp_path):
     """An automatic name that exists (a restart in the same second) gets a free suffix."""
     now = time.time()

@@ -21,8 +21,10 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.exceptions import InvalidHandle
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -31,6 +33,8 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from rotor_crack_monitor.io import contract
+
+RCLError = _rclpy.RCLError
 
 # Diagnostic levels as plain ints (DiagnosticStatus constants are bytes)
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -224,6 +228,11 @@ def as_float_array(values) -> array.array:
     return array.array('d', values)
 
 
+#: What rclpy raises when the context is shut down (SIGINT, SIGTERM) under a node being built
+#: or a callback running: a stop request, not a failure, once `rclpy.ok()` is False.
+STOP_RACES = (RCLError, InvalidHandle, ExternalShutdownException)
+
+
 def spin_nodes(nodes, args=None, executor_cls=None) -> int:
     """
     Spin `nodes` until shutdown (SIGINT/SIGTERM), then destroy them and shut rclpy down.
@@ -243,6 +252,11 @@ def spin_nodes(nodes, args=None, executor_cls=None) -> int:
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except STOP_RACES:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down under a running callback (a rig waiting for
+        # its subscribers asks for their count): a stop, not an error
     finally:
         for node in nodes:
             close = getattr(node, 'close', None)
@@ -267,7 +281,14 @@ def run(make_nodes, args=None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     try:
         nodes = make_nodes()
+    except (KeyboardInterrupt, *STOP_RACES) as exc:
+        if rclpy.ok() and not isinstance(exc, KeyboardInterrupt):
+            raise
+        rclpy.try_shutdown()   # stopped while the nodes were being built
+        return 0
     except ValueError as exc:
+        if not rclpy.ok():   # a stop during the build can surface as any error
+            return 0
         rclpy.logging.get_logger('rotor_crack_monitor').error(str(exc))
         rclpy.try_shutdown()
         return 2
