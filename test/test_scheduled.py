@@ -16,6 +16,7 @@ from rotor_crack_monitor.core.monitor import bank as bk
 from rotor_crack_monitor.core.monitor import indicators as ind
 from rotor_crack_monitor.core.monitor import observer as ob
 from rotor_crack_monitor.core.monitor import scheduled as sc
+from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.speed_grid import speed_grid_hz
 from rotor_crack_monitor.core.rig.records import RigRecord
@@ -155,8 +156,12 @@ def test_streaming_equals_one_shot_on_a_ramp(rig, sbank):
     parts = bk.BankOutput.concatenate(sbank.update(rec.samples(a, b))
                                       for a, b in zip(cuts[:-1], cuts[1:]))
     np.testing.assert_array_equal(parts.aux_displacement, one.aux_displacement)
-    assert sbank.in_range(TWO_PI * np.array([19.0, 20.0, 35.0, 36.0])).tolist() == [
-        False, True, True, False]
+    speeds = TWO_PI * np.array([19.0, 20.0, 35.0, 36.0, 20.0 - 1e-9, 35.0 + 1e-9])
+    assert sbank.in_range(speeds).tolist() == [False, True, True, False, False, False]
+    # the localiser's test of a window speed, without a bank: the same verdicts
+    assert in_speed_range(RANGE, speeds).tolist() == sbank.in_range(speeds).tolist()
+    assert in_speed_range(ScheduleSettings(speed_range_hz=(27.0, 27.0)),
+                          TWO_PI * np.array([27.0, 27.1])).tolist() == [True, False]
 
 
 def test_angle_windows_hold_the_configured_revolutions():

@@ -29,9 +29,11 @@ of a run the user declares healthy (in a thread: seconds of Monte Carlo), saves 
 
 Bad input is rejected, counted and named (WARN in the period it happened, unless STALE):
 indicator messages that break the contract or carry another column layout, non-finite window
-times, and windows whose measured speed departs from the design speed by more than
-`speed_tolerance` (the detector's noise model and the observers are designed at one speed:
-such windows are not located rather than located wrongly).
+times, and windows whose measured speed lies outside the speed range the observers are valid
+over (`off-speed windows`: not located rather than located wrongly). The range: with a speed
+schedule in the monitor config (`schedule.speed_range_hz`), the window's mean speed inside it
+(as the observers' `bank.in_range`); without one, within `speed_tolerance` of the design
+speed (the observers and the detector's noise model are designed at one speed).
 """
 
 import datetime
@@ -47,6 +49,7 @@ from rotor_crack_monitor.core.monitor import bank as bank_mod
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.online import WindowJudge
+from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.nodes import common
@@ -62,8 +65,10 @@ PARAMS = CONFIG_PARAMS + (
                  0.1, 3600.0),
     common.Param('danger_windows', 5, 'consecutive detected windows that raise ERROR and '
                  'publish the location [-]', 1, 1000),
-    common.Param('speed_tolerance', 0.05, 'relative departure of the measured speed of a '
-                 'window from the design speed beyond which it is not located [-]', 0.0, 10.0),
+    common.Param('speed_tolerance', 0.05, 'without a speed schedule in the monitor config: '
+                 'relative departure of the measured speed of a window from the design speed '
+                 'beyond which it is not located [-]; with one, windows outside its '
+                 'speed_range_hz are not located', 0.0, 10.0),
     common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
                  "detect and locate the change against it; '' = none", read_only=True),
     common.Param('learn_baseline_s', 0.0, 'learn the baseline from the first this many '
@@ -158,13 +163,10 @@ class Localiser(Node):
     def _locate(self, rows_by_candidate):
         rows = np.stack([rows_by_candidate[q] for q in self.candidates])
         ind = contract.indicators_from_rows(rows, Indicators)
-        tol = self.get_parameter('speed_tolerance').value
-        if abs(ind.speed_rad_s - self.design_speed_rad_s) > tol * abs(self.design_speed_rad_s):
+        off = self._off_speed(ind.speed_rad_s)
+        if off:
             self.off_speed_windows += 1
-            self._problem(f'window ending at {ind.t_end_s:.3f} s not located: shaft speed '
-                          f'{ind.speed_rad_s / (2 * np.pi):.3f} Hz departs from the design '
-                          f'speed {self.design_speed_rad_s / (2 * np.pi):.3f} Hz by more than '
-                          f'{100 * tol:.3g} %')
+            self._problem(f'window ending at {ind.t_end_s:.3f} s not located: {off}')
             return
         if not all(np.isfinite(v).all() for v in (ind.harmonics_x, ind.mean_x, ind.std_x)):
             self.rejected += 1
@@ -176,6 +178,23 @@ class Localiser(Node):
         if self.judge.ready_to_learn and self._learner is None:
             self._learner = threading.Thread(target=self._learn, daemon=True)
             self._learner.start()
+
+    def _off_speed(self, speed_rad_s) -> str:
+        """Why a window speed [rad/s] is outside the observers' valid range ('' if inside)."""
+        schedule = self.monitor.schedule
+        if schedule.enabled:
+            if in_speed_range(schedule, speed_rad_s):
+                return ''
+            low, high = schedule.speed_range_hz
+            return (f'shaft speed {speed_rad_s / (2 * np.pi):.3f} Hz outside the speed range '
+                    f'{low:.4f}..{high:.4f} Hz of the observers (monitor '
+                    'schedule.speed_range_hz)')
+        tol = self.get_parameter('speed_tolerance').value
+        design = self.design_speed_rad_s
+        if abs(speed_rad_s - design) <= tol * abs(design):
+            return ''
+        return (f'shaft speed {speed_rad_s / (2 * np.pi):.3f} Hz departs from the design speed '
+                f'{design / (2 * np.pi):.3f} Hz by more than {100 * tol:.3g} %')
 
     def _learn(self):
         ok = self.judge.learn()

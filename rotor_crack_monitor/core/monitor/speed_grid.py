@@ -59,3 +59,20 @@ def speed_grid_hz(low_hz: float, high_hz: float, step_hz: float, anchor_hz: floa
     inner = anchor_hz + step_hz * np.arange(k_lo, k_hi + 1)
     inner = inner[(inner > low_hz + 1e-6) & (inner < high_hz - 1e-6)]
     return np.concatenate([[float(low_hz)], inner, [float(high_hz)]])
+
+
+def in_speed_range(schedule: ScheduleSettings, speed_rad_s) -> np.ndarray:
+    """
+    Whether speeds [rad/s] lie in a schedule's range (bool array), without designing a bank.
+
+    The same test as `ScheduledObserverBank.in_range` (whose grid ends are the range ends):
+    for a window's mean speed in the localiser, which needs no scheduled bank of its own.
+    """
+    if not schedule.enabled:
+        raise ConfigError('in_speed_range needs schedule.speed_range_hz')
+    low, high = schedule.speed_range_hz
+    if high - low < 1e-6:   # speed_grid_hz's one-point grid
+        high = low
+    s = np.asarray(speed_rad_s, dtype=float)
+    two_pi = 2.0 * np.pi
+    return (s >= two_pi * low * (1 - 1e-12)) & (s <= two_pi * high * (1 + 1e-12))
