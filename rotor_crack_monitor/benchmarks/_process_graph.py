@@ -38,7 +38,8 @@ class GraphWatch:
 
     Attributes: `probe_arrival` {last sample time [s] (rounded to 1 us): wall time [s]},
     `locations` [(wall time [s], row (k,))] with `location_channels` their labels,
-    `processed` and `rejected` {observer name: samples processed, blocks rejected + dropped}.
+    `processed` and `rejected` {observer name: samples processed, blocks rejected + dropped},
+    `off_speed` and `speed_steps` {observer name: off-speed blocks, speed steps}.
     """
 
     def __init__(self, name: str = 'bench_graph_watch'):
@@ -60,6 +61,8 @@ class GraphWatch:
         self.location_channels = None
         self.processed = {}
         self.rejected = {}
+        self.off_speed = {}
+        self.speed_steps = {}
         self.node.create_subscription(Float64MultiArray, contract.PROBES.topic,
                                       self._on_probes, stream_subscriber_qos())
         self.node.create_subscription(Float64MultiArray, contract.LOCATION_TOPIC,
@@ -83,6 +86,8 @@ class GraphWatch:
                 self.processed[status.name] = int(values['samples processed'])
                 self.rejected[status.name] = (int(values['rejected blocks'])
                                               + int(values['incomplete blocks dropped']))
+                self.off_speed[status.name] = int(values.get('off-speed blocks', 0))
+                self.speed_steps[status.name] = int(values.get('speed steps', 0))
 
     def spin(self, seconds: float) -> None:
         """Process callbacks for `seconds` [s] of wall time."""

@@ -14,6 +14,16 @@ reports:
   (`ObserverBank.update` in this process): their ratio is the ROS overhead;
 - end-to-end latency from a block's last sample (its stamp) reaching this process on
   /rig/probes to the location update of the window ending at that sample (p50, p99).
+
+The offline baseline runs twice: back to back (all blocks in one loop: warm caches) and paced
+as live (a sleep of one block period between blocks, on the first 10 s): live blocks arrive
+every 50 ms, and on this shared machine an idle pause alone costs the same arithmetic about
+twice the CPU, so the paced figure is the fair one for the ROS overhead.
+
+`--speed-profile SPEC` gives the rig a speed profile (docs/speed_profile.md) and
+`--monitor-config FILE` the bank and localiser a monitor config (a `schedule` range makes the
+bank speed-scheduled, docs/speed_observers.md); the offline baseline uses both. With a
+profile the observers' off-speed blocks and speed steps are reported too.
 """
 
 from pathlib import Path
@@ -39,26 +49,54 @@ def add_arguments(parser):
                              'matched likelihood ratio, live)')
     parser.add_argument('--nuisances', default='none', choices=('none', 'typical', 'severe'),
                         help="the rig's real-machine nuisances preset (default none)")
+    parser.add_argument('--speed-profile', default='', metavar='SPEC',
+                        help="the rig's speed profile: a constant in Hz, "
+                             "'ramp:F0_HZ:F1_HZ:SECONDS' or a CSV file of t_s,speed_hz "
+                             '(default: the rig config speed)')
+    parser.add_argument('--monitor-config', default='', metavar='FILE',
+                        help='monitor config YAML for the bank and the localiser (e.g. with '
+                             'a schedule speed_range_hz; default: the packaged monitor.yaml)')
 
 
-def _offline_cpu_s(duration_s: float) -> float:
-    """CPU [s] of the bank offline on `duration_s` of the same rig data, in 50-sample blocks."""
+PACED_S = 10.0   # rig time of the paced offline baseline [s]
+
+
+def _monitor(args):
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    return load_monitor(args.monitor_config or None)
+
+
+def _offline_cpu_s(args) -> tuple:
+    """
+    CPU [s per s of rig time] of the bank offline on the same rig data, in 50-sample blocks.
+
+    :return: (back to back, paced: one block period of sleep between blocks).
+    """
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.scheduled import build_bank
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
+    from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 
     rig = load_rig()
-    monitor = load_monitor()
-    record = simulate(rig, CrackSpec(16, 0.4), duration_s)
-    bank = ObserverBank(build_model(rig), monitor.candidates, monitor.auxiliary,
-                        monitor.observer)
+    profile = SpeedProfile.parse(args.speed_profile) if args.speed_profile else None
+    record = simulate(rig, CrackSpec(16, 0.4), args.duration, speed_profile=profile)
+    bank = build_bank(build_model(rig), _monitor(args))
+    bank.warm_up()
     start = time.process_time()
     for block in record.blocks(50):
         bank.update(block)
-    return time.process_time() - start
+    back_to_back = (time.process_time() - start) / args.duration
+    bank.reset()
+    paced = 0.0
+    blocks = list(record.samples(0, int(min(PACED_S, args.duration) * 1000)).blocks(50))
+    for block in blocks:
+        start = time.process_time()
+        bank.update(block)
+        paced += time.process_time() - start
+        time.sleep(0.05)
+    return back_to_back, paced / (len(blocks) * 0.05)
 
 
 def run(args):
@@ -67,15 +105,24 @@ def run(args):
         raise ValueError('--duration must be >= 4 s (settling + one window)')
     launcher.ros_environment()
     common.print_header(NAME, DESCRIPTION)
-    n_candidates = pg.N_CANDIDATES
+    monitor = _monitor(args)   # fails early on a bad file
+    n_candidates = len(monitor.candidates) or pg.N_CANDIDATES
     log_dir = tempfile.mkdtemp(prefix='rcm_bench_graph_')
     watch = pg.GraphWatch('bench_graph')
-    loc_params = {'baseline': str(Path(args.baseline).resolve())} if args.baseline else {}
+    mon_params = ({'monitor_config': str(Path(args.monitor_config).resolve())}
+                  if args.monitor_config else {})
+    loc_params = dict(mon_params)
+    if args.baseline:
+        loc_params['baseline'] = str(Path(args.baseline).resolve())
     procs = {'localiser': launcher.start_node('localiser', loc_params, log_dir),
-             'observer_bank': launcher.start_node('observer_bank', {}, log_dir)}
+             'observer_bank': launcher.start_node('observer_bank', mon_params, log_dir)}
     rig_params = {'duration_s': args.duration, 'rate': 1.0,
                   'wait_for_subscribers': 1,   # the bank (one subscription per stream)
                   'nuisances': args.nuisances}
+    if args.speed_profile:
+        spec = args.speed_profile
+        spec = str(Path(spec).resolve()) if Path(spec).is_file() else spec
+        rig_params['speed_profile'] = "'" + spec.replace("'", "''") + "'"   # a YAML string
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     try:
         cpu0 = None
@@ -98,11 +145,20 @@ def run(args):
     latencies = [location_arrival[t] - probe_arrival[t] for t in location_arrival
                  if t in probe_arrival]
     live_cpu = (cpu1 - (cpu0 or cpu1)) / args.duration
-    offline_cpu = _offline_cpu_s(args.duration) / args.duration
+    offline_cpu, paced_cpu = _offline_cpu_s(args)
     print(f'  observers reporting: {len(processed)} of {n_candidates}; '
           f'dropped or rejected blocks: {dropped}')
+    if args.speed_profile or monitor.schedule.enabled:
+        sched = monitor.schedule
+        bank = (f'scheduled over {list(sched.speed_range_hz)} Hz' if sched.enabled
+                else 'fixed')
+        print(f'  speed profile {args.speed_profile or "constant"}, bank {bank}: off-speed '
+              f'blocks {max(watch.off_speed.values(), default=0)}, speed steps '
+              f'{max(watch.speed_steps.values(), default=0)}, located windows '
+              f'{len(watch.locations)}')
     print(f'  bank CPU live {live_cpu:.3f} s/s of rig time; offline on the same data '
-          f'{offline_cpu:.3f} s/s; ratio live/offline {live_cpu / offline_cpu:.1f}')
+          f'{offline_cpu:.3f} s/s back to back, {paced_cpu:.3f} s/s paced as live; ratio '
+          f'live/offline {live_cpu / offline_cpu:.1f} (paced {live_cpu / paced_cpu:.1f})')
     if latencies:
         p50, p99 = np.percentile(latencies, [50, 99]) * 1e3
         print(f'  latency block stamp -> location update: p50 {p50:.1f} ms, p99 {p99:.1f} ms '
