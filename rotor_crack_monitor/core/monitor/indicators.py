@@ -387,7 +387,10 @@ class IndicatorAccumulator:
 
         :return: ``(start, last)``: rig time of the first window's first sample (the first
             multiple of hop_s at or after ``t_first_s + settle_s``) and of its last sample,
-            start + (window - 1) dt [s]; a record must reach ``last`` for one window.
+            start + (window - 1) dt [s]; a record must reach ``last`` for one window. In the
+            order domain ``start`` is where the kept samples begin (the first window starts
+            at the first multiple of hop_revolutions of the angle from there) and ``last``
+            does not apply: the window's end follows the measured angle.
         """
         hop_s = self.hop * self.dt
         k = np.ceil((float(t_first_s) + self.settings.settle_s) / hop_s - 0.5 * self.dt / hop_s)
