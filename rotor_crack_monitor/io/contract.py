@@ -276,6 +276,12 @@ def _data_as_float64(data):
         raise BlockDecodeError(f'data is not a float64 sequence: {exc}') from None
 
 
+#: Channel labels already parsed: a stream repeats one label in every message (bounded, so
+#: that a stream of ever new labels cannot grow it) [-]
+MAX_PARSED_LABELS = 256
+_PARSED_LABELS = {}
+
+
 def decode_multiarray(msg, *, require_time=True):
     """
     Decode a Float64MultiArray block and validate its layout.
@@ -311,10 +317,16 @@ def decode_multiarray(msg, *, require_time=True):
         raise BlockDecodeError(f'dim[1].stride is {d1.stride}, expected c = {c}')
     if offset != 0:
         raise BlockDecodeError(f'layout.data_offset is {offset}, expected 0')
-    try:
-        channels = parse_channel_label(d1.label)
-    except ValueError as exc:
-        raise BlockDecodeError(f'dim[1].label: {exc}') from None
+    label = d1.label
+    channels = _PARSED_LABELS.get(label)
+    if channels is None:
+        try:
+            channels = tuple(parse_channel_label(label))
+        except ValueError as exc:
+            raise BlockDecodeError(f'dim[1].label: {exc}') from None
+        if len(_PARSED_LABELS) < MAX_PARSED_LABELS:
+            _PARSED_LABELS[label] = channels
+    channels = list(channels)
     if len(channels) != c:
         raise BlockDecodeError(
             f'dim[1].label lists {len(channels)} channels but dim[1].size is {c}')
@@ -378,6 +390,12 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
     if tuple(channels) != spec.channels:
         raise ValueError(f'{spec.topic}: channels {format_channel_label(channels)!r}, '
                          f'expected {spec.label!r}')
+    arr = np.asarray(block)
+    if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
+            and arr.shape[1] == len(spec.channels) and np.isfinite(arr).all()
+            and (np.abs(np.diff(arr[:, 0]) - sample_period_s)
+                 <= rel_tol * sample_period_s).all()):
+        return   # a good block, the live case: every check below would pass
     check_block(block, spec)
     t = np.asarray(block)[:, 0]
     if t.size < 2:

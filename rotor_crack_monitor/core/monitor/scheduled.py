@@ -253,10 +253,16 @@ class ScheduledObserverBank(ObserverBank):
                                     gamma1=(1.0 - a) * d0.gamma1 + a * d1.gamma1)
                 for d0, d1 in zip(self.grid_designs[i], self.grid_designs[i + 1])]
 
-    def reset(self):
-        """Forget the state and the switching index; the next block starts a new run."""
-        super().reset()
-        self._j = None
+    def reset(self, mask=None):
+        """
+        Forget the state and the switching index; the next block starts a new run.
+
+        With `mask` only those candidates restart (`ObserverBank.reset`); the switching index
+        follows the shared measured speed and is kept.
+        """
+        super().reset(mask)
+        if mask is None:
+            self._j = None
 
     def schedule_indices(self, speed_rad_s):
         """
