@@ -47,8 +47,12 @@ def add_arguments(parser):
     parser.add_argument('--baseline', metavar='FILE', default='',
                         help='learned baseline for the localiser (change detection, the '
                              'matched likelihood ratio, live)')
-    parser.add_argument('--nuisances', default='none', choices=('none', 'typical', 'severe'),
-                        help="the rig's real-machine nuisances preset (default none)")
+    parser.add_argument('--nuisances', default='', choices=('', 'none', 'typical', 'severe'),
+                        help="the rig's real-machine nuisances preset (default: the simulation "
+                             "config's, none in the packaged one)")
+    parser.add_argument('--simulation-config', metavar='FILE', default='',
+                        help="the rig node's simulation config (e.g. nuisances with their "
+                             'machine and run seeds, crack element and depth)')
     parser.add_argument('--speed-profile', default='', metavar='SPEC',
                         help="the rig's speed profile: a constant in Hz, "
                              "'ramp:F0_HZ:F1_HZ:SECONDS' or a CSV file of t_s,speed_hz "
@@ -99,6 +103,28 @@ def _offline_cpu_s(args) -> tuple:
     return back_to_back, paced / (len(blocks) * 0.05)
 
 
+def window_latencies(probe_arrival: dict, locations: list) -> list:
+    """
+    Latency [s] of each location update from the arrival of the block that completed its window.
+
+    :param probe_arrival: {last sample time of a block [s] (rounded to 1 us): wall time [s]}.
+    :param locations: [(wall time [s], row)], row[0] the window's end [s]. The completing block
+        is the first whose last sample is at or after the window's end: the same block for
+        windows in seconds (they end on block ends), a later sample of it for order-domain
+        windows (they end anywhere in a block).
+    """
+    ends = np.array(sorted(probe_arrival))
+    first = {}
+    for wall, row in locations:
+        first.setdefault(round(float(row[0]), 6), wall)
+    out = []
+    for t_end, wall in first.items():
+        i = int(np.searchsorted(ends, t_end - 1e-7))
+        if i < ends.size:
+            out.append(wall - probe_arrival[ends[i]])
+    return out
+
+
 def run(args):
     """Run the graph, collect the numbers, print them; 0 when no block was dropped."""
     if args.duration < 4.0:
@@ -117,8 +143,11 @@ def run(args):
     procs = {'localiser': launcher.start_node('localiser', loc_params, log_dir),
              'observer_bank': launcher.start_node('observer_bank', mon_params, log_dir)}
     rig_params = {'duration_s': args.duration, 'rate': 1.0,
-                  'wait_for_subscribers': 1,   # the bank (one subscription per stream)
-                  'nuisances': args.nuisances}
+                  'wait_for_subscribers': 1}   # the bank (one subscription per stream)
+    if args.nuisances:
+        rig_params['nuisances'] = args.nuisances
+    if args.simulation_config:
+        rig_params['simulation_config'] = str(Path(args.simulation_config).resolve())
     if args.speed_profile:
         spec = args.speed_profile
         spec = str(Path(spec).resolve()) if Path(spec).is_file() else spec
@@ -138,12 +167,7 @@ def run(args):
     n_samples = int(round(args.duration * 1000.0))
     processed = watch.processed
     dropped = watch.dropped_blocks(n_samples)
-    probe_arrival = watch.probe_arrival
-    location_arrival = {}
-    for wall, row in watch.locations:
-        location_arrival.setdefault(round(float(row[0]), 6), wall)
-    latencies = [location_arrival[t] - probe_arrival[t] for t in location_arrival
-                 if t in probe_arrival]
+    latencies = window_latencies(watch.probe_arrival, watch.locations)
     live_cpu = (cpu1 - (cpu0 or cpu1)) / args.duration
     offline_cpu, paced_cpu = _offline_cpu_s(args)
     print(f'  observers reporting: {len(processed)} of {n_candidates}; '
@@ -163,6 +187,15 @@ def run(args):
         p50, p99 = np.percentile(latencies, [50, 99]) * 1e3
         print(f'  latency block stamp -> location update: p50 {p50:.1f} ms, p99 {p99:.1f} ms '
               f'({len(latencies)} windows)')
+    if watch.locations and watch.location_channels:
+        col = {name: i for i, name in enumerate(watch.location_channels)}
+        rows = np.array([r for _w, r in watch.locations])
+        published = rows[rows[:, col['element']] > 0, col['element']].astype(int)
+        print(f'  windows detected {int(rows[:, col["detected"]].sum())} of {len(rows)}; '
+              f'location published (ERROR) in {published.size}'
+              + (', elements (windows) ' + ', '.join(
+                  f'{e} ({n})' for e, n in zip(*np.unique(published, return_counts=True)))
+                 if published.size else ''))
     print(f'  logs: {log_dir}')
     ok = len(processed) == n_candidates and dropped == 0
     return 0 if ok else 1
