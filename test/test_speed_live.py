@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
+from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes.common import status_qos
 
@@ -89,7 +90,7 @@ class Watch:
         return np.array([r[self.window_names.index(name)] for r in self.windows])
 
 
-def _run(tmp_path, profile, duration_s, revolutions):
+def _run(tmp_path, profile, duration_s, revolutions, record=False):
     """Run the graph on `profile` for `duration_s` of rig time; return the Watch."""
     cfg = tmp_path / 'monitor.yaml'
     cfg.write_text(MONITOR.format(revolutions=revolutions))
@@ -97,9 +98,14 @@ def _run(tmp_path, profile, duration_s, revolutions):
     bank = NodeProcess('observer_bank', {'monitor_config': str(cfg)}, tmp_path)
     localiser = NodeProcess('localiser', {'monitor_config': str(cfg), 'danger_windows': 1,
                                           'stale_timeout_s': 60.0}, tmp_path)
+    procs = [bank, localiser]
+    if record:   # the recorder's subscription counts too: the rig waits for it
+        topics = ['/rig/*', '/' + INDICATORS_Q16.lstrip('/'), contract.LOCATION_TOPIC]
+        procs.append(NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'run',
+                                              'topics': topics}, tmp_path))
     rig = NodeProcess('rig', {'speed_profile': profile, 'duration_s': duration_s, 'rate': 2.0,
-                              'wait_for_subscribers': 1}, tmp_path)   # the bank
-    procs = [bank, localiser, rig]
+                              'wait_for_subscribers': 1 + record}, tmp_path)   # the bank
+    procs.append(rig)
     n = int(round(duration_s * 1000))
     try:
         watch.listener.spin_until(
@@ -142,10 +148,17 @@ def test_ramp_inside_the_range_order_domain_windows(tmp_path):
 
 
 def test_speed_step_then_out_of_range(tmp_path):
-    """A step: WARN, restart, nothing lost; a ramp out of the range: WARN, not located."""
+    """A step: WARN, restart, nothing lost (recorded too); out of the range: WARN, not located."""
     profile = tmp_path / 'step.csv'
     profile.write_text('t_s,speed_hz\n0,25\n2.5,25\n2.501,28\n4.5,28\n7.0,33\n')
-    watch = _run(tmp_path, str(profile), 7.0, 0.0)
+    watch = _run(tmp_path, str(profile), 7.0, 0.0, record=True)
+    # nothing recorded is lost: every rig sample through the step, every window published
+    recorded = bagio.read_rig_record(tmp_path / 'run')
+    np.testing.assert_allclose(recorded.t_s, np.arange(7000) * 1e-3, atol=1e-9)
+    assert (np.diff(recorded.shaft_speed_rad_s) > 0).sum() > 0   # the step and the ramp
+    topic = '/' + INDICATORS_Q16.lstrip('/')
+    rows = [b for _t, _ns, b, _c in bagio.read_blocks(tmp_path / 'run', [topic])]
+    np.testing.assert_array_equal(np.concatenate(rows), np.array(watch.windows))
     for name in OBSERVERS:
         values = watch.statuses[name][-1][2]
         assert values['samples processed'] == '7000', values   # every sample, step or not

@@ -231,13 +231,7 @@ class TransientBaseline:
                 'window_s': self.window_s, 'hop_s': self.hop_s,
                 'rig': self.rig, 'monitor': self.monitor}
 
-    def save(self, path) -> Path:
-        """Write the JSON file atomically (a temporary file renamed); return its path."""
-        path = Path(path)
-        tmp = path.with_name(path.name + '.tmp')
-        tmp.write_text(json.dumps(self.to_dict()) + '\n')
-        tmp.replace(path)
-        return path
+    save = change.LearnedBaseline.save   # atomic JSON write of `to_dict`, the same for both
 
     @classmethod
     def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
