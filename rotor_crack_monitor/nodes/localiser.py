@@ -51,6 +51,7 @@ from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
 from rotor_crack_monitor.core.monitor.online import WindowJudge
+from rotor_crack_monitor.core.monitor.scheduled import ScheduledObserverBank
 from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -109,6 +110,12 @@ class Localiser(Node):
                 raise ValueError('localiser: give baseline or learn_baseline_s, not both')
             baseline = transient.load_baseline(   # constant-speed or transient (file's kind)
                 p['baseline'], *change.fingerprint(shared.rig, self.monitor))
+        if isinstance(baseline, transient.TransientBaseline):
+            # windows are mapped back to the probes with the bank as the observers run it at
+            # each window's speed: the scheduled designs (seconds of design at start-up)
+            self.bank = ScheduledObserverBank(
+                shared.model, self.candidates, self.monitor.auxiliary, self.monitor.observer,
+                reduced=shared.reduced, schedule=self.monitor.schedule)
         save = None
         if p['learn_baseline_s'] > 0:
             stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
