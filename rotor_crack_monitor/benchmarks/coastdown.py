@@ -104,7 +104,7 @@ def add_arguments(parser):
 
 def judge(runs, baseline, ctx) -> list:
     """Judge every window of `runs` against `baseline`; rows (dicts) per window."""
-    from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
+    from rotor_crack_monitor.core.monitor.online import persistent_verdicts
     from rotor_crack_monitor.core.monitor.online import WindowJudge
 
     monitor = ctx['monitor']
@@ -112,21 +112,15 @@ def judge(runs, baseline, ctx) -> list:
     for run in runs:
         wj = WindowJudge(ctx['model'], ctx['offline'].bank, monitor, {}, 1000,
                          baseline=baseline)
-        streak = 0
-        for ind in run['windows']:
-            verdicts = wj.add(ind)
-            for v in verdicts:
-                judged = int(v.statistics.get('judged', 1))
-                streak = streak + 1 if v.detected else 0   # an unjudged window breaks it
-                rows.append({'run': run['name'], 'element': run['element'],
-                             'depth': run['depth'], 't_end_s': v.t_end_s,
-                             'speed_hz': ind.speed_rad_s / (2 * np.pi),
-                             'judged': judged,
-                             'statistic': v.statistic_max, 'threshold': v.threshold,
-                             'detected': int(v.detected),
-                             'error': int(streak >= DANGER_WINDOWS),
-                             'top_element': v.location.top_element,
-                             'confidence': v.location.confidence})
+        for ind, v, error in persistent_verdicts(wj, run['windows']):
+            rows.append({'run': run['name'], 'element': run['element'],
+                         'depth': run['depth'], 't_end_s': v.t_end_s,
+                         'speed_hz': ind.speed_rad_s / (2 * np.pi),
+                         'judged': int(v.statistics.get('judged', 1)),
+                         'statistic': v.statistic_max, 'threshold': v.threshold,
+                         'detected': int(v.detected), 'error': int(error),
+                         'top_element': v.location.top_element,
+                         'confidence': v.location.confidence})
     return rows
 
 

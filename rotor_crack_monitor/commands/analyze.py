@@ -146,11 +146,8 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
                 f"shaft speed outside the observers' range {lo:g}-{hi:g} Hz "
                 f'(schedule.speed_range_hz) in {len(off)} of {len(windows)} windows: those '
                 'windows are not valid')
-        off = []
-    else:
-        off = [w.indicators for w in windows
-               if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
-    if off:
+    elif off := [w.indicators for w in windows
+                 if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]:
         warnings.append(
             f'shaft speed departs from the design speed {design / (2 * np.pi):.3f} Hz by more '
             f'than {100 * SPEED_TOLERANCE:g} % in {len(off)} of {len(windows)} windows (ending '
@@ -209,24 +206,21 @@ def _judge_transient(model, bank, monitor, window, windows, baseline):
     """
     import numpy as np
 
+    from rotor_crack_monitor.core.monitor.online import persistent_verdicts
     from rotor_crack_monitor.core.monitor.online import WindowJudge
-    from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
 
     judge = WindowJudge(model, bank, monitor, None, window, baseline=baseline)
-    detected_windows = judged = streak = errors = 0
+    detected_windows = judged = errors = 0
     last = alarm = None
-    for w in windows:
-        for v in judge.add(w.indicators):
-            if not v.statistics['judged']:
-                streak = 0
-                continue
-            judged += 1
-            last = (v, w.indicators)
-            detected_windows += int(v.detected)
-            streak = streak + 1 if v.detected else 0
-            if streak >= DANGER_WINDOWS:
-                errors += 1
-                alarm = last
+    for ind, v, error in persistent_verdicts(judge, (w.indicators for w in windows)):
+        if not v.statistics['judged']:
+            continue
+        judged += 1
+        last = (v, ind)
+        detected_windows += int(v.detected)
+        if error:
+            errors += 1
+            alarm = last
     if last is None:
         lo, hi = baseline.speed_range_hz
         raise ValueError(f'no window of the record lies in the speeds the transient baseline '

@@ -144,6 +144,8 @@ def _print_transient(baseline, out, as_json: bool) -> int:
     """Print what a user checks after learning a transient baseline; return 0."""
     import numpy as np
 
+    from rotor_crack_monitor.core.monitor.transient import STATISTICS
+
     lo, hi = baseline.speed_range_hz
     info = {'file': str(out), 'kind': 'transient', 'passes': baseline.n_passes,
             'speed_range_hz': [lo, hi],
@@ -152,7 +154,7 @@ def _print_transient(baseline, out, as_json: bool) -> int:
             'speed_scatter_hz': baseline.speed_scatter_hz.round(4).tolist(),
             'degrees_of_freedom': baseline.floor_dof,
             'false_alarm_rate': baseline.false_alarm_rate,
-            'thresholds': {k: baseline.thresholds[k] for k in transient_statistics()}}
+            'thresholds': {k: baseline.thresholds[k] for k in STATISTICS}}
     if as_json:
         json.dump(info, sys.stdout)
         sys.stdout.write('\n')
@@ -168,12 +170,6 @@ def _print_transient(baseline, out, as_json: bool) -> int:
     return 0
 
 
-def transient_statistics():
-    """Names of the transient baseline's statistics."""
-    from rotor_crack_monitor.core.monitor.transient import STATISTICS
-    return STATISTICS
-
-
 def run(args):
     """Learn the baseline, write it, print the summary; return 0."""
     from pathlib import Path
@@ -181,6 +177,7 @@ def run(args):
     from rotor_crack_monitor.commands.analyze import bag_rig
     from rotor_crack_monitor.core.model.config import config_differences
     from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.transient import TransientBaseline
     from rotor_crack_monitor.io.bag import read_rig_record
 
     out = Path(args.out)
@@ -201,7 +198,7 @@ def run(args):
     slow = read_rig_record(args.slow_roll) if args.slow_roll else None
     baseline = calibrate_records(records, monitor, rig, tuple(args.bags), slow)
     baseline.save(out)
-    if hasattr(baseline, 'passes'):
+    if isinstance(baseline, TransientBaseline):
         return _print_transient(baseline, out, args.json)
     window = int(round(monitor.indicators.window_s * monitor.observer.sample_rate_hz))
     info = summary(baseline, window)

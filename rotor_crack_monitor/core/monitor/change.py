@@ -353,17 +353,21 @@ class LearnedBaseline:
             configurations (the differing keys are named).
         """
         path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
-        try:
-            data = json.loads(text)
-        except ValueError as exc:
-            raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
-        out = cls.from_dict(data, str(path))
+        out = cls.from_dict(read_json(path), str(path))
         check_configurations(out, path, rig, monitor)
         return out
+
+
+def read_json(path: Path):
+    """Return the parsed JSON of a baseline file (any kind); `BaselineError` saying why not."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
+    try:
+        return json.loads(text)
+    except ValueError as exc:
+        raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
 
 
 def check_configurations(baseline, path, rig: dict = None, monitor: dict = None) -> None:

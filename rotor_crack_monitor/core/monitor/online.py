@@ -215,3 +215,22 @@ class WindowJudge:
         name = self.monitor.change.alarm_statistic
         return Verdict(ind.t_end_s, detected, float(stats[name]), self._change.threshold, loc,
                        {k: stats[k] for k in change.STATISTICS})
+
+
+def persistent_verdicts(judge: WindowJudge, windows, danger_windows: int = DANGER_WINDOWS):
+    """
+    Judge `windows` (Indicators, in order) against the judge's baseline, with the ERROR rule.
+
+    Yields (window, verdict, error) per window; ``error`` is True when the verdict completes
+    `danger_windows` consecutive detected windows (the localiser's ERROR); a window not
+    detected, or not judged, breaks the run. Offline use (`analyze`, `bench coastdown`).
+
+    :raises ValueError: a judge without a baseline (learning gives no verdict per window).
+    """
+    if judge.mode != 'monitoring':
+        raise ValueError(f'persistent_verdicts needs a judge with a baseline, not {judge.mode}')
+    streak = 0
+    for ind in windows:
+        for verdict in judge.add(ind):   # monitoring: one verdict per window
+            streak = streak + 1 if verdict.detected else 0
+            yield ind, verdict, streak >= danger_windows

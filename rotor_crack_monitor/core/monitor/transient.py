@@ -53,7 +53,6 @@ Windows outside the speeds every healthy pass covered are not judged (`in_range`
 from dataclasses import dataclass
 from dataclasses import field
 import datetime
-import json
 from pathlib import Path
 
 import numpy as np
@@ -278,15 +277,10 @@ def load_baseline(path, rig: dict = None, monitor: dict = None):
     The configuration check is `change.LearnedBaseline.load`'s (differing keys named).
     """
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
-    except ValueError as exc:
-        raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
-    if not (isinstance(data, dict) and data.get('format') == FORMAT):
-        return change.LearnedBaseline.load(path, rig, monitor)
-    out = TransientBaseline.from_dict(data, str(path))
+    data = change.read_json(path)
+    kind = (TransientBaseline if isinstance(data, dict) and data.get('format') == FORMAT
+            else change.LearnedBaseline)
+    out = kind.from_dict(data, str(path))
     change.check_configurations(out, path, rig, monitor)
     return out
 
@@ -440,6 +434,7 @@ class TransientMonitor:
         self.elements = self.matched.elements
         self.threshold = float(baseline.thresholds[self.settings.alarm_statistic])
         self._history = []
+        self._last = None   # (window, its `_window`): the window detect and locate share
 
     def in_range(self, ind) -> bool:
         """Whether the window's speed lies in the speeds the healthy passes covered."""
@@ -447,9 +442,13 @@ class TransientMonitor:
 
     def _window(self, ind):
         """(d (H, 6), sd (H, 12), predictions) of one window at its speed."""
+        if self._last is not None and self._last[0] is ind:   # detect, then locate: once
+            return self._last[1]
         pmap, pred = self.maps.at(ind.speed_rad_s)
         d = pmap.probe_coefficients(ind) - self.baseline.reference(ind.speed_rad_s)
-        return d, np.sqrt(self.baseline.change_variance(ind.speed_rad_s)), pred
+        out = d, np.sqrt(self.baseline.change_variance(ind.speed_rad_s)), pred
+        self._last = (ind, out)
+        return out
 
     def statistics(self, ind) -> dict:
         """Return {'glr', 'hotelling'} [-] and 'glr_elements' (n_el,) of one window."""
