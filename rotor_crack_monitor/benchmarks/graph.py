@@ -12,8 +12,9 @@ reports:
 - CPU of the bank process [s of CPU per s of rig time] (from /proc), and, as the baseline
   measured in the same run, the CPU the same bank needs offline on the same samples
   (`ObserverBank.update` in this process): their ratio is the ROS overhead;
-- end-to-end latency from a block's last sample (its stamp) reaching this process on
-  /rig/probes to the location update of the window ending at that sample (p50, p99).
+- end-to-end latency from the block that completes a window (the first whose last sample is
+  at or after the window's end) reaching this process on /rig/probes to that window's
+  location update (p50, p99; `window_latencies`).
 
 The offline baseline runs twice: back to back (all blocks in one loop: warm caches) and paced
 as live (a sleep of one block period between blocks, on the first 10 s): live blocks arrive
