@@ -14,6 +14,7 @@ compared with our Python reader (rosbags), number for number.
 
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import shutil
@@ -65,11 +66,13 @@ def _plain(value):
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
                 if not f.name.startswith('__') and not f.name.isupper()}
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        value = value.tolist()
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and math.isnan(value):
+        return None   # JSON has no NaN: the script's JSON.stringify writes it as null
     return value
 
 
