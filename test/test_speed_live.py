@@ -99,6 +99,11 @@ def _run(tmp_path, profile, duration_s, revolutions, record=False):
     localiser = NodeProcess('localiser', {'monitor_config': str(cfg), 'danger_windows': 1,
                                           'stale_timeout_s': 60.0}, tmp_path)
     procs = [bank, localiser]
+    # the rig waits for the bank only: start it once the localiser hears the windows too (a
+    # late subscription lost the first window when the fresh-clone suite ran under load)
+    watch.listener.spin_until(
+        lambda: watch.listener.node.count_subscribers(INDICATORS_Q16) >= 2, 60.0,
+        'the localiser subscribed to the windows', procs)
     if record:   # the recorder's subscription counts too: the rig waits for it
         topics = ['/rig/*', '/' + INDICATORS_Q16.lstrip('/'), contract.LOCATION_TOPIC]
         procs.append(NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'run',
