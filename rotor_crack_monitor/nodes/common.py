@@ -258,6 +258,10 @@ def spin_nodes(nodes, args=None, executor_cls=None) -> int:
         # SIGINT/SIGTERM shut the context down under a running callback (a rig waiting for
         # its subscribers asks for their count): a stop, not an error
     finally:
+        # a stop request during the teardown (a finished rig stopped by its launcher) would
+        # raise KeyboardInterrupt in the middle of it and kill the process by SIGINT: the
+        # process is stopping already, so the teardown runs to its end
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
