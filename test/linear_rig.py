@@ -44,10 +44,10 @@ def linear_record(model, duration_s, rate_hz=1000.0, extra=(), amb=None, noise_m
     c = model.probe_selection
     y = np.tile(c @ x_static, (t.size, 1))
     me = model.unbalance_mass_eccentricity_kg_m
-    ph = model.config.disk.unbalance_phase_rad
+    ph = model.config.disks[0].unbalance_phase_rad
     fu = np.zeros(model.n_dof, dtype=complex)
-    fu[model.dof(model.config.disk.node, elements.X)] = me * speed_rad_s ** 2 * np.exp(1j * ph)
-    fu[model.dof(model.config.disk.node, elements.Y)] = (
+    fu[model.dof(model.config.disks[0].node, elements.X)] = me * speed_rad_s ** 2 * np.exp(1j * ph)
+    fu[model.dof(model.config.disks[0].node, elements.Y)] = (
         -1j * me * speed_rad_s ** 2 * np.exp(1j * ph))
     harmonics = [(fu, speed_rad_s)] + list(extra)
     amb_force = np.zeros((t.size, 2))
@@ -88,11 +88,11 @@ def cracked_record(model, crack, duration_s, rate_hz=1000.0, n_harmonics=12, amb
     t = t0_s + np.arange(int(round(duration_s * rate_hz))) / rate_hz
     c_probe = model.probe_selection[:, lat]
     me = model.unbalance_mass_eccentricity_kg_m
-    ph = model.config.disk.unbalance_phase_rad
+    ph = model.config.disks[0].unbalance_phase_rad
     lat_pos = {g: i for i, g in enumerate(lat)}
     fu = np.zeros(n, dtype=complex)
-    fu[lat_pos[model.dof(model.config.disk.node, elements.X)]] = me * w ** 2 * np.exp(1j * ph)
-    fu[lat_pos[model.dof(model.config.disk.node, elements.Y)]] = -1j * me * w ** 2 * np.exp(
+    fu[lat_pos[model.dof(model.config.disks[0].node, elements.X)]] = me * w ** 2 * np.exp(1j * ph)
+    fu[lat_pos[model.dof(model.config.disks[0].node, elements.Y)]] = -1j * me * w ** 2 * np.exp(
         1j * ph)
     hs = np.arange(-n_harmonics, n_harmonics + 1)
     coeffs = None if crack is None or crack.is_zero else crack.fourier_coefficients()

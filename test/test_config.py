@@ -27,10 +27,32 @@ def test_default_rig_has_the_papers_numbers():
     rig = load_rig()
     assert rig.shaft.n_elements == 31 and rig.shaft.n_nodes == 32
     assert rig.shaft.length_m == pytest.approx(0.6914)
-    assert rig.material.youngs_modulus_pa == pytest.approx(201.1e9)  # YAML 1.1 '201.1e9'
-    assert rig.amb.node == 12
+    steel = rig.materials['steel']
+    assert steel.youngs_modulus_pa == pytest.approx(201.1e9)  # YAML 1.1 '201.1e9'
+    assert rig.exciter.node == 12
     assert [b.stiffness_n_per_m for b in rig.bearings] == [3.4e6, 3.4e6]
     assert len(rig.probes) == 3
+
+
+def test_the_first_rig_form_loads_as_the_same_rig(tmp_path):
+    """Rig files, bags and baselines written before the general description still load."""
+    legacy = {'rig': {
+        'material': {'youngs_modulus_pa': 201.1e9, 'poisson_ratio': 0.3,
+                     'density_kg_per_m3': 7850.0},
+        'shaft': {'length_m': 0.6914, 'diameter_m': 0.015875, 'n_elements': 31,
+                  'shear_deformation': True},
+        'disk': {'node': 20, 'outer_diameter_m': 0.127, 'thickness_m': 0.031,
+                 'unbalance_eccentricity_m': 1e-3, 'unbalance_phase_rad': 0.0},
+        'bearings': [{'node': 8, 'stiffness_n_per_m': 3.4e6, 'damping_n_s_per_m': 10.0},
+                     {'node': 32, 'stiffness_n_per_m': 3.4e6, 'damping_n_s_per_m': 10.0}],
+        'amb': {'node': 12},
+        'probes': [{'name': 'bearing_1', 'node': 9}, {'name': 'amb', 'node': 12},
+                   {'name': 'bearing_2', 'node': 31}],
+        'speed_hz': 27.0, 'gravity_m_per_s2': 9.81}}
+    assert load_rig(write(tmp_path, legacy)) == load_rig()
+    with pytest.raises(ConfigError, match='shaft.colour_m'):
+        legacy['rig']['shaft']['colour_m'] = 1.0
+        load_rig(write(tmp_path, legacy))
 
 
 def mutate(data, path, value):
@@ -46,15 +68,33 @@ def mutate(data, path, value):
     return out
 
 
+TABLE = {'node': 8, 'speed_hz': [30.0, 50.0], 'kxx_n_per_m': [1e6, 2e6],
+         'kyy_n_per_m': [1e6, 2e6], 'kxy_n_per_m': [1e5]}
+
+
 @pytest.mark.parametrize('path, value, key_in_message', [
-    (('rig', 'shaft', 'colour_m'), 3.0, 'shaft.colour_m'),                         # unknown key
-    (('rig', 'shaft', 'n_elements'), 31.5, 'shaft.n_elements'),                    # wrong type
-    (('rig', 'material', 'density_kg_per_m3'), 'steel', 'density_kg_per_m3'),      # wrong type
+    (('rig', 'shaft', 'colour_m'), 3.0, 'shaft.colour_m'),                          # unknown key
+    (('rig', 'shaft', 'sections', 0, 'n_elements'), 31.5, 'sections[0].n_elements'),  # type
+    (('rig', 'shaft', 'sections', 0, 'length_m'), -0.1, 'sections[0].length_m'),    # negative
+    (('rig', 'shaft', 'sections', 0, 'inner_diameter_m'), 0.02,
+     'sections[0].inner_diameter_m'),                                               # bore > od
+    (('rig', 'shaft', 'sections', 0, 'material'), 'brass', 'sections[0].material'),
+    (('rig', 'materials', 'steel', 'density_kg_per_m3'), 'steel', 'density_kg_per_m3'),
     (('rig', 'bearings', 1, 'stiffness_n_per_m'), -3.4e6, 'bearings[1].stiffness_n_per_m'),
-    (('rig', 'disk', 'node'), 33, 'disk.node'),                                    # off shaft
-    (('rig', 'probes', 2, 'node'), 0, 'probes[2].node'),                           # off shaft
-    (('rig', 'amb', 'node'), None, 'amb.node'),                                    # missing
-    (('rig', 'material', 'poisson_ratio'), 0.7, 'poisson_ratio'),                  # impossible
+    (('rig', 'bearings', 1, 'kxy_n_per_m'), [1.0], 'bearings[1].stiffness_n_per_m'),  # both
+    (('rig', 'bearings', 1), dict(TABLE, kxy_n_per_m=[1.0, 2.0, 3.0]),
+     'bearings[1].kxy_n_per_m'),                                                    # length
+    (('rig', 'bearings', 1), dict(TABLE, speed_hz=[50.0, 10.0]), 'bearings[1].speed_hz'),
+    (('rig', 'bearings', 1), TABLE, 'speed_hz: 27 Hz is outside'),                  # table
+    (('rig', 'disks', 0, 'node'), 33, 'disks[0].node'),                             # off shaft
+    (('rig', 'disks', 0, 'mass_kg'), 3.0, 'disks[0]'),                              # two forms
+    (('rig', 'disks', 0, 'thickness_m'), None, 'disks[0].thickness_m'),             # missing
+    (('rig', 'probes', 2, 'node'), 0, 'probes[2].node'),                            # off shaft
+    (('rig', 'probes', 2, 'angles_deg'), [45.0, 225.0], 'probes[2].angles_deg'),    # parallel
+    (('rig', 'probes', 2), None, 'probes: exactly 3'),
+    (('rig', 'exciters', 0, 'node'), 40, 'exciters[0].node'),
+    (('rig', 'exciters'), [{'node': 12}, {'node': 14}], 'exciters: at most one'),
+    (('rig', 'materials', 'steel', 'poisson_ratio'), 0.7, 'poisson_ratio'),         # impossible
 ])
 def test_bad_values_raise_config_error_naming_the_key(tmp_path, rig_dict, path, value,
                                                       key_in_message):

@@ -118,7 +118,7 @@ def test_rotation_weakens_the_depth_direction(model, phase):
     # shaft angle: the energies equal those of the plane elements with the reduced I.
     ck = crack.crack_stiffness(model, 10, 0.3, phase_rad=phase, route='segment')
     length = model.element_length_m
-    sec = model.section
+    sec = model.element_section(10)
     j0 = sec.second_moment_m4
     plane = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
     ke = elements.shaft_element_stiffness(sec, length)[np.ix_(plane, plane)]
@@ -167,7 +167,7 @@ def test_invalid_crack_inputs(model):
 
 def test_routes_ordering_on_the_paper_rig(model):
     # l = 2.8 R: the segment route spreads the face loss over the element and overstates it
-    j0 = model.section.second_moment_m4
+    j0 = model.element_section(10).second_moment_m4
     md = crack.crack_stiffness(model, 16, 0.4, route='mayes_davies').loss_parallel_m4 / j0
     seg = crack.crack_stiffness(model, 16, 0.4, route='segment').loss_parallel_m4 / j0
     assert seg == pytest.approx(0.748, abs=1e-3)  # research notes 1.1, a/R = 0.8

@@ -107,13 +107,14 @@ def test_global_matrix_structure():
 def test_gravity_and_unbalance_loads():
     config = load_rig()
     model = build_model(config)
-    shaft_mass = RHO * np.pi * (config.shaft.diameter_m / 2) ** 2 * config.shaft.length_m
-    total = shaft_mass + model.disk.mass_kg
+    diameter = config.shaft.sections[0].outer_diameter_m
+    shaft_mass = RHO * np.pi * (diameter / 2) ** 2 * config.shaft.length_m
+    total = shaft_mass + model.disks[0].mass_kg
     assert model.gravity_force.sum() == pytest.approx(-total * config.gravity_m_per_s2,
                                                       rel=1e-12)
     w = 2 * np.pi * 27.0
     f = model.unbalance_force(0.3, w)
-    assert np.hypot(*f) == pytest.approx(model.disk.mass_kg * 1e-3 * w ** 2, rel=1e-12)
+    assert np.hypot(*f) == pytest.approx(model.disks[0].mass_kg * 1e-3 * w ** 2, rel=1e-12)
 
 
 def test_selections_follow_the_config():

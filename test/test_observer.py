@@ -50,8 +50,8 @@ def reduced_record(model, reduced, duration_s, extra_node=None, extra_amp=0.0,
     y = np.tile(resp(model.gravity_force, 0.0).real, (t.size, 1))
     me = model.unbalance_mass_eccentricity_kg_m
     fu = np.zeros(model.n_dof, dtype=complex)
-    fu[model.dof(model.config.disk.node, elements.X)] = me * W ** 2
-    fu[model.dof(model.config.disk.node, elements.Y)] = -1j * me * W ** 2
+    fu[model.dof(model.config.disks[0].node, elements.X)] = me * W ** 2
+    fu[model.dof(model.config.disks[0].node, elements.Y)] = -1j * me * W ** 2
     y += np.real(resp(fu, W)[None, :] * np.exp(1j * W * t)[:, None])
     if extra_node is not None:
         fe = ob.coupling_vector(model, extra_node, AUX) * extra_amp

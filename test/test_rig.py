@@ -121,7 +121,7 @@ def test_quasi_static_fe_harmonics_of_a_one_direction_crack(rig_cfg):
     # order (the Jeffcott result of test_crack mapped to the FE model).
     model = build_model(rig_cfg)
     ck = crack.crack_stiffness(model, 16, 0.05)
-    sec, length = model.section, model.element_length_m
+    sec, length = model.element_section(16), model.element_length_m
     kc12 = (elements.shaft_element_stiffness(sec, length)
             - elements.shaft_element_stiffness(
                 sec, length, second_moment_yz_m4=sec.second_moment_m4 - ck.loss_parallel_m4))

@@ -47,7 +47,9 @@ def _baseline(sim, n_steps):
 
     def force(t):
         phi = sim.shaft_angle([t])
-        point = np.hstack([sim.loads.unbalance(phi, sim.speed_rad_s), sim.loads.amb_force([t])])
+        loads = sim.loads
+        point = np.hstack([loads.unbalance(phi, sim.speed_rad_s) @ loads.disk_weights.T,
+                           loads.amb_force([t]) @ loads.amb_weights.T])
         return sim._gravity + sel @ point[0]
 
     a = integrate.consistent_acceleration(sim._mass, sim._damping,
@@ -55,7 +57,7 @@ def _baseline(sim, n_steps):
                                           q, v, force(t0))
     out = np.zeros((n_steps, 6))
     for n in range(n_steps):
-        out[n] = q[sim._probe_index]
+        out[n] = sim._read_probes(q[sim._probe_index][None, :])[0]
         t = t0 + (n + 1) * sim.step_s
         q, v, a = dn.step(q, v, a, float(sim.shaft_angle(t)), force(t))
     return out

@@ -23,8 +23,8 @@ to [-1, 1] (+1 a circular forward orbit, -1 a circular backward one). In this DO
 stiffen, i.e. that rise with speed; `test/test_analysis.py` checks this on an overhung disk.
 
 Solver (decision): the lowest modes come from shift-invert Arnoldi (ARPACK) about s = 0 with
-the explicit inverse A^-1 = [[-K^-1 D, -K^-1 M], [I, 0]] (one Cholesky factor of K per call),
-which is about four times faster than a dense eigen-decomposition of the 256-state matrix and
+the explicit inverse A^-1 = [[-K^-1 D, -K^-1 M], [I, 0]] (one Cholesky factor of K per call;
+LU when cross-coupled supports make K non-symmetric), which is about four times faster than a dense eigen-decomposition of the 256-state matrix and
 agrees with it to ~1e-9 relative. A singular K (a free rotor) or a request for most of the
 spectrum falls back to the dense decomposition.
 """
@@ -95,6 +95,12 @@ class _Lateral(typing.NamedTuple):
     gyroscopic: np.ndarray
 
 
+def _at_speed(model, speed_rad_s: float):
+    """The model's matrices at the speed (speed-dependent supports; `RotorModel.at_speed`)."""
+    at_speed = getattr(model, 'at_speed', None)
+    return model if at_speed is None else at_speed(float(speed_rad_s))
+
+
 def _lateral(model) -> _Lateral:
     """Extract the lateral blocks of a `RotorModel` or `RotorMatrices`."""
     d = np.asarray(model.lateral_dofs)
@@ -112,14 +118,20 @@ def _state_eigen(lat: _Lateral, speed_rad_s: float, n_modes: int, method: str):
     if method not in ('auto', 'arpack', 'dense'):
         raise ValueError(f"method must be 'auto', 'arpack' or 'dense', got {method!r}")
     if use_arpack:
+        k = lat.stiffness
         try:
-            chol = scipy.linalg.cho_factor(lat.stiffness)
-        except np.linalg.LinAlgError:
-            chol = None  # singular K: a free rotor has rigid-body modes at s = 0
-        if chol is not None:
+            if np.array_equal(k, k.T):
+                factor, solve = scipy.linalg.cho_factor(k), scipy.linalg.cho_solve
+            else:   # cross-coupled supports: K is not symmetric
+                factor, solve = scipy.linalg.lu_factor(k), scipy.linalg.lu_solve
+                if np.any(np.abs(np.diag(factor[0])) <= 1e-14 * np.abs(k).max()):
+                    raise np.linalg.LinAlgError('singular K')
+        except (np.linalg.LinAlgError, scipy.linalg.LinAlgWarning):
+            factor = None  # singular K: a free rotor has rigid-body modes at s = 0
+        if factor is not None:
             a_inv = np.zeros((2 * n, 2 * n))
-            a_inv[:n, :n] = -scipy.linalg.cho_solve(chol, d)
-            a_inv[:n, n:] = -scipy.linalg.cho_solve(chol, lat.mass)
+            a_inv[:n, :n] = -solve(factor, d)
+            a_inv[:n, n:] = -solve(factor, lat.mass)
             a_inv[n:, :n] = np.eye(n)
             try:
                 mu, vec = scipy.sparse.linalg.eigs(a_inv, k=min(n_eig, 2 * n - 2), which='LM',
@@ -196,7 +208,7 @@ def modal_analysis(model, speed_rad_s: float, n_modes: int = 8,
     """
     if n_modes < 1:
         raise ValueError(f'n_modes must be >= 1, got {n_modes}')
-    lat = _lateral(model)
+    lat = _lateral(_at_speed(model, speed_rad_s))
     s, q = _state_eigen(lat, float(speed_rad_s), n_modes, method)
     scale = np.maximum(np.abs(s), 1.0)
     keep = s.imag >= -1e-9 * scale  # one of each conjugate pair (and zero modes)
@@ -374,6 +386,7 @@ def frequency_response(system, freqs_hz, input_matrix: np.ndarray, output_matrix
     if _is_reduced(system):
         return _harmonic_solve(system.mass, system.stiffness, system.damping_at, speed_rad_s,
                                freqs_hz, system.project_force(b), system.project_output(c))
+    system = _at_speed(system, speed_rad_s)
     n_dof = system.mass.shape[0]
     if b.shape[0] != n_dof or c.shape[1] != n_dof:
         raise ValueError(f'input (n_dof, m) and output (p, n_dof) need n_dof = {n_dof}, got '
@@ -401,7 +414,7 @@ def unbalance_response(system, model, speeds_hz, output_matrix: np.ndarray) -> n
     """
     speeds_hz = np.asarray(speeds_hz, dtype=float)
     me = model.unbalance_mass_eccentricity_kg_m
-    phase = np.exp(1j * model.config.disk.unbalance_phase_rad)
+    phase = np.exp(1j * model.unbalance_phase_rad)
     sel = model.disk_selection  # (n_dof, 2) = [Fx, Fy]
     out = np.empty((len(speeds_hz), output_matrix.shape[0]), dtype=complex)
     for i, f in enumerate(speeds_hz):

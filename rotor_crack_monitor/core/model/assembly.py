@@ -1,14 +1,19 @@
-# Copyright 2026 rotor_crack_monitor developers
-# SPDX-License-Identifier: Apache-2.0
 """
 Global finite-element model of the rotor-bearing rig (paper eqs 1-4).
 
     M x'' + (Dd + Omega G) x' + K x = F,      y = Cx x
 
-`build_model` assembles M, Dd, G (the paper's Cd) and K from a `RigConfig`: Nelson shaft
-elements, the rigid disk, the bearings (stiffness and damping on x and y of their node) and
-optional Rayleigh damping of the shaft. DOF layout: node number k (1-based) owns global
-indices 6 (k - 1) + [z, x, y, theta, alpha, beta] (`elements.py`).
+`build_model` assembles M, Dd, G (the paper's Cd) and K from a `RigConfig` (any rotor of
+docs/rotor_description.md): Nelson shaft elements section by section, with the sleeves of an
+element span added to its own matrices; rigid disks; bearings and seals with 2x2 stiffness,
+damping and mass on x and y of their node (cross-coupled and non-symmetric in general), taken
+at the rig's running speed; optional Rayleigh damping of the shaft. DOF layout: node number k
+(1-based) owns global indices 6 (k - 1) + [z, x, y, theta, alpha, beta] (`elements.py`).
+
+Speed-dependent bearings and seals (tables over speed) make K, Dd and M functions of the
+speed: a model holds them at `config.speed_hz`, and `RotorModel.at_speed` rebuilds it at
+another speed (the analyses at a speed use it; a model whose supports are constant is its own
+`at_speed`).
 
 The shaft is free axially and in torsion (nothing in the paper restrains them), so K has two
 rigid-body modes; they are decoupled from bending and invisible to the lateral probes. Analyses
@@ -25,7 +30,7 @@ from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.config import RigConfig
 from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
-N_PROBES = 6  # y1..y6: (x, y) at each of the three probe pairs
+N_PROBES = 6  # y1..y6: two probes at each of the three probe pairs
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,11 @@ class BearingSupport:
     node: int
     stiffness_n_per_m: float
     damping_n_s_per_m: float = 0.0
+
+    def coefficients_at(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """K [N/m], C [N s/m], M [kg], each (2, 2), as `config.Bearing.coefficients_at`."""
+        return (self.stiffness_n_per_m * np.eye(2), self.damping_n_s_per_m * np.eye(2),
+                np.zeros((2, 2)))
 
 
 @dataclass(frozen=True)
@@ -48,11 +58,12 @@ class RotorMatrices:
     Attributes
     ----------
     n_nodes : number of nodes [-]
-    mass : M [kg, kg m, kg m^2]
-    stiffness : K [N/m, N, N m]
+    mass : M [kg, kg m, kg m^2] (with the supports' mass coefficients)
+    stiffness : K [N/m, N, N m]; non-symmetric with cross-coupled supports
     damping : Dd [N s/m, ...]
     gyroscopic : G; the damping at speed Omega [rad/s] is Dd + Omega G
-    section : the shaft section
+    sections : (n_elements,) the load-carrying section of each element (not its sleeves)
+    element_lengths_m : (n_elements,) [m]
 
     """
 
@@ -61,7 +72,8 @@ class RotorMatrices:
     stiffness: np.ndarray
     damping: np.ndarray
     gyroscopic: np.ndarray
-    section: elements.ShaftSection
+    sections: tuple
+    element_lengths_m: np.ndarray
 
     @property
     def n_dof(self) -> int:
@@ -77,6 +89,31 @@ class RotorMatrices:
         """Damping matrix D = Dd + Omega G [N s/m, ...] at spin speed Omega [rad/s]."""
         return self.damping + speed_rad_s * self.gyroscopic
 
+    def at_speed(self, speed_rad_s: float) -> 'RotorMatrices':
+        """The matrices at another speed [rad/s]: these (their supports are constant)."""
+        return self
+
+    def element_section(self, element: int) -> elements.ShaftSection:
+        """Load-carrying section of element number `element` (1-based)."""
+        self._check_element(element)
+        return self.sections[element - 1]
+
+    def element_length(self, element: int) -> float:
+        """Length [m] of element number `element` (1-based)."""
+        self._check_element(element)
+        return float(self.element_lengths_m[element - 1])
+
+    def element_dofs(self, element: int) -> np.ndarray:
+        """Global indices (12,) of element number `element` (1-based): nodes e and e + 1."""
+        self._check_element(element)
+        start = DOF_PER_NODE * (element - 1)
+        return np.arange(start, start + 2 * DOF_PER_NODE)
+
+    def _check_element(self, element: int) -> None:
+        n = self.n_nodes - 1
+        if not 1 <= element <= n:
+            raise ValueError(f'element {element} is not on the shaft (1..{n})')
+
 
 def _lateral_dofs(n_nodes: int) -> np.ndarray:
     """Global indices (4 n_nodes,) of x, y, alpha, beta of every node, node by node."""
@@ -89,12 +126,12 @@ class RotorModel(RotorMatrices):
     """
     The rig's assembled matrices (`RotorMatrices`) with its layout, actuators and sensors.
 
-    The matrices (mass M, stiffness K of the intact rotor, damping Dd of bearings plus
-    Rayleigh, gyroscopic G, the paper's Cd) and the intact shaft section are inherited.
+    The matrices (mass M, stiffness K of the intact rotor, damping Dd of supports plus
+    Rayleigh, gyroscopic G, the paper's Cd) at `config.speed_hz` are inherited.
 
     Attributes
     ----------
-    config : the rig it was built from (node layout, probes, AMB, disk, speed)
+    config : the rig it was built from (layout, probes, exciter, disks, speed)
 
     """
 
@@ -102,18 +139,29 @@ class RotorModel(RotorMatrices):
 
     @property
     def element_length_m(self) -> float:
-        """Length of each shaft element [m]."""
-        return self.config.shaft.element_length_m
+        """Length [m] of every shaft element; a ValueError if the elements differ."""
+        lengths = self.element_lengths_m
+        if np.ptp(lengths) > 1e-12 * lengths.max():
+            raise ValueError('the elements of this shaft differ in length: use '
+                             'element_length(element)')
+        return float(lengths[0])
 
-    @cached_property
+    @property
     def node_positions_m(self) -> np.ndarray:
         """Axial position z of each node [m], shape (n_nodes,), node 1 at z = 0."""
-        return np.linspace(0.0, self.config.shaft.length_m, self.n_nodes)
+        return self.config.shaft.node_positions_m
 
     def element_midpoint_m(self, element: int) -> float:
         """Axial position [m] of the middle of element number `element` (1-based)."""
         self._check_element(element)
-        return (element - 0.5) * self.element_length_m
+        z = self.node_positions_m
+        return 0.5 * float(z[element - 1] + z[element])
+
+    def at_speed(self, speed_rad_s: float) -> 'RotorModel':
+        """The model at another speed [rad/s]: rebuilt if a support depends on speed."""
+        if not any(b.is_speed_dependent for b in self.config.bearings + self.config.seals):
+            return self
+        return build_model(self.config.with_speed(speed_rad_s / (2.0 * np.pi)))
 
     def dof(self, node: int, local: int) -> int:
         """Global index of DOF `local` (elements.X, ...) at node number `node` (1-based)."""
@@ -121,28 +169,19 @@ class RotorModel(RotorMatrices):
             raise ValueError(f'node {node} is not on the shaft (1..{self.n_nodes})')
         return DOF_PER_NODE * (node - 1) + local
 
-    def element_dofs(self, element: int) -> np.ndarray:
-        """Global indices (12,) of element number `element` (1-based): nodes e and e + 1."""
-        self._check_element(element)
-        start = DOF_PER_NODE * (element - 1)
-        return np.arange(start, start + 2 * DOF_PER_NODE)
-
-    def _check_element(self, element: int) -> None:
-        n = self.config.shaft.n_elements
-        if not 1 <= element <= n:
-            raise ValueError(f'element {element} is not on the shaft (1..{n})')
-
     @cached_property
     def probe_selection(self) -> np.ndarray:
         """
         Output matrix Cx (6, n_dof): y = Cx x gives [y1..y6] [m].
 
-        Probe pair p (0, 1, 2 in config order) gives y_{2p+1} = x and y_{2p+2} = y at its node.
+        Probe pair p (0, 1, 2 in config order) gives y_{2p+1}, y_{2p+2}: the displacement of
+        its node along each probe's axis, x cos(a) + y sin(a) (x and y for [0, 90] deg).
         """
         c = np.zeros((N_PROBES, self.n_dof))
         for p, pair in enumerate(self.config.probes):
-            c[2 * p, self.dof(pair.node, elements.X)] = 1.0
-            c[2 * p + 1, self.dof(pair.node, elements.Y)] = 1.0
+            for j, (cos, sin) in enumerate(pair.directions):
+                c[2 * p + j, self.dof(pair.node, elements.X)] = cos
+                c[2 * p + j, self.dof(pair.node, elements.Y)] = sin
         return c
 
     def force_selection(self, node: int) -> np.ndarray:
@@ -154,36 +193,62 @@ class RotorModel(RotorMatrices):
 
     @cached_property
     def amb_selection(self) -> np.ndarray:
-        """Input matrix Bf (n_dof, 2) of the AMB force [Fx, Fy] [N]."""
-        return self.force_selection(self.config.amb.node)
+        """Input matrix Bf (n_dof, 2) of the exciter force [Fx, Fy] [N]; zero without one."""
+        exciter = self.config.exciter
+        if exciter is None:
+            return np.zeros((self.n_dof, 2))
+        return self.force_selection(exciter.node)
 
     @cached_property
     def gravity_force(self) -> np.ndarray:
-        """Gravity load vector (n_dof,) [N], along -y, from the consistent mass matrix."""
+        """Gravity load vector (n_dof,) [N], along -y, from the rotor's consistent mass."""
         y_dofs = self.dof(1, elements.Y) + DOF_PER_NODE * np.arange(self.n_nodes)
         unit = np.zeros(self.n_dof)
         unit[y_dofs] = 1.0  # rigid translation along +y
-        return -self.config.gravity_m_per_s2 * (self.mass @ unit)
+        # the supports' mass coefficients are fluid inertia, which weighs nothing
+        return -self.config.gravity_m_per_s2 * ((self.mass - self._support_mass) @ unit)
+
+    @cached_property
+    def _support_mass(self) -> np.ndarray:
+        out = np.zeros_like(self.mass)
+        _add_supports(None, None, out, self.config.bearings + self.config.seals,
+                      self.config.speed_hz)
+        return out
+
+    @cached_property
+    def disks(self) -> tuple:
+        """The rigid disks (`elements.RigidDisk`), in config order."""
+        return tuple(rig_disk(self.config, d) for d in self.config.disks)
+
+    @cached_property
+    def _unbalance_reference(self) -> int:
+        """Index of the disk whose unbalance is the reference (the largest m e)."""
+        me = [disk.mass_kg * d.unbalance_eccentricity_m
+              for disk, d in zip(self.disks, self.config.disks)]
+        return int(np.argmax(me)) if me else -1
 
     @property
     def unbalance_mass_eccentricity_kg_m(self) -> float:
-        """Unbalance m e [kg m] of the disk."""
-        return self.disk.mass_kg * self.config.disk.unbalance_eccentricity_m
+        """Unbalance m e [kg m] of the reference disk (the largest; 0 without disks)."""
+        i = self._unbalance_reference
+        return 0.0 if i < 0 else self.disks[i].mass_kg * self.config.disks[i].unbalance_eccentricity_m
 
-    @cached_property
-    def disk(self) -> elements.RigidDisk:
-        """The rigid disk of the rig."""
-        return rig_disk(self.config)
+    @property
+    def unbalance_phase_rad(self) -> float:
+        """Angle [rad] of the reference disk's unbalance from the shaft reference mark."""
+        i = self._unbalance_reference
+        return 0.0 if i < 0 else self.config.disks[i].unbalance_phase_rad
 
     def unbalance_force(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """
-        Unbalance load [N] at the disk's lateral DOFs for shaft angle(s) phi [rad].
+        Unbalance load [N] of the reference disk for shaft angle(s) phi [rad].
 
         Returns shape (..., 2) = [Fx, Fy] for array-like angle; the force of a mass-centre
         offset e at angle phi + phase: m e (Omega^2 [cos, sin] + Omega' [-sin, cos]).
+        `disk_selection` distributes it over every disk's unbalance.
         """
         me = self.unbalance_mass_eccentricity_kg_m
-        phase = np.asarray(angle_rad) + self.config.disk.unbalance_phase_rad
+        phase = np.asarray(angle_rad) + self.unbalance_phase_rad
         w2 = np.asarray(speed_rad_s) ** 2
         fx = me * (w2 * np.cos(phase) - accel_rad_s2 * np.sin(phase))
         fy = me * (w2 * np.sin(phase) + accel_rad_s2 * np.cos(phase))
@@ -191,46 +256,79 @@ class RotorModel(RotorMatrices):
 
     @cached_property
     def disk_selection(self) -> np.ndarray:
-        """Input matrix (n_dof, 2) of a lateral force [Fx, Fy] [N] at the disk."""
-        return self.force_selection(self.config.disk.node)
+        """
+        Input matrix (n_dof, 2) of the unbalance: full load = disk_selection @ unbalance_force.
+
+        Disk d carries (m_d e_d / m e) R(phase_d - phase) of the reference load, R the
+        rotation (2, 2); with one unbalanced disk this is the unit force input at its node.
+        """
+        out = np.zeros((self.n_dof, 2))
+        me = self.unbalance_mass_eccentricity_kg_m
+        if me == 0.0:
+            if self.config.disks:
+                out += self.force_selection(self.config.disks[0].node)
+            return out
+        for disk, d in zip(self.disks, self.config.disks):
+            ratio = disk.mass_kg * d.unbalance_eccentricity_m / me
+            if ratio == 0.0:
+                continue
+            a = d.unbalance_phase_rad - self.unbalance_phase_rad
+            rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+            out += self.force_selection(d.node) @ (ratio * rot)
+        return out
 
 
-def assemble(section: elements.ShaftSection, n_elements: int, length_m: float,
-             disks=(), bearings=(), rayleigh_mass_per_s: float = 0.0,
-             rayleigh_stiffness_s: float = 0.0) -> RotorMatrices:
+def _add_supports(k, d, m, supports, speed_hz: float) -> None:
+    """Add each support's K, C, M (2, 2) on (x, y) of its node, in place (None: skip)."""
+    for support in supports:
+        kb, cb, mb = support.coefficients_at(speed_hz)
+        i = DOF_PER_NODE * (support.node - 1) + np.array([elements.X, elements.Y])
+        for target, block in ((k, kb), (d, cb), (m, mb)):
+            if target is not None:
+                target[np.ix_(i, i)] += block
+
+
+def assemble_elements(spans, disks=(), supports=(), speed_hz: float = 0.0,
+                      rayleigh_mass_per_s: float = 0.0,
+                      rayleigh_stiffness_s: float = 0.0) -> RotorMatrices:
     """
-    Assemble a uniform shaft of equal elements with rigid disks and isotropic bearings.
+    Assemble a shaft of elements with rigid disks and supports (bearings, seals).
 
     Parameters
     ----------
-    section : elements.ShaftSection
-        Shaft cross-section and material.
-    n_elements : int
-        Number of equal shaft elements [-] (nodes 1..n_elements + 1).
-    length_m : float
-        Shaft length [m].
+    spans : sequence
+        One (layers, length_m) per element, left to right: `layers` a sequence of
+        `elements.ShaftSection` whose matrices add up (the first is the load-carrying
+        section, the others sleeves), length in [m].
     disks : iterable
         (node, elements.RigidDisk) pairs, node 1-based.
-    bearings : iterable
-        `BearingSupport` items (or any object with node, stiffness_n_per_m and
-        damping_n_s_per_m, such as `config.Bearing`).
+    supports : iterable
+        Objects with `node` and `coefficients_at(speed_hz)` -> K, C, M (2, 2) [SI]
+        (`BearingSupport`, `config.Bearing`).
+    speed_hz : float
+        Speed [Hz] the supports' coefficients are taken at.
     rayleigh_mass_per_s : float
         Coefficient a of the structural damping D = a M + b K [1/s], M including the disks.
     rayleigh_stiffness_s : float
-        Coefficient b [s], K excluding the bearings (whose own damping is added).
+        Coefficient b [s], K excluding the supports (whose own damping is added).
 
     """
-    n_nodes = n_elements + 1
+    n_nodes = len(spans) + 1
     n_dof = DOF_PER_NODE * n_nodes
     m = np.zeros((n_dof, n_dof))
     k = np.zeros((n_dof, n_dof))
     g = np.zeros((n_dof, n_dof))
-    shaft_el = elements.shaft_element(section, length_m / n_elements)
-    for e in range(n_elements):
+    cache = {}
+    for e, (layers, length) in enumerate(spans):
         idx = slice(DOF_PER_NODE * e, DOF_PER_NODE * (e + 2))
-        m[idx, idx] += shaft_el.mass
-        k[idx, idx] += shaft_el.stiffness
-        g[idx, idx] += shaft_el.gyroscopic
+        for layer in layers:
+            key = (layer, length)
+            if key not in cache:   # equal elements are built once
+                cache[key] = elements.shaft_element(layer, length)
+            el = cache[key]
+            m[idx, idx] += el.mass
+            k[idx, idx] += el.stiffness
+            g[idx, idx] += el.gyroscopic
 
     for node, disk in disks:
         if not 1 <= node <= n_nodes:
@@ -241,39 +339,82 @@ def assemble(section: elements.ShaftSection, n_elements: int, length_m: float,
         g[node_idx, node_idx] += g_disk
 
     d = rayleigh_mass_per_s * m + rayleigh_stiffness_s * k
-    for bearing in bearings:
-        if not 1 <= bearing.node <= n_nodes:
-            raise ValueError(f'bearing node {bearing.node} is not on the shaft (1..{n_nodes})')
-        for local in (elements.X, elements.Y):
-            i = DOF_PER_NODE * (bearing.node - 1) + local
-            k[i, i] += bearing.stiffness_n_per_m
-            d[i, i] += bearing.damping_n_s_per_m
+    supports = list(supports)
+    for support in supports:
+        if not 1 <= support.node <= n_nodes:
+            raise ValueError(f'bearing node {support.node} is not on the shaft (1..{n_nodes})')
+    _add_supports(k, d, m, supports, speed_hz)
     return RotorMatrices(n_nodes=n_nodes, mass=m, stiffness=k, damping=d, gyroscopic=g,
-                         section=section)
+                         sections=tuple(layers[0] for layers, _length in spans),
+                         element_lengths_m=np.array([length for _layers, length in spans]))
 
 
-def shaft_section(config: RigConfig) -> elements.ShaftSection:
-    """Return the intact shaft section of the rig described by `config`."""
+def assemble(section: elements.ShaftSection, n_elements: int, length_m: float,
+             disks=(), bearings=(), rayleigh_mass_per_s: float = 0.0,
+             rayleigh_stiffness_s: float = 0.0) -> RotorMatrices:
+    """
+    Assemble a uniform shaft of equal elements with rigid disks and bearings.
+
+    `bearings` are `BearingSupport` items (or `config.Bearing`); the rest as
+    `assemble_elements`, with constant supports.
+    """
+    spans = [((section,), length_m / n_elements)] * n_elements
+    return assemble_elements(spans, disks, bearings, 0.0, rayleigh_mass_per_s,
+                             rayleigh_stiffness_s)
+
+
+def _tube(config: RigConfig, part) -> elements.ShaftSection:
+    """Section of a shaft section or sleeve of the config (its tube and material)."""
+    mat = config.materials[part.material]
+    return elements.ShaftSection.tube(part.outer_diameter_m, part.inner_diameter_m,
+                                      mat.youngs_modulus_pa, mat.poisson_ratio,
+                                      mat.density_kg_per_m3,
+                                      shear_deformation=config.shaft.shear_deformation)
+
+
+def shaft_spans(config: RigConfig) -> list:
+    """(layers, length_m) of every element of the rig's shaft (`assemble_elements`)."""
     shaft = config.shaft
-    mat = config.material
-    return elements.ShaftSection.solid_circle(
-        shaft.diameter_m, mat.youngs_modulus_pa, mat.poisson_ratio, mat.density_kg_per_m3,
-        shear_deformation=shaft.shear_deformation)
+    sleeves = {}
+    for sleeve in shaft.sleeves:
+        sleeves.setdefault(sleeve.element, []).append(_tube(config, sleeve))
+    spans, e = [], 0
+    for section in shaft.sections:
+        own, length = _tube(config, section), section.length_m / section.n_elements
+        for _ in range(section.n_elements):
+            e += 1
+            spans.append(((own, *sleeves.get(e, ())), length))
+    return spans
 
 
-def rig_disk(config: RigConfig) -> elements.RigidDisk:
-    """Return the rigid disk of the rig described by `config` (an annulus on the shaft)."""
-    return elements.RigidDisk.annulus(config.disk.outer_diameter_m, config.shaft.diameter_m,
-                                      config.disk.thickness_m,
-                                      config.material.density_kg_per_m3)
+def shaft_section(config: RigConfig, element: int = 1) -> elements.ShaftSection:
+    """Return the load-carrying section of element `element` (1-based) of the rig."""
+    return _tube(config, config.shaft.section_of(element))
+
+
+def rig_disk(config: RigConfig, disk=None) -> elements.RigidDisk:
+    """
+    Return a rigid disk of the rig (config.disks[0] by default).
+
+    The geometric form is an annulus whose bore is the shaft at its node (the shaft's
+    elements carry that mass); the inertial form is taken as given.
+    """
+    disk = config.disks[0] if disk is None else disk
+    if not disk.is_geometric:
+        return elements.RigidDisk(disk.mass_kg, disk.diametral_inertia_kg_m2,
+                                  disk.polar_inertia_kg_m2)
+    return elements.RigidDisk.annulus(disk.outer_diameter_m,
+                                      config.shaft_outer_diameter_at(disk.node),
+                                      disk.thickness_m,
+                                      config.materials[disk.material].density_kg_per_m3)
 
 
 def build_model(config: RigConfig) -> RotorModel:
-    """Assemble the global M, K, Dd and G of the rig described by `config`."""
-    shaft = config.shaft
-    mats = assemble(shaft_section(config), shaft.n_elements, shaft.length_m,
-                    disks=[(config.disk.node, rig_disk(config))], bearings=config.bearings,
-                    rayleigh_mass_per_s=config.damping.rayleigh_mass_per_s,
-                    rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s)
+    """Assemble the global M, K, Dd and G of the rig described by `config` at its speed."""
+    mats = assemble_elements(
+        shaft_spans(config), disks=[(d.node, rig_disk(config, d)) for d in config.disks],
+        supports=config.bearings + config.seals, speed_hz=config.speed_hz,
+        rayleigh_mass_per_s=config.damping.rayleigh_mass_per_s,
+        rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s)
     return RotorModel(config=config,
                       **{f.name: getattr(mats, f.name) for f in dataclasses.fields(mats)})

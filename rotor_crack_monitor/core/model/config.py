@@ -14,11 +14,13 @@ Loading is strict: an unknown key, a missing key, a wrong type or an impossible 
 import dataclasses
 from dataclasses import dataclass
 from dataclasses import field
+from functools import cached_property
 import math
 from pathlib import Path
 import re
 import typing
 
+import numpy as np
 import yaml
 
 
@@ -54,14 +56,64 @@ class Material:
 
 
 @dataclass(frozen=True)
-class Shaft:
-    """Uniform solid shaft divided into equal Timoshenko elements."""
+class ShaftSegment:
+    """A uniform (solid or hollow) tube of the shaft, cut into `n_elements` equal elements."""
 
-    length_m: float = field(metadata=positive('shaft length [m]'))
-    diameter_m: float = field(metadata=positive('shaft diameter [m]'))
-    n_elements: int = field(metadata=_spec(1, 10000, doc='number of finite elements [-]'))
+    length_m: float = field(metadata=positive('length of the section [m]'))
+    outer_diameter_m: float = field(metadata=positive('outer diameter [m]'))
+    material: str = field(metadata={'doc': 'name of a material in `materials`'})
+    n_elements: int = field(metadata=_spec(1, 10000, doc='number of equal elements [-]'))
+    inner_diameter_m: float = field(default=0.0, metadata=non_negative(
+        'bore diameter [m]; 0 for a solid section'))
+
+    def __post_init__(self):
+        """Check that the bore is inside the section."""
+        if self.inner_diameter_m >= self.outer_diameter_m:
+            raise ConfigError('inner_diameter_m: must be below outer_diameter_m')
+
+    @property
+    def is_solid(self) -> bool:
+        """True for a section without a bore."""
+        return self.inner_diameter_m == 0.0
+
+
+@dataclass(frozen=True)
+class Sleeve:
+    """A further layer on one element's span (a hub or a sleeve): its matrices add up."""
+
+    element: int = field(metadata=_spec(1, None, doc='element number it sits on (1-based)'))
+    outer_diameter_m: float = field(metadata=positive('outer diameter [m]'))
+    material: str = field(metadata={'doc': 'name of a material in `materials`'})
+    inner_diameter_m: float = field(default=0.0, metadata=non_negative('bore diameter [m]'))
+
+    def __post_init__(self):
+        """Check that the bore is inside the sleeve."""
+        if self.inner_diameter_m >= self.outer_diameter_m:
+            raise ConfigError('inner_diameter_m: must be below outer_diameter_m')
+
+
+@dataclass(frozen=True)
+class Shaft:
+    """The shaft: sections left to right, elements numbered across them, and sleeves."""
+
+    sections: tuple[ShaftSegment, ...]
+    sleeves: tuple[Sleeve, ...] = ()
     shear_deformation: bool = field(
         default=True, metadata={'doc': 'Timoshenko shear deformation on (else Euler-Bernoulli)'})
+
+    def __post_init__(self):
+        """Check that there is a section and that every sleeve sits on an element."""
+        if not self.sections:
+            raise ConfigError('sections: at least one section is needed')
+        for i, sleeve in enumerate(self.sleeves):
+            if sleeve.element > self.n_elements:
+                raise ConfigError(f'sleeves[{i}].element: element {sleeve.element} is not on '
+                                  f'the shaft (elements 1..{self.n_elements})')
+
+    @property
+    def n_elements(self) -> int:
+        """Number of finite elements [-] over all sections."""
+        return sum(s.n_elements for s in self.sections)
 
     @property
     def n_nodes(self) -> int:
@@ -69,47 +121,222 @@ class Shaft:
         return self.n_elements + 1
 
     @property
-    def element_length_m(self) -> float:
-        """Length of one element [m]."""
-        return self.length_m / self.n_elements
+    def length_m(self) -> float:
+        """Length of the shaft [m]."""
+        return float(sum(s.length_m for s in self.sections))
+
+    @cached_property
+    def node_positions_m(self) -> np.ndarray:
+        """Axial position z of each node [m], shape (n_nodes,), node 1 at z = 0."""
+        parts, start = [np.zeros(1)], 0.0
+        for s in self.sections:
+            # linspace per section: one section gives exactly linspace(0, L, n + 1)
+            parts.append(np.linspace(start, start + s.length_m, s.n_elements + 1)[1:])
+            start += s.length_m
+        return np.concatenate(parts)
+
+    @cached_property
+    def element_lengths_m(self) -> np.ndarray:
+        """Length of each element [m], shape (n_elements,)."""
+        return np.concatenate([np.full(s.n_elements, s.length_m / s.n_elements)
+                               for s in self.sections])
+
+    def section_of(self, element: int) -> ShaftSegment:
+        """Return the section that element number `element` (1-based) belongs to."""
+        if not 1 <= element <= self.n_elements:
+            raise ValueError(f'element {element} is not on the shaft (1..{self.n_elements})')
+        for s in self.sections:
+            if element <= s.n_elements:
+                return s
+            element -= s.n_elements
+        raise AssertionError('unreachable')  # pragma: no cover
 
 
 @dataclass(frozen=True)
 class Disk:
-    """Rigid disk (an annulus on the shaft) carrying the unbalance."""
+    """
+    Rigid disk: an annulus of a material on the shaft, or given by its mass and inertias.
+
+    Exactly one form: (outer_diameter_m, thickness_m, material), whose bore is the shaft's
+    outer diameter at the node, or (mass_kg, polar_inertia_kg_m2, diametral_inertia_kg_m2).
+    """
 
     node: int = field(metadata=_spec(1, None, doc='node number of the disk (1-based)'))
-    outer_diameter_m: float = field(metadata=positive('disk outer diameter [m]'))
-    thickness_m: float = field(metadata=positive('disk thickness [m]'))
     unbalance_eccentricity_m: float = field(
-        metadata=non_negative('mass-centre eccentricity of the disk [m]'))
+        default=0.0, metadata=non_negative('mass-centre eccentricity of the disk [m]'))
     unbalance_phase_rad: float = field(
         default=0.0,
         metadata={'doc': 'angle of the unbalance from the shaft reference mark [rad]'})
+    outer_diameter_m: typing.Optional[float] = field(
+        default=None, metadata=positive('disk outer diameter [m] (geometric form)'))
+    thickness_m: typing.Optional[float] = field(
+        default=None, metadata=positive('disk thickness [m] (geometric form)'))
+    material: typing.Optional[str] = field(
+        default=None, metadata={'doc': 'name of a material in `materials` (geometric form)'})
+    mass_kg: typing.Optional[float] = field(
+        default=None, metadata=positive('disk mass [kg] (inertial form)'))
+    polar_inertia_kg_m2: typing.Optional[float] = field(
+        default=None, metadata=non_negative('polar moment of inertia Ip [kg m^2]'))
+    diametral_inertia_kg_m2: typing.Optional[float] = field(
+        default=None, metadata=non_negative('diametral moment of inertia Id [kg m^2]'))
+
+    _GEOMETRIC = ('outer_diameter_m', 'thickness_m', 'material')
+    _INERTIAL = ('mass_kg', 'polar_inertia_kg_m2', 'diametral_inertia_kg_m2')
+
+    def __post_init__(self):
+        """Check that exactly one of the two forms is given, completely."""
+        geo = [getattr(self, k) is not None for k in self._GEOMETRIC]
+        ine = [getattr(self, k) is not None for k in self._INERTIAL]
+        if any(geo) and any(ine):
+            raise ConfigError('give either the geometric form (' + ', '.join(self._GEOMETRIC)
+                              + ') or the inertial form (' + ', '.join(self._INERTIAL) + ')')
+        form = self._GEOMETRIC if any(geo) else self._INERTIAL
+        missing = [k for k in form if getattr(self, k) is None]
+        if missing:
+            raise ConfigError(f'{missing[0]}: missing (a disk needs {", ".join(form)})')
+
+    @property
+    def is_geometric(self) -> bool:
+        """True for the annulus form."""
+        return self.outer_diameter_m is not None
+
+
+_COEFFICIENTS = tuple(f'{kind}{ij}_{unit}' for kind, unit in (('k', 'n_per_m'),
+                                                             ('c', 'n_s_per_m'), ('m', 'kg'))
+                      for ij in ('xx', 'xy', 'yx', 'yy'))
+
+
+def _coefficient(doc):
+    return field(default=(), metadata={'doc': doc + '; one value, or one per speed_hz'})
 
 
 @dataclass(frozen=True)
 class Bearing:
-    """Isotropic bearing acting on both lateral displacements of a node."""
+    """
+    Bearing or seal on the lateral displacements (x, y) of one node.
+
+    The force on the shaft is -(K q + C q' + M q''), q = [x, y], with K, C, M (2, 2) whose
+    entries are constant or tabulated over `speed_hz` and interpolated linearly.
+    `stiffness_n_per_m` and `damping_n_s_per_m` are the isotropic shorthand (kxx = kyy,
+    cxx = cyy, no cross terms) and exclude the full form.
+    """
 
     node: int = field(metadata=_spec(1, None, doc='node number of the bearing (1-based)'))
-    stiffness_n_per_m: float = field(metadata=non_negative('radial stiffness [N/m]'))
-    damping_n_s_per_m: float = field(metadata=non_negative('radial damping [N s/m]'))
+    name: str = field(default='', metadata={'doc': 'label of the bearing'})
+    stiffness_n_per_m: typing.Optional[float] = field(
+        default=None, metadata=non_negative('isotropic radial stiffness [N/m]'))
+    damping_n_s_per_m: typing.Optional[float] = field(
+        default=None, metadata=non_negative('isotropic radial damping [N s/m]'))
+    speed_hz: tuple[float, ...] = field(default=(), metadata={
+        'doc': 'speeds [Hz] of the coefficient tables, increasing; empty: constant'})
+    kxx_n_per_m: tuple[float, ...] = _coefficient('K_xx [N/m]')
+    kxy_n_per_m: tuple[float, ...] = _coefficient('K_xy [N/m] (x force per y displacement)')
+    kyx_n_per_m: tuple[float, ...] = _coefficient('K_yx [N/m]')
+    kyy_n_per_m: tuple[float, ...] = _coefficient('K_yy [N/m]')
+    cxx_n_s_per_m: tuple[float, ...] = _coefficient('C_xx [N s/m]')
+    cxy_n_s_per_m: tuple[float, ...] = _coefficient('C_xy [N s/m]')
+    cyx_n_s_per_m: tuple[float, ...] = _coefficient('C_yx [N s/m]')
+    cyy_n_s_per_m: tuple[float, ...] = _coefficient('C_yy [N s/m]')
+    mxx_kg: tuple[float, ...] = _coefficient('M_xx [kg]')
+    mxy_kg: tuple[float, ...] = _coefficient('M_xy [kg]')
+    myx_kg: tuple[float, ...] = _coefficient('M_yx [kg]')
+    myy_kg: tuple[float, ...] = _coefficient('M_yy [kg]')
+
+    def __post_init__(self):
+        """Check the forms, the table's speeds and each coefficient's length."""
+        full = [k for k in _COEFFICIENTS + ('speed_hz',) if getattr(self, k)]
+        short = [k for k in ('stiffness_n_per_m', 'damping_n_s_per_m')
+                 if getattr(self, k) is not None]
+        if full and short:
+            raise ConfigError(f'{short[0]}: the isotropic shorthand excludes the full form '
+                              f'({full[0]})')
+        speeds = np.asarray(self.speed_hz, dtype=float)
+        if speeds.size and (np.any(speeds < 0.0) or np.any(np.diff(speeds) <= 0.0)):
+            raise ConfigError('speed_hz: must be >= 0 and strictly increasing')
+        for key in _COEFFICIENTS:
+            n = len(getattr(self, key))
+            if n > 1 and n != speeds.size:
+                raise ConfigError(f'{key}: {n} values for {speeds.size} speed_hz entries '
+                                  '(give one value, or one per speed)')
+
+    @property
+    def label(self) -> str:
+        """The name, or 'node N' when unnamed."""
+        return self.name or f'node {self.node}'
+
+    @property
+    def is_speed_dependent(self) -> bool:
+        """True when a coefficient is tabulated over speed."""
+        return any(len(getattr(self, k)) > 1 for k in _COEFFICIENTS)
+
+    @property
+    def speed_range_hz(self) -> tuple[float, float]:
+        """Speeds [Hz] the tables cover; (0, inf) for constant coefficients."""
+        if not self.is_speed_dependent:
+            return 0.0, math.inf
+        return float(self.speed_hz[0]), float(self.speed_hz[-1])
+
+    def coefficients_at(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Return K [N/m], C [N s/m], M [kg], each (2, 2), at the shaft speed [Hz].
+
+        :raises ConfigError: the speed is outside the tables (no extrapolation).
+        """
+        lo, hi = self.speed_range_hz
+        if not lo - 1e-9 * hi <= speed_hz <= hi + 1e-9 * hi:
+            raise ConfigError(f'bearing {self.label!r}: speed {speed_hz:g} Hz is outside its '
+                              f'speed_hz table ({lo:g}..{hi:g} Hz)')
+        if self.stiffness_n_per_m is not None or self.damping_n_s_per_m is not None:
+            k, c = self.stiffness_n_per_m or 0.0, self.damping_n_s_per_m or 0.0
+            return k * np.eye(2), c * np.eye(2), np.zeros((2, 2))
+
+        def value(key):
+            v = getattr(self, key)
+            if len(v) == 0:
+                return 0.0
+            if len(v) == 1:
+                return float(v[0])
+            return float(np.interp(speed_hz, self.speed_hz, v))
+        out = np.array([value(k) for k in _COEFFICIENTS]).reshape(3, 2, 2)
+        return out[0], out[1], out[2]
 
 
 @dataclass(frozen=True)
 class ProbePair:
-    """A horizontal (x) and vertical (y) proximity probe at one node."""
+    """
+    Two proximity probes at one node, each reading the displacement along its axis.
+
+    A probe at angle a reads u = x cos(a) + y sin(a), a from +x (horizontal) towards +y (up):
+    the default [0, 90] deg is the x and y pair; API 670 mounting is [45, 135] deg.
+    """
 
     name: str = field(metadata={'doc': 'label of the probe pair'})
     node: int = field(metadata=_spec(1, None, doc='node number of the probes (1-based)'))
+    angles_deg: tuple[float, ...] = field(default=(0.0, 90.0), metadata={
+        'doc': 'mounting angle of each probe from +x towards +y [deg]'})
+
+    def __post_init__(self):
+        """Check that there are two probes whose axes are not parallel."""
+        if len(self.angles_deg) != 2:
+            raise ConfigError(f'angles_deg: a pair has two probes, got {len(self.angles_deg)}')
+        if abs(math.sin(math.radians(self.angles_deg[1] - self.angles_deg[0]))) < 0.1:
+            raise ConfigError('angles_deg: the two probes are (nearly) parallel; they cannot '
+                              'resolve the orbit')
+
+    @property
+    def directions(self) -> np.ndarray:
+        """(2, 2) [cos a, sin a] of each probe [-]; exact 0 and 1 at multiples of 90 deg."""
+        rad = np.radians(np.asarray(self.angles_deg, dtype=float))
+        out = np.stack([np.cos(rad), np.sin(rad)], axis=1)
+        return np.where(np.abs(out) < 1e-12, 0.0, out)
 
 
 @dataclass(frozen=True)
-class Amb:
-    """Active magnetic bearing used as a force actuator."""
+class Exciter:
+    """A force input [Fx, Fy] at one node: an active magnetic bearing or a shaker."""
 
-    node: int = field(metadata=_spec(1, None, doc='node number of the AMB (1-based)'))
+    name: str = field(default='amb', metadata={'doc': 'label of the exciter'})
+    node: int = field(default=1, metadata=_spec(1, None, doc='node number (1-based)'))
 
 
 @dataclass(frozen=True)
@@ -122,43 +349,133 @@ class Damping:
         'coefficient b of D = a M + b K [s]'))
 
 
+N_PROBE_PAIRS = 3  # the topic contract's six displacements (docs/topic_contract.md)
+
+
 @dataclass(frozen=True)
 class RigConfig:
-    """The rotor-bearing rig: geometry, material, supports, actuator and sensors."""
+    """The rotor-bearing rig: materials, shaft, disks, supports, exciter and sensors."""
 
-    material: Material
+    materials: dict[str, Material]
     shaft: Shaft
-    disk: Disk
+    disks: tuple[Disk, ...]
     bearings: tuple[Bearing, ...]
-    amb: Amb
     probes: tuple[ProbePair, ...]
+    seals: tuple[Bearing, ...] = ()
+    exciters: tuple[Exciter, ...] = ()
     damping: Damping = field(default_factory=Damping)
     speed_hz: float = field(default=27.0, metadata=non_negative('running speed [Hz]'))
     gravity_m_per_s2: float = field(default=9.81, metadata=non_negative(
         'gravity, acting along -y [m/s^2]'))
 
     def __post_init__(self):
-        """Check the cross-field constraints (node numbers on the shaft)."""
+        """Check the cross-field constraints (node numbers, materials, counts)."""
         n_nodes = self.shaft.n_nodes
-        nodes = [('disk.node', self.disk.node), ('amb.node', self.amb.node)]
-        nodes += [(f'bearings[{i}].node', b.node) for i, b in enumerate(self.bearings)]
-        nodes += [(f'probes[{i}].node', p.node) for i, p in enumerate(self.probes)]
+        nodes = [(f'disks[{i}].node', d.node) for i, d in enumerate(self.disks)]
+        for key in ('bearings', 'seals', 'exciters', 'probes'):
+            nodes += [(f'{key}[{i}].node', x.node) for i, x in enumerate(getattr(self, key))]
         for key, node in nodes:
             if not 1 <= node <= n_nodes:
                 raise ConfigError(f'{key}: node {node} is not on the shaft (nodes 1..{n_nodes})')
+        names = [(f'shaft.sections[{i}].material', s.material)
+                 for i, s in enumerate(self.shaft.sections)]
+        names += [(f'shaft.sleeves[{i}].material', s.material)
+                  for i, s in enumerate(self.shaft.sleeves)]
+        names += [(f'disks[{i}].material', d.material) for i, d in enumerate(self.disks)
+                  if d.material is not None]
+        for key, name in names:
+            if name not in self.materials:
+                raise ConfigError(f'{key}: unknown material {name!r} (materials: '
+                                  f'{", ".join(sorted(self.materials)) or "none"})')
         if len(self.bearings) < 1:
             raise ConfigError('bearings: at least one bearing is needed')
-        if self.disk.outer_diameter_m <= self.shaft.diameter_m:
-            raise ConfigError('disk.outer_diameter_m: must exceed shaft.diameter_m')
+        if len(self.exciters) > 1:
+            raise ConfigError(f'exciters: at most one (the force topic carries one [Fx, Fy] '
+                              f'pair), got {len(self.exciters)}')
+        if len(self.probes) != N_PROBE_PAIRS:
+            raise ConfigError(f'probes: exactly {N_PROBE_PAIRS} pairs (the six channels '
+                              f'y1..y6 of the topic contract), got {len(self.probes)}')
+        for i, d in enumerate(self.disks):
+            if d.is_geometric and d.outer_diameter_m <= self.shaft_outer_diameter_at(d.node):
+                raise ConfigError(f'disks[{i}].outer_diameter_m: must exceed the shaft '
+                                  'diameter at its node')
+        self.check_speed(self.speed_hz, 'speed_hz')
+
+    def shaft_outer_diameter_at(self, node: int) -> float:
+        """Largest outer diameter [m] of the sections meeting at `node` (a disk's bore)."""
+        elements = [e for e in (node - 1, node) if 1 <= e <= self.shaft.n_elements]
+        return max(self.shaft.section_of(e).outer_diameter_m for e in elements)
+
+    def check_speed(self, speed_hz: float, key: str = 'speed_hz') -> None:
+        """Raise ConfigError naming `key` if a bearing or seal table does not cover the speed."""
+        for group in ('bearings', 'seals'):
+            for i, b in enumerate(getattr(self, group)):
+                lo, hi = b.speed_range_hz
+                if not lo - 1e-9 * hi <= speed_hz <= hi + 1e-9 * hi:
+                    raise ConfigError(f'{key}: {speed_hz:g} Hz is outside the speed_hz table '
+                                      f'of {group}[{i}] ({b.label}: {lo:g}..{hi:g} Hz)')
+
+    @property
+    def speed_range_hz(self) -> tuple[float, float]:
+        """Speeds [Hz] every bearing and seal table covers; (0, inf) if all are constant."""
+        ranges = [b.speed_range_hz for b in self.bearings + self.seals]
+        return max(r[0] for r in ranges), min(r[1] for r in ranges)
+
+    @property
+    def exciter(self) -> typing.Optional[Exciter]:
+        """The exciter (AMB or shaker), or None for a machine without one."""
+        return self.exciters[0] if self.exciters else None
 
     def with_speed(self, speed_hz: float) -> 'RigConfig':
         """Return a copy running at another speed [Hz]."""
         return dataclasses.replace(self, speed_hz=speed_hz)
 
+    @staticmethod
+    def upgrade(data):
+        """
+        Return the mapping of a rig in the first (uniform shaft, one disk, one AMB) form.
+
+        Rig files, bags' ``/rig/info`` and baselines written before the general description
+        (docs/rotor_description.md) keep loading: ``material``, ``shaft.length_m``,
+        ``shaft.diameter_m``, ``disk`` and ``amb`` become their general equivalents, which
+        give the same model. Any other mapping is returned unchanged.
+        """
+        if not isinstance(data, dict) or not ({'material', 'disk', 'amb'} & set(data)):
+            return data
+        out = {k: v for k, v in data.items() if k not in ('material', 'disk', 'amb')}
+        if 'material' in data:
+            out['materials'] = {'steel': data['material']}
+        shaft = data.get('shaft')
+        if isinstance(shaft, dict) and 'sections' not in shaft:
+            legacy = ('length_m', 'diameter_m', 'n_elements')
+            section = {'length_m': shaft.get('length_m'),
+                       'outer_diameter_m': shaft.get('diameter_m'),
+                       'n_elements': shaft.get('n_elements'), 'material': 'steel'}
+            out['shaft'] = {'sections': [{k: v for k, v in section.items() if v is not None}],
+                            **{k: v for k, v in shaft.items() if k not in legacy}}
+        if 'disk' in data:
+            disk = data['disk']
+            out['disks'] = [dict(disk, material='steel') if isinstance(disk, dict) else disk]
+        if 'amb' in data:
+            out['exciters'] = [dict(data['amb'], name='amb') if isinstance(data['amb'], dict)
+                               else data['amb']]
+        return out
+
 
 def _coerce(value, typ, path):
     """Convert a YAML value to the annotated type, or raise ConfigError naming `path`."""
     origin = typing.get_origin(typ)
+    if origin is typing.Union:   # Optional[X]: YAML null or an X
+        (inner,) = [a for a in typing.get_args(typ) if a is not type(None)]
+        return None if value is None else _coerce(value, inner, path)
+    if origin is dict:
+        (key_type, item_type) = typing.get_args(typ)
+        if not isinstance(value, dict):
+            raise ConfigError(f'{path}: expected a mapping, got {type(value).__name__}')
+        for key in value:
+            if not isinstance(key, key_type):
+                raise ConfigError(f'{path}: key {key!r} is not a {key_type.__name__}')
+        return {k: _coerce(v, item_type, f'{path}.{k}') for k, v in value.items()}
     if dataclasses.is_dataclass(typ):
         hook = getattr(typ, 'from_config', None)  # a type with its own YAML forms (presets)
         return hook(value, path) if hook is not None else from_dict(typ, value, path)
@@ -209,6 +526,8 @@ def from_dict(cls, data, path=''):
     Unknown keys, missing required keys, wrong types and out-of-range numbers raise
     `ConfigError` with the dotted key path.
     """
+    if hasattr(cls, 'upgrade'):   # a parameter set with an older form (RigConfig.upgrade)
+        data = cls.upgrade(data)
     if not isinstance(data, dict):
         raise ConfigError(f'{path or "<root>"}: expected a mapping, got {type(data).__name__}')
     hints = typing.get_type_hints(cls)
@@ -231,16 +550,23 @@ def from_dict(cls, data, path=''):
     try:
         return cls(**kwargs)
     except ConfigError as exc:
-        raise ConfigError(f'{path + ": " if path else ""}{exc}') from None
+        # 'field: why' from a __post_init__ becomes 'path.field: why' (the key's dotted path)
+        text = str(exc)
+        head = text.split(':', 1)[0]
+        if path and head in fields:
+            raise ConfigError(f'{path}.{text}') from None
+        raise ConfigError(f'{path + ": " if path else ""}{text}') from None
 
 
 def to_dict(obj) -> dict:
     """Inverse of `from_dict`: a plain mapping (tuples as lists) for YAML or JSON."""
     def plain(value):
-        if isinstance(value, tuple):
+        if isinstance(value, (tuple, list)):
             return [plain(v) for v in value]
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
         return value
-    return {k: plain(v) for k, v in dataclasses.asdict(obj).items()}
+    return plain(dataclasses.asdict(obj))
 
 
 def rig_from_dict(data, source='') -> RigConfig:

@@ -42,13 +42,20 @@ _AXIAL = np.array([AXIAL, DOF_PER_NODE + AXIAL])
 _TORSION = np.array([TORSION, DOF_PER_NODE + TORSION])
 
 
-def cowper_shear_coefficient(poisson_ratio: float) -> float:
+def cowper_shear_coefficient(poisson_ratio: float, diameter_ratio: float = 0.0) -> float:
     """
-    Return Cowper's shear coefficient kappa [-] of a solid circular section.
+    Return Cowper's (1966) shear coefficient kappa [-] of a circular tube.
 
-    kappa = 6 (1 + nu) / (7 + 6 nu); 0.886 for steel (nu = 0.3).
+    kappa = 6 (1 + nu) (1 + m^2)^2 / ((7 + 6 nu) (1 + m^2)^2 + (20 + 12 nu) m^2), m the
+    ratio of the inner to the outer diameter; m = 0 (solid) gives 6 (1 + nu) / (7 + 6 nu),
+    0.886 for steel (nu = 0.3).
     """
-    return 6.0 * (1.0 + poisson_ratio) / (7.0 + 6.0 * poisson_ratio)
+    if diameter_ratio == 0.0:
+        return 6.0 * (1.0 + poisson_ratio) / (7.0 + 6.0 * poisson_ratio)
+    m2 = diameter_ratio ** 2
+    a = (1.0 + m2) ** 2
+    return 6.0 * (1.0 + poisson_ratio) * a / ((7.0 + 6.0 * poisson_ratio) * a
+                                              + (20.0 + 12.0 * poisson_ratio) * m2)
 
 
 @dataclass(frozen=True)
@@ -76,19 +83,27 @@ class ShaftSection:
     shear_deformation: bool = True
 
     @classmethod
-    def solid_circle(cls, diameter_m: float, youngs_modulus_pa: float, poisson_ratio: float,
-                     density_kg_per_m3: float, shear_deformation: bool = True) -> 'ShaftSection':
-        """Section of a solid circular shaft of the given diameter [m]."""
-        radius = 0.5 * diameter_m
+    def tube(cls, outer_diameter_m: float, inner_diameter_m: float, youngs_modulus_pa: float,
+             poisson_ratio: float, density_kg_per_m3: float,
+             shear_deformation: bool = True) -> 'ShaftSection':
+        """Section of a circular tube [m] (inner diameter 0: a solid shaft)."""
+        ro, ri = 0.5 * outer_diameter_m, 0.5 * inner_diameter_m
         return cls(
             youngs_modulus_pa=youngs_modulus_pa,
             shear_modulus_pa=youngs_modulus_pa / (2.0 * (1.0 + poisson_ratio)),
             density_kg_per_m3=density_kg_per_m3,
-            area_m2=np.pi * radius**2,
-            second_moment_m4=np.pi * radius**4 / 4.0,
-            shear_coefficient=cowper_shear_coefficient(poisson_ratio),
+            area_m2=np.pi * (ro**2 - ri**2),
+            second_moment_m4=np.pi * (ro**4 - ri**4) / 4.0,
+            shear_coefficient=cowper_shear_coefficient(poisson_ratio, ri / ro),
             shear_deformation=shear_deformation,
         )
+
+    @classmethod
+    def solid_circle(cls, diameter_m: float, youngs_modulus_pa: float, poisson_ratio: float,
+                     density_kg_per_m3: float, shear_deformation: bool = True) -> 'ShaftSection':
+        """Section of a solid circular shaft of the given diameter [m]."""
+        return cls.tube(diameter_m, 0.0, youngs_modulus_pa, poisson_ratio, density_kg_per_m3,
+                        shear_deformation)
 
     def shear_parameter(self, length_m: float, second_moment_m4: float) -> float:
         """Timoshenko shear parameter Phi = 12 E I / (kappa G A L^2) [-] (0 without shear)."""

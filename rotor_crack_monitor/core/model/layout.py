@@ -142,7 +142,7 @@ def plausible_family(config: RigConfig) -> LayoutFamily:
     """
     n = config.shaft.n_nodes
     quarter = n // 4
-    amb = config.amb.node
+    amb = config.exciter.node
     return LayoutFamily(
         name='plausible',
         bearing_1_nodes=tuple(range(1, min(quarter, amb - 1) + 1)),
@@ -175,7 +175,7 @@ def search(config: RigConfig, family: LayoutFamily,
     disk = rig_disk(config)
     kb = config.bearings[0].stiffness_n_per_m
     targets = np.asarray(targets_hz, dtype=float)
-    amb = config.amb.node
+    amb = config.exciter.node
     out = []
     for d in family.disk_nodes:
         # plane index of node n: x -> 2 (n - 1), beta -> 2 (n - 1) + 1
@@ -213,7 +213,7 @@ def probe_nodes_for(config: RigConfig, bearing_nodes) -> tuple[int, int, int]:
     n = config.shaft.n_nodes
     near_1 = b1 + 1 if b1 < n else b1 - 1
     near_2 = b2 - 1 if b2 > 1 else b2 + 1
-    return near_1, config.amb.node, near_2
+    return near_1, config.exciter.node, near_2
 
 
 def apply_layout(config: RigConfig, candidate: LayoutCandidate) -> RigConfig:
@@ -221,7 +221,8 @@ def apply_layout(config: RigConfig, candidate: LayoutCandidate) -> RigConfig:
     probes = probe_nodes_for(config, candidate.bearing_nodes)
     return dataclasses.replace(
         config,
-        disk=dataclasses.replace(config.disk, node=candidate.disk_node),
+        disks=(dataclasses.replace(config.disks[0], node=candidate.disk_node),
+               *config.disks[1:]),
         bearings=tuple(dataclasses.replace(b, node=n)
                        for b, n in zip(config.bearings, candidate.bearing_nodes)),
         probes=tuple(dataclasses.replace(p, node=n) for p, n in zip(config.probes, probes)),
@@ -230,9 +231,9 @@ def apply_layout(config: RigConfig, candidate: LayoutCandidate) -> RigConfig:
 
 def _format(c: LayoutCandidate, config: RigConfig) -> str:
     """One table row for a candidate."""
-    z = config.shaft.element_length_m
+    z = config.shaft.node_positions_m[c.disk_node - 1]
     b1, b2 = c.bearing_nodes
-    return (f'bearings {b1:2d},{b2:2d}  disk {c.disk_node:2d} (z = {(c.disk_node - 1) * z:.3f} m)'
+    return (f'bearings {b1:2d},{b2:2d}  disk {c.disk_node:2d} (z = {z:.3f} m)'
             f'  f1 = {c.critical_speeds_hz[0]:8.3f} Hz ({100 * c.relative_errors[0]:+6.2f} %)'
             f'  f2 = {c.critical_speeds_hz[1]:8.3f} Hz ({100 * c.relative_errors[1]:+6.2f} %)')
 
@@ -260,9 +261,9 @@ def main(argv=None) -> int:
     print(f'{len(within)} layouts within 1 % on both')
     model = build_model(config)
     fwd, bwd = critical_speeds(model, n_forward=2, n_backward=2)
-    print(f'configured layout: disk {config.disk.node}, bearings '
+    print(f'configured layout: disk {config.disks[0].node}, bearings '
           f'{[b.node for b in config.bearings]}, probes {[p.node for p in config.probes]}, '
-          f'AMB {config.amb.node}')
+          f'AMB {config.exciter.node}')
     print('  damped forward criticals [Hz]: ' + ', '.join(f'{f:.3f}' for f in fwd)
           + '   backward: ' + ', '.join(f'{f:.3f}' for f in bwd))
     return 0

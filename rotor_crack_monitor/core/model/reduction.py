@@ -12,12 +12,20 @@ Decisions (the paper does not say):
   torsional rigid-body modes of the free shaft (0 Hz) are left out: they are decoupled from
   bending and invisible to the lateral probes, so keeping them would waste two of the paper's
   r = 6 modes on states that no sensor sees.
-- The bearings act on x and y separately, so the xz and yz planes decouple when the rotor does
-  not spin; the modes are computed per plane. Each bending mode then comes as an (x, y) pair
-  of equal frequency with a pure-x and a pure-y shape, instead of the arbitrary mixture an
-  eigen-solver returns for a repeated eigenvalue. Tr columns are ordered by frequency, x before
-  y: r = 6 gives [1x, 1y, 2x, 2y, 3x, 3y].
-- Shapes are mass-normalised (Mr = I, Kr = diag(w_i^2)), with the sign fixed so that the
+- The basis is real: the modes of the symmetric parts of K and M, (K + K')/2 and
+  (M + M')/2. Cross-coupled bearings and seals (kxy != kyx) and the gyroscopic matrix make
+  the rotating rotor non-symmetric, but they are kept exactly in the projected Kr, Dr, Gr:
+  the Galerkin projection on a real basis that spans the bending modes of both planes
+  represents them (the reduced model's eigenvalues against the full model's are checked in
+  test/test_reduction.py), so complex or state-space modes are not needed here.
+- When the symmetric parts leave the xz and yz planes uncoupled (isotropic bearings, or
+  bearings whose cross terms are skew, kxy = -kyx, as a fluid film's largely are) the modes
+  are computed per plane. Each bending mode then comes as an (x, y) pair with a pure-x and a
+  pure-y shape, instead of the arbitrary mixture an eigen-solver returns for a repeated
+  eigenvalue. Tr columns are ordered by frequency, x before y: r = 6 gives
+  [1x, 1y, 2x, 2y, 3x, 3y]. Otherwise (symmetric coupling of the planes) the modes come from
+  all lateral DOFs at once, labelled 'xy'.
+- Shapes are mass-normalised (on the symmetric mass), with the sign fixed so that the
   largest-magnitude entry of each shape is positive, so that Tr is reproducible.
 """
 
@@ -77,19 +85,32 @@ def _plane_dofs(model: RotorModel, translation: int, rotation: int) -> np.ndarra
     return (base + np.array([translation, rotation])[None, :]).ravel()
 
 
+def _symmetric_part(a: np.ndarray) -> np.ndarray:
+    """(A + A') / 2: A itself, bit for bit, when A is symmetric."""
+    return 0.5 * (a + a.T)
+
+
 def bending_modes(model: RotorModel, n_per_plane: int):
     """
-    Lowest bending modes of each plane of the non-rotating rotor.
+    Lowest bending modes of the non-rotating rotor (symmetric parts of K and M).
 
-    Returns a list of (frequency [Hz], plane, shape (n_dof,)) sorted by frequency, x before y.
+    Returns a list of (frequency [Hz], plane, shape (n_dof,)) sorted by frequency, x before
+    y; plane is 'x', 'y', or 'xy' when the planes are coupled (module docstring).
     """
+    k_sym, m_sym = _symmetric_part(model.stiffness), _symmetric_part(model.mass)
+    x_dofs = _plane_dofs(model, elements.X, elements.BETA)
+    y_dofs = _plane_dofs(model, elements.Y, elements.ALPHA)
+    coupling = max(np.abs(a[np.ix_(x_dofs, y_dofs)]).max() / np.abs(a).max()
+                   for a in (k_sym, m_sym))
+    planes = ((('x', x_dofs), ('y', y_dofs)) if coupling < 1e-12
+              else (('xy', np.sort(np.concatenate([x_dofs, y_dofs]))),))
     modes = []
-    for plane, dofs in (('x', _plane_dofs(model, elements.X, elements.BETA)),
-                        ('y', _plane_dofs(model, elements.Y, elements.ALPHA))):
-        m = model.mass[np.ix_(dofs, dofs)]
-        k = model.stiffness[np.ix_(dofs, dofs)]
-        w2, vecs = scipy.linalg.eigh(k, m, subset_by_index=[0, n_per_plane - 1])
-        for j in range(n_per_plane):
+    for plane, dofs in planes:
+        m = m_sym[np.ix_(dofs, dofs)]
+        k = k_sym[np.ix_(dofs, dofs)]
+        count = min(len(dofs), n_per_plane * (3 - len(planes)))
+        w2, vecs = scipy.linalg.eigh(k, m, subset_by_index=[0, count - 1])
+        for j in range(count):
             shape = np.zeros(model.n_dof)
             v = vecs[:, j]
             v = v / np.sqrt(v @ m @ v)

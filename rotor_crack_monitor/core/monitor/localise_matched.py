@@ -136,7 +136,7 @@ def element_load_basis(model, element: int, force_model: str = 'equilibrated') -
         out[d[(a, elements.BETA)], 1], out[d[(b, elements.BETA)], 1] = 1.0, -1.0
         return out / np.sqrt(2.0)
     # self-equilibrated: orthogonal complement of the rigid-body motions of the element
-    length = model.element_length_m
+    length = model.element_length(element)
     idx = [d[(n, k)] for n in (a, b)
            for k in (elements.X, elements.Y, elements.ALPHA, elements.BETA)]
     pos = {i: j for j, i in enumerate(idx)}

@@ -295,11 +295,18 @@ def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,
             or not 1 <= element <= n_el:
         raise ValueError(f'crack element {element!r} is not on the shaft (1..{n_el})')
     _check_depth(depth)
-    section = model.section
-    length = model.element_length_m
-    radius = 0.5 * model.config.shaft.diameter_m
-    loss_par, loss_perp = second_moment_losses(depth, radius, length,
-                                               model.config.material.poisson_ratio, route)
+    section = model.element_section(element)
+    length = model.element_length(element)
+    segment = model.config.shaft.section_of(element)
+    if not segment.is_solid:
+        # the flexibility integral (Dimarogonas / Mayes-Davies) is that of a solid circle;
+        # a hollow section's crack front and its closure are other physics
+        raise ValueError(f'crack element {element} is in a hollow section (bore '
+                         f'{segment.inner_diameter_m:g} m): the crack model is that of a '
+                         'solid circular section')
+    radius = 0.5 * segment.outer_diameter_m
+    loss_par, loss_perp = second_moment_losses(
+        depth, radius, length, model.config.materials[segment.material].poisson_ratio, route)
     j0 = section.second_moment_m4
     intact = elements.shaft_element_stiffness(section, length)
     cracked = elements.shaft_element_stiffness(section, length,

@@ -251,21 +251,20 @@ def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float 
     unb = np.zeros(n, dtype=complex)
     # m e Omega^2 [cos, sin](phi + u) = Re(m e Omega^2 e^{i(phi0 + u)} [1, -i] e^{i Omega t})
     me = model.unbalance_mass_eccentricity_kg_m
-    amp = me * speed_rad_s**2 * np.exp(1j * (angle0_rad + model.config.disk.unbalance_phase_rad))
+    amp = me * speed_rad_s**2 * np.exp(1j * (angle0_rad + model.unbalance_phase_rad))
     if unbalance_factor != 1.0:
         amp = amp * unbalance_factor
-    ix, iy = (pos[d] for d in loads.disk_dofs)
-    unb[ix] += amp
-    unb[iy] += -1j * amp
+    for dof, weights in zip(loads.disk_dofs, loads.disk_weights):
+        unb[pos[dof]] += weights @ np.array([amp, -1j * amp])
     forcing = {0: gravity, 1: unb}
     for order, vec in (extra_forcing or {}).items():
         # Re(F e^{i k phi}) with phi = phi0 + Omega t
         f = np.asarray(vec, dtype=complex)[lat] * np.exp(1j * order * angle0_rad)
         forcing[order] = forcing[order] + f if order in forcing else f
     families = [hb.solve(0.0, forcing)]
-    ax, ay = (pos[d] for d in loads.amb_dofs)
-    for tone in loads.amb.active_tones():
+    amb_index = [pos[d] for d in loads.amb_dofs]
+    for tone in loads.amb.active_tones() if amb_index else ():   # no exciter, no tone
         f = np.zeros(n, dtype=complex)
-        f[[ax, ay]] = tone.phasor()
+        f[amb_index] = loads.amb_weights @ tone.phasor()
         families.append(hb.solve(2.0 * np.pi * tone.frequency_hz, {0: f}))
     return SteadyState(tuple(families))

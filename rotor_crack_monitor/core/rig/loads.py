@@ -108,11 +108,12 @@ class RigLoads:
         self.model = model
         self.amb = amb
         self.gravity = np.array(model.gravity_force)
+        # the DOFs each point load acts on and its weights there: (k,) and (k, 2), the load
+        # [Fx, Fy] times weights' (the unit matrix for one disk and for the exciter)
         self.disk_dofs = np.flatnonzero(model.disk_selection.any(axis=1))
-        self.amb_dofs = np.flatnonzero(model.amb_selection.any(axis=1))
-        # selections are [x, y] columns on increasing DOF indices: x before y at one node
-        assert np.array_equal(model.disk_selection[self.disk_dofs], np.eye(2))
-        assert np.array_equal(model.amb_selection[self.amb_dofs], np.eye(2))
+        self.disk_weights = model.disk_selection[self.disk_dofs]
+        self.amb_dofs = np.flatnonzero(model.amb_selection.any(axis=1))   # empty without one
+        self.amb_weights = model.amb_selection[self.amb_dofs]
 
     def unbalance(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """Unbalance force [Fx, Fy] [N] at the disk, shape (n, 2) (speed, dOmega/dt (n,))."""
@@ -120,13 +121,16 @@ class RigLoads:
                                                         accel_rad_s2))
 
     def amb_force(self, t_s) -> np.ndarray:
-        """AMB force [Fx, Fy] [N], shape (n, 2)."""
+        """AMB force [Fx, Fy] [N], shape (n, 2); zero on a rotor without an exciter."""
+        if self.amb_dofs.size == 0:
+            return np.zeros((np.atleast_1d(t_s).shape[0], 2))
         return self.amb.force(t_s)
 
     def total(self, t_s, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """All external loads F(t) [N], shape (n, n_dof), at times t (n,) and angles (n,)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         out = np.tile(self.gravity, (t.shape[0], 1))
-        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s, accel_rad_s2)
-        out[:, self.amb_dofs] += self.amb_force(t)
+        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s,
+                                                 accel_rad_s2) @ self.disk_weights.T
+        out[:, self.amb_dofs] += self.amb_force(t) @ self.amb_weights.T
         return out

@@ -572,7 +572,7 @@ class AsymmetryStiffness:
         if not 1 <= element <= n_el:
             raise ConfigError(f'nuisances.asymmetry.elements: {element} is not on the shaft '
                               f'(elements 1..{n_el})')
-        section, length = model.section, model.element_length_m
+        section, length = model.element_section(element), model.element_length(element)
         j0 = section.second_moment_m4
         kc12 = (elements_mod.shaft_element_stiffness(section, length)
                 - elements_mod.shaft_element_stiffness(

@@ -225,6 +225,11 @@ class RigSimulator:
         self.profile = (speed_profile if speed_profile is not None
                         else profile_mod.SpeedProfile.constant(self.rig.speed_hz))
         self._varying = not self.profile.is_constant
+        if self._varying and self.model.at_speed(0.5 * self.speed_rad_s) is not self.model:
+            # the integrator refactorises Dd + Omega G only; K and M of speed-dependent
+            # supports would need the same (not built yet)
+            raise ConfigError('a speed profile on a rotor with speed-dependent bearings or '
+                              'seals is not supported; run it at constant speed')
         self.speed_tolerance_rad_s = 2.0 * np.pi * SPEED_TOLERANCE_HZ
         self._omega_ref = self.speed_rad_s  # the integrator's factorised speed [rad/s]
         self.refactorisations = 0
@@ -289,13 +294,19 @@ class RigSimulator:
                                                    if self._jitter else 0.0))
         self._slope_prev = 0.0
         self._drift_k = self._drift.values(0, 1)[0] if self._drift else np.zeros(2)
-        probes = self.model.probe_selection
-        self._probe_index = np.array([pos[int(np.flatnonzero(row)[0])] for row in probes])
+        # record the DOFs the probes read; a probe off the x or y axis reads a combination
+        probes = self.model.probe_selection[:, lat]
+        if np.array_equal(np.sort(probes, axis=1)[:, -1], np.ones(len(probes))) \
+                and np.count_nonzero(probes) == len(probes):
+            self._probe_index, self._probe_matrix = np.argmax(probes, axis=1), None
+        else:
+            self._probe_index = np.flatnonzero(np.any(probes != 0.0, axis=0))
+            self._probe_matrix = probes[:, self._probe_index]
         self._rng = np.random.default_rng(self.settings.seed)
         self.probe_nuisances = None
         if not self.nuisances.probe_side_is_zero:
             self.probe_nuisances = nuisances_mod.ProbeNuisances(
-                self.nuisances, self.settings.sample_rate_hz, self._probe_index.size)
+                self.nuisances, self.settings.sample_rate_hz, len(probes))
         self._step = 0
         self.sample_index = 0
         self.q, self.v = self._initial_state()
@@ -480,12 +491,13 @@ class RigSimulator:
             slow = self._slow_samples(n_samples)
             phi, speed, accel, drift, set_speed = self._step_loads(slow, n_samples)
             me = self.model.unbalance_mass_eccentricity_kg_m * (1.0 + drift[:, 0])
-            ph = phi + self.rig.disk.unbalance_phase_rad + drift[:, 1]
+            ph = phi + self.model.unbalance_phase_rad + drift[:, 1]
             cos, sin = np.cos(ph), np.sin(ph)
             w2 = speed**2
             unb = np.stack([me * (w2 * cos - accel * sin), me * (w2 * sin + accel * cos)], axis=1)
             speed_s = slow['speed'][:-1]
-        parts = [unb, self.loads.amb_force(t)]
+        loads = self.loads
+        parts = [unb @ loads.disk_weights.T, loads.amb_force(t) @ loads.amb_weights.T]
         if not nz.misalignment.is_zero:
             parts.append(nz.misalignment.force(phi))
         point = np.hstack(parts)
@@ -494,7 +506,7 @@ class RigSimulator:
         else:
             probes = self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
                                          self.decimation, self._probe_index)
-        return probes, phi[:-1:self.decimation], speed_s
+        return self._read_probes(probes), phi[:-1:self.decimation], speed_s
 
     def _run_varying(self, q, v, phi, point, set_speed) -> np.ndarray:
         """
@@ -520,6 +532,10 @@ class RigSimulator:
                 self._probe_index, speed_offsets=set_speed[s:e + 1] - self._omega_ref))
             s = e
         return np.concatenate(parts) if parts else np.zeros((0, self._probe_index.size))
+
+    def _read_probes(self, recorded: np.ndarray) -> np.ndarray:
+        """Probe signals (n, 6) [m] from the recorded DOFs (n, k) (`_probe_index`)."""
+        return recorded if self._probe_matrix is None else recorded @ self._probe_matrix.T
 
     def _set_reference(self, speed_rad_s: float) -> None:
         """Refactorise the integrator at the set speed Omega_ref [rad/s] (D = Dd + Omega G)."""
