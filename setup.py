@@ -8,6 +8,8 @@ from setuptools import setup
 
 package_name = 'rotor_crack_monitor'
 CONFIG_FILES = sorted(f for f in glob('config/*') if os.path.isfile(f))
+# ROSS's rotor files (the sources of config/compressor.yaml), in config/ross/.
+ROSS_FILES = sorted(f for f in glob('config/ross/*') if os.path.isfile(f))
 
 # Node executables: one per module under rotor_crack_monitor/nodes/, each a main(args=None).
 # setup.cfg puts them in lib/rotor_crack_monitor/, where `ros2 run` looks.
@@ -55,6 +57,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', CONFIG_FILES),
+        ('share/' + package_name + '/config/ross', ROSS_FILES),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=INSTALL_REQUIRES,
