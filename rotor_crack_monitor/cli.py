@@ -29,6 +29,8 @@ COMMANDS = {
     'report': ('rotor_crack_monitor.commands.report', 'HTML report of a recorded run'),
     'import-daq': ('rotor_crack_monitor.commands.import_daq',
                    'turn a DAQ export (CSV/NPZ + channel map) into a rig bag'),
+    'import-ross': ('rotor_crack_monitor.commands.import_ross',
+                    'convert a ROSS rotor (.toml/.json) into a rig YAML'),
     'reindex': ('rotor_crack_monitor.commands.reindex', 'make an interrupted recording readable'),
     'demo': ('rotor_crack_monitor.commands.demo',
              'run the whole monitoring graph on the simulated rig and locate the crack'),

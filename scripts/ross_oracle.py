@@ -100,7 +100,7 @@ def main():
             'load': "ross.Rotor.load('config/ross/compressor_example.toml')",
             'mass': 'rotor.m, rotor.m_shaft, rotor.m_disks',
             'modal': f'rotor.run_modal(speed=w, num_modes={NUM_MODES_CALL}, sparse=False) '
-                     f"for w in {SPEEDS_RAD_PER_S} rad/s; modes with shapes[i].mode_type == "
+                     f'for w in {SPEEDS_RAD_PER_S} rad/s; modes with shapes[i].mode_type == '
                      f"'Lateral' kept, first {N_MODES}; whirl from modal.whirl_direction()",
             'critical_speeds': f'rotor.run_critical_speed(num_modes={2 * N_CRITICAL}) '
                                '(newton on s - wd_i(s), rtol 0.005; default sparse run_modal)',

@@ -1,0 +1,107 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+``rotor-crack-monitor import-ross ROTOR.toml|.json --out RIG.yaml``: a ROSS rotor to a rig YAML.
+
+Converts a ROSS save file (`io.ross_import`; ROSS itself is not needed) into the ``rig:``
+form of `docs/rotor_description.md`. Node numbers on the command line are ours, 1-based
+(ROSS node n is node n + 1), as in the written file. The file starts with a comment naming
+the source, the ROSS version that wrote it and every warning (what was not carried over);
+the warnings also go to stderr. No date is written, so the output is reproducible. A bad
+file or argument is an error (exit 2); an existing ``--out`` is kept unless ``--force``.
+"""
+
+import sys
+
+
+def _ints(text):
+    """Parse ``N1,N2,...`` as integers (argparse type)."""
+    import argparse
+    try:
+        return [int(v) for v in text.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected comma-separated integers, got {text!r}')
+
+
+def _floats(text):
+    """Parse ``A,B,...`` as floats (argparse type)."""
+    import argparse
+    try:
+        return [float(v) for v in text.split(',')]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {text!r}')
+
+
+def _unbalance(text):
+    """Parse ``NODE:ECCENTRICITY_M`` (argparse type)."""
+    import argparse
+    try:
+        node, eccentricity = text.split(':')
+        return int(node), float(eccentricity)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected NODE:ECCENTRICITY_M, got {text!r}')
+
+
+def add_arguments(parser):
+    """Add this subcommand's options to ``parser``."""
+    parser.add_argument('file', metavar='ROTOR', help='ROSS rotor file (Rotor.save: .toml, .json)')
+    parser.add_argument('--out', required=True, metavar='RIG.yaml', help='rig YAML to write')
+    parser.add_argument('--force', action='store_true', help='overwrite an existing --out')
+    parser.add_argument('--probe-nodes', type=_ints, metavar='N1,N2,N3',
+                        help='nodes of the three probe pairs (default: bearing 1, midway '
+                             'between the first two bearings, bearing 2)')
+    parser.add_argument('--probe-angles-deg', type=_floats, metavar='A,B',
+                        help='axes of every probe pair [deg from +x towards +y] (default 0,90)')
+    parser.add_argument('--exciter-node', type=int, metavar='N',
+                        help='node of the exciter (AMB or shaker; default none)')
+    parser.add_argument('--speed-hz', type=float, metavar='F',
+                        help="running speed [Hz] (default: ROSS's rated_w, else the middle of "
+                             'the range all bearing and seal tables cover)')
+    parser.add_argument('--unbalance', type=_unbalance, metavar='NODE:ECC_M',
+                        help='give the disk at NODE an unbalance eccentricity [m] (default none)')
+    parser.add_argument('--comment', action='append', default=[], metavar='TEXT',
+                        help='extra header comment line (repeatable), e.g. why the exciter is '
+                             'where it is')
+
+
+def render(rig, source, version, warnings, comments=()):
+    """Return the YAML text: the header comment, then ``rig:``."""
+    import textwrap
+
+    import yaml
+
+    lines = [f'# Converted from {source} (written by ROSS {version}) by',
+             '# `rotor-crack-monitor import-ross`; docs/rotor_description.md describes the form.',
+             '# ROSS node n is node n + 1 here.']
+    lines += [f'# {c}' for c in comments]
+    if warnings:
+        lines.append('# Not carried over / warnings:')
+        for warning in warnings:
+            lines += textwrap.wrap(warning, 99, initial_indent='#   - ',
+                                   subsequent_indent='#     ', break_on_hyphens=False)
+    body = yaml.safe_dump({'rig': rig}, sort_keys=False, default_flow_style=None, width=99)
+    return '\n'.join(lines) + '\n' + body
+
+
+def run(args):
+    """Convert the file; return 0 (bad input raises ValueError, exit 2)."""
+    import pathlib
+
+    from rotor_crack_monitor.io import ross_import
+
+    out = pathlib.Path(args.out)
+    if out.exists() and not args.force:
+        raise ValueError(f'{out}: already exists; refusing to overwrite (use --force)')
+    data = ross_import.read_ross_file(args.file)
+    rig, warnings = ross_import.ross_to_rig(
+        data, probe_nodes=args.probe_nodes, probe_angles_deg=args.probe_angles_deg,
+        exciter_node=args.exciter_node, speed_hz=args.speed_hz, unbalance=args.unbalance)
+    for warning in warnings:
+        print(f'import-ross: warning: {warning}', file=sys.stderr)
+    text = render(rig, args.file, ross_import.ross_version(data), warnings, args.comment)
+    out.write_text(text)
+    print(f'wrote {out}: {len(rig["shaft"]["sections"])} elements, '
+          f'{len(rig["shaft"]["sleeves"])} sleeves, {len(rig["disks"])} disks, '
+          f'{len(rig["bearings"])} bearings, {len(rig["seals"])} seals, '
+          f'{len(warnings)} warnings')
+    return 0
