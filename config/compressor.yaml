@@ -9,7 +9,8 @@
 # Unbalance 2.8 um on the middle impeller (node 27): ISO 1940 G2.5 at 900 rad/s (2.5 mm/s / 900).
 # Not carried over / warnings:
 #   - material 'shaft_mat_2': Poisson's ratio E / (2 G_s) - 1 = -0.5 clamped to 0 (G 6894.75 Pa
-#     becomes 3447.38 Pa); it carries sleeves only
+#     becomes 3447.38 Pa); it carries sleeves only, whose stiffness is negligible, but their
+#     Timoshenko phi (mass matrix distribution) changes
 #   - bearings/seals: ROSS interpolates tables of 4+ points with a cubic smoothing spline
 #     (UnivariateSpline), the rig model linearly; between table points the coefficients differ
 #     slightly

@@ -18,9 +18,12 @@ Mapping, and the decisions where ROSS and the rig description differ:
   elements share a span (a hub or a mass-only sleeve on the shaft) the one with the largest
   E*I is the load-carrying one, the element's section (where a crack is); the others become
   ``sleeves``. Ties go to the first in the file.
-- **Materials** by their ROSS name; Poisson's ratio is E / (2 G_s) - 1. A ratio outside
-  [0, 0.5] is clamped with a warning if the material carries no section (a sleeve's stiffness,
-  e.g. the compressor's 1 psi mass-only layers, is negligible), else refused.
+- **Materials** by their ROSS name; Poisson's ratio is E / (2 G_s) - 1, as ROSS derives it.
+  A ratio outside [0, 0.5] (what the loader accepts) is clamped with a warning if the material
+  carries no section, else refused: the compressor's mass-only sleeves (E = G_s = 1 psi, so
+  -0.5) have negligible stiffness, but the clamp changes G and so their elements' shear
+  parameter phi, which shifts how their (unchanged) mass is distributed in the consistent mass
+  matrix.
 - **Disks** in the inertial form (``m``, ``Ip``, ``Id`` as ROSS stores them); no unbalance
   (ROSS has none) unless `ross_to_rig` is given one.
 - **Bearings and seals** (``BearingElement``, ``SealElement``): full K, C (and M when it is
@@ -270,7 +273,9 @@ def _materials(spans, warnings):
             warnings.append(
                 f"material {name!r}: Poisson's ratio E / (2 G_s) - 1 = {nu:g} clamped to "
                 f'{clamped:g} (G {mat["G_s"]:g} Pa becomes '
-                f'{mat["E"] / (2 * (1 + clamped)):g} Pa); it carries sleeves only')
+                f'{mat["E"] / (2 * (1 + clamped)):g} Pa); it carries sleeves only, whose '
+                'stiffness is negligible, but their Timoshenko phi (mass matrix distribution) '
+                'changes')
             nu = clamped
         out[name] = {'youngs_modulus_pa': mat['E'], 'poisson_ratio': nu,
                      'density_kg_per_m3': mat['rho']}
