@@ -19,20 +19,17 @@ Mapping, and the decisions where ROSS and the rig description differ:
   E*I is the load-carrying one, the element's section (where a crack is); the others become
   ``sleeves``. Ties go to the first in the file.
 - **Materials** by their ROSS name; Poisson's ratio is E / (2 G_s) - 1, as ROSS derives it.
-  A ratio outside [0, 0.5] (what the loader accepts) is clamped with a warning if the material
-  carries no section, else refused: the compressor's mass-only sleeves (E = G_s = 1 psi, so
-  -0.5) have negligible stiffness, but the clamp changes G and so their elements' shear
-  parameter phi, which shifts how their (unchanged) mass is distributed in the consistent mass
-  matrix.
+  The compressor's mass-only sleeves have E = G_s = 1 psi, so -0.5, which the loader accepts
+  (it takes (-1, 0.5]); a ratio outside that is refused.
 - **Disks** in the inertial form (``m``, ``Ip``, ``Id`` as ROSS stores them); no unbalance
   (ROSS has none) unless `ross_to_rig` is given one.
 - **Bearings and seals** (``BearingElement``, ``SealElement``): full K, C (and M when it is
   not zero) tables over ``speed_hz`` = ROSS ``frequency`` / (2 pi) (ROSS stores rad/s).
   Omitted ROSS coefficients take ROSS's defaults (kyy = kxx, cyy = cxx, myy = mxx, the rest
-  0). ROSS interpolates a table of 4 or more points with a cubic smoothing spline
-  (``scipy.interpolate.UnivariateSpline``) and extrapolates it; our loader interpolates
-  linearly and refuses extrapolation, so coefficients between table points differ slightly
-  (a warning says so).
+  0). Tables are written with ``interpolation: ross_spline``, ROSS's own interpolation (a
+  cubic smoothing spline, ``scipy.interpolate.UnivariateSpline``, for 4 or more points), so
+  the coefficients between table points are ROSS's; unlike ROSS, the loader refuses a speed
+  outside the tables instead of extrapolating.
 - **Speed**: the argument, else ROSS's ``rated_w``, else the middle of the speed range that
   every table covers.
 - **Probes** (ROSS has none): three pairs, by default at bearing 1, at the node midway between
@@ -237,6 +234,7 @@ def _rig_bearing(node, tag, frequency, table):
     out = {'node': node, 'name': tag}
     if frequency is not None and len(frequency) > 1:
         out['speed_hz'] = [f / (2.0 * math.pi) for f in frequency]
+        out['interpolation'] = 'ross_spline'
     has_mass = any(v != 0.0 for key in _LATERAL if key[0] == 'm' for v in table[key])
     for key in _LATERAL:
         if key[0] == 'm' and not has_mass:
@@ -263,20 +261,11 @@ def _materials(spans, warnings):
     for name, entry in materials.items():
         mat = entry['_ross']
         nu = mat['E'] / (2.0 * mat['G_s']) - 1.0
-        if not 0.0 <= nu <= 0.5:
-            carrying = [el for el, is_section in users[name] if is_section]
-            if carrying:
-                raise RossImportError(
-                    f'material {name!r} (used by {carrying[0]}): E / (2 G_s) - 1 = {nu:g} is '
-                    "not a Poisson's ratio in [0, 0.5]")
-            clamped = min(max(nu, 0.0), 0.5)
-            warnings.append(
-                f"material {name!r}: Poisson's ratio E / (2 G_s) - 1 = {nu:g} clamped to "
-                f'{clamped:g} (G {mat["G_s"]:g} Pa becomes '
-                f'{mat["E"] / (2 * (1 + clamped)):g} Pa); it carries sleeves only, whose '
-                'stiffness is negligible, but their Timoshenko phi (mass matrix distribution) '
-                'changes')
-            nu = clamped
+        if not -1.0 < nu <= 0.5:
+            used = users[name][0][0]
+            raise RossImportError(
+                f'material {name!r} (used by {used}): E / (2 G_s) - 1 = {nu:g} is not a '
+                "Poisson's ratio in (-1, 0.5]")
         out[name] = {'youngs_modulus_pa': mat['E'], 'poisson_ratio': nu,
                      'density_kg_per_m3': mat['rho']}
     return out
@@ -409,10 +398,6 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_node=N
     if not supports['BearingElement']:
         raise RossImportError('no BearingElement: the rotor has no support')
     tables = [b for cls in supports.values() for b in cls if b[2] is not None and len(b[2]) > 1]
-    if any(len(b[2]) > 3 for b in tables):
-        warnings.append('bearings/seals: ROSS interpolates tables of 4+ points with a cubic '
-                        'smoothing spline (UnivariateSpline), the rig model linearly; between '
-                        'table points the coefficients differ slightly')
     bearings = [_rig_bearing(n + 1, tag, f, t) for n, tag, f, t in supports['BearingElement']]
     seals = [_rig_bearing(n + 1, tag, f, t) for n, tag, f, t in supports['SealElement']]
 

@@ -310,25 +310,32 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
     """
     Critical speeds [Hz]: speeds Omega where a whirl branch f_j(Omega) meets harmonic * Omega.
 
-    Each branch's crossing is bracketed (from Omega = 0 upwards, doubling the upper end from
-    the branch's standstill frequency) and solved with Brent's method on
+    Each branch's crossing is bracketed (from Omega = 0, or the lowest speed the bearing and
+    seal tables cover, upwards, doubling the upper end from the branch's frequency there,
+    never above the tables) and solved with Brent's method on
     g(Omega) = f_j(Omega) - harmonic * Omega to `xtol_hz`; no grid reading. Returns the first
     `n_forward` forward and `n_backward` backward critical speeds (fewer if a branch never
     crosses below `max_speed_hz`, default 8 times the branch's frequency at standstill).
     """
     if harmonic <= 0:
         raise ValueError(f'harmonic must be positive, got {harmonic}')
+    # speed-dependent bearings and seals are known only over their tables: search there
+    config = getattr(model, 'config', None)
+    low_hz, high_hz = (0.0, np.inf) if config is None else config.speed_range_hz
     result = {}
     for whirl, count in (('forward', n_forward), ('backward', n_backward)):
         found = []
         for j in range(count):
             def g(speed_hz, j=j, whirl=whirl):
                 return _branch_frequency_hz(model, speed_hz, whirl, j) - harmonic * speed_hz
-            f0 = _branch_frequency_hz(model, 0.0, whirl, j)
+            f0 = _branch_frequency_hz(model, low_hz, whirl, j)
             if not np.isfinite(f0) or f0 <= 0:
                 break
             cap = 8.0 * f0 / harmonic if max_speed_hz is None else max_speed_hz
-            lo, hi = 0.0, min(f0 / harmonic, cap)
+            cap = min(cap, high_hz)
+            if low_hz > 0.0 and g(low_hz) <= 0:
+                break  # the branch crosses below the tables' lowest speed: not known here
+            lo, hi = low_hz, max(low_hz, min(f0 / harmonic, cap))
             g_hi = g(hi)
             while g_hi > 0 and hi < cap:
                 lo, hi = hi, min(2.0 * hi, cap)

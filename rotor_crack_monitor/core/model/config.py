@@ -51,7 +51,9 @@ class Material:
     """Isotropic, linear-elastic shaft material."""
 
     youngs_modulus_pa: float = field(metadata=positive('Young modulus E [Pa]'))
-    poisson_ratio: float = field(metadata=_spec(0.0, 0.5, doc='Poisson ratio nu [-]'))
+    # down to -1 (exclusive): ROSS's mass-only sleeve materials have E = G, nu = -0.5
+    poisson_ratio: float = field(metadata=_spec(-1.0, 0.5, exclusive_minimum=True,
+                                                doc='Poisson ratio nu [-]'))
     density_kg_per_m3: float = field(metadata=positive('density rho [kg/m^3]'))
 
 
@@ -229,6 +231,10 @@ class Bearing:
         default=None, metadata=non_negative('isotropic radial damping [N s/m]'))
     speed_hz: tuple[float, ...] = field(default=(), metadata={
         'doc': 'speeds [Hz] of the coefficient tables, increasing; empty: constant'})
+    interpolation: str = field(default='linear', metadata={
+        'doc': "between table speeds: 'linear', or 'ross_spline' (ROSS's: a cubic smoothing "
+               "spline, scipy UnivariateSpline with s = n, for 4+ points; a polynomial "
+               "through 2 or 3)"})
     kxx_n_per_m: tuple[float, ...] = _coefficient('K_xx [N/m]')
     kxy_n_per_m: tuple[float, ...] = _coefficient('K_xy [N/m] (x force per y displacement)')
     kyx_n_per_m: tuple[float, ...] = _coefficient('K_yx [N/m]')
@@ -250,6 +256,9 @@ class Bearing:
         if full and short:
             raise ConfigError(f'{short[0]}: the isotropic shorthand excludes the full form '
                               f'({full[0]})')
+        if self.interpolation not in ('linear', 'ross_spline'):
+            raise ConfigError(f"interpolation: {self.interpolation!r} is not 'linear' or "
+                              "'ross_spline'")
         speeds = np.asarray(self.speed_hz, dtype=float)
         if speeds.size and (np.any(speeds < 0.0) or np.any(np.diff(speeds) <= 0.0)):
             raise ConfigError('speed_hz: must be >= 0 and strictly increasing')
@@ -296,7 +305,13 @@ class Bearing:
                 return 0.0
             if len(v) == 1:
                 return float(v[0])
-            return float(np.interp(speed_hz, self.speed_hz, v))
+            if self.interpolation == 'linear':
+                return float(np.interp(speed_hz, self.speed_hz, v))
+            import scipy.interpolate   # only for a rotor that asks for it
+            if len(v) >= 4:
+                return float(scipy.interpolate.UnivariateSpline(self.speed_hz, v)(speed_hz))
+            return float(scipy.interpolate.interp1d(self.speed_hz, v,
+                                                    kind=len(v) - 1)(speed_hz))
         out = np.array([value(k) for k in _COEFFICIENTS]).reshape(3, 2, 2)
         return out[0], out[1], out[2]
 
