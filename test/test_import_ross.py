@@ -95,7 +95,9 @@ def test_default_speed_and_probes(imported):
                                             / (4 * math.pi))
     assert [p['node'] for p in rig['probes']] == [8, 28, 49]
     assert rig['exciters'] == []
-    assert any('shaft_mat_2' in w for w in warnings)
+    # ROSS's sleeve material (E = G_s = 1 psi) is carried over as it is: nu = -0.5
+    assert rig['materials']['shaft_mat_2']['poisson_ratio'] == pytest.approx(-0.5)
+    assert [w for w in warnings if 'unbalance' not in w] == []   # ROSS files carry none
 
 
 def test_packaged_compressor_yaml_is_this_import(imported):
