@@ -1,8 +1,10 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The packaged compressor (config/compressor.yaml, from ROSS's compressor example) against
-ROSS 2.3.0's own numbers (test/data/ross_compressor_oracle.json, scripts/ross_oracle.py).
+The packaged compressor against ROSS 2.3.0's own numbers.
+
+config/compressor.yaml is ROSS's compressor example converted by import-ross; the numbers are
+test/data/ross_compressor_oracle.json (scripts/ross_oracle.py).
 
 The issue's acceptance is 0.5 %; the model assembles the same elements, so the measured
 agreement is ~1e-6, and a wrong section, sleeve, disk or bearing term moves a frequency by

@@ -24,9 +24,10 @@ stiffen, i.e. that rise with speed; `test/test_analysis.py` checks this on an ov
 
 Solver (decision): the lowest modes come from shift-invert Arnoldi (ARPACK) about s = 0 with
 the explicit inverse A^-1 = [[-K^-1 D, -K^-1 M], [I, 0]] (one Cholesky factor of K per call;
-LU when cross-coupled supports make K non-symmetric), which is about four times faster than a dense eigen-decomposition of the 256-state matrix and
-agrees with it to ~1e-9 relative. A singular K (a free rotor) or a request for most of the
-spectrum falls back to the dense decomposition.
+LU when cross-coupled supports make K non-symmetric), which is about four times faster than
+a dense eigen-decomposition of the 256-state matrix and agrees with it to ~1e-9 relative. A
+singular K (a free rotor) or a request for most of the spectrum falls back to the dense
+decomposition.
 """
 
 from dataclasses import dataclass
@@ -96,7 +97,7 @@ class _Lateral(typing.NamedTuple):
 
 
 def _at_speed(model, speed_rad_s: float):
-    """The model's matrices at the speed (speed-dependent supports; `RotorModel.at_speed`)."""
+    """Return the matrices at the speed (speed-dependent supports; `RotorModel.at_speed`)."""
     at_speed = getattr(model, 'at_speed', None)
     return model if at_speed is None else at_speed(float(speed_rad_s))
 

@@ -1,3 +1,5 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
 """
 Global finite-element model of the rotor-bearing rig (paper eqs 1-4).
 
@@ -90,7 +92,7 @@ class RotorMatrices:
         return self.damping + speed_rad_s * self.gyroscopic
 
     def at_speed(self, speed_rad_s: float) -> 'RotorMatrices':
-        """The matrices at another speed [rad/s]: these (their supports are constant)."""
+        """Return the matrices at another speed [rad/s]: these (their supports are constant)."""
         return self
 
     def element_section(self, element: int) -> elements.ShaftSection:
@@ -158,7 +160,7 @@ class RotorModel(RotorMatrices):
         return 0.5 * float(z[element - 1] + z[element])
 
     def at_speed(self, speed_rad_s: float) -> 'RotorModel':
-        """The model at another speed [rad/s]: rebuilt if a support depends on speed."""
+        """Return the model at another speed [rad/s], rebuilt if a support depends on speed."""
         if not any(b.is_speed_dependent for b in self.config.bearings + self.config.seals):
             return self
         return build_model(self.config.with_speed(speed_rad_s / (2.0 * np.pi)))
@@ -217,7 +219,7 @@ class RotorModel(RotorMatrices):
 
     @cached_property
     def disks(self) -> tuple:
-        """The rigid disks (`elements.RigidDisk`), in config order."""
+        """Every rigid disk of the rig as an `elements.RigidDisk`, in config order."""
         return tuple(rig_disk(self.config, d) for d in self.config.disks)
 
     @cached_property
@@ -231,7 +233,9 @@ class RotorModel(RotorMatrices):
     def unbalance_mass_eccentricity_kg_m(self) -> float:
         """Unbalance m e [kg m] of the reference disk (the largest; 0 without disks)."""
         i = self._unbalance_reference
-        return 0.0 if i < 0 else self.disks[i].mass_kg * self.config.disks[i].unbalance_eccentricity_m
+        if i < 0:
+            return 0.0
+        return self.disks[i].mass_kg * self.config.disks[i].unbalance_eccentricity_m
 
     @property
     def unbalance_phase_rad(self) -> float:

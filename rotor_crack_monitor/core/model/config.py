@@ -203,8 +203,8 @@ class Disk:
         return self.outer_diameter_m is not None
 
 
-_COEFFICIENTS = tuple(f'{kind}{ij}_{unit}' for kind, unit in (('k', 'n_per_m'),
-                                                             ('c', 'n_s_per_m'), ('m', 'kg'))
+_COEFFICIENTS = tuple(f'{kind}{ij}_{unit}'
+                      for kind, unit in (('k', 'n_per_m'), ('c', 'n_s_per_m'), ('m', 'kg'))
                       for ij in ('xx', 'xy', 'yx', 'yy'))
 
 
@@ -232,9 +232,9 @@ class Bearing:
     speed_hz: tuple[float, ...] = field(default=(), metadata={
         'doc': 'speeds [Hz] of the coefficient tables, increasing; empty: constant'})
     interpolation: str = field(default='linear', metadata={
-        'doc': "between table speeds: 'linear', or 'ross_spline' (ROSS's: a cubic smoothing "
-               "spline, scipy UnivariateSpline with s = n, for 4+ points; a polynomial "
-               "through 2 or 3)"})
+        'doc': 'between table speeds: linear, or ross_spline (ROSS: a cubic smoothing '
+               'spline, scipy UnivariateSpline with s = n, for 4+ points; a polynomial '
+               'through 2 or 3)'})
     kxx_n_per_m: tuple[float, ...] = _coefficient('K_xx [N/m]')
     kxy_n_per_m: tuple[float, ...] = _coefficient('K_xy [N/m] (x force per y displacement)')
     kyx_n_per_m: tuple[float, ...] = _coefficient('K_yx [N/m]')
@@ -438,7 +438,7 @@ class RigConfig:
 
     @property
     def exciter(self) -> typing.Optional[Exciter]:
-        """The exciter (AMB or shaker), or None for a machine without one."""
+        """Return the AMB or shaker, or None for a machine without one."""
         return self.exciters[0] if self.exciters else None
 
     def with_speed(self, speed_hz: float) -> 'RigConfig':

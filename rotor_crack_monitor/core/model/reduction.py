@@ -86,7 +86,7 @@ def _plane_dofs(model: RotorModel, translation: int, rotation: int) -> np.ndarra
 
 
 def _symmetric_part(a: np.ndarray) -> np.ndarray:
-    """(A + A') / 2: A itself, bit for bit, when A is symmetric."""
+    """Return (A + A') / 2: A itself, bit for bit, when A is symmetric."""
     return 0.5 * (a + a.T)
 
 

@@ -381,13 +381,29 @@ def check_configurations(baseline, path, rig: dict = None, monitor: dict = None)
         if want is None:
             continue
         diff = config_mod.config_differences(
-            _with_defaults(getattr(baseline, name), _default_config(name)), want)
+            _stored_config(name, getattr(baseline, name)), want)
         if diff:
             shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
                                            else '')
             raise BaselineError(
                 f'{path}: learned with another {name} configuration (differs in {shown});'
                 ' calibrate again with this configuration')
+
+
+def _stored_config(name: str, stored):
+    """
+    Return a baseline's stored configuration in today's form, to compare with the running one.
+
+    A rig is read as a rig file is (`config.rig_from_dict`: the first rig form upgraded, its
+    defaults filled in); a monitor configuration gets the defaults of keys it lacks. A rig that
+    no longer loads is compared as stored (it then differs).
+    """
+    if name == 'rig' and isinstance(stored, dict):
+        try:
+            return config_mod.to_dict(config_mod.rig_from_dict(stored))
+        except config_mod.ConfigError:
+            return stored
+    return _with_defaults(stored, _default_config(name))
 
 
 def _default_config(name: str) -> dict:
