@@ -115,3 +115,20 @@ def test_unreadable_or_invalid_files(tmp_path):
     other.write_text('not_rig: {}\n')
     with pytest.raises(ConfigError, match="missing section 'rig'"):
         load_rig(other)
+
+
+@pytest.mark.parametrize('path, value, key_in_message', [
+    (('rig', 'shaft', 'sections', 0, 'taper_m'), 0.1, 'sections[0].taper_m'),      # unknown
+    (('rig', 'shaft', 'sections', 0, 'length_m'), -0.5, 'sections[0].length_m'),   # negative
+    (('rig', 'probes', 1, 'node'), 40, 'probes[1].node'),                          # no node
+    (('rig', 'bearings', 0), {'node': 8, 'speed_hz': [50.0, 80.0], 'kxx_n_per_m': [1e6, 2e6]},
+     'speed_hz: 27 Hz is outside the speed_hz table of bearings[0]'),              # table
+])
+def test_a_bad_rotor_file_is_exit_2_naming_the_field(tmp_path, rig_dict, capsys, path, value,
+                                                     key_in_message):
+    from rotor_crack_monitor import cli
+    rc = cli.main(['campbell', '--config', str(write(tmp_path, mutate(rig_dict, path, value))),
+                   '--out', str(tmp_path / 'out'), '--no-plots'])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: ') and key_in_message in err and 'Traceback' not in err
