@@ -89,3 +89,18 @@ def config_path(name):
             f'config file {name!r} not found in {config_dir} '
             f'(available: {", ".join(available) or "none"})')
     return path
+
+
+# The packaged rotors, each with the simulation and monitor settings made for it (file names
+# under config/): `demo --rig NAME`, `bench scale`.
+PACKAGED_RIGS = {
+    'paper': ('rig.yaml', 'simulation.yaml', 'monitor.yaml'),
+    'compressor': ('compressor.yaml', 'compressor_simulation.yaml', 'compressor_monitor.yaml'),
+}
+
+
+def packaged_rig_files(name):
+    """Return the (rig, simulation, monitor) config paths of packaged rotor `name`."""
+    if name not in PACKAGED_RIGS:
+        raise ValueError(f'unknown packaged rig {name!r} (known: {", ".join(PACKAGED_RIGS)})')
+    return tuple(config_path(f) for f in PACKAGED_RIGS[name])

@@ -3,9 +3,10 @@
 """
 Benchmark: the cost of the rig and the bank as the rotor grows, paper rig against compressor.
 
-For each packaged rotor (`RIGS`: the paper's rig, baseline of the run; ROSS's compressor) at
-its own integration step, sample rate and candidate set: the simulated rig and the observer
-bank in x real time, and their cost per unit of size, so that the growth is visible:
+For each packaged rotor (`paths.PACKAGED_RIGS`: the paper's rig, the baseline of the run;
+ROSS's compressor) at its own integration step, sample rate, crack and candidate set (its
+simulation and monitor files): the simulated rig and the observer bank in x real time, and
+their cost per unit of size, so that the growth is visible:
 
 - rig: ns per lateral DOF per integration step;
 - bank: ns per candidate per sample and per observer state per sample.
@@ -20,12 +21,6 @@ from rotor_crack_monitor.benchmarks import common
 
 NAME = 'scale'
 DESCRIPTION = 'rig and bank cost per DOF and per candidate, paper rig vs compressor'
-
-# name -> (rig, simulation, monitor) files under config/; the crack is the simulation file's
-RIGS = {
-    'paper': ('rig.yaml', 'simulation.yaml', 'monitor.yaml'),
-    'compressor': ('compressor.yaml', 'compressor_simulation.yaml', 'compressor_monitor.yaml'),
-}
 
 
 def add_arguments(parser):
@@ -42,9 +37,9 @@ def _measure_rotor(name: str, args) -> dict:
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.rig import simulator as rig_mod
-    from rotor_crack_monitor.paths import config_path
+    from rotor_crack_monitor.paths import packaged_rig_files
 
-    rig_file, sim_file, mon_file = (config_path(f) for f in RIGS[name])
+    rig_file, sim_file, mon_file = packaged_rig_files(name)
     rig = load_rig(rig_file)
     sim_cfg = rig_mod.load_simulation(sim_file)
     monitor = load_monitor(mon_file)
@@ -95,7 +90,9 @@ def _measure_rotor(name: str, args) -> dict:
 def run(args):
     """Measure every packaged rotor; print unit costs relative to the paper rig's."""
     common.print_header(NAME, DESCRIPTION)
-    results = {name: _measure_rotor(name, args) for name in RIGS}
+    from rotor_crack_monitor.paths import PACKAGED_RIGS
+
+    results = {name: _measure_rotor(name, args) for name in PACKAGED_RIGS}
     base = results['paper']
     ok = True
     for name, r in results.items():
