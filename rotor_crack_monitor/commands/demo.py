@@ -4,9 +4,11 @@
 ``rotor-crack-monitor demo``: the whole monitoring graph on the simulated rig.
 
 Starts, as separate processes with `config/graph.yaml` (as `launch/monitor.launch.py` does on
-a ROS install): the recorder (bag under ``--out``), the localiser, the observer bank (all 31
-candidates in one process) and the rig with a crack. It prints every location update and ends
-with the located crack and the bag's path.
+a ROS install): the recorder (bag under ``--out``), the localiser, the observer bank (every
+candidate in one process) and the rig with a crack. It prints every location update and ends
+with the located crack and the bag's path. ``--rig`` picks a packaged rotor with its own
+simulation and monitor settings (`paths.PACKAGED_RIGS`): the paper's rig (default) or ROSS's
+compressor; the nodes get those files and the rotor's speed, sample rate and crack.
 
 Security defaults: a DDS domain of its own (a free-looking ID from the PID unless
 ROS_DOMAIN_ID is set) and localhost-only discovery (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST),
@@ -22,8 +24,11 @@ MIN_DURATION_S = 7.0   # settle 1 s + window 2 s + (danger_windows 5 - 1) hops o
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
-    parser.add_argument('--crack-element', type=int, default=16, metavar='E',
-                        help='cracked element of the simulated rig (1..31; default 16)')
+    parser.add_argument('--rig', default='paper', metavar='NAME',
+                        help='packaged rotor: paper (default) or compressor')
+    parser.add_argument('--crack-element', type=int, default=None, metavar='E',
+                        help="cracked element of the simulated rig (default: the rotor's "
+                             'simulation file: 16 on the paper rig)')
     parser.add_argument('--crack-depth', type=float, default=0.4, metavar='MU',
                         help="crack depth a/D (default 0.4, the paper's 40 %% crack)")
     parser.add_argument('--duration', type=float, default=8.0, metavar='S',
@@ -50,9 +55,11 @@ def run(args):
     from std_msgs.msg import Float64MultiArray
 
     from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.rig.simulator import load_simulation
     from rotor_crack_monitor.io import contract
     from rotor_crack_monitor.nodes.common import status_qos
     from rotor_crack_monitor.paths import config_path
+    from rotor_crack_monitor.paths import packaged_rig_files
 
     if not 0.0 <= args.crack_depth <= 0.5:
         raise ValueError(f'--crack-depth {args.crack_depth!r}: must be in [0, 0.5]')
@@ -60,9 +67,18 @@ def run(args):
         raise ValueError(f'--duration must be >= {MIN_DURATION_S:g} s (1 s settling + 2 s window '
                          '+ 4 more windows every 1 s: the localiser publishes the location after '
                          '5 consecutive detected windows, config/graph.yaml danger_windows)')
-    n_elements = load_rig().shaft.n_elements
+    rig_file, sim_file, monitor_file = packaged_rig_files(args.rig)
+    rig, sim = load_rig(rig_file), load_simulation(sim_file)
+    if args.crack_element is None:
+        args.crack_element = sim.crack.element
+    n_elements = rig.shaft.n_elements
     if not 1 <= args.crack_element <= n_elements:
         raise ValueError(f'--crack-element {args.crack_element}: not in 1..{n_elements}')
+    # the packaged files for every node; blocks of 50 ms (20 messages/s per topic, as at 1 kHz)
+    files = {'rig_config': str(rig_file), 'monitor_config': str(monitor_file)}
+    rig_params = {'rig_config': str(rig_file), 'simulation_config': str(sim_file),
+                  'speed_hz': rig.speed_hz,
+                  'block_size': max(1, int(round(sim.settings.sample_rate_hz / 20.0)))}
     namespace = launcher.check_namespace(args.namespace)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,7 +90,8 @@ def run(args):
           f'logs in {logs}')
     if namespace != '/':
         print(f'demo: namespace {namespace}: topics {namespace}/rig/probes, ...')
-    print(f'demo: crack {args.crack_depth:g} a/D in element {args.crack_element}, '
+    print(f'demo: {args.rig} rig ({rig_file.name}), crack {args.crack_depth:g} a/D in element '
+          f'{args.crack_element}, '
           f'{args.duration:g} s of rig time at {args.rate:g}x real time')
 
     procs = {}
@@ -91,12 +108,12 @@ def run(args):
                              status_qos())
     try:
         start('recorder', output_dir=str(out), bag_name=name)
-        start('localiser')
-        start('observer_bank')
+        start('localiser', **files)
+        start('observer_bank', **files)
         # the bank (one subscription per stream, made once every observer is built) and the
         # recorder must see the first block (volatile QoS)
         start('rig', crack_element=args.crack_element, crack_depth=args.crack_depth,
-              duration_s=args.duration, rate=args.rate, wait_for_subscribers=2)
+              duration_s=args.duration, rate=args.rate, wait_for_subscribers=2, **rig_params)
         deadline = time.monotonic() + args.timeout
         shown = 0
         while procs['rig'].poll() is None:
