@@ -23,7 +23,8 @@ monitor:
     damping_n_s_per_m: 0.0            # paper: da = 0, Da = 0
     coupling_x_n_per_m: 1.0           # kfx, on x of node q
     coupling_y_n_per_m: 1.0           # kfy, on y of node q
-  candidates: []                      # empty: all nodes 1..31
+  candidates: []                      # empty: the solid elements of candidate_span
+  candidate_span: shaft               # shaft (all solid elements: 1..31) | between_bearings
   indicators:
     window_s: 2.0                     # indicators change < 1 % when halved (test_reproduce)
     hop_s: 1.0                        # sliding windows, a new one every second

@@ -112,6 +112,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     from rotor_crack_monitor.core.monitor.localise import build_localiser
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
     from rotor_crack_monitor.core.monitor.transient import TransientBaseline
+    from rotor_crack_monitor.core.rig.crack import crackable_elements
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
@@ -157,7 +158,8 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
             'designed at one speed; those windows are not valid')
     last = windows[-1]
     loc = build_localiser(model, bank, monitor.localiser, monitor.detector.probe_noise_m,
-                          window, speed)
+                          window, speed,
+                          crackable_elements(model.config, monitor.candidate_span))
     if baseline is None:
         warnings.append(NO_BASELINE_WARNING.format(noise=monitor.detector.probe_noise_m))
         location = loc.locate(last.indicators, last.detected)
@@ -190,6 +192,7 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     out.update(localiser=monitor.localiser.method if baseline is None else 'matched_change',
                statistic=statistic, threshold=threshold, n_windows=len(windows),
                record_rate_hz=rate_in, monitor_rate_hz=rate,
+               bank_candidates=[int(q) for q in bank.candidates],
                detected_windows=detected_windows, indicators=last.indicators.as_dict(),
                baseline=baseline_info, warnings=warnings)
     return out
@@ -275,12 +278,14 @@ def run(args):
     base = res['baseline']
     print(f'{"q":>3} {"|mean x_a|":>12} {"std x_a":>12} {"|mean v_a|":>12} {"std v_a":>12} '
           f'{"2X x_a":>12}' + ('' if base else f' {"T":>10} {"score":>7}'))
-    for j, q in enumerate(res['candidates'] if not base else ind['abs_mean_x']):
-        q = q if not base else j + 1
+    # rows are the bank's candidates; the localiser's scores are over its elements
+    score_of = dict(zip(res['candidates'], res['scores']))
+    for j, q in enumerate(res['bank_candidates']):
+        score = score_of.get(q, float('nan'))
         print(f'{q:>3} {ind["abs_mean_x"][j]:12.4g} {ind["std_x"][j]:12.4g} '
               f'{ind["abs_mean_v"][j]:12.4g} {ind["std_v"][j]:12.4g} '
               f'{ind["harmonic_amplitudes_x"][j][1]:12.4g}'
-              + ('' if base else f' {res["statistic"][j]:10.4g} {res["scores"][j]:7.3f}'))
+              + ('' if base else f' {res["statistic"][j]:10.4g} {score:7.3f}'))
     verdict = 'detected' if res['detected'] else 'not detected'
     if base:
         stats = ', '.join(f'{k} {v:.4g} (threshold {base["thresholds"][k]:.4g})'

@@ -29,14 +29,24 @@ def add_arguments(parser):
     parser.add_argument('--speeds-hz', nargs=3, metavar=('LO', 'HI', 'N'), default=None,
                         help='Campbell speed grid: LO and HI [Hz], N speeds '
                              f'(default: {DEFAULT_SPEEDS_HZ[0]:g} {DEFAULT_SPEEDS_HZ[1]:g} '
-                             f'{DEFAULT_SPEEDS_HZ[2]})')
+                             f'{DEFAULT_SPEEDS_HZ[2]}, clipped to the bearing tables; '
+                             'a rig with speed tables: the whole table)')
     parser.add_argument('--no-plots', action='store_true', help='skip writing the PNGs')
 
 
-def _speed_grid(values):
-    """Validate --speeds-hz LO HI N; return (lo [Hz], hi [Hz], n)."""
+def _speed_grid(values, speed_range_hz=(0.0, math.inf)):
+    """
+    Validate --speeds-hz LO HI N; return (lo [Hz], hi [Hz], n).
+
+    The default grid is clipped to `speed_range_hz`, the speeds every bearing and seal table
+    covers (``RigConfig.speed_range_hz``): outside them the coefficients are not known.
+    """
+    table_lo, table_hi = speed_range_hz
     if values is None:
-        return DEFAULT_SPEEDS_HZ
+        lo, hi, n = DEFAULT_SPEEDS_HZ
+        if math.isfinite(table_hi):
+            lo, hi = table_lo, table_hi  # the whole table, even if it exceeds the default
+        return max(lo, table_lo), hi, n
     lo_s, hi_s, n_s = values
     try:
         lo, hi = float(lo_s), float(hi_s)
@@ -46,6 +56,10 @@ def _speed_grid(values):
             from None
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo or n < 2:
         raise ValueError(f'--speeds-hz: need 0 <= LO < HI and N >= 2, got {lo} {hi} {n}')
+    tol = 1e-9 * max(hi, 1.0)
+    if lo < table_lo - tol or hi > table_hi + tol:
+        raise ValueError(f'--speeds-hz: {lo:g}..{hi:g} Hz leaves the bearing and seal tables '
+                         f'({table_lo:g}..{table_hi:g} Hz)')
     return lo, hi, n
 
 
@@ -89,7 +103,7 @@ def plot_campbell(path, result, crit, running_speed_hz):
     plt.close(fig)
 
 
-def plot_fig6(path, comparison):
+def plot_fig6(path, comparison, n_dof):
     """Write the full vs reduced receptance PNG (paper Fig 6) to `path`."""
     import matplotlib
     matplotlib.use('Agg')
@@ -119,7 +133,7 @@ def plot_fig6(path, comparison):
             ax.grid(True, alpha=0.3)
         axes[0, col].legend(fontsize=8, loc='upper right')
     speed_hz = comparison.speed_rad_s / (2.0 * math.pi)
-    fig.suptitle(f'Full (192 DOF) vs reduced model receptance at {speed_hz:g} Hz spin')
+    fig.suptitle(f'Full ({n_dof} DOF) vs reduced model receptance at {speed_hz:g} Hz spin')
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -141,8 +155,8 @@ def run(args):
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
 
-    lo, hi, n = _speed_grid(args.speeds_hz)
     config = load_rig(args.config)
+    lo, hi, n = _speed_grid(args.speeds_hz, config.speed_range_hz)
     model = build_model(config)
     crit = critical_speeds(model, n_forward=2, n_backward=2)
     running = config.speed_hz
@@ -152,7 +166,7 @@ def run(args):
         args.out.mkdir(parents=True, exist_ok=True)
         result = campbell(model, np.linspace(lo, hi, n), n_modes=N_MODES)
         plot_campbell(args.out / 'campbell.png', result, crit, running)
-        plot_fig6(args.out / 'fig6_frf.png', fig6_comparison(model))
+        plot_fig6(args.out / 'fig6_frf.png', fig6_comparison(model), model.n_dof)
         files = [str(args.out / 'campbell.png'), str(args.out / 'fig6_frf.png')]
     if args.json:
         print(json.dumps({
@@ -166,7 +180,7 @@ def run(args):
         }, indent=2))
         return 0
     print('forward critical speeds:  ' + ', '.join(f'{f:.2f} Hz' for f in crit.forward_hz)
-          + '   (paper: 37.05 Hz, 229.05 Hz)')
+          + ('   (paper: 37.05 Hz, 229.05 Hz)' if args.config is None else ''))
     print('backward critical speeds: ' + ', '.join(f'{f:.2f} Hz' for f in crit.backward_hz))
     print(f'natural frequencies at the running speed {running:g} Hz: '
           + ', '.join(f'{f:.2f} ({w[0].upper()})'

@@ -138,13 +138,15 @@ def bank_history(record, monitor, rig, danger_windows):
     """
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.monitor.bank import BankOutput
+    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 
     model = build_model(rig)
     dt = 1.0 / monitor.observer.sample_rate_hz
-    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+    bank = ObserverBank(model, monitor_candidates(monitor, rig), monitor.auxiliary,
+                        monitor.observer)
     window = int(round(monitor.indicators.window_s / dt))
     det = HarmonicDetector(bank.designs, monitor.detector, window,
                            float(np.mean(record.shaft_speed_rad_s)))

@@ -49,19 +49,25 @@ def add_arguments(parser):
     parser.add_argument('--config', metavar='FILE',
                         help='YAML with a `simulation:` section (and optionally `rig:`); '
                              'default config/simulation.yaml and config/rig.yaml')
+    parser.add_argument('--rig-config', metavar='YAML',
+                        help='rig YAML (a `rig:` section, e.g. config/compressor.yaml); '
+                             "replaces --config's rig; default --config's rig, else "
+                             'config/rig.yaml')
     parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
                         help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
     parser.add_argument('--out', required=True, metavar='DIR',
                         help='bag directory to create (must not exist)')
 
 
-def _load_configs(path):
-    """Return (RigConfig, SimulationConfig) from --config (or the packaged defaults)."""
+def _load_configs(path, rig_path=None):
+    """Return (RigConfig, SimulationConfig) from --config and --rig-config (or the defaults)."""
     import yaml
 
     from rotor_crack_monitor.core.model import config
     from rotor_crack_monitor.core.rig import simulator as rig
 
+    if rig_path is not None:
+        return config.load_rig(rig_path), rig.load_simulation(path)
     if path is None:
         return config.load_rig(), rig.load_simulation()
     sim = rig.load_simulation(path)
@@ -95,7 +101,7 @@ def run(args):
         raise ValueError(f'{out}: already exists; refusing to overwrite')
     if not args.duration > 0.0:
         raise ValueError(f'--duration must be > 0 s, got {args.duration!r}')
-    rig_cfg, sim_cfg = _load_configs(args.config)
+    rig_cfg, sim_cfg = _load_configs(args.config, args.rig_config)
     crack = sim_cfg.crack
     if args.crack_element is not None:
         crack = dataclasses.replace(crack, element=args.crack_element)

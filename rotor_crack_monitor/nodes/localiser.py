@@ -92,8 +92,8 @@ class Localiser(Node):
         p = common.declare_parameters(self, PARAMS)
         shared = SharedModels(p['rig_config'], p['monitor_config'])
         self.monitor = shared.monitor
-        candidates = [q for q in p['candidates'] if q] or list(shared.monitor.candidates) or \
-            list(range(1, shared.rig.shaft.n_elements + 1))
+        candidates = [q for q in p['candidates'] if q] or \
+            list(bank_mod.monitor_candidates(shared.monitor, shared.rig))
         self.bank = bank_mod.ObserverBank(shared.model, candidates, self.monitor.auxiliary,
                                           self.monitor.observer, reduced=shared.reduced)
         self.candidates = [int(q) for q in self.bank.candidates]

@@ -41,7 +41,9 @@ from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.observer import static_initial_state
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.transient import TransientSettings
+from rotor_crack_monitor.core.rig import crack as crack_mod
 from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.rig.simulator import HIGHEST_HARMONIC
 
 
 @dataclass(frozen=True)
@@ -51,13 +53,30 @@ class MonitorConfig:
     observer: ObserverSettings = field(default_factory=ObserverSettings)
     auxiliary: AuxiliaryParams = field(default_factory=AuxiliaryParams)
     candidates: tuple[int, ...] = field(default=(), metadata={
-        'doc': 'candidate node numbers (1-based); empty = all nodes 1..n_elements'})
+        'doc': 'candidate node numbers (1-based); empty = the solid-section elements of '
+               '`candidate_span` (core.rig.crack.crackable_elements)'})
+    candidate_span: str = field(default='shaft', metadata={
+        'doc': "with no candidates: 'shaft' (every solid element; the paper's 1..31) or "
+               "'between_bearings'"})
     indicators: IndicatorSettings = field(default_factory=IndicatorSettings)
     detector: DetectorSettings = field(default_factory=DetectorSettings)
     localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
     change: ChangeSettings = field(default_factory=ChangeSettings)
     schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
     transient: TransientSettings = field(default_factory=TransientSettings)
+
+    def __post_init__(self):
+        """Check the candidate span's name."""
+        if self.candidate_span not in crack_mod.SPANS:
+            raise cfg.ConfigError(f'candidate_span: unknown {self.candidate_span!r} (known: '
+                                  f'{", ".join(crack_mod.SPANS)})')
+
+
+def monitor_candidates(monitor: MonitorConfig, rig) -> tuple[int, ...]:
+    """Return the candidate nodes of `monitor` on `rig`: the listed ones, else the span's."""
+    if monitor.candidates:
+        return tuple(int(q) for q in monitor.candidates)
+    return crack_mod.crackable_elements(rig, monitor.candidate_span)
 
 
 def load_monitor(path=None) -> MonitorConfig:
@@ -131,6 +150,22 @@ def _recursion_numba(phi, drive, z0):  # pragma: no cover - compiled
     return out
 
 
+def check_sample_rate(sample_rate_hz: float, speed_hz: float) -> None:
+    """
+    Raise ConfigError naming observer.sample_rate_hz if the indicators' harmonics alias.
+
+    The indicators read up to `HIGHEST_HARMONIC` x the design speed `speed_hz` [Hz] from the
+    observer's samples; at or above Nyquist (sample_rate_hz / 2) a harmonic folds onto another
+    frequency (and a resampling anti-alias filter removes it).
+    """
+    top_hz = HIGHEST_HARMONIC * speed_hz
+    if not top_hz < 0.5 * sample_rate_hz:
+        raise cfg.ConfigError(
+            f'observer.sample_rate_hz: {sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the '
+            f'design speed {speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist frequency '
+            f'{0.5 * sample_rate_hz:g} Hz; need observer.sample_rate_hz > {2.0 * top_hz:g} Hz')
+
+
 class ObserverBank:
     """
     A bank of discrete observers, one per candidate node, fed with `RigRecord` blocks.
@@ -145,7 +180,8 @@ class ObserverBank:
         """
         Design one observer per candidate.
 
-        :param candidates: node numbers (1-based); None or empty = 1..n_elements (31).
+        :param candidates: node numbers (1-based); None or empty = the solid-section
+            elements (`crack.crackable_elements`; the paper rig's 1..31).
         :param backend: 'auto' or 'numba' (compiled), 'numpy' (the reference loop).
         :raises ObserverDesignError: a candidate whose design fails (named in the message).
         """
@@ -154,7 +190,10 @@ class ObserverBank:
         self.settings = ObserverSettings() if settings is None else settings
         self.reduced = reduce_model(model, self.settings.n_modes) if reduced is None else reduced
         if not candidates:
-            candidates = range(1, model.config.shaft.n_elements + 1)
+            candidates = crack_mod.crackable_elements(model.config)
+        check_sample_rate(self.settings.sample_rate_hz,
+                          model.config.speed_hz if speed_rad_s is None
+                          else speed_rad_s / (2.0 * np.pi))
         self.candidates = np.array([int(q) for q in candidates])
         self.designs = [design_observer(model, self.reduced, int(q), self.aux, self.settings,
                                         speed_rad_s) for q in self.candidates]

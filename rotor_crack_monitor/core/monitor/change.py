@@ -79,6 +79,7 @@ from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.rig.crack import crackable_elements
 
 FORMAT = 'rotor_crack_monitor learned baseline'
 FORMAT_VERSION = 1
@@ -617,7 +618,8 @@ def matched_localiser(model, designs, monitor, window_samples: int,
     """Return the `MatchedLocaliser` a `ChangeMonitor` of `monitor` fits with."""
     return MatchedLocaliser(model, designs, settings=MatchedLocaliserSettings(
         probe_noise_m=monitor.detector.probe_noise_m), window_samples=window_samples,
-        speed_rad_s=speed_rad_s)
+        speed_rad_s=speed_rad_s,
+        elements=crackable_elements(model.config, monitor.candidate_span))
 
 
 def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,

@@ -105,7 +105,7 @@ class PaperLocaliser:
 
 
 def build_localiser(model, bank, settings: LocaliserSettings, probe_noise_m: float,
-                    window_samples: int, speed_rad_s: float = None):
+                    window_samples: int, speed_rad_s: float = None, elements=None):
     """
     Return the localiser chosen by `settings.method` for an `ObserverBank`.
 
@@ -123,10 +123,13 @@ def build_localiser(model, bank, settings: LocaliserSettings, probe_noise_m: flo
         Samples per indicator window [-].
     speed_rad_s : float, optional
         Running speed [rad/s]; the observers' design speed by default.
+    elements : sequence of int, optional
+        Elements the matched localiser fits a crack in (`MatchedLocaliser`'s default).
 
     """
     if settings.method == 'paper':
         return PaperLocaliser(bank.candidates, model.node_positions_m, settings)
     return MatchedLocaliser(model, bank.designs,
                             settings=MatchedLocaliserSettings(probe_noise_m=probe_noise_m),
-                            window_samples=window_samples, speed_rad_s=speed_rad_s)
+                            window_samples=window_samples, speed_rad_s=speed_rad_s,
+                            elements=elements)

@@ -83,6 +83,7 @@ from rotor_crack_monitor.core.model.analysis import frequency_response
 from rotor_crack_monitor.core.monitor.indicators import hann
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.rig.crack import crackable_elements
 
 FORCE_MODELS = ('equilibrated', 'node_force', 'two_node_force', 'moment_pair')
 
@@ -177,7 +178,7 @@ class MatchedLocaliser:
 
     def __init__(self, model, designs, node_positions_m=None,
                  settings: MatchedLocaliserSettings = None, window_samples: int = 2000,
-                 speed_rad_s: float = None):
+                 speed_rad_s: float = None, elements=None):
         """
         Precompute the predicted bank response of every element at every harmonic.
 
@@ -187,15 +188,24 @@ class MatchedLocaliser:
         :param node_positions_m: (n_nodes,) [m]; model.node_positions_m by default.
         :param window_samples: na of the indicator windows (noise variance of the fit).
         :param speed_rad_s: Omega [rad/s]; the designs' speed by default.
+        :param elements: the elements (1-based) a crack is fitted in; by default those a
+            crack can be in (`crack.crackable_elements`: the solid ones; paper rig 1..31).
         """
         self.settings = MatchedLocaliserSettings() if settings is None else settings
         self.designs = list(designs)
         self.model = model
         pos = model.node_positions_m if node_positions_m is None else node_positions_m
         pos = np.asarray(pos, dtype=float)
-        n_el = pos.size - 1
-        self.elements = np.arange(1, n_el + 1)
-        self.positions = 0.5 * (pos[:-1] + pos[1:])
+        if elements is None:
+            elements = (crackable_elements(model.config) if getattr(model, 'config', None)
+                        is not None else range(1, pos.size))
+        self.elements = np.array([int(e) for e in elements])
+        if self.elements.size == 0 or not np.all((self.elements >= 1)
+                                                 & (self.elements < pos.size)):
+            raise ValueError(f'elements {self.elements.tolist()}: need element numbers '
+                             f'1..{pos.size - 1}')
+        n_el = self.elements.size
+        self.positions = 0.5 * (pos[:-1] + pos[1:])[self.elements - 1]
         if speed_rad_s is None:
             speed_rad_s = self.designs[0].model.speed_rad_s
         self.speed_rad_s = float(speed_rad_s)

@@ -26,6 +26,7 @@ from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.rig.crack import crackable_elements
 
 MODES = ('absolute', 'learning', 'monitoring')
 # consecutive detected windows that raise ERROR and publish a location (the localiser's
@@ -193,7 +194,8 @@ class WindowJudge:
                                                   self.window_samples, ind.speed_rad_s)
                 self._localiser = build_localiser(
                     self.model, self.bank, self.monitor.localiser,
-                    self.monitor.detector.probe_noise_m, self.window_samples, ind.speed_rad_s)
+                    self.monitor.detector.probe_noise_m, self.window_samples, ind.speed_rad_s,
+                    crackable_elements(self.model.config, self.monitor.candidate_span))
             detected, stat = self._detector.detect(ind)
             loc = self._localiser.locate(ind, detected)
             return Verdict(ind.t_end_s, detected, float(np.max(stat)),

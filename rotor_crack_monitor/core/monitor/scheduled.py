@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.monitor.bank import monitor_candidates
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.observer import augment
 from rotor_crack_monitor.core.monitor.observer import design_observer
@@ -342,9 +343,10 @@ class ScheduledObserverBank(ObserverBank):
 
 def build_bank(model, monitor, reduced=None, backend: str = 'auto', speed_rad_s=None):
     """Return the monitor's bank: scheduled when `monitor.schedule` has a range, else fixed."""
+    candidates = monitor_candidates(monitor, model.config)
     if monitor.schedule.enabled:
-        return ScheduledObserverBank(model, monitor.candidates, monitor.auxiliary,
+        return ScheduledObserverBank(model, candidates, monitor.auxiliary,
                                      monitor.observer, reduced, backend, speed_rad_s,
                                      monitor.schedule)
-    return ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer,
+    return ObserverBank(model, candidates, monitor.auxiliary, monitor.observer,
                         reduced, backend, speed_rad_s)

@@ -56,6 +56,9 @@ from rotor_crack_monitor.core.rig.nuisances import NuisanceSettings
 from rotor_crack_monitor.core.rig.records import RigRecord
 
 STARTS = ('steady', 'static', 'rest')
+# Highest shaft harmonic the crack indicators use (the detector's 2X..4X, MonitorConfig): the
+# published samples must carry it below Nyquist, or 4X aliases onto a lower frequency
+HIGHEST_HARMONIC = 4
 _CHUNK_STEPS = 1 << 16  # bounds the per-step load arrays (~4 MB)
 # A varying speed refactorises the integrator when the set speed has moved this far from the
 # factorised reference [Hz] (docs/speed_profile.md: the error is second order at any value;
@@ -115,6 +118,29 @@ class SimulationSettings:
                 f'the integration rate 1/integration_step_s = {1.0 / self.integration_step_s!r}'
                 f' Hz (ratio {ratio!r})')
         return k
+
+
+def check_sample_rate(settings: SimulationSettings, max_speed_hz: float,
+                      amb: AmbExcitation | None = None) -> None:
+    """
+    Raise ConfigError naming sample_rate_hz if the published samples alias the signals used.
+
+    The crack indicators read the shaft harmonics up to `HIGHEST_HARMONIC` x the running speed
+    and the observers the exciter's tones: each must lie below the Nyquist frequency
+    sample_rate_hz / 2 at the highest speed `max_speed_hz` [Hz] of the run.
+    """
+    nyquist_hz = 0.5 * settings.sample_rate_hz
+    top_hz = HIGHEST_HARMONIC * max_speed_hz
+    if not top_hz < nyquist_hz:
+        raise ConfigError(
+            f'sample_rate_hz: {settings.sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the '
+            f'running speed {max_speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist '
+            f'frequency {nyquist_hz:g} Hz; need sample_rate_hz > {2.0 * top_hz:g} Hz')
+    for tone in (amb.active_tones() if amb is not None else ()):
+        if not tone.frequency_hz < nyquist_hz:
+            raise ConfigError(
+                f'sample_rate_hz: {settings.sample_rate_hz:g} Hz puts the exciter tone at '
+                f'{tone.frequency_hz:g} Hz at or above the Nyquist frequency {nyquist_hz:g} Hz')
 
 
 @dataclass(frozen=True)
@@ -230,6 +256,8 @@ class RigSimulator:
             # supports would need the same (not built yet)
             raise ConfigError('a speed profile on a rotor with speed-dependent bearings or '
                               'seals is not supported; run it at constant speed')
+        check_sample_rate(self.settings, self.profile.range_rad_s[1] / (2.0 * np.pi),
+                          self.amb)
         self.speed_tolerance_rad_s = 2.0 * np.pi * SPEED_TOLERANCE_HZ
         self._omega_ref = self.speed_rad_s  # the integrator's factorised speed [rad/s]
         self.refactorisations = 0
