@@ -208,7 +208,10 @@ def _fig_campbell(plt, model, running_hz):
     from rotor_crack_monitor.core.model.analysis import campbell
 
     top = max(80.0, 3.0 * running_hz)
-    camp = campbell(model, np.linspace(0.0, top, 41), n_modes=6)
+    # speed-dependent bearings and seals are known only over their tables
+    low, high = model.config.speed_range_hz
+    low, top = max(0.0, low), min(top, high)
+    camp = campbell(model, np.linspace(low, top, 41), n_modes=6)
     fig, ax = plt.subplots(figsize=(7, 4.2))
     for whirl, style in (('forward', '-'), ('backward', '--')):
         br = camp.branches(whirl)
@@ -219,7 +222,7 @@ def _fig_campbell(plt, model, running_hz):
     ax.plot(s, s, ':', color='k', label='1X')
     ax.plot(s, 2 * s, '-.', color='0.4', label='2X')
     ax.axvline(running_hz, color='C3', lw=2, label=f'running speed {running_hz:.2f} Hz')
-    ax.set_xlim(0, top)
+    ax.set_xlim(low, top)
     second = np.nanmax(camp.branches('forward')[:, :2])   # show the second critical speed
     ax.set_ylim(0, max(2.2 * top, 1.1 * second))
     ax.set_xlabel('shaft speed [Hz]')

@@ -1,0 +1,176 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Benchmark: is a crack in each candidate element detected and located, from the probe harmonics.
+
+For every candidate element (the monitor's, `monitor_candidates`; on the compressor with
+config/compressor_monitor.yaml the solid elements 8..48 between the bearings) a crack of
+`--depth` is put in the rig and its exact periodic steady state computed by harmonic balance
+(`core.rig.harmonic`, the state the simulator starts on and converges to). Its probe
+coefficients y_k at the matched localiser's harmonics (2X, 3X) are what a coherent
+`--record-s` record estimates; white probe noise of std sigma_p (per probe) gives each
+coefficient the variance 2 sigma_p^2 / N (one Hann window over the record's N samples,
+`MatchedLocaliser.coef_variance`). With the probes whitened by sigma_p:
+
+- detected: the expected matched statistic |y|^2 / s^2 - lambda_e (the energy the true
+  element explains) exceeds the chi-square threshold of the bank (false-alarm rate
+  detector.false_alarm_rate per decision, Bonferroni over the elements);
+- located (within one element): every rival more than one element away is expected to fit
+  worse by the localiser's ambiguity gap, 2 ln(1 / ambiguity_likelihood_ratio) in chi-square
+  (`core.monitor.identifiability`, whose noncentralities these are).
+
+Expected values, not Monte Carlo draws: a margin near the threshold is a coin toss. The
+record length that would make a crack detectable / locatable follows from the statistics
+growing like N: the `needed_s` columns. Noise levels: `--noise-m` absolute [m] and
+`--noise-1x` a fraction of each probe's 1X amplitude.
+"""
+
+import time
+
+import numpy as np
+import scipy.stats
+
+NAME = 'detectability'
+DESCRIPTION = ('crack detectability and localisation per element from the harmonic-balance '
+               'probe harmonics (default: the compressor, 0.4 cracks, 60 s)')
+N_PHASE = 64  # samples per revolution for the steady-state harmonics (exact to order 31)
+
+
+def add_arguments(parser):
+    """Add this benchmark's options to ``parser``."""
+    parser.add_argument('--rig-config', default='config/compressor.yaml', help='rig YAML')
+    parser.add_argument('--config', default='config/compressor_monitor.yaml',
+                        help='monitor YAML')
+    parser.add_argument('--sample-rate-hz', type=float, default=None,
+                        help="probe sample rate [Hz] (default the monitor's)")
+    parser.add_argument('--depth', type=float, default=0.4, help='crack depth mu (0.4)')
+    parser.add_argument('--record-s', type=float, default=60.0, help='record length [s] (60)')
+    parser.add_argument('--noise-m', type=float, default=1e-7,
+                        help='probe noise std [m] (1e-7 = 0.1 um)')
+    parser.add_argument('--noise-1x', type=float, default=0.01,
+                        help="probe noise std as a fraction of the probe's 1X amplitude (0.01)")
+    parser.add_argument('--json', default=None, help='also write the table to this JSON file')
+
+
+def probe_harmonics(model, loads, crack, speed_rad_s, orders):
+    """Return ({k: (6,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (6,) mean [m])."""
+    from rotor_crack_monitor.core.rig.harmonic import rig_steady_state
+
+    ss = rig_steady_state(model, loads, crack, speed_rad_s)
+    t = np.arange(N_PHASE) / N_PHASE * 2.0 * np.pi / speed_rad_s
+    # the gravity/unbalance family only: the exciter's tones are not shaft harmonics
+    x = ss.families[0].displacement(t)
+    y = x @ model.probe_selection[:, model.lateral_dofs].T            # (N_PHASE, 6)
+    spec = np.fft.fft(y, axis=0) / N_PHASE
+    return {k: 2.0 * spec[k] for k in orders}, spec[0].real
+
+
+def evaluate(matched, y, sigma_p, n_samples, false_alarm_rate, likelihood_ratio):
+    """
+    Return the expected statistics of one crack's coefficients `y` {k: (6,)} [-].
+
+    sigma_p (6,) probe noise std [m]; the probes are whitened by it.
+    """
+    from rotor_crack_monitor.core.monitor.identifiability import noncentralities
+
+    w = np.hanning(n_samples)
+    var = 2.0 * np.sum(w ** 2) / np.sum(w) ** 2   # per unit probe variance
+    a = {k: matched.probe_predictions[k] / sigma_p[None, :, None] for k in matched.orders}
+    yw = {k: y[k] / sigma_p for k in matched.orders}
+    lam = noncentralities(a, yw, var)
+    energy = sum(float(np.sum(np.abs(yw[k]) ** 2)) for k in matched.orders) / var
+    n_u = next(iter(a.values())).shape[2]
+    dof = 2 * n_u * len(matched.orders)
+    threshold = float(scipy.stats.chi2.isf(false_alarm_rate / matched.elements.size, dof))
+    return lam, energy, threshold, 2.0 * np.log(1.0 / likelihood_ratio)
+
+
+def run(args):
+    """Print one row per candidate element and noise level; return 0."""
+    from rotor_crack_monitor.benchmarks import common
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
+    from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+    from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+    from rotor_crack_monitor.core.rig import crack as crack_mod
+    from rotor_crack_monitor.core.rig.loads import AmbExcitation
+    from rotor_crack_monitor.core.rig.loads import RigLoads
+
+    common.print_header(NAME, DESCRIPTION)
+    started = time.monotonic()
+    rig = load_rig(args.rig_config)
+    monitor = load_monitor(args.config)
+    model = build_model(rig)
+    omega = 2.0 * np.pi * rig.speed_hz
+    fs = args.sample_rate_hz or monitor.observer.sample_rate_hz
+    n_samples = int(round(args.record_s * fs))
+    elements = monitor_candidates(monitor, rig)
+    bank = ObserverBank(model, elements, monitor.auxiliary, monitor.observer)
+    matched = MatchedLocaliser(model, bank.designs, settings=MatchedLocaliserSettings(),
+                               elements=crack_mod.crackable_elements(
+                                   rig, monitor.candidate_span))
+    loads = RigLoads(model, AmbExcitation())   # the exciter is off: shaft harmonics only
+    orders = (1,) + matched.orders
+    y1x, sag = probe_harmonics(model, loads, None, omega, (1,))
+    amp_1x = np.abs(y1x[1])
+    print(f'  rig {args.rig_config}: {rig.speed_hz:.2f} Hz, {len(elements)} candidates '
+          f'{elements[0]}..{elements[-1]}, record {args.record_s:g} s at {fs:g} Hz, depth '
+          f'{args.depth:g}')
+    print('  static sag at the probes [um]: ' + ', '.join(f'{1e6 * s:.2f}' for s in sag))
+    print('  healthy 1X at the probes [um]: ' + ', '.join(f'{1e6 * a:.3f}' for a in amp_1x))
+    levels = {f'{1e6 * args.noise_m:g} um': np.full(6, args.noise_m),
+              f'{100 * args.noise_1x:g} % of 1X': args.noise_1x * amp_1x}
+    rows = []
+    for e in matched.elements:
+        crack = crack_mod.crack_stiffness(model, int(e), args.depth)
+        y, _ = probe_harmonics(model, loads, crack, omega, orders)
+        row = {'element': int(e), 'z_m': float(matched.positions[
+            list(matched.elements).index(e)]),
+               'amp_2x_m': np.abs(y[2]).tolist(), 'amp_3x_m': np.abs(y[3]).tolist()}
+        for name, sigma in levels.items():
+            lam, energy, thr, gap = evaluate(matched, y, sigma, n_samples,
+                                             monitor.detector.false_alarm_rate,
+                                             matched.settings.ambiguity_likelihood_ratio)
+            i = list(matched.elements).index(e)
+            stat = energy - lam[i]
+            far = np.abs(matched.elements - e) > 1
+            j = int(np.argmin(np.where(far, lam, np.inf)))
+            margin = float(lam[j] - lam[i])
+            row[name] = {
+                'statistic': stat, 'threshold': thr, 'detected': bool(stat > thr),
+                'margin': margin, 'rival': int(matched.elements[j]),
+                'located': bool(stat > thr and margin > gap),
+                # statistics grow like the record length
+                'detect_needed_s': args.record_s * thr / stat if stat > 0 else np.inf,
+                'locate_needed_s': args.record_s * gap / margin if margin > 0 else np.inf}
+        rows.append(row)
+    names = list(levels)
+    print(f'  {"el":>3} {"z [m]":>6} {"2X b1 [m]":>10} {"2X mid":>10} {"2X b2":>10}'
+          + ''.join(f' | {n:>14}: {"T/thr":>8} {"margin":>8} det loc {"need_s":>8}'
+                    for n in names))
+    for r in rows:
+        a2 = r['amp_2x_m']
+        line = f'  {r["element"]:>3} {r["z_m"]:6.3f} {a2[0]:10.2e} {a2[2]:10.2e} {a2[4]:10.2e}'
+        for n in names:
+            v = r[n]
+            need = max(v['detect_needed_s'], v['locate_needed_s'])
+            line += (f' | {"":>14}  {v["statistic"] / v["threshold"]:8.3g} '
+                     f'{v["margin"]:8.3g}  {"y" if v["detected"] else "n"}   '
+                     f'{"y" if v["located"] else "n"} {need:8.3g}')
+        print(line)
+    for n in names:
+        det = [r['element'] for r in rows if r[n]['detected']]
+        loc = [r['element'] for r in rows if r[n]['located']]
+        print(f'  {n}: detected {len(det)}/{len(rows)}, located within one element '
+              f'{len(loc)}/{len(rows)}; not located: '
+              f'{[r["element"] for r in rows if not r[n]["located"]]}')
+    print(f'  {time.monotonic() - started:.1f} s wall')
+    if args.json:
+        import json
+        with open(args.json, 'w') as fh:
+            json.dump({'rows': rows, 'sag_m': sag.tolist(), 'amp_1x_m': amp_1x.tolist()}, fh,
+                      indent=1, default=float)
+    return 0
