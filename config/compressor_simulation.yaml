@@ -25,11 +25,13 @@ simulation:
   settings:
     # Newmark's error is O((w dt)^2): against the harmonic-balance steady state (exact), the
     # crack's 2X at the probes is off by 0.7 % at dt = 1e-4 s, 0.18 % at 5e-5 s, 0.04 % at
-    # 2.5e-5 s, and 4X (573 Hz) by 6 %, 1.4 %, 0.4 %: 2.5e-5 s puts 2X..4X within 0.5 %
-    # (halving it again changes 2X by < 0.05 %) at ~0.8 s wall per simulated second.
-    integration_step_s: 2.5e-5
+    # 2.5e-5 s, and 4X (573 Hz) by 6 %, 1.4 %, 0.4 %. 5e-5 s: 2X within 0.2 %, 4X within
+    # 1.5 %, and the rig keeps real time live with a margin (`bench scale`: 2.5e-5 s ran at
+    # 1.0x real time on one core of the slow machine, 5e-5 s at twice that). Offline studies
+    # that want 4X within 0.5 % set 2.5e-5 s (16 steps per sample).
+    integration_step_s: 5.0e-5
     # 4X = 573 Hz must be below Nyquist (1 kHz sampling aliases it): 2.5 kHz carries up to
-    # 8X (1146 Hz) below its 1250 Hz Nyquist; 1 / (dt fs) = 16 steps per sample.
+    # 8X (1146 Hz) below its 1250 Hz Nyquist; 1 / (dt fs) = 8 steps per sample.
     sample_rate_hz: 2500.0
     noise_std_m: 0.0
     seed: 0

@@ -35,6 +35,7 @@ def _measure_rotor(name: str, args) -> dict:
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.rig import simulator as rig_mod
     from rotor_crack_monitor.paths import packaged_rig_files
@@ -55,7 +56,8 @@ def _measure_rotor(name: str, args) -> dict:
                            lambda: sims.pop().advance(n), args.repeat)
     record = rig_t.result
     model = build_model(rig)
-    bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
+    bank = ObserverBank(model, monitor_candidates(monitor, rig), monitor.auxiliary,
+                        monitor.observer)
     bank.warm_up()
     block = max(1, int(round(settings.sample_rate_hz / 20.0)))   # 20 messages/s, as live
 
