@@ -152,7 +152,8 @@ def test_colcon_build_installs_ros2_run_layout(tmp_path, symlink):
     assert run.returncode == 0, run.stdout + run.stderr
     lines = run.stdout.splitlines()
     assert f'share dir: {share}' in lines, run.stdout
-    configs = sorted(pathlib.PurePath(n).name for n in files if n.startswith('config/'))
+    configs = sorted(pathlib.PurePath(n).relative_to('config').as_posix() for n in files
+                     if n.startswith('config/'))
     assert f'config files: {", ".join(configs)}' in lines, run.stdout
     found = json.loads(lines[-1])
     assert pathlib.Path(found['prefix']) == prefix

@@ -4,6 +4,7 @@
 
 import copy
 
+import numpy as np
 import pytest
 import yaml
 
@@ -132,3 +133,24 @@ def test_a_bad_rotor_file_is_exit_2_naming_the_field(tmp_path, rig_dict, capsys,
     assert rc == 2
     err = capsys.readouterr().err
     assert err.startswith('error: ') and key_in_message in err and 'Traceback' not in err
+
+
+def test_a_bearing_scaled_in_stiffness_scales_k_only():
+    rig = load_rig()
+    short = rig.bearings[0]
+    full = rig_from_dict_bearing({'node': 8, 'speed_hz': [20.0, 40.0],
+                                  'kxx_n_per_m': [1e6, 3e6], 'kxy_n_per_m': [2e5],
+                                  'cxx_n_s_per_m': [50.0]})
+    for bearing in (short, full):
+        k, c, m = bearing.coefficients_at(27.0)
+        k2, c2, m2 = bearing.with_stiffness_scaled(1.1).coefficients_at(27.0)
+        np.testing.assert_allclose(k2, 1.1 * k, rtol=1e-15)
+        assert np.array_equal(c2, c) and np.array_equal(m2, m)
+    # between the table points: linear, kxx(27) = 1e6 + 7/20 * 2e6
+    assert full.coefficients_at(27.0)[0][0, 0] == pytest.approx(1.7e6, rel=1e-15)
+
+
+def rig_from_dict_bearing(data):
+    from rotor_crack_monitor.core.model.config import Bearing
+    from rotor_crack_monitor.core.model.config import from_dict
+    return from_dict(Bearing, data, 'bearings[0]')

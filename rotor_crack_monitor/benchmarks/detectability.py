@@ -23,6 +23,12 @@ Expected values, not Monte Carlo draws: a margin near the threshold is a coin to
 record length that would make a crack detectable / locatable follows from the statistics
 growing like N: the `needed_s` columns. Noise levels: `--noise-m` absolute [m] and
 `--noise-1x` a fraction of each probe's 1X amplitude.
+
+What would make a crack detectable, measured with the same analysis: `--probe-nodes` moves
+the three probe pairs; `--static-force-n F --force-node N` adds a constant downward force
+(an AMB's or a loading device's static load) at a node: a breathing crack's 2X grows with
+the static bending moment at the crack, which the load raises (the observers know the force,
+it is an input).
 """
 
 import time
@@ -49,14 +55,25 @@ def add_arguments(parser):
                         help='probe noise std [m] (1e-7 = 0.1 um)')
     parser.add_argument('--noise-1x', type=float, default=0.01,
                         help="probe noise std as a fraction of the probe's 1X amplitude (0.01)")
+    parser.add_argument('--probe-nodes', default=None, metavar='N1,N2,N3',
+                        help='put the three probe pairs at these nodes instead')
+    parser.add_argument('--static-force-n', type=float, default=0.0,
+                        help='constant downward force at --force-node [N] (0)')
+    parser.add_argument('--force-node', type=int, default=None,
+                        help="node of the static force (default: the rig's exciter)")
     parser.add_argument('--json', default=None, help='also write the table to this JSON file')
 
 
-def probe_harmonics(model, loads, crack, speed_rad_s, orders):
-    """Return ({k: (6,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (6,) mean [m])."""
+def probe_harmonics(model, loads, crack, speed_rad_s, orders, static_force=None):
+    """
+    Return ({k: (6,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (6,) mean [m]).
+
+    `static_force` (n_dof,) [N]: a constant load added to gravity, or None.
+    """
     from rotor_crack_monitor.core.rig.harmonic import rig_steady_state
 
-    ss = rig_steady_state(model, loads, crack, speed_rad_s)
+    extra = None if static_force is None else {0: static_force}
+    ss = rig_steady_state(model, loads, crack, speed_rad_s, extra_forcing=extra)
     t = np.arange(N_PHASE) / N_PHASE * 2.0 * np.pi / speed_rad_s
     # the gravity/unbalance family only: the exciter's tones are not shaft harmonics
     x = ss.families[0].displacement(t)
@@ -99,11 +116,26 @@ def run(args):
     from rotor_crack_monitor.core.rig.loads import AmbExcitation
     from rotor_crack_monitor.core.rig.loads import RigLoads
 
+    import dataclasses
+
     common.print_header(NAME, DESCRIPTION)
     started = time.monotonic()
     rig = load_rig(args.rig_config)
     monitor = load_monitor(args.config)
+    if args.probe_nodes:
+        nodes = [int(n) for n in args.probe_nodes.split(',')]
+        if len(nodes) != len(rig.probes):
+            raise ValueError(f'--probe-nodes: {len(rig.probes)} nodes, got {len(nodes)}')
+        rig = dataclasses.replace(rig, probes=tuple(
+            dataclasses.replace(pair, node=n) for pair, n in zip(rig.probes, nodes)))
     model = build_model(rig)
+    static = None
+    if args.static_force_n:
+        node = args.force_node if args.force_node is not None else (
+            rig.exciter.node if rig.exciter else None)
+        if node is None:
+            raise ValueError('--static-force-n needs --force-node (the rig has no exciter)')
+        static = -args.static_force_n * model.force_selection(node)[:, 1]
     omega = 2.0 * np.pi * rig.speed_hz
     fs = args.sample_rate_hz or monitor.observer.sample_rate_hz
     n_samples = int(round(args.record_s * fs))
@@ -114,11 +146,13 @@ def run(args):
                                    rig, monitor.candidate_span))
     loads = RigLoads(model, AmbExcitation())   # the exciter is off: shaft harmonics only
     orders = (1,) + matched.orders
-    y1x, sag = probe_harmonics(model, loads, None, omega, (1,))
+    y1x, sag = probe_harmonics(model, loads, None, omega, (1,), static)
     amp_1x = np.abs(y1x[1])
     print(f'  rig {args.rig_config}: {rig.speed_hz:.2f} Hz, {len(elements)} candidates '
           f'{elements[0]}..{elements[-1]}, record {args.record_s:g} s at {fs:g} Hz, depth '
-          f'{args.depth:g}')
+          f'{args.depth:g}; probes at nodes {[pair.node for pair in rig.probes]}'
+          + (f'; static load {args.static_force_n:g} N down at node {args.force_node or node}'
+             if static is not None else ''))
     print('  static sag at the probes [um]: ' + ', '.join(f'{1e6 * s:.2f}' for s in sag))
     print('  healthy 1X at the probes [um]: ' + ', '.join(f'{1e6 * a:.3f}' for a in amp_1x))
     levels = {f'{1e6 * args.noise_m:g} um': np.full(6, args.noise_m),
@@ -126,7 +160,7 @@ def run(args):
     rows = []
     for e in matched.elements:
         crack = crack_mod.crack_stiffness(model, int(e), args.depth)
-        y, _ = probe_harmonics(model, loads, crack, omega, orders)
+        y, _ = probe_harmonics(model, loads, crack, omega, orders, static)
         row = {'element': int(e), 'z_m': float(matched.positions[
             list(matched.elements).index(e)]),
                'amp_2x_m': np.abs(y[2]).tolist(), 'amp_3x_m': np.abs(y[3]).tolist()}

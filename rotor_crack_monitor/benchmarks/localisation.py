@@ -59,13 +59,13 @@ STATISTICS = ('bank', 'glrt', 'glrt_1x', 'baseline', 'base_1x', 'base_2x')
 # chi-square at the same false-alarm rate, see docs/localisation.md)
 LOCALISER_DETECTOR = {'paper': 'bank', 'matched': 'glrt', 'matched_1x': 'glrt_1x',
                       'baseline': 'baseline'}
-BEARING_NODES = (8, 32)
 
 
 @dataclass(frozen=True)
 class BenchSettings:
     """Cases and conditions of the localisation benchmark (units in the names)."""
 
+    rig: str = 'paper'                  # packaged rotor (paths.PACKAGED_RIGS) with its files
     elements: tuple = tuple(range(1, 32))
     depths: tuple = (0.2, 0.3, 0.4, 0.5)
     speeds_hz: tuple = (27.0, 18.5)
@@ -78,6 +78,7 @@ class BenchSettings:
     healthy_short: int = 300            # healthy noise realisations per speed [-]
     healthy_long: int = 100
     noise_fraction: float = 0.01        # of the RMS healthy 1X probe amplitude [-]
+    noise_m: float = None               # absolute probe noise std [m]; replaces the fraction
     bearing_error: float = 0.10         # rig bearing stiffness / nominal - 1 [-]
     speed_error: float = 0.005          # rig speed / nominal - 1 [-]
     settle_s: float = 1.0
@@ -93,9 +94,21 @@ QUICK = BenchSettings(elements=(5, 16, 25), depths=(0.4,), speeds_hz=(27.0,), se
                       healthy_long=10, workers=1)
 
 
-def region(element: int) -> str:
-    """Return 'between' (bearings at nodes 8 and 32: elements 8..31) or 'overhang'."""
-    return 'between' if BEARING_NODES[0] <= element < BEARING_NODES[1] else 'overhang'
+def region(element: int, bench: BenchSettings) -> str:
+    """Return 'between' the bearings (paper rig: elements 8..31) or 'overhang'."""
+    nodes = [b.node for b in _packaged(bench)[0].bearings]
+    return 'between' if min(nodes) <= element < max(nodes) else 'overhang'
+
+
+def _packaged(bench: BenchSettings) -> tuple:
+    """Return (rig, simulation, monitor) configurations of the bench's packaged rotor."""
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.rig.simulator import load_simulation
+    from rotor_crack_monitor.paths import packaged_rig_files
+
+    rig_file, sim_file, monitor_file = packaged_rig_files(bench.rig)
+    return load_rig(rig_file), load_simulation(sim_file), load_monitor(monitor_file)
 
 
 # -- worker side -----------------------------------------------------------------------------
@@ -103,8 +116,7 @@ _CTX = {}
 
 
 def _rig_with_error(rig, bench: BenchSettings):
-    bearings = tuple(dataclasses.replace(b, stiffness_n_per_m=b.stiffness_n_per_m
-                                         * (1.0 + bench.bearing_error)) for b in rig.bearings)
+    bearings = tuple(b.with_stiffness_scaled(1.0 + bench.bearing_error) for b in rig.bearings)
     return dataclasses.replace(rig, bearings=bearings)
 
 
@@ -114,8 +126,7 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     if key in _CTX:
         return _CTX[key]
     from rotor_crack_monitor.core.model.assembly import build_model
-    from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
@@ -123,12 +134,11 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
-    from rotor_crack_monitor.core.rig.simulator import load_simulation
 
-    rig = load_rig().with_speed(speed_hz)
-    mon = load_monitor()
+    rig, sim, mon = _packaged(bench)
+    rig = rig.with_speed(speed_hz)
     model = build_model(rig)
-    bank = ObserverBank(model, mon.candidates, mon.auxiliary, mon.observer)
+    bank = ObserverBank(model, monitor_candidates(mon, rig), mon.auxiliary, mon.observer)
     dt = bank.sample_period_s
     window = int(round(window_s / dt))
     speed = 2.0 * np.pi * speed_hz
@@ -150,7 +160,8 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     ctx = {'rig': rig, 'rig_err': _rig_with_error(rig, bench), 'mon': mon, 'model': model,
            'bank': bank, 'dt': dt, 'window': window, 'det': det, 'matched': matched,
            'matched_1x': matched_1x, 'paper': paper, 'base': base,
-           'amb': load_simulation().amb, 'settle': int(round(bench.settle_s / dt))}
+           'amb': sim.amb, 'settings': dataclasses.replace(sim.settings, noise_std_m=0.0),
+           'settle': int(round(bench.settle_s / dt))}
     _CTX[key] = ctx
     # 1X needs the healthy machine's reference (as the baseline): noise-free healthy run
     healthy = _simulate(ctx, 1, 0.0, window_s, bench)
@@ -178,11 +189,10 @@ def _windows(ctx, rec, bench):
 def _simulate(ctx, element, depth, window_s, bench):
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
-    from rotor_crack_monitor.core.rig.simulator import SimulationSettings
     speed = ctx['rig'].speed_hz * (1.0 + bench.speed_error)
     crack = CrackSpec(element=max(int(element), 1), depth=float(depth))
     return simulate(ctx['rig_err'], crack, bench.settle_s + window_s, ctx['amb'],
-                    SimulationSettings(), speed_hz=speed)
+                    ctx['settings'], speed_hz=speed)
 
 
 def _noisy(rec, noise_m, seed):
@@ -225,7 +235,8 @@ def run_job(job) -> list:
     ctx = _context(job['speed_hz'], job['window_s'], job['noise_m'], bench)
     rec = _simulate(ctx, job['element'], job['depth'], job['window_s'], bench)
     base = {'speed_hz': job['speed_hz'], 'window_s': job['window_s'],
-            'element': job['element'], 'depth': job['depth'], 'noise_m': job['noise_m']}
+            'element': job['element'], 'depth': job['depth'], 'noise_m': job['noise_m'],
+            'region': region(job['element'], bench)}
     rows = []
     if job.get('noise_free'):
         rows.append(dict(base, seed=-1, **_evaluate(ctx, rec, bench, noise_free=True)))
@@ -299,7 +310,8 @@ def noise_levels(bench: BenchSettings) -> tuple:
     for sp in sorted(set(bench.speeds_hz) | set(bench.long_speeds_hz)):
         coef = _calibrate_baseline(sp, bench)
         refs[sp] = coef
-        noise[sp] = float(bench.noise_fraction * np.sqrt(np.mean(np.abs(coef[:, 0]) ** 2)))
+        noise[sp] = (float(bench.noise_m) if bench.noise_m is not None else
+                     float(bench.noise_fraction * np.sqrt(np.mean(np.abs(coef[:, 0]) ** 2))))
     return noise, refs
 
 
@@ -371,7 +383,7 @@ def summary_table(rows) -> list:
     for sp, w_s, d in keys:
         for reg in ('between', 'overhang', 'all'):
             sel = [r for r in cr if (r['speed_hz'], r['window_s'], r['depth']) == (sp, w_s, d)
-                   and (reg == 'all' or region(r['element']) == reg)]
+                   and (reg == 'all' or r['region'] == reg)]
             if not sel:
                 continue
             line = {'speed_hz': sp, 'window_s': w_s, 'depth': d, 'region': reg,
@@ -631,18 +643,27 @@ def add_arguments(parser):
     parser.add_argument('--out', default='out/localisation', help='output folder')
     parser.add_argument('--quick', action='store_true',
                         help='a tiny configuration (3 elements, one depth; seconds)')
-    parser.add_argument('--elements', type=int, nargs='+', default=list(d.elements))
+    parser.add_argument('--rig', default=d.rig,
+                        help='packaged rotor: paper (default) or compressor, with its own '
+                             'simulation and monitor files')
+    parser.add_argument('--elements', type=int, nargs='+', default=None,
+                        help="cracked elements (default: the paper's 1..31, another rotor's "
+                             'candidates)')
     parser.add_argument('--depths', type=float, nargs='+', default=list(d.depths))
-    parser.add_argument('--speeds', type=float, nargs='+', default=list(d.speeds_hz),
-                        help='running speeds [Hz]')
+    parser.add_argument('--speeds', type=float, nargs='+', default=None,
+                        help="running speeds [Hz] (default: the paper's 27 and 18.5, another "
+                             "rotor's own)")
     parser.add_argument('--seeds', type=int, default=d.seeds,
                         help='noise realisations per cracked short case')
-    parser.add_argument('--long-elements', type=int, nargs='*', default=list(d.long_elements))
+    parser.add_argument('--long-elements', type=int, nargs='*', default=None)
     parser.add_argument('--long-depths', type=float, nargs='*', default=list(d.long_depths))
-    parser.add_argument('--long-speeds', type=float, nargs='*', default=list(d.long_speeds_hz))
+    parser.add_argument('--long-speeds', type=float, nargs='*', default=None)
     parser.add_argument('--healthy-short', type=int, default=d.healthy_short)
     parser.add_argument('--healthy-long', type=int, default=d.healthy_long)
-    parser.add_argument('--noise-fraction', type=float, default=d.noise_fraction)
+    parser.add_argument('--noise-fraction', type=float, default=d.noise_fraction,
+                        help='probe noise std as a fraction of the RMS healthy 1X (0.01)')
+    parser.add_argument('--noise-m', type=float, default=None,
+                        help='probe noise std [m], instead of --noise-fraction')
     parser.add_argument('--bearing-error', type=float, default=d.bearing_error)
     parser.add_argument('--speed-error', type=float, default=d.speed_error)
     parser.add_argument('--model-error', type=float, default=None,
@@ -659,11 +680,22 @@ def settings_from_args(args) -> BenchSettings:
     """Map the parsed options to `BenchSettings` (`--quick` takes the tiny set)."""
     if args.quick:
         return dataclasses.replace(QUICK, workers=min(args.workers, 1))
+    d = BenchSettings()
+    elements, speeds = d.elements, d.speeds_hz
+    if args.rig != d.rig:   # another rotor: its own candidates and speed
+        from rotor_crack_monitor.core.monitor.bank import monitor_candidates
+        rig, _sim, monitor = _packaged(dataclasses.replace(d, rig=args.rig))
+        elements, speeds = monitor_candidates(monitor, rig), (rig.speed_hz,)
+    elements = tuple(args.elements) if args.elements is not None else tuple(elements)
+    speeds = tuple(args.speeds) if args.speeds is not None else tuple(speeds)
     return BenchSettings(
-        elements=tuple(args.elements), depths=tuple(args.depths), speeds_hz=tuple(args.speeds),
-        seeds=args.seeds, long_elements=tuple(args.long_elements),
+        rig=args.rig, elements=elements, depths=tuple(args.depths), speeds_hz=speeds,
+        seeds=args.seeds, noise_m=args.noise_m,
+        long_elements=(tuple(args.long_elements) if args.long_elements is not None
+                       else elements),
         long_depths=tuple(args.long_depths),
-        long_speeds_hz=tuple(args.long_speeds) if args.long_depths else (),
+        long_speeds_hz=((tuple(args.long_speeds) if args.long_speeds is not None else speeds)
+                        if args.long_depths else ()),
         healthy_short=args.healthy_short, healthy_long=args.healthy_long,
         noise_fraction=args.noise_fraction, bearing_error=args.bearing_error,
         speed_error=args.speed_error, model_error=args.model_error,

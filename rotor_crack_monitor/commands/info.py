@@ -33,7 +33,9 @@ def run(args):
     print(f'rotor_crack_monitor {__version__} (Python {sys.version.split()[0]})')
     print(f'share dir: {share}')
     config_dir = share / 'config'
-    files = sorted(p.name for p in config_dir.glob('*')) if config_dir.is_dir() else []
+    # relative paths, sub-folders included (config/ross/ holds the ROSS rotor files)
+    files = (sorted(p.relative_to(config_dir).as_posix() for p in config_dir.rglob('*')
+                    if p.is_file()) if config_dir.is_dir() else [])
     print(f'config files: {", ".join(files) or "none"}')
     if args.config:
         print(f'{args.config}: {paths.config_path(args.config)}')

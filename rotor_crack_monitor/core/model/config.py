@@ -268,9 +268,17 @@ class Bearing:
                 raise ConfigError(f'{key}: {n} values for {speeds.size} speed_hz entries '
                                   '(give one value, or one per speed)')
 
+    def with_stiffness_scaled(self, factor: float) -> 'Bearing':
+        """Return this bearing with every stiffness coefficient times `factor` [-]."""
+        if self.stiffness_n_per_m is not None:
+            return dataclasses.replace(self, stiffness_n_per_m=self.stiffness_n_per_m * factor)
+        return dataclasses.replace(self, **{
+            k: tuple(v * factor for v in getattr(self, k)) for k in _COEFFICIENTS
+            if k.startswith('k')})
+
     @property
     def label(self) -> str:
-        """The name, or 'node N' when unnamed."""
+        """Return the name, or 'node N' when unnamed."""
         return self.name or f'node {self.node}'
 
     @property

@@ -148,39 +148,44 @@ class GainContinuation:
         return self.gains_at([speed_rad_s])[0]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, fastmath=True)
 def _recursion_scheduled(phi, idx, wt, drive, z0):  # pragma: no cover - compiled
     """
     Z[k] = ((1 - a_k) Phi[i_k] + a_k Phi[i_k + 1]) z[k-1] + drive[k].
 
     phi (G, c, n, n), idx (m,) grid index, wt (m,) weight a_k (0: Phi[i_k] alone, exactly).
+    Candidate by candidate with fastmath, as the fixed bank's `bank._recursion_numba`, whose
+    numbers a weight of 0 reproduces bit for bit (the same sums in the same order).
     """
     m, c, n = drive.shape
     out = np.empty_like(drive)
-    z = z0.copy()
-    for k in range(m):
-        i0 = idx[k]
-        a = wt[k]
-        if a == 0.0:
-            for o in range(c):
+    zk = np.empty(n)
+    zn = np.empty(n)
+    for o in range(c):
+        for i in range(n):
+            zk[i] = z0[o, i]
+        for k in range(m):
+            a = wt[k]
+            p0 = phi[idx[k], o]
+            if a == 0.0:
                 for i in range(n):
                     s = drive[k, o, i]
                     for j in range(n):
-                        s += phi[i0, o, i, j] * z[o, j]
-                    out[k, o, i] = s
-        else:
-            b = 1.0 - a
-            for o in range(c):
+                        s += p0[i, j] * zk[j]
+                    zn[i] = s
+            else:
+                p1 = phi[idx[k] + 1, o]
+                b = 1.0 - a
                 for i in range(n):
                     s0 = 0.0
                     s1 = 0.0
                     for j in range(n):
-                        s0 += phi[i0, o, i, j] * z[o, j]
-                        s1 += phi[i0 + 1, o, i, j] * z[o, j]
-                    out[k, o, i] = drive[k, o, i] + b * s0 + a * s1
-        for o in range(c):
+                        s0 += p0[i, j] * zk[j]
+                        s1 += p1[i, j] * zk[j]
+                    zn[i] = drive[k, o, i] + b * s0 + a * s1
             for i in range(n):
-                z[o, i] = out[k, o, i]
+                zk[i] = zn[i]
+                out[k, o, i] = zn[i]
     return out
 
 
