@@ -52,7 +52,7 @@ MONITOR_CASES = {
 RIG_CASES = {
     'negative_stiffness': (lambda d: d['rig']['bearings'][0].update(stiffness_n_per_m=-3.4e6),
                            ['bearings[0].stiffness_n_per_m']),
-    'node_off_shaft': (_set(('rig', 'disk', 'node'), 40), ['disk.node', '40']),
+    'node_off_shaft': (_set(('rig', 'disks', 0, 'node'), 40), ['disks[0].node', '40']),
 }
 
 
