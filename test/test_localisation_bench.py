@@ -83,7 +83,7 @@ def test_annotate_and_threshold_logic_on_synthetic_rows():
     """Quantile thresholds, detection gating, within-one and confident-wrong flags."""
     def row(depth, element, stat, located, conf=0.9, amb=''):
         r = {'speed_hz': 27.0, 'window_s': 2.0, 'depth': depth, 'element': element,
-             'seed': 1}
+             'seed': 1, 'region': bench_mod.region(element, bench_mod.BenchSettings())}
         for st in bench_mod.STATISTICS:
             r[f'stat_{st}'] = stat
         for n in bench_mod.LOCALISERS:
@@ -101,3 +101,13 @@ def test_annotate_and_threshold_logic_on_synthetic_rows():
     assert not weak['detected_glrt'] and not weak['matched_within1']
     summ = [s for s in bench_mod.summary_table(rows) if s['region'] == 'all'][0]
     assert summ['cases'] == 4 and summ['matched_within1'] == pytest.approx(0.25)
+
+
+def test_regions_follow_each_rotors_bearings():
+    # the paper rig's bearings at nodes 8 and 32; ROSS's compressor's at its nodes 7 and 48,
+    # ours 8 and 49
+    paper, compressor = bench_mod.BenchSettings(), bench_mod.BenchSettings(rig='compressor')
+    assert [bench_mod.region(e, paper) for e in (7, 8, 31, 32)] == \
+        ['overhang', 'between', 'between', 'overhang']
+    assert [bench_mod.region(e, compressor) for e in (7, 8, 48, 49)] == \
+        ['overhang', 'between', 'between', 'overhang']
