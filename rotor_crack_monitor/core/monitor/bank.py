@@ -43,7 +43,7 @@ from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.transient import TransientSettings
 from rotor_crack_monitor.core.rig import crack as crack_mod
 from rotor_crack_monitor.core.rig.records import RigRecord
-from rotor_crack_monitor.core.rig.simulator import HIGHEST_HARMONIC
+from rotor_crack_monitor.core.rig.simulator import check_harmonics_sampled
 
 
 @dataclass(frozen=True)
@@ -161,22 +161,6 @@ def _recursion_numba(phi, drive, z0):  # pragma: no cover - compiled
     return out
 
 
-def check_sample_rate(sample_rate_hz: float, speed_hz: float) -> None:
-    """
-    Raise ConfigError naming observer.sample_rate_hz if the indicators' harmonics alias.
-
-    The indicators read up to `HIGHEST_HARMONIC` x the design speed `speed_hz` [Hz] from the
-    observer's samples; at or above Nyquist (sample_rate_hz / 2) a harmonic folds onto another
-    frequency (and a resampling anti-alias filter removes it).
-    """
-    top_hz = HIGHEST_HARMONIC * speed_hz
-    if not top_hz < 0.5 * sample_rate_hz:
-        raise cfg.ConfigError(
-            f'observer.sample_rate_hz: {sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the '
-            f'design speed {speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist frequency '
-            f'{0.5 * sample_rate_hz:g} Hz; need observer.sample_rate_hz > {2.0 * top_hz:g} Hz')
-
-
 class ObserverBank:
     """
     A bank of discrete observers, one per candidate node, fed with `RigRecord` blocks.
@@ -202,9 +186,10 @@ class ObserverBank:
         self.reduced = reduce_model(model, self.settings.n_modes) if reduced is None else reduced
         if not candidates:
             candidates = crack_mod.crackable_elements(model.config)
-        check_sample_rate(self.settings.sample_rate_hz,
-                          model.config.speed_hz if speed_rad_s is None
-                          else speed_rad_s / (2.0 * np.pi))
+        # the indicators' harmonics of the design speed must be sampled without aliasing
+        check_harmonics_sampled(self.settings.sample_rate_hz,
+                                model.config.speed_hz if speed_rad_s is None
+                                else speed_rad_s / (2.0 * np.pi), 'observer.sample_rate_hz')
         self.candidates = np.array([int(q) for q in candidates])
         self.designs = [design_observer(model, self.reduced, int(q), self.aux, self.settings,
                                         speed_rad_s) for q in self.candidates]

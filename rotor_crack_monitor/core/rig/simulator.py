@@ -120,22 +120,33 @@ class SimulationSettings:
         return k
 
 
+def check_harmonics_sampled(sample_rate_hz: float, speed_hz: float,
+                            key: str = 'sample_rate_hz') -> None:
+    """
+    Raise ConfigError naming `key` if `HIGHEST_HARMONIC` x speed_hz [Hz] is not below Nyquist.
+
+    The crack indicators read the shaft harmonics up to `HIGHEST_HARMONIC` x the running speed
+    from the samples; at or above sample_rate_hz / 2 a harmonic folds onto another frequency.
+    """
+    top_hz = HIGHEST_HARMONIC * speed_hz
+    if not top_hz < 0.5 * sample_rate_hz:
+        raise ConfigError(
+            f'{key}: {sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the running speed '
+            f'{speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist frequency '
+            f'{0.5 * sample_rate_hz:g} Hz; need {key} > {2.0 * top_hz:g} Hz')
+
+
 def check_sample_rate(settings: SimulationSettings, max_speed_hz: float,
                       amb: AmbExcitation | None = None) -> None:
     """
     Raise ConfigError naming sample_rate_hz if the published samples alias the signals used.
 
-    The crack indicators read the shaft harmonics up to `HIGHEST_HARMONIC` x the running speed
-    and the observers the exciter's tones: each must lie below the Nyquist frequency
-    sample_rate_hz / 2 at the highest speed `max_speed_hz` [Hz] of the run.
+    The shaft harmonics up to `HIGHEST_HARMONIC` x the highest speed `max_speed_hz` [Hz] of
+    the run (`check_harmonics_sampled`) and the exciter's tones, which the observers read,
+    must lie below the Nyquist frequency sample_rate_hz / 2.
     """
+    check_harmonics_sampled(settings.sample_rate_hz, max_speed_hz)
     nyquist_hz = 0.5 * settings.sample_rate_hz
-    top_hz = HIGHEST_HARMONIC * max_speed_hz
-    if not top_hz < nyquist_hz:
-        raise ConfigError(
-            f'sample_rate_hz: {settings.sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the '
-            f'running speed {max_speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist '
-            f'frequency {nyquist_hz:g} Hz; need sample_rate_hz > {2.0 * top_hz:g} Hz')
     for tone in (amb.active_tones() if amb is not None else ()):
         if not tone.frequency_hz < nyquist_hz:
             raise ConfigError(
