@@ -407,7 +407,7 @@ def confusion(rows, speed_hz, window_s, name, n_el: int = 31) -> np.ndarray:
     Return the counts (n_el, n_el + 1): row = true element, 0 = not detected, j = located j.
 
     Every noisy cracked case of that speed and window over all depths; row sums are the
-    number of cases of each true element.
+    number of cases of each true element. `n_el`: the rotor's elements (the paper rig's 31).
     """
     m = np.zeros((n_el, n_el + 1), dtype=int)
     for r in _noisy_cracked(rows):
@@ -491,7 +491,7 @@ def markdown_table(summary: list) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def plots(out: Path, rows, summary, speeds, windows):
+def plots(out: Path, rows, summary, speeds, windows, n_el: int = 31):
     """Write detection.png, accuracy.png, confusion_*.png, calibration.png, identifiability.png."""
     import matplotlib
     matplotlib.use('Agg')
@@ -527,7 +527,7 @@ def plots(out: Path, rows, summary, speeds, windows):
                     label=f'{name} top 1')
         ax.axhline(0.9, color='k', lw=0.5)
         ax.set(xlabel='crack depth mu [-]', ylabel='fraction of cases located',
-               title=f'{sp:g} Hz, {windows[0]:g} s, elements 8..31', ylim=(-0.02, 1.02))
+               title=f'{sp:g} Hz, {windows[0]:g} s, between the bearings', ylim=(-0.02, 1.02))
         ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / 'accuracy.png', dpi=110)
@@ -535,7 +535,7 @@ def plots(out: Path, rows, summary, speeds, windows):
 
     for sp in speeds:
         for w_s in windows:
-            mats = {n: confusion(rows, sp, w_s, n) for n in LOCALISERS}
+            mats = {n: confusion(rows, sp, w_s, n, n_el) for n in LOCALISERS}
             if not any(m.sum() for m in mats.values()):
                 continue
             fig, axes = plt.subplots(1, len(LOCALISERS), figsize=(5 * len(LOCALISERS), 4.8))
@@ -597,14 +597,15 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
     (out / 'summary.md').write_text(markdown_table(summary))
     speeds = sorted({r['speed_hz'] for r in rows}, reverse=True)
     windows = sorted({r['window_s'] for r in rows})
+    n_el = _packaged(bench)[0].shaft.n_elements
     for sp in speeds:
         for w_s in windows:
             for n in LOCALISERS:
-                m = confusion(rows, sp, w_s, n)
+                m = confusion(rows, sp, w_s, n, n_el)
                 if m.sum():
                     np.savetxt(out / f'confusion_{n}_{sp:g}hz_{w_s:g}s.csv', m, fmt='%d',
-                               delimiter=',', header='rows: true element 1..31; columns: 0 = '
-                               'not detected, then located element 1..31')
+                               delimiter=',', header=f'rows: true element 1..{len(m)}; '
+                               f'columns: 0 = not detected, then located element 1..{len(m)}')
     _write_csv(out / 'calibration.csv', [b for n in LOCALISERS for b in calibration(rows, n)])
     _write_csv(out / 'identifiability.csv', identifiability_table(rows))
     head = headline(summary)
@@ -614,7 +615,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
             'headline': head}
     (out / 'summary.json').write_text(json.dumps(info, indent=1, default=float))
     if make_plots:
-        plots(out, rows, summary, speeds, windows)
+        plots(out, rows, summary, speeds, windows, n_el)
     return info
 
 
