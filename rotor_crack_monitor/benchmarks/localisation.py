@@ -134,6 +134,7 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
+    from rotor_crack_monitor.core.rig.crack import crackable_elements
 
     rig, sim, mon = _packaged(bench)
     rig = rig.with_speed(speed_hz)
@@ -147,12 +148,14 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     ms = MatchedLocaliserSettings(probe_noise_m=noise_m)
     if bench.model_error is not None:
         ms = dataclasses.replace(ms, model_error=bench.model_error)
+    # the elements the monitor fits (its candidate span), as analyze and the localiser node do
+    fitted = crackable_elements(rig, mon.candidate_span)
     matched = MatchedLocaliser(model, bank.designs, settings=ms, window_samples=window,
-                               speed_rad_s=speed)
+                               speed_rad_s=speed, elements=fitted)
     matched_1x = MatchedLocaliser(
         model, bank.designs, settings=dataclasses.replace(
             ms, harmonics=tuple(bench.matched_harmonics)),
-        window_samples=window, speed_rad_s=speed)
+        window_samples=window, speed_rad_s=speed, elements=fitted)
     paper = PaperLocaliser(bank.candidates, model.node_positions_m, mon.localiser)
     base = ProbeBaseline([p.node for p in rig.probes], rig.shaft.n_elements,
                          model.node_positions_m, BaselineSettings(probe_noise_m=noise_m),
