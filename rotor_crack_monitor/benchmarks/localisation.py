@@ -439,21 +439,35 @@ def calibration(rows, name) -> list:
     return out
 
 
-def identifiability_table(rows) -> list:
-    """Noise-free rows: snr, the true element's and the best far rival's noncentrality."""
+def identifiability_table(rows, elements=None) -> list:
+    """
+    Noise-free rows: snr, the true element's and the best far rival's noncentrality.
+
+    `elements`: the elements the matched localiser fits, which each row's lambda is over
+    (1..n by default, the paper rig's 1..31).
+    """
     from rotor_crack_monitor.core.monitor.identifiability import separation_margin
     out = []
     for r in rows:
         if r['seed'] != -1 or r['depth'] == 0:
             continue
         lam = np.array([float(v) for v in r['lambda'].split()])
-        margin, rival = separation_margin(lam, r['element'])
+        el = list(range(1, lam.size + 1) if elements is None else elements)
+        margin, rival = separation_margin(lam, r['element'], elements=el)
         out.append({'speed_hz': r['speed_hz'], 'window_s': r['window_s'], 'depth': r['depth'],
                     'element': r['element'], 'snr': r['snr'],
-                    'true_unexplained': lam[r['element'] - 1] / max(r['snr'], 1e-300),
-                    'rival': rival, 'rival_unexplained': lam[rival - 1] / max(r['snr'], 1e-300),
+                    'true_unexplained': lam[el.index(r['element'])] / max(r['snr'], 1e-300),
+                    'rival': rival,
+                    'rival_unexplained': lam[el.index(rival)] / max(r['snr'], 1e-300),
                     'margin_chi2': margin, 'noise_free_matched': r['matched_element']})
     return out
+
+
+def fitted_elements(bench: BenchSettings) -> tuple:
+    """Return the elements the bench's matched localisers fit (the monitor's span)."""
+    from rotor_crack_monitor.core.rig.crack import crackable_elements
+    rig, _sim, mon = _packaged(bench)
+    return crackable_elements(rig, mon.candidate_span)
 
 
 # -- output ----------------------------------------------------------------------------------
@@ -494,7 +508,7 @@ def markdown_table(summary: list) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def plots(out: Path, rows, summary, speeds, windows, n_el: int = 31):
+def plots(out: Path, rows, summary, speeds, windows, n_el: int = 31, elements=None):
     """Write detection.png, accuracy.png, confusion_*.png, calibration.png, identifiability.png."""
     import matplotlib
     matplotlib.use('Agg')
@@ -565,7 +579,7 @@ def plots(out: Path, rows, summary, speeds, windows, n_el: int = 31):
     fig.savefig(out / 'calibration.png', dpi=110)
     plt.close(fig)
 
-    ident = identifiability_table(rows)
+    ident = identifiability_table(rows, elements)
     if ident:
         fig, axes = plt.subplots(1, 2, figsize=(11, 4))
         for sp, mk in zip(speeds, 'os^'):
@@ -600,7 +614,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
     (out / 'summary.md').write_text(markdown_table(summary))
     speeds = sorted({r['speed_hz'] for r in rows}, reverse=True)
     windows = sorted({r['window_s'] for r in rows})
-    n_el = _packaged(bench)[0].shaft.n_elements
+    n_el, fitted = _packaged(bench)[0].shaft.n_elements, fitted_elements(bench)
     for sp in speeds:
         for w_s in windows:
             for n in LOCALISERS:
@@ -610,7 +624,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
                                delimiter=',', header=f'rows: true element 1..{len(m)}; '
                                f'columns: 0 = not detected, then located element 1..{len(m)}')
     _write_csv(out / 'calibration.csv', [b for n in LOCALISERS for b in calibration(rows, n)])
-    _write_csv(out / 'identifiability.csv', identifiability_table(rows))
+    _write_csv(out / 'identifiability.csv', identifiability_table(rows, fitted))
     head = headline(summary)
     info = {'settings': {k: (list(v) if isinstance(v, tuple) else v)
                          for k, v in dataclasses.asdict(bench).items()},
@@ -618,7 +632,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
             'headline': head}
     (out / 'summary.json').write_text(json.dumps(info, indent=1, default=float))
     if make_plots:
-        plots(out, rows, summary, speeds, windows, n_el)
+        plots(out, rows, summary, speeds, windows, n_el, fitted)
     return info
 
 

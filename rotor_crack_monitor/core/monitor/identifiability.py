@@ -80,19 +80,20 @@ def noncentralities(probe_predictions: dict, probe_coefficients: dict,
     return lam
 
 
-def separation_margin(lam: np.ndarray, element: int, exclude: int = 1):
+def separation_margin(lam: np.ndarray, element: int, exclude: int = 1, elements=None):
     """
     Return (margin [-], rival element) for a crack in `element` (1-based).
 
     margin = min over |e' - element| > exclude of lambda_e' - lambda_element: the expected
     chi-square gap to the best rival further than `exclude` elements away (negative: the
-    rival is expected to fit better).
+    rival is expected to fit better). `elements` (len(lam),) are the elements `lam` is over
+    (the matched localiser's), 1..len(lam) by default.
     """
     lam = np.asarray(lam, float)
-    el = np.arange(1, lam.size + 1)
+    el = np.arange(1, lam.size + 1) if elements is None else np.asarray(elements, int)
     far = np.abs(el - element) > exclude
     j = int(np.argmin(np.where(far, lam, np.inf)))
-    return float(lam[j] - lam[element - 1]), int(el[j])
+    return float(lam[j] - lam[int(np.flatnonzero(el == element)[0])]), int(el[j])
 
 
 def ambiguity_sets(fractions: dict, snr: float, model_error: float = 0.0,
