@@ -83,3 +83,14 @@ def test_campbell_grid_stays_in_the_bearing_tables(compressor):
     assert _speed_grid(None)[:2] == (0.0, 300.0)
     with pytest.raises(ValueError, match='bearing and seal tables'):
         _speed_grid(('0', '150', '10'), (lo, hi))
+
+
+def test_a_speed_profile_on_speed_dependent_bearings_is_refused(compressor):
+    # the fluid-film tables make K and M functions of the speed, which the integrator's
+    # refactorisation (Dd + Omega G only) does not follow; the paper rig's constant bearings
+    # run the same profile kind (test_speed_profile)
+    assert compressor.speed_dependent and not load_rig().speed_dependent
+    sim = rig.load_simulation(CONFIG / 'compressor_simulation.yaml')
+    with pytest.raises(ConfigError, match='speed-dependent bearings or seals'):
+        rig.RigSimulator(compressor, rig.CrackSpec(element=28, depth=0.0), sim.amb,
+                         sim.settings, speed_profile='ramp:140:145:1')

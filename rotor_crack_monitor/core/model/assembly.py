@@ -161,7 +161,7 @@ class RotorModel(RotorMatrices):
 
     def at_speed(self, speed_rad_s: float) -> 'RotorModel':
         """Return the model at another speed [rad/s], rebuilt if a support depends on speed."""
-        if not any(b.is_speed_dependent for b in self.config.bearings + self.config.seals):
+        if not self.config.speed_dependent:
             return self
         return build_model(self.config.with_speed(speed_rad_s / (2.0 * np.pi)))
 

@@ -293,14 +293,19 @@ class Bearing:
             return 0.0, math.inf
         return float(self.speed_hz[0]), float(self.speed_hz[-1])
 
+    def covers(self, speed_hz: float) -> bool:
+        """Return whether the tables cover the speed [Hz] (to 1e-9 of their top: rounding)."""
+        lo, hi = self.speed_range_hz
+        return lo - 1e-9 * hi <= speed_hz <= hi + 1e-9 * hi
+
     def coefficients_at(self, speed_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """
         Return K [N/m], C [N s/m], M [kg], each (2, 2), at the shaft speed [Hz].
 
         :raises ConfigError: the speed is outside the tables (no extrapolation).
         """
-        lo, hi = self.speed_range_hz
-        if not lo - 1e-9 * hi <= speed_hz <= hi + 1e-9 * hi:
+        if not self.covers(speed_hz):
+            lo, hi = self.speed_range_hz
             raise ConfigError(f'bearing {self.label!r}: speed {speed_hz:g} Hz is outside its '
                               f'speed_hz table ({lo:g}..{hi:g} Hz)')
         if self.stiffness_n_per_m is not None or self.damping_n_s_per_m is not None:
@@ -433,8 +438,8 @@ class RigConfig:
         """Raise ConfigError naming `key` if a bearing or seal table does not cover the speed."""
         for group in ('bearings', 'seals'):
             for i, b in enumerate(getattr(self, group)):
-                lo, hi = b.speed_range_hz
-                if not lo - 1e-9 * hi <= speed_hz <= hi + 1e-9 * hi:
+                if not b.covers(speed_hz):
+                    lo, hi = b.speed_range_hz
                     raise ConfigError(f'{key}: {speed_hz:g} Hz is outside the speed_hz table '
                                       f'of {group}[{i}] ({b.label}: {lo:g}..{hi:g} Hz)')
 
@@ -443,6 +448,11 @@ class RigConfig:
         """Speeds [Hz] every bearing and seal table covers; (0, inf) if all are constant."""
         ranges = [b.speed_range_hz for b in self.bearings + self.seals]
         return max(r[0] for r in ranges), min(r[1] for r in ranges)
+
+    @property
+    def speed_dependent(self) -> bool:
+        """True when a bearing or seal coefficient is tabulated over speed."""
+        return any(b.is_speed_dependent for b in self.bearings + self.seals)
 
     @property
     def exciter(self) -> typing.Optional[Exciter]:

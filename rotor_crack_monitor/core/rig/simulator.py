@@ -262,7 +262,7 @@ class RigSimulator:
         self.profile = (speed_profile if speed_profile is not None
                         else profile_mod.SpeedProfile.constant(self.rig.speed_hz))
         self._varying = not self.profile.is_constant
-        if self._varying and self.model.at_speed(0.5 * self.speed_rad_s) is not self.model:
+        if self._varying and self.rig.speed_dependent:
             # the integrator refactorises Dd + Omega G only; K and M of speed-dependent
             # supports would need the same (not built yet)
             raise ConfigError('a speed profile on a rotor with speed-dependent bearings or '
