@@ -47,9 +47,8 @@ def _baseline(sim, n_steps):
 
     def force(t):
         phi = sim.shaft_angle([t])
-        loads = sim.loads
-        point = np.hstack([loads.unbalance(phi, sim.speed_rad_s) @ loads.disk_weights.T,
-                           loads.amb_force([t]) @ loads.amb_weights.T])
+        point = sim.loads.point_loads(sim.loads.unbalance(phi, sim.speed_rad_s),
+                                      sim.loads.amb_force([t]))
         return sim._gravity + sel @ point[0]
 
     a = integrate.consistent_acceleration(sim._mass, sim._damping,

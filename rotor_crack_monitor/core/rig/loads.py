@@ -114,6 +114,7 @@ class RigLoads:
         self.disk_weights = model.disk_selection[self.disk_dofs]
         self.amb_dofs = np.flatnonzero(model.amb_selection.any(axis=1))   # empty without one
         self.amb_weights = model.amb_selection[self.amb_dofs]
+        self.point_dofs = np.concatenate([self.disk_dofs, self.amb_dofs])   # of point_loads
 
     def unbalance(self, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """Unbalance force [Fx, Fy] [N] at the disk, shape (n, 2) (speed, dOmega/dt (n,))."""
@@ -126,11 +127,21 @@ class RigLoads:
             return np.zeros((np.atleast_1d(t_s).shape[0], 2))
         return self.amb.force(t_s)
 
+    def point_loads(self, unbalance_n, amb_force_n) -> np.ndarray:
+        """
+        Point loads (n, k) [N] on `point_dofs` from the unbalance and exciter [Fx, Fy] (n, 2).
+
+        The unbalance is spread over every unbalanced disk (`disk_weights`), the exciter's
+        force put on its node.
+        """
+        return np.hstack([unbalance_n @ self.disk_weights.T, amb_force_n @ self.amb_weights.T])
+
     def total(self, t_s, angle_rad, speed_rad_s, accel_rad_s2=0.0) -> np.ndarray:
         """All external loads F(t) [N], shape (n, n_dof), at times t (n,) and angles (n,)."""
         t = np.atleast_1d(np.asarray(t_s, dtype=float))
         out = np.tile(self.gravity, (t.shape[0], 1))
-        out[:, self.disk_dofs] += self.unbalance(angle_rad, speed_rad_s,
-                                                 accel_rad_s2) @ self.disk_weights.T
-        out[:, self.amb_dofs] += self.amb_force(t) @ self.amb_weights.T
+        point = self.point_loads(self.unbalance(angle_rad, speed_rad_s, accel_rad_s2),
+                                 self.amb_force(t))
+        # add.at: a disk at the exciter's node shares its DOFs, and both loads count
+        np.add.at(out, (slice(None), self.point_dofs), point)
         return out

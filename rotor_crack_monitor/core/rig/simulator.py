@@ -306,7 +306,7 @@ class RigSimulator:
             blocks=self.asymmetry, crack_varies=growth is not None,
             gyroscopic=self.model.gyroscopic[np.ix_(lat, lat)] if self._varying else None)
         self._gravity = np.ascontiguousarray(self.loads.gravity[lat])
-        point_dofs = list(self.loads.disk_dofs) + list(self.loads.amb_dofs)
+        point_dofs = list(self.loads.point_dofs)
         if not nz.misalignment.is_zero:
             node = nz.misalignment.node
             if not 1 <= node <= self.model.n_nodes:
@@ -535,8 +535,7 @@ class RigSimulator:
             w2 = speed**2
             unb = np.stack([me * (w2 * cos - accel * sin), me * (w2 * sin + accel * cos)], axis=1)
             speed_s = slow['speed'][:-1]
-        loads = self.loads
-        parts = [unb @ loads.disk_weights.T, loads.amb_force(t) @ loads.amb_weights.T]
+        parts = [self.loads.point_loads(unb, self.loads.amb_force(t))]
         if not nz.misalignment.is_zero:
             parts.append(nz.misalignment.force(phi))
         point = np.hstack(parts)
