@@ -39,6 +39,7 @@ Decisions (written into the report as well):
 import csv
 import dataclasses
 from dataclasses import dataclass
+import functools
 import json
 import os
 from pathlib import Path
@@ -96,18 +97,19 @@ QUICK = BenchSettings(elements=(5, 16, 25), depths=(0.4,), speeds_hz=(27.0,), se
 
 def region(element: int, bench: BenchSettings) -> str:
     """Return 'between' the bearings (paper rig: elements 8..31) or 'overhang'."""
-    nodes = [b.node for b in _packaged(bench)[0].bearings]
+    nodes = [b.node for b in _packaged(bench.rig)[0].bearings]
     return 'between' if min(nodes) <= element < max(nodes) else 'overhang'
 
 
-def _packaged(bench: BenchSettings) -> tuple:
-    """Return (rig, simulation, monitor) configurations of the bench's packaged rotor."""
+@functools.lru_cache(maxsize=None)   # per process: every job and row asks
+def _packaged(name: str) -> tuple:
+    """Return (rig, simulation, monitor) configurations of packaged rotor `name`."""
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.rig.simulator import load_simulation
     from rotor_crack_monitor.paths import packaged_rig_files
 
-    rig_file, sim_file, monitor_file = packaged_rig_files(bench.rig)
+    rig_file, sim_file, monitor_file = packaged_rig_files(name)
     return load_rig(rig_file), load_simulation(sim_file), load_monitor(monitor_file)
 
 
@@ -134,9 +136,8 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
-    from rotor_crack_monitor.core.rig.crack import crackable_elements
 
-    rig, sim, mon = _packaged(bench)
+    rig, sim, mon = _packaged(bench.rig)
     rig = rig.with_speed(speed_hz)
     model = build_model(rig)
     bank = ObserverBank(model, monitor_candidates(mon, rig), mon.auxiliary, mon.observer)
@@ -149,7 +150,7 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     if bench.model_error is not None:
         ms = dataclasses.replace(ms, model_error=bench.model_error)
     # the elements the monitor fits (its candidate span), as analyze and the localiser node do
-    fitted = crackable_elements(rig, mon.candidate_span)
+    fitted = fitted_elements(bench)
     matched = MatchedLocaliser(model, bank.designs, settings=ms, window_samples=window,
                                speed_rad_s=speed, elements=fitted)
     matched_1x = MatchedLocaliser(
@@ -466,7 +467,7 @@ def identifiability_table(rows, elements=None) -> list:
 def fitted_elements(bench: BenchSettings) -> tuple:
     """Return the elements the bench's matched localisers fit (the monitor's span)."""
     from rotor_crack_monitor.core.rig.crack import crackable_elements
-    rig, _sim, mon = _packaged(bench)
+    rig, _sim, mon = _packaged(bench.rig)
     return crackable_elements(rig, mon.candidate_span)
 
 
@@ -614,7 +615,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
     (out / 'summary.md').write_text(markdown_table(summary))
     speeds = sorted({r['speed_hz'] for r in rows}, reverse=True)
     windows = sorted({r['window_s'] for r in rows})
-    n_el, fitted = _packaged(bench)[0].shaft.n_elements, fitted_elements(bench)
+    n_el, fitted = _packaged(bench.rig)[0].shaft.n_elements, fitted_elements(bench)
     for sp in speeds:
         for w_s in windows:
             for n in LOCALISERS:
@@ -702,7 +703,7 @@ def settings_from_args(args) -> BenchSettings:
     elements, speeds = d.elements, d.speeds_hz
     if args.rig != d.rig:   # another rotor: its own candidates and speed
         from rotor_crack_monitor.core.monitor.bank import monitor_candidates
-        rig, _sim, monitor = _packaged(dataclasses.replace(d, rig=args.rig))
+        rig, _sim, monitor = _packaged(args.rig)
         elements, speeds = monitor_candidates(monitor, rig), (rig.speed_hz,)
     elements = tuple(args.elements) if args.elements is not None else tuple(elements)
     speeds = tuple(args.speeds) if args.speeds is not None else tuple(speeds)
