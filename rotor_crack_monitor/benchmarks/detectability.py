@@ -31,6 +31,7 @@ the static bending moment at the crack, which the load raises (the observers kno
 it is an input).
 """
 
+import dataclasses
 import time
 
 import numpy as np
@@ -116,8 +117,6 @@ def run(args):
     from rotor_crack_monitor.core.rig.loads import AmbExcitation
     from rotor_crack_monitor.core.rig.loads import RigLoads
 
-    import dataclasses
-
     common.print_header(NAME, DESCRIPTION)
     started = time.monotonic()
     rig = load_rig(args.rig_config)
@@ -129,7 +128,7 @@ def run(args):
         rig = dataclasses.replace(rig, probes=tuple(
             dataclasses.replace(pair, node=n) for pair, n in zip(rig.probes, nodes)))
     model = build_model(rig)
-    static = None
+    static, node = None, None
     if args.static_force_n:
         node = args.force_node if args.force_node is not None else (
             rig.exciter.node if rig.exciter else None)
@@ -151,7 +150,7 @@ def run(args):
     print(f'  rig {args.rig_config}: {rig.speed_hz:.2f} Hz, {len(elements)} candidates '
           f'{elements[0]}..{elements[-1]}, record {args.record_s:g} s at {fs:g} Hz, depth '
           f'{args.depth:g}; probes at nodes {[pair.node for pair in rig.probes]}'
-          + (f'; static load {args.static_force_n:g} N down at node {args.force_node or node}'
+          + (f'; static load {args.static_force_n:g} N down at node {node}'
              if static is not None else ''))
     print('  static sag at the probes [um]: ' + ', '.join(f'{1e6 * s:.2f}' for s in sag))
     print('  healthy 1X at the probes [um]: ' + ', '.join(f'{1e6 * a:.3f}' for a in amp_1x))

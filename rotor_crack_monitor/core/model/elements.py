@@ -50,8 +50,6 @@ def cowper_shear_coefficient(poisson_ratio: float, diameter_ratio: float = 0.0) 
     ratio of the inner to the outer diameter; m = 0 (solid) gives 6 (1 + nu) / (7 + 6 nu),
     0.886 for steel (nu = 0.3).
     """
-    if diameter_ratio == 0.0:
-        return 6.0 * (1.0 + poisson_ratio) / (7.0 + 6.0 * poisson_ratio)
     m2 = diameter_ratio ** 2
     a = (1.0 + m2) ** 2
     return 6.0 * (1.0 + poisson_ratio) * a / ((7.0 + 6.0 * poisson_ratio) * a

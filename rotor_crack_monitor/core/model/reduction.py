@@ -17,7 +17,7 @@ Decisions (the paper does not say):
   the rotating rotor non-symmetric, but they are kept exactly in the projected Kr, Dr, Gr:
   the Galerkin projection on a real basis that spans the bending modes of both planes
   represents them (the reduced model's eigenvalues against the full model's are checked in
-  test/test_reduction.py), so complex or state-space modes are not needed here.
+  test/test_cross_coupled.py), so complex or state-space modes are not needed here.
 - When the symmetric parts leave the xz and yz planes uncoupled (isotropic bearings, or
   bearings whose cross terms are skew, kxy = -kyx, as a fluid film's largely are) the modes
   are computed per plane. Each bending mode then comes as an (x, y) pair with a pure-x and a
