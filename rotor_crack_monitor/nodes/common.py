@@ -87,6 +87,13 @@ def status_qos() -> QoSProfile:
     return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
+def rejected_block_message(topic: str, exc: Exception) -> str:
+    """Return the status text of a block of stream `topic` refused with `exc` (topic once)."""
+    text = str(exc)
+    return f'rejected block: {text}' if text.startswith(topic) else \
+        f'rejected block: {topic}: {text}'
+
+
 def block_message(block, channels) -> Float64MultiArray:
     """Build the Float64MultiArray of a block (n, c) with the contract's layout."""
     msg = Float64MultiArray()

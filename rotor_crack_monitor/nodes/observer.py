@@ -277,9 +277,7 @@ class BankPipeline:
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
             self.rejected_blocks += 1
-            self._problem_all(f'rejected block: {spec.topic}: {exc}'
-                              if not str(exc).startswith(spec.topic)
-                              else f'rejected block: {exc}')
+            self._problem_all(common.rejected_block_message(spec.topic, exc))
             return
         for record in records:
             self._process(record)

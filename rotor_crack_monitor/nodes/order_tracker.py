@@ -118,8 +118,7 @@ class OrderTrackerNode(Node):
             records = self.assembler.add(spec.topic, block)
         except (BlockDecodeError, ValueError) as exc:
             self.rejected_blocks += 1
-            self._problem(f'rejected block: {exc}' if str(exc).startswith(spec.topic)
-                          else f'rejected block: {spec.topic}: {exc}')
+            self._problem(common.rejected_block_message(spec.topic, exc))
             return
         for record in records:
             self._process(record)
