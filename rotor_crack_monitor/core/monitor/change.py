@@ -62,6 +62,7 @@ baseline and subtracted from the reported absolute vectors. They cancel in the c
 statistics (the reference contains them), which is why the change test needs no slow roll.
 """
 
+import contextlib
 from dataclasses import dataclass
 from dataclasses import field
 import datetime
@@ -305,10 +306,8 @@ class LearnedBaseline:
         if not isinstance(data, dict) or data.get('format') != FORMAT:
             raise BaselineError(f'{source}: not a rotor_crack_monitor baseline file (no '
                                 f'"format": "{FORMAT}")')
-        if data.get('format_version') != FORMAT_VERSION:
-            raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
-                                f'this monitor reads {FORMAT_VERSION}')
-        try:
+        check_format_version(data, FORMAT_VERSION, source)
+        with reading_fields(source, 'baseline'):
             ref = np.asarray(data['reference'], float)
             reference = ref[..., 0] + 1j * ref[..., 1]
             cov = np.asarray(data['covariance'], float)
@@ -327,9 +326,6 @@ class LearnedBaseline:
                       rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
                       sources=tuple(data.get('sources', ())),
                       created_utc=str(data.get('created_utc', '')))
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            name = exc.args[0] if isinstance(exc, KeyError) else exc
-            raise BaselineError(f'{source}: malformed baseline ({name!r})') from None
         h = out.reference.shape[0] if out.reference.ndim == 2 else -1
         if (out.reference.shape != (h, N_PROBES) or out.covariance.shape
                 != (h, BLOCK_DIM, BLOCK_DIM)
@@ -338,9 +334,7 @@ class LearnedBaseline:
                                 f'{out.reference.shape}, {out.covariance.shape})')
         if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
             raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
-        missing = [s for s in STATISTICS if s not in out.thresholds]
-        if missing:
-            raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+        check_thresholds(out.thresholds, STATISTICS, source)
         return out
 
     @classmethod
@@ -357,6 +351,30 @@ class LearnedBaseline:
         out = cls.from_dict(read_json(path), str(path))
         check_configurations(out, path, rig, monitor)
         return out
+
+
+def check_format_version(data: dict, version: int, source: str) -> None:
+    """Raise BaselineError unless the file's format_version is `version`."""
+    if data.get('format_version') != version:
+        raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
+                            f'this monitor reads {version}')
+
+
+@contextlib.contextmanager
+def reading_fields(source: str, kind: str):
+    """Turn a missing or mistyped field met inside into BaselineError naming it."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        name = exc.args[0] if isinstance(exc, KeyError) else exc
+        raise BaselineError(f'{source}: malformed {kind} ({name!r})') from None
+
+
+def check_thresholds(thresholds: dict, statistics, source: str) -> None:
+    """Raise BaselineError if a statistic of `statistics` has no threshold."""
+    missing = [s for s in statistics if s not in thresholds]
+    if missing:
+        raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
 
 
 def read_json(path: Path):

@@ -235,10 +235,8 @@ class TransientBaseline:
     @classmethod
     def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
         """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
-        if data.get('format_version') != FORMAT_VERSION:
-            raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
-                                f'this monitor reads {FORMAT_VERSION}')
-        try:
+        change.check_format_version(data, FORMAT_VERSION, source)
+        with change.reading_fields(source, 'transient baseline'):
             passes = []
             for p in data['passes']:
                 y = np.asarray(p['y'], float)
@@ -252,9 +250,6 @@ class TransientBaseline:
                       rig=dict(data['rig']), monitor=dict(data['monitor']),
                       sources=tuple(data.get('sources', ())),
                       created_utc=str(data.get('created_utc', '')))
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            name = exc.args[0] if isinstance(exc, KeyError) else exc
-            raise BaselineError(f'{source}: malformed transient baseline ({name!r})') from None
         h = out.floor.shape[0] if out.floor.ndim == 2 else -1
         shapes_ok = (out.floor.shape == (h, 2 * N_PROBES)
                      and out.speed_scatter_hz.shape == (h,)
@@ -264,9 +259,7 @@ class TransientBaseline:
                                 'fewer than 2 passes)')
         if not all(np.isfinite(a).all() for a in (out.floor, out.speed_scatter_hz)):
             raise BaselineError(f'{source}: malformed transient baseline (non-finite numbers)')
-        missing = [s for s in STATISTICS if s not in out.thresholds]
-        if missing:
-            raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+        change.check_thresholds(out.thresholds, STATISTICS, source)
         return out
 
 
