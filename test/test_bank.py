@@ -24,7 +24,7 @@ def setup():
     return model, reduced, rec
 
 
-@pytest.mark.parametrize('backend', ['numpy', 'numba'])
+@pytest.mark.parametrize('backend', ['numpy', 'numba', 'modal'])
 def test_bank_equals_individual_observers(setup, backend):
     model, reduced, rec = setup
     bank = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend=backend)
@@ -60,6 +60,26 @@ def test_default_bank_has_all_31_candidates(setup):
     assert bank.n_states == 14
 
 
+def test_modal_backend_is_the_default_and_keeps_the_dense_state(setup, monkeypatch):
+    """'auto' runs the modal form on the paper rig; its state is the dense bank's state."""
+    model, reduced, rec = setup
+    auto = bk.ObserverBank(model, CANDIDATES, reduced=reduced)
+    dense = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend='numba')
+    assert auto.backend == 'modal' and auto.modal.condition.max() <= bk.MODAL_MAX_CONDITION
+    # every candidate's eigenvalues are conjugate pairs: half of the states are modal states
+    assert auto.modal.n_modal_states == auto.n_states // 2
+    a, d = auto.update(rec), dense.update(rec)
+    np.testing.assert_allclose(a.aux_velocity, d.aux_velocity, rtol=0,
+                               atol=1e-12 * np.abs(d.aux_velocity).max())
+    np.testing.assert_allclose(auto.state, dense.state, rtol=0,
+                               atol=1e-11 * np.abs(dense.state).max())
+    # an observer whose eigenvectors are worse conditioned than the bound runs dense
+    monkeypatch.setattr(bk, 'MODAL_MAX_CONDITION', 1.0)
+    assert bk.ObserverBank(model, CANDIDATES, reduced=reduced).backend == 'numba'
+    with pytest.raises(ValueError, match='cond'):
+        bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend='modal')
+
+
 def test_monitor_config_loads_and_is_strict(tmp_path):
     cfg = bk.load_monitor()
     assert cfg.observer.n_modes == 6
@@ -71,7 +91,7 @@ def test_monitor_config_loads_and_is_strict(tmp_path):
         bk.load_monitor(bad)
 
 
-@pytest.mark.parametrize('backend', ['numpy', 'numba'])
+@pytest.mark.parametrize('backend', ['numpy', 'numba', 'modal'])
 def test_reset_mask_restarts_only_those_candidates(setup, backend):
     """reset(mask): the masked candidates start afresh at the next sample, the rest carry on."""
     model, reduced, rec = setup

@@ -147,7 +147,8 @@ def test_lq_gain_stabilises_and_solves_riccati(rig, unit):
     ap, pcp = a @ p, p @ c.T @ c @ p / 0.1
     res = ap + ap.T - pcp + q
     scale = 2 * np.linalg.norm(ap) + np.linalg.norm(pcp) + np.linalg.norm(q)
-    assert np.linalg.norm(res) / scale < 1e-9
+    # the SI-unit design spans ~1e13 in scale: its residual is ~1e-8 on some LAPACK builds
+    assert np.linalg.norm(res) / scale < (1e-9 if unit == 'normalised' else 1e-7)
     assert np.all(np.linalg.eigvalsh(p) > -1e-9 * np.abs(p).max())
     np.testing.assert_allclose(d.gain, (p @ c.T / 0.1) * s[:, None])
 

@@ -97,10 +97,10 @@ def test_interpolation_midpoint_against_design_at_midpoint(rig):
 
 
 def test_constant_speed_is_todays_bank_exactly(rig, sbank):
-    """At the anchor speed the scheduled bank gives the fixed bank's numbers bit for bit."""
+    """At the anchor speed the scheduled bank gives the fixed bank's dense numbers exactly."""
     _cfg, model, reduced = rig
     rec = linear_rig.linear_record(model, 0.3, noise_m=1e-7)
-    fixed = bk.ObserverBank(model, CANDIDATES, reduced=reduced).update(rec)
+    fixed = bk.ObserverBank(model, CANDIDATES, reduced=reduced, backend='numba').update(rec)
     for interp in ('linear', 'nearest'):
         b = sc.ScheduledObserverBank(model, CANDIDATES, reduced=reduced,
                                      schedule=dataclasses.replace(RANGE, interpolation=interp))
@@ -155,7 +155,10 @@ def test_streaming_equals_one_shot_on_a_ramp(rig, sbank):
     cuts = [0, 1, 7, 250, 401, 600]
     parts = bk.BankOutput.concatenate(sbank.update(rec.samples(a, b))
                                       for a, b in zip(cuts[:-1], cuts[1:]))
-    np.testing.assert_array_equal(parts.aux_displacement, one.aux_displacement)
+    # to rounding, as the fixed bank: the last bits of the input GEMM depend on its row count
+    # (OpenBLAS picks its kernels by the CPU)
+    np.testing.assert_allclose(parts.aux_displacement, one.aux_displacement, rtol=0,
+                               atol=1e-12 * np.abs(one.aux_displacement).max())
     speeds = TWO_PI * np.array([19.0, 20.0, 35.0, 36.0, 20.0 - 1e-9, 35.0 + 1e-9])
     assert sbank.in_range(speeds).tolist() == [False, True, True, False, False, False]
     # the localiser's test of a window speed, without a bank: the same verdicts

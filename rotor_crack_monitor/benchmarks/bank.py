@@ -3,10 +3,11 @@
 """
 Benchmark: the 31-observer bank on simulated rig data at 1 kHz, x real time.
 
-Candidate: `ObserverBank.update` over the record in 100-sample blocks (the default backend:
-numba when importable, else numpy), and the numpy backend. Baseline, measured in the same
-run: one `StreamingObserver` per candidate, a plain per-sample Python loop, timed on a
-shorter stretch and scaled to the record length. Target: >= 200x real time.
+Candidate: `ObserverBank.update` over the record in 100-sample blocks with the default backend
+(the modal recursion, `bank.ModalForm`), then the dense compiled recursion and the numpy
+reference loop. Baseline, measured in the same run: one `StreamingObserver` per candidate, a
+plain per-sample Python loop, timed on a shorter stretch and scaled to the record length.
+Target: >= 200x real time (issue 13 aims at 1000x).
 """
 
 import numpy as np
@@ -56,9 +57,10 @@ def run(args):
 
     cand = common.measure(f'bank ({bank.backend}), {bank.n_candidates} observers',
                           run_bank(bank), args.repeat)
-    np_bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer,
-                           bank.reduced, backend='numpy')
-    cand_np = common.measure('bank (numpy)', run_bank(np_bank), args.repeat)
+    others = [common.measure(f'bank ({backend})', run_bank(ObserverBank(
+        model, monitor.candidates, monitor.auxiliary, monitor.observer, bank.reduced,
+        backend=backend)), args.repeat) for backend in ('numba', 'numpy')
+        if backend != bank.backend]
     short = rec.samples(0, int(round(args.baseline_duration / bank.sample_period_s)))
     scale = len(rec) / len(short)
 
@@ -71,7 +73,7 @@ def run(args):
     fast = bank.update(short).aux_displacement
     slow = np.column_stack([o.aux_displacement for o in base_raw.result])
     same = bool(np.allclose(fast, slow, rtol=0, atol=1e-9 * np.abs(slow).max()))
-    for t in (cand, cand_np, base):
+    for t in (cand, *others, base):
         common.print_timing(t, f'{duration / t.best_s:8.1f} x real time')
     common.print_ratio(cand, base, target_s=duration / TARGET_REALTIME)
     print(f'  bank equals the per-observer loop: {same}')

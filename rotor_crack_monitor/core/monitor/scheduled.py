@@ -202,8 +202,17 @@ class ScheduledObserverBank(ObserverBank):
     def __init__(self, model, candidates=None, aux=None, settings=None, reduced=None,
                  backend: str = 'auto', speed_rad_s: float = None,
                  schedule: ScheduleSettings = None):
-        """Design the anchor bank, then continue every candidate to the grid speeds."""
-        super().__init__(model, candidates, aux, settings, reduced, backend, speed_rad_s)
+        """
+        Design the anchor bank, then continue every candidate to the grid speeds.
+
+        :param backend: 'auto' or 'numba' (compiled), 'numpy' (the reference loop); the
+            blended matrices need the dense recursion, so not 'modal'.
+        """
+        if backend == 'modal':
+            raise ValueError("backend 'modal': a scheduled bank blends dense matrices; use "
+                             "'auto', 'numba' or 'numpy'")
+        super().__init__(model, candidates, aux, settings, reduced,
+                         'numba' if backend == 'auto' else backend, speed_rad_s)
         self.schedule = ScheduleSettings() if schedule is None else schedule
         if not self.schedule.enabled:
             raise ConfigError('ScheduledObserverBank needs schedule.speed_range_hz')
@@ -307,7 +316,7 @@ class ScheduledObserverBank(ObserverBank):
         return idx, np.zeros(s.size)
 
     def _propagate(self, prev, cur, speeds_rad_s):
-        """States (m, c, n) of m samples at their measured speeds (`ObserverBank.update`)."""
+        """x_hat_a, v_hat_a (m, c) of m samples at their measured speeds (`ObserverBank`)."""
         if self.grid_hz.size == 1:
             return super()._propagate(prev, cur, speeds_rad_s)
         idx, wt = self.schedule_indices(speeds_rad_s)
@@ -324,7 +333,7 @@ class ScheduledObserverBank(ObserverBank):
                 d0 += d1   # d0 + a (d1 - d0): exactly d0 where a = 0
             drive[rows] = d0
         drive = drive.reshape(m, self.n_candidates, self.n_states)
-        return _recursion_scheduled(self.phi_grid, idx, wt, drive, self._z)
+        return self._advance(_recursion_scheduled(self.phi_grid, idx, wt, drive, self._z))
 
     def _drive(self, prev, cur, rows, i):
         """Input terms w[k-1] Gamma0 + w[k] Gamma1 of grid design i on samples `rows`."""
