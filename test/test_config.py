@@ -94,7 +94,9 @@ TABLE = {'node': 8, 'speed_hz': [30.0, 50.0], 'kxx_n_per_m': [1e6, 2e6],
     (('rig', 'probes', 2, 'angles_deg'), [45.0, 225.0], 'probes[2].angles_deg'),    # parallel
     (('rig', 'probes', 2), None, 'probes: exactly 3'),
     (('rig', 'exciters', 0, 'node'), 40, 'exciters[0].node'),
-    (('rig', 'exciters'), [{'node': 12}, {'node': 14}], 'exciters: at most one'),
+    (('rig', 'exciters'), [{'node': 12}, {'node': 14}], 'exciters[1].name'),      # both 'amb'
+    (('rig', 'exciters'), [{'name': 'amb', 'node': 12}, {'name': 'shaker', 'node': 40}],
+     'exciters[1].node'),                                                           # off shaft
     (('rig', 'materials', 'steel', 'poisson_ratio'), 0.7, 'poisson_ratio'),         # impossible
 ])
 def test_bad_values_raise_config_error_naming_the_key(tmp_path, rig_dict, path, value,
@@ -103,6 +105,21 @@ def test_bad_values_raise_config_error_naming_the_key(tmp_path, rig_dict, path, 
         load_rig(write(tmp_path, mutate(rig_dict, path, value)))
     assert key_in_message in str(info.value)
     assert isinstance(info.value, ValueError)  # the CLI maps it to exit code 2
+
+
+def test_several_exciters_load_in_order_and_duplicate_names_are_refused(tmp_path, rig_dict):
+    two = mutate(rig_dict, ('rig', 'exciters'), [{'name': 'amb', 'node': 12},
+                                                 {'name': 'shaker', 'node': 20}])
+    rig = load_rig(write(tmp_path, two))
+    assert [(e.name, e.node) for e in rig.exciters] == [('amb', 12), ('shaker', 20)]
+    assert rig.exciter.name == 'amb' and rig.n_force_pairs == 2
+    assert load_rig(write(tmp_path, mutate(rig_dict, ('rig', 'exciters'), []))).n_force_pairs == 1
+    same = mutate(rig_dict, ('rig', 'exciters'), [{'name': 'a', 'node': 12},
+                                                  {'name': 'b', 'node': 20},
+                                                  {'name': 'a', 'node': 25}])
+    with pytest.raises(ConfigError, match=r"exciters\[2\]\.name: 'a' is already the name of "
+                                          r'exciters\[0\]'):
+        load_rig(write(tmp_path, same))
 
 
 def test_unreadable_or_invalid_files(tmp_path):

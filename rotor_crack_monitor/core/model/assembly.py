@@ -195,11 +195,16 @@ class RotorModel(RotorMatrices):
 
     @cached_property
     def amb_selection(self) -> np.ndarray:
-        """Input matrix Bf (n_dof, 2) of the exciter force [Fx, Fy] [N]; zero without one."""
-        exciter = self.config.exciter
-        if exciter is None:
+        """
+        Input matrix Bf (n_dof, 2 P) of the exciter forces [Fx1, Fy1, Fx2, Fy2, ...] [N].
+
+        Columns 2 e, 2 e + 1 put exciter e's force (config order) on its node; P =
+        `config.n_force_pairs` = max(1, number of exciters), so a rotor without an exciter
+        has one zero pair (the zeros its force topic carries).
+        """
+        if not self.config.exciters:
             return np.zeros((self.n_dof, 2))
-        return self.force_selection(exciter.node)
+        return np.hstack([self.force_selection(e.node) for e in self.config.exciters])
 
     @cached_property
     def gravity_force(self) -> np.ndarray:

@@ -382,7 +382,7 @@ N_PROBE_PAIRS = 3  # the topic contract's six displacements (docs/topic_contract
 
 @dataclass(frozen=True)
 class RigConfig:
-    """The rotor-bearing rig: materials, shaft, disks, supports, exciter and sensors."""
+    """The rotor-bearing rig: materials, shaft, disks, supports, exciters and sensors."""
 
     materials: dict[str, Material]
     shaft: Shaft
@@ -417,9 +417,12 @@ class RigConfig:
                                   f'{", ".join(sorted(self.materials)) or "none"})')
         if len(self.bearings) < 1:
             raise ConfigError('bearings: at least one bearing is needed')
-        if len(self.exciters) > 1:
-            raise ConfigError(f'exciters: at most one (the force topic carries one [Fx, Fy] '
-                              f'pair), got {len(self.exciters)}')
+        seen = {}
+        for i, e in enumerate(self.exciters):
+            if e.name in seen:
+                raise ConfigError(f'exciters[{i}].name: {e.name!r} is already the name of '
+                                  f'exciters[{seen[e.name]}] (each exciter needs its own)')
+            seen[e.name] = i
         if len(self.probes) != N_PROBE_PAIRS:
             raise ConfigError(f'probes: exactly {N_PROBE_PAIRS} pairs (the six channels '
                               f'y1..y6 of the topic contract), got {len(self.probes)}')
@@ -456,8 +459,18 @@ class RigConfig:
 
     @property
     def exciter(self) -> typing.Optional[Exciter]:
-        """Return the AMB or shaker, or None for a machine without one."""
+        """Return the first of the exciters, the paper's AMB; None for a machine without one."""
         return self.exciters[0] if self.exciters else None
+
+    @property
+    def n_force_pairs(self) -> int:
+        """
+        Return the number of [Fx, Fy] pairs on /rig/amb_force: max(1, number of exciters).
+
+        A rotor without an exciter keeps one pair of zeros (docs/topic_contract.md), so its
+        force stream and observer inputs are those of a rig with one idle exciter.
+        """
+        return max(1, len(self.exciters))
 
     def with_speed(self, speed_hz: float) -> 'RigConfig':
         """Return a copy running at another speed [Hz]."""

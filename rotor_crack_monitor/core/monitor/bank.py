@@ -4,7 +4,8 @@
 The observer bank: one augmented observer per candidate node, run together (paper section 6).
 
 All candidates share the reduced model and the inputs; they differ only in the coupling Ka
-(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, 11), so that
+(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, m + 6) (m known
+inputs, `observer.n_known_inputs`: 11 columns for the paper's rig), so that
 
     z_q[k+1] = Phi_q z_q[k] + Gamma0_q w[k] + Gamma1_q w[k+1]       q = 1..c
 
@@ -34,7 +35,6 @@ from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
 from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
 from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import design_observer
-from rotor_crack_monitor.core.monitor.observer import N_KNOWN_INPUTS
 from rotor_crack_monitor.core.monitor.observer import observer_inputs
 from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
@@ -279,14 +279,15 @@ class ObserverBank:
         speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)
         start = 0
         if self._z is None:
-            self._z = self._initial_state(w[0, :N_KNOWN_INPUTS])
+            self._z = self._initial_state(w[0, :self.designs[0].model.n_known_inputs])
             states[0] = self._z
             self._w_last = w[0]
             start = 1
         elif self._restart is not None:   # reset(mask): the first sample, then as usual
             states[0] = self._propagate(self._w_last[None, :], w[:1], speeds[:1])[0]
             idx = np.flatnonzero(self._restart)
-            states[0, idx] = self._initial_state(w[0, :N_KNOWN_INPUTS], idx)
+            states[0, idx] = self._initial_state(w[0, :self.designs[0].model.n_known_inputs],
+                                                 idx)
             self._z = states[0].copy()
             self._w_last = w[0]
             start = 1

@@ -20,9 +20,12 @@ project's node order [z, x, y, theta, alpha, beta] (`elements.py`) that is kfx o
 y of candidate node q; the paper only ever uses kfx = kfy, so the mapping cannot change a
 result. A state xa then acts on the rotor as the lateral force -[kfx, kfy] xa [N] at node q.
 
-Known inputs u (5,) per sample: [1 (gravity switch) [-], unbalance Fx, Fy [N] at the disk,
-AMB Fx, Fy [N] at the AMB node]. The unbalance is rebuilt from the measured shaft angle and
-speed (`RotorModel.unbalance_force`), the AMB force is the measured one. The observer
+Known inputs u (3 + 2 P,) per sample: [1 (gravity switch) [-], unbalance Fx, Fy [N] at the
+disk, then Fx, Fy [N] of each exciter at its node, in config order] (P =
+`RigConfig.n_force_pairs` = max(1, number of exciters): 5 inputs for the paper's rig with its
+one AMB, and for a rotor without an exciter, whose pair is zero; `n_known_inputs`). The
+unbalance is rebuilt from the measured shaft angle and speed (`RotorModel.unbalance_force`),
+the exciter forces are the measured ones. The observer
 
     z_hat' = (Aer - L Cer) z_hat + Ber u + L y
 
@@ -56,7 +59,6 @@ from rotor_crack_monitor.core.model.config import positive
 from rotor_crack_monitor.core.model.reduction import ReducedModel
 from rotor_crack_monitor.core.rig.records import RigRecord
 
-N_KNOWN_INPUTS = 5  # [gravity switch, unbalance Fx, Fy, AMB Fx, Fy]
 GAIN_DESIGNS = ('lq', 'place')
 HOLDS = ('foh', 'zoh')
 
@@ -135,7 +137,8 @@ class AugmentedModel:
     Attributes
     ----------
     a : Aer (n, n), n = 2 r + 2, state order [xr, xa, vr, va]
-    b : Ber (n, 5), known inputs [gravity switch [-], unbalance Fx, Fy [N], AMB Fx, Fy [N]]
+    b : Ber (n, m), the m = `n_known_inputs` known inputs [gravity switch [-], unbalance
+        Fx, Fy [N], Fx, Fy [N] of each exciter]
     c : Cer (6, n), probes y1..y6 [m]
     node : candidate node q (1-based)
     coupling : Kar = Tr' Ka (r,) [N/m per modal unit]
@@ -156,6 +159,11 @@ class AugmentedModel:
     def n_modes(self) -> int:
         """Number of retained modes r [-]."""
         return (self.a.shape[0] - 2) // 2
+
+    @property
+    def n_known_inputs(self) -> int:
+        """Number of known inputs u [-] (`n_known_inputs` of the rotor)."""
+        return self.b.shape[1]
 
     @property
     def n_states(self) -> int:
@@ -181,15 +189,25 @@ def coupling_vector(model: RotorModel, node: int, aux: AuxiliaryParams) -> np.nd
     return ka
 
 
+def n_known_inputs(model: RotorModel) -> int:
+    """
+    Return the number of known inputs u [-]: 3 + 2 P.
+
+    The gravity switch, the unbalance [Fx, Fy] and one [Fx, Fy] per force pair
+    (`RotorModel.amb_selection`, P = max(1, number of exciters)): 5 for the paper's rig.
+    """
+    return 3 + model.amb_selection.shape[1]
+
+
 def known_input_matrix(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
-    """Reduced input matrix Tr' [g, B_disk, B_amb] (r, 5) of the known inputs u."""
+    """Reduced input matrix Tr' [g, B_disk, B_amb] (r, `n_known_inputs`) of the inputs u."""
     full = np.column_stack([model.gravity_force, model.disk_selection, model.amb_selection])
     return reduced.project_force(full)
 
 
 def residual_feedthrough(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
     """
-    Return D (6, 5): the probes' static response to the known inputs u from the left-out modes.
+    Return D (6, m): the probes' static response to the m known inputs u from the left-out modes.
 
     D = Cx (K^-1 - Tr Kr^-1 Tr') [g, B_disk, B_amb] on the lateral DOFs (the mode-acceleration
     or residual-flexibility correction of a truncated modal model). The left-out modes are above
@@ -231,7 +249,7 @@ def augment(model: RotorModel, reduced: ReducedModel, node: int, aux: AuxiliaryP
     a[:r + 1, r + 1:] = np.eye(r + 1)
     a[r + 1:, :r + 1] = -me_inv @ ke
     a[r + 1:, r + 1:] = -me_inv @ de
-    b = np.zeros((n, N_KNOWN_INPUTS))
+    b = np.zeros((n, n_known_inputs(model)))
     b[r + 1:r + 1 + r] = (me_inv[:r, :r] @ known_input_matrix(model, reduced))
     c = np.zeros((model.probe_selection.shape[0], n))
     c[:, :r] = reduced.project_output(model.probe_selection)
@@ -330,8 +348,9 @@ class ObserverDesign:
     sample_period_s : discretisation period [s]
     hold : 'foh' or 'zoh'
     phi : (n, n) state transition over one sample
-    gamma0 : (n, 11) input matrix of w[k] = [u (5), y (6)] at the start of the step
-    gamma1 : (n, 11) input matrix of w[k+1] (zero for 'zoh')
+    gamma0 : (n, m + 6) input matrix of w[k] = [u (m), y (6)] at the start of the step
+        (m = `n_known_inputs`: 11 columns for the paper's rig)
+    gamma1 : (n, m + 6) input matrix of w[k+1] (zero for 'zoh')
 
     """
 
@@ -507,27 +526,34 @@ def _pole_distance(achieved: np.ndarray, wanted: np.ndarray) -> float:
 
 def known_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
     """
-    Known input samples u (n, 5) of a record.
+    Known input samples u (n, m) of a record, m = `n_known_inputs`.
 
     Columns: gravity switch (1) [-], unbalance Fx, Fy [N] rebuilt from the measured shaft
-    angle and speed, measured AMB Fx, Fy [N].
+    angle and speed, the measured Fx, Fy [N] of each exciter.
+
+    :raises ValueError: the record's force pairs are not the rotor's.
     """
     n = len(record)
-    u = np.empty((n, N_KNOWN_INPUTS))
+    m = n_known_inputs(model)
+    force = np.asarray(record.amb_force_n)
+    if force.shape[1] != m - 3:
+        raise ValueError(f'the record has {force.shape[1] // 2} exciter force pair(s) '
+                         f'(amb_force_n {force.shape}), the rotor {(m - 3) // 2}')
+    u = np.empty((n, m))
     u[:, 0] = 1.0
     u[:, 1:3] = model.unbalance_force(record.shaft_angle_rad, record.shaft_speed_rad_s)
-    u[:, 3:5] = record.amb_force_n
+    u[:, 3:] = force
     return u
 
 
 def observer_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
-    """Observer input samples w (n, 11) = [u (5), y (6)] of a record."""
+    """Observer input samples w (n, m + 6) = [u (m), y (6)] of a record (11 for the paper)."""
     return np.hstack([known_inputs(model, record), np.asarray(record.probes_m, dtype=float)])
 
 
 def static_initial_state(design: ObserverDesign, u0: np.ndarray) -> np.ndarray:
     """
-    Return the initial state (n,) at rest under the constant part of u0 (5,), xa = 0.
+    Return the initial state (n,) at rest under the constant part of u0 (m,), xa = 0.
 
     Starting at the gravity sag shortens the start-up transient of the observer.
     """
@@ -602,7 +628,8 @@ class StreamingObserver:
         w_prev = self._w_last
         for k in range(n):
             if z is None:
-                z = (static_initial_state(d, w[k, :N_KNOWN_INPUTS]) if self._initial is None
+                z = (static_initial_state(d, w[k, :d.model.n_known_inputs])
+                     if self._initial is None
                      else self._initial.copy())
             else:
                 z = d.phi @ z + d.gamma0 @ w_prev + d.gamma1 @ w[k]

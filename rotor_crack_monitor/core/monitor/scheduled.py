@@ -49,7 +49,6 @@ from rotor_crack_monitor.core.monitor.bank import monitor_candidates
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.observer import augment
 from rotor_crack_monitor.core.monitor.observer import design_observer
-from rotor_crack_monitor.core.monitor.observer import N_KNOWN_INPUTS
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.speed_grid import speed_grid_hz
 
@@ -224,7 +223,7 @@ class ScheduledObserverBank(ObserverBank):
                              for g in range(self.grid_hz.size)]
         self.phi_grid = np.ascontiguousarray(np.stack(
             [np.stack([d.phi for d in row]) for row in self.grid_designs]))   # (G, c, n, n)
-        m = N_KNOWN_INPUTS + self.designs[0].model.c.shape[0]
+        m = self.designs[0].model.n_known_inputs + self.designs[0].model.c.shape[0]
         c, n = self.n_candidates, self.n_states
 
         def flat(key):

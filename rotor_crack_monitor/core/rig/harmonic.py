@@ -263,8 +263,8 @@ def rig_steady_state(model, loads, crack, speed_rad_s: float, angle0_rad: float 
         forcing[order] = forcing[order] + f if order in forcing else f
     families = [hb.solve(0.0, forcing)]
     amb_index = [pos[d] for d in loads.amb_dofs]
-    for tone in loads.amb.active_tones() if amb_index else ():   # no exciter, no tone
+    for e, tone in loads.active_tones():   # every exciter's tones (none without an exciter)
         f = np.zeros(n, dtype=complex)
-        f[amb_index] = loads.amb_weights @ tone.phasor()
+        f[amb_index] = loads.amb_weights[:, 2 * e:2 * e + 2] @ tone.phasor()
         families.append(hb.solve(2.0 * np.pi * tone.frequency_hz, {0: f}))
     return SteadyState(tuple(families))

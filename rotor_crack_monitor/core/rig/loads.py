@@ -1,7 +1,7 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Known external loads of the rig: gravity, disk unbalance and the AMB diagnostic force.
+Known external loads of the rig: gravity, disk unbalance and the exciters' diagnostic forces.
 
 Every load is a function of the time t [s] and the shaft angle phi [rad] (and speed) only,
 so the observers can be given exactly the forces the simulated rig felt.
@@ -13,6 +13,12 @@ AMB waveforms (`AmbExcitation.waveform`)
     'multisine'  the sum of the listed `tones`.
 Directions of a tone: 'x' (horizontal), 'y' (vertical), 'rotating' (a force of constant
 magnitude A turning forward, in the sense of the spin: [A cos, A sin]).
+
+Several exciters (`RigConfig.exciters`, AMBs or shakers): each has its own waveform, given
+to `RigLoads` as a sequence in config order (`exciter_waveforms`); a single `AmbExcitation`
+is the first exciter's, the others are off. The force [Fx1, Fy1, Fx2, Fy2, ...] (n, 2 P) has
+P = `RigConfig.n_force_pairs` = max(1, number of exciters) pairs, zeros on a rotor without
+an exciter.
 """
 
 from dataclasses import dataclass
@@ -95,6 +101,30 @@ class AmbExcitation:
         return out
 
 
+def exciter_waveforms(n_pairs: int, amb=None) -> tuple:
+    """
+    Return one `AmbExcitation` per force pair (`RigConfig.n_force_pairs`), in config order.
+
+    :param amb: None (every exciter off), one `AmbExcitation` (the first exciter's; the
+        others off) or a sequence of them, one per exciter (at most `n_pairs`; missing ones
+        off).
+    :raises ConfigError: a sequence longer than the rig's exciters, or not of waveforms.
+    """
+    if amb is None:
+        amb = ()
+    elif isinstance(amb, AmbExcitation):
+        amb = (amb,)
+    amb = tuple(amb)
+    if len(amb) > n_pairs:
+        raise ConfigError(f'exciter waveforms: {len(amb)} given for a rig with {n_pairs} '
+                          'force pair(s)')
+    for i, w in enumerate(amb):
+        if not isinstance(w, AmbExcitation):
+            raise ConfigError(f'exciter waveforms[{i}]: expected an AmbExcitation, got '
+                              f'{type(w).__name__}')
+    return amb + (AmbExcitation(),) * (n_pairs - len(amb))
+
+
 class RigLoads:
     """
     The known loads of one rig as functions of t [s], phi [rad] and Omega [rad/s].
@@ -103,15 +133,23 @@ class RigLoads:
     `model.lateral_dofs` (the only DOFs any load acts on).
     """
 
-    def __init__(self, model, amb: AmbExcitation):
-        """Bind the loads to a `core.model.assembly.RotorModel` and an AMB waveform."""
+    def __init__(self, model, amb=None):
+        """
+        Bind the loads to a `core.model.assembly.RotorModel` and the exciters' waveforms.
+
+        :param amb: `exciter_waveforms`'s: an `AmbExcitation` (the first exciter's) or one
+            per exciter in config order; None: all off.
+        """
         self.model = model
-        self.amb = amb
+        self.n_force_pairs = model.amb_selection.shape[1] // 2
+        self.waveforms = exciter_waveforms(self.n_force_pairs, amb)
+        self.amb = self.waveforms[0]   # the first exciter's (the paper's AMB)
         self.gravity = np.array(model.gravity_force)
         # the DOFs each point load acts on and its weights there: (k,) and (k, 2), the load
         # [Fx, Fy] times weights' (the unit matrix for one disk and for the exciter)
         self.disk_dofs = np.flatnonzero(model.disk_selection.any(axis=1))
         self.disk_weights = model.disk_selection[self.disk_dofs]
+        # every exciter's DOFs, and weights (k, 2 P): exciter e's force on columns 2e, 2e + 1
         self.amb_dofs = np.flatnonzero(model.amb_selection.any(axis=1))   # empty without one
         self.amb_weights = model.amb_selection[self.amb_dofs]
         self.point_dofs = np.concatenate([self.disk_dofs, self.amb_dofs])   # of point_loads
@@ -122,16 +160,28 @@ class RigLoads:
                                                         accel_rad_s2))
 
     def amb_force(self, t_s) -> np.ndarray:
-        """AMB force [Fx, Fy] [N], shape (n, 2); zero on a rotor without an exciter."""
+        """
+        Exciter forces [Fx1, Fy1, ...] [N], shape (n, 2 P); zero without an exciter.
+
+        One exciter gives its waveform's (n, 2) force as it is.
+        """
         if self.amb_dofs.size == 0:
             return np.zeros((np.atleast_1d(t_s).shape[0], 2))
-        return self.amb.force(t_s)
+        if self.n_force_pairs == 1:
+            return self.amb.force(t_s)
+        return np.hstack([w.force(t_s) for w in self.waveforms])
+
+    def active_tones(self) -> list:
+        """Return (exciter index, `AmbTone`) of every exciter's tones; none without one."""
+        if self.amb_dofs.size == 0:
+            return []
+        return [(e, tone) for e, w in enumerate(self.waveforms) for tone in w.active_tones()]
 
     def point_loads(self, unbalance_n, amb_force_n) -> np.ndarray:
         """
-        Point loads (n, k) [N] on `point_dofs` from the unbalance and exciter [Fx, Fy] (n, 2).
+        Point loads (n, k) [N] on `point_dofs` from the unbalance and exciter forces (n, 2 P).
 
-        The unbalance is spread over every unbalanced disk (`disk_weights`), the exciter's
+        The unbalance is spread over every unbalanced disk (`disk_weights`), each exciter's
         force put on its node.
         """
         return np.hstack([unbalance_n @ self.disk_weights.T, amb_force_n @ self.amb_weights.T])

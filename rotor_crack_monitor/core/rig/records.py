@@ -3,8 +3,8 @@
 """
 The rig's measured signals as arrays: what the rig publishes and what the observers read.
 
-One `RigRecord` holds n consecutive samples of the three rig streams (probes, AMB force,
-shaft angle and speed) on a common time base. A block published on the topics is a
+One `RigRecord` holds n consecutive samples of the three rig streams (probes, exciter
+forces, shaft angle and speed) on a common time base. A block published on the topics is a
 `RigRecord` of a few dozen samples; a bag read back is one long `RigRecord`.
 """
 
@@ -24,7 +24,8 @@ class RigRecord:
     ----------
     t_s : (n,) sample times on the rig clock [s], strictly increasing
     probes_m : (n, 6) displacements y1..y6 [m]; (y1, y2) = (x, y) at probe pair 1, ...
-    amb_force_n : (n, 2) AMB force [Fx, Fy] [N]
+    amb_force_n : (n, 2 P) exciter forces [Fx1, Fy1, Fx2, Fy2, ...] [N], one pair per
+        exciter in config order (P = `RigConfig.n_force_pairs`; (n, 2) for the paper's AMB)
     shaft_angle_rad : (n,) shaft angle phi [rad], unwrapped (continuous)
     shaft_speed_rad_s : (n,) shaft speed Omega [rad/s]
 
@@ -39,13 +40,17 @@ class RigRecord:
     def __post_init__(self):
         """Check that every array has n rows and the documented shape."""
         n = np.shape(self.t_s)[0] if np.ndim(self.t_s) == 1 else -1
-        shapes = {'t_s': (n,), 'probes_m': (n, 6), 'amb_force_n': (n, 2),
+        force = np.shape(self.amb_force_n)
+        columns = 2 * max(1, force[1] // 2) if len(force) == 2 else 2   # (n, 2 P), P >= 1
+        shapes = {'t_s': (n,), 'probes_m': (n, 6), 'amb_force_n': (n, columns),
                   'shaft_angle_rad': (n,), 'shaft_speed_rad_s': (n,)}
         for name, shape in shapes.items():
             value = getattr(self, name)
             if n < 0 or np.shape(value) != shape:
                 raise ValueError(f'RigRecord.{name}: shape {np.shape(value)}, expected '
-                                 f'{shape} (n = number of samples)')
+                                 f'{shape} (n = number of samples'
+                                 + (', two columns per exciter)' if name == 'amb_force_n'
+                                    else ')'))
 
     def __len__(self) -> int:
         """Return the number of samples n."""
@@ -80,3 +85,8 @@ class RigRecord:
         return RigRecord(*(np.concatenate([getattr(r, name) for r in records])
                            for name in ('t_s', 'probes_m', 'amb_force_n', 'shaft_angle_rad',
                                         'shaft_speed_rad_s')))
+
+    @property
+    def n_force_pairs(self) -> int:
+        """Return the number P of exciter force pairs [Fx, Fy] in `amb_force_n`."""
+        return int(self.amb_force_n.shape[1]) // 2

@@ -137,17 +137,19 @@ def check_harmonics_sampled(sample_rate_hz: float, speed_hz: float,
 
 
 def check_sample_rate(settings: SimulationSettings, max_speed_hz: float,
-                      amb: AmbExcitation | None = None) -> None:
+                      amb=None) -> None:
     """
     Raise ConfigError naming sample_rate_hz if the published samples alias the signals used.
 
     The shaft harmonics up to `HIGHEST_HARMONIC` x the highest speed `max_speed_hz` [Hz] of
-    the run (`check_harmonics_sampled`) and the exciter's tones, which the observers read,
-    must lie below the Nyquist frequency sample_rate_hz / 2.
+    the run (`check_harmonics_sampled`) and the exciters' tones, which the observers read,
+    must lie below the Nyquist frequency sample_rate_hz / 2. `amb` is an `AmbExcitation`, a
+    sequence of them (one per exciter) or None.
     """
     check_harmonics_sampled(settings.sample_rate_hz, max_speed_hz)
     nyquist_hz = 0.5 * settings.sample_rate_hz
-    for tone in (amb.active_tones() if amb is not None else ()):
+    waveforms = (amb,) if isinstance(amb, AmbExcitation) else tuple(amb or ())
+    for tone in (t for w in waveforms for t in w.active_tones()):
         if not tone.frequency_hz < nyquist_hz:
             raise ConfigError(
                 f'sample_rate_hz: {settings.sample_rate_hz:g} Hz puts the exciter tone at '
@@ -156,12 +158,40 @@ def check_sample_rate(settings: SimulationSettings, max_speed_hz: float,
 
 @dataclass(frozen=True)
 class SimulationConfig:
-    """The contents of config/simulation.yaml (section `simulation`)."""
+    """
+    The contents of config/simulation.yaml (section `simulation`).
+
+    `amb` is the waveform of the rig's first exciter (the paper's AMB); `exciters` gives the
+    waveforms of further exciters by name; an exciter it does not name is off
+    (`waveforms`, docs/rotor_description.md).
+    """
 
     crack: CrackSpec = field(default_factory=CrackSpec)
     amb: AmbExcitation = field(default_factory=AmbExcitation)
     settings: SimulationSettings = field(default_factory=SimulationSettings)
     nuisances: NuisanceSettings = field(default_factory=NuisanceSettings)
+    exciters: dict[str, AmbExcitation] = field(default_factory=dict, metadata={
+        'doc': 'waveform of each further exciter, by its name in the rig; unnamed ones are off '
+               '(the first exciter is `amb`)'})
+
+    def waveforms(self, rig) -> tuple:
+        """
+        Return the `AmbExcitation` of each exciter of `rig`, one per force pair.
+
+        The first exciter's is `amb`, exciter e > 1 has ``exciters[name]`` or is off; a rig
+        without an exciter gets (`amb`,) (its force is zero). A name in `exciters` that is not
+        one of the rig's further exciters is a ConfigError naming the key.
+        """
+        names = [e.name for e in rig.exciters]
+        for name in self.exciters:
+            if names and name == names[0]:
+                raise ConfigError(f'exciters.{name}: {name!r} is the first exciter, whose '
+                                  'waveform is `amb`')
+            if name not in names:
+                raise ConfigError(f'exciters.{name}: the rig has no exciter {name!r} '
+                                  f'(exciters: {", ".join(names) or "none"})')
+        return (self.amb,) + tuple(self.exciters.get(name, AmbExcitation())
+                                   for name in names[1:])
 
 
 @dataclass(frozen=True)
@@ -211,7 +241,8 @@ class RigSimulator:
     ----------
     rig : core.model.config.RigConfig (node layout, speed_hz)
     crack : CrackSpec, or None / depth 0 for the healthy rotor
-    amb : AmbExcitation (default off)
+    amb : AmbExcitation (the first exciter's; default off), or a sequence of them, one per
+        exciter in config order (`SimulationConfig.waveforms`; `loads.exciter_waveforms`)
     settings : SimulationSettings
     speed_hz : running speed [Hz]; default rig.speed_hz
     nuisances : core.rig.nuisances.NuisanceSettings (default: none, the ideal rig)
@@ -233,7 +264,7 @@ class RigSimulator:
 
     """
 
-    def __init__(self, rig, crack: CrackSpec | None = None, amb: AmbExcitation | None = None,
+    def __init__(self, rig, crack: CrackSpec | None = None, amb=None,
                  settings: SimulationSettings | None = None, speed_hz: float | None = None,
                  nuisances: NuisanceSettings | None = None, growth: CrackGrowth | None = None,
                  speed_profile=None):
@@ -249,7 +280,6 @@ class RigSimulator:
         if not self.rig.speed_hz >= 0.0:
             raise ConfigError(f'speed_hz: {self.rig.speed_hz!r} must be >= 0')
         self.crack = crack if crack is not None else CrackSpec(depth=0.0)
-        self.amb = amb if amb is not None else AmbExcitation()
         self.settings = settings if settings is not None else SimulationSettings()
         self.nuisances = nuisances if nuisances is not None else NuisanceSettings()
         n_el = self.rig.shaft.n_elements
@@ -257,7 +287,9 @@ class RigSimulator:
             raise ConfigError(f'crack.element: {self.crack.element} is not on the shaft '
                               f'(elements 1..{n_el})')
         self.model = build_model(self.rig)
-        self.loads = loads_mod.RigLoads(self.model, self.amb)
+        self.loads = loads_mod.RigLoads(self.model, amb)
+        self.waveforms = self.loads.waveforms   # one per force pair, config order
+        self.amb = self.loads.amb               # the first exciter's
         self.speed_rad_s = 2.0 * np.pi * self.rig.speed_hz
         self.profile = (speed_profile if speed_profile is not None
                         else profile_mod.SpeedProfile.constant(self.rig.speed_hz))
@@ -268,7 +300,7 @@ class RigSimulator:
             raise ConfigError('a speed profile on a rotor with speed-dependent bearings or '
                               'seals is not supported; run it at constant speed')
         check_sample_rate(self.settings, self.profile.range_rad_s[1] / (2.0 * np.pi),
-                          self.amb)
+                          self.waveforms)
         self.speed_tolerance_rad_s = 2.0 * np.pi * SPEED_TOLERANCE_HZ
         self._omega_ref = self.speed_rad_s  # the integrator's factorised speed [rad/s]
         self.refactorisations = 0
@@ -638,7 +670,7 @@ class RigSimulator:
                          shaft_angle_rad=angle, shaft_speed_rad_s=speed)
 
 
-def simulate(rig, crack: CrackSpec | None, duration_s: float, amb: AmbExcitation | None = None,
+def simulate(rig, crack: CrackSpec | None, duration_s: float, amb=None,
              settings: SimulationSettings | None = None, speed_hz: float | None = None,
              nuisances: NuisanceSettings | None = None,
              growth: CrackGrowth | None = None, speed_profile=None) -> RigRecord:
@@ -658,6 +690,10 @@ def run_info(sim: RigSimulator) -> dict:
         'rig': config_mod.to_dict(sim.rig),
         'crack': dataclasses.asdict(sim.crack),
         'amb': config_mod.to_dict(sim.amb),
+        # several exciters: every one's waveform, by name (the first's is also 'amb')
+        **({'exciter_waveforms': {e.name: config_mod.to_dict(w)
+                                  for e, w in zip(sim.rig.exciters, sim.waveforms)}}
+           if len(sim.rig.exciters) > 1 else {}),
         'settings': dataclasses.asdict(sim.settings),
         'speed_hz': sim.rig.speed_hz,
         'speed_profile': sim.profile.describe(),
