@@ -31,6 +31,7 @@
     danger_windows: 5               # consecutive detected windows: ERROR + location
 /**/order_tracker:
   ros__parameters:
+    rig_config: ''                  # its exciters fix the /rig/amb_force channels
     revolutions: 8.0                # per row: one point of the Bode / polar plots
     orders: [1, 2]
     stale_timeout_s: 2.0

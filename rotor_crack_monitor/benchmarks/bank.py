@@ -42,7 +42,8 @@ def run(args):
     model = build_model(rig_cfg)
     monitor = load_monitor()
     sim = rig_mod.load_simulation()
-    rec = rig_mod.simulate(rig_cfg, sim.crack, args.duration, sim.amb, sim.settings)
+    rec = rig_mod.simulate(rig_cfg, sim.crack, args.duration, sim.waveforms(rig_cfg),
+                           sim.settings)
     bank = ObserverBank(model, monitor.candidates, monitor.auxiliary, monitor.observer)
     duration = len(rec) * bank.sample_period_s
 

@@ -81,8 +81,8 @@ def run_job(job: dict) -> dict:
     settings = dataclasses.replace(ctx['sim_cfg'].settings, noise_std_m=0.0)
     profile = SpeedProfile.parse(job['profile'])
     rec = simulator.simulate(ctx['rig'], simulator.CrackSpec(job['element'], job['depth']),
-                             job['duration_s'], ctx['sim_cfg'].amb, settings, nuisances=nz,
-                             speed_profile=profile)
+                             job['duration_s'], ctx['sim_cfg'].waveforms(ctx['rig']), settings,
+                             nuisances=nz, speed_profile=profile)
     wins = ctx['offline'].windows(rec, ctx['monitor'])
     return {**job, 'windows': [w.indicators for w in wins],
             'wall_s': time.perf_counter() - start}

@@ -164,7 +164,8 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     ctx = {'rig': rig, 'rig_err': _rig_with_error(rig, bench), 'mon': mon, 'model': model,
            'bank': bank, 'dt': dt, 'window': window, 'det': det, 'matched': matched,
            'matched_1x': matched_1x, 'paper': paper, 'base': base,
-           'amb': sim.amb, 'settings': dataclasses.replace(sim.settings, noise_std_m=0.0),
+           'amb': sim.waveforms(rig),
+           'settings': dataclasses.replace(sim.settings, noise_std_m=0.0),
            'settle': int(round(bench.settle_s / dt))}
     _CTX[key] = ctx
     # 1X needs the healthy machine's reference (as the baseline): noise-free healthy run

@@ -101,7 +101,8 @@ def _simulator(job: Job):
     if job.kind == 'growth':
         growth = simulator.CrackGrowth(final_depth=job.depth_final, duration_s=job.duration_s)
     settings = dataclasses.replace(ctx['sim_cfg'].settings, noise_std_m=0.0)
-    return simulator.RigSimulator(ctx['rig'], crack, ctx['sim_cfg'].amb, settings,
+    return simulator.RigSimulator(ctx['rig'], crack, ctx['sim_cfg'].waveforms(ctx['rig']),
+                                  settings,
                                   nuisances=nz, growth=growth)
 
 

@@ -48,7 +48,7 @@ def _measure_rotor(name: str, args) -> dict:
     n = int(round(args.duration * settings.sample_rate_hz))
 
     def fresh_rig():
-        sim = rig_mod.RigSimulator(rig, sim_cfg.crack, sim_cfg.amb, settings)
+        sim = rig_mod.RigSimulator(rig, sim_cfg.crack, sim_cfg.waveforms(rig), settings)
         sim.warm_up()
         return sim
     sims = [fresh_rig() for _ in range(args.repeat + 1)]   # + the warm-up call

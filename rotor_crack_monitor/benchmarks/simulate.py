@@ -74,7 +74,7 @@ def run(args):
     results = {}
     for dt in sorted({sim_cfg.settings.integration_step_s, 1e-4, 2e-4}):
         settings = rig.SimulationSettings(integration_step_s=dt, sample_rate_hz=1000.0)
-        sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings)
+        sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings)
         sim.advance(10)  # compile (cached) and warm up
         n = int(round(args.duration * 1000.0))
         t = common.measure(f'RigSimulator dt={dt:g} s, {args.duration:g} s',
@@ -84,8 +84,8 @@ def run(args):
         common.print_timing(t, f'{results[dt]:.1f}x real time')
 
     settings = rig.SimulationSettings(integration_step_s=1e-4, sample_rate_hz=1e4)
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings)
-    fast_sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings)
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings)
+    fast_sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings)
     steps = args.baseline_steps
     base = common.measure(f'dense Newmark dt=1e-4 s, {steps} steps',
                           lambda: _baseline(sim, steps), repeat=1, warmup=False)
@@ -99,7 +99,7 @@ def run(args):
     verdict = 'meets' if results[1e-4] >= TARGET_REALTIME else 'MISSES'
     print(f'  target >= {TARGET_REALTIME:g}x real time at 1e-4 s: {verdict} '
           f'({results[1e-4]:.1f}x; aim 50x)')
-    run_up = _run_up(rig_cfg, crack, sim_cfg.amb, args)
+    run_up = _run_up(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), args)
     ratio = run_up / results[1e-4]
     verdict = 'meets' if run_up >= TARGET_REALTIME else 'MISSES'
     print(f'  run-up 20 -> 50 Hz at dt=1e-4 s: {run_up:.1f}x real time, {ratio:.2f} of the '

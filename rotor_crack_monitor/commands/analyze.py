@@ -265,7 +265,7 @@ def run(args):
     baseline = None
     if args.baseline is not None:   # checked before the bag is read: a bad file costs nothing
         baseline = load_baseline(args.baseline, *fingerprint(rig, monitor))
-    record = read_rig_record(args.bag)
+    record = read_rig_record(args.bag, rig)
     res = analyze_record(record, monitor, rig, baseline)
     res['warnings'] = rig_warnings + res['warnings']
     for warning in res['warnings']:

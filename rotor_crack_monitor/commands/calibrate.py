@@ -194,8 +194,8 @@ def run(args):
         if differ:
             raise ValueError(f'{bag} was recorded on another rig than {args.bags[0]} (differs '
                              f'in {", ".join(differ[:5])}): calibrate one machine at a time')
-    records = [read_rig_record(b) for b in args.bags]
-    slow = read_rig_record(args.slow_roll) if args.slow_roll else None
+    records = [read_rig_record(b, rig) for b in args.bags]
+    slow = read_rig_record(args.slow_roll, rig) if args.slow_roll else None
     baseline = calibrate_records(records, monitor, rig, tuple(args.bags), slow)
     baseline.save(out)
     if isinstance(baseline, TransientBaseline):

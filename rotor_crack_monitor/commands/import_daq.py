@@ -28,6 +28,10 @@ def add_arguments(parser):
                         help='bag directory to create (must not exist)')
     parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
                         help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
+    parser.add_argument('--rig-config', metavar='RIG.yaml',
+                        help='rig the export was taken on: its exciters fix the force '
+                             'channels, and the bag carries it on /rig/info (needed for a '
+                             'map with several exciters)')
 
 
 def run(args):
@@ -43,13 +47,23 @@ def run(args):
     if args.block_size < 1:
         raise ValueError(f'--block-size must be >= 1, got {args.block_size}')
     daq_map = daq.load_daq_map(args.map)
+    rig = None
+    if getattr(args, 'rig_config', None):
+        from rotor_crack_monitor.core.model.config import load_rig
+        rig = load_rig(args.rig_config)
+    elif daq_map['amb'] is not None and len(daq_map['amb']) > 1:
+        raise ValueError(f'{args.map}: daq_map.amb maps {len(daq_map["amb"])} exciters: give '
+                         '--rig-config (the rig they belong to, so that the bag says so)')
     table = daq.read_daq_table(args.file, daq_map['delimiter'])
-    record, notes = daq.daq_to_record(table, daq_map, source=str(args.file))
+    record, notes = daq.daq_to_record(table, daq_map, source=str(args.file), rig=rig)
     for note in notes:
         print(f'import-daq: {note}', file=sys.stderr)
     info = {'source': 'rotor-crack-monitor import-daq', 'file': str(args.file),
             'map': str(args.map), 'sample_rate_hz': 1.0 / record.sample_period_s,
             'notes': notes}
+    if rig is not None:
+        from rotor_crack_monitor.core.model.config import to_dict
+        info['rig'] = to_dict(rig)
     try:
         bag.write_rig_record(out, record, args.block_size, info=info)
     except BaseException:

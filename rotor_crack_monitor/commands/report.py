@@ -613,7 +613,7 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
 
     monitor = load_monitor() if monitor is None else monitor
     # a record at a DAQ rate is shown as the bank sees it: resampled to the observers' rate
-    record = read_rig_record(bag_path)
+    record = read_rig_record(bag_path, rig)   # None: the bag's own rig's exciters
     rate_in = record_rate_hz(record)
     record = resample_record(record, monitor.observer.sample_rate_hz)
     info = read_rig_info(bag_path)

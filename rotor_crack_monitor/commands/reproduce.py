@@ -81,10 +81,10 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
     settle = monitor.indicators.settle_s
     records = {
         'healthy': rig_mod.simulate(rig_cfg, dataclasses.replace(sim.crack, depth=0.0),
-                                    duration_s, sim.amb, sim.settings),
+                                    duration_s, sim.waveforms(rig_cfg), sim.settings),
         'cracked': rig_mod.simulate(rig_cfg, dataclasses.replace(sim.crack, element=16,
                                                                  depth=0.4),
-                                    duration_s, sim.amb, sim.settings),
+                                    duration_s, sim.waveforms(rig_cfg), sim.settings),
     }
     t = records['healthy'].t_s
     keep = t >= t[0] + settle - 1e-9
@@ -273,7 +273,7 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
         else:
             rec = rig_mod.simulate(rig_cfg, dataclasses.replace(sim.crack, element=el,
                                                                 depth=0.4),
-                                   duration_s, sim.amb, sim.settings)
+                                   duration_s, sim.waveforms(rig_cfg), sim.settings)
         bank.reset()
         out = bank.update(rec)
         bi = window_indicators(t[keep], out.aux_displacement[keep], out.aux_velocity[keep],

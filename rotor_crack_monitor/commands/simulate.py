@@ -144,8 +144,8 @@ def run(args):
                                      f'outside [0, 0.5]')
         growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
 
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings, args.speed, nuisances,
-                           growth, speed_profile=profile)
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings, args.speed,
+                           nuisances, growth, speed_profile=profile)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:
         raise ValueError(f'--duration {args.duration!r} s gives no sample')

@@ -29,12 +29,14 @@ from rosbags.typesys import Stores
 from rotor_crack_monitor import __version__
 from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
+from rotor_crack_monitor.io.contract import amb_force_spec
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.io.contract import BlockSpec
 from rotor_crack_monitor.io.contract import check_block
 from rotor_crack_monitor.io.contract import decode_multiarray
 from rotor_crack_monitor.io.contract import fill_multiarray
 from rotor_crack_monitor.io.contract import FLOAT64_MULTIARRAY
+from rotor_crack_monitor.io.contract import force_layout_hint
 from rotor_crack_monitor.io.contract import PROBES
 from rotor_crack_monitor.io.contract import QOS_BLOCK_STREAM
 from rotor_crack_monitor.io.contract import QOS_LATCHED
@@ -456,6 +458,9 @@ def write_rig_record(path, record, block_size, info=None):
     """
     Write a rig record as a bag of ``block_size``-sample blocks on the three rig topics.
 
+    ``/rig/amb_force`` has a [Fx, Fy] pair per exciter of the record
+    (`contract.amb_force_spec`; ``t[s],fx[N],fy[N]`` for one).
+
     Each block's log time is its last sample's rig time in ns (a replay publishes a block
     when its last sample has "happened"). ``info`` (run metadata) goes to ``/rig/info`` with
     the first sample's time as log time.
@@ -472,7 +477,7 @@ def write_rig_record(path, record, block_size, info=None):
     n = streams[PROBES.topic].shape[0]
     if n < 1:
         raise ValueError('cannot write an empty RigRecord')
-    specs = (PROBES, AMB_FORCE, SHAFT)
+    specs = (PROBES, amb_force_spec(record.n_force_pairs), SHAFT)
     with BagWriter(path) as bag:
         for spec in specs:
             bag.add_stream(spec)
@@ -483,12 +488,26 @@ def write_rig_record(path, record, block_size, info=None):
                 bag.write_block(spec.topic, streams[spec.topic][start:start + block_size])
 
 
-def read_rig_record(path):
+def info_force_pairs(info) -> int:
+    """
+    Return the force pairs of the rig described in run metadata (``/rig/info``), 1 if none.
+
+    max(1, number of ``rig.exciters``); a rig of the first form (``amb``) or none: 1.
+    """
+    rig = info.get('rig') if isinstance(info, dict) else None
+    exciters = rig.get('exciters') if isinstance(rig, dict) else None
+    return max(1, len(exciters)) if isinstance(exciters, list) else 1
+
+
+def read_rig_record(path, rig=None):
     """
     Read the rig streams of a bag into one ``RigRecord`` (see :func:`read_rig_info`).
 
     :param path: rosbag2 directory holding ``/rig/probes``, ``/rig/amb_force`` and
         ``/rig/shaft`` (and optionally ``/rig/info``).
+    :param rig: the rig config whose exciters fix the force channels
+        (`contract.amb_force_spec`); None: the rig of the bag's ``/rig/info``
+        (`info_force_pairs`), one pair without one.
     :return: :class:`rotor_crack_monitor.core.rig.records.RigRecord`, blocks concatenated in
         time order, over the time span all three streams cover (a live recording may begin or
         end with whole blocks that only some streams hold).
@@ -496,7 +515,13 @@ def read_rig_record(path):
         contract, non-finite samples, or time bases that do not line up sample for sample.
     """
     path = pathlib.Path(path)
-    specs = (PROBES, AMB_FORCE, SHAFT)
+    if rig is None:
+        try:
+            rig = info_force_pairs(read_rig_info(path))
+        except BagError:   # unreadable metadata: the streams are still the record
+            rig = 1
+    force = amb_force_spec(rig)
+    specs = (PROBES, force, SHAFT)
     namespace = rig_namespace(path)
     in_bag = {resolve_name(spec.name, namespace): spec.topic for spec in specs}
     blocks = {spec.topic: [] for spec in specs}
@@ -504,7 +529,8 @@ def read_rig_record(path):
         spec = next(s for s in specs if s.topic == in_bag[topic])
         if tuple(channels) != spec.channels:
             raise BagError(f'{path}: {topic} has channels {spec.label!r} expected, got '
-                           f'{",".join(c.label for c in channels)!r}')
+                           f'{",".join(c.label for c in channels)!r}'
+                           f'{force_layout_hint(channels, spec)}')
         blocks[spec.topic].append(block)
     data = {}
     for spec in specs:
@@ -536,7 +562,7 @@ def read_rig_record(path):
     if lo <= hi and cuts_whole_blocks:
         data = {k: arr[(arr[:, 0] >= lo) & (arr[:, 0] <= hi)] for k, arr in data.items()}
     t = data[PROBES.topic][:, 0]
-    for spec in (AMB_FORCE, SHAFT):
+    for spec in (force, SHAFT):
         other = data[spec.topic][:, 0]
         if other.shape != t.shape or not np.array_equal(other, t):
             raise BagError(

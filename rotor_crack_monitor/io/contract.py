@@ -112,12 +112,46 @@ def _ch(text):
 #: AMB (y3, y4), pair 3 near bearing 2 (y5, y6). Metres.
 PROBES = BlockSpec('/rig/probes', tuple(_ch(c) for c in (
     't[s]', 'y1[m]', 'y2[m]', 'y3[m]', 'y4[m]', 'y5[m]', 'y6[m]')))
-#: Active magnetic bearing force on the shaft, horizontal and vertical. Newtons.
+#: Active magnetic bearing force on the shaft, horizontal and vertical. Newtons. The stream
+#: of a rig with one exciter or none (zeros); several: `amb_force_spec`.
 AMB_FORCE = BlockSpec('/rig/amb_force', tuple(_ch(c) for c in ('t[s]', 'fx[N]', 'fy[N]')))
 #: Shaft rotation angle (rad, unwrapped) and speed (rad/s).
 SHAFT = BlockSpec('/rig/shaft', tuple(_ch(c) for c in ('t[s]', 'angle[rad]', 'speed[rad/s]')))
-#: The rig's block streams, by topic.
+#: The rig's block streams, by topic (a rig with one exciter or none; any: `rig_streams`).
 RIG_STREAMS = {s.topic: s for s in (PROBES, AMB_FORCE, SHAFT)}
+
+
+def _force_pairs(rig) -> int:
+    """Return the force pairs of `rig`: a RigConfig (`n_force_pairs`) or a count >= 1."""
+    n = getattr(rig, 'n_force_pairs', rig)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f'force pairs: expected a rig config or a count >= 1, got {rig!r}')
+    return int(n)
+
+
+def amb_force_spec(rig=1) -> BlockSpec:
+    """
+    Return the `/rig/amb_force` stream of a rig: ``t[s]``, then [Fx, Fy] per exciter.
+
+    :param rig: a `RigConfig` (its ``n_force_pairs``: max(1, number of exciters)) or the
+        number of pairs. One pair is `AMB_FORCE` (``t[s],fx[N],fy[N]``, the paper's AMB, or
+        zeros without an exciter); exciter e >= 2 (config order) adds ``fx_e[N],fy_e[N]``:
+        ``t[s],fx[N],fy[N],fx_2[N],fy_2[N]`` for two (docs/topic_contract.md).
+    """
+    n = _force_pairs(rig)
+    if n == 1:
+        return AMB_FORCE
+    names = ['t[s]', 'fx[N]', 'fy[N]']
+    for e in range(2, n + 1):
+        names += [f'fx_{e}[N]', f'fy_{e}[N]']
+    return BlockSpec(AMB_FORCE.topic, tuple(_ch(c) for c in names))
+
+
+def rig_streams(rig=1) -> dict:
+    """Return the three block streams of a rig (`amb_force_spec`), by topic."""
+    return {s.topic: s for s in (PROBES, amb_force_spec(rig), SHAFT)}
+
+
 #: Run metadata (rig config, crack, seed) as JSON in a std_msgs/msg/String, latched.
 RIG_INFO_TOPIC = '/rig/info'
 RIG_INFO_NAME = 'rig/info'
@@ -389,7 +423,7 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
     """
     if tuple(channels) != spec.channels:
         raise ValueError(f'{spec.topic}: channels {format_channel_label(channels)!r}, '
-                         f'expected {spec.label!r}')
+                         f'expected {spec.label!r}{force_layout_hint(channels, spec)}')
     arr = np.asarray(block)
     if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
             and arr.shape[1] == len(spec.channels) and np.isfinite(arr).all()
@@ -413,8 +447,25 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
                              f'{row}, expected {sample_period_s!r} s')
 
 
+def force_layout_hint(channels, spec) -> str:
+    """
+    Return why a force block's channel count is not the rig's ('' for another topic or count).
+
+    E.g. ``' (2 force pairs, the rig config has 1: one [Fx, Fy] per exciter)'``.
+    """
+    if spec.topic != AMB_FORCE.topic or len(channels) == len(spec.channels):
+        return ''
+    got, want = (len(channels) - 1) / 2, (len(spec.channels) - 1) // 2
+    return (f' ({got:g} force pairs, the rig config has {want}: one [Fx, Fy] per exciter, '
+            'one pair of zeros without one)')
+
+
 def rig_record_blocks(record):
-    """Return ``{topic: (n, c) block}`` of the three rig streams of a RigRecord (t first)."""
+    """
+    Return ``{topic: (n, c) block}`` of the three rig streams of a RigRecord (t first).
+
+    The force block has a pair of columns per exciter (`amb_force_spec` of the record's pairs).
+    """
     t = np.asarray(record.t_s, dtype=np.float64)[:, None]
     return {
         PROBES.topic: np.hstack((t, np.asarray(record.probes_m, dtype=np.float64))),

@@ -17,8 +17,10 @@ which columns hold what; `load_daq_map` reads it, `read_daq_table` reads the exp
   angle a reads s = x sin(a) + y cos(a); API 670 probes at +45 and -45 deg give
   s1 = (x + y)/sqrt(2), s2 = (y - x)/sqrt(2). Each pair is solved for (x, y) exactly (any
   two non-parallel directions; `probe_rotation`);
-- AMB force: ``fx``, ``fy`` columns in ``N`` (or ``kN``), or ``amb: none`` (zeros; the
-  importer says so);
+- exciter force: ``fx``, ``fy`` columns in ``N`` (or ``kN``) of the AMB, a list of such
+  mappings (one per exciter, in the rig config's order, for a rig with several), or
+  ``amb: none`` (zeros for every exciter; the importer says so). Given the rig config
+  (`daq_to_record`'s ``rig``), a list of another length is an error;
 - shaft: a once-per-revolution keyphasor channel (volts): a pulse is where it crosses
   ``threshold_v`` on the ``edge`` (rising/falling), its time interpolated linearly between
   the two samples. The shaft angle is notch_angle + 2 pi (k + (t - t_k) / (t_k+1 - t_k))
@@ -175,10 +177,17 @@ def load_daq_map(path):
     if amb in ('none', None):
         out['amb'] = None
     else:
-        a = _strict(f'{where}.amb', amb, ['fx', 'fy'], ['unit'])
-        unit = _choice(f'{where}.amb.unit', a.get('unit', 'N'), FORCE_UNITS_N)
-        out['amb'] = {'fx': _column(f'{where}.amb.fx', a['fx']),
-                      'fy': _column(f'{where}.amb.fy', a['fy']), 'scale_n': FORCE_UNITS_N[unit]}
+        listed = isinstance(amb, list)
+        if listed and not amb:
+            raise DaqError(f'{where}.amb: an empty list; give none for a rig without exciters')
+        out['amb'] = []
+        for i, a in enumerate(amb if listed else [amb]):
+            aw = f'{where}.amb[{i}]' if listed else f'{where}.amb'
+            a = _strict(aw, a, ['fx', 'fy'], ['unit'])
+            unit = _choice(f'{aw}.unit', a.get('unit', 'N'), FORCE_UNITS_N)
+            out['amb'].append({'fx': _column(f'{aw}.fx', a['fx']),
+                               'fy': _column(f'{aw}.fy', a['fy']),
+                               'scale_n': FORCE_UNITS_N[unit]})
     k = _strict(f'{where}.keyphasor', m['keyphasor'], ['channel', 'threshold_v'],
                 ['edge', 'notch_angle_deg'])
     out['keyphasor'] = {
@@ -351,13 +360,23 @@ def keyphasor_angle(t, pulses, notch_angle_rad=0.0, source='keyphasor'):
     return angle, speed
 
 
-def daq_to_record(table, daq_map, source='export'):
+def daq_to_record(table, daq_map, source='export', rig=None):
     """
     Convert a DAQ table (`read_daq_table`) with its map (`load_daq_map`) to a `RigRecord`.
 
+    :param rig: the rig config the export was taken on (`RigConfig`), or None: its exciters
+        fix the force pairs (``amb: none`` gives that many zero pairs; a map with another
+        number of exciters is an error). None: the map's pairs (one for ``none``).
     :return: (record, notes): notes is a list of str (e.g. AMB force set to zero).
-    :raises DaqError: a missing channel, NaN, bad time base, too few keyphasor pulses.
+    :raises DaqError: a missing channel, NaN, bad time base, too few keyphasor pulses, a
+        force map that does not match the rig's exciters.
     """
+    pairs = None if rig is None else rig.n_force_pairs
+    mapped = daq_map['amb']
+    if pairs is not None and mapped is not None and len(mapped) != pairs:
+        raise DaqError(f'{source}: the map gives the force of {len(mapped)} exciter(s) '
+                       f'(daq_map.amb), the rig config has {len(rig.exciters)} (one fx, fy '
+                       'mapping per exciter, in its order)')
     notes = []
     lengths = {v.shape[0] for v in table.values()}
     n = lengths.pop() if len(lengths) == 1 else None
@@ -380,14 +399,15 @@ def daq_to_record(table, daq_map, source='export'):
             off = float(np.mean(x)) if pair['offset'] == 'mean' else pair['offset']
             raw.append((x - off) * pair['scale_m'])
         probes[:, 2 * i:2 * i + 2] = np.column_stack(raw) @ pair['rotation'].T
-    if daq_map['amb'] is None:
-        force = np.zeros((n, 2))
+    if mapped is None:
+        force = np.zeros((n, 2 * (pairs or 1)))
         notes.append('amb: none: AMB force fx, fy written as zeros (no AMB excitation known '
                      'to the observers)')
     else:
-        a = daq_map['amb']
-        force = np.column_stack([_get(table, a[k], f'AMB force {k}', source) * a['scale_n']
-                                 for k in ('fx', 'fy')])
+        force = np.column_stack([
+            _get(table, a[k], f'AMB force {k}' if len(mapped) == 1
+                 else f'exciter {e + 1} force {k}', source) * a['scale_n']
+            for e, a in enumerate(mapped) for k in ('fx', 'fy')])
     kp = daq_map['keyphasor']
     volts = _get(table, kp['channel'], 'keyphasor', source)
     pulses = keyphasor_pulses(t, volts, kp['threshold_v'], kp['edge'])

@@ -29,20 +29,26 @@ import numpy as np
 from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import PROBES
+from rotor_crack_monitor.io.contract import rig_streams
 from rotor_crack_monitor.io.contract import SHAFT
 
 TOPICS = (PROBES.topic, AMB_FORCE.topic, SHAFT.topic)
-_SPECS = {spec.topic: spec for spec in (PROBES, AMB_FORCE, SHAFT)}
 
 
 class RigBlockAssembler:
     """Match the per-topic blocks of the rig streams into complete RigRecords."""
 
-    def __init__(self, max_pending: int = 50):
-        """Keep at most `max_pending` incomplete sample blocks [-] waiting for partners."""
+    def __init__(self, max_pending: int = 50, rig=1):
+        """
+        Keep at most `max_pending` incomplete sample blocks [-] waiting for partners.
+
+        :param rig: the rig config (or its number of force pairs) fixing the force block's
+            columns (`contract.amb_force_spec`: one [Fx, Fy] per exciter).
+        """
         if max_pending < 1:
             raise ValueError(f'max_pending must be >= 1, got {max_pending}')
         self.max_pending = max_pending
+        self.specs = rig_streams(rig)
         self._pending = OrderedDict()  # first sample time [s] -> {topic: block (n, c)}
         self.dropped = 0               # incomplete blocks given up [-]
         self.missing = dict.fromkeys(TOPICS, 0)  # dropped blocks lacking each topic [-]
@@ -65,7 +71,7 @@ class RigBlockAssembler:
         if topic not in TOPICS:
             raise ValueError(f'not a rig stream: {topic!r} (expected one of {TOPICS})')
         block = np.asarray(block)
-        n_channels = _SPECS[topic].n_channels
+        n_channels = self.specs[topic].n_channels
         if block.ndim != 2 or block.shape[1] != n_channels:
             raise ValueError(f'{topic}: block shape {block.shape}, expected (n, {n_channels})')
         if block.shape[0] == 0:
@@ -124,7 +130,7 @@ class RigBlockAssembler:
             return None
         self.last_t_s = float(t[-1])
         return RigRecord(t_s=t.copy(), probes_m=probes[:, 1:7].copy(),
-                         amb_force_n=amb[:, 1:3].copy(), shaft_angle_rad=shaft[:, 1].copy(),
+                         amb_force_n=amb[:, 1:].copy(), shaft_angle_rad=shaft[:, 1].copy(),
                          shaft_speed_rad_s=shaft[:, 2].copy())
 
     @property

@@ -116,9 +116,6 @@ class SharedModels:
         self.reduced = reduce_model(self.model, self.monitor.observer.n_modes)
 
 
-RIG_STREAMS = (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)
-
-
 class BankPipeline:
     """
     The rig input and the observer bank of one process, shared by its `Observer` nodes.
@@ -149,7 +146,9 @@ class BankPipeline:
         self.indicator_settings = monitor.indicators
         self.indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
         self.accumulator = IndicatorAccumulator(monitor.indicators, self.dt)
-        self.assembler = RigBlockAssembler()
+        # the force block carries one [Fx, Fy] per exciter of the rig config
+        self.streams = tuple(contract.rig_streams(shared.rig).values())
+        self.assembler = RigBlockAssembler(rig=shared.rig)
         c = len(self.candidates)
         self.observers = [None] * c
         # per-candidate counters and settings as arrays: the per-block work is vectorised
@@ -200,7 +199,7 @@ class BankPipeline:
         # overruns a depth-10 /diagnostics subscriber.
         self._diagnostics = common.DiagnosticsPublisher(self._node)
         self._node.create_timer(1.0, self._publish_diagnostics)
-        for spec in RIG_STREAMS:
+        for spec in self.streams:
             self._node.create_subscription(Float64MultiArray, spec.name,
                                            lambda msg, s=spec: self._on_message(s, msg),
                                            common.stream_subscriber_qos())

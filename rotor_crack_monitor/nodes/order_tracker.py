@@ -36,6 +36,7 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
+from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.monitor.order_tracking import OrderTracker
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -53,6 +54,8 @@ PARAMS = (
                  f'1 .. {MAX_ORDER}', read_only=True),
     common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
                  'STALE; later data is a new run [s]', 0.1, 3600.0),
+    common.Param('rig_config', '', 'rig YAML (its exciters fix the /rig/amb_force channels); '
+                 'empty: the packaged rig.yaml', read_only=True),
 )
 
 
@@ -75,10 +78,13 @@ class OrderTrackerNode(Node):
         p = common.declare_parameters(self, PARAMS, check_params)
         self.tracker = OrderTracker(orders=p['orders'], revolutions=p['revolutions'])
         self._channels = contract.order_channels(self.tracker.orders)
-        self.assembler = RigBlockAssembler()
+        # the force block has a [Fx, Fy] per exciter of the rig (unused here, but checked)
+        rig = config_mod.load_rig(p['rig_config'] or None)
+        self._streams = contract.rig_streams(rig)
+        self.assembler = RigBlockAssembler(rig=rig)
         self._pub = self.create_publisher(Float64MultiArray, contract.ORDERS_NAME,
                                           common.stream_qos())
-        for spec in contract.RIG_STREAMS.values():
+        for spec in self._streams.values():
             self.create_subscription(Float64MultiArray, spec.name,
                                      lambda msg, s=spec: self.on_block(s, msg),
                                      common.stream_subscriber_qos())

@@ -119,7 +119,7 @@ def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
                 f'then be > 0 s (got {p["duration_s"]!r})')
         growth = rig_mod.CrackGrowth(final_depth=float(final), duration_s=p['duration_s'])
     profile = speed_profile_from_parameters(p)
-    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.amb, settings,
+    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings,
                                 p['speed_hz'] if profile is None else None, nuisances, growth,
                                 speed_profile=profile)
 
@@ -141,9 +141,10 @@ class Rig(Node):
         self._block_s = self._block * self.sim.sample_period_s
         n_total = int(round(p['duration_s'] * self.sim.settings.sample_rate_hz))
         self._n_blocks = -(-n_total // self._block) if n_total else None  # None: forever
+        self._streams = contract.rig_streams(self.sim.rig)   # a force pair per exciter
         self._pubs = {spec.topic: self.create_publisher(
             common.Float64MultiArray, spec.name, common.stream_qos())
-            for spec in (contract.PROBES, contract.AMB_FORCE, contract.SHAFT)}
+            for spec in self._streams.values()}
         self._info_pub = self.create_publisher(String, contract.RIG_INFO_NAME,
                                                common.latched_qos())
         self._info_pub.publish(String(data=json.dumps(rig_mod.run_info(self.sim),
@@ -187,8 +188,7 @@ class Rig(Node):
             n = total - self.blocks_published * self._block
         record = self.sim.advance(n)
         for spec, block in contract.rig_record_blocks(record).items():
-            self._pubs[spec].publish(common.block_message(block, contract.RIG_STREAMS[spec]
-                                                          .channels))
+            self._pubs[spec].publish(common.block_message(block, self._streams[spec].channels))
         self.blocks_published += 1
 
     def _publish_diagnostics(self):
