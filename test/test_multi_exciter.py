@@ -233,3 +233,71 @@ def test_a_rotor_without_exciter_keeps_one_zero_pair(paper):
     rec = sim_mod.simulate(bare, None, 0.05, sim_mod.load_simulation().amb)
     assert rec.amb_force_n.shape == (50, 2) and not rec.amb_force_n.any()
     assert contract.amb_force_spec(bare) is contract.AMB_FORCE
+
+
+def _two_exciter_files(tmp_path):
+    """Write the paper rig with a shaker at node 20, and a simulation exciting it."""
+    import yaml
+    from rotor_crack_monitor.core.model.config import default_rig_path
+    rig = yaml.safe_load(default_rig_path().read_text())
+    rig['rig']['exciters'] = [{'name': 'amb', 'node': AMB_NODE},
+                              {'name': 'shaker', 'node': SHAKER_NODE}]
+    sim = yaml.safe_load(sim_mod.default_simulation_path().read_text())
+    sim['simulation']['exciters'] = {'shaker': to_dict(SHAKER)}
+    rig_file, sim_file = tmp_path / 'rig_two.yaml', tmp_path / 'sim_two.yaml'
+    rig_file.write_text(yaml.safe_dump(rig))
+    sim_file.write_text(yaml.safe_dump(sim))
+    return str(rig_file), str(sim_file)
+
+
+@pytest.mark.ros
+def test_rig_bank_and_order_tracker_nodes_on_a_two_exciter_rig(tmp_path):
+    """Five force channels live: a bank on that rig takes them, one on the paper rig not."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from graph_helpers import Listener
+    from graph_helpers import NodeProcess
+    from std_msgs.msg import Float64MultiArray
+
+    rig_file, sim_file = _two_exciter_files(tmp_path)
+    estimates = f'{contract.candidate_namespace(16)}/estimates'
+    listener = Listener('two_exciter_listener')
+    for topic in (contract.AMB_FORCE.topic, estimates, contract.ORDERS_TOPIC):
+        listener.subscribe(Float64MultiArray, topic)
+    listener.subscribe(DiagnosticArray, contract.DIAGNOSTICS_TOPIC)
+    bank = NodeProcess('observer_bank', {'rig_config': rig_file, 'candidates': [8, 16, 24]},
+                       tmp_path, node_name='bank_two')
+    paper_bank = NodeProcess('observer_bank', {'candidates': [16]}, tmp_path,
+                             node_name='bank_paper')
+    tracker = NodeProcess('order_tracker', {'rig_config': rig_file}, tmp_path,
+                          node_name='tracker_two')
+    rig = None
+    procs = [bank, paper_bank, tracker]
+
+    def statuses():
+        return [s for m in listener.messages[contract.DIAGNOSTICS_TOPIC] for s in m.status]
+
+    try:
+        # every rig stream has the two banks and the tracker as subscribers
+        rig = NodeProcess('rig', {'rig_config': rig_file, 'simulation_config': sim_file,
+                                  'duration_s': 1.5, 'crack_depth': 0.0,
+                                  'wait_for_subscribers': 3}, tmp_path, node_name='rig_two')
+        procs.append(rig)
+        n = 1500
+        listener.spin_until(
+            lambda: sum(m.layout.dim[0].size for m in listener.messages[estimates]) >= n
+            and len(listener.messages[contract.ORDERS_TOPIC]) >= 2
+            and any('force pairs' in s.message for s in statuses()),
+            120.0, 'estimates of 1.5 s, order rows and the paper bank rejecting', procs)
+    finally:
+        for p in procs:
+            assert p.stop() == 0, p.log()
+        listener.close()
+    force = [contract.decode_multiarray(m) for m in listener.messages[contract.AMB_FORCE.topic]]
+    assert {contract.format_channel_label(c) for _b, c in force} == {LABEL_2}
+    f = np.vstack([b for b, _c in force])
+    np.testing.assert_allclose(f[:, 4], 5.0 * np.cos(2 * np.pi * 45.0 * f[:, 0] + 0.3),
+                               atol=1e-12)
+    est = np.vstack([contract.decode_multiarray(m)[0] for m in listener.messages[estimates]])
+    assert np.isfinite(est).all()
+    rejected = [s.message for s in statuses() if 'force pairs' in s.message]
+    assert all('2 force pairs, the rig config has 1' in m for m in rejected), rejected
