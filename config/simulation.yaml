@@ -17,6 +17,10 @@ simulation:
     phase_rad: 0.0
     direction: rotating               # x | y | rotating (forward, [A cos, A sin])
     tones: []                         # multisine: [{amplitude_n, frequency_hz, phase_rad, direction}, ...]
+  # amb is the rig's first exciter. A rig with several (docs/rotor_description.md): the
+  # others' waveforms by exciter name, same form as amb; an exciter not named is off.
+  # exciters:
+  #   shaker: {waveform: sine, amplitude_n: 5.0, frequency_hz: 45.0, direction: y}
   settings:
     integration_step_s: 1.0e-4        # Newmark step; converged to < 1e-4 in the 2X amplitude (docs/crack_model.md)
     sample_rate_hz: 1000.0            # published rate; 1/(dt fs) must be an integer
