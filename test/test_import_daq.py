@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from rotor_crack_monitor import cli
+from rotor_crack_monitor.core.model.config import default_rig_path
 from rotor_crack_monitor.io import daq
 from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -286,3 +287,37 @@ def test_csv_empty_field_reads_as_nan_and_is_reported(tmp_path):
     assert np.isnan(table['A'][1]) and table['A'][2] == 3.0
     with pytest.raises(daq.DaqError, match="channel 'A' .x. has a non-finite value"):
         daq._get(table, 'A', 'x', 'src')
+
+
+def _two_exciter_rig(tmp_path):
+    rig = yaml.safe_load(default_rig_path().read_text())
+    rig['rig']['exciters'] = [{'name': 'amb', 'node': 12}, {'name': 'shaker', 'node': 20}]
+    path = tmp_path / 'rig_two.yaml'
+    path.write_text(yaml.safe_dump(rig))
+    return path
+
+
+def test_a_force_pair_per_exciter_with_the_rig_config(tmp_path, capsys):
+    def shaker(cols):
+        cols.update(SX=np.full(cols['Time'].size, 0.5), SY=np.full(cols['Time'].size, -0.25))
+    src = _synthetic_csv(tmp_path / 'x.csv', edit=shaker)
+    pairs = [{'fx': 'FX', 'fy': 'FY'}, {'fx': 'SX', 'fy': 'SY', 'unit': 'kN'}]
+    rig = _two_exciter_rig(tmp_path)
+    out = tmp_path / 'bag'
+    args = ['import-daq', str(src), '--map', str(write_map(tmp_path / 'm.yaml', amb=pairs)),
+            '--out', str(out)]
+    assert cli.main(args) == 2   # a list of two needs the rig they belong to
+    assert '--rig-config' in capsys.readouterr().err and not out.exists()
+    assert cli.main(args + ['--rig-config', str(rig)]) == 0
+    rec = read_rig_record(out)   # the bag's /rig/info carries the two-exciter rig
+    np.testing.assert_allclose(rec.amb_force_n, np.tile([1.0, -1.0, 500.0, -250.0], (600, 1)))
+    # one pair for a rig with two, and none: zeros for every exciter
+    one = write_map(tmp_path / 'one.yaml')
+    assert cli.main(['import-daq', str(src), '--map', str(one), '--out', str(tmp_path / 'b1'),
+                     '--rig-config', str(rig)]) == 2
+    assert 'force of 1 exciter(s) (daq_map.amb), the rig config has 2' in capsys.readouterr().err
+    none = write_map(tmp_path / 'none.yaml', amb='none')
+    assert cli.main(['import-daq', str(src), '--map', str(none), '--out', str(tmp_path / 'b0'),
+                     '--rig-config', str(rig)]) == 0
+    assert read_rig_record(tmp_path / 'b0').amb_force_n.shape == (600, 4)
+    assert not read_rig_record(tmp_path / 'b0').amb_force_n.any()
