@@ -4,7 +4,8 @@
 The observer bank: one augmented observer per candidate node, run together (paper section 6).
 
 All candidates share the reduced model and the inputs; they differ only in the coupling Ka
-(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, 11), so that
+(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, m + 6) (m known
+inputs, `observer.n_known_inputs`: 11 columns for the paper's rig), so that
 
     z_q[k+1] = Phi_q z_q[k] + Gamma0_q w[k] + Gamma1_q w[k+1]       q = 1..c
 
@@ -40,7 +41,6 @@ from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
 from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
 from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import design_observer
-from rotor_crack_monitor.core.monitor.observer import N_KNOWN_INPUTS
 from rotor_crack_monitor.core.monitor.observer import observer_inputs
 from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
@@ -329,10 +329,10 @@ class ObserverBank:
         self.designs = [design_observer(model, self.reduced, int(q), self.aux, self.settings,
                                         speed_rad_s) for q in self.candidates]
         self.phi = np.ascontiguousarray(np.stack([d.phi for d in self.designs]))
-        g0 = np.stack([d.gamma0 for d in self.designs])   # (c, n, 11)
+        g0 = np.stack([d.gamma0 for d in self.designs])   # (c, n, n_w)
         g1 = np.stack([d.gamma1 for d in self.designs])
         c, n, m = g0.shape
-        # one GEMM per block: (k, 11) @ (11, c n)
+        # one GEMM per block: (k, n_w) @ (n_w, c n)
         self._g0 = np.ascontiguousarray(g0.transpose(2, 0, 1).reshape(m, c * n))
         self._g1 = np.ascontiguousarray(g1.transpose(2, 0, 1).reshape(m, c * n))
         self._foh = self.settings.hold == 'foh'
@@ -419,9 +419,11 @@ class ObserverBank:
             _recursion_modal(lam, np.zeros((1,) + lam.shape), np.zeros_like(lam), lam, lam,
                              out, out.copy())
 
-    def _initial_state(self, u0, indices=None):
+    def _initial_state(self, w0, indices=None):
+        """Static initial states (k, n) of the candidates `indices` (all: None) at inputs w0."""
         if indices is None:
             indices = range(self.n_candidates)
+        u0 = w0[:self.designs[0].model.n_known_inputs]
         return np.stack([static_initial_state(self.designs[j], u0) for j in indices])
 
     def _set_state(self, z, w, indices=None):
@@ -447,7 +449,7 @@ class ObserverBank:
         speeds = np.asarray(record.shaft_speed_rad_s, dtype=float)
         start = 0
         if self._z is None:
-            z0 = self._initial_state(w[0, :N_KNOWN_INPUTS])
+            z0 = self._initial_state(w[0])
             self._set_state(z0, w[0])
             xa[0], va[0] = z0[:, self._ia], z0[:, self._iv]
             self._w_last = w[0]
@@ -455,7 +457,7 @@ class ObserverBank:
         elif self._restart is not None:   # reset(mask): the first sample, then as usual
             xa[:1], va[:1] = self._propagate(self._w_last[None, :], w[:1], speeds[:1])
             idx = np.flatnonzero(self._restart)
-            z0 = self._initial_state(w[0, :N_KNOWN_INPUTS], idx)
+            z0 = self._initial_state(w[0], idx)
             self._set_state(z0, w[0], idx)
             xa[0, idx], va[0, idx] = z0[:, self._ia], z0[:, self._iv]
             self._w_last = w[0]
