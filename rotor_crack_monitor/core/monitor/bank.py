@@ -420,7 +420,7 @@ class ObserverBank:
                              out, out.copy())
 
     def _initial_state(self, w0, indices=None):
-        """Static initial states (k, n) of the candidates `indices` (all: None) at inputs w0."""
+        """Return the static initial states (k, n) of candidates `indices` (None: all) at w0."""
         if indices is None:
             indices = range(self.n_candidates)
         u0 = w0[:self.designs[0].model.n_known_inputs]
