@@ -152,3 +152,45 @@ def test_accumulator_emits_each_window_with_the_block_that_completes_it(order):
     assert len(seen) == len(whole) >= 5
     for p, w in zip(seen, whole):
         np.testing.assert_array_equal(p.indicators.harmonics_x, w.indicators.harmonics_x)
+
+
+def test_hop_time_follows_the_speed_in_the_order_domain():
+    """27 revolutions end 1 s apart at 27 Hz, 1.8 s at 15 Hz; seconds-windows every hop_s."""
+    order = ind.IndicatorSettings(window_revolutions=54.0, hop_revolutions=27.0, hop_s=1.0)
+    assert order.hop_time_s(TWO_PI * 27.0) == pytest.approx(1.0)
+    assert order.hop_time_s(TWO_PI * 15.0) == pytest.approx(1.8)
+    assert order.hop_time_s(0.0) == float('inf')
+    assert ind.IndicatorSettings(hop_s=0.5).hop_time_s(TWO_PI * 15.0) == 0.5
+
+
+def test_judge_averages_consecutive_order_windows_at_low_speed():
+    """At 15 Hz, 27-revolution windows (1.8 s apart) are consecutive; a skipped one is not."""
+    from rotor_crack_monitor.core.monitor import online
+    from rotor_crack_monitor.core.monitor.bank import MonitorConfig
+
+    class Change:
+        threshold = 1.0
+        resets = 0
+
+        def reset_evidence(self):
+            self.resets += 1
+
+        def detect(self, y):
+            return False, {k: 0.0 for k in ('glr', 'hotelling', 't1x')}
+
+        def locate(self, y, detected):
+            return None
+
+    class ProbeMap:
+        def probe_coefficients(self, window):
+            return np.zeros(3)
+
+    monitor = MonitorConfig(indicators=ind.IndicatorSettings(window_revolutions=54.0,
+                                                              hop_revolutions=27.0))
+    judge = online.WindowJudge.__new__(online.WindowJudge)
+    judge.mode, judge.monitor, judge.baseline = 'monitoring', monitor, object()
+    judge._change, judge.probe_map, judge._last_judged_t = Change(), ProbeMap(), None
+    window = dataclasses.make_dataclass('Window', ['t_end_s', 'speed_rad_s'])
+    for t_end in (10.0, 11.8, 13.6, 17.2):   # the window ending at 15.4 s is missing
+        judge._judge(window(t_end, TWO_PI * 15.0))
+    assert judge._change.resets == 1   # seconds-hops (1.5 x hop_s = 1.5 s) would give 3

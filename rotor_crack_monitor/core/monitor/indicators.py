@@ -79,6 +79,18 @@ class IndicatorSettings:
         """Whether windows are measured in shaft revolutions."""
         return self.window_revolutions > 0.0
 
+    def hop_time_s(self, speed_rad_s: float) -> float:
+        """
+        Time between window ends at shaft speed `speed_rad_s` [rad/s] [s].
+
+        hop_s in the time domain; hop_revolutions / speed in the order domain (27 revolutions
+        are 1 s at 27 Hz but 1.8 s at 15 Hz). inf at zero speed (no order window ends).
+        """
+        if not self.order_domain:
+            return self.hop_s
+        speed = abs(float(speed_rad_s))
+        return 2.0 * np.pi * self.hop_revolutions / speed if speed > 0.0 else float('inf')
+
 
 @dataclass(frozen=True)
 class DetectorSettings:

@@ -205,8 +205,9 @@ class WindowJudge:
         if isinstance(self.baseline, transient.TransientBaseline):
             return self._judge_transient(ind)
         # the location averages consecutive windows: a gap (restart, invalid windows) or a
-        # jump back (replay) starts the average afresh
-        hop = self.monitor.indicators.hop_s
+        # jump back (replay) starts the average afresh; order-domain windows end a number of
+        # revolutions apart, so their spacing in time follows the speed
+        hop = self.monitor.indicators.hop_time_s(ind.speed_rad_s)
         if self._last_judged_t is not None and not (
                 0.0 < ind.t_end_s - self._last_judged_t < 1.5 * hop):
             self._change.reset_evidence()
