@@ -176,7 +176,7 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
             self.resets += 1
 
         def detect(self, y):
-            return False, {k: 0.0 for k in ('glr', 'hotelling', 't1x')}
+            return False, dict.fromkeys(('glr', 'hotelling', 't1x'), 0.0)
 
         def locate(self, y, detected):
             return None
@@ -185,8 +185,8 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
         def probe_coefficients(self, window):
             return np.zeros(3)
 
-    monitor = MonitorConfig(indicators=ind.IndicatorSettings(window_revolutions=54.0,
-                                                              hop_revolutions=27.0))
+    order = ind.IndicatorSettings(window_revolutions=54.0, hop_revolutions=27.0)
+    monitor = MonitorConfig(indicators=order)
     judge = online.WindowJudge.__new__(online.WindowJudge)
     judge.mode, judge.monitor, judge.baseline = 'monitoring', monitor, object()
     judge._change, judge.probe_map, judge._last_judged_t = Change(), ProbeMap(), None
