@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from rotor_crack_monitor import cli
+from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.io import ross_import
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -179,13 +180,16 @@ def test_truncated_file_is_an_error(tmp_path):
 def test_cli_writes_and_refuses_to_overwrite(tmp_path, capsys):
     out = tmp_path / 'rig.yaml'
     argv = ['import-ross', str(TOML), '--out', str(out), '--probe-nodes', '8,20,49',
-            '--probe-angles-deg', '45,135', '--exciter-node', '56']
+            '--probe-angles-deg', '45,135', '--exciter-node', '56', '--exciter-node', '15']
     assert cli.main(argv) == 0
     err = capsys.readouterr().err
     assert 'import-ross: warning:' in err
     rig = yaml.safe_load(out.read_text())['rig']
     assert [p['node'] for p in rig['probes']] == [8, 20, 49]
     assert rig['probes'][0]['angles_deg'] == [45.0, 135.0]
+    assert rig['exciters'] == [{'name': 'exciter', 'node': 56},
+                               {'name': 'exciter_2', 'node': 15}]
+    assert load_rig(out).n_force_pairs == 2   # the output loads as a two-exciter rig
     before = out.read_text()
     assert cli.main(argv) == 2
     assert 'already exists; refusing to overwrite' in capsys.readouterr().err

@@ -52,8 +52,9 @@ def add_arguments(parser):
                              'between the first two bearings, bearing 2)')
     parser.add_argument('--probe-angles-deg', type=_floats, metavar='A,B',
                         help='axes of every probe pair [deg from +x towards +y] (default 0,90)')
-    parser.add_argument('--exciter-node', type=int, metavar='N',
-                        help='node of the exciter (AMB or shaker; default none)')
+    parser.add_argument('--exciter-node', type=int, metavar='N', action='append',
+                        help='node of an exciter (AMB or shaker); repeat for several '
+                             '(default none)')
     parser.add_argument('--speed-hz', type=float, metavar='F',
                         help="running speed [Hz] (default: ROSS's rated_w, else the middle of "
                              'the range all bearing and seal tables cover)')
@@ -95,7 +96,7 @@ def run(args):
     data = ross_import.read_ross_file(args.file)
     rig, warnings = ross_import.ross_to_rig(
         data, probe_nodes=args.probe_nodes, probe_angles_deg=args.probe_angles_deg,
-        exciter_node=args.exciter_node, speed_hz=args.speed_hz, unbalance=args.unbalance)
+        exciter_nodes=args.exciter_node, speed_hz=args.speed_hz, unbalance=args.unbalance)
     for warning in warnings:
         print(f'import-ross: warning: {warning}', file=sys.stderr)
     text = render(rig, args.file, ross_import.ross_version(data), warnings, args.comment)

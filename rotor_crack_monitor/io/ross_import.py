@@ -33,7 +33,7 @@ Mapping, and the decisions where ROSS and the rig description differ:
 - **Speed**: the argument, else ROSS's ``rated_w``, else the middle of the speed range that
   every table covers.
 - **Probes** (ROSS has none): three pairs, by default at bearing 1, at the node midway between
-  the first two bearings and at bearing 2; **exciters** only if a node is given.
+  the first two bearings and at bearing 2; **exciters** only at the nodes given.
 
 Refused (`RossImportError`, because dropping them would change the dynamics): tapered shaft
 elements (idl != idr or odl != odr), non-zero ``axial_force`` or ``torque``, elements with
@@ -326,7 +326,7 @@ def _check_node(node, n_nodes, what):
     return node
 
 
-def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_node=None,
+def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=(),
                 speed_hz=None, unbalance=None):
     """
     Convert a parsed ROSS rotor file into the ``rig:`` mapping.
@@ -338,7 +338,8 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_node=N
         between the first two bearings, bearing 2.
     :param probe_angles_deg: the two axes of every probe pair [deg from +x towards +y];
         default (0, 90).
-    :param exciter_node: node of the one exciter (AMB or shaker); default none.
+    :param exciter_nodes: nodes of the exciters (AMBs or shakers), named 'exciter',
+        'exciter_2', ...; default none.
     :param speed_hz: running speed [Hz]; default ROSS's ``rated_w``, else the middle of the
         range every bearing and seal table covers.
     :param unbalance: ``(node, eccentricity_m)`` for the disk at that node; default none.
@@ -440,8 +441,10 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_node=N
         names = [f'node_{node}' for node in probe_nodes]
     probes = [{'name': name, 'node': _check_node(node, n_nodes, f'probe {name}'),
                'angles_deg': angles} for name, node in zip(names, probe_nodes)]
-    exciters = [] if exciter_node is None else \
-        [{'name': 'exciter', 'node': _check_node(exciter_node, n_nodes, 'exciter')}]
+    exciters = []
+    for i, node in enumerate(exciter_nodes or ()):
+        name = 'exciter' if i == 0 else f'exciter_{i + 1}'
+        exciters.append({'name': name, 'node': _check_node(node, n_nodes, name)})
 
     if alpha or beta:
         warnings.append(f'shaft elements: alpha = {alpha:g} 1/s, beta = {beta:g} s carried '
