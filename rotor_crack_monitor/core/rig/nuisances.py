@@ -482,10 +482,15 @@ class ProbeNuisances:
                                       n_probes)
 
     def runout(self, angle_rad) -> np.ndarray:
-        """Runout reading (n, n_probes) [m] at true shaft angles phi (n,) [rad]."""
+        """
+        Runout reading (n, n_probes) [m] at true shaft angles phi (n,) [rad].
+
+        einsum, not a BLAS product: BLAS rounds the rows of a product's remainder block
+        differently, so a sample's runout would depend on where a streamed chunk ends.
+        """
         phi = np.asarray(angle_rad, dtype=float)
         k = np.arange(1, self.runout_m.shape[1] + 1)
-        return np.real(np.exp(1j * np.outer(phi, k)) @ self.runout_m.T)
+        return np.real(np.einsum('nk,pk->np', np.exp(1j * np.outer(phi, k)), self.runout_m))
 
     def measure(self, gap_m: np.ndarray, angle_rad) -> np.ndarray:
         """Return g_p (gap + runout) (n, n_probes) [m] from the true gaps (n, n_probes) [m]."""

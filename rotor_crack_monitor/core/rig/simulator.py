@@ -604,8 +604,14 @@ class RigSimulator:
         return np.concatenate(parts) if parts else np.zeros((0, self._probe_index.size))
 
     def _read_probes(self, recorded: np.ndarray) -> np.ndarray:
-        """Probe signals (n, 6) [m] from the recorded DOFs (n, k) (`_probe_index`)."""
-        return recorded if self._probe_matrix is None else recorded @ self._probe_matrix.T
+        """
+        Probe signals (n, 6) [m] from the recorded DOFs (n, k) (`_probe_index`).
+
+        einsum, not a BLAS product, so each row rounds alike wherever a streamed chunk ends.
+        """
+        if self._probe_matrix is None:
+            return recorded
+        return np.einsum('nk,pk->np', recorded, self._probe_matrix)
 
     def _set_reference(self, speed_rad_s: float) -> None:
         """Refactorise the integrator at the set speed Omega_ref [rad/s] (D = Dd + Omega G)."""
