@@ -58,6 +58,84 @@ def test_fast_integrator_equals_dense_textbook_newmark(setup):
     assert np.abs(fast[-1] - q).max() < 1e-9 * np.abs(q).max()
 
 
+BLOCK_CASES = [(128, 7, None, True), (30, 4, None, False), (31, 5, 6, False),
+               (33, 9, None, False), (12, 1, 1, False)]
+
+
+@pytest.mark.parametrize('n, hb, block, nodes', BLOCK_CASES)
+def test_block_lu_solve_equals_dense_solve(n, hb, block, nodes):
+    # b = 4 (unrolled: 4 DOFs per node, nodes coupled to neighbours; or a band hb <= 4) and
+    # the general loop over b (b = hb, or given), n not a multiple of b (padded last block)
+    rng = np.random.default_rng(n + hb)
+    i, j = np.indices((n, n))
+    near = np.abs(i // 4 - j // 4) <= 1 if nodes else np.abs(i - j) <= hb
+    a = np.where(near, rng.standard_normal((n, n)), 0.0) + 4.0 * hb * np.eye(n)
+    assert integrate.half_bandwidth(a) == hb
+    lower, inverse, right = integrate.block_lu(a, hb, block)
+    assert lower.shape[1] == (block or (4 if hb <= 4 or nodes else hb))
+    rhs = rng.standard_normal(n)
+    npad = lower.shape[0] * lower.shape[1]
+    r, y = np.zeros(npad), np.zeros(npad)
+    r[:n] = rhs
+    integrate._block_solve(r, lower, inverse, right, y)
+    ref = np.linalg.solve(a, rhs)
+    assert np.abs(y[:n] - ref).max() < 1e-12 * np.abs(ref).max()
+    if hb > 1:
+        with pytest.raises(ValueError, match='not block tridiagonal'):
+            integrate.block_lu(a, hb, 1)
+
+
+def test_general_block_size_path_equals_dense_textbook_newmark(setup):
+    # the kernels with the loop over b (blocks of 8: two nodes) instead of the unrolled b = 4:
+    # the same result
+    model, lat, m, d, k, ld, ck = setup
+    dt, n = 1e-4, 300
+    rng = np.random.default_rng(1)
+    q0, v0 = 1e-4 * rng.standard_normal(lat.size), 1e-2 * rng.standard_normal(lat.size)
+    fast, ni = _fast_run(model, lat, m, d, k, ld, ck, dt, n, q0, v0)
+    eff = k + ni.a0 * m + ni.a1 * d
+    ni._lower, ni._inverse, ni._right = integrate.block_lu(eff, ni.hb, 8)
+    t = dt * np.arange(n + 1)
+    pos = {int(x): i for i, x in enumerate(lat)}
+    pidx = np.array([pos[int(x)] for x in list(ld.disk_dofs) + list(ld.amb_dofs)])
+    point = np.hstack([ld.unbalance(SPEED * t, SPEED), ld.amb_force(t)])
+    q, v = q0.copy(), v0.copy()
+    ni.run(q, v, SPEED * t, pidx, point, ld.gravity[lat], 1, np.arange(lat.size))
+    assert np.abs(q - fast[-1]).max() < 1e-11 * np.abs(fast[-1]).max()
+
+
+def test_crack_woodbury_is_rank_4_and_set_crack_from_zero_rebuilds(setup):
+    model, lat, m, d, k, ld, ck = setup
+    basis = integrate.low_rank_basis(ck.rotation_terms())
+    assert basis.shape == (8, 4)
+    for term in ck.rotation_terms():
+        assert np.abs(basis @ basis.T @ term @ basis @ basis.T - term).max() \
+            < 1e-12 * np.abs(term).max()
+    assert integrate.low_rank_basis([np.zeros((8, 8))]).shape == (8, 0)
+    dt, n = 1e-4, 200
+    rng = np.random.default_rng(2)
+    q0, v0 = 1e-4 * rng.standard_normal(lat.size), 1e-2 * rng.standard_normal(lat.size)
+    ref, ni = _fast_run(model, lat, m, d, k, ld, ck, dt, n, q0, v0)
+    assert ni._z.shape[1] == 4
+    zero = crack.crack_stiffness(model, 16, 0.0, phase_rad=0.4)
+    later = integrate.NewmarkIntegrator(m, d, k, dt, zero, crack_varies=True)
+    assert later._z.shape[1] == 0
+    later.set_crack(ck)  # zero range: a new basis, Z and S
+    assert later._z.shape[1] == 4
+    deeper = crack.crack_stiffness(model, 16, 0.45, phase_rad=0.4)
+    z = later._z
+    later.set_crack(deeper)  # same range: no refactorisation
+    assert later._z is z
+    later.set_crack(ck)
+    pos = {int(x): i for i, x in enumerate(lat)}
+    pidx = np.array([pos[int(x)] for x in list(ld.disk_dofs) + list(ld.amb_dofs)])
+    t = dt * np.arange(n + 1)
+    point = np.hstack([ld.unbalance(SPEED * t, SPEED), ld.amb_force(t)])
+    q, v = q0.copy(), v0.copy()
+    later.run(q, v, SPEED * t, pidx, point, ld.gravity[lat], 1, np.arange(lat.size))
+    assert np.abs(q - ref[-1]).max() < 1e-11 * np.abs(ref[-1]).max()
+
+
 def test_axial_and_torsion_stay_exactly_zero_in_the_full_model(setup):
     model, lat, m, d, k, ld, ck = setup
     dt, n = 1e-4, 100

@@ -12,11 +12,12 @@ numerical damping). With a0 = 4/dt^2, a1 = 2/dt, a2 = 4/dt and A = K0 + a0 M + a
     a_{n+1} = a0 (q_{n+1} - q_n) - a2 v_n - a_n,   v_{n+1} = v_n + dt/2 (a_n + a_{n+1})
 
 The crack term is implicit (taken at t_{n+1}, no one-step lag). A is factorised once; the
-rank <= 4 crack change on 8 DOFs enters by the Woodbury identity
+rank <= 4 crack change on 8 DOFs enters by the Woodbury identity (written here on the 8 DOFs;
+the kernels use the 4 columns E U of its range U, the same update to rounding)
 
     q_{n+1} = y + Z (I_8 - dK8 S)^-1 dK8 E' y,   A y = rhs,  Z = A^-1 E,  S = E' Z,
 
-an 8 x 8 solve per step, exact for any dK8. dK8(t) = w0 KA + w1 KB + w2 KC with
+a small solve per step, exact for any dK8. dK8(t) = w0 KA + w1 KB + w2 KC with
 (w0, w1, w2) = f(psi) (1, cos 2psi, sin 2psi) (`crack.CrackStiffness.rotation_terms`), so the
 per-step products dK8 S are combinations of three precomputed 8 x 8 matrices.
 
@@ -24,14 +25,24 @@ Further angle-dependent element losses (the shaft asymmetry of `nuisances.py`, w
 (1, cos 2psi, sin 2psi), rank 4 on a fixed basis of 4 columns) are more blocks of the same
 update, E = [E_crack, E_1 B_1, ...]: an m x m solve per step (m = 8 + 4 per asymmetric
 element), still exact and implicit, in a second kernel (`_newmark_blocks_kernel`); the crack
-alone keeps the 8 x 8 kernel, so the ideal rig is unchanged bit for bit.
+alone keeps the one-block kernel.
 
 Which DOFs: only the lateral DOFs are loaded (gravity, unbalance, AMB, crack) and the
 axial/torsional DOFs are uncoupled from them in M, D, G and K, so those stay exactly zero;
 the integrator works on the lateral subsystem (n = 4 per node, node-major [x, y, alpha,
-beta]). In that order M, D, K0 and A are banded (half bandwidth 7: one element couples two
-nodes); A is factorised as banded LU without pivoting (its symmetric part K0 + a0 M + a1 Dd is
-positive definite, so no pivoting is needed) and the step runs in one compiled loop (numba).
+beta]). In that order M, D, K0 and A are block tridiagonal in 4 x 4 node blocks (one element
+couples two nodes; half bandwidth 7); A is factorised as block LU without pivoting (its
+symmetric part K0 + a0 M + a1 Dd is positive definite) and the step runs in one compiled loop
+(numba).
+
+Speed (paper rig, n = 128, one crack; per step, measured against the previous kernel in one
+process): the banded row-by-row substitution (1.95 us per solve, latency-bound: each row
+waits for the previous one) became a block Thomas solve unrolled for 4 x 4 blocks (0.40 us:
+each node waits for one 4 x 4 product); a dense product with a precomputed A^-1 took 0.95 us
+at n = 128 (L2-bound, growing as n^2), so it is not used at any size. The crack's 8 x 8
+terms have rank 4 (`low_rank_basis`): the Woodbury solve is 4 x 4 with 4 columns of Z. The
+whole step went from 3.3 to 1.55 us (30x to 64x real time at 1e-4 s), the compressor's (n =
+224) from 6.1 to 3.1 us; outputs equal to about 3e-12 of their peak-to-peak.
 
 Varying speed (`core.rig.speed_profile`): A is factorised at a reference speed and the rest
 of Omega(t) G goes to the right-hand side with an extrapolated velocity (`NewmarkIntegrator`),
@@ -82,37 +93,11 @@ def to_ell(*matrices):
     return cols, vals
 
 
-def band_lu(mat, hb):
+def _gyro_correction(r, v, gcols, gval, d0, d1, gvp):  # pragma: no cover
     """
-    LU factors of a banded matrix without pivoting, in band storage.
+    Add the speed-change remainder of the damping to the rhs r and keep G v_n in gvp.
 
-    Returns (lower (n, hb), upper (n, hb + 1), inverse diagonal (n,)) with
-    lower[i, k] = L[i, i - hb + k] (unit diagonal not stored) and upper[i, k] = U[i, i + k].
-    """
-    a = np.array(mat, dtype=float)
-    n = a.shape[0]
-    for p in range(n - 1):
-        stop = min(n, p + hb + 1)
-        if a[p, p] == 0.0:
-            raise np.linalg.LinAlgError('zero pivot in banded LU')
-        a[p + 1:stop, p] /= a[p, p]
-        a[p + 1:stop, p + 1:stop] -= np.outer(a[p + 1:stop, p], a[p, p + 1:stop])
-    lower = np.zeros((n, hb))
-    upper = np.zeros((n, hb + 1))
-    for k in range(1, hb + 1):
-        i = np.arange(k, n)
-        lower[i, hb - k] = a[i, i - k]
-    for k in range(0, hb + 1):
-        i = np.arange(0, n - k)
-        upper[i, k] = a[i, i + k]
-    return lower, upper, 1.0 / upper[:, 0]
-
-
-def _gyro_correction(r, hb, v, gcols, gval, d0, d1, gvp):  # pragma: no cover
-    """
-    Add the speed-change remainder of the damping to the padded rhs r and keep G v_n in gvp.
-
-    r[hb + i] -= d0 (G v_n)_i + d1 (G v*_{n+1})_i with the extrapolated v*_{n+1} = 2 v_n -
+    r_i -= d0 (G v_n)_i + d1 (G v*_{n+1})_i with the extrapolated v*_{n+1} = 2 v_n -
     v_{n-1}, i.e. G v*_{n+1} = 2 G v_n - gvp (gvp holds G v_{n-1} on entry, G v_n on exit);
     d0, d1 = Omega(t_n) - Omega_ref, Omega(t_{n+1}) - Omega_ref [rad/s]; gcols, gval (n, w)
     the ELL storage of G.
@@ -121,32 +106,227 @@ def _gyro_correction(r, hb, v, gcols, gval, d0, d1, gvp):  # pragma: no cover
         s = 0.0
         for k in range(gcols.shape[1]):
             s += gval[i, k] * v[gcols[i, k]]
-        r[hb + i] -= (d0 + 2.0 * d1) * s - d1 * gvp[i]
+        r[i] -= (d0 + 2.0 * d1) * s - d1 * gvp[i]
         gvp[i] = s
 
 
 _gyro_correction = numba.njit(cache=True, nogil=True, fastmath=True)(_gyro_correction)
 
 
-def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa, pb, pc,
-                    weights, gvec, pidx, ploads, gcols, gval, dspeed, gvp, a1, a2, decim, oidx,
-                    out):  # pragma: no cover
+def is_block_tridiagonal(mat, block) -> bool:
+    """Return True if every nonzero of mat (n, n) is in a block row next to its block column."""
+    i, j = np.nonzero(mat)
+    return bool(np.all(np.abs(i // block - j // block) <= 1))
+
+
+def block_lu(mat, hb, block=None):
+    """
+    Block LU factors of a block-tridiagonal matrix without pivoting (a block Thomas solve).
+
+    Blocks of b rows: by default 4 when the matrix is block tridiagonal in blocks of 4 (the
+    rotor's 4 lateral DOFs per node, nodes coupled to their neighbours only: half bandwidth 7),
+    else b = hb (any band); the last block is padded with the identity. A = L U with L unit
+    lower block bidiagonal (blocks L_i below the diagonal) and U upper block bidiagonal
+    (diagonal S_i, the Schur complements, above it A_{i,i+1}). Returns (lower, inverse,
+    right), each (n_blocks, b, b): L_i (lower[0] = 0), S_i^-1 and W_i = S_i^-1 A_{i,i+1}
+    (right[-1] = 0), for `_block_solve`.
+    """
+    a = np.asarray(mat, dtype=float)
+    n = a.shape[0]
+    if block is None:
+        block = 4 if is_block_tridiagonal(a, 4) else max(1, hb)
+    b = int(block)
+    if b < 1 or not is_block_tridiagonal(a, b):
+        raise ValueError(f'the matrix is not block tridiagonal in blocks of {b}')
+    nblk = -(-n // b)
+    pad = np.eye(nblk * b)
+    pad[:n, :n] = a
+    lower, inverse, right = (np.zeros((nblk, b, b)) for _ in range(3))
+    for i in range(nblk):
+        o = i * b
+        s = pad[o:o + b, o:o + b]
+        if i > 0:
+            lower[i] = pad[o:o + b, o - b:o] @ inverse[i - 1]
+            s = s - lower[i] @ pad[o - b:o, o:o + b]
+        inverse[i] = np.linalg.inv(s)
+        if i + 1 < nblk:
+            right[i] = inverse[i] @ pad[o:o + b, o + b:o + 2 * b]
+    return lower, inverse, right
+
+
+def low_rank_basis(terms, rtol=1e-12):
+    """
+    Return an orthonormal basis (k, r) of the column and row spaces of the (k, k) terms.
+
+    r counts the singular values of [K_1, K_1', K_2, K_2', ...] above rtol times the largest,
+    so basis basis' K basis basis' = K to rounding for every term (0 columns for zero terms).
+    """
+    stack = np.hstack([x for k in terms for x in (k, k.T)])
+    u, sv, _vt = np.linalg.svd(stack)
+    r = int(np.sum(sv > rtol * sv[0])) if sv.size and sv[0] > 0.0 else 0
+    return np.ascontiguousarray(u[:, :r])
+
+
+def _block_solve4(r, lower, inverse, right, y):  # pragma: no cover
+    """
+    Run `_block_solve` for b = 4, unrolled, the neighbour block's 4 values kept in registers.
+
+    With a loop over b the compiled code keeps reloading the last block from memory and
+    chains its sums; unrolled, a block costs one 4 x 4 product's latency (measured on the
+    paper rig, n = 128: 0.40 us per solve against 0.95 us for the loop over b and 1.95 us for
+    the banded substitution).
+    """
+    nblk = lower.shape[0]
+    p0 = r[0]
+    p1 = r[1]
+    p2 = r[2]
+    p3 = r[3]
+    for blk in range(nblk):
+        o = 4 * blk
+        if blk > 0:
+            lo = lower[blk]
+            t0 = r[o] - (lo[0, 0] * p0 + lo[0, 1] * p1 + lo[0, 2] * p2 + lo[0, 3] * p3)
+            t1 = r[o + 1] - (lo[1, 0] * p0 + lo[1, 1] * p1 + lo[1, 2] * p2 + lo[1, 3] * p3)
+            t2 = r[o + 2] - (lo[2, 0] * p0 + lo[2, 1] * p1 + lo[2, 2] * p2 + lo[2, 3] * p3)
+            t3 = r[o + 3] - (lo[3, 0] * p0 + lo[3, 1] * p1 + lo[3, 2] * p2 + lo[3, 3] * p3)
+            p0 = t0
+            p1 = t1
+            p2 = t2
+            p3 = t3
+        iv = inverse[blk]
+        y[o] = iv[0, 0] * p0 + iv[0, 1] * p1 + iv[0, 2] * p2 + iv[0, 3] * p3
+        y[o + 1] = iv[1, 0] * p0 + iv[1, 1] * p1 + iv[1, 2] * p2 + iv[1, 3] * p3
+        y[o + 2] = iv[2, 0] * p0 + iv[2, 1] * p1 + iv[2, 2] * p2 + iv[2, 3] * p3
+        y[o + 3] = iv[3, 0] * p0 + iv[3, 1] * p1 + iv[3, 2] * p2 + iv[3, 3] * p3
+    o = 4 * (nblk - 1)
+    p0 = y[o]
+    p1 = y[o + 1]
+    p2 = y[o + 2]
+    p3 = y[o + 3]
+    for blk in range(nblk - 2, -1, -1):
+        o = 4 * blk
+        w = right[blk]
+        t0 = y[o] - (w[0, 0] * p0 + w[0, 1] * p1 + w[0, 2] * p2 + w[0, 3] * p3)
+        t1 = y[o + 1] - (w[1, 0] * p0 + w[1, 1] * p1 + w[1, 2] * p2 + w[1, 3] * p3)
+        t2 = y[o + 2] - (w[2, 0] * p0 + w[2, 1] * p1 + w[2, 2] * p2 + w[2, 3] * p3)
+        t3 = y[o + 3] - (w[3, 0] * p0 + w[3, 1] * p1 + w[3, 2] * p2 + w[3, 3] * p3)
+        y[o] = t0
+        y[o + 1] = t1
+        y[o + 2] = t2
+        y[o + 3] = t3
+        p0 = t0
+        p1 = t1
+        p2 = t2
+        p3 = t3
+
+
+_block_solve4 = numba.njit(cache=True, nogil=True, fastmath=True)(_block_solve4)
+
+
+def _block_solve(r, lower, inverse, right, y):  # pragma: no cover
+    """
+    Solve A y = r with the factors of `block_lu` (r, y (n_blocks b,); r is overwritten).
+
+    Forward y_i = r_i - L_i y_{i-1} (in r) with S_i^-1 y_i into y as it goes, then back
+    y_i -= W_i y_{i+1}: each block waits for one b x b product of its neighbour instead of
+    each row for the previous row (the banded substitution's latency chain). b = 4 (one
+    node's lateral DOFs: the packaged rotors) runs `_block_solve4`.
+    """
+    nblk = lower.shape[0]
+    b = lower.shape[1]
+    if b == 4:
+        _block_solve4(r, lower, inverse, right, y)
+        return
+    for blk in range(nblk):
+        o = blk * b
+        if blk > 0:
+            for i in range(b):
+                s = r[o + i]
+                for j in range(b):
+                    s -= lower[blk, i, j] * r[o - b + j]
+                r[o + i] = s
+        for i in range(b):
+            s = 0.0
+            for j in range(b):
+                s += inverse[blk, i, j] * r[o + j]
+            y[o + i] = s
+    for blk in range(nblk - 2, -1, -1):
+        o = blk * b
+        for i in range(b):
+            s = y[o + i]
+            for j in range(b):
+                s -= right[blk, i, j] * y[o + b + j]
+            y[o + i] = s
+
+
+_block_solve = numba.njit(cache=True, nogil=True, fastmath=True)(_block_solve)
+
+
+def _small_solve(mat, rhs, dinv):  # pragma: no cover
+    """
+    Solve mat x = rhs in place (m x m, Gaussian elimination with partial pivoting).
+
+    mat and rhs are overwritten (x in rhs); dinv (m,) scratch for the pivots' reciprocals
+    (one division per column instead of one per row and per back-substituted entry).
+    """
+    m = rhs.shape[0]
+    for col in range(m):
+        piv = col
+        big = abs(mat[col, col])
+        for i in range(col + 1, m):
+            if abs(mat[i, col]) > big:
+                big = abs(mat[i, col])
+                piv = i
+        if piv != col:
+            for j in range(m):
+                tmp = mat[col, j]
+                mat[col, j] = mat[piv, j]
+                mat[piv, j] = tmp
+            tmp = rhs[col]
+            rhs[col] = rhs[piv]
+            rhs[piv] = tmp
+        inv = 1.0 / mat[col, col]
+        dinv[col] = inv
+        for i in range(col + 1, m):
+            fac = mat[i, col] * inv
+            for j in range(col + 1, m):
+                mat[i, j] -= fac * mat[col, j]
+            rhs[i] -= fac * rhs[col]
+    for i in range(m - 1, -1, -1):
+        s = rhs[i]
+        for j in range(i + 1, m):
+            s -= mat[i, j] * rhs[j]
+        rhs[i] = s * dinv[i]
+
+
+_small_solve = numba.njit(cache=True, nogil=True, fastmath=True)(_small_solve)
+
+
+def _newmark_kernel(q, v, cols, mval, kval, lower, inverse, right, z, c0, bas, ka, kb, kc, pa,
+                    pb, pc, weights, gvec, pidx, ploads, gcols, gval, dspeed, gvp, a1, a2,
+                    decim, oidx, out):  # pragma: no cover
     """
     Run weights.shape[0] - 1 steps on (q, v) in place; record q[oidx] every decim steps.
 
+    One crack on the 8 consecutive DOFs c0.., its loss bas' (w0 KA + w1 KB + w2 KC) bas on the
+    rows of bas (r, 8) (r = 0: healthy); (lower, inverse, right) the factors of `block_lu`.
     dspeed (n_steps + 1,) Omega(t_j) - Omega_ref [rad/s] turns on `_gyro_correction` (empty:
-    constant speed, the loop of before the speed profiles, bit for bit).
+    constant speed).
     """
     n = q.shape[0]
-    hb = lb.shape[1]
     nnz = cols.shape[1]
     nsteps = weights.shape[0] - 1
-    cracked = z.shape[1] == 8
+    rk = z.shape[1]
+    cracked = rk > 0
     varying = dspeed.shape[0] > 0
-    r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
-    mat = np.empty((8, 8))
-    rhs8 = np.empty(8)
-    qc = np.empty(8)
+    npad = lower.shape[0] * lower.shape[1]
+    r = np.zeros(npad)
+    y = np.zeros(npad)
+    mat = np.empty((rk, rk))
+    rhsr = np.empty(rk)
+    dinv = np.empty(rk)
+    qc = np.empty(rk)
+    tc = np.empty(rk)
     iout = 0
     for step in range(nsteps):
         if step % decim == 0:
@@ -159,11 +339,11 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
             for k in range(nnz):
                 j = cols[i, k]
                 s += mval[i, k] * v[j] + kval[i, k] * q[j]
-            r[hb + i] = s
+            r[i] = s
         for p in range(pidx.shape[0]):
-            r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+            r[pidx[p]] += ploads[step, p] + ploads[step + 1, p]
         if varying:
-            _gyro_correction(r, hb, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
+            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
         w0 = weights[step + 1, 0]
         w1 = weights[step + 1, 1]
         w2 = weights[step + 1, 2]
@@ -172,90 +352,71 @@ def _newmark_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, c0, ka, kb, kc, pa,
             u0 = w0 + weights[step, 0]
             u1 = w1 + weights[step, 1]
             u2 = w2 + weights[step, 2]
-            for j in range(8):
-                qc[j] = q[c0 + j]
-            for i in range(8):
+            for c in range(rk):
                 s = 0.0
-                for j in range(8):
-                    s += (u0 * ka[i, j] + u1 * kb[i, j] + u2 * kc[i, j]) * qc[j]
-                r[hb + c0 + i] += s
-        # banded LU solve A y = rhs (unit lower, then upper), in the padded vector
-        for i in range(n):
-            s = r[hb + i]
-            for k in range(hb):
-                s -= lb[i, k] * r[i + k]
-            r[hb + i] = s
-        for i in range(n - 1, -1, -1):
-            s = r[hb + i]
-            for k in range(1, hb + 1):
-                s -= ub[i, k] * r[hb + i + k]
-            r[hb + i] = s * uinv[i]
+                for a in range(8):
+                    s += bas[c, a] * q[c0 + a]
+                qc[c] = s
+            for c in range(rk):
+                s = 0.0
+                for c2 in range(rk):
+                    s += (u0 * ka[c, c2] + u1 * kb[c, c2] + u2 * kc[c, c2]) * qc[c2]
+                tc[c] = s
+            for a in range(8):
+                s = 0.0
+                for c in range(rk):
+                    s += bas[c, a] * tc[c]
+                r[c0 + a] += s
+        _block_solve(r, lower, inverse, right, y)
         if active:
-            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
-            for i in range(8):
+            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y, dK on the basis (r x r)
+            for c in range(rk):
                 s = 0.0
-                for j in range(8):
-                    s += (w0 * ka[i, j] + w1 * kb[i, j] + w2 * kc[i, j]) * r[hb + c0 + j]
-                    mat[i, j] = -(w0 * pa[i, j] + w1 * pb[i, j] + w2 * pc[i, j])
-                mat[i, i] += 1.0
-                rhs8[i] = s
-            for col in range(8):  # Gaussian elimination, partial pivoting
-                piv = col
-                big = abs(mat[col, col])
-                for i in range(col + 1, 8):
-                    if abs(mat[i, col]) > big:
-                        big = abs(mat[i, col])
-                        piv = i
-                if piv != col:
-                    for j in range(8):
-                        tmp = mat[col, j]
-                        mat[col, j] = mat[piv, j]
-                        mat[piv, j] = tmp
-                    tmp = rhs8[col]
-                    rhs8[col] = rhs8[piv]
-                    rhs8[piv] = tmp
-                for i in range(col + 1, 8):
-                    fac = mat[i, col] / mat[col, col]
-                    for j in range(col, 8):
-                        mat[i, j] -= fac * mat[col, j]
-                    rhs8[i] -= fac * rhs8[col]
-            for i in range(7, -1, -1):
-                s = rhs8[i]
-                for j in range(i + 1, 8):
-                    s -= mat[i, j] * rhs8[j]
-                rhs8[i] = s / mat[i, i]
+                for a in range(8):
+                    s += bas[c, a] * y[c0 + a]
+                qc[c] = s
+            for c in range(rk):
+                s = 0.0
+                for c2 in range(rk):
+                    s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
+                    mat[c, c2] = -(w0 * pa[c, c2] + w1 * pb[c, c2] + w2 * pc[c, c2])
+                mat[c, c] += 1.0
+                rhsr[c] = s
+            _small_solve(mat, rhsr, dinv)
             for i in range(n):
                 s = 0.0
-                for j in range(8):
-                    s += z[i, j] * rhs8[j]
-                r[hb + i] += s
+                for j in range(rk):
+                    s += z[i, j] * rhsr[j]
+                y[i] += s
         for i in range(n):
-            dq = r[hb + i]
+            dq = y[i]
             q[i] += dq
             v[i] = a1 * dq - v[i]
     return iout
 
 
-def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, bstart, ident,
-                           ka, kb, kc, pa, pb, pc, weights, gvec, pidx, ploads, gcols, gval,
-                           dspeed, gvp, a1, a2, decim, oidx, out):  # pragma: no cover
+def _newmark_blocks_kernel(q, v, cols, mval, kval, lower, inverse, right, z, bidx, bas, bstart,
+                           ident, ka, kb, kc, pa, pb, pc, weights, gvec, pidx, ploads, gcols,
+                           gval, dspeed, gvp, a1, a2, decim, oidx, out):  # pragma: no cover
     """
     Run `_newmark_kernel` with several low-rank blocks (weights (n_steps + 1, b, 3)).
 
     Block b acts on the 8 DOFs bidx[b] through the basis columns bas[bstart[b]:bstart[b + 1]]
     (each (8,)): its loss is E_b (w0 KA + w1 KB + w2 KC) E_b', E_b[bidx[b, a], c] = bas[c, a];
-    ident[b] marks an identity basis (a crack), whose products are skipped.
+    ident[b] marks an identity basis, whose products are skipped.
     """
     n = q.shape[0]
-    hb = lb.shape[1]
     nnz = cols.shape[1]
     nsteps = weights.shape[0] - 1
     m = bas.shape[0]
     nblocks = bstart.shape[0] - 1
     varying = dspeed.shape[0] > 0
-    r = np.zeros(n + 2 * hb)  # padded: r[hb + i] is row i
+    npad = lower.shape[0] * lower.shape[1]
+    r = np.zeros(npad)
+    y = np.zeros(npad)
     mat = np.empty((m, m))
     rhsm = np.empty(m)
+    dinv = np.empty(m)
     qc = np.empty(m)
     tc = np.empty(m)
     iout = 0
@@ -270,11 +431,11 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
             for k in range(nnz):
                 j = cols[i, k]
                 s += mval[i, k] * v[j] + kval[i, k] * q[j]
-            r[hb + i] = s
+            r[i] = s
         for p in range(pidx.shape[0]):
-            r[hb + pidx[p]] += ploads[step, p] + ploads[step + 1, p]
+            r[pidx[p]] += ploads[step, p] + ploads[step + 1, p]
         if varying:
-            _gyro_correction(r, hb, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
+            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
         for b in range(nblocks):
             u0 = weights[step + 1, b, 0] + weights[step, b, 0]
             u1 = weights[step + 1, b, 1] + weights[step, b, 1]
@@ -297,24 +458,14 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
                 tc[c] = s
             if ident[b]:
                 for c in range(lo, hi):
-                    r[hb + bidx[b, c - lo]] += tc[c]
+                    r[bidx[b, c - lo]] += tc[c]
             else:
                 for a in range(8):
                     s = 0.0
                     for c in range(lo, hi):
                         s += bas[c, a] * tc[c]
-                    r[hb + bidx[b, a]] += s
-        # banded LU solve A y = rhs (unit lower, then upper), in the padded vector
-        for i in range(n):
-            s = r[hb + i]
-            for k in range(hb):
-                s -= lb[i, k] * r[i + k]
-            r[hb + i] = s
-        for i in range(n - 1, -1, -1):
-            s = r[hb + i]
-            for k in range(1, hb + 1):
-                s -= ub[i, k] * r[hb + i + k]
-            r[hb + i] = s * uinv[i]
+                    r[bidx[b, a]] += s
+        _block_solve(r, lower, inverse, right, y)
         if m > 0:
             # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
             for b in range(nblocks):
@@ -325,12 +476,12 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
                 hi = bstart[b + 1]
                 if ident[b]:
                     for c in range(lo, hi):
-                        qc[c] = r[hb + bidx[b, c - lo]]
+                        qc[c] = y[bidx[b, c - lo]]
                 else:
                     for c in range(lo, hi):
                         s = 0.0
                         for a in range(8):
-                            s += bas[c, a] * r[hb + bidx[b, a]]
+                            s += bas[c, a] * y[bidx[b, a]]
                         qc[c] = s
                 for c in range(lo, hi):
                     s = 0.0
@@ -340,38 +491,14 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lb, ub, uinv, z, bidx, bas, b
                         mat[c, j] = -(w0 * pa[c, j] + w1 * pb[c, j] + w2 * pc[c, j])
                     mat[c, c] += 1.0
                     rhsm[c] = s
-            for col in range(m):  # Gaussian elimination, partial pivoting
-                piv = col
-                big = abs(mat[col, col])
-                for i in range(col + 1, m):
-                    if abs(mat[i, col]) > big:
-                        big = abs(mat[i, col])
-                        piv = i
-                if piv != col:
-                    for j in range(m):
-                        tmp = mat[col, j]
-                        mat[col, j] = mat[piv, j]
-                        mat[piv, j] = tmp
-                    tmp = rhsm[col]
-                    rhsm[col] = rhsm[piv]
-                    rhsm[piv] = tmp
-                for i in range(col + 1, m):
-                    fac = mat[i, col] / mat[col, col]
-                    for j in range(col, m):
-                        mat[i, j] -= fac * mat[col, j]
-                    rhsm[i] -= fac * rhsm[col]
-            for i in range(m - 1, -1, -1):
-                s = rhsm[i]
-                for j in range(i + 1, m):
-                    s -= mat[i, j] * rhsm[j]
-                rhsm[i] = s / mat[i, i]
+            _small_solve(mat, rhsm, dinv)
             for i in range(n):
                 s = 0.0
                 for j in range(m):
                     s += z[i, j] * rhsm[j]
-                r[hb + i] += s
+                y[i] += s
         for i in range(n):
-            dq = r[hb + i]
+            dq = y[i]
             q[i] += dq
             v[i] = a1 * dq - v[i]
     return iout
@@ -440,8 +567,33 @@ class NewmarkIntegrator:
         keep = crack is not None and (crack_varies or not crack.is_zero)
         self.crack = crack if keep else None
         self.blocks = ([self.crack] if keep else []) + [b for b in blocks if not b.is_zero]
+        self._kernel = _compiled_kernel if compiled else _newmark_kernel
+        self._blocks_kernel = _compiled_blocks_kernel if compiled else _newmark_blocks_kernel
+        self._setup_blocks()
+
+    def _setup_blocks(self):
+        """
+        Lay out the Woodbury columns of every block, then factorise (`_factorise`).
+
+        A block without a basis (the crack: 8 x 8 terms of rank <= 4) gets the orthonormal
+        basis of its terms' range (`low_rank_basis`) when that has fewer than 8 columns, so the
+        per-step Woodbury solve is 4 x 4 instead of 8 x 8 and Z has 4 columns (the same update
+        to rounding: U U' K U U' = K).
+        """
+        n = self.mass.shape[0]
         nb = len(self.blocks)
-        bases = [np.asarray(getattr(b, 'basis', np.eye(8)), dtype=float) for b in self.blocks]
+        bases, self._reduce = [], []
+        for block in self.blocks:
+            basis = getattr(block, 'basis', None)
+            reduce = None
+            if basis is None:
+                basis = low_rank_basis(block.rotation_terms())
+                if basis.shape[1] < 8:
+                    reduce = basis
+                else:
+                    basis = np.eye(8)
+            bases.append(np.asarray(basis, dtype=float))
+            self._reduce.append(reduce)
         self._bidx = np.array([b.lateral_index for b in self.blocks],
                               dtype=np.int64).reshape(nb, 8)
         self._bas = np.ascontiguousarray(np.vstack([bb.T for bb in bases]) if nb
@@ -451,8 +603,7 @@ class NewmarkIntegrator:
         m = int(self._bstart[-1])
         self._ident = np.array([bb.shape == (8, 8) and np.array_equal(bb, np.eye(8))
                                 for bb in bases], dtype=np.bool_)
-        self._single = nb == 1 and self.blocks[0] is self.crack and m == 8 and np.array_equal(
-            bases[0], np.eye(8))
+        self._single = nb == 1 and self.blocks[0] is self.crack
         if self._single and not np.array_equal(self._bidx[0], self._bidx[0, 0] + np.arange(8)):
             raise ValueError('crack DOFs must be 8 consecutive lateral indices')
         self._e = np.zeros((n, m))  # E: columns of every block's basis scattered to its DOFs
@@ -462,13 +613,11 @@ class NewmarkIntegrator:
         self._ka, self._kb, self._kc = (np.zeros((m, m)) for _ in range(3))
         self._pa, self._pb, self._pc = (np.zeros((m, m)) for _ in range(3))
         self._factorise()
-        self._kernel = _compiled_kernel if compiled else _newmark_kernel
-        self._blocks_kernel = _compiled_blocks_kernel if compiled else _newmark_blocks_kernel
 
     def _factorise(self):
-        """Factorise A = K0 + a0 M + a1 D (banded LU) and redo the Woodbury Z, S and products."""
+        """Factorise A = K0 + a0 M + a1 D (block LU) and redo the Woodbury Z, S and products."""
         eff = self.stiffness + self.a0 * self.mass + self.a1 * self.damping
-        self._lb, self._ub, self._uinv = band_lu(eff, self.hb)
+        self._lower, self._inverse, self._right = block_lu(eff, self.hb)
         n, m = self._e.shape
         self._z = np.ascontiguousarray(np.linalg.solve(eff, self._e)) if m else np.zeros((n, 0))
         self._s = self._e.T @ self._z
@@ -493,10 +642,13 @@ class NewmarkIntegrator:
         self._has_history = False
 
     def _set_block(self, i, block):
-        """Write block i's rotation terms and their Woodbury products."""
+        """Write block i's rotation terms (on its basis) and their Woodbury products."""
         rows = slice(int(self._bstart[i]), int(self._bstart[i + 1]))
+        reduce = self._reduce[i]
         for k_all, p_all, k in zip((self._ka, self._kb, self._kc),
                                    (self._pa, self._pb, self._pc), block.rotation_terms()):
+            if reduce is not None:
+                k = reduce.T @ k @ reduce
             k_all[rows, rows] = k
             p_all[rows] = k @ self._s[rows]
 
@@ -508,7 +660,14 @@ class NewmarkIntegrator:
             raise ValueError('set_crack: the crack must stay in the same element')
         self.crack = crack
         self.blocks[0] = crack
-        self._set_block(0, crack)
+        reduce = self._reduce[0]
+        if reduce is not None and all(
+                np.allclose(reduce @ (reduce.T @ k @ reduce) @ reduce.T, k, rtol=0.0,
+                            atol=1e-12 * max(1.0, np.abs(k).max()))
+                for k in crack.rotation_terms()):
+            self._set_block(0, crack)  # same range (a deeper crack): no refactorisation
+        else:
+            self._setup_blocks()  # e.g. from a zero crack: new basis, Z and S
 
     def crack_weights(self, angle_rad) -> np.ndarray:
         """(n_steps, 3) weights f(psi) (1, cos 2psi, sin 2psi) at shaft angles phi [rad]."""
@@ -600,16 +759,15 @@ class NewmarkIntegrator:
                 decimation, np.ascontiguousarray(output_index, dtype=np.int64), out)
         if self._single or not self.blocks:  # one crack or none: the 8 x 8 kernel
             c0 = int(self._bidx[0, 0]) if self.blocks else 0
-            self._kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub,
-                         self._uinv, self._z, c0, self._ka, self._kb, self._kc, self._pa,
-                         self._pb, self._pc, np.ascontiguousarray(weights.reshape(-1, 3))
+            self._kernel(q, v, self._cols, self._mval, self._kval, self._lower, self._inverse,
+                         self._right, self._z, c0, self._bas, self._ka, self._kb, self._kc,
+                         self._pa, self._pb, self._pc, np.ascontiguousarray(weights.reshape(-1, 3))
                          if self.blocks else np.zeros((weights.shape[0], 3)), *tail)
         else:
-            self._blocks_kernel(q, v, self._cols, self._mval, self._kval, self._lb, self._ub,
-                                self._uinv, self._z, self._bidx, self._bas, self._bstart,
-                                self._ident, self._ka,
-                                self._kb, self._kc, self._pa, self._pb, self._pc, weights,
-                                *tail)
+            self._blocks_kernel(q, v, self._cols, self._mval, self._kval, self._lower,
+                                self._inverse, self._right, self._z, self._bidx, self._bas,
+                                self._bstart, self._ident, self._ka, self._kb, self._kc,
+                                self._pa, self._pb, self._pc, weights, *tail)
         return out
 
 
