@@ -17,6 +17,7 @@ from rotor_crack_monitor.benchmarks import common
 NAME = 'bank'
 DESCRIPTION = '31-observer bank (14 states each) at 1 kHz, x real time (target >= 200x)'
 TARGET_REALTIME = 200.0
+AIM_REALTIME = 1000.0   # issue 13's aim on the paper rig (not a pass/fail target)
 
 
 def add_arguments(parser):
@@ -26,7 +27,7 @@ def add_arguments(parser):
     parser.add_argument('--baseline-duration', type=float, default=0.5,
                         help='seconds processed by the per-observer baseline (0.5)')
     parser.add_argument('--block', type=int, default=100, help='samples per block (100)')
-    parser.add_argument('--repeat', type=int, default=3, help='repeats (3)')
+    parser.add_argument('--repeat', type=int, default=9, help='repeats, best counts (9)')
 
 
 def run(args):
@@ -78,4 +79,7 @@ def run(args):
         common.print_timing(t, f'{duration / t.best_s:8.1f} x real time')
     common.print_ratio(cand, base, target_s=duration / TARGET_REALTIME)
     print(f'  bank equals the per-observer loop: {same}')
+    rate = duration / cand.best_s
+    print(f"  aim >= {AIM_REALTIME:g}x real time: {'meets' if rate >= AIM_REALTIME else 'misses'} "
+          f'({rate:.0f}x)')
     return 0 if duration / cand.best_s >= TARGET_REALTIME and same else 1

@@ -31,7 +31,7 @@ def add_arguments(parser):
                         help='simulated seconds per candidate run (5)')
     parser.add_argument('--baseline-steps', type=int, default=2000,
                         help='dense-baseline steps timed (2000)')
-    parser.add_argument('--repeat', type=int, default=3, help='repeats (3)')
+    parser.add_argument('--repeat', type=int, default=5, help='repeats, best counts (5)')
 
 
 def _baseline(sim, n_steps):
