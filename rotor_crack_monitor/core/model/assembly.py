@@ -259,8 +259,11 @@ class RotorModel(RotorMatrices):
         me = self.unbalance_mass_eccentricity_kg_m
         phase = np.asarray(angle_rad) + self.unbalance_phase_rad
         w2 = np.asarray(speed_rad_s) ** 2
-        fx = me * (w2 * np.cos(phase) - accel_rad_s2 * np.sin(phase))
-        fy = me * (w2 * np.sin(phase) + accel_rad_s2 * np.cos(phase))
+        cos, sin = np.cos(phase), np.sin(phase)
+        if np.ndim(accel_rad_s2) == 0 and accel_rad_s2 == 0.0:   # constant speed: the same bits
+            return np.stack([me * (w2 * cos), me * (w2 * sin)], axis=-1)
+        fx = me * (w2 * cos - accel_rad_s2 * sin)
+        fy = me * (w2 * sin + accel_rad_s2 * cos)
         return np.stack([fx, fy], axis=-1)
 
     @cached_property
