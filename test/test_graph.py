@@ -40,7 +40,12 @@ def _locations(listener):
 
 
 def _run_bank_and_localiser(tmp_path, tag, source, listener, extra):
-    """Start a bank and a localiser, then the source; wait for both windows' locations."""
+    """
+    Start a bank and a localiser, then the source; wait for both windows' results.
+
+    A location comes after the indicators it is made of, but the listener may receive it
+    first (another connection): the wait is for both windows' locations and q16 indicators.
+    """
     bank = NodeProcess('observer_bank', {}, tmp_path, node_name=f'bank_{tag}')
     # danger_windows 1: the location of every detected window (the run has two)
     localiser = NodeProcess('localiser', {'danger_windows': 1}, tmp_path,
@@ -48,8 +53,9 @@ def _run_bank_and_localiser(tmp_path, tag, source, listener, extra):
     src = NodeProcess(*source, tmp_path, node_name=f'{source[0]}_{tag}')
     procs = [bank, localiser, src] + extra
     try:
-        listener.spin_until(lambda: len(listener.messages[contract.LOCATION_TOPIC]) >= 2,
-                            180.0, f'{tag}: two location updates', procs)
+        listener.spin_until(lambda: min(len(listener.messages[contract.LOCATION_TOPIC]),
+                                        len(listener.messages[INDICATORS_Q16])) >= 2,
+                            180.0, f'{tag}: two location updates and q16 windows', procs)
     finally:
         for p in (src, bank, localiser):
             assert p.stop() == 0, p.log()

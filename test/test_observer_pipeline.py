@@ -106,7 +106,8 @@ def test_non_finite_candidate_restarts_alone(context):
 
     def poison(b):
         if b == bad_block:
-            pipeline.bank._z[1] = np.nan   # as an overflowing state would leave it
+            bank = pipeline.bank   # candidate 16 as an overflowing state would leave it
+            bank._set_state(np.full((1, bank.n_states), np.nan), bank._w_last, [1])
     _feed(pipeline, record, poison)
     obs = pipeline.observers
     n = len(record)

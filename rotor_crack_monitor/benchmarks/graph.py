@@ -9,17 +9,23 @@ reports:
 
 - dropped blocks: rig blocks that an observer did not process (from the observers' own
   /diagnostics counters: every observer must have processed every sample, none rejected);
-- CPU of the bank process [s of CPU per s of rig time] (from /proc), and, as the baseline
-  measured in the same run, the CPU the same bank needs offline on the same samples
-  (`ObserverBank.update` in this process): their ratio is the ROS overhead;
+- CPU of the bank process [s of CPU per s of rig time] (from /proc), and, as the baselines
+  measured in the same run on the same samples in the same blocks, in this process: the
+  offline monitor (the observer bank and its indicator windows, `ObserverBank.update` and
+  `IndicatorAccumulator.update`, the arithmetic `analyze` runs and the bank node must run
+  too) and the observer bank alone; the ratio live / offline monitor is the ROS overhead
+  (decoding, checking and assembling the three streams, publishing 31 nodes' windows,
+  diagnostics, the middleware);
 - end-to-end latency from the block that completes a window (the first whose last sample is
   at or after the window's end) reaching this process on /rig/probes to that window's
   location update (p50, p99; `window_latencies`).
 
-The offline baseline runs twice: back to back (all blocks in one loop: warm caches) and paced
+The offline baselines run twice: back to back (all blocks in one loop: warm caches) and paced
 as live (a sleep of one block period between blocks, on the first 10 s): live blocks arrive
-every 50 ms, and on this shared machine an idle pause alone costs the same arithmetic about
-twice the CPU, so the paced figure is the fair one for the ROS overhead.
+every 50 ms, and on these shared machines an idle pause alone costs the same arithmetic two to
+five times the CPU (cold caches), so the paced figures are the fair ones for the ROS overhead.
+`--block-size N` sets the rig's samples per block (default 50, the rig node's) and the
+offline blocks alike: per-message costs fall with larger blocks, the arithmetic does not.
 
 `--speed-profile SPEC` gives the rig a speed profile (docs/speed_profile.md) and
 `--monitor-config FILE` the bank and localiser a monitor config (a `schedule` range makes the
@@ -58,6 +64,9 @@ def add_arguments(parser):
                         help="the rig's speed profile: a constant in Hz, "
                              "'ramp:F0_HZ:F1_HZ:SECONDS' or a CSV file of t_s,speed_hz "
                              '(default: the rig config speed)')
+    parser.add_argument('--block-size', type=int, default=50, metavar='N',
+                        help="samples per rig block, the rig node's block_size (default 50: "
+                             '20 blocks/s at 1 kHz)')
     parser.add_argument('--monitor-config', default='', metavar='FILE',
                         help='monitor config YAML for the bank and the localiser (e.g. with '
                              'a schedule speed_range_hz; default: the packaged monitor.yaml)')
@@ -71,37 +80,52 @@ def _monitor(args):
     return load_monitor(args.monitor_config or None)
 
 
-def _offline_cpu_s(args) -> tuple:
+def _offline_cpu_s(args) -> dict:
     """
-    CPU [s per s of rig time] of the bank offline on the same rig data, in 50-sample blocks.
+    CPU [s per s of rig time] of the offline monitor and of its bank on the same rig data.
 
-    :return: (back to back, paced: one block period of sleep between blocks).
+    :return: {'monitor' | 'bank': (back to back, paced: one block period of sleep between
+        blocks)}; monitor: the bank and its indicator windows, in blocks of `--block-size`.
     """
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.scheduled import build_bank
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 
     rig = load_rig()
+    monitor = _monitor(args)
     profile = SpeedProfile.parse(args.speed_profile) if args.speed_profile else None
     record = simulate(rig, CrackSpec(16, 0.4), args.duration, speed_profile=profile)
-    bank = build_bank(build_model(rig), _monitor(args))
+    bank = build_bank(build_model(rig), monitor)
     bank.warm_up()
-    start = time.process_time()
-    for block in record.blocks(50):
-        bank.update(block)
-    back_to_back = (time.process_time() - start) / args.duration
-    bank.reset()
-    paced = 0.0
-    blocks = list(record.samples(0, int(min(PACED_S, args.duration) * 1000)).blocks(50))
-    for block in blocks:
-        start = time.process_time()
-        bank.update(block)
-        paced += time.process_time() - start
-        time.sleep(0.05)
-    return back_to_back, paced / (len(blocks) * 0.05)
+    period_s = args.block_size * bank.sample_period_s
+    all_blocks = list(record.blocks(args.block_size))
+    paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, args.duration) / period_s)))]
+
+    def cpu_s(blocks, step, pause_s):
+        bank.reset()
+        spent = 0.0
+        for block in blocks:
+            start = time.process_time()
+            step(block)
+            spent += time.process_time() - start
+            time.sleep(pause_s)
+        return spent / (len(blocks) * period_s)
+
+    out = {}
+    for name in ('bank', 'monitor'):
+        if name == 'bank':
+            step = bank.update
+        else:
+            windows = IndicatorAccumulator(monitor.indicators, bank.sample_period_s)
+
+            def step(block, windows=windows):
+                windows.update(bank.update(block))
+        out[name] = (cpu_s(all_blocks, step, 0.0), cpu_s(paced_blocks, step, period_s))
+    return out
 
 
 def window_latencies(probe_arrival: dict, locations: list) -> list:
@@ -130,6 +154,8 @@ def run(args):
     """Run the graph, collect the numbers, print them; 0 when no block was dropped."""
     if args.duration < 4.0:
         raise ValueError('--duration must be >= 4 s (settling + one window)')
+    if not 1 <= args.block_size <= 1000:
+        raise ValueError('--block-size must be 1..1000 samples')
     launcher.ros_environment()
     common.print_header(NAME, DESCRIPTION)
     monitor = _monitor(args)   # fails early on a bad file
@@ -143,7 +169,7 @@ def run(args):
         loc_params['baseline'] = str(Path(args.baseline).resolve())
     procs = {'localiser': launcher.start_node('localiser', loc_params, log_dir),
              'observer_bank': launcher.start_node('observer_bank', mon_params, log_dir)}
-    rig_params = {'duration_s': args.duration, 'rate': 1.0,
+    rig_params = {'duration_s': args.duration, 'rate': 1.0, 'block_size': args.block_size,
                   'wait_for_subscribers': 1}   # the bank (one subscription per stream)
     if args.nuisances:
         rig_params['nuisances'] = args.nuisances
@@ -167,10 +193,10 @@ def run(args):
         watch.close()
     n_samples = int(round(args.duration * 1000.0))
     processed = watch.processed
-    dropped = watch.dropped_blocks(n_samples)
+    dropped = watch.dropped_blocks(n_samples, args.block_size)
     latencies = window_latencies(watch.probe_arrival, watch.locations)
     live_cpu = (cpu1 - (cpu0 or cpu1)) / args.duration
-    offline_cpu, paced_cpu = _offline_cpu_s(args)
+    offline = _offline_cpu_s(args)
     print(f'  observers reporting: {len(processed)} of {n_candidates}; '
           f'dropped or rejected blocks: {dropped}')
     if args.speed_profile or monitor.schedule.enabled:
@@ -181,9 +207,13 @@ def run(args):
               f'blocks {max(watch.off_speed.values(), default=0)}, speed steps '
               f'{max(watch.speed_steps.values(), default=0)}, located windows '
               f'{len(watch.locations)}')
-    print(f'  bank CPU live {live_cpu:.3f} s/s of rig time; offline on the same data '
-          f'{offline_cpu:.3f} s/s back to back, {paced_cpu:.3f} s/s paced as live; ratio '
-          f'live/offline {live_cpu / offline_cpu:.1f} (paced {live_cpu / paced_cpu:.1f})')
+    print(f'  bank CPU live {live_cpu:.3f} s/s of rig time, blocks of {args.block_size} '
+          'samples; offline on the same blocks:')
+    for name, what in (('monitor', 'monitor (bank + indicator windows)'),
+                       ('bank', 'observer bank alone')):
+        back, paced = offline[name]
+        print(f'    {what}: {back:.4f} s/s back to back, {paced:.4f} s/s paced as live; '
+              f'live/offline {live_cpu / back:.1f}x, paced {live_cpu / paced:.1f}x')
     if latencies:
         p50, p99 = np.percentile(latencies, [50, 99]) * 1e3
         print(f'  latency block stamp -> location update: p50 {p50:.1f} ms, p99 {p99:.1f} ms '

@@ -426,10 +426,15 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
                          f'expected {spec.label!r}{force_layout_hint(channels, spec)}')
     arr = np.asarray(block)
     if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
-            and arr.shape[1] == len(spec.channels) and np.isfinite(arr).all()
-            and (np.abs(np.diff(arr[:, 0]) - sample_period_s)
-                 <= rel_tol * sample_period_s).all()):
-        return   # a good block, the live case: every check below would pass
+            and arr.shape[1] == len(spec.channels)):
+        # The live case, a good block, in four reductions (a live bank checks 60 blocks a
+        # second): a finite sum has finite terms, and the extreme steps bound every step.
+        # Anything else goes through the checks below, which name what is wrong.
+        steps = np.diff(arr[:, 0])
+        tol = rel_tol * sample_period_s
+        if (np.isfinite(arr.sum()) and abs(steps.max() - sample_period_s) <= tol
+                and abs(steps.min() - sample_period_s) <= tol):
+            return
     check_block(block, spec)
     t = np.asarray(block)[:, 0]
     if t.size < 2:

@@ -409,6 +409,7 @@ class Observer(Node):
         self._indicators_pub = self.create_publisher(Float64MultiArray, f'{ns}/indicators',
                                                      common.status_qos())
         self._estimate_msg = None   # reused while the block length stays the same
+        self._window_msg = None     # reused: an indicator row has a fixed length
         self.windows_published = 0
         self.restarts = 0           # restarts of this observer for any reason [-]
         self.problems = []          # problems since the last diagnostics message
@@ -467,8 +468,12 @@ class Observer(Node):
 
     def publish_window(self, row):
         """Publish one indicator row (1, k) of this candidate."""
-        self._indicators_pub.publish(common.block_message(row,
-                                                          self.pipeline.indicator_channels))
+        msg = self._window_msg
+        if msg is None:   # one layout for every window: only the data changes
+            msg = self._window_msg = common.block_message(row, self.pipeline.indicator_channels)
+        else:
+            msg.data = array.array('d', np.ascontiguousarray(row, dtype=float).tobytes())
+        self._indicators_pub.publish(msg)
         self.windows_published += 1
 
     def own_window_update(self, out):
