@@ -11,6 +11,7 @@ without a speed range, is refused naming the remedy (exit 2).
 """
 
 import json
+import re
 
 import pytest
 import yaml
@@ -79,3 +80,20 @@ def test_refusals(bags, tmp_path, capsys):
                      str(bags['fixed']), '--out', str(tmp_path / 'fixed.json')]) == 2
     assert 'schedule.speed_range_hz' in capsys.readouterr().err
     assert not (tmp_path / 'one.json').exists() and not (tmp_path / 'fixed.json').exists()
+
+
+def test_analyze_names_the_revolutions_a_short_record_lacks(bags):
+    """Order-domain windows: the refusal counts shaft revolutions, not the seconds grid."""
+    from rotor_crack_monitor.commands.analyze import analyze_record
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.rig.simulator import CrackSpec
+    from rotor_crack_monitor.core.rig.simulator import simulate
+
+    monitor = load_monitor(bags['monitor'])
+    record = simulate(load_rig(), CrackSpec(16, 0.0), 1.3, speed_hz=27.0)
+    with pytest.raises(ValueError, match='hop_revolutions') as err:
+        analyze_record(record, monitor)
+    # after settle_s = 1 s, 0.3 s - one sample period at 27 Hz: 8.07 revolutions
+    turned = float(re.search(r'turns ([0-9.]+) rev', str(err.value)).group(1))
+    assert turned == pytest.approx(0.299 * 27.0, rel=2e-3)

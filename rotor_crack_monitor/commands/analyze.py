@@ -129,6 +129,18 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
     if not windows:
         ind = monitor.indicators
         start, last = IndicatorAccumulator(ind, dt).first_window_span_s(record.t_s[0])
+        if ind.order_domain:   # windows follow the measured angle, not the clock
+            kept = np.asarray(record.shaft_angle_rad)[record.t_s >= start]
+            revs = float(kept[-1] - kept[0]) / (2.0 * np.pi) if kept.size else 0.0
+            raise ValueError(
+                f'no complete indicator window in the record (t = {float(record.t_s[0]):.6g}..'
+                f'{float(record.t_s[-1]):.6g} s): order-domain windows of window_revolutions '
+                f'= {ind.window_revolutions:g} rev start on multiples of hop_revolutions = '
+                f'{ind.hop_revolutions:g} rev of the measured shaft angle, from settle_s = '
+                f'{ind.settle_s:g} s after the first sample (t = {start:.6g} s); the record '
+                f'turns {revs:.4g} rev after that, a window needs up to window_revolutions + '
+                'hop_revolutions; record a longer run or shorten window_revolutions, '
+                'hop_revolutions or settle_s (monitor.yaml indicators)')
         raise ValueError(
             f'no complete indicator window in the record (t = {float(record.t_s[0]):.6g}..'
             f'{float(record.t_s[-1]):.6g} s, {len(record) * dt:.6g} s): windows start on '
