@@ -22,8 +22,9 @@ reports:
 
 The offline baselines run twice: back to back (all blocks in one loop: warm caches) and paced
 as live (a sleep of one block period between blocks, on the first 10 s): live blocks arrive
-every 50 ms, and on these shared machines an idle pause alone costs the same arithmetic two to
-five times the CPU (cold caches), so the paced figures are the fair ones for the ROS overhead.
+every 50 ms, and on these machines the same arithmetic costs two to five times the CPU after a
+pause or after other work (its caches and branch predictors are cold; docs/topic_contract.md),
+so the paced figures are the fair ones for the ROS overhead.
 `--block-size N` sets the rig's samples per block (default 50, the rig node's) and the
 offline blocks alike: per-message costs fall with larger blocks, the arithmetic does not.
 
@@ -105,8 +106,11 @@ def _offline_cpu_s(args) -> dict:
     all_blocks = list(record.blocks(args.block_size))
     paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, args.duration) / period_s)))]
 
+    windows = IndicatorAccumulator(monitor.indicators, bank.sample_period_s)
+
     def cpu_s(blocks, step, pause_s):
         bank.reset()
+        windows.reset()
         spent = 0.0
         for block in blocks:
             start = time.process_time()
@@ -115,17 +119,9 @@ def _offline_cpu_s(args) -> dict:
             time.sleep(pause_s)
         return spent / (len(blocks) * period_s)
 
-    out = {}
-    for name in ('bank', 'monitor'):
-        if name == 'bank':
-            step = bank.update
-        else:
-            windows = IndicatorAccumulator(monitor.indicators, bank.sample_period_s)
-
-            def step(block, windows=windows):
-                windows.update(bank.update(block))
-        out[name] = (cpu_s(all_blocks, step, 0.0), cpu_s(paced_blocks, step, period_s))
-    return out
+    steps = {'bank': bank.update, 'monitor': lambda block: windows.update(bank.update(block))}
+    return {name: (cpu_s(all_blocks, step, 0.0), cpu_s(paced_blocks, step, period_s))
+            for name, step in steps.items()}
 
 
 def window_latencies(probe_arrival: dict, locations: list) -> list:
