@@ -33,7 +33,7 @@ from rotor_crack_monitor.core.rig.records import RigRecord
 
 FS = 1000.0
 OMEGA = 2 * np.pi * 27.0
-P = change.BLOCK_DIM
+P = 12   # [Re y; Im y] of one harmonic on the paper rig's six probes [-]
 
 
 @pytest.fixture(scope='module')

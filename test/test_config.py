@@ -92,7 +92,7 @@ TABLE = {'node': 8, 'speed_hz': [30.0, 50.0], 'kxx_n_per_m': [1e6, 2e6],
     (('rig', 'disks', 0, 'thickness_m'), None, 'disks[0].thickness_m'),             # missing
     (('rig', 'probes', 2, 'node'), 0, 'probes[2].node'),                            # off shaft
     (('rig', 'probes', 2, 'angles_deg'), [45.0, 225.0], 'probes[2].angles_deg'),    # parallel
-    (('rig', 'probes', 2), None, 'probes: exactly 3'),
+    (('rig', 'probes'), [], 'probes: at least one pair'),                         # none
     (('rig', 'exciters', 0, 'node'), 40, 'exciters[0].node'),
     (('rig', 'exciters'), [{'node': 12}, {'node': 14}], 'exciters[1].name'),      # both 'amb'
     (('rig', 'exciters'), [{'name': 'amb', 'node': 12}, {'name': 'shaker', 'node': 40}],

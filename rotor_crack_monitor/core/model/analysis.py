@@ -441,7 +441,7 @@ class Fig6Comparison:
     ----------
     freqs_hz : (n_freq,) [Hz]
     speed_rad_s : spin speed of the comparison [rad/s]
-    full, reduced : (n_freq, 6, 2) complex receptances [m/N], probes y1..y6 by AMB (Fx, Fy)
+    full, reduced : (n_freq, 2P, 2) complex receptances [m/N], probes y1..y{2P} by AMB (Fx, Fy)
     n_modes : r of the reduced model
 
     """
@@ -456,7 +456,7 @@ class Fig6Comparison:
 def fig6_comparison(model, reduced=None, freqs_hz=None, speed_rad_s: float | None = None,
                     n_modes: int = 6) -> Fig6Comparison:
     """
-    Receptances of the full and reduced models from the AMB force to the six probes.
+    Receptances of the full and reduced models from the AMB force to the 2P probes.
 
     Defaults: `reduced = reduce_model(model, n_modes)`, 0.5..400 Hz in 800 steps, the
     configured running speed.

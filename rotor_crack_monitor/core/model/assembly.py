@@ -32,8 +32,6 @@ from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.config import RigConfig
 from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
-N_PROBES = 6  # y1..y6: two probes at each of the three probe pairs
-
 
 @dataclass(frozen=True)
 class BearingSupport:
@@ -174,12 +172,13 @@ class RotorModel(RotorMatrices):
     @cached_property
     def probe_selection(self) -> np.ndarray:
         """
-        Output matrix Cx (6, n_dof): y = Cx x gives [y1..y6] [m].
+        Output matrix Cx (2P, n_dof): y = Cx x gives [y1..y{2P}] [m], P probe pairs.
 
-        Probe pair p (0, 1, 2 in config order) gives y_{2p+1}, y_{2p+2}: the displacement of
-        its node along each probe's axis, x cos(a) + y sin(a) (x and y for [0, 90] deg).
+        Probe pair p (0 .. P - 1 in config order) gives y_{2p+1}, y_{2p+2}: the displacement
+        of its node along each probe's axis, x cos(a) + y sin(a) (x and y for [0, 90] deg).
+        The paper rig has P = 3 (y1..y6).
         """
-        c = np.zeros((N_PROBES, self.n_dof))
+        c = np.zeros((self.config.n_probes, self.n_dof))
         for p, pair in enumerate(self.config.probes):
             for j, (cos, sin) in enumerate(pair.directions):
                 c[2 * p + j, self.dof(pair.node, elements.X)] = cos

@@ -377,9 +377,6 @@ class Damping:
         'coefficient b of D = a M + b K [s]'))
 
 
-N_PROBE_PAIRS = 3  # the topic contract's six displacements (docs/topic_contract.md)
-
-
 @dataclass(frozen=True)
 class RigConfig:
     """The rotor-bearing rig: materials, shaft, disks, supports, exciters and sensors."""
@@ -423,9 +420,9 @@ class RigConfig:
                 raise ConfigError(f'exciters[{i}].name: {e.name!r} is already the name of '
                                   f'exciters[{seen[e.name]}] (each exciter needs its own)')
             seen[e.name] = i
-        if len(self.probes) != N_PROBE_PAIRS:
-            raise ConfigError(f'probes: exactly {N_PROBE_PAIRS} pairs (the six channels '
-                              f'y1..y6 of the topic contract), got {len(self.probes)}')
+        if len(self.probes) < 1:
+            raise ConfigError('probes: at least one pair is needed (the channels y1..y{2P} '
+                              'of /rig/probes, docs/topic_contract.md)')
         for i, d in enumerate(self.disks):
             if d.is_geometric and d.outer_diameter_m <= self.shaft_outer_diameter_at(d.node):
                 raise ConfigError(f'disks[{i}].outer_diameter_m: must exceed the shaft '
@@ -471,6 +468,16 @@ class RigConfig:
         force stream and observer inputs are those of a rig with one idle exciter.
         """
         return max(1, len(self.exciters))
+
+    @property
+    def n_probe_pairs(self) -> int:
+        """Return the number P >= 1 of probe pairs: /rig/probes carries y1..y{2P} [m]."""
+        return len(self.probes)
+
+    @property
+    def n_probes(self) -> int:
+        """Return the number 2P of probes (channels y1..y{2P} of /rig/probes) [-]."""
+        return 2 * len(self.probes)
 
     def with_speed(self, speed_hz: float) -> 'RigConfig':
         """Return a copy running at another speed [Hz]."""

@@ -4,7 +4,7 @@
 The observer bank: one augmented observer per candidate node, run together (paper section 6).
 
 All candidates share the reduced model and the inputs; they differ only in the coupling Ka
-(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, m + 6) (m known
+(Kf at node q). The bank stacks their discrete matrices, (c, n, n) and (c, n, m + 2P_y) (m known
 inputs, `observer.n_known_inputs`: 11 columns for the paper's rig), so that
 
     z_q[k+1] = Phi_q z_q[k] + Gamma0_q w[k] + Gamma1_q w[k+1]       q = 1..c

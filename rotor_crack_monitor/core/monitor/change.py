@@ -9,20 +9,22 @@ is a *change* on top of that. The observers and their indicators stay the core; 
 is what they are compared with:
 
 1. **Probe coefficients behind the bank** (`BankProbeMap`). Observer q is a linear filter of
-   the six probes, so its k-th harmonic is C_k,q = G_k,q . y_k (+ its response to the known
-   inputs, which carry no 2X..4X), G_k (c, 6) the discrete transfer probe -> x_hat_a at
-   theta = k Omega dt (`localise_matched.observer_probe_transfer`). With c >= 6 candidates
-   W_k = pinv(G_k) maps the bank's coefficients back to the probe coefficients
-   y_k = W_k C_k (6,) complex [m], the space in which noise, runout and the crack's load are
-   described. For k = 1 the known unbalance input adds a constant, which the baseline absorbs.
+   the 2P probes (P probe pairs; six on the paper rig), so its k-th harmonic is
+   C_k,q = G_k,q . y_k (+ its response to the known inputs, which carry no 2X..4X), G_k
+   (c, 2P) the discrete transfer probe -> x_hat_a at theta = k Omega dt
+   (`localise_matched.observer_probe_transfer`). With c >= 2P candidates W_k = pinv(G_k) maps
+   the bank's coefficients back to the probe coefficients y_k = W_k C_k (2P,) complex [m],
+   the space in which noise, runout and the crack's load are described. For k = 1 the known
+   unbalance input adds a constant, which the baseline absorbs.
 2. **Learned baseline** (`learn_baseline`): from healthy windows, per harmonic k = 1..H, the
-   mean y_ref,k and the 12 x 12 covariance S_k of [Re y_k; Im y_k] window to window (noise,
-   1/f, drift and jitter as measured; no assumption of circular or white noise). Harmonics
+   mean y_ref,k and the 4P x 4P covariance S_k (12 x 12 on the paper rig) of [Re y_k; Im y_k]
+   window to window (noise, 1/f, drift and jitter as measured; no assumption of circular or
+   white noise). Harmonics
    are taken as uncorrelated with each other (block-diagonal covariance: white and 1/f noise
-   at k Omega are independent between orders; this keeps the estimated dimension at 12).
+   at k Omega are independent between orders; this keeps the estimated dimension at 4P).
 3. **Change statistics** (`ChangeMonitor.statistics`), of d_k = y_k - y_ref,k:
    - ``hotelling`` = sum over the detector's harmonics (2X..4X) of d_k' S_k^-1 d_k
-     (chi-square with 12 per harmonic if S were exact);
+     (chi-square with 4P per harmonic if S were exact);
    - ``glr``: the matched likelihood ratio of a crack load (`localise_matched`), with the
      learned covariance: max over elements e of sum over the localiser's harmonics (2X, 3X)
      of the projection of the whitened d_k on the whitened predicted response of element e;
@@ -55,11 +57,12 @@ is what they are compared with:
    Detection stays per window, so the alarm-rate derivation is unchanged.
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
-needed): at least ``min_windows_per_dimension`` x 12 independent windows (the dimension of one
-harmonic's covariance). Slow-roll runout (`runout_from_slow_roll`): the probes' 1X..HX vectors
-at a speed where the dynamic response is negligible are the runout; they are stored in the
-baseline and subtracted from the reported absolute vectors. They cancel in the change
-statistics (the reference contains them), which is why the change test needs no slow roll.
+needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
+harmonic's covariance, P probe pairs: 12 on the paper rig). Slow-roll runout
+(`runout_from_slow_roll`): the probes' 1X..HX vectors at a speed where the dynamic response
+is negligible are the runout; they are stored in the baseline and subtracted from the
+reported absolute vectors. They cancel in the change statistics (the reference contains
+them), which is why the change test needs no slow roll.
 """
 
 import contextlib
@@ -85,8 +88,6 @@ from rotor_crack_monitor.core.rig.crack import crackable_elements
 FORMAT = 'rotor_crack_monitor learned baseline'
 FORMAT_VERSION = 1
 STATISTICS = ('glr', 'hotelling', 't1x')
-N_PROBES = 6
-BLOCK_DIM = 2 * N_PROBES   # [Re y; Im y] of one harmonic [-]
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
 
 
@@ -103,7 +104,7 @@ class ChangeSettings:
                "'hotelling' (2X..4X probe-coefficient change)"})
     min_windows_per_dimension: float = field(default=10.0, metadata=config_mod._spec(
         2.0, None, doc="independent calibration windows per dimension of one harmonic's "
-                       'covariance (12) required [-]'))
+                       'covariance (4P for P probe pairs: 12 on the paper rig) required [-]'))
     monte_carlo_draws: int = field(default=20000, metadata=config_mod._spec(
         1000, 10_000_000, doc='Monte Carlo draws of the null distribution for thresholds [-]'))
     seed: int = field(default=0, metadata=config_mod._spec(
@@ -141,12 +142,12 @@ def effective_windows(n: int, window_s: float, hop_s: float) -> float:
 
 
 def _real(y: np.ndarray) -> np.ndarray:
-    """[Re y; Im y] along the last axis: (..., 6) complex -> (..., 12) real."""
+    """[Re y; Im y] along the last axis: (..., 2P) complex -> (..., 4P) real."""
     return np.concatenate([y.real, y.imag], axis=-1)
 
 
 def _real_operator(p: np.ndarray) -> np.ndarray:
-    """Real form (..., 12, 2u) of a complex map (..., 6, u): [[Re, -Im], [Im, Re]]."""
+    """Real form (..., 4P, 2u) of a complex map (..., 2P, u): [[Re, -Im], [Im, Re]]."""
     top = np.concatenate([p.real, -p.imag], axis=-1)
     bottom = np.concatenate([p.imag, p.real], axis=-1)
     return np.concatenate([top, bottom], axis=-2)
@@ -154,29 +155,32 @@ def _real_operator(p: np.ndarray) -> np.ndarray:
 
 class BankProbeMap:
     """
-    Map a bank window's harmonics C_k (c,) to the probe coefficients y_k (6,) [m].
+    Map a bank window's harmonics C_k (c,) to the probe coefficients y_k (2P,) [m].
 
-    :param designs: the bank's ObserverDesigns (c >= 6), in the indicators' order.
+    :param designs: the bank's ObserverDesigns (c >= 2P for P probe pairs), in the
+        indicators' order.
     :param speed_rad_s: Omega [rad/s] at which the transfers are evaluated.
     :param n_harmonics: H, harmonics 1X..HX mapped [-].
     """
 
     def __init__(self, designs, speed_rad_s: float, n_harmonics: int = 4):
-        """Precompute W_k = pinv(G_k) (6, c) for k = 1..H."""
+        """Precompute W_k = pinv(G_k) (2P, c) for k = 1..H."""
         designs = list(designs)
-        if len(designs) < N_PROBES:
-            raise ValueError(f'the probe coefficients need >= {N_PROBES} candidates, the bank '
-                             f'has {len(designs)}')
+        n_probes = n_design_probes(designs[0]) if designs else 0
+        if not designs or len(designs) < n_probes:
+            raise ValueError(f'the probe coefficients of {n_probes} probes need >= {n_probes} '
+                             f'candidates, the bank has {len(designs)}')
+        self.n_probes = n_probes
         dt = designs[0].sample_period_s
         self.speed_rad_s = float(speed_rad_s)
         self.n_harmonics = int(n_harmonics)
         self.gain = np.stack([np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt)
                                         for d in designs])
-                              for k in range(1, self.n_harmonics + 1)])   # (H, c, 6)
-        self.whitening = np.linalg.pinv(self.gain)                       # (H, 6, c)
+                              for k in range(1, self.n_harmonics + 1)])   # (H, c, 2P)
+        self.whitening = np.linalg.pinv(self.gain)                       # (H, 2P, c)
 
     def probe_coefficients(self, ind: Indicators) -> np.ndarray:
-        """Return y (H, 6) complex [m] of one window."""
+        """Return y (H, 2P) complex [m] of one window."""
         c = np.asarray(ind.harmonics_x)[:, :self.n_harmonics]             # (c, H)
         if c.shape[1] < self.n_harmonics:
             raise ValueError(f'indicators hold {c.shape[1]} harmonics, {self.n_harmonics} '
@@ -186,7 +190,7 @@ class BankProbeMap:
 
 def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float = 20.0):
     """
-    Return the probes' slow-roll vectors (H, 6) complex [m]: the runout.
+    Return the probes' slow-roll vectors (H, 2P) complex [m]: the runout.
 
     Hann-weighted least-squares fit of 1X..HX on the measured shaft angle over the whole
     record (`indicators.harmonic_fit`). At slow roll the dynamic response is negligible, so
@@ -204,18 +208,50 @@ def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float =
             f'slow-roll record spans {revs:.1f} shaft revolutions; the runout fit needs '
             f'{min_revolutions:g}: record {more:.0f} s more at this speed')
     _off, coef = harmonic_fit(np.asarray(record.probes_m, float), angle, n_harmonics)
-    return coef.T.copy()   # (H, 6)
+    return coef.T.copy()   # (H, 2P)
 
 
-def _wishart_null(n_independent: int, draws: int, rng, blocks: int):
-    """Draws of (S^-1, d) per block under the null: (draws, blocks, 12, 12), (..., 12)."""
+def n_design_probes(design) -> int:
+    """Return the number 2P of probes an observer design reads (rows of Cer) [-]."""
+    return int(design.model.c.shape[0])
+
+
+def matched_probes(matched) -> int:
+    """
+    Return the number 2P of probes a `MatchedLocaliser`'s predictions are of [-].
+
+    Its predictions at the design speed, or (a localiser without them) at any speed: the
+    count does not depend on it.
+    """
+    pred = getattr(matched, 'probe_predictions', None)
+    if pred is None:
+        pred = matched.probe_predictions_at(0.0)
+    return int(next(iter(pred.values())).shape[1])
+
+
+def check_bank_probes(n_probes: int, matched) -> int:
+    """
+    Refuse a baseline of `n_probes` = 2P probes for a bank reading another number; return 2P.
+
+    :raises BaselineError: naming both pair counts.
+    """
+    bank = matched_probes(matched)
+    if bank != n_probes:
+        raise BaselineError(
+            f'the baseline was learned on {n_probes // 2} probe pairs ({n_probes} probes), '
+            f'the bank reads {bank // 2} ({bank} probes); calibrate again on this rig')
+    return bank
+
+
+def _wishart_null(n_independent: int, draws: int, rng, blocks: int, dim: int):
+    """Draws of (S^-1, d) per block under the null: (draws, blocks, dim, dim), (..., dim)."""
     n = int(n_independent)
-    scale = np.eye(BLOCK_DIM) / (n - 1)
+    scale = np.eye(dim) / (n - 1)
     s = scipy.stats.wishart(df=n - 1, scale=scale).rvs(size=(draws * blocks,),
                                                        random_state=rng)
-    s_inv = np.linalg.inv(s.reshape(draws, blocks, BLOCK_DIM, BLOCK_DIM))
-    mean = rng.standard_normal((draws, blocks, BLOCK_DIM)) / math.sqrt(n)
-    new = rng.standard_normal((draws, blocks, BLOCK_DIM))
+    s_inv = np.linalg.inv(s.reshape(draws, blocks, dim, dim))
+    mean = rng.standard_normal((draws, blocks, dim)) / math.sqrt(n)
+    new = rng.standard_normal((draws, blocks, dim))
     return s_inv, new - mean
 
 
@@ -223,9 +259,9 @@ def _glr_from(s_inv, d, a):
     """
     GLR per element: sum over blocks of d' S^-1 A (A' S^-1 A)^-1 A' S^-1 d.
 
-    s_inv (..., b, 12, 12), d (..., b, 12), a (b, n_el, 12, 2u); returns (..., n_el).
+    s_inv (..., b, 4P, 4P), d (..., b, 4P), a (b, n_el, 4P, 2u); returns (..., n_el).
     """
-    sa = s_inv[..., None, :, :] @ a                                  # S^-1 A (..., b, e, 12, 2u)
+    sa = s_inv[..., None, :, :] @ a                                  # S^-1 A (..., b, e, 4P, 2u)
     m = np.swapaxes(a, -1, -2) @ sa                                  # A' S^-1 A
     g = (np.swapaxes(sa, -1, -2) @ d[..., None, :, None])[..., 0]   # A' S^-1 d (..., b, e, 2u)
     f = np.linalg.solve(m, g[..., None])[..., 0]
@@ -237,8 +273,9 @@ class LearnedBaseline:
     """
     A machine's healthy harmonic content and its scatter, with the thresholds learned from it.
 
-    Arrays: ``reference`` (H, 6) complex [m], ``covariance`` (H, 12, 12) [m^2] of
-    [Re y_k; Im y_k], ``runout`` (H, 6) complex [m] or None. ``thresholds`` and
+    Arrays: ``reference`` (H, 2P) complex [m] of the P probe pairs it was learned on,
+    ``covariance`` (H, 4P, 4P) [m^2] of [Re y_k; Im y_k], ``runout`` (H, 2P) complex [m] or
+    None (P = 3 on the paper rig: (H, 6), (H, 12, 12)). ``thresholds`` and
     ``healthy_quantiles`` per statistic name [-]. ``rig`` and ``monitor`` are the
     configurations it was learned with (plain dicts; a monitor with others refuses it).
     """
@@ -264,13 +301,18 @@ class LearnedBaseline:
         """H, harmonics 1X..HX held [-]."""
         return int(self.reference.shape[0])
 
+    @property
+    def n_probes(self) -> int:
+        """2P, the probes (P pairs) it was learned on [-]."""
+        return int(self.reference.shape[1])
+
     def probe_noise_m(self) -> np.ndarray:
-        """Scatter (H, 6) of each probe coefficient, sqrt((var Re + var Im) / 2) [m]."""
-        var = np.diagonal(self.covariance, axis1=1, axis2=2)              # (H, 12)
-        return np.sqrt(0.5 * (var[:, :N_PROBES] + var[:, N_PROBES:]))
+        """Scatter (H, 2P) of each probe coefficient, sqrt((var Re + var Im) / 2) [m]."""
+        var = np.diagonal(self.covariance, axis1=1, axis2=2)              # (H, 4P)
+        return np.sqrt(0.5 * (var[:, :self.n_probes] + var[:, self.n_probes:]))
 
     def compensated_reference(self) -> np.ndarray:
-        """Return the reference minus the slow-roll runout (H, 6) complex [m] (as is if none)."""
+        """Return the reference minus the slow-roll runout (H, 2P) complex [m] (as is if none)."""
         return self.reference - (0 if self.runout is None else self.runout)
 
     # -- file -----------------------------------------------------------------------------
@@ -284,6 +326,7 @@ class LearnedBaseline:
                           'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
                 'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
                 'n_windows': self.n_windows, 'n_independent': self.n_independent,
+                'n_probe_pairs': self.n_probes // 2,
                 'false_alarm_rate': self.false_alarm_rate,
                 'thresholds': self.thresholds, 'healthy_quantiles': self.healthy_quantiles,
                 'calibration_exceedance': self.calibration_exceedance,
@@ -326,12 +369,7 @@ class LearnedBaseline:
                       rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
                       sources=tuple(data.get('sources', ())),
                       created_utc=str(data.get('created_utc', '')))
-        h = out.reference.shape[0] if out.reference.ndim == 2 else -1
-        if (out.reference.shape != (h, N_PROBES) or out.covariance.shape
-                != (h, BLOCK_DIM, BLOCK_DIM)
-                or (out.runout is not None and out.runout.shape != (h, N_PROBES))):
-            raise BaselineError(f'{source}: malformed baseline (array shapes '
-                                f'{out.reference.shape}, {out.covariance.shape})')
+        check_probe_arrays(out, data, source)
         if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
             raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
         check_thresholds(out.thresholds, STATISTICS, source)
@@ -349,8 +387,41 @@ class LearnedBaseline:
         """
         path = Path(path)
         out = cls.from_dict(read_json(path), str(path))
+        check_probe_count(out.n_probes, path, rig)
         check_configurations(out, path, rig, monitor)
         return out
+
+
+def check_probe_arrays(baseline: LearnedBaseline, data: dict, source: str) -> None:
+    """
+    Raise BaselineError unless the arrays are (H, 2P), (H, 4P, 4P), (H, 2P) for P >= 1 pairs.
+
+    P is the file's ``n_probe_pairs`` (a file written before it was stored: the reference's).
+    """
+    ref, cov = baseline.reference, baseline.covariance
+    h, n = ref.shape if ref.ndim == 2 else (-1, -1)
+    pairs = data.get('n_probe_pairs', n // 2)
+    if (n < 2 or n % 2 or pairs != n // 2 or cov.shape != (h, 2 * n, 2 * n)
+            or (baseline.runout is not None and baseline.runout.shape != (h, n))):
+        raise BaselineError(f'{source}: malformed baseline (array shapes {ref.shape}, '
+                            f'{cov.shape}, n_probe_pairs {pairs!r})')
+
+
+def check_probe_count(n_probes: int, source, rig=None) -> None:
+    """
+    Refuse a baseline of `n_probes` = 2P probes for a rig with another number of probe pairs.
+
+    :param rig: the running rig, a `RigConfig` or its plain dict (`config.to_dict`); None:
+        nothing to check.
+    :raises BaselineError: naming both pair counts.
+    """
+    if rig is None:
+        return
+    probes = rig.get('probes') if isinstance(rig, dict) else rig.probes
+    if probes is not None and 2 * len(probes) != n_probes:
+        raise BaselineError(
+            f'{source}: learned on {n_probes // 2} probe pairs ({n_probes} probes), the rig '
+            f'has {len(probes)} ({2 * len(probes)} probes); calibrate again on this rig')
 
 
 def check_format_version(data: dict, version: int, source: str) -> None:
@@ -489,9 +560,10 @@ class ChangeMonitor:
         if bad:
             raise BaselineError(f'the baseline holds harmonics 1..{h}; {sorted(set(bad))} '
                                 'needed')
+        self.n_probes = check_bank_probes(baseline.n_probes, matched)
         self.elements = matched.elements
-        self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 12, 12)
-        # real forms of the predicted probe responses, (b, n_el, 12, 2u)
+        self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 4P, 4P)
+        # real forms of the predicted probe responses, (b, n_el, 4P, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
         self.threshold = float(baseline.thresholds[self.settings.alarm_statistic])
@@ -501,12 +573,12 @@ class ChangeMonitor:
         self._history = []
 
     def change(self, y: np.ndarray) -> np.ndarray:
-        """Return d = y - y_ref (H, 6) complex [m] of a window's probe coefficients y."""
+        """Return d = y - y_ref (H, 2P) complex [m] of a window's probe coefficients y."""
         return np.asarray(y) - self.baseline.reference
 
     def statistics(self, y: np.ndarray) -> dict:
         """Return {'glr', 'hotelling', 't1x'} [-] and 'glr_elements' (n_el,) of one window."""
-        d = _real(self.change(y))                                          # (H, 12)
+        d = _real(self.change(y))                                          # (H, 4P)
         quad = np.einsum('ki,kij,kj->k', d, self._cov_inv, d)
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a)
@@ -536,10 +608,10 @@ class ChangeMonitor:
             d = _real(d_all[k - 1])
             # averaging divides the noise covariance by n_eff (the model error stays)
             cov = self.baseline.covariance[k - 1] / n_eff \
-                + gamma ** 2 * float(d @ d) / N_PROBES * np.eye(BLOCK_DIM)
+                + gamma ** 2 * float(d @ d) / self.n_probes * np.eye(2 * self.n_probes)
             lw = np.linalg.cholesky(np.linalg.inv(cov))                     # W' W = cov^-1
-            z = d @ lw                                                      # whitened (12,)
-            a = np.einsum('ij,eik->ejk', lw, self._a[b])                   # (n_el, 12, 2u)
+            z = d @ lw                                                      # whitened (4P,)
+            a = np.einsum('ij,eik->ejk', lw, self._a[b])                   # (n_el, 4P, 2u)
             m = np.einsum('eij,eik->ejk', a, a)
             g = np.einsum('eij,i->ej', a, z)
             coef = np.linalg.solve(m, g[..., None])[..., 0]
@@ -559,7 +631,7 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
 
     Monte Carlo with the estimation error of a baseline learned from `n_independent`
     windows (module docstring, item 4). The glr geometry is the predictions whitened with
-    `covariance` (H, 12, 12), the learned one (the statistic is invariant to the true one).
+    `covariance` (H, 4P, 4P), the learned one (the statistic is invariant to the true one).
     Only the names in `statistics` are computed.
     """
     rng = np.random.default_rng(settings.seed)
@@ -567,8 +639,9 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
     det = tuple(int(k) for k in detector_harmonics)
     glr_orders = tuple(int(k) for k in matched.orders)
     out = {}
+    dim = int(covariance.shape[-1])   # 4P: [Re y; Im y] of one harmonic
     # hotelling and t1x: whitened by their own estimated covariance
-    s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1)
+    s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1, dim)
     quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
     out['hotelling'] = float(np.quantile(quad[:, :len(det)].sum(axis=1),
                                          1.0 - false_alarm_rate))
@@ -580,11 +653,12 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
     for k in glr_orders:
         lower = np.linalg.cholesky(covariance[k - 1])
         a.append(np.linalg.solve(lower, _real_operator(matched.probe_predictions[k])))
-    a = np.stack(a)                                                        # (b, n_el, 12, 2u)
+    a = np.stack(a)                                                        # (b, n_el, 4P, 2u)
     glr = np.empty(draws)
     chunk = 2000
     for i in range(0, draws, chunk):
-        s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders))
+        s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders),
+                                 dim)
         glr[i:i + chunk] = _glr_from(s_inv, d, a).max(axis=-1)
     out['glr'] = float(np.quantile(glr, 1.0 - false_alarm_rate))
     return out
@@ -595,31 +669,36 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                    monitor: dict, settings: ChangeSettings = None, runout=None,
                    sources=(), record_s: float = None) -> LearnedBaseline:
     """
-    Learn a baseline from healthy windows' probe coefficients y (n, H, 6) complex [m].
+    Learn a baseline from healthy windows' probe coefficients y (n, H, 2P) complex [m].
+
+    2P is the probes of the matched localiser's bank (P probe pairs; 6 on the paper rig).
 
     :param window_s, hop_s: the windows' length and spacing [s].
     :param record_s: calibration record length [s]; default n hop_s + window_s - hop_s.
-    :param runout: (H, 6) complex slow-roll vectors [m] or None.
+    :param runout: (H, 2P) complex slow-roll vectors [m] or None.
     :raises BaselineError: fewer independent windows than the covariance needs (the message
         says how many seconds more to record).
     """
     settings = ChangeSettings() if settings is None else settings
     y = np.asarray(y, complex)
-    if y.ndim != 3 or y.shape[2] != N_PROBES:
-        raise ValueError(f'y must be (n, H, {N_PROBES}), got {y.shape}')
+    n_probes = matched_probes(matched)
+    if y.ndim != 3 or y.shape[2] != n_probes:
+        raise ValueError(f'y must be (n, H, {n_probes}) (the bank reads {n_probes} probes), '
+                         f'got {y.shape}')
     n = y.shape[0]
     record = (n - 1) * hop_s + window_s if record_s is None else float(record_s)
     n_indep = int(math.floor(n * min(1.0, hop_s / window_s) + 1e-9))
-    need = int(math.ceil(settings.min_windows_per_dimension * BLOCK_DIM))
+    dim = 2 * n_probes   # [Re y; Im y] of one harmonic
+    need = int(math.ceil(settings.min_windows_per_dimension * dim))
     if n_indep < need:
         more = (need - n_indep) * max(window_s, hop_s)
         raise BaselineError(
             f'calibration record of {record:.0f} s gives {n_indep} independent {window_s:g} s '
-            f'windows; the {BLOCK_DIM}-dimensional covariance of each harmonic needs {need} '
+            f'windows; the {dim}-dimensional covariance of each harmonic needs {need} '
             f'(change.min_windows_per_dimension = {settings.min_windows_per_dimension:g} x '
-            f'{BLOCK_DIM}): record at least {more:.0f} s more of the healthy machine')
-    reference = y.mean(axis=0)                                             # (H, 6)
-    r = _real(y - reference)                                               # (n, H, 12)
+            f'{dim}): record at least {more:.0f} s more of the healthy machine')
+    reference = y.mean(axis=0)                                             # (H, 2P)
+    r = _real(y - reference)                                               # (n, H, 4P)
     cov = np.einsum('nki,nkj->kij', r, r) / (n - 1)
     cond = np.linalg.cond(cov)
     if not np.all(np.isfinite(cond)) or np.max(cond) > 1e12:

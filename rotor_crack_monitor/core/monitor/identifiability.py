@@ -3,15 +3,16 @@
 """
 Which elements this sensor layout can tell apart: separation of the predicted crack responses.
 
-The matched localiser (`core.monitor.localise_matched`) explains the probe coefficients y_k (6,)
-complex of harmonic k by y_k = A_e,k F_k + noise, A_e,k = H(k Omega) B_e (6, n_u) the probe
+The matched localiser (`core.monitor.localise_matched`) explains the probe coefficients y_k (2P,)
+complex of harmonic k (2P probes of P probe pairs, six on the paper rig) by
+y_k = A_e,k F_k + noise, A_e,k = H(k Omega) B_e (2P, n_u) the probe
 response to the crack load basis of element e and F_k unknown. Under white probe noise the
 coefficients have the variance s^2 per real part (`coef_variance`), so for a true crack in
 element e with noise-free coefficients y the expected chi-square of candidate e' is
 
     E chi2_e' = dof + lambda_e',     lambda_e' = sum_k |P_perp(e',k) y_k|^2 / s^2
 
-(P_perp the projector off span A_e',k; dof = 2 (6 - n_u) per harmonic, the same for every
+(P_perp the projector off span A_e',k; dof = 2 (2P - n_u) per harmonic, the same for every
 candidate). The candidates are separated by the noncentralities alone: the expected
 log-likelihood gap between e' and the true e is (lambda_e' - lambda_e) / 2. lambda_e is 0
 without model error and grows like (model error)^2 |y|^2 / s^2 with it, so a rival e' is
@@ -32,7 +33,7 @@ import numpy as np
 
 
 def _orth(a: np.ndarray) -> np.ndarray:
-    """Orthonormal basis (6, r) of the column space of a (6, n_u)."""
+    """Orthonormal basis (2P, r) of the column space of a (2P, n_u)."""
     u, s, _vt = np.linalg.svd(a, full_matrices=False)
     r = int(np.sum(s > s.max() * 1e-10)) if s.size and s.max() > 0 else 0
     return u[:, :r]
@@ -42,7 +43,7 @@ def principal_fractions(probe_predictions: dict) -> dict:
     """
     Return {k: (n_el, n_el, 2)} the least and largest unexplained fraction [-] per pair.
 
-    :param probe_predictions: {k: (n_el, 6, n_u) complex} probe responses A_e,k to the load
+    :param probe_predictions: {k: (n_el, 2P, n_u) complex} probe responses A_e,k to the load
         basis (`MatchedLocaliser.probe_predictions`). Entry [e, e', 0] is
         min_F |P_perp(e') A_e F|^2 / |A_e F|^2, [e, e', 1] the max; the diagonal is 0.
     """
@@ -67,7 +68,7 @@ def noncentralities(probe_predictions: dict, probe_coefficients: dict,
     """
     Return lambda (n_el,) [-]: each candidate's unexplained energy of y over the noise variance.
 
-    :param probe_coefficients: {k: (6,) complex [m]} noise-free probe coefficients y_k.
+    :param probe_coefficients: {k: (2P,) complex [m]} noise-free probe coefficients y_k.
     :param variance_m2: s^2, variance of Re y_k [m^2].
     """
     lam = None

@@ -22,9 +22,10 @@ Detection statistic (`HarmonicDetector`). For each candidate
     T_q = sum over k in harmonics (default 2X, 3X, 4X) of |C_k - C_k,ref|^2 / s_k^2
 
 with s_k^2 the variance of Re C_k (= of Im C_k) caused by white probe noise of standard
-deviation sigma_n [m] on each of the six probes, computed analytically from the discrete
-observer: S(theta) = sigma_n^2 sum_p |H_p(e^{i theta})|^2 (H_p the transfer from probe p to
-x_hat_a) and Var(Re C_k) = 2 (sum w^2) / (sum w)^2 S(k Omega dt) (`_coef_variance`).
+deviation sigma_n [m] on each of the 2P probes (six on the paper rig), computed
+analytically from the discrete observer: S(theta) = sigma_n^2 sum_p |H_p(e^{i theta})|^2
+(H_p the transfer from probe p to x_hat_a) and Var(Re C_k) = 2 (sum w^2) / (sum w)^2
+S(k Omega dt) (`_coef_variance`).
 Under the healthy hypothesis (a linear rotor forced at 0X and 1X only, plus noise) the C_k of
 k >= 2 are zero-mean Gaussian, so T_q ~ chi-square with 2 len(harmonics) degrees of freedom.
 The threshold is the chi-square quantile for a bank-wide false-alarm rate alpha per window,
@@ -232,14 +233,16 @@ def probe_to_aux_gain2(design, theta: np.ndarray) -> np.ndarray:
     Sum over probes of |H_p(e^{i theta})|^2, H_p the discrete transfer probe p -> x_hat_a.
 
     From z[k+1] = Phi z[k] + Gamma0 w[k] + Gamma1 w[k+1]: H(z) = (zI - Phi)^-1 (Gamma0 + z
-    Gamma1), probe columns 5..10 of w. theta (m,) [rad/sample]; returns (m,) [-].
+    Gamma1), the 2P probe columns of w = [u (m_u), y (2P)] after the m_u = `n_known_inputs`
+    known inputs (columns 5..10 on the paper rig). theta (m,) [rad/sample]; returns (m,) [-].
     """
     n = design.phi.shape[0]
     ia = design.model.aux_index
+    m_u = design.model.n_known_inputs
     out = np.empty(len(theta))
     for i, th in enumerate(np.atleast_1d(theta)):
         zc = np.exp(1j * th)
-        g = design.gamma0[:, 5:] + zc * design.gamma1[:, 5:]
+        g = design.gamma0[:, m_u:] + zc * design.gamma1[:, m_u:]
         h = np.linalg.solve(zc * np.eye(n) - design.phi, g)[ia]
         out[i] = float(np.sum(np.abs(h) ** 2))
     return out

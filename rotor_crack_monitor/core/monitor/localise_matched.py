@@ -10,17 +10,18 @@ element stiffness it annihilates the element's rigid-body motions (R), so f is
 self-equilibrated, R' f = 0: per bending plane 4 loads minus 2 equilibrium conditions leaves
 2 unknowns (4 complex unknowns in all at each harmonic, `force_model='equilibrated'`).
 The intact linear rotor forced at 0X and 1X has no 2X / 3X, so the k Omega coefficients of
-the probes are y_k = H(k Omega) B_e F_k, H the full model's lateral receptance (6, 8) and
+the probes are y_k = H(k Omega) B_e F_k, H the full model's lateral receptance (2P, 8) and
 F_k the unknown complex amplitudes. Observer q is a linear filter of the probes (the known
 inputs, gravity, unbalance and the AMB force carry no 2X / 3X), so the bank's coefficients
-are C_k = G_k y_k with G_k (c, 6) the discrete observers' transfer probe -> x_hat_a at
-theta = k Omega dt (the same transfer the detector's noise variance uses).
+are C_k = G_k y_k with G_k (c, 2P) the discrete observers' transfer probe -> x_hat_a at
+theta = k Omega dt (the same transfer the detector's noise variance uses); 2P probes of P
+probe pairs (six on the paper rig).
 
 Predictions P_k,e = G_k H(k Omega) B_e (c, n_u) are precomputed for every element and
 harmonic. For each element the F_k are fitted by generalised least squares. The covariance of
 C_k under white probe noise of standard deviation sigma_n is s^2 G_k G_k^H with
 s^2 = 2 sum w^2 / (sum w)^2 sigma_n^2 (Hann weights, `indicators._coef_variance`); it has rank
-6, so the fit is whitened with W_k = pinv(G_k), which maps the bank back to the probe
+2P, so the fit is whitened with W_k = pinv(G_k), which maps the bank back to the probe
 coefficients: chi2_e = sum_k |W_k (C_k - P_k,e F_k)|^2 / s^2 (Re and Im each of variance s^2).
 Scores are the Gaussian likelihoods exp(-chi2_e / 2) normalised over the elements (a
 softmax of -chi2 / 2, i.e. equal priors); confidence is the posterior mass within one element
@@ -34,7 +35,7 @@ with the signal, ~ f |y_k|^2 (f ~ 1e-4..1e-3 measured for +10 % bearing stiffnes
 speed, `docs/localisation.md`). Without a term for it the likelihoods of strong signals are
 exp(-huge) apart and the localiser is confidently wrong where the model error exceeds the
 elements' difference (2X at half the first critical). Decision: each probe coefficient of
-harmonic k gets the variance s^2 + gamma^2 |y_k|^2 / 6, gamma = 0.05 by default (measured on
+harmonic k gets the variance s^2 + gamma^2 |y_k|^2 / 2P, gamma = 0.05 by default (measured on
 the localisation benchmark: confidence calibrated, no confident wrong answers at 18.5 Hz;
 0.02 gives the same accuracy and slightly over-confident answers).
 
@@ -63,8 +64,9 @@ nodes e and e + 1, 4 unknowns), 'moment_pair' (opposite moments about x and y at
 nodes, 2 unknowns: a pure kink, the constant-bending-moment part of the equilibrated space).
 
 Decision: the default is 'moment_pair'. The crack is a bending flexibility, so its load is
-dominated by the constant-moment mode; with 2 unknowns per harmonic against 6 probes the fit
-keeps 4 complex residual degrees of freedom per harmonic and separates the elements. Measured
+dominated by the constant-moment mode; with 2 unknowns per harmonic against 6 probes (the
+paper rig; 2P - 2 in general) the fit keeps 4 complex residual degrees of freedom per
+harmonic and separates the elements. Measured
 on the rig (40 % crack, 2 s window, simulated): noise-free, 'moment_pair' locates all 31
 elements exactly (confidence 1.00 for the detected 8..31), 'equilibrated' finds 9..31 but
 with confidence 0.1-0.35 (4 unknowns fit almost anything), 'node_force' and
@@ -105,7 +107,7 @@ class MatchedLocaliserSettings:
     model_error: float = field(default=0.05, metadata={
         'min': 0.0,
         'doc': 'relative standard deviation of the predicted probe response (model error) '
-               '[-]: adds model_error^2 |y_k|^2 / 6 to the variance of each probe '
+               '[-]: adds model_error^2 |y_k|^2 / 2P (2P probes) to the variance of each probe '
                'coefficient of harmonic k'})
 
     def __post_init__(self):
@@ -157,13 +159,15 @@ def element_load_basis(model, element: int, force_model: str = 'equilibrated') -
 
 def observer_probe_transfer(design, theta: float) -> np.ndarray:
     """
-    Transfer (6,) complex from the probes to x_hat_a of one discrete observer at theta.
+    Transfer (2P,) complex from the 2P probes to x_hat_a of one discrete observer at theta.
 
-    H(z) = (zI - Phi)^-1 (Gamma0 + z Gamma1), probe columns 5..10 of w; theta [rad/sample].
+    H(z) = (zI - Phi)^-1 (Gamma0 + z Gamma1), the probe columns m.. of w = [u (m), y (2P)]
+    (m = `n_known_inputs`: columns 5..10 on the paper rig); theta [rad/sample].
     """
     n = design.phi.shape[0]
     zc = np.exp(1j * theta)
-    g = design.gamma0[:, 5:] + zc * design.gamma1[:, 5:]
+    m = design.model.n_known_inputs
+    g = design.gamma0[:, m:] + zc * design.gamma1[:, m:]
     return np.linalg.solve(zc * np.eye(n) - design.phi, g)[design.model.aux_index]
 
 
@@ -173,7 +177,7 @@ class MatchedLocaliser:
 
     `locate(indicators, detected) -> Location` (the `Localiser` protocol); `chi2(ind)` (n_el,);
     `calibrate(healthy)`. Attributes: `elements` (n_el,), `predictions` {k: (n_el, c, n_u)},
-    `whitening` {k: (6, c)}, `probe_predictions` {k: (n_el, 6, n_u)}.
+    `whitening` {k: (2P, c)}, `probe_predictions` {k: (n_el, 2P, n_u)} (2P probes).
     """
 
     def __init__(self, model, designs, node_positions_m=None,
@@ -223,17 +227,17 @@ class MatchedLocaliser:
         self._gain, self._pinv = {}, {}
         for k in self.orders:
             g = np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt)
-                          for d in self.designs])                      # (c, 6)
+                          for d in self.designs])                      # (c, 2P)
             hp = self.probe_predictions[k]
             self._gain[k] = g
             self.whitening[k] = np.linalg.pinv(g)
             self.predictions[k] = np.einsum('cp,epu->ecu', g, hp)
-            self._pinv[k] = np.linalg.pinv(hp)                          # (n_el, n_u, 6)
+            self._pinv[k] = np.linalg.pinv(hp)                          # (n_el, n_u, 2P)
         self.reference = {k: np.zeros(len(self.designs), dtype=complex) for k in self.orders}
 
     def probe_predictions_at(self, speed_rad_s: float) -> dict:
         """
-        Probe response {k: (n_el, 6, n_u) complex [m/N]} to each element's load at k Omega.
+        Probe response {k: (n_el, 2P, n_u) complex [m/N]} to each element's load at k Omega.
 
         The rotor's frequency response (gyroscopics at `speed_rad_s` [rad/s]), independent of
         the observers: a speed-varying monitor evaluates it at each window's speed.
@@ -243,7 +247,7 @@ class MatchedLocaliser:
         for k in self.orders:
             h = frequency_response(self.model, [k * speed_rad_s / (2.0 * np.pi)], self._big_b,
                                    self.model.probe_selection, speed_rad_s)[0]
-            out[k] = h.reshape(6, n_el, self._n_u).transpose(1, 0, 2)
+            out[k] = h.reshape(-1, n_el, self._n_u).transpose(1, 0, 2)   # (n_el, 2P, n_u)
         return out
 
     def _coefficients(self, ind: Indicators, k: int) -> np.ndarray:
@@ -268,8 +272,8 @@ class MatchedLocaliser:
         chi2 = np.zeros(self.elements.size)
         amps = {}
         for k in self.orders:
-            y = self.probe_coefficients(ind, k)                         # (6,) probe coefs
-            a = self.probe_predictions[k]                               # (n_el, 6, n_u)
+            y = self.probe_coefficients(ind, k)                         # (2P,) probe coefs
+            a = self.probe_predictions[k]                               # (n_el, 2P, n_u)
             f = np.einsum('eup,p->eu', self._pinv[k], y)
             r = y[None, :] - np.einsum('epu,eu->ep', a, f)
             var = s2 + self.settings.model_error ** 2 * float(np.sum(np.abs(y) ** 2)) / y.size
@@ -278,7 +282,7 @@ class MatchedLocaliser:
         return chi2, amps
 
     def probe_coefficients(self, ind: Indicators, k: int) -> np.ndarray:
-        """Return the probe coefficients (6,) complex [m] of harmonic k behind the bank's."""
+        """Return the probe coefficients (2P,) complex [m] of harmonic k behind the bank's."""
         return self.whitening[k] @ self._coefficients(ind, k)
 
     def detection_statistic(self, ind: Indicators) -> float:

@@ -13,7 +13,7 @@ stiffness column Ka (the paper takes Da = 0):
 State order z = [xr (r), xa, vr (r), va], n = 2 r + 2 (the paper's, eq 42), so
 
     Aer = [[0, I], [-Me^-1 Ke, -Me^-1 De]]   Me = diag(Mr, ma)   Ke = [[Kr, Kar], [0, ka]]
-    Cer = [Cx Tr, 0, 0, 0]  (6, n)           Ber = [0; Me^-1 [Tr' Bu; 0]]
+    Cer = [Cx Tr, 0, 0, 0]  (2P_y, n)        Ber = [0; Me^-1 [Tr' Bu; 0]]
 
 Coupling vector. The paper writes Kf = [0, kfy, kfx, 0, 0, 0]' in its own node order. In this
 project's node order [z, x, y, theta, alpha, beta] (`elements.py`) that is kfx on x and kfy on
@@ -25,7 +25,8 @@ disk, then Fx, Fy [N] of each exciter at its node, in config order] (P =
 `RigConfig.n_force_pairs` = max(1, number of exciters): 5 inputs for the paper's rig with its
 one AMB, and for a rotor without an exciter, whose pair is zero; `n_known_inputs`). The
 unbalance is rebuilt from the measured shaft angle and speed (`RotorModel.unbalance_force`),
-the exciter forces are the measured ones. The observer
+the exciter forces are the measured ones. The outputs are the 2P_y probes y1..y{2P_y} of the
+rig's P_y >= 1 probe pairs (`RigConfig.n_probe_pairs`; 6 on the paper rig). The observer
 
     z_hat' = (Aer - L Cer) z_hat + Ber u + L y
 
@@ -139,7 +140,7 @@ class AugmentedModel:
     a : Aer (n, n), n = 2 r + 2, state order [xr, xa, vr, va]
     b : Ber (n, m), the m = `n_known_inputs` known inputs [gravity switch [-], unbalance
         Fx, Fy [N], Fx, Fy [N] of each exciter]
-    c : Cer (6, n), probes y1..y6 [m]
+    c : Cer (2P_y, n), probes y1..y{2P_y} of the P_y probe pairs [m] (6 on the paper rig)
     node : candidate node q (1-based)
     coupling : Kar = Tr' Ka (r,) [N/m per modal unit]
     aux : the auxiliary oscillator
@@ -207,7 +208,7 @@ def known_input_matrix(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
 
 def residual_feedthrough(model: RotorModel, reduced: ReducedModel) -> np.ndarray:
     """
-    Return D (6, m): the probes' static response to the m known inputs u from the left-out modes.
+    Return D (2P_y, m): the probes' static response to the m known inputs from the left-out modes.
 
     D = Cx (K^-1 - Tr Kr^-1 Tr') [g, B_disk, B_amb] on the lateral DOFs (the mode-acceleration
     or residual-flexibility correction of a truncated modal model). The left-out modes are above
@@ -336,7 +337,7 @@ class ObserverDesign:
     Attributes
     ----------
     model : the augmented model (Aer, Ber, Cer)
-    gain : L (n, 6)
+    gain : L (n, 2P_y), P_y probe pairs (n, 6) on the paper rig
     poles : (n,) continuous observer poles eig(Aer - L Cer) [1/s]
     observability_margin : scaled PBH margin of (Aer, Cer) [-]
     method : 'lq' or 'place', or 'fixed' (a given gain)
@@ -348,9 +349,9 @@ class ObserverDesign:
     sample_period_s : discretisation period [s]
     hold : 'foh' or 'zoh'
     phi : (n, n) state transition over one sample
-    gamma0 : (n, m + 6) input matrix of w[k] = [u (m), y (6)] at the start of the step
+    gamma0 : (n, m + 2P_y) input matrix of w[k] = [u (m), y (2P_y)] at the start of the step
         (m = `n_known_inputs`: 11 columns for the paper's rig)
-    gamma1 : (n, m + 6) input matrix of w[k+1] (zero for 'zoh')
+    gamma1 : (n, m + 2P_y) input matrix of w[k+1] (zero for 'zoh')
 
     """
 
@@ -427,7 +428,7 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
     """
     Design the observer of candidate node `node` (1-based) and discretise it.
 
-    :param gain: optional L (n, 6) to use instead of designing one (the speed-scheduled bank
+    :param gain: optional L (n, 2P_y) to use instead of designing one (the speed-scheduled bank
         keeps the gain of its anchor speed, `scheduled.py`); its method is reported as
         'fixed'; stability at this speed is still checked.
     :raises ObserverDesignError: (Aer, Cer) unobservable (scaled PBH margin below
@@ -547,7 +548,7 @@ def known_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
 
 
 def observer_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
-    """Observer input samples w (n, m + 6) = [u (m), y (6)] of a record (11 for the paper)."""
+    """Observer input samples w (n, m + 2P_y) = [u (m), y (2P_y)] of a record (11: the paper)."""
     return np.hstack([known_inputs(model, record), np.asarray(record.probes_m, dtype=float)])
 
 

@@ -14,7 +14,6 @@ import numpy as np
 
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.change import BankProbeMap
-from rotor_crack_monitor.core.monitor.change import N_PROBES
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.core.monitor.scheduled import build_bank
@@ -27,8 +26,8 @@ class OfflineMonitor:
 
     Attributes: ``bank`` (ObserverBank; a ScheduledObserverBank when ``monitor.schedule``
     has a speed range), ``window_samples`` [-], ``sample_period_s`` [s],
-    ``probe_map`` (BankProbeMap at the design speed; None for a bank of fewer than 6
-    candidates, which cannot be mapped back to the six probes).
+    ``probe_map`` (BankProbeMap at the design speed; None for a bank of fewer candidates
+    than the 2P probes of its P probe pairs, which it cannot be mapped back to).
     """
 
     bank: ObserverBank
@@ -43,7 +42,7 @@ class OfflineMonitor:
         dt = bank.sample_period_s
         window = int(round(monitor.indicators.window_s / dt))
         pmap = None
-        if len(bank.designs) >= N_PROBES:
+        if len(bank.designs) >= bank.model.config.n_probes:
             pmap = BankProbeMap(bank.designs, float(bank.designs[0].model.speed_rad_s),
                                 monitor.indicators.n_harmonics)
         return cls(bank, window, dt, pmap)
@@ -66,8 +65,9 @@ class OfflineMonitor:
         return out
 
     def probe_coefficients(self, windows) -> np.ndarray:
-        """Return y (n, H, 6) complex [m] of `WindowResult`s (`change.BankProbeMap`)."""
+        """Return y (n, H, 2P) complex [m] of `WindowResult`s (`change.BankProbeMap`)."""
         if self.probe_map is None:
-            raise ValueError(f'a baseline needs >= {N_PROBES} candidates, the bank has '
-                             f'{len(self.bank.designs)} (monitor.candidates)')
+            n_probes = self.bank.model.config.n_probes
+            raise ValueError(f'a baseline of {n_probes} probes needs >= {n_probes} candidates, '
+                             f'the bank has {len(self.bank.designs)} (monitor.candidates)')
         return np.stack([self.probe_map.probe_coefficients(w.indicators) for w in windows])

@@ -8,24 +8,24 @@ probes' synchronous (1X) vector and the twice-running-speed (2X) amplitude again
 taken on the healthy machine; a crack lowers the mean stiffness (the 1X vector moves) and
 breathes (2X appears, strongest near half a critical speed). No model is used.
 
-Per window of na samples the probe signals y1..y6 are fitted, like the bank's x_hat_a, with
-c0 + sum_k Re(Y_k e^{i k phi}) (Hann-weighted, on the measured shaft angle,
+Per window of na samples the probe signals y1..y{2P} (P probe pairs) are fitted, like the
+bank's x_hat_a, with c0 + sum_k Re(Y_k e^{i k phi}) (Hann-weighted, on the measured shaft angle,
 `indicators.harmonic_fit`). Under white probe noise of standard deviation sigma_n [m] each
 Re Y_k, Im Y_k has the variance s^2 = 2 sum w^2 / (sum w)^2 sigma_n^2 (3 sigma_n^2 / na for
 Hann). Statistics, in units of that variance:
 
-- ``t1x`` = sum_p |Y1_p - Y1_p,ref|^2 / s^2: the 1X vector change, chi-square with 12 degrees
-  of freedom on the healthy machine;
-- ``t2x`` = sum_p |Y2_p - Y2_p,ref|^2 / s^2: the 2X content (12 degrees of freedom);
-- ``total`` = t1x + t2x (24 degrees of freedom), the baseline's detection statistic.
+- ``t1x`` = sum_p |Y1_p - Y1_p,ref|^2 / s^2: the 1X vector change, chi-square with 4P degrees
+  of freedom on the healthy machine (12 for the paper rig's three pairs);
+- ``t2x`` = sum_p |Y2_p - Y2_p,ref|^2 / s^2: the 2X content (4P degrees of freedom);
+- ``total`` = t1x + t2x (8P degrees of freedom), the baseline's detection statistic.
 
 Localisation "where it can": the probe pair whose 2X change carries the most energy is the
 nearest to the crack; the located element is the one whose left node is that probe's node
 (the paper localiser's node-q-is-element-q convention; the last node maps to the last
 element). Scores are the probe pairs' shares of the 2X change energy put on those elements
 (zero elsewhere, summing to one); confidence is the top share; the other probe elements whose
-share is at least `ambiguity_ratio` times the top's are the ambiguous set. Three probe pairs
-can name three elements at best: this is what a model-free 2X watch can say about position.
+share is at least `ambiguity_ratio` times the top's are the ambiguous set. P probe pairs
+can name P elements at best: this is what a model-free 2X watch can say about position.
 
 Decision: the reference is the healthy machine's coefficients at the same speed, averaged to
 negligible noise (a long healthy record); its own noise is not added.
@@ -59,9 +59,9 @@ class BaselineSettings:
 def probe_coefficients(probes_m: np.ndarray, angle_rad: np.ndarray,
                        n_harmonics: int = 2) -> np.ndarray:
     """
-    Fit the probe harmonics of one window: (6, n_harmonics) complex Y_k [m], k = 1..H.
+    Fit the probe harmonics of one window: (2P, n_harmonics) complex Y_k [m], k = 1..H.
 
-    :param probes_m: (n, 6) probe signals y1..y6 [m].
+    :param probes_m: (n, 2P) probe signals y1..y{2P} of P probe pairs [m].
     :param angle_rad: (n,) measured shaft angle [rad].
     """
     _offset, coef = harmonic_fit(np.asarray(probes_m, float), angle_rad, n_harmonics)
@@ -88,7 +88,8 @@ class ProbeBaseline:
         """
         Bind to the probe layout.
 
-        :param probe_nodes: (3,) node numbers of the probe pairs (y1 y2 | y3 y4 | y5 y6).
+        :param probe_nodes: (P,) node numbers of the P >= 1 probe pairs (y1 y2 | y3 y4 | ...;
+            the paper rig's three: y1 y2 | y3 y4 | y5 y6).
         :param n_elements: elements of the shaft [-].
         :param node_positions_m: (n_elements + 1,) axial node positions [m].
         :param window_samples: na of the windows [-].
@@ -100,15 +101,20 @@ class ProbeBaseline:
         self.positions = 0.5 * (pos[:-1] + pos[1:])
         self.probe_elements = np.minimum(self.probe_nodes, int(n_elements))
         self.variance = coefficient_variance(window_samples, self.settings.probe_noise_m)
-        self.reference = np.zeros((6, 2), dtype=complex)
-        self.threshold = float(scipy.stats.chi2.isf(self.settings.false_alarm_rate, 24))
+        if self.probe_nodes.ndim != 1 or self.probe_nodes.size < 1:
+            raise ValueError(f'probe_nodes: one node per probe pair (>= 1), got {probe_nodes!r}')
+        n_probes = 2 * self.probe_nodes.size
+        self.reference = np.zeros((n_probes, 2), dtype=complex)
+        # t1x + t2x: Re and Im of 1X and 2X at each probe
+        self.threshold = float(scipy.stats.chi2.isf(self.settings.false_alarm_rate,
+                                                    4 * n_probes))
 
     def calibrate(self, healthy_coef: np.ndarray):
-        """Take the healthy machine's (6, >= 2) coefficients as the reference."""
+        """Take the healthy machine's (2P, >= 2) coefficients as the reference."""
         self.reference = np.asarray(healthy_coef)[:, :2].astype(complex).copy()
 
     def change(self, coef: np.ndarray) -> np.ndarray:
-        """Return the 1X and 2X changes against the reference, (6, 2) complex [m]."""
+        """Return the 1X and 2X changes against the reference, (2P, 2) complex [m]."""
         return np.asarray(coef)[:, :2] - self.reference
 
     def statistics(self, coef: np.ndarray) -> dict:

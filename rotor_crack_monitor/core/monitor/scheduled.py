@@ -132,7 +132,7 @@ class GainContinuation:
         return out
 
     def gains_at(self, speeds_rad_s) -> list:
-        """Continued gains L (n, 6) at `speeds_rad_s` (any order), one march each side."""
+        """Continued gains L (n, 2P_y) at `speeds_rad_s` (any order), one march each side."""
         speeds = np.asarray(speeds_rad_s, dtype=float)
         out = [None] * speeds.size
         up = [i for i in np.argsort(speeds) if speeds[i] >= self.anchor_rad_s]
@@ -143,7 +143,7 @@ class GainContinuation:
         return out
 
     def gain_at(self, speed_rad_s: float) -> np.ndarray:
-        """Continued gain L (n, 6) at one speed [rad/s]."""
+        """Continued gain L (n, 2P_y) at one speed [rad/s]."""
         return self.gains_at([speed_rad_s])[0]
 
 

@@ -25,8 +25,8 @@ Decisions:
    of P >= `min_passes` healthy transients of the same profile, each interpolated linearly in
    speed. One pass cannot tell its own scatter from the signature: a reference learned from one
    coast-down flags every resonance passage.
-3. **Scatter model** (`_scatter`), per harmonic k and real coordinate i (Re and Im of 6
-   probes, taken as independent: a few passes cannot carry a 12 x 12 covariance per speed):
+3. **Scatter model** (`_scatter`), per harmonic k and real coordinate i (Re and Im of the 2P
+   probes, taken as independent: a few passes cannot carry a 4P x 4P covariance per speed):
    var = floor + (dOmega_k |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's own
    scatter. The floor is the robust (median) pass-to-pass variance over all windows, the noise
    where nothing resonates; dOmega_k [Hz] is the speed offset between passes that explains the
@@ -61,7 +61,6 @@ from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.change import BankProbeMap
 from rotor_crack_monitor.core.monitor.change import BaselineError
-from rotor_crack_monitor.core.monitor.change import N_PROBES
 
 FORMAT = 'rotor_crack_monitor transient baseline'
 FORMAT_VERSION = 1
@@ -108,7 +107,7 @@ class SpeedMaps:
         self._cache = {}
 
     def at(self, speed_rad_s: float):
-        """Return (BankProbeMap, predictions {k: (n_el, 6, n_u)}) at `speed_rad_s` [rad/s]."""
+        """Return (BankProbeMap, predictions {k: (n_el, 2P, n_u)}) at `speed_rad_s` [rad/s]."""
         key = int(round(float(speed_rad_s) / self.resolution_rad_s))
         if key not in self._cache:
             if len(self._cache) > 4096:   # a long run at ever new speeds: start over
@@ -119,12 +118,12 @@ class SpeedMaps:
         return self._cache[key]
 
     def probe_coefficients(self, ind) -> np.ndarray:
-        """Return y (H, 6) complex [m] of one window, mapped at its speed."""
+        """Return y (H, 2P) complex [m] of one window, mapped at its speed."""
         return self.at(ind.speed_rad_s)[0].probe_coefficients(ind)
 
 
 def _interp_pass(speeds_hz: np.ndarray, y: np.ndarray, s_hz: float) -> np.ndarray:
-    """Linear interpolation in speed of one pass's y (n, H, 6) at s_hz; (H, 6) complex."""
+    """Linear interpolation in speed of one pass's y (n, H, 2P) at s_hz; (H, 2P) complex."""
     order = np.argsort(speeds_hz)
     s, yy = speeds_hz[order], y[order]
     j = int(np.clip(np.searchsorted(s, s_hz) - 1, 0, s.size - 2)) if s.size > 1 else 0
@@ -139,8 +138,9 @@ class TransientBaseline:
     """
     Healthy passes of a transient, their pass-to-pass scatter and the thresholds.
 
-    ``passes``: [(speeds (n_p,) [Hz], y (n_p, H, 6) complex [m])]; ``floor`` (H, 12) [m^2]
-    the pass-to-pass variance of each real coordinate [Re y; Im y] where nothing resonates,
+    ``passes``: [(speeds (n_p,) [Hz], y (n_p, H, 2P) complex [m])] of the P probe pairs it
+    was learned on (six probes on the paper rig); ``floor`` (H, 4P) [m^2] the pass-to-pass
+    variance of each real coordinate [Re y; Im y] where nothing resonates,
     with ``floor_dof`` [-] degrees of freedom; ``speed_scatter_hz`` (H,) [Hz] the speed
     offset between passes that explains the scatter on the resonances.
     """
@@ -164,6 +164,11 @@ class TransientBaseline:
         return len(self.passes)
 
     @property
+    def n_probes(self) -> int:
+        """2P, the probes (P pairs) it was learned on [-]."""
+        return int(self.floor.shape[1]) // 2
+
+    @property
     def speed_range_hz(self) -> tuple:
         """Speeds [Hz] every pass covered: (low, high)."""
         return (max(float(s.min()) for s, _ in self.passes),
@@ -175,13 +180,13 @@ class TransientBaseline:
         return lo <= abs(speed_rad_s) / TWO_PI <= hi
 
     def reference(self, speed_rad_s: float) -> np.ndarray:
-        """Mean healthy y (H, 6) complex [m] at `speed_rad_s` [rad/s] over the passes."""
+        """Mean healthy y (H, 2P) complex [m] at `speed_rad_s` [rad/s] over the passes."""
         s_hz = abs(speed_rad_s) / TWO_PI
         return np.mean([_interp_pass(s, y, s_hz) for s, y in self.passes], axis=0)
 
     def slope(self, speed_rad_s: float) -> np.ndarray:
         """
-        |d y_ref / d Omega| per real coordinate (H, 12) [m/Hz] of the mean pass.
+        |d y_ref / d Omega| per real coordinate (H, 4P) [m/Hz] of the mean pass.
 
         The larger of the two one-sided differences over one window spacing: on the top of a
         resonance the central difference of Re and Im nearly vanishes while the response
@@ -206,7 +211,7 @@ class TransientBaseline:
 
     def change_variance(self, speed_rad_s: float) -> np.ndarray:
         """
-        Variance (H, 12) [m^2] of a new window's change d = y - y_ref at a speed [rad/s].
+        Variance (H, 4P) [m^2] of a new window's change d = y - y_ref at a speed [rad/s].
 
         floor + (speed_scatter_hz |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's
         own scatter (module docstring, 2).
@@ -251,9 +256,10 @@ class TransientBaseline:
                       sources=tuple(data.get('sources', ())),
                       created_utc=str(data.get('created_utc', '')))
         h = out.floor.shape[0] if out.floor.ndim == 2 else -1
-        shapes_ok = (out.floor.shape == (h, 2 * N_PROBES)
+        n = out.floor.shape[1] // 2 if out.floor.ndim == 2 else -1   # 2P probes
+        shapes_ok = (n >= 2 and out.floor.shape == (h, 2 * n)
                      and out.speed_scatter_hz.shape == (h,)
-                     and all(y.shape == (s.size, h, N_PROBES) for s, y in out.passes))
+                     and all(y.shape == (s.size, h, n) for s, y in out.passes))
         if not shapes_ok or len(out.passes) < 2:
             raise BaselineError(f'{source}: malformed transient baseline (array shapes or '
                                 'fewer than 2 passes)')
@@ -274,6 +280,7 @@ def load_baseline(path, rig: dict = None, monitor: dict = None):
     kind = (TransientBaseline if isinstance(data, dict) and data.get('format') == FORMAT
             else change.LearnedBaseline)
     out = kind.from_dict(data, str(path))
+    change.check_probe_count(out.n_probes, path, rig)
     change.check_configurations(out, path, rig, monitor)
     return out
 
@@ -296,7 +303,7 @@ def _scatter(base: 'TransientBaseline', overlap: float):
                 w = TWO_PI * s_j
                 r.append(change._real(y_j - base.reference(w)))
                 g.append(base.slope(w))
-    r2 = np.array(r) ** 2 * p / (p - 1)                                  # (m, H, 12)
+    r2 = np.array(r) ** 2 * p / (p - 1)                                  # (m, H, 4P)
     g2 = np.array(g) ** 2
     base.floor = np.median(r2, axis=0) / 0.4549
     if not np.all(base.floor > 0):
@@ -329,9 +336,9 @@ def null_thresholds(baseline: TransientBaseline, maps: SpeedMaps, detector_harmo
     chunk = 2000
     for s_hz in np.linspace(lo, hi, n_speeds if hi > lo else 1):
         w = TWO_PI * s_hz
-        var = baseline.change_variance(w)                                  # (H, 12)
+        var = baseline.change_variance(w)                                  # (H, 4P)
         nu = np.full(var.shape, baseline.floor_dof)
-        a = _whitened_predictions(maps.at(w)[1], glr_orders, np.sqrt(var))   # (b, n_el, 12, 2u)
+        a = _whitened_predictions(maps.at(w)[1], glr_orders, np.sqrt(var))   # (b, n_el, 4P, 2u)
         glr, hot = np.empty(draws), np.empty(draws)
         for i in range(0, draws, chunk):
             m = min(chunk, draws - i)
@@ -347,13 +354,13 @@ def null_thresholds(baseline: TransientBaseline, maps: SpeedMaps, detector_harmo
 
 
 def _whitened_predictions(predictions: dict, orders, sd: np.ndarray) -> np.ndarray:
-    """Real forms of the predictions divided by the change's sd: (b, n_el, 12, 2u)."""
+    """Real forms of the predictions divided by the change's sd: (b, n_el, 4P, 2u)."""
     return np.stack([change._real_operator(predictions[k]) / sd[k - 1][None, :, None]
                      for k in orders])
 
 
 def _glr_identity(z: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """GLR per element of whitened z (..., b, 12) on whitened predictions a: (..., n_el)."""
+    """GLR per element of whitened z (..., b, 4P) on whitened predictions a: (..., n_el)."""
     m = np.swapaxes(a, -1, -2) @ a                                         # (b, e, 2u, 2u)
     g = np.einsum('beij,...bi->...bej', a, z)                               # (..., b, e, 2u)
     f = np.linalg.solve(m, g[..., None])[..., 0]
@@ -363,7 +370,7 @@ def _glr_identity(z: np.ndarray, a: np.ndarray) -> np.ndarray:
 def learn_transient(passes, *, maps: SpeedMaps, monitor, rig: dict, monitor_fp: dict,
                     sources=()) -> TransientBaseline:
     """
-    Learn a `TransientBaseline` from healthy passes [(speeds (n,) [rad/s], y (n, H, 6))].
+    Learn a `TransientBaseline` from healthy passes [(speeds (n,) [rad/s], y (n, H, 2P))].
 
     :param monitor: MonitorConfig (windows, detector harmonics and rate, transient and change
         settings); ``rig``, ``monitor_fp``: the configurations the file is tied to.
@@ -421,6 +428,7 @@ class TransientMonitor:
         self.baseline = baseline
         self.maps = maps
         self.matched = maps.matched
+        self.n_probes = change.check_bank_probes(baseline.n_probes, self.matched)
         self.settings = change.ChangeSettings() if settings is None else settings
         self.detector_orders = tuple(int(k) for k in detector_harmonics)
         self.glr_orders = tuple(int(k) for k in self.matched.orders)
@@ -434,7 +442,7 @@ class TransientMonitor:
         return self.baseline.in_range(ind.speed_rad_s)
 
     def _window(self, ind):
-        """(d (H, 6), sd (H, 12), predictions) of one window at its speed."""
+        """(d (H, 2P), sd (H, 4P), predictions) of one window at its speed."""
         if self._last is not None and self._last[0] is ind:   # detect, then locate: once
             return self._last[1]
         pmap, pred = self.maps.at(ind.speed_rad_s)
@@ -446,7 +454,7 @@ class TransientMonitor:
     def statistics(self, ind) -> dict:
         """Return {'glr', 'hotelling'} [-] and 'glr_elements' (n_el,) of one window."""
         d, sd, pred = self._window(ind)
-        z = change._real(d) / sd                                            # (H, 12)
+        z = change._real(d) / sd                                            # (H, 4P)
         glr = _glr_identity(z[[k - 1 for k in self.glr_orders]],
                             _whitened_predictions(pred, self.glr_orders, sd))
         return {'glr': float(glr.max()), 'glr_elements': glr,
@@ -473,9 +481,9 @@ class TransientMonitor:
         chi2 = 0.0
         for k in self.glr_orders:
             dk = change._real(d[k - 1])
-            w = 1.0 / np.sqrt(sd[k - 1] ** 2 + gamma ** 2 * float(dk @ dk) / N_PROBES)
+            w = 1.0 / np.sqrt(sd[k - 1] ** 2 + gamma ** 2 * float(dk @ dk) / self.n_probes)
             z = dk * w
-            a = change._real_operator(pred[k]) * w[None, :, None]           # (n_el, 12, 2u)
+            a = change._real_operator(pred[k]) * w[None, :, None]           # (n_el, 4P, 2u)
             g = np.einsum('eij,i->ej', a, z)
             coef = np.linalg.solve(np.einsum('eij,eik->ejk', a, a), g[..., None])[..., 0]
             chi2 = chi2 + float(z @ z) - np.einsum('ej,ej->e', g, coef)
@@ -487,7 +495,7 @@ class TransientMonitor:
 
 
 def transient_passes(offline, records, monitor, maps: SpeedMaps, progress=None) -> list:
-    """Run the bank over healthy transient records; [(speeds (n,) [rad/s], y (n, H, 6))]."""
+    """Run the bank over healthy transient records; [(speeds (n,) [rad/s], y (n, H, 2P))]."""
     out = []
     for rec in records:
         wins = offline.windows(rec, monitor, progress=progress)

@@ -21,7 +21,7 @@ Probe runout (`ProbeRunout`)
     magnetism) runout: a gap reading locked to the shaft angle, whatever the speed. Probe p reads
     y_p + sum_k Re(R_pk e^{i k phi}), phi the TRUE shaft angle, k = 1..4. |R_pk| =
     pp_k / 2 (1 + s u), u uniform in [-1, 1] (s = `amplitude_spread`), arg R_pk uniform in
-    [0, 2 pi), drawn per probe and harmonic from the seed (the six probes' tracks are
+    [0, 2 pi), drawn per probe and harmonic from the seed (the probes' tracks are
     independent: x and y of one pair see different defects). typical pp: 1X 3 um, 2X 1.5 um,
     3X 0.5 um, 4X 0.3 um, +-30 % per probe (API 670 allows 6 um or 25 % of the vibration limit
     combined; a few um is normal); severe: 3x those (9, 4.5, 1.5, 0.9 um).
@@ -421,7 +421,7 @@ class ProbeNoiseStream:
     noise : ProbeNoise
     sample_rate_hz : fs [Hz]
     rng : numpy.random.Generator, used for this stream only
-    n_channels : number of probes [-]
+    n_channels : number of probes 2P [-] (6: the paper rig's three pairs)
 
     """
 
@@ -467,7 +467,11 @@ class ProbeNuisances:
     """
 
     def __init__(self, settings: NuisanceSettings, sample_rate_hz: float, n_probes: int = 6):
-        """Draw the runout vectors and gains; set up the noise stream."""
+        """
+        Draw the runout vectors and gains of `n_probes` = 2P probes; set up the noise stream.
+
+        The default 6 is the paper rig's three pairs; the simulator passes its rig's 2P.
+        """
         self.settings = settings
         rngs = streams(settings.seed)
         machine = rngs if settings.machine_seed < 0 else streams(settings.machine_seed)

@@ -12,7 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-PROBE_NAMES = ('y1', 'y2', 'y3', 'y4', 'y5', 'y6')
+
+def probe_names(n_pairs: int) -> tuple[str, ...]:
+    """Return the probe channel names y1..y{2P} of P >= 1 probe pairs (the paper rig's y1..y6)."""
+    if n_pairs < 1:
+        raise ValueError(f'a rig has at least one probe pair, got {n_pairs}')
+    return tuple(f'y{i}' for i in range(1, 2 * n_pairs + 1))
 
 
 @dataclass(frozen=True)
@@ -23,7 +28,9 @@ class RigRecord:
     Attributes
     ----------
     t_s : (n,) sample times on the rig clock [s], strictly increasing
-    probes_m : (n, 6) displacements y1..y6 [m]; (y1, y2) = (x, y) at probe pair 1, ...
+    probes_m : (n, 2 P) displacements y1..y{2P} [m] of P >= 1 probe pairs in config order;
+        (y1, y2) = (x, y) at probe pair 1, ... (P = `RigConfig.n_probe_pairs`; (n, 6) on the
+        paper rig)
     amb_force_n : (n, 2 P) exciter forces [Fx1, Fy1, Fx2, Fy2, ...] [N], one pair per
         exciter in config order (P = `RigConfig.n_force_pairs`; (n, 2) for the paper's AMB)
     shaft_angle_rad : (n,) shaft angle phi [rad], unwrapped (continuous)
@@ -42,15 +49,17 @@ class RigRecord:
         n = np.shape(self.t_s)[0] if np.ndim(self.t_s) == 1 else -1
         force = np.shape(self.amb_force_n)
         columns = 2 * max(1, force[1] // 2) if len(force) == 2 else 2   # (n, 2 P), P >= 1
-        shapes = {'t_s': (n,), 'probes_m': (n, 6), 'amb_force_n': (n, columns),
+        probes = np.shape(self.probes_m)
+        n_probes = 2 * max(1, probes[1] // 2) if len(probes) == 2 else 2   # (n, 2 P), P >= 1
+        shapes = {'t_s': (n,), 'probes_m': (n, n_probes), 'amb_force_n': (n, columns),
                   'shaft_angle_rad': (n,), 'shaft_speed_rad_s': (n,)}
         for name, shape in shapes.items():
             value = getattr(self, name)
             if n < 0 or np.shape(value) != shape:
                 raise ValueError(f'RigRecord.{name}: shape {np.shape(value)}, expected '
                                  f'{shape} (n = number of samples'
-                                 + (', two columns per exciter)' if name == 'amb_force_n'
-                                    else ')'))
+                                 + {'amb_force_n': ', two columns per exciter)',
+                                    'probes_m': ', two columns per probe pair)'}.get(name, ')'))
 
     def __len__(self) -> int:
         """Return the number of samples n."""
@@ -90,3 +99,8 @@ class RigRecord:
     def n_force_pairs(self) -> int:
         """Return the number P of exciter force pairs [Fx, Fy] in `amb_force_n`."""
         return int(self.amb_force_n.shape[1]) // 2
+
+    @property
+    def n_probe_pairs(self) -> int:
+        """Return the number P of probe pairs in `probes_m` (y1..y{2P})."""
+        return int(self.probes_m.shape[1]) // 2

@@ -548,7 +548,7 @@ class RigSimulator:
         """
         Integrate (q, v) in place over n_samples samples from step first_step.
 
-        Returns (probes (n, 6) [m], true angle (n,) [rad], true speed (n,) [rad/s]) at the
+        Returns (probes (n, 2P) [m], true angle (n,) [rad], true speed (n,) [rad/s]) at the
         samples.
         """
         steps = n_samples * self.decimation
@@ -583,7 +583,7 @@ class RigSimulator:
         Integrate at a varying set speed, refactorising between samples when it leaves the band.
 
         phi (n_steps + 1,) [rad], point (n_steps + 1, k) [N] and set_speed (n_steps + 1,)
-        [rad/s] are on the step nodes; returns the (n_steps // decimation, 6) probes [m]. A
+        [rad/s] are on the step nodes; returns the (n_steps // decimation, 2P) probes [m]. A
         segment runs while |Omega_set - Omega_ref| <= tolerance (at least one sample); the
         next one starts refactorised at the set speed of its first node.
         """
@@ -605,7 +605,7 @@ class RigSimulator:
 
     def _read_probes(self, recorded: np.ndarray) -> np.ndarray:
         """
-        Probe signals (n, 6) [m] from the recorded DOFs (n, k) (`_probe_index`).
+        Probe signals (n, 2P) [m] of P probe pairs from the recorded DOFs (n, k) (`_probe_index`).
 
         einsum, not a BLAS product, so each row rounds alike wherever a streamed chunk ends.
         """
@@ -646,7 +646,7 @@ class RigSimulator:
         n_samples = int(n_samples)
         if n_samples < 0:
             raise ValueError(f'n_samples must be >= 0, got {n_samples}')
-        probes = np.zeros((n_samples, 6))
+        probes = np.zeros((n_samples, self.rig.n_probes))
         angle = np.zeros(n_samples)
         speed = np.zeros(n_samples)
         per_chunk = max(1, _CHUNK_STEPS // self.decimation)
