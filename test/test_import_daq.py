@@ -194,7 +194,7 @@ def _missed_pulse(cols):
     (_no_pulses, {}, '0 keyphasor pulses found; need at least 3'),
     (None, {'keyphasor': {'channel': 'KP', 'threshold_v': 9.0}}, '0 keyphasor pulses found'),
     (_missed_pulse, {}, 'a missed pulse'),
-    (None, {'probes': []}, 'expected a list of 3 probe pairs'),
+    (None, {'probes': []}, 'expected a list of one or more probe pairs'),
     (None, {'wrong': 1}, "unknown key 'wrong'"),
 ])
 def test_bad_files_exit_2_naming_the_problem(tmp_path, capsys, edit, map_changes, message):

@@ -67,7 +67,7 @@ def add_arguments(parser):
 
 def probe_harmonics(model, loads, crack, speed_rad_s, orders, static_force=None):
     """
-    Return ({k: (6,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (6,) mean [m]).
+    Return ({k: (2P,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (2P,) mean [m]).
 
     `static_force` (n_dof,) [N]: a constant load added to gravity, or None.
     """
@@ -78,16 +78,16 @@ def probe_harmonics(model, loads, crack, speed_rad_s, orders, static_force=None)
     t = np.arange(N_PHASE) / N_PHASE * 2.0 * np.pi / speed_rad_s
     # the gravity/unbalance family only: the exciter's tones are not shaft harmonics
     x = ss.families[0].displacement(t)
-    y = x @ model.probe_selection[:, model.lateral_dofs].T            # (N_PHASE, 6)
+    y = x @ model.probe_selection[:, model.lateral_dofs].T            # (N_PHASE, 2P)
     spec = np.fft.fft(y, axis=0) / N_PHASE
     return {k: 2.0 * spec[k] for k in orders}, spec[0].real
 
 
 def evaluate(matched, y, sigma_p, n_samples, false_alarm_rate, likelihood_ratio):
     """
-    Return the expected statistics of one crack's coefficients `y` {k: (6,)} [-].
+    Return the expected statistics of one crack's coefficients `y` {k: (2P,)} [-].
 
-    sigma_p (6,) probe noise std [m]; the probes are whitened by it.
+    sigma_p (2P,) probe noise std [m]; the probes are whitened by it.
     """
     from rotor_crack_monitor.core.monitor.identifiability import noncentralities
 
@@ -154,7 +154,7 @@ def run(args):
              if static is not None else ''))
     print('  static sag at the probes [um]: ' + ', '.join(f'{1e6 * s:.2f}' for s in sag))
     print('  healthy 1X at the probes [um]: ' + ', '.join(f'{1e6 * a:.3f}' for a in amp_1x))
-    levels = {f'{1e6 * args.noise_m:g} um': np.full(6, args.noise_m),
+    levels = {f'{1e6 * args.noise_m:g} um': np.full(rig.n_probes, args.noise_m),
               f'{100 * args.noise_1x:g} % of 1X': args.noise_1x * amp_1x}
     rows = []
     for e in matched.elements:
@@ -181,12 +181,14 @@ def run(args):
                 'locate_needed_s': args.record_s * gap / margin if margin > 0 else np.inf}
         rows.append(row)
     names = list(levels)
-    print(f'  {"el":>3} {"z [m]":>6} {"2X b1 [m]":>10} {"2X mid":>10} {"2X b2":>10}'
+    # the 2X amplitude of each pair's first (x) probe [m]
+    print(f'  {"el":>3} {"z [m]":>6}'
+          + ''.join(f' {"2X " + pair.name:>10.10}' for pair in rig.probes)
           + ''.join(f' | {n:>14}: {"T/thr":>8} {"margin":>8} det loc {"need_s":>8}'
                     for n in names))
     for r in rows:
         a2 = r['amp_2x_m']
-        line = f'  {r["element"]:>3} {r["z_m"]:6.3f} {a2[0]:10.2e} {a2[2]:10.2e} {a2[4]:10.2e}'
+        line = f'  {r["element"]:>3} {r["z_m"]:6.3f}' + ''.join(f' {a:10.2e}' for a in a2[::2])
         for n in names:
             v = r[n]
             need = max(v['detect_needed_s'], v['locate_needed_s'])

@@ -35,7 +35,7 @@ def add_arguments(parser):
 
 
 def _baseline(sim, n_steps):
-    """Dense Newmark on the simulator's lateral system from its current state; (n, 6) probes."""
+    """Dense Newmark on the simulator's lateral system from its current state; (n, 2P) probes."""
     from rotor_crack_monitor.core.rig import integrate
 
     dn = integrate.DenseNewmark(sim._mass, sim._damping, sim._stiffness, sim.step_s,
@@ -54,7 +54,7 @@ def _baseline(sim, n_steps):
     a = integrate.consistent_acceleration(sim._mass, sim._damping,
                                           sim.integrator.stiffness_at(sim.shaft_angle(t0)),
                                           q, v, force(t0))
-    out = np.zeros((n_steps, 6))
+    out = np.zeros((n_steps, sim.rig.n_probes))
     for n in range(n_steps):
         out[n] = sim._read_probes(q[sim._probe_index][None, :])[0]
         t = t0 + (n + 1) * sim.step_s

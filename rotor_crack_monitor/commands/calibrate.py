@@ -83,7 +83,8 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
                 'calibrate on records at the running speed')
         if windows:
             ys.append(offline.probe_coefficients(windows))
-    y = np.concatenate(ys) if ys else np.zeros((0, monitor.indicators.n_harmonics, 6), complex)
+    y = np.concatenate(ys) if ys else np.zeros(
+        (0, monitor.indicators.n_harmonics, rig.n_probes), complex)   # (n, H, 2P)
     runout = None
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)

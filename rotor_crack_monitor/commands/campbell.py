@@ -5,7 +5,7 @@
 
 Prints the forward (and backward) critical speeds of the rig, writes ``campbell.png``
 (forward and backward whirl branches, the 1X line, the running speed, the critical speeds)
-and ``fig6_frf.png`` (receptance from the AMB force to the six probes, full model against the
+and ``fig6_frf.png`` (receptance from the AMB force to the probes, full model against the
 reduced r = 6 model, magnitude and phase, like the paper's Fig 6) into ``--out``.
 """
 
@@ -112,9 +112,10 @@ def plot_fig6(path, comparison, n_dof):
 
     f = comparison.freqs_hz
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    colours = ('tab:blue', 'tab:orange', 'tab:green')
+    n_probes = comparison.full.shape[1]   # 2P
+    colours = [f'C{k}' for k in range(n_probes // 2)]   # tab:blue, tab:orange, tab:green, ...
     for col, (inp, name) in enumerate(((0, 'Fx'), (1, 'Fy'))):
-        for k, probe in enumerate(range(inp, 6, 2)):  # x probes for Fx, y probes for Fy
+        for k, probe in enumerate(range(inp, n_probes, 2)):  # x probes for Fx, y for Fy
             h_full = comparison.full[:, probe, inp]
             h_red = comparison.reduced[:, probe, inp]
             label = f'y{probe + 1}'

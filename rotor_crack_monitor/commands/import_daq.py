@@ -5,7 +5,8 @@
 
 Reads a data-acquisition export, converts it with the map file (`io.daq`; units, probe
 mounting angles, keyphasor to shaft angle and speed; `docs/import_daq.md`) and writes a rig
-bag with the streams the simulator writes (``/rig/probes`` y1..y6 [m], ``/rig/amb_force``
+bag with the streams the simulator writes (``/rig/probes`` y1..y{2P} [m] of the map's P probe
+pairs, ``/rig/amb_force``
 fx, fy [N], ``/rig/shaft`` angle [rad], speed [rad/s]) at the export's sample rate, plus
 ``/rig/info`` naming the source. `analyze`, `report` and `player` read it; `analyze`
 resamples a rate other than the observers' (`core.monitor.resample`). Bad input (a missing
@@ -29,9 +30,10 @@ def add_arguments(parser):
     parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
                         help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
     parser.add_argument('--rig-config', metavar='RIG.yaml',
-                        help='rig the export was taken on: its exciters fix the force '
-                             'channels, and the bag carries it on /rig/info (needed for a '
-                             'map with several exciters)')
+                        help='rig the export was taken on: its exciters and probe pairs fix '
+                             'the force and probe channels, and the bag carries it on '
+                             '/rig/info (needed for a map with several exciters, or with '
+                             'other than three probe pairs)')
 
 
 def run(args):
@@ -54,6 +56,11 @@ def run(args):
     elif daq_map['amb'] is not None and len(daq_map['amb']) > 1:
         raise ValueError(f'{args.map}: daq_map.amb maps {len(daq_map["amb"])} exciters: give '
                          '--rig-config (the rig they belong to, so that the bag says so)')
+    elif len(daq_map['probes']) != 3:
+        # a bag without a rig on /rig/info is read as the paper rig's three pairs
+        raise ValueError(f'{args.map}: daq_map.probes maps {len(daq_map["probes"])} probe '
+                         'pairs: give --rig-config (the rig they belong to, so that the bag '
+                         'says so)')
     table = daq.read_daq_table(args.file, daq_map['delimiter'])
     record, notes = daq.daq_to_record(table, daq_map, source=str(args.file), rig=rig)
     for note in notes:

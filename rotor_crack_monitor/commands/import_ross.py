@@ -47,9 +47,9 @@ def add_arguments(parser):
     parser.add_argument('file', metavar='ROTOR', help='ROSS rotor file (Rotor.save: .toml, .json)')
     parser.add_argument('--out', required=True, metavar='RIG.yaml', help='rig YAML to write')
     parser.add_argument('--force', action='store_true', help='overwrite an existing --out')
-    parser.add_argument('--probe-nodes', type=_ints, metavar='N1,N2,N3',
-                        help='nodes of the three probe pairs (default: bearing 1, midway '
-                             'between the first two bearings, bearing 2)')
+    parser.add_argument('--probe-nodes', type=_ints, metavar='N1,N2,...',
+                        help='nodes of the probe pairs, one pair each (default three: '
+                             'bearing 1, midway between the first two bearings, bearing 2)')
     parser.add_argument('--probe-angles-deg', type=_floats, metavar='A,B',
                         help='axes of every probe pair [deg from +x towards +y] (default 0,90)')
     parser.add_argument('--exciter-node', type=int, metavar='N', action='append',

@@ -64,9 +64,6 @@ TRANSIENT_FIGURES = (
 TRANSIENT_SPAN = 0.05        # (max - min) / mean speed above which a record is a transient [-]
 TRACK_REVOLUTIONS = 8.0      # revolutions per Bode / polar point [-]
 CASCADE_BLOCK_S = 1.0        # cascade block length [s]
-PROBE_NAMES = ('y1 (pair 1 x)', 'y2 (pair 1 y)', 'y3 (pair 2 x)', 'y4 (pair 2 y)',
-               'y5 (pair 3 x)', 'y6 (pair 3 y)')
-PAIR_NAMES = ('pair 1, near bearing 1', 'pair 2, at the AMB', 'pair 3, near bearing 2')
 UM = 1e6                     # m -> um (display only)
 DANGER_WINDOWS = 5           # the localiser node's default danger_windows [-]
 LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
@@ -90,6 +87,18 @@ def add_arguments(parser):
                              f'(default {DANGER_WINDOWS})')
 
 
+def probe_labels(n_pairs: int) -> tuple:
+    """Return the labels of the 2P probes of P pairs: 'y1 (pair 1 x)', 'y2 (pair 1 y)', ..."""
+    return tuple(f'y{2 * p + j + 1} (pair {p + 1} {axis})' for p in range(int(n_pairs))
+                 for j, axis in enumerate('xy'))
+
+
+def pair_labels(rig) -> tuple:
+    """Return a title per probe pair of `rig` (RigConfig): its number, name and node."""
+    return tuple(f'pair {p + 1}, {pair.name} (node {pair.node})'
+                 for p, pair in enumerate(rig.probes))
+
+
 def vector_trends(record, window_s, orders=(1, 2)):
     """
     Return the kX vectors of every probe over tumbling windows of `window_s` [s].
@@ -98,7 +107,7 @@ def vector_trends(record, window_s, orders=(1, 2)):
     -------
     dict
         ``t_s`` (w,) window centres [s], ``speed_hz`` (w,), and per order k ``amp_pp_m_<k>``
-        (w, 6) peak-to-peak amplitude [m] (2 |C_k|) and ``lag_deg_<k>`` (w, 6) phase lag
+        (w, 2P) peak-to-peak amplitude [m] (2 |C_k|) and ``lag_deg_<k>`` (w, 2P) phase lag
         -arg C_k [deg] in [0, 360).
 
     """
@@ -232,7 +241,7 @@ def _fig_campbell(plt, model, running_hz):
     return fig
 
 
-def _fig_orbits(plt, record, n_rev=5):
+def _fig_orbits(plt, record, titles, n_rev=5):
     from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 
     speed = float(np.mean(record.shaft_speed_rad_s))
@@ -243,7 +252,10 @@ def _fig_orbits(plt, record, n_rev=5):
     off, coef = harmonic_fit(record.probes_m[sl], phi, 1)
     filt = off[None, :] + np.real(coef[:, 0][None, :] * np.exp(1j * phi)[:, None])
     marks = np.flatnonzero(np.diff(np.floor(phi / (2 * np.pi))) > 0) + 1  # reference passes
-    fig, axes = plt.subplots(1, 3, figsize=(11, 3.9))
+    labels = probe_labels(record.n_probe_pairs)
+    fig, axes = plt.subplots(1, record.n_probe_pairs, figsize=(max(4.0, 3.7 * len(titles)), 3.9),
+                             squeeze=False)
+    axes = axes[0]
     for p, ax in enumerate(axes):
         x, y = record.probes_m[sl, 2 * p] * UM, record.probes_m[sl, 2 * p + 1] * UM
         fx, fy = filt[:, 2 * p] * UM, filt[:, 2 * p + 1] * UM
@@ -251,9 +263,9 @@ def _fig_orbits(plt, record, n_rev=5):
         ax.plot(fx, fy, lw=1.2, color='C3', label='1X filtered')
         ax.plot(x[marks], y[marks], 'o', ms=4, color='k', label='reference mark')
         ax.set_aspect('equal', adjustable='datalim')
-        ax.set_xlabel(f'{PROBE_NAMES[2 * p].split()[0]} [um]')
-        ax.set_ylabel(f'{PROBE_NAMES[2 * p + 1].split()[0]} [um]')
-        ax.set_title(PAIR_NAMES[p], fontsize=9)
+        ax.set_xlabel(f'{labels[2 * p].split()[0]} [um]')
+        ax.set_ylabel(f'{labels[2 * p + 1].split()[0]} [um]')
+        ax.set_title(titles[p], fontsize=9)
     axes[0].legend(fontsize=7)
     fig.suptitle(f'Orbits, last {n_rev} revolutions (equal scales)')
     fig.tight_layout()
@@ -263,11 +275,11 @@ def _fig_orbits(plt, record, n_rev=5):
 def _fig_trends(plt, trends):
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
     t = trends['t_s']
+    labels = probe_labels(trends['amp_pp_m_1'].shape[1] // 2)
     for col, k in enumerate((1, 2)):
-        for p in range(6):
-            axes[0, col].plot(t, trends[f'amp_pp_m_{k}'][:, p] * UM, '.-', lw=0.8,
-                              label=PROBE_NAMES[p])
-            axes[1, col].plot(t, trends[f'lag_deg_{k}'][:, p], '.', label=PROBE_NAMES[p])
+        for p, label in enumerate(labels):
+            axes[0, col].plot(t, trends[f'amp_pp_m_{k}'][:, p] * UM, '.-', lw=0.8, label=label)
+            axes[1, col].plot(t, trends[f'lag_deg_{k}'][:, p], '.', label=label)
         axes[0, col].set_ylabel(f'{k}X amplitude [um pp]')
         axes[0, col].set_yscale('log')
         axes[1, col].set_ylabel(f'{k}X phase lag [deg]')
@@ -291,8 +303,8 @@ def _fig_spectra(plt, record, hist, q_index, window_s):
     q = int(hist['candidates'][q_index])
     fig, axes = plt.subplots(3, 1, figsize=(10, 8))
     floor = 1e-7 * np.max(amp)          # 140 dB of range: below is numerical noise
-    for p in range(6):
-        axes[0].semilogy(f, np.maximum(2 * amp[:, p], floor) * UM, lw=0.8, label=PROBE_NAMES[p])
+    for p, label in enumerate(probe_labels(record.n_probe_pairs)):
+        axes[0].semilogy(f, np.maximum(2 * amp[:, p], floor) * UM, lw=0.8, label=label)
     axes[0].set_ylabel('probe [um pp]')
     axes[0].legend(fontsize=6, ncol=3)
     # x_hat_a is the auxiliary oscillator's state, not a shaft displacement: kept in SI [m]
@@ -412,8 +424,8 @@ def _fig_bode(plt, track, critical_hz):
     fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
     for j, k in enumerate((1, 2)):
         amp, lag = track.amplitude_pp_m(k) * UM, track.lag_deg(k)
-        for p in range(amp.shape[1]):
-            axes[0, j].plot(track.speed_hz, amp[:, p], lw=0.9, label=PROBE_NAMES[p])
+        for p, label in enumerate(probe_labels(amp.shape[1] // 2)):
+            axes[0, j].plot(track.speed_hz, amp[:, p], lw=0.9, label=label)
             axes[1, j].plot(track.speed_hz, lag[:, p], '.', ms=2)
         for ax in axes[:, j]:
             ax.axvline(marks[k], color='k', ls='--', lw=0.8)
@@ -434,8 +446,8 @@ def _fig_polar(plt, track):
     for j, k in enumerate((1, 2)):
         ax = axes[j]
         amp, lag = track.amplitude_pp_m(k) * UM, np.radians(track.lag_deg(k))
-        for p in range(amp.shape[1]):
-            ax.plot(lag[:, p], amp[:, p], lw=0.8, label=PROBE_NAMES[p])
+        for p, label in enumerate(probe_labels(amp.shape[1] // 2)):
+            ax.plot(lag[:, p], amp[:, p], lw=0.8, label=label)
             ax.plot(lag[0, p], amp[0, p], 'o', ms=3, color=ax.lines[-1].get_color())
         ax.set_title(f'{k}X [um pp] at lag [deg]; dot: {track.speed_hz[0]:.1f} Hz '
                      f'(start), line to {track.speed_hz[-1]:.1f} Hz', fontsize=8)
@@ -477,10 +489,12 @@ def transient_figures(plt, record, model) -> dict:
     track = track_orders(record.t_s, record.probes_m, record.shaft_angle_rad,
                          record.shaft_speed_rad_s, orders=(1, 2),
                          revolutions=TRACK_REVOLUTIONS)
-    spectra = cascade(record.t_s, record.probes_m[:, 2], record.shaft_speed_rad_s,
+    probe = 2 if record.n_probe_pairs > 1 else 0   # y3, pair 2 x (the paper's AMB); else y1
+    spectra = cascade(record.t_s, record.probes_m[:, probe], record.shaft_speed_rad_s,
                       CASCADE_BLOCK_S)
     return {'bode': _fig_bode(plt, track, critical), 'polar': _fig_polar(plt, track),
-            'cascade': _fig_cascade(plt, *spectra, critical, PROBE_NAMES[2])}
+            'cascade': _fig_cascade(plt, *spectra, critical,
+                                    probe_labels(record.n_probe_pairs)[probe])}
 
 
 def _table(header, rows) -> str:
@@ -531,8 +545,8 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
                 ('max statistic [-]', max(res['statistic'])), ('threshold [-]', res['threshold']),
                 ('windows detected', f'{res["detected_windows"]} of {res["n_windows"]}')]
     vec_rows = []
-    for p in range(6):
-        vec_rows.append((PROBE_NAMES[p],
+    for p, label in enumerate(probe_labels(record.n_probe_pairs)):
+        vec_rows.append((label,
                          *(f'{trends[f"amp_pp_m_{k}"][-1, p] * UM:.4g}' for k in (1, 2)),
                          *(f'{trends[f"lag_deg_{k}"][-1, p]:.1f}' for k in (1, 2))))
     alarm_rows = [(f'{w["t_start_s"]:.3f}', f'{w["t_end_s"]:.3f}', f'{w["statistic_max"]:.4g}',
@@ -632,7 +646,7 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
     running_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
     figures = {
         'campbell': _png(_fig_campbell(plt, hist['model'], running_hz)),
-        'orbits': _png(_fig_orbits(plt, record)),
+        'orbits': _png(_fig_orbits(plt, record, pair_labels(rig))),
         'vector_trends': _png(_fig_trends(plt, trends)),
         'spectra': _png(_fig_spectra(plt, record, hist, q_index, monitor.indicators.window_s)),
         'indicators': _png(_fig_indicators(plt, res, hist['candidates'])),

@@ -36,8 +36,9 @@ from rotor_crack_monitor.io.contract import check_block
 from rotor_crack_monitor.io.contract import decode_multiarray
 from rotor_crack_monitor.io.contract import fill_multiarray
 from rotor_crack_monitor.io.contract import FLOAT64_MULTIARRAY
-from rotor_crack_monitor.io.contract import force_layout_hint
+from rotor_crack_monitor.io.contract import layout_hint
 from rotor_crack_monitor.io.contract import PROBES
+from rotor_crack_monitor.io.contract import probes_spec
 from rotor_crack_monitor.io.contract import QOS_BLOCK_STREAM
 from rotor_crack_monitor.io.contract import QOS_LATCHED
 from rotor_crack_monitor.io.contract import resolve_name
@@ -45,7 +46,9 @@ from rotor_crack_monitor.io.contract import RIG_INFO_NAME
 from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
 from rotor_crack_monitor.io.contract import rig_namespace as contract_rig_namespace
 from rotor_crack_monitor.io.contract import rig_record_blocks
+from rotor_crack_monitor.io.contract import rig_streams
 from rotor_crack_monitor.io.contract import SHAFT
+from rotor_crack_monitor.io.contract import StreamLayout
 from rotor_crack_monitor.io.contract import STRING
 
 #: rosbag2 metadata format written (Jazzy writes 9).
@@ -477,7 +480,7 @@ def write_rig_record(path, record, block_size, info=None):
     n = streams[PROBES.topic].shape[0]
     if n < 1:
         raise ValueError('cannot write an empty RigRecord')
-    specs = (PROBES, amb_force_spec(record.n_force_pairs), SHAFT)
+    specs = (probes_spec(record.n_probe_pairs), amb_force_spec(record.n_force_pairs), SHAFT)
     with BagWriter(path) as bag:
         for spec in specs:
             bag.add_stream(spec)
@@ -499,15 +502,27 @@ def info_force_pairs(info) -> int:
     return max(1, len(exciters)) if isinstance(exciters, list) else 1
 
 
+def info_probe_pairs(info) -> int:
+    """
+    Return the probe pairs of the rig described in run metadata (``/rig/info``), 3 if none.
+
+    The number of ``rig.probes`` (>= 1); no rig or no probe list: the paper rig's three.
+    """
+    rig = info.get('rig') if isinstance(info, dict) else None
+    probes = rig.get('probes') if isinstance(rig, dict) else None
+    return len(probes) if isinstance(probes, list) and probes else 3
+
+
 def read_rig_record(path, rig=None):
     """
     Read the rig streams of a bag into one ``RigRecord`` (see :func:`read_rig_info`).
 
     :param path: rosbag2 directory holding ``/rig/probes``, ``/rig/amb_force`` and
         ``/rig/shaft`` (and optionally ``/rig/info``).
-    :param rig: the rig config whose exciters fix the force channels
-        (`contract.amb_force_spec`); None: the rig of the bag's ``/rig/info``
-        (`info_force_pairs`), one pair without one.
+    :param rig: the rig config whose exciters and probe pairs fix the force and probe
+        channels (`contract.amb_force_spec`, `contract.probes_spec`); a number: the force
+        pairs of a rig with three probe pairs; None: the rig of the bag's ``/rig/info``
+        (`info_force_pairs`, `info_probe_pairs`), one force and three probe pairs without one.
     :return: :class:`rotor_crack_monitor.core.rig.records.RigRecord`, blocks concatenated in
         time order, over the time span all three streams cover (a live recording may begin or
         end with whole blocks that only some streams hold).
@@ -517,11 +532,12 @@ def read_rig_record(path, rig=None):
     path = pathlib.Path(path)
     if rig is None:
         try:
-            rig = info_force_pairs(read_rig_info(path))
+            info = read_rig_info(path)
+            rig = StreamLayout(info_probe_pairs(info), info_force_pairs(info))
         except BagError:   # unreadable metadata: the streams are still the record
-            rig = 1
-    force = amb_force_spec(rig)
-    specs = (PROBES, force, SHAFT)
+            rig = StreamLayout()
+    probes, force, shaft = rig_streams(rig).values()
+    specs = (probes, force, shaft)
     namespace = rig_namespace(path)
     in_bag = {resolve_name(spec.name, namespace): spec.topic for spec in specs}
     blocks = {spec.topic: [] for spec in specs}
@@ -530,7 +546,7 @@ def read_rig_record(path, rig=None):
         if tuple(channels) != spec.channels:
             raise BagError(f'{path}: {topic} has channels {spec.label!r} expected, got '
                            f'{",".join(c.label for c in channels)!r}'
-                           f'{force_layout_hint(channels, spec)}')
+                           f'{layout_hint(channels, spec)}')
         blocks[spec.topic].append(block)
     data = {}
     for spec in specs:

@@ -108,8 +108,9 @@ def _ch(text):
     return Channel(name, unit)
 
 
-#: Displacement probes: pair 1 near bearing 1 (y1 horizontal, y2 vertical), pair 2 near the
-#: AMB (y3, y4), pair 3 near bearing 2 (y5, y6). Metres.
+#: Displacement probes of the paper rig: pair 1 near bearing 1 (y1 horizontal, y2 vertical),
+#: pair 2 near the AMB (y3, y4), pair 3 near bearing 2 (y5, y6). Metres. The stream of a rig
+#: with three probe pairs; any number: `probes_spec`.
 PROBES = BlockSpec('/rig/probes', tuple(_ch(c) for c in (
     't[s]', 'y1[m]', 'y2[m]', 'y3[m]', 'y4[m]', 'y5[m]', 'y6[m]')))
 #: Active magnetic bearing force on the shaft, horizontal and vertical. Newtons. The stream
@@ -117,15 +118,16 @@ PROBES = BlockSpec('/rig/probes', tuple(_ch(c) for c in (
 AMB_FORCE = BlockSpec('/rig/amb_force', tuple(_ch(c) for c in ('t[s]', 'fx[N]', 'fy[N]')))
 #: Shaft rotation angle (rad, unwrapped) and speed (rad/s).
 SHAFT = BlockSpec('/rig/shaft', tuple(_ch(c) for c in ('t[s]', 'angle[rad]', 'speed[rad/s]')))
-#: The rig's block streams, by topic (a rig with one exciter or none; any: `rig_streams`).
+#: The rig's block streams, by topic (a rig with three probe pairs and one exciter or none;
+#: any: `rig_streams`).
 RIG_STREAMS = {s.topic: s for s in (PROBES, AMB_FORCE, SHAFT)}
 
 
-def _force_pairs(rig) -> int:
-    """Return the force pairs of `rig`: a RigConfig (`n_force_pairs`) or a count >= 1."""
-    n = getattr(rig, 'n_force_pairs', rig)
+def _pairs(rig, what: str) -> int:
+    """Return the `what` ('force', 'probe') pairs of `rig`: a RigConfig or a count >= 1."""
+    n = getattr(rig, f'n_{what}_pairs', rig)
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f'force pairs: expected a rig config or a count >= 1, got {rig!r}')
+        raise ValueError(f'{what} pairs: expected a rig config or a count >= 1, got {rig!r}')
     return int(n)
 
 
@@ -138,7 +140,7 @@ def amb_force_spec(rig=1) -> BlockSpec:
         zeros without an exciter); exciter e >= 2 (config order) adds ``fx_e[N],fy_e[N]``:
         ``t[s],fx[N],fy[N],fx_2[N],fy_2[N]`` for two (docs/topic_contract.md).
     """
-    n = _force_pairs(rig)
+    n = _pairs(rig, 'force')
     if n == 1:
         return AMB_FORCE
     names = ['t[s]', 'fx[N]', 'fy[N]']
@@ -147,9 +149,39 @@ def amb_force_spec(rig=1) -> BlockSpec:
     return BlockSpec(AMB_FORCE.topic, tuple(_ch(c) for c in names))
 
 
+def probes_spec(rig=3) -> BlockSpec:
+    """
+    Return the `/rig/probes` stream of a rig: ``t[s]``, then y1..y{2P} [m] of its P pairs.
+
+    :param rig: a `RigConfig` (its ``n_probe_pairs`` P >= 1) or the number of pairs. Three
+        pairs is `PROBES` (``t[s],y1[m],..,y6[m]``, the paper rig); pair p (config order)
+        gives y_{2p-1}, y_{2p}: ``t[s],y1[m],y2[m],y3[m],y4[m]`` for two
+        (docs/topic_contract.md).
+    """
+    n = _pairs(rig, 'probe')
+    if n == 3:
+        return PROBES
+    return BlockSpec(PROBES.topic, (TIME,) + tuple(Channel(f'y{i}', 'm')
+                                                   for i in range(1, 2 * n + 1)))
+
+
+@dataclass(frozen=True)
+class StreamLayout:
+    """The channel counts of a rig's streams when no RigConfig is at hand (a bag's info)."""
+
+    n_probe_pairs: int = 3   # pairs of probes on /rig/probes [-]
+    n_force_pairs: int = 1   # [Fx, Fy] pairs on /rig/amb_force [-]
+
+
 def rig_streams(rig=1) -> dict:
-    """Return the three block streams of a rig (`amb_force_spec`), by topic."""
-    return {s.topic: s for s in (PROBES, amb_force_spec(rig), SHAFT)}
+    """
+    Return the three block streams of a rig (`probes_spec`, `amb_force_spec`), by topic.
+
+    :param rig: a `RigConfig` or `StreamLayout` (its probe and force pairs), or the number
+        of force pairs of a rig with the paper's three probe pairs.
+    """
+    probes = probes_spec(rig) if hasattr(rig, 'n_probe_pairs') else PROBES
+    return {s.topic: s for s in (probes, amb_force_spec(rig), SHAFT)}
 
 
 #: Run metadata (rig config, crack, seed) as JSON in a std_msgs/msg/String, latched.
@@ -423,7 +455,7 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
     """
     if tuple(channels) != spec.channels:
         raise ValueError(f'{spec.topic}: channels {format_channel_label(channels)!r}, '
-                         f'expected {spec.label!r}{force_layout_hint(channels, spec)}')
+                         f'expected {spec.label!r}{layout_hint(channels, spec)}')
     arr = np.asarray(block)
     if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
             and arr.shape[1] == len(spec.channels)):
@@ -452,24 +484,34 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
                              f'{row}, expected {sample_period_s!r} s')
 
 
-def force_layout_hint(channels, spec) -> str:
+def layout_hint(channels, spec) -> str:
     """
-    Return why a force block's channel count is not the rig's ('' for another topic or count).
+    Return why a force or probe block's channel count is not the rig's ('' if it is).
 
-    E.g. ``' (2 force pairs, the rig config has 1: one [Fx, Fy] per exciter)'``.
+    E.g. ``' (2 force pairs, the rig config has 1: one [Fx, Fy] per exciter, ...)'`` or
+    ``' (3 probe pairs, 6 probes, the rig config has 2 pairs, 4 probes)'``; '' for another
+    topic or the same count.
     """
-    if spec.topic != AMB_FORCE.topic or len(channels) == len(spec.channels):
+    if len(channels) == len(spec.channels):
         return ''
-    got, want = (len(channels) - 1) / 2, (len(spec.channels) - 1) // 2
-    return (f' ({got:g} force pairs, the rig config has {want}: one [Fx, Fy] per exciter, '
-            'one pair of zeros without one)')
+    got = (len(channels) - 1) / 2
+    if spec.topic == AMB_FORCE.topic:
+        want = (len(spec.channels) - 1) // 2
+        return (f' ({got:g} force pairs, the rig config has {want}: one [Fx, Fy] per exciter, '
+                'one pair of zeros without one)')
+    if spec.topic == PROBES.topic:
+        want = len(spec.channels) - 1
+        return (f' ({got:g} probe pairs, {len(channels) - 1} probes, the rig config has '
+                f'{want // 2} pairs, {want} probes)')
+    return ''
 
 
 def rig_record_blocks(record):
     """
     Return ``{topic: (n, c) block}`` of the three rig streams of a RigRecord (t first).
 
-    The force block has a pair of columns per exciter (`amb_force_spec` of the record's pairs).
+    The force block has a pair of columns per exciter (`amb_force_spec` of the record's pairs),
+    the probe block two per probe pair (`probes_spec`).
     """
     t = np.asarray(record.t_s, dtype=np.float64)[:, None]
     return {
@@ -582,8 +624,9 @@ def order_channels(orders=(1, 2), probes=PROBES.names[1:]) -> tuple:
 
     ``t`` (the block's last sample), ``t_mid`` (its mean sample time: `OrderTrack.t_s`),
     ``speed[Hz]`` (its mean measured speed), then for each order k and each probe p (default
-    y1..y6): ``p_kx_pp[m]`` the peak-to-peak amplitude 2 |C_k| and ``p_kx_lag[deg]`` the phase
-    lag -arg C_k in [0, 360), the Bode convention of `report` (`OrderTrack.amplitude_pp_m`,
+    the paper rig's y1..y6; y1..y{2P}: ``probes_spec(rig).names[1:]``): ``p_kx_pp[m]`` the
+    peak-to-peak amplitude 2 |C_k| and ``p_kx_lag[deg]`` the phase lag -arg C_k in
+    [0, 360), the Bode convention of `report` (`OrderTrack.amplitude_pp_m`,
     `OrderTrack.lag_deg`); the vector is C_k = pp / 2 exp(-i lag).
     """
     channels = [TIME, Channel('t_mid', 's'), Channel('speed', 'Hz')]

@@ -9,7 +9,8 @@ which columns hold what; `load_daq_map` reads it, `read_daq_table` reads the exp
 
 - time: a time column (``s`` or ``ms``) or a ``sample_rate_hz`` (t = k / rate); the steps must
   be increasing and even (within 1e-3 of the median step);
-- probes: three pairs, each two channels with their mounting angles and unit (``m``, ``um``,
+- probes: one or more pairs (P, in the rig config's order: y1, y2 | y3, y4 | ...; the paper
+  rig's three), each two channels with their mounting angles and unit (``m``, ``um``,
   ``mils``, or ``V`` with ``sensitivity_mv_per_um`` or ``sensitivity_mv_per_mil``), an
   ``offset`` (in the channel unit, e.g. the gap voltage, or ``mean``) subtracted and a
   ``sign`` applied before scaling. Mounting angle convention: degrees in the model's (x, y)
@@ -136,9 +137,9 @@ def load_daq_map(path):
     else:
         out['sample_rate_hz'] = _number(f'{where}.sample_rate_hz', m['sample_rate_hz'], True)
     probes = m['probes']
-    if not isinstance(probes, list) or len(probes) != 3:
-        raise DaqError(f'{where}.probes: expected a list of 3 probe pairs (y1, y2 | y3, y4 | '
-                       f'y5, y6), got {probes!r}')
+    if not isinstance(probes, list) or len(probes) < 1:
+        raise DaqError(f'{where}.probes: expected a list of one or more probe pairs (y1, y2 | '
+                       f'y3, y4 | ...), got {probes!r}')
     out['probes'] = []
     for i, pair in enumerate(probes):
         pw = f'{where}.probes[{i}]'
@@ -366,11 +367,16 @@ def daq_to_record(table, daq_map, source='export', rig=None):
 
     :param rig: the rig config the export was taken on (`RigConfig`), or None: its exciters
         fix the force pairs (``amb: none`` gives that many zero pairs; a map with another
-        number of exciters is an error). None: the map's pairs (one for ``none``).
+        number of exciters is an error) and its probe pairs the probe channels (a map with
+        another number of pairs is an error). None: the map's pairs (one for ``none``).
     :return: (record, notes): notes is a list of str (e.g. AMB force set to zero).
     :raises DaqError: a missing channel, NaN, bad time base, too few keyphasor pulses, a
-        force map that does not match the rig's exciters.
+        force or probe map that does not match the rig's exciters or probe pairs.
     """
+    if rig is not None and len(daq_map['probes']) != rig.n_probe_pairs:
+        raise DaqError(f'{source}: the map gives {len(daq_map["probes"])} probe pair(s) '
+                       f'(daq_map.probes), the rig config has {rig.n_probe_pairs} (one '
+                       'mapping per probe pair, in its order)')
     pairs = None if rig is None else rig.n_force_pairs
     mapped = daq_map['amb']
     if pairs is not None and mapped is not None and len(mapped) != pairs:
@@ -391,7 +397,7 @@ def daq_to_record(table, daq_map, source='export', rig=None):
     if t[0] != 0.0:
         notes.append(f'time shifted by {-t[0]!r} s to start at 0 (bag times are >= 0)')
         t = t - t[0]
-    probes = np.empty((n, 6))
+    probes = np.empty((n, 2 * len(daq_map['probes'])))   # y1..y{2P}
     for i, pair in enumerate(daq_map['probes']):
         raw = []
         for c, name in enumerate(pair['channels']):

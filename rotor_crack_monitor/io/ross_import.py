@@ -32,8 +32,9 @@ Mapping, and the decisions where ROSS and the rig description differ:
   outside the tables instead of extrapolating.
 - **Speed**: the argument, else ROSS's ``rated_w``, else the middle of the speed range that
   every table covers.
-- **Probes** (ROSS has none): three pairs, by default at bearing 1, at the node midway between
-  the first two bearings and at bearing 2; **exciters** only at the nodes given.
+- **Probes** (ROSS has none): by default three pairs, at bearing 1, at the node midway between
+  the first two bearings and at bearing 2, or one pair at each node given (any number >= 1);
+  **exciters** only at the nodes given.
 
 Refused (`RossImportError`, because dropping them would change the dynamics): tapered shaft
 elements (idl != idr or odl != odr), non-zero ``axial_force`` or ``torque``, elements with
@@ -334,8 +335,8 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
     Node arguments are in our numbering (1-based; ROSS node n is node n + 1).
 
     :param data: the dict `read_ross_file` returns.
-    :param probe_nodes: three nodes for the probe pairs; default bearing 1, the node midway
-        between the first two bearings, bearing 2.
+    :param probe_nodes: the nodes of the probe pairs (one pair each, >= 1); default three:
+        bearing 1, the node midway between the first two bearings, bearing 2.
     :param probe_angles_deg: the two axes of every probe pair [deg from +x towards +y];
         default (0, 90).
     :param exciter_nodes: nodes of the exciters (AMBs or shakers), named 'exciter',
@@ -436,8 +437,8 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
         names = ['bearing_1', 'midspan', 'bearing_2']
     else:
         probe_nodes = list(probe_nodes)
-        if len(probe_nodes) != 3:
-            raise RossImportError(f'probe nodes: expected three, got {len(probe_nodes)}')
+        if len(probe_nodes) < 1:
+            raise RossImportError('probe nodes: expected one or more, got none')
         names = [f'node_{node}' for node in probe_nodes]
     probes = [{'name': name, 'node': _check_node(node, n_nodes, f'probe {name}'),
                'angles_deg': angles} for name, node in zip(names, probe_nodes)]

@@ -42,8 +42,9 @@ class RigBlockAssembler:
         """
         Keep at most `max_pending` incomplete sample blocks [-] waiting for partners.
 
-        :param rig: the rig config (or its number of force pairs) fixing the force block's
-            columns (`contract.amb_force_spec`: one [Fx, Fy] per exciter).
+        :param rig: the rig config fixing the probe and force blocks' columns
+            (`contract.rig_streams`: y1..y{2P} of P probe pairs, one [Fx, Fy] per exciter), or
+            the number of force pairs of a rig with three probe pairs.
         """
         if max_pending < 1:
             raise ValueError(f'max_pending must be >= 1, got {max_pending}')
@@ -129,7 +130,7 @@ class RigBlockAssembler:
             self.dropped += 1
             return None
         self.last_t_s = float(t[-1])
-        return RigRecord(t_s=t.copy(), probes_m=probes[:, 1:7].copy(),
+        return RigRecord(t_s=t.copy(), probes_m=probes[:, 1:].copy(),
                          amb_force_n=amb[:, 1:].copy(), shaft_angle_rad=shaft[:, 1].copy(),
                          shaft_speed_rad_s=shaft[:, 2].copy())
 

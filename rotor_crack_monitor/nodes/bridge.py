@@ -328,7 +328,8 @@ export default function script(event: Input<"/crack_monitor/q16/estimates">): Ou
 """
 
 
-#: The orders (1X, 2X) and probes (y1..y6) the layout plots from /crack_monitor/orders.
+#: The orders (1X, 2X) and probes the layout plots from /crack_monitor/orders: the paper rig's
+#: y1..y6 (a rig with fewer probe pairs leaves the missing series empty).
 LAYOUT_ORDERS = (1, 2)
 LAYOUT_PROBES = tuple(f'y{p}' for p in range(1, 7))
 

@@ -1,7 +1,7 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-`order_tracker`: the 1X and 2X vectors of the six probes against speed, live.
+`order_tracker`: the 1X and 2X vectors of the probes (y1..y{2P}) against speed, live.
 
 Subscribes to the three rig streams, assembles them into sample blocks
 (`io.sync.RigBlockAssembler`), feeds them to `core.monitor.order_tracking.OrderTracker` (the
@@ -54,7 +54,8 @@ PARAMS = (
                  f'1 .. {MAX_ORDER}', read_only=True),
     common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
                  'STALE; later data is a new run [s]', 0.1, 3600.0),
-    common.Param('rig_config', '', 'rig YAML (its exciters fix the /rig/amb_force channels); '
+    common.Param('rig_config', '', 'rig YAML (its probe pairs and exciters fix the /rig/probes '
+                 'and /rig/amb_force channels); '
                  'empty: the packaged rig.yaml', read_only=True),
 )
 
@@ -77,10 +78,12 @@ class OrderTrackerNode(Node):
         super().__init__('order_tracker', **kwargs)
         p = common.declare_parameters(self, PARAMS, check_params)
         self.tracker = OrderTracker(orders=p['orders'], revolutions=p['revolutions'])
-        self._channels = contract.order_channels(self.tracker.orders)
-        # the force block has a [Fx, Fy] per exciter of the rig (unused here, but checked)
+        # the rig fixes the probe channels y1..y{2P} (one row column pair per probe) and the
+        # force block's [Fx, Fy] per exciter (unused here, but checked)
         rig = config_mod.load_rig(p['rig_config'] or None)
         self._streams = contract.rig_streams(rig)
+        self._channels = contract.order_channels(self.tracker.orders,
+                                                 contract.probes_spec(rig).names[1:])
         self.assembler = RigBlockAssembler(rig=rig)
         self._pub = self.create_publisher(Float64MultiArray, contract.ORDERS_NAME,
                                           common.stream_qos())
