@@ -5,7 +5,7 @@
 daq_map:
   time: {column: Time, unit: s}       # or, without a time column: sample_rate_hz: 25600
   delimiter: ','                      # CSV field separator
-  probes:                             # three pairs -> (y1, y2), (y3, y4), (y5, y6) = (x, y)
+  probes:                             # one or more pairs -> (y1, y2), (y3, y4), ... = (x, y)
     - channels: [NDE_X, NDE_Y]        # pair 1, near bearing 1
       angles_deg: [45, -45]
       unit: V                         # m | mm | um | mils | V

@@ -29,7 +29,8 @@ rig:
     - {node: 32, stiffness_n_per_m: 3.4e6, damping_n_s_per_m: 10.0}  # layout search
   exciters:
     - {name: amb, node: 12}           # paper: the AMB at node 12
-  probes:                             # y1, y2 | y3, y4 | y5, y6 (x horizontal, y vertical)
+  probes:                             # y1, y2 | y3, y4 | y5, y6 (x horizontal, y vertical);
+                                      # one or more pairs: y1..y{2P}
     - {name: bearing_1, node: 9}      # layout search: inboard next to bearing 1
     - {name: amb, node: 12}           # at the AMB
     - {name: bearing_2, node: 31}     # layout search: inboard next to bearing 2
