@@ -143,21 +143,32 @@ def test_the_bank_builds_and_runs_on_the_two_pair_rig(rigs):
             > 5 * np.abs(quiet.aux_displacement[late, 1]).max())
 
 
-def test_four_pairs_pole_placement_is_refused_by_name_and_lq_designs(rigs):
+def test_four_pairs_place_the_poles_on_the_probes_the_model_can_explain(rigs):
     """
-    Refuse the default pole placement on eight outputs by name; design them by LQ.
+    Eight probes see six modal displacements: pole placement on C's row space, LQ as is.
 
-    Eight outputs on 14 states: scipy's YT placement cannot place the poles (a clear error
-    naming the candidate); the LQ design builds an (n, 8) gain that stabilises.
+    C (8, 14) has rank 6, and YT placement needs full rank; placed on the least-squares
+    combinations of the probes, the closed loop has the requested poles and the two probe
+    combinations outside C's range get no gain (L n = 0 for n in C's left null space).
     """
     model = build_model(rigs['four'])
     reduced = reduce_model(model, 6)
-    with pytest.raises(obs.ObserverDesignError, match='candidate node 16: pole placement'):
-        obs.design_observer(model, reduced, 16)
-    lq = dataclasses.replace(obs.ObserverSettings(), gain_design='lq')
-    d = obs.design_observer(model, reduced, 16, settings=lq)
+    d = obs.design_observer(model, reduced, 16)
+    c = d.model.c
+    assert c.shape == (8, d.model.n_states) and np.linalg.matrix_rank(c) == 6
     assert d.gain.shape == (d.model.n_states, 8)
-    assert np.all(d.poles.real < 0) and d.observability_margin > 1e-3
+    wanted = obs.requested_poles(d.model.a)
+    got = np.linalg.eigvals(d.model.a - d.gain @ c)
+    np.testing.assert_allclose(np.sort_complex(got), np.sort_complex(wanted), rtol=1e-6)
+    null = np.linalg.svd(c)[0][:, 6:]                        # (8, 2), orthogonal to range(C)
+    assert np.abs(d.gain @ null).max() <= 1e-9 * np.abs(d.gain).max()
+    paper = build_model(rigs['paper'])   # six probes, full rank: placed as before
+    assert obs.output_row_space(obs.design_observer(paper, reduce_model(paper, 6),
+                                                    16).model.c) is None
+    lq = dataclasses.replace(obs.ObserverSettings(), gain_design='lq')
+    d_lq = obs.design_observer(model, reduced, 16, settings=lq)
+    assert d_lq.gain.shape == (d_lq.model.n_states, 8)
+    assert np.all(d_lq.poles.real < 0) and d_lq.observability_margin > 1e-3
 
 
 def test_the_contract_rejects_a_six_probe_block_for_a_two_pair_rig(rigs):

@@ -421,6 +421,22 @@ def discretise(f: np.ndarray, g: np.ndarray, dt: float, hold: str = 'foh'):
     raise ObserverDesignError(f'hold {hold!r}: use one of {HOLDS}')
 
 
+def output_row_space(c):
+    """
+    Return U_r' (r, p) when the outputs C (p, n) have rank r < p, else None.
+
+    More probes than the reduced model has displacement coordinates (four pairs on r = 6
+    modes: rank 6 of 8) make C rank deficient, and pole placement cannot use it as it is.
+    Placing on y_r = U_r' y (U_r: the left singular vectors of C's nonzero singular values,
+    the least-squares combination of the probes) and mapping the gain back, L = L_r U_r', gives
+    the same closed loop, A - L C = A - L_r (U_r' C); the probe combinations the model cannot
+    explain get no gain.
+    """
+    u, sv, _ = np.linalg.svd(c, full_matrices=False)
+    rank = int(np.sum(sv > sv[0] * max(c.shape) * np.finfo(float).eps))
+    return None if rank == c.shape[0] else np.ascontiguousarray(u[:, :rank].T)
+
+
 def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
                     aux: AuxiliaryParams = None, settings: ObserverSettings = None,
                     speed_rad_s: float = None, coupling: np.ndarray = None,
@@ -481,17 +497,19 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
     else:
         wanted = requested_poles(aug.a, settings.pole_factor, settings.pole_min_damping_ratio,
                                  settings.pole_min_decay_rate_per_s)
+        combine = output_row_space(aug.c)
+        c_place = aug.c if combine is None else combine @ aug.c
         try:
             with warnings.catch_warnings():
                 # YT's robustness iteration is cut short on purpose (2 sweeps, ~30 ms instead
                 # of ~0.7 s); the poles themselves are exact and checked below
                 warnings.simplefilter('ignore', UserWarning)
-                res = scipy.signal.place_poles(aug.a.T, aug.c.T, wanted, method='YT',
+                res = scipy.signal.place_poles(aug.a.T, c_place.T, wanted, method='YT',
                                                maxiter=2)
         except ValueError as exc:
             raise ObserverDesignError(f'candidate node {node}: pole placement failed ({exc})') \
                 from None
-        gain = res.gain_matrix.T
+        gain = res.gain_matrix.T if combine is None else res.gain_matrix.T @ combine
     poles = np.linalg.eigvals(aug.a - gain @ aug.c)
     if wanted is not None:
         pole_error = _pole_distance(poles, wanted)
