@@ -277,6 +277,9 @@ def test_rig_bank_and_order_tracker_nodes_on_a_two_exciter_rig(tmp_path):
         return [s for m in listener.messages[contract.DIAGNOSTICS_TOPIC] for s in m.status]
 
     try:
+        # the bank's estimates go out only to matched subscribers: this listener first
+        listener.spin_until(lambda: listener.node.count_publishers(estimates) >= 1, 60.0,
+                            'the bank publishing estimates', procs)
         # every rig stream has the two banks and the tracker as subscribers
         rig = NodeProcess('rig', {'rig_config': rig_file, 'simulation_config': sim_file,
                                   'duration_s': 1.5, 'crack_depth': 0.0,

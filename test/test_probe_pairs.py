@@ -323,7 +323,7 @@ def test_rig_and_bank_nodes_on_a_two_pair_rig(tmp_path):
     rig_file = str(_two_pair_rig_file(tmp_path))
     estimates = f'{contract.candidate_namespace(16)}/estimates'
     listener = Listener('two_pair_listener')
-    for topic in (contract.PROBES.topic, estimates):
+    for topic in (*contract.RIG_STREAMS, estimates):   # all three: the rig waits for it too
         listener.subscribe(Float64MultiArray, topic)
     listener.subscribe(DiagnosticArray, contract.DIAGNOSTICS_TOPIC)
     bank = NodeProcess('observer_bank', {'rig_config': rig_file, 'candidates': [8, 16, 24]},
@@ -340,8 +340,12 @@ def test_rig_and_bank_nodes_on_a_two_pair_rig(tmp_path):
 
     n = 1500
     try:
+        # the rig starts once the bank and this listener take its streams; the bank's
+        # estimates go out only to matched subscribers, so this listener must see them first
+        listener.spin_until(lambda: listener.node.count_publishers(estimates) >= 1, 60.0,
+                            'the bank publishing estimates', procs)
         rig = NodeProcess('rig', {'rig_config': rig_file, 'duration_s': 2.0,
-                                  'crack_depth': 0.0, 'wait_for_subscribers': 1}, tmp_path,
+                                  'crack_depth': 0.0, 'wait_for_subscribers': 2}, tmp_path,
                           node_name='rig_two_pairs')
         procs.append(rig)
         listener.spin_until(
