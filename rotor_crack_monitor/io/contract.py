@@ -459,12 +459,13 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
     arr = np.asarray(block)
     if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
             and arr.shape[1] == len(spec.channels)):
-        # The live case, a good block, in four reductions (a live bank checks 60 blocks a
-        # second): a finite sum has finite terms, and the extreme steps bound every step.
-        # Anything else goes through the checks below, which name what is wrong.
+        # The live case, a good block, in three reductions (a live bank checks 60 blocks a
+        # second): the extreme steps bound every step. Anything else goes through the
+        # checks below, which name what is wrong. (A finite sum would also prove finite
+        # terms, but overflows with a warning on huge finite values and is no faster.)
         steps = np.diff(arr[:, 0])
         tol = rel_tol * sample_period_s
-        if (np.isfinite(arr.sum()) and abs(steps.max() - sample_period_s) <= tol
+        if (np.isfinite(arr).all() and abs(steps.max() - sample_period_s) <= tol
                 and abs(steps.min() - sample_period_s) <= tol):
             return
     check_block(block, spec)
