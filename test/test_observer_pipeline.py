@@ -166,3 +166,25 @@ def test_parameters_reach_the_pipeline(context):
     assert pipeline.speed_tolerance.tolist() == [0.1, 0.05, 0.05]
     assert not obs[0].set_parameters([Parameter('speed_step_hz', value=-1.0)])[0].successful
     assert pipeline.speed_step_rad_s == pytest.approx(2 * np.pi * 3.0)
+
+
+def test_status_refreshed_in_place_says_what_a_new_one_says(context):
+    """`NodeStatus` (reused every period) gives the fields `diagnostic_status` builds anew."""
+    from rotor_crack_monitor.nodes import common
+
+    node = Node('status_test', namespace='/machine_a', context=context)
+    reused = common.NodeStatus(node)
+
+    def fields(status):
+        return (status.level, status.name, status.message, status.hardware_id,
+                [(kv.key, kv.value) for kv in status.values])
+
+    for level, message, values in (
+            (common.OK, 'running', {'samples processed': 10, 'speed (Hz)': '27.0000'}),
+            (common.WARN, 'gap', {'samples processed': 20, 'speed (Hz)': ''}),
+            (common.ERROR, 'other keys', {'rate mismatch blocks': 3})):
+        got = fields(reused.update(level, message, values))
+        assert got == fields(common.diagnostic_status(node, level, message, values))
+    assert got[1] == 'machine_a/status_test' and got[3] == 'rotor_crack_monitor/machine_a'
+    assert got[0] == bytes([2]) and got[4] == [('rate mismatch blocks', '3')]
+    node.destroy_node()

@@ -213,6 +213,38 @@ def diagnostic_status(node, level: int, message: str, values: dict,
     return status
 
 
+class NodeStatus:
+    """
+    One node's DiagnosticStatus, built once and refreshed in place every period.
+
+    An observer bank sends 31 statuses of 14 values a second: building the messages anew
+    (434 KeyValue objects) cost more CPU than publishing them. Same message as
+    `diagnostic_status`; reuse is safe because `publish` serialises before it returns.
+    """
+
+    def __init__(self, node, hardware_id: str = None):
+        """Name the status after `node` (hardware_id as in `diagnostic_status`)."""
+        self._status = diagnostic_status(node, OK, '', {}, hardware_id)
+        self._keys = ()
+
+    def update(self, level: int, message: str, values: dict) -> DiagnosticStatus:
+        """Return the status with this level, message and values (keys with units)."""
+        status = self._status
+        status.level = _LEVEL_BYTES[level]
+        status.message = message
+        keys = tuple(values)
+        if keys == self._keys:   # the usual case: same keys, new values
+            for kv, value in zip(status.values, values.values()):
+                kv.value = str(value)
+        else:
+            status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+            self._keys = keys
+        return status
+
+
+_LEVEL_BYTES = {level: bytes([level]) for level in (OK, WARN, ERROR, STALE)}
+
+
 class DiagnosticsPublisher:
     """Publishes DiagnosticArray on /diagnostics for one node."""
 
@@ -252,10 +284,13 @@ def spin_nodes(nodes, args=None, executor_cls=None) -> int:
     executor = executor_cls()
     for node in nodes:
         executor.add_node(node)
+    # the nodes that can finish (rig, player), found once: spin_once returns after every
+    # message, and a bank has 32 nodes to ask
+    finishing = [node for node in nodes if hasattr(type(node), 'finished')]
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-            if any(getattr(node, 'finished', False) for node in nodes):
+            if any(node.finished for node in finishing):
                 break
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -418,6 +418,7 @@ class Observer(Node):
         self._reported_drops = 0
         self._reported_missing = {}
         self._reported_rate = 0
+        self._status = common.NodeStatus(self)
         self.index = pipeline.attach(self)
         if getattr(self, '_listened_always', False):
             pipeline.listened.add(self.index)
@@ -523,7 +524,7 @@ class Observer(Node):
         self.problems = []
         speed = pl.measured_speed_rad_s
         design_hz = pl.design_speed_rad_s / TWO_PI
-        return common.diagnostic_status(self, level, message, {
+        return self._status.update(level, message, {
             'candidate node': self.candidate,
             'samples processed': samples,
             'windows published': self.windows_published,
