@@ -97,6 +97,19 @@ def test_fill_and_decode_round_trip_is_bit_exact():
     assert out.tobytes() == block.tobytes()
 
 
+def test_decoded_rig_streams_carry_the_specs_own_channels():
+    """The live check compares a block's channels with its spec's by identity first."""
+    for spec in contract.RIG_STREAMS.values():
+        msg = _msg([], None)
+        contract.fill_multiarray(msg, _block(3, spec.n_channels), spec.channels, _dim)
+        block, channels = contract.decode_multiarray(msg)
+        assert all(a is b for a, b in zip(channels, spec.channels, strict=True))
+        contract.check_stream_block(block, channels, spec)   # a good block passes
+    other = (contract.TIME,) + tuple(Channel(f'z{i}', 'm') for i in range(1, 7))
+    with pytest.raises(ValueError, match='channels'):   # same count, other names
+        contract.check_stream_block(_block(3, 7), other, contract.PROBES)
+
+
 def test_decode_is_zero_copy_for_array_data():
     msg = _msg([], None)
     contract.fill_multiarray(msg, _block(4, 3), contract.SHAFT.channels, _dim)

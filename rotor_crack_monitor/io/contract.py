@@ -66,6 +66,25 @@ class Channel:
 TIME = Channel('t', 's')
 
 
+def format_channel_label(channels):
+    """
+    Return the ``layout.dim[1]`` label for ``channels``.
+
+    :param channels: sequence of :class:`Channel`.
+    :return: ``'name[unit],name[unit],...'``.
+    """
+    channels = list(channels)
+    if not channels:
+        raise ValueError('a block needs at least one channel')
+    return ','.join(c.label for c in channels)
+
+
+#: Channel labels already parsed: a stream repeats one label in every message (bounded, so
+#: that a stream of ever new labels cannot grow it) [-]; seeded with each stream's channels
+MAX_PARSED_LABELS = 256
+_PARSED_LABELS = {}
+
+
 @dataclass(frozen=True)
 class BlockSpec:
     """A block stream: its topic and its channels (column 0 is always ``t[s]``)."""
@@ -81,6 +100,11 @@ class BlockSpec:
         names = [c.name for c in channels]
         if len(set(names)) != len(names):
             raise ValueError(f'{self.topic}: duplicate channel names in {names}')
+        # decoding this label then gives these very Channel objects (of the first spec of
+        # the label: the packaged streams'), and checking a block's channels against the
+        # spec compares identities instead of calling 7 dataclass __eq__
+        if len(_PARSED_LABELS) < MAX_PARSED_LABELS:
+            _PARSED_LABELS.setdefault(self.label, channels)
 
     @property
     def name(self):
@@ -229,19 +253,6 @@ QOS_LATCHED = {
 }
 
 
-def format_channel_label(channels):
-    """
-    Return the ``layout.dim[1]`` label for ``channels``.
-
-    :param channels: sequence of :class:`Channel`.
-    :return: ``'name[unit],name[unit],...'``.
-    """
-    channels = list(channels)
-    if not channels:
-        raise ValueError('a block needs at least one channel')
-    return ','.join(c.label for c in channels)
-
-
 def parse_channel_label(label):
     """
     Parse a ``name[unit],name[unit],...`` label (strict: no spaces, no empty items).
@@ -340,12 +351,6 @@ def _data_as_float64(data):
         return np.asarray(data, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError) as exc:
         raise BlockDecodeError(f'data is not a float64 sequence: {exc}') from None
-
-
-#: Channel labels already parsed: a stream repeats one label in every message (bounded, so
-#: that a stream of ever new labels cannot grow it) [-]
-MAX_PARSED_LABELS = 256
-_PARSED_LABELS = {}
 
 
 def decode_multiarray(msg, *, require_time=True):
@@ -463,7 +468,8 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
         # second): the extreme steps bound every step. Anything else goes through the
         # checks below, which name what is wrong. (A finite sum would also prove finite
         # terms, but overflows with a warning on huge finite values and is no faster.)
-        steps = np.diff(arr[:, 0])
+        t = arr[:, 0]
+        steps = t[1:] - t[:-1]
         tol = rel_tol * sample_period_s
         if (np.isfinite(arr).all() and abs(steps.max() - sample_period_s) <= tol
                 and abs(steps.min() - sample_period_s) <= tol):
