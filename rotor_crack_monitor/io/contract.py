@@ -463,15 +463,16 @@ def check_stream_block(block, channels, spec, sample_period_s=None, rel_tol=1e-3
                          f'expected {spec.label!r}{layout_hint(channels, spec)}')
     arr = np.asarray(block)
     if (sample_period_s is not None and arr.ndim == 2 and arr.shape[0] >= 2
-            and arr.shape[1] == len(spec.channels)):
+            and arr.shape[1] == len(spec.channels) and np.isfinite(arr).all()):
         # The live case, a good block, in three reductions (a live bank checks 60 blocks a
         # second): the extreme steps bound every step. Anything else goes through the
         # checks below, which name what is wrong. (A finite sum would also prove finite
-        # terms, but overflows with a warning on huge finite values and is no faster.)
+        # terms, but overflows with a warning on huge finite values and is no faster;
+        # steps only of finite times: inf - inf warns too.)
         t = arr[:, 0]
         steps = t[1:] - t[:-1]
         tol = rel_tol * sample_period_s
-        if (np.isfinite(arr).all() and abs(steps.max() - sample_period_s) <= tol
+        if (abs(steps.max() - sample_period_s) <= tol
                 and abs(steps.min() - sample_period_s) <= tol):
             return
     check_block(block, spec)
