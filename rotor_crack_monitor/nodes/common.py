@@ -268,8 +268,11 @@ def as_float_array(values) -> array.array:
 
 
 #: What rclpy raises when the context is shut down (SIGINT, SIGTERM) under a node being built
-#: or a callback running: a stop request, not a failure, once `rclpy.ok()` is False.
-STOP_RACES = (RCLError, InvalidHandle, ExternalShutdownException)
+#: or a callback running: a stop request, not a failure, once `rclpy.ok()` is False. Besides
+#: RCLError and InvalidHandle, the EventsExecutor's spin_once once raised a bare pybind11
+#: RuntimeError ('Unable to convert call argument 0 to Python object') at a bank's SIGINT
+#: (1 stop in some hundreds), so any RuntimeError counts, during a shutdown only.
+STOP_RACES = (RCLError, InvalidHandle, RuntimeError, ExternalShutdownException)
 
 
 def spin_nodes(nodes, args=None, executor_cls=None) -> int:
