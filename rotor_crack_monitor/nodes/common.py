@@ -21,10 +21,8 @@ from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.exceptions import InvalidHandle
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -33,8 +31,6 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from rotor_crack_monitor.io import contract
-
-RCLError = _rclpy.RCLError
 
 # Diagnostic levels as plain ints (DiagnosticStatus constants are bytes)
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -268,11 +264,11 @@ def as_float_array(values) -> array.array:
 
 
 #: What rclpy raises when the context is shut down (SIGINT, SIGTERM) under a node being built
-#: or a callback running: a stop request, not a failure, once `rclpy.ok()` is False. Besides
-#: RCLError and InvalidHandle, the EventsExecutor's spin_once once raised a bare pybind11
-#: RuntimeError ('Unable to convert call argument 0 to Python object') at a bank's SIGINT
-#: (1 stop in some hundreds), so any RuntimeError counts, during a shutdown only.
-STOP_RACES = (RCLError, InvalidHandle, RuntimeError, ExternalShutdownException)
+#: or a callback running: a stop request, not a failure, once `rclpy.ok()` is False. Any
+#: RuntimeError: rclpy's RCLError and InvalidHandle are RuntimeErrors, and the EventsExecutor's
+#: spin_once once raised a bare pybind11 one ('Unable to convert call argument 0 to Python
+#: object') at a bank's SIGINT (1 stop in some hundreds).
+STOP_RACES = (RuntimeError, ExternalShutdownException)
 
 
 def spin_nodes(nodes, args=None, executor_cls=None) -> int:
