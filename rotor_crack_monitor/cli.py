@@ -12,6 +12,7 @@ import rclpy. A subcommand module under ``rotor_crack_monitor/commands/`` expose
 import argparse
 import importlib
 import sys
+import warnings
 
 from rotor_crack_monitor import __version__
 
@@ -62,6 +63,11 @@ def _load(module_path):
     return module
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Print a warning as the commands print theirs: one ``warning:`` line on stderr."""
+    print(f'warning: {message}', file=sys.stderr)
+
+
 def main(argv=None, commands=None):
     """
     Run the command line interface.
@@ -88,7 +94,9 @@ def main(argv=None, commands=None):
     if module is None:  # pragma: no cover - argparse rejects unknown commands above
         parser.error(f'unknown command {args.command!r}')
     try:
-        rc = module.run(args)
+        with warnings.catch_warnings():   # e.g. core.model.config.FormatUpgradeWarning
+            warnings.showwarning = _show_warning
+            rc = module.run(args)
     except (ValueError, FileNotFoundError) as exc:
         # Bad input: ValueError covers core.model.config.ConfigError and io.bag.BagError.
         print(f'error: {exc}', file=sys.stderr)

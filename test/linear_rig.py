@@ -12,7 +12,7 @@ Newmark rig simulator and of the observer code.
 import numpy as np
 
 from rotor_crack_monitor.core.model import elements
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 
 
 def harmonic_response(model, speed_rad_s, force, omega_rad_s):

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.bag import BagError

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from rotor_crack_monitor import cli
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 

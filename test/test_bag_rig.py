@@ -20,7 +20,7 @@ from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import default_rig_path
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.config import packaged_config_path
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig.simulator import load_simulation
 from rotor_crack_monitor.core.rig.simulator import RigSimulator
 from rotor_crack_monitor.core.rig.simulator import run_info

@@ -16,7 +16,7 @@ import pytest
 
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import packaged_config_path
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 
 OMEGA = 2 * np.pi * 27.0

@@ -24,12 +24,14 @@ import pytest
 import scipy.stats
 
 from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import FormatUpgradeWarning
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
-from rotor_crack_monitor.core.monitor.bank import load_monitor
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.monitor.settings import load_monitor
+from rotor_crack_monitor.core.records import RigRecord
 
 FS = 1000.0
 OMEGA = 2 * np.pi * 27.0
@@ -48,7 +50,7 @@ def setup():
 
 def _learn(y, setup, settings=None, **kw):
     rig, mon, _model, _off, matched = setup
-    rig_fp, mon_fp = change.fingerprint(rig, mon)
+    rig_fp, mon_fp = baselines.fingerprint(rig, mon)
     return change.learn_baseline(
         y, window_s=2.0, hop_s=2.0, speed_rad_s=OMEGA, matched=matched,
         detector_harmonics=(2, 3, 4), false_alarm_rate=kw.pop('alpha', 1e-3), rig=rig_fp,
@@ -168,7 +170,7 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
                   runout=np.full((4, 6), 1e-7 + 2e-7j))
     path = base.save(tmp_path / 'b.json')
     rig, mon = setup[0], setup[1]
-    back = change.LearnedBaseline.load(path, *change.fingerprint(rig, mon))
+    back = baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, mon))
     np.testing.assert_array_equal(back.reference, base.reference)
     np.testing.assert_array_equal(back.covariance, base.covariance)
     np.testing.assert_array_equal(back.runout, base.runout)
@@ -176,49 +178,51 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
     # the configured probe noise is not part of the fingerprint; bearings are
     noisy = dataclasses.replace(mon, detector=dataclasses.replace(mon.detector,
                                                                   probe_noise_m=3e-7))
-    change.LearnedBaseline.load(path, *change.fingerprint(rig, noisy))
+    baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, noisy))
     stiff = dataclasses.replace(rig, bearings=tuple(
         dataclasses.replace(b, stiffness_n_per_m=4e6) for b in rig.bearings))
-    with pytest.raises(change.BaselineError, match=r'bearings\[0\]\.stiffness_n_per_m'):
-        change.LearnedBaseline.load(path, *change.fingerprint(stiff, mon))
+    with pytest.raises(baselines.BaselineError, match=r'bearings\[0\]\.stiffness_n_per_m'):
+        baselines.LearnedBaseline.load(path, *baselines.fingerprint(stiff, mon))
     other = dataclasses.replace(mon, change=dataclasses.replace(mon.change,
                                                                 alarm_statistic='hotelling'))
-    with pytest.raises(change.BaselineError, match='change.alarm_statistic'):
-        change.LearnedBaseline.load(path, *change.fingerprint(rig, other))
+    with pytest.raises(baselines.BaselineError, match='change.alarm_statistic'):
+        baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, other))
     # the location's averaging is not part of the fingerprint either
-    change.LearnedBaseline.load(path, *change.fingerprint(rig, dataclasses.replace(
+    baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, dataclasses.replace(
         mon, change=dataclasses.replace(mon.change, evidence_windows=3))))
-    # a file written before a key existed: the key is read at its default ...
+    # a file written before a key existed: the key is read at its default, with a warning
+    # naming it (an upgrade is never silent) ...
     data = json.loads(path.read_text())
     del data['monitor']['schedule']
     old = tmp_path / 'old.json'
     old.write_text(json.dumps(data))
-    change.LearnedBaseline.load(old, *change.fingerprint(rig, mon))
+    with pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):
+        baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, mon))
     # ... so a monitor that sets it otherwise refuses the file, naming it
     scheduled = dataclasses.replace(mon, schedule=dataclasses.replace(
         mon.schedule, speed_range_hz=(12.0, 35.0)))
-    with pytest.raises(change.BaselineError, match='schedule.speed_range_hz'):
-        change.LearnedBaseline.load(old, *change.fingerprint(rig, scheduled))
+    with pytest.raises(baselines.BaselineError, match='schedule.speed_range_hz'):
+        baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, scheduled))
     for text, match in (('{', 'invalid JSON'), ('{"format": "x"}', 'not a rotor_crack'),
                         (path.read_text()[:-200], 'invalid JSON')):
         bad = tmp_path / 'bad.json'
         bad.write_text(text)
-        with pytest.raises(change.BaselineError, match=match):
-            change.LearnedBaseline.load(bad)
+        with pytest.raises(baselines.BaselineError, match=match):
+            baselines.LearnedBaseline.load(bad)
     data = json.loads(path.read_text())
     del data['covariance']
     (tmp_path / 'nocov.json').write_text(json.dumps(data))
-    with pytest.raises(change.BaselineError, match='covariance'):
-        change.LearnedBaseline.load(tmp_path / 'nocov.json')
-    with pytest.raises(change.BaselineError, match='cannot read'):
-        change.LearnedBaseline.load(tmp_path / 'missing.json')
+    with pytest.raises(baselines.BaselineError, match='covariance'):
+        baselines.LearnedBaseline.load(tmp_path / 'nocov.json')
+    with pytest.raises(baselines.BaselineError, match='cannot read'):
+        baselines.LearnedBaseline.load(tmp_path / 'missing.json')
 
 
 def test_short_record_is_refused_saying_how_much_more(setup):
     rng = np.random.default_rng(0)
     y = _gaussian_windows(100, np.stack([np.eye(P) * 1e-8] * 4), rng)
     # 100 windows of 2 s every 2 s: 100 independent; 120 needed -> 40 s more
-    with pytest.raises(change.BaselineError, match='record at least 40 s more'):
+    with pytest.raises(baselines.BaselineError, match='record at least 40 s more'):
         _learn(y, setup)
 
 
@@ -235,5 +239,5 @@ def test_slow_roll_runout_is_the_angle_locked_content():
     np.testing.assert_allclose(change.runout_from_slow_roll(rec, 4), runout, atol=1e-12)
     short = RigRecord(t_s=t[:5000], probes_m=probes[:5000], amb_force_n=np.zeros((5000, 2)),
                       shaft_angle_rad=phi[:5000], shaft_speed_rad_s=np.full(5000, speed))
-    with pytest.raises(change.BaselineError, match='record 5 s more'):
+    with pytest.raises(baselines.BaselineError, match='record 5 s more'):
         change.runout_from_slow_roll(short, 4)

@@ -9,8 +9,8 @@ import pytest
 
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.rig import simulator as rig
-from rotor_crack_monitor.core.rig.crack import crackable_elements
 from rotor_crack_monitor.core.rig.loads import AmbExcitation
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -58,10 +58,10 @@ def test_candidates_are_the_solid_elements(compressor):
 
 def test_the_compressor_bank_builds_with_observable_designs(compressor):
     from rotor_crack_monitor.core.model.assembly import build_model
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.observer import augmented_pbh_margin
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
 
     monitor = load_monitor(CONFIG / 'compressor_monitor.yaml')
     model = build_model(compressor)

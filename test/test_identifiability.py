@@ -7,7 +7,6 @@ import pytest
 
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
-from rotor_crack_monitor.core.monitor.bank import load_monitor
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.identifiability import ambiguity_sets
 from rotor_crack_monitor.core.monitor.identifiability import noncentralities
@@ -15,6 +14,7 @@ from rotor_crack_monitor.core.monitor.identifiability import principal_fractions
 from rotor_crack_monitor.core.monitor.identifiability import required_snr
 from rotor_crack_monitor.core.monitor.identifiability import separation_margin
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 
 
 def synthetic():

@@ -166,7 +166,7 @@ def test_hop_time_follows_the_speed_in_the_order_domain():
 def test_judge_averages_consecutive_order_windows_at_low_speed():
     """At 15 Hz, 27-revolution windows (1.8 s apart) are consecutive; a skipped one is not."""
     from rotor_crack_monitor.core.monitor import online
-    from rotor_crack_monitor.core.monitor.bank import MonitorConfig
+    from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 
     class Change:
         threshold = 1.0

@@ -10,7 +10,6 @@ import scipy.stats
 
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
-from rotor_crack_monitor.core.monitor.bank import load_monitor
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
@@ -20,6 +19,7 @@ from rotor_crack_monitor.core.monitor.localise_matched import element_load_basis
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import crack as crack_mod
 from rotor_crack_monitor.core.rig.simulator import CrackSpec
 from rotor_crack_monitor.core.rig.simulator import simulate

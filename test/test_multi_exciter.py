@@ -15,12 +15,12 @@ from rotor_crack_monitor.core.model.config import Exciter
 from rotor_crack_monitor.core.model.config import from_dict
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.config import to_dict
-from rotor_crack_monitor.core.monitor import bank as bank_mod
 from rotor_crack_monitor.core.monitor import observer as obs
 from rotor_crack_monitor.core.monitor import scheduled
+from rotor_crack_monitor.core.monitor import settings as settings_mod
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig import loads
 from rotor_crack_monitor.core.rig import simulator as sim_mod
-from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io import bag
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.sync import RigBlockAssembler
@@ -168,7 +168,7 @@ def test_a_bag_without_rig_info_needs_the_rig_config(tmp_path, two, healthy_run)
 
 
 def _bank(model, backend='numba'):
-    monitor = dataclasses.replace(bank_mod.load_monitor(), candidates=(8, 16, 24))
+    monitor = dataclasses.replace(settings_mod.load_monitor(), candidates=(8, 16, 24))
     return scheduled.build_bank(model, monitor, backend=backend)
 
 

@@ -17,7 +17,7 @@ import netns
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 
 pytestmark = pytest.mark.ros

@@ -14,7 +14,7 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import observer as ob
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 
 W = 2.0 * np.pi * 27.0
 AUX = ob.AuxiliaryParams(1.0, 5.12e4, 0.0, 1.0, 1.0)

@@ -25,11 +25,11 @@ import yaml
 
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.config import packaged_config_path
-from rotor_crack_monitor.core.monitor import change
-from rotor_crack_monitor.core.monitor.bank import load_monitor
+from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor.settings import load_monitor
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig import nuisances
 from rotor_crack_monitor.core.rig import simulator
-from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes.common import status_qos
@@ -109,7 +109,7 @@ def test_localiser_learns_then_monitors(tmp_path):
     assert 'learning' in modes and modes[-1] == 'monitoring'
     assert any('learning the baseline' in s.message for s in statuses)
 
-    base = change.LearnedBaseline.load(saved, *change.fingerprint(
+    base = baselines.LearnedBaseline.load(saved, *baselines.fingerprint(
         load_rig(), load_monitor(mon_yaml)))                  # this configuration's baseline
     assert base.n_windows >= LEARN_S - 1
     data = json.loads(saved.read_text())

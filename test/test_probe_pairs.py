@@ -20,11 +20,13 @@ from rotor_crack_monitor.core.model.config import to_dict
 from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import bank as bank_mod
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import observer as obs
+from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig import simulator as sim_mod
-from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io import bag
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io import daq
@@ -214,7 +216,7 @@ def _gaussian_windows(n, n_probes, rng):
 
 
 def test_a_baseline_learned_on_three_pairs_is_refused_for_a_two_pair_rig(rigs, tmp_path):
-    mon = bank_mod.load_monitor()
+    mon = settings_mod.load_monitor()
     paper, two = rigs['paper'], rigs['two']
     candidates = tuple(range(4, 29, 4))   # 7 >= 6 probes
     matched = {}
@@ -225,7 +227,7 @@ def test_a_baseline_learned_on_three_pairs_is_refused_for_a_two_pair_rig(rigs, t
     assert change.matched_probes(matched['paper']) == 6
     assert change.matched_probes(matched['two']) == 4
     settings = dataclasses.replace(mon.change, monte_carlo_draws=2000)
-    rig_fp, mon_fp = change.fingerprint(paper, mon)
+    rig_fp, mon_fp = baselines.fingerprint(paper, mon)
     base = change.learn_baseline(
         _gaussian_windows(130, 6, np.random.default_rng(1)), window_s=2.0, hop_s=2.0,
         speed_rad_s=2 * np.pi * SPEED_HZ, matched=matched['paper'], detector_harmonics=(2, 3, 4),
@@ -233,21 +235,21 @@ def test_a_baseline_learned_on_three_pairs_is_refused_for_a_two_pair_rig(rigs, t
     assert base.n_probes == 6 and base.covariance.shape == (4, 12, 12)
     path = base.save(tmp_path / 'b.json')
     assert json.loads(path.read_text())['n_probe_pairs'] == 3
-    change.LearnedBaseline.load(path, rig_fp, mon_fp)
-    with pytest.raises(change.BaselineError, match=r'learned on 3 probe pairs \(6 probes\), '
-                                                   r'the rig has 2 \(4 probes\)'):
-        change.LearnedBaseline.load(path, change.fingerprint(two, mon)[0], mon_fp)
-    with pytest.raises(change.BaselineError, match=r'learned on 3 probe pairs \(6 probes\), '
-                                                   r'the bank reads 2 \(4 probes\)'):
+    baselines.LearnedBaseline.load(path, rig_fp, mon_fp)
+    with pytest.raises(baselines.BaselineError, match=r'learned on 3 probe pairs \(6 probes\), '
+                                                      r'the rig has 2 \(4 probes\)'):
+        baselines.LearnedBaseline.load(path, baselines.fingerprint(two, mon)[0], mon_fp)
+    with pytest.raises(baselines.BaselineError, match=r'learned on 3 probe pairs \(6 probes\), '
+                                                      r'the bank reads 2 \(4 probes\)'):
         change.ChangeMonitor(base, matched['two'], settings=settings)
     # learned on the two-pair bank: 8 x 8 covariances, and the windows need 4 probes
-    two_fp = change.fingerprint(two, mon)[0]
+    two_fp = baselines.fingerprint(two, mon)[0]
     small = change.learn_baseline(
         _gaussian_windows(130, 4, np.random.default_rng(2)), window_s=2.0, hop_s=2.0,
         speed_rad_s=2 * np.pi * SPEED_HZ, matched=matched['two'], detector_harmonics=(2, 3, 4),
         false_alarm_rate=1e-3, rig=two_fp, monitor=mon_fp, settings=settings)
     assert small.covariance.shape == (4, 8, 8) and small.probe_noise_m().shape == (4, 4)
-    back = change.LearnedBaseline.load(small.save(tmp_path / 's.json'), two_fp, mon_fp)
+    back = baselines.LearnedBaseline.load(small.save(tmp_path / 's.json'), two_fp, mon_fp)
     np.testing.assert_array_equal(back.covariance, small.covariance)
     stats = change.ChangeMonitor(back, matched['two'], settings=settings).statistics(
         _gaussian_windows(1, 4, np.random.default_rng(3))[0])

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io.contract import decode_multiarray
 

@@ -144,7 +144,7 @@ def test_report_numbers_equal_analyze_json(rendered):
 
 def test_vector_trends_recover_a_known_1x_2x_vector():
     """2X/1X amplitude and lag conventions against a synthetic probe signal."""
-    from rotor_crack_monitor.core.rig.records import RigRecord
+    from rotor_crack_monitor.core.records import RigRecord
     t = np.arange(2000) * 1e-3
     omega = 2 * np.pi * 27.0
     phi = omega * t

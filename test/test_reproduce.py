@@ -11,9 +11,9 @@ from rotor_crack_monitor.commands import reproduce
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.reduction import reduce_model
-from rotor_crack_monitor.core.monitor.bank import load_monitor
 from rotor_crack_monitor.core.monitor.indicators import window_indicators
 from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import simulator as rig_mod
 
 

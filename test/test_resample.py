@@ -13,12 +13,12 @@ from test_import_daq import write_map
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.commands.analyze import analyze_record
 from rotor_crack_monitor.core.model.config import load_rig
-from rotor_crack_monitor.core.monitor.bank import load_monitor
 from rotor_crack_monitor.core.monitor.resample import rate_ratio
 from rotor_crack_monitor.core.monitor.resample import record_rate_hz
 from rotor_crack_monitor.core.monitor.resample import resample_record
+from rotor_crack_monitor.core.monitor.settings import load_monitor
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig import simulator
-from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io.bag import read_rig_record
 
 W = 2 * np.pi * 27.0   # shaft speed [rad/s]

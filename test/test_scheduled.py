@@ -19,7 +19,7 @@ from rotor_crack_monitor.core.monitor import scheduled as sc
 from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.speed_grid import speed_grid_hz
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig.simulator import CrackSpec
 from rotor_crack_monitor.core.rig.simulator import RigSimulator
 

@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 import scipy.stats
 
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import transient
-from rotor_crack_monitor.core.monitor.bank import MonitorConfig
-from rotor_crack_monitor.core.monitor.change import BaselineError
-from rotor_crack_monitor.core.monitor.change import ChangeSettings
+from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+from rotor_crack_monitor.core.monitor.settings import ChangeSettings
+from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 
 TWO_PI = 2.0 * np.pi
 N_EL = 5
@@ -168,8 +169,8 @@ def test_baseline_file_round_trip_and_refusals(tmp_path):
     matched = FakeMatched(_predictions(rng))
     base, _ = _learn(_passes(rng, 2, speeds, _smooth, 3e-8), matched, draws=2000)
     path = base.save(tmp_path / 'coast.json')
-    again = transient.load_baseline(path)
-    assert isinstance(again, transient.TransientBaseline)
+    again = baselines.load_baseline(path)
+    assert isinstance(again, baselines.TransientBaseline)
     for w in TWO_PI * np.array([13.0, 20.0, 34.0]):
         assert np.allclose(again.reference(w), base.reference(w))
         assert np.allclose(again.change_variance(w), base.change_variance(w))
@@ -187,7 +188,7 @@ def test_baseline_file_round_trip_and_refusals(tmp_path):
     data = path.read_text().replace('"floor_dof"', '"floor_dog"')
     (tmp_path / 'bad.json').write_text(data)
     with pytest.raises(BaselineError, match='floor_dof'):
-        transient.load_baseline(tmp_path / 'bad.json')
+        baselines.load_baseline(tmp_path / 'bad.json')
 
 
 def test_is_transient():
@@ -206,9 +207,9 @@ def test_probe_map_at_the_window_speed_gives_the_probes_own_harmonics():
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor import change
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig import simulator
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 

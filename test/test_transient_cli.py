@@ -86,7 +86,7 @@ def test_analyze_names_the_revolutions_a_short_record_lacks(bags):
     """Order-domain windows: the refusal counts shaft revolutions, not the seconds grid."""
     from rotor_crack_monitor.commands.analyze import analyze_record
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
 

@@ -34,9 +34,9 @@ def run(args):
     """Time the bank against the per-observer loop; print x real time; return 0 or 1."""
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.observer import StreamingObserver
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig import simulator as rig_mod
 
     common.print_header(NAME, DESCRIPTION)

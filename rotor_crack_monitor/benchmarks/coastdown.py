@@ -34,6 +34,7 @@ import time
 import numpy as np
 
 from rotor_crack_monitor.benchmarks import common
+from rotor_crack_monitor.core.monitor import baseline as baselines
 
 NAME = 'coastdown'
 DESCRIPTION = ('0.2 cracks in 35 -> 12 Hz coast-downs with typical nuisances: detection and '
@@ -55,8 +56,8 @@ def _context():
     if not _CTX:
         from rotor_crack_monitor.core.model.assembly import build_model
         from rotor_crack_monitor.core.model.config import load_rig
-        from rotor_crack_monitor.core.monitor.bank import load_monitor
         from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+        from rotor_crack_monitor.core.monitor.settings import load_monitor
         from rotor_crack_monitor.core.rig import simulator
 
         rig = load_rig()
@@ -245,7 +246,7 @@ def run(args):
                np.stack([maps.probe_coefficients(w) for w in results[j['name']]['windows']]))
               for j in jobs if j['role'] == 'learn']
     t1 = time.perf_counter()
-    rig_fp, mon_fp = change.fingerprint(ctx['rig'], monitor)
+    rig_fp, mon_fp = baselines.fingerprint(ctx['rig'], monitor)
     baseline = transient.learn_transient(passes, maps=maps, monitor=monitor, rig=rig_fp,
                                          monitor_fp=mon_fp,
                                          sources=[j['name'] for j in jobs

@@ -108,11 +108,11 @@ def run(args):
     from rotor_crack_monitor.benchmarks import common
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
     from rotor_crack_monitor.core.rig import crack as crack_mod
     from rotor_crack_monitor.core.rig.loads import AmbExcitation
     from rotor_crack_monitor.core.rig.loads import RigLoads

@@ -77,7 +77,7 @@ PACED_S = 10.0   # rig time of the paced offline baseline [s]
 
 
 def _monitor(args):
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     return load_monitor(args.monitor_config or None)
 
 

@@ -105,7 +105,7 @@ def region(element: int, bench: BenchSettings) -> str:
 def _packaged(name: str) -> tuple:
     """Return (rig, simulation, monitor) configurations of packaged rotor `name`."""
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig.simulator import load_simulation
     from rotor_crack_monitor.paths import packaged_rig_files
 
@@ -128,7 +128,6 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     if key in _CTX:
         return _CTX[key]
     from rotor_crack_monitor.core.model.assembly import build_model
-    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
@@ -136,6 +135,7 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import BaselineSettings
     from rotor_crack_monitor.core.monitor.probe_baseline import ProbeBaseline
+    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
 
     rig, sim, mon = _packaged(bench.rig)
     rig = rig.with_speed(speed_hz)
@@ -201,7 +201,7 @@ def _simulate(ctx, element, depth, window_s, bench):
 
 
 def _noisy(rec, noise_m, seed):
-    from rotor_crack_monitor.core.rig.records import RigRecord
+    from rotor_crack_monitor.core.records import RigRecord
     rng = np.random.default_rng(seed)
     return RigRecord(rec.t_s, rec.probes_m + rng.normal(0.0, noise_m, rec.probes_m.shape),
                      rec.amb_force_n, rec.shaft_angle_rad, rec.shaft_speed_rad_s)
@@ -467,7 +467,7 @@ def identifiability_table(rows, elements=None) -> list:
 
 def fitted_elements(bench: BenchSettings) -> tuple:
     """Return the elements the bench's matched localisers fit (the monitor's span)."""
-    from rotor_crack_monitor.core.rig.crack import crackable_elements
+    from rotor_crack_monitor.core.model.crackable import crackable_elements
     rig, _sim, mon = _packaged(bench.rig)
     return crackable_elements(rig, mon.candidate_span)
 
@@ -703,7 +703,7 @@ def settings_from_args(args) -> BenchSettings:
     d = BenchSettings()
     elements, speeds = d.elements, d.speeds_hz
     if args.rig != d.rig:   # another rotor: its own candidates and speed
-        from rotor_crack_monitor.core.monitor.bank import monitor_candidates
+        from rotor_crack_monitor.core.monitor.settings import monitor_candidates
         rig, _sim, monitor = _packaged(args.rig)
         elements, speeds = monitor_candidates(monitor, rig), (rig.speed_hz,)
     elements = tuple(args.elements) if args.elements is not None else tuple(elements)

@@ -74,8 +74,8 @@ def _context():
         from rotor_crack_monitor.core.model.assembly import build_model
         from rotor_crack_monitor.core.model.config import load_rig
         from rotor_crack_monitor.core.monitor import change
-        from rotor_crack_monitor.core.monitor.bank import load_monitor
         from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
+        from rotor_crack_monitor.core.monitor.settings import load_monitor
         from rotor_crack_monitor.core.rig import simulator
 
         rig, monitor = load_rig(), load_monitor()
@@ -126,6 +126,7 @@ def _stream(job: Job, sim):
 
 def run_job(job: Job, baseline_dict=None) -> dict:
     """Run one job in this process; return its result (JSON-ready)."""
+    from rotor_crack_monitor.core.monitor import baseline as baselines
     from rotor_crack_monitor.core.monitor import change
 
     ctx = _context()
@@ -140,7 +141,7 @@ def run_job(job: Job, baseline_dict=None) -> dict:
             job.duration_s, (f'bench realistic {job.preset} machine {job.machine_seed}',))
         return {'job': dataclasses.asdict(job), 'baseline': base.to_dict(),
                 'wall_s': time.perf_counter() - start}
-    base = change.LearnedBaseline.from_dict(baseline_dict)
+    base = baselines.LearnedBaseline.from_dict(baseline_dict)
     cm = change.ChangeMonitor(base, ctx['matched'], ctx['monitor'].detector.harmonics,
                               ctx['monitor'].change)
     rows, consecutive, errors = [], 0, 0
@@ -324,7 +325,7 @@ def plot_growth(path: Path, preset: str, growth: list, threshold: float):
 def run(args):
     """Run every preset's jobs on the worker pool; print and write the results."""
     from rotor_crack_monitor.benchmarks.common import print_header
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
 
     print_header('realistic', DESCRIPTION)
     out = Path(args.out)

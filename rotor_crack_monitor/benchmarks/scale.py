@@ -34,9 +34,9 @@ def _measure_rotor(name: str, args) -> dict:
     """Time the rig and the bank of one packaged rotor; return the rates and unit costs."""
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
     from rotor_crack_monitor.core.rig import simulator as rig_mod
     from rotor_crack_monitor.paths import packaged_rig_files
 

@@ -104,15 +104,15 @@ def analyze_record(record, monitor=None, rig=None, baseline=None):
 
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.model.crackable import crackable_elements
+    from rotor_crack_monitor.core.monitor.baseline import TransientBaseline
     from rotor_crack_monitor.core.monitor.change import ChangeMonitor
     from rotor_crack_monitor.core.monitor.change import matched_localiser
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.localise import build_localiser
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
-    from rotor_crack_monitor.core.monitor.transient import TransientBaseline
-    from rotor_crack_monitor.core.rig.crack import crackable_elements
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.progress import progress
 
     monitor = load_monitor() if monitor is None else monitor
@@ -266,11 +266,11 @@ def at_monitor_rate(record, monitor):
 
 def run(args):
     """Analyze the bag; print text or JSON; return 0."""
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
-    from rotor_crack_monitor.core.monitor.change import fingerprint
-    from rotor_crack_monitor.core.monitor.transient import load_baseline
+    from rotor_crack_monitor.core.monitor.baseline import fingerprint
+    from rotor_crack_monitor.core.monitor.baseline import load_baseline
 
     monitor = load_monitor(args.config)
     rig, rig_warnings = bag_rig(args.bag, args.rig_config)

@@ -52,6 +52,7 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
     from rotor_crack_monitor.commands.analyze import at_monitor_rate
     from rotor_crack_monitor.commands.analyze import SPEED_TOLERANCE
     from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.monitor import baseline as baselines
     from rotor_crack_monitor.core.monitor import change
     from rotor_crack_monitor.core.monitor import transient
     from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
@@ -77,7 +78,7 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
         off = [w for w in windows
                if abs(w.indicators.speed_rad_s - design) > SPEED_TOLERANCE * design]
         if off:
-            raise change.BaselineError(
+            raise baselines.BaselineError(
                 f'{name}: {len(off)} of {len(windows)} windows depart from the design speed '
                 f'{design / (2 * np.pi):.3f} Hz by more than {100 * SPEED_TOLERANCE:g} %: '
                 'calibrate on records at the running speed')
@@ -93,19 +94,19 @@ def calibrate_records(records, monitor, rig, sources=(), slow_roll=None):
 
 
 def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
-    """Learn a `transient.TransientBaseline`: every record one healthy pass."""
+    """Learn a `baselines.TransientBaseline`: every record one healthy pass."""
     import numpy as np
 
-    from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor import baseline as baselines
     from rotor_crack_monitor.core.monitor import transient
 
     steady = [n for n, s in zip(names, speeds) if not transient.is_transient(s, monitor.transient)]
     if steady:
-        raise change.BaselineError(
+        raise baselines.BaselineError(
             f'{", ".join(steady)}: at constant speed while the other records are transients: '
             'calibrate transients of one profile together, constant-speed records apart')
     if not monitor.schedule.enabled:
-        raise change.BaselineError(
+        raise baselines.BaselineError(
             'the records are speed transients (window speeds '
             f'{min(s.min() for s in speeds) / (2 * np.pi):.1f}-'
             f'{max(s.max() for s in speeds) / (2 * np.pi):.1f} Hz) but the monitor has one '
@@ -115,7 +116,7 @@ def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
                                monitor.transient.speed_resolution_hz)
     passes = [(s, np.stack([maps.probe_coefficients(w.indicators) for w in r]))
               for s, r in zip(speeds, runs)]
-    rig_fp, mon_fp = change.fingerprint(rig, monitor)
+    rig_fp, mon_fp = baselines.fingerprint(rig, monitor)
     return transient.learn_transient(passes, maps=maps, monitor=monitor, rig=rig_fp,
                                      monitor_fp=mon_fp, sources=names)
 
@@ -145,7 +146,7 @@ def _print_transient(baseline, out, as_json: bool) -> int:
     """Print what a user checks after learning a transient baseline; return 0."""
     import numpy as np
 
-    from rotor_crack_monitor.core.monitor.transient import STATISTICS
+    from rotor_crack_monitor.core.monitor.baseline import TRANSIENT_STATISTICS as STATISTICS
 
     lo, hi = baseline.speed_range_hz
     info = {'file': str(out), 'kind': 'transient', 'passes': baseline.n_passes,
@@ -177,8 +178,8 @@ def run(args):
 
     from rotor_crack_monitor.commands.analyze import bag_rig
     from rotor_crack_monitor.core.model.config import config_differences
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
-    from rotor_crack_monitor.core.monitor.transient import TransientBaseline
+    from rotor_crack_monitor.core.monitor.baseline import TransientBaseline
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
     out = Path(args.out)

@@ -147,10 +147,10 @@ def bank_history(record, monitor, rig, danger_windows):
     """
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.monitor.bank import BankOutput
-    from rotor_crack_monitor.core.monitor.bank import monitor_candidates
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
     from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
 
     model = build_model(rig)
     dt = 1.0 / monitor.observer.sample_rate_hz
@@ -619,9 +619,9 @@ def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
 
     from rotor_crack_monitor.commands.analyze import analyze_record
     from rotor_crack_monitor.commands.analyze import bag_rig
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.resample import record_rate_hz
     from rotor_crack_monitor.core.monitor.resample import resample_record
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -663,7 +663,7 @@ def run(args):
     """Write DIR/report.html and DIR/analysis.json; return 0."""
     import sys
 
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
 
     if args.trend_window <= 0:
         raise ValueError(f'--trend-window must be > 0 s, got {args.trend_window!r}')

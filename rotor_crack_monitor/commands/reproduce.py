@@ -62,12 +62,12 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.model.reduction import reduce_model
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.indicators import amplitude_spectrum
     from rotor_crack_monitor.core.monitor.indicators import window_indicators
     from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
     from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig import simulator as rig_mod
     from rotor_crack_monitor.progress import progress
 
@@ -331,7 +331,7 @@ def _write_summary(path, res, monitor):
 
 def run(args):
     """Regenerate the figures; returns 0."""
-    from rotor_crack_monitor.core.monitor.bank import load_monitor
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
     monitor = load_monitor(args.monitor_config)
     res = compute(args.out, args.duration, monitor)
     print(pathlib.Path(args.out, 'summary.md').read_text())

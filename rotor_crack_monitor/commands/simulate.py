@@ -89,9 +89,9 @@ def run(args):
     import pathlib
 
     from rotor_crack_monitor.core.model import config
+    from rotor_crack_monitor.core.records import RigRecord
     from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
     from rotor_crack_monitor.core.rig import simulator as rig
-    from rotor_crack_monitor.core.rig.records import RigRecord
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
     from rotor_crack_monitor.io import bag
     from rotor_crack_monitor.progress import Progress

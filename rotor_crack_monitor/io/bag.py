@@ -27,7 +27,7 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from rotor_crack_monitor import __version__
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import amb_force_spec
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -469,7 +469,7 @@ def write_rig_record(path, record, block_size, info=None):
     the first sample's time as log time.
 
     :param path: bag directory to create (must not exist).
-    :param record: :class:`rotor_crack_monitor.core.rig.records.RigRecord`.
+    :param record: :class:`rotor_crack_monitor.core.records.RigRecord`.
     :param block_size: samples per block (the last block may be shorter).
     :param info: optional JSON-serialisable dict of run metadata (rig config, crack, seed).
     """
@@ -523,7 +523,7 @@ def read_rig_record(path, rig=None):
         channels (`contract.amb_force_spec`, `contract.probes_spec`); a number: the force
         pairs of a rig with three probe pairs; None: the rig of the bag's ``/rig/info``
         (`info_force_pairs`, `info_probe_pairs`), one force and three probe pairs without one.
-    :return: :class:`rotor_crack_monitor.core.rig.records.RigRecord`, blocks concatenated in
+    :return: :class:`rotor_crack_monitor.core.records.RigRecord`, blocks concatenated in
         time order, over the time span all three streams cover (a live recording may begin or
         end with whole blocks that only some streams hold).
     :raises BagError: missing topics, empty streams, channels that differ from the

@@ -41,7 +41,7 @@ import pathlib
 import numpy as np
 import yaml
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 
 LENGTH_UNITS_M = {'m': 1.0, 'mm': 1e-3, 'um': 1e-6, 'mils': 25.4e-6}
 FORCE_UNITS_N = {'N': 1.0, 'kN': 1e3}

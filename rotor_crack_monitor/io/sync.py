@@ -26,7 +26,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import PROBES
 from rotor_crack_monitor.io.contract import rig_streams

@@ -46,8 +46,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from rotor_crack_monitor.core.monitor import bank as bank_mod
-from rotor_crack_monitor.core.monitor import change
-from rotor_crack_monitor.core.monitor import transient
+from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.online import DANGER_WINDOWS
 from rotor_crack_monitor.core.monitor.online import WindowJudge
@@ -93,7 +93,7 @@ class Localiser(Node):
         shared = SharedModels(p['rig_config'], p['monitor_config'])
         self.monitor = shared.monitor
         candidates = [q for q in p['candidates'] if q] or \
-            list(bank_mod.monitor_candidates(shared.monitor, shared.rig))
+            list(settings_mod.monitor_candidates(shared.monitor, shared.rig))
         self.bank = bank_mod.ObserverBank(shared.model, candidates, self.monitor.auxiliary,
                                           self.monitor.observer, reduced=shared.reduced)
         self.candidates = [int(q) for q in self.bank.candidates]
@@ -108,9 +108,9 @@ class Localiser(Node):
         if p['baseline']:
             if p['learn_baseline_s'] > 0:
                 raise ValueError('localiser: give baseline or learn_baseline_s, not both')
-            baseline = transient.load_baseline(   # constant-speed or transient (file's kind)
-                p['baseline'], *change.fingerprint(shared.rig, self.monitor))
-        if isinstance(baseline, transient.TransientBaseline):
+            baseline = baselines.load_baseline(   # constant-speed or transient (file's kind)
+                p['baseline'], *baselines.fingerprint(shared.rig, self.monitor))
+        if isinstance(baseline, baselines.TransientBaseline):
             # windows are mapped back to the probes with the bank as the observers run it at
             # each window's speed: the scheduled designs (seconds of design at start-up)
             self.bank = ScheduledObserverBank(

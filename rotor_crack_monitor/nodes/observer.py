@@ -73,8 +73,8 @@ from std_msgs.msg import Float64MultiArray
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.reduction import reduce_model
-from rotor_crack_monitor.core.monitor import bank as bank_mod
 from rotor_crack_monitor.core.monitor import scheduled
+from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.io import contract
@@ -111,7 +111,7 @@ class SharedModels:
     def __init__(self, rig_config: str = '', monitor_config: str = ''):
         """Load the two config files (empty: packaged defaults) and build the models."""
         self.rig = config_mod.load_rig(rig_config or None)
-        self.monitor = bank_mod.load_monitor(monitor_config or None)
+        self.monitor = settings_mod.load_monitor(monitor_config or None)
         self.model = build_model(self.rig)
         self.reduced = reduce_model(self.model, self.monitor.observer.n_modes)
 

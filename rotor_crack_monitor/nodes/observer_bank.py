@@ -17,7 +17,7 @@ docs/multihost.md).
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rotor_crack_monitor.core.monitor import bank as bank_mod
+from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.observer import BankPipeline
 from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
@@ -40,7 +40,7 @@ def make_bank_nodes() -> list:
     shared = SharedModels(p['rig_config'], p['monitor_config'])
     candidates = list(dict.fromkeys(q for q in p['candidates'] if q))
     if not candidates:
-        candidates = list(bank_mod.monitor_candidates(shared.monitor, shared.rig))
+        candidates = list(settings_mod.monitor_candidates(shared.monitor, shared.rig))
     n_nodes = shared.rig.shaft.n_nodes
     bad = [q for q in candidates if not 1 <= q <= n_nodes]
     if bad:

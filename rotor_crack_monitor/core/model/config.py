@@ -27,6 +27,10 @@ import yaml
 _YAML11_FLOAT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+')
 
 
+class FormatUpgradeWarning(UserWarning):
+    """A file of an older format was read and upgraded; the message names the version."""
+
+
 class ConfigError(ValueError):
     """A parameter file or parameter set is invalid; the message names the key."""
 

@@ -26,68 +26,22 @@ indicators, detector, localiser) and loads them strictly from `config/monitor.ya
 """
 
 from dataclasses import dataclass
-from dataclasses import field
 
 import numba  # pinned: the compiled recursion reaches > 200x real time
 import numpy as np
 
-from rotor_crack_monitor.core.model import config as cfg
+from rotor_crack_monitor.core.model import crackable
 from rotor_crack_monitor.core.model.assembly import RotorModel
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.model.reduction import ReducedModel
-from rotor_crack_monitor.core.monitor.change import ChangeSettings
-from rotor_crack_monitor.core.monitor.indicators import DetectorSettings
-from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
-from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
 from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import design_observer
 from rotor_crack_monitor.core.monitor.observer import observer_inputs
 from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.observer import static_initial_state
-from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
-from rotor_crack_monitor.core.monitor.transient import TransientSettings
-from rotor_crack_monitor.core.rig import crack as crack_mod
-from rotor_crack_monitor.core.rig.records import RigRecord
-from rotor_crack_monitor.core.rig.simulator import check_harmonics_sampled
-
-
-@dataclass(frozen=True)
-class MonitorConfig:
-    """The crack monitor's parameter sets (`config/monitor.yaml`, section `monitor`)."""
-
-    observer: ObserverSettings = field(default_factory=ObserverSettings)
-    auxiliary: AuxiliaryParams = field(default_factory=AuxiliaryParams)
-    candidates: tuple[int, ...] = field(default=(), metadata={
-        'doc': 'candidate node numbers (1-based); empty = the solid-section elements of '
-               '`candidate_span` (core.rig.crack.crackable_elements)'})
-    candidate_span: str = field(default='shaft', metadata={
-        'doc': "with no candidates: 'shaft' (every solid element; the paper's 1..31) or "
-               "'between_bearings'"})
-    indicators: IndicatorSettings = field(default_factory=IndicatorSettings)
-    detector: DetectorSettings = field(default_factory=DetectorSettings)
-    localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
-    change: ChangeSettings = field(default_factory=ChangeSettings)
-    schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
-    transient: TransientSettings = field(default_factory=TransientSettings)
-
-    def __post_init__(self):
-        """Check the candidate span's name."""
-        if self.candidate_span not in crack_mod.SPANS:
-            raise cfg.ConfigError(f'candidate_span: unknown {self.candidate_span!r} (known: '
-                                  f'{", ".join(crack_mod.SPANS)})')
-
-
-def monitor_candidates(monitor: MonitorConfig, rig) -> tuple[int, ...]:
-    """Return the candidate nodes of `monitor` on `rig`: the listed ones, else the span's."""
-    if monitor.candidates:
-        return tuple(int(q) for q in monitor.candidates)
-    return crack_mod.crackable_elements(rig, monitor.candidate_span)
-
-
-def load_monitor(path=None) -> MonitorConfig:
-    """Load the monitor configuration (strict; `ConfigError` names the key)."""
-    return cfg.load_section(MonitorConfig, 'monitor.yaml', 'monitor', path)
+from rotor_crack_monitor.core.records import check_harmonics_sampled
+from rotor_crack_monitor.core.records import RigRecord
 
 
 @dataclass
@@ -320,7 +274,7 @@ class ObserverBank:
         self.settings = ObserverSettings() if settings is None else settings
         self.reduced = reduce_model(model, self.settings.n_modes) if reduced is None else reduced
         if not candidates:
-            candidates = crack_mod.crackable_elements(model.config)
+            candidates = crackable.crackable_elements(model.config)
         # the indicators' harmonics of the design speed must be sampled without aliasing
         check_harmonics_sampled(self.settings.sample_rate_hz,
                                 model.config.speed_hz if speed_rad_s is None

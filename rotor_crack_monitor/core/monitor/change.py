@@ -65,59 +65,27 @@ reported absolute vectors. They cancel in the change statistics (the reference c
 them), which is why the change test needs no slow roll.
 """
 
-import contextlib
-from dataclasses import dataclass
-from dataclasses import field
 import datetime
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 import scipy.stats
 
-from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model.crackable import crackable_elements
+from rotor_crack_monitor.core.monitor.baseline import BaselineError
+from rotor_crack_monitor.core.monitor.baseline import fingerprint
+from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
+from rotor_crack_monitor.core.monitor.baseline import real_form
+from rotor_crack_monitor.core.monitor.baseline import STATISTICS
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.location import Location
-from rotor_crack_monitor.core.rig.crack import crackable_elements
+from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 
-FORMAT = 'rotor_crack_monitor learned baseline'
-FORMAT_VERSION = 1
-STATISTICS = ('glr', 'hotelling', 't1x')
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
-
-
-class BaselineError(ValueError):
-    """A baseline file or calibration record is unusable; the message says why and what to do."""
-
-
-@dataclass(frozen=True)
-class ChangeSettings:
-    """Learning the baseline and testing against it (`config/monitor.yaml`, `change:`)."""
-
-    alarm_statistic: str = field(default='glr', metadata={
-        'doc': "statistic the alarm is raised on: 'glr' (matched likelihood ratio, 2X/3X) or "
-               "'hotelling' (2X..4X probe-coefficient change)"})
-    min_windows_per_dimension: float = field(default=10.0, metadata=config_mod._spec(
-        2.0, None, doc="independent calibration windows per dimension of one harmonic's "
-                       'covariance (4P for P probe pairs: 12 on the paper rig) required [-]'))
-    monte_carlo_draws: int = field(default=20000, metadata=config_mod._spec(
-        1000, 10_000_000, doc='Monte Carlo draws of the null distribution for thresholds [-]'))
-    seed: int = field(default=0, metadata=config_mod._spec(
-        0, None, doc='seed of the threshold Monte Carlo [-]'))
-    evidence_windows: int = field(default=10, metadata=config_mod._spec(
-        1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
-                      'window alone; 10 = 10 s at the default 1 s hop)'))
-
-    def __post_init__(self):
-        """Check the statistic name."""
-        if self.alarm_statistic not in ('glr', 'hotelling'):
-            raise config_mod.ConfigError(
-                f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
 
 
 def effective_windows(n: int, window_s: float, hop_s: float) -> float:
@@ -139,11 +107,6 @@ def effective_windows(n: int, window_s: float, hop_s: float) -> float:
     mid = 0.5 * (edges[:-1] + edges[1:])
     cover = ((mid[:, None] >= starts) & (mid[:, None] < starts + window_s)).sum(axis=1)
     return float(n * n * window_s / np.sum(cover ** 2 * np.diff(edges)))
-
-
-def _real(y: np.ndarray) -> np.ndarray:
-    """[Re y; Im y] along the last axis: (..., 2P) complex -> (..., 4P) real."""
-    return np.concatenate([y.real, y.imag], axis=-1)
 
 
 def _real_operator(p: np.ndarray) -> np.ndarray:
@@ -268,274 +231,6 @@ def _glr_from(s_inv, d, a):
     return np.sum(g * f, axis=(-3, -1))
 
 
-@dataclass
-class LearnedBaseline:
-    """
-    A machine's healthy harmonic content and its scatter, with the thresholds learned from it.
-
-    Arrays: ``reference`` (H, 2P) complex [m] of the P probe pairs it was learned on,
-    ``covariance`` (H, 4P, 4P) [m^2] of [Re y_k; Im y_k], ``runout`` (H, 2P) complex [m] or
-    None (P = 3 on the paper rig: (H, 6), (H, 12, 12)). ``thresholds`` and
-    ``healthy_quantiles`` per statistic name [-]. ``rig`` and ``monitor`` are the
-    configurations it was learned with (plain dicts; a monitor with others refuses it).
-    """
-
-    reference: np.ndarray
-    covariance: np.ndarray
-    n_windows: int
-    n_independent: int
-    record_s: float
-    speed_rad_s: float
-    false_alarm_rate: float
-    thresholds: dict
-    healthy_quantiles: dict
-    calibration_exceedance: dict
-    rig: dict
-    monitor: dict
-    runout: np.ndarray = None
-    sources: tuple = ()
-    created_utc: str = ''
-
-    @property
-    def n_harmonics(self) -> int:
-        """H, harmonics 1X..HX held [-]."""
-        return int(self.reference.shape[0])
-
-    @property
-    def n_probes(self) -> int:
-        """2P, the probes (P pairs) it was learned on [-]."""
-        return int(self.reference.shape[1])
-
-    def probe_noise_m(self) -> np.ndarray:
-        """Scatter (H, 2P) of each probe coefficient, sqrt((var Re + var Im) / 2) [m]."""
-        var = np.diagonal(self.covariance, axis1=1, axis2=2)              # (H, 4P)
-        return np.sqrt(0.5 * (var[:, :self.n_probes] + var[:, self.n_probes:]))
-
-    def compensated_reference(self) -> np.ndarray:
-        """Return the reference minus the slow-roll runout (H, 2P) complex [m] (as is if none)."""
-        return self.reference - (0 if self.runout is None else self.runout)
-
-    # -- file -----------------------------------------------------------------------------
-    def to_dict(self) -> dict:
-        """Plain JSON types; complex arrays as [re, im] pairs."""
-        def cplx(a):
-            return None if a is None else np.stack([a.real, a.imag], axis=-1).tolist()
-        return {'format': FORMAT, 'format_version': FORMAT_VERSION,
-                'created_utc': self.created_utc, 'sources': list(self.sources),
-                'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
-                          'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
-                'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
-                'n_windows': self.n_windows, 'n_independent': self.n_independent,
-                'n_probe_pairs': self.n_probes // 2,
-                'false_alarm_rate': self.false_alarm_rate,
-                'thresholds': self.thresholds, 'healthy_quantiles': self.healthy_quantiles,
-                'calibration_exceedance': self.calibration_exceedance,
-                'probe_noise_m': self.probe_noise_m().tolist(),
-                'reference': cplx(self.reference), 'runout': cplx(self.runout),
-                'covariance': self.covariance.tolist(),
-                'rig': self.rig, 'monitor': self.monitor}
-
-    def save(self, path) -> Path:
-        """Write the JSON file atomically (a temporary file renamed); return its path."""
-        path = Path(path)
-        tmp = path.with_name(path.name + '.tmp')
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + '\n')
-        tmp.replace(path)
-        return path
-
-    @classmethod
-    def from_dict(cls, data: dict, source: str = 'baseline') -> 'LearnedBaseline':
-        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
-        if not isinstance(data, dict) or data.get('format') != FORMAT:
-            raise BaselineError(f'{source}: not a rotor_crack_monitor baseline file (no '
-                                f'"format": "{FORMAT}")')
-        check_format_version(data, FORMAT_VERSION, source)
-        with reading_fields(source, 'baseline'):
-            ref = np.asarray(data['reference'], float)
-            reference = ref[..., 0] + 1j * ref[..., 1]
-            cov = np.asarray(data['covariance'], float)
-            run = data.get('runout')
-            runout = None if run is None else (np.asarray(run, float)[..., 0]
-                                               + 1j * np.asarray(run, float)[..., 1])
-            out = cls(reference=reference, covariance=cov,
-                      n_windows=int(data['n_windows']),
-                      n_independent=int(data['n_independent']),
-                      record_s=float(data['record_s']),
-                      speed_rad_s=float(data['speed_rad_s']),
-                      false_alarm_rate=float(data['false_alarm_rate']),
-                      thresholds={k: float(v) for k, v in data['thresholds'].items()},
-                      healthy_quantiles=dict(data['healthy_quantiles']),
-                      calibration_exceedance=dict(data['calibration_exceedance']),
-                      rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
-                      sources=tuple(data.get('sources', ())),
-                      created_utc=str(data.get('created_utc', '')))
-        check_probe_arrays(out, data, source)
-        if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
-            raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
-        check_thresholds(out.thresholds, STATISTICS, source)
-        return out
-
-    @classmethod
-    def load(cls, path, rig: dict = None, monitor: dict = None) -> 'LearnedBaseline':
-        """
-        Read a baseline file and check it was learned with the given configurations.
-
-        :param rig: the monitor's rig configuration as a plain dict (`config.to_dict`).
-        :param monitor: the monitor configuration as a plain dict.
-        :raises BaselineError: missing, unreadable, corrupt, or learned with other
-            configurations (the differing keys are named).
-        """
-        path = Path(path)
-        out = cls.from_dict(read_json(path), str(path))
-        check_probe_count(out.n_probes, path, rig)
-        check_configurations(out, path, rig, monitor)
-        return out
-
-
-def check_probe_arrays(baseline: LearnedBaseline, data: dict, source: str) -> None:
-    """
-    Raise BaselineError unless the arrays are (H, 2P), (H, 4P, 4P), (H, 2P) for P >= 1 pairs.
-
-    P is the file's ``n_probe_pairs`` (a file written before it was stored: the reference's).
-    """
-    ref, cov = baseline.reference, baseline.covariance
-    h, n = ref.shape if ref.ndim == 2 else (-1, -1)
-    pairs = data.get('n_probe_pairs', n // 2)
-    if (n < 2 or n % 2 or pairs != n // 2 or cov.shape != (h, 2 * n, 2 * n)
-            or (baseline.runout is not None and baseline.runout.shape != (h, n))):
-        raise BaselineError(f'{source}: malformed baseline (array shapes {ref.shape}, '
-                            f'{cov.shape}, n_probe_pairs {pairs!r})')
-
-
-def check_probe_count(n_probes: int, source, rig=None) -> None:
-    """
-    Refuse a baseline of `n_probes` = 2P probes for a rig with another number of probe pairs.
-
-    :param rig: the running rig, a `RigConfig` or its plain dict (`config.to_dict`); None:
-        nothing to check.
-    :raises BaselineError: naming both pair counts.
-    """
-    if rig is None:
-        return
-    probes = rig.get('probes') if isinstance(rig, dict) else rig.probes
-    if probes is not None and 2 * len(probes) != n_probes:
-        raise BaselineError(
-            f'{source}: learned on {n_probes // 2} probe pairs ({n_probes} probes), the rig '
-            f'has {len(probes)} ({2 * len(probes)} probes); calibrate again on this rig')
-
-
-def check_format_version(data: dict, version: int, source: str) -> None:
-    """Raise BaselineError unless the file's format_version is `version`."""
-    if data.get('format_version') != version:
-        raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
-                            f'this monitor reads {version}')
-
-
-@contextlib.contextmanager
-def reading_fields(source: str, kind: str):
-    """Turn a missing or mistyped field met inside into BaselineError naming it."""
-    try:
-        yield
-    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-        name = exc.args[0] if isinstance(exc, KeyError) else exc
-        raise BaselineError(f'{source}: malformed {kind} ({name!r})') from None
-
-
-def check_thresholds(thresholds: dict, statistics, source: str) -> None:
-    """Raise BaselineError if a statistic of `statistics` has no threshold."""
-    missing = [s for s in statistics if s not in thresholds]
-    if missing:
-        raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
-
-
-def read_json(path: Path):
-    """Return the parsed JSON of a baseline file (any kind); `BaselineError` saying why not."""
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
-    try:
-        return json.loads(text)
-    except ValueError as exc:
-        raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
-
-
-def check_configurations(baseline, path, rig: dict = None, monitor: dict = None) -> None:
-    """
-    Refuse a baseline (any kind) learned with other configurations than `rig`, `monitor`.
-
-    :raises BaselineError: naming the differing keys (a key the file lacks is read at its
-        default, `_with_defaults`).
-    """
-    for name, want in (('rig', rig), ('monitor', monitor)):
-        if want is None:
-            continue
-        diff = config_mod.config_differences(
-            _stored_config(name, getattr(baseline, name)), want)
-        if diff:
-            shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
-                                           else '')
-            raise BaselineError(
-                f'{path}: learned with another {name} configuration (differs in {shown});'
-                ' calibrate again with this configuration')
-
-
-def _stored_config(name: str, stored):
-    """
-    Return a baseline's stored configuration in today's form, to compare with the running one.
-
-    A rig is read as a rig file is (`config.rig_from_dict`: the first rig form upgraded, its
-    defaults filled in); a monitor configuration gets the defaults of keys it lacks. A rig that
-    no longer loads is compared as stored (it then differs).
-    """
-    if name == 'rig' and isinstance(stored, dict):
-        try:
-            return config_mod.to_dict(config_mod.rig_from_dict(stored))
-        except config_mod.ConfigError:
-            return stored
-    return _with_defaults(stored, _default_config(name))
-
-
-def _default_config(name: str) -> dict:
-    """Return the fingerprint of the default configuration `name` ({} for the rig)."""
-    if name != 'monitor':
-        return {}
-    from rotor_crack_monitor.core.monitor.bank import MonitorConfig   # bank imports this module
-    return fingerprint(None, MonitorConfig())[1]
-
-
-def _with_defaults(stored: dict, defaults: dict) -> dict:
-    """
-    Return `stored` with the keys it lacks taken from `defaults` (recursively).
-
-    A key added to the configuration after a baseline was written is read at its default, the
-    behaviour the baseline was learned with (the defaults of new keys keep the old behaviour:
-    e.g. ``schedule.speed_range_hz: []``, one design).
-    """
-    if not isinstance(stored, dict) or not isinstance(defaults, dict):
-        return stored
-    out = dict(stored)
-    for key, value in defaults.items():
-        out[key] = _with_defaults(out[key], value) if key in out else value
-    return out
-
-
-def fingerprint(rig, monitor) -> tuple:
-    """
-    Return the (rig, monitor) configurations a baseline is tied to, as plain dicts.
-
-    Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
-    with the measured one, so restating the noise must not invalidate it) and
-    ``change.evidence_windows`` (how many windows the location averages; nothing learned
-    depends on it).
-    """
-    mon = config_mod.to_dict(monitor)
-    mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
-    mon['change'] = {k: v for k, v in mon.get('change', {}).items()
-                     if k != 'evidence_windows'}
-    return (None if rig is None else config_mod.to_dict(rig)), json.loads(json.dumps(mon))
-
-
 class ChangeMonitor:
     """
     Change statistics, thresholds and location against a `LearnedBaseline`.
@@ -578,7 +273,7 @@ class ChangeMonitor:
 
     def statistics(self, y: np.ndarray) -> dict:
         """Return {'glr', 'hotelling', 't1x'} [-] and 'glr_elements' (n_el,) of one window."""
-        d = _real(self.change(y))                                          # (H, 4P)
+        d = real_form(self.change(y))                                          # (H, 4P)
         quad = np.einsum('ki,kij,kj->k', d, self._cov_inv, d)
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a)
@@ -605,7 +300,7 @@ class ChangeMonitor:
         gamma = self.matched.settings.model_error
         chi2 = np.zeros(self.elements.size)
         for b, k in enumerate(self.glr_orders):
-            d = _real(d_all[k - 1])
+            d = real_form(d_all[k - 1])
             # averaging divides the noise covariance by n_eff (the model error stays)
             cov = self.baseline.covariance[k - 1] / n_eff \
                 + gamma ** 2 * float(d @ d) / self.n_probes * np.eye(2 * self.n_probes)
@@ -698,7 +393,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
             f'(change.min_windows_per_dimension = {settings.min_windows_per_dimension:g} x '
             f'{dim}): record at least {more:.0f} s more of the healthy machine')
     reference = y.mean(axis=0)                                             # (H, 2P)
-    r = _real(y - reference)                                               # (n, H, 4P)
+    r = real_form(y - reference)                                               # (n, H, 4P)
     cov = np.einsum('nki,nkj->kij', r, r) / (n - 1)
     cond = np.linalg.cond(cov)
     if not np.all(np.isfinite(cond)) or np.max(cond) > 1e12:

@@ -82,10 +82,10 @@ import numpy as np
 
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.analysis import frequency_response
+from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor.indicators import hann
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.location import Location
-from rotor_crack_monitor.core.rig.crack import crackable_elements
 
 FORCE_MODELS = ('equilibrated', 'node_force', 'two_node_force', 'moment_pair')
 

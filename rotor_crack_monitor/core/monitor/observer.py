@@ -58,7 +58,7 @@ from rotor_crack_monitor.core.model.assembly import RotorModel
 from rotor_crack_monitor.core.model.config import non_negative
 from rotor_crack_monitor.core.model.config import positive
 from rotor_crack_monitor.core.model.reduction import ReducedModel
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 
 GAIN_DESIGNS = ('lq', 'place')
 HOLDS = ('foh', 'zoh')

@@ -21,12 +21,13 @@ import threading
 
 import numpy as np
 
+from rotor_crack_monitor.core.model.crackable import crackable_elements
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
-from rotor_crack_monitor.core.rig.crack import crackable_elements
 
 MODES = ('absolute', 'learning', 'monitoring')
 # consecutive detected windows that raise ERROR and publish a location (the localiser's
@@ -98,7 +99,7 @@ class WindowJudge:
 
     def _change_monitor(self):
         """Return the change monitor of the baseline's kind (constant speed or transient)."""
-        if isinstance(self.baseline, transient.TransientBaseline):
+        if isinstance(self.baseline, baselines.TransientBaseline):
             maps = transient.SpeedMaps(self._matched_localiser(), self.bank,
                                        self.monitor.indicators.n_harmonics,
                                        self.monitor.transient.speed_resolution_hz)
@@ -156,7 +157,7 @@ class WindowJudge:
             base = change.learn_for_monitor(y, self.monitor, self.rig, self._matched_localiser(),
                                             self.design_speed_rad_s, record_s,
                                             ('online learning',))
-        except change.BaselineError as exc:
+        except baselines.BaselineError as exc:
             with self._lock:
                 self.learn_error = str(exc)
                 self.learn_s = record_s + 10.0 * self.monitor.indicators.window_s
@@ -202,7 +203,7 @@ class WindowJudge:
                            float(self._detector.threshold), loc, {'chi2': float(np.max(stat))})
         if self._change is None:
             self._change = self._change_monitor()
-        if isinstance(self.baseline, transient.TransientBaseline):
+        if isinstance(self.baseline, baselines.TransientBaseline):
             return self._judge_transient(ind)
         # the location averages consecutive windows: a gap (restart, invalid windows) or a
         # jump back (replay) starts the average afresh; order-domain windows end a number of
@@ -217,7 +218,7 @@ class WindowJudge:
         loc = self._change.locate(y, detected)
         name = self.monitor.change.alarm_statistic
         return Verdict(ind.t_end_s, detected, float(stats[name]), self._change.threshold, loc,
-                       {k: stats[k] for k in change.STATISTICS})
+                       {k: stats[k] for k in baselines.STATISTICS})
 
 
 def persistent_verdicts(judge: WindowJudge, windows, danger_windows: int = DANGER_WINDOWS):

@@ -38,7 +38,7 @@ from fractions import Fraction
 import numpy as np
 from scipy import signal
 
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 
 #: Largest numerator/denominator of the rate ratio [-] (25.6 kHz -> 1 kHz is 5/128).
 MAX_RATIO_TERM = 10000

@@ -45,10 +45,10 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from rotor_crack_monitor.core.model.config import ConfigError
-from rotor_crack_monitor.core.monitor.bank import monitor_candidates
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.observer import augment
 from rotor_crack_monitor.core.monitor.observer import design_observer
+from rotor_crack_monitor.core.monitor.settings import monitor_candidates
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 from rotor_crack_monitor.core.monitor.speed_grid import speed_grid_hz
 

@@ -50,37 +50,19 @@ Decisions:
 Windows outside the speeds every healthy pass covered are not judged (`in_range`).
 """
 
-from dataclasses import dataclass
-from dataclasses import field
 import datetime
-from pathlib import Path
 
 import numpy as np
 
-from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor.baseline import BaselineError
+from rotor_crack_monitor.core.monitor.baseline import real_form
+from rotor_crack_monitor.core.monitor.baseline import TransientBaseline
 from rotor_crack_monitor.core.monitor.change import BankProbeMap
-from rotor_crack_monitor.core.monitor.change import BaselineError
+from rotor_crack_monitor.core.monitor.settings import ChangeSettings
+from rotor_crack_monitor.core.monitor.settings import TransientSettings
 
-FORMAT = 'rotor_crack_monitor transient baseline'
-FORMAT_VERSION = 1
-STATISTICS = ('glr', 'hotelling')
 TWO_PI = 2.0 * np.pi
-
-
-@dataclass(frozen=True)
-class TransientSettings:
-    """Learning and judging speed transients (`config/monitor.yaml`, `transient:`)."""
-
-    min_passes: int = field(default=2, metadata=config_mod._spec(
-        2, 1000, doc='healthy transients of the same profile a baseline needs [-]'))
-    speed_resolution_hz: float = field(default=0.01, metadata=config_mod.positive(
-        'window speeds this close share their probe map and predictions [Hz]'))
-    threshold_speeds: int = field(default=12, metadata=config_mod._spec(
-        1, 1000, doc='speeds over the learned range the thresholds are computed at [-]'))
-    min_speed_span: float = field(default=0.05, metadata=config_mod._spec(
-        0.0, 10.0, doc='relative speed span of a record above which calibrate learns a '
-                       'transient baseline [-]'))
 
 
 def is_transient(speeds_rad_s, settings: TransientSettings = None) -> bool:
@@ -122,169 +104,6 @@ class SpeedMaps:
         return self.at(ind.speed_rad_s)[0].probe_coefficients(ind)
 
 
-def _interp_pass(speeds_hz: np.ndarray, y: np.ndarray, s_hz: float) -> np.ndarray:
-    """Linear interpolation in speed of one pass's y (n, H, 2P) at s_hz; (H, 2P) complex."""
-    order = np.argsort(speeds_hz)
-    s, yy = speeds_hz[order], y[order]
-    j = int(np.clip(np.searchsorted(s, s_hz) - 1, 0, s.size - 2)) if s.size > 1 else 0
-    if s.size == 1 or s[j + 1] == s[j]:
-        return yy[j]
-    a = float(np.clip((s_hz - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0))
-    return (1.0 - a) * yy[j] + a * yy[j + 1]
-
-
-@dataclass
-class TransientBaseline:
-    """
-    Healthy passes of a transient, their pass-to-pass scatter and the thresholds.
-
-    ``passes``: [(speeds (n_p,) [Hz], y (n_p, H, 2P) complex [m])] of the P probe pairs it
-    was learned on (six probes on the paper rig); ``floor`` (H, 4P) [m^2] the pass-to-pass
-    variance of each real coordinate [Re y; Im y] where nothing resonates,
-    with ``floor_dof`` [-] degrees of freedom; ``speed_scatter_hz`` (H,) [Hz] the speed
-    offset between passes that explains the scatter on the resonances.
-    """
-
-    passes: list
-    floor: np.ndarray
-    floor_dof: float
-    speed_scatter_hz: np.ndarray
-    false_alarm_rate: float
-    thresholds: dict
-    window_s: float
-    hop_s: float
-    rig: dict
-    monitor: dict
-    sources: tuple = ()
-    created_utc: str = ''
-
-    @property
-    def n_passes(self) -> int:
-        """P, healthy passes [-]."""
-        return len(self.passes)
-
-    @property
-    def n_probes(self) -> int:
-        """2P, the probes (P pairs) it was learned on [-]."""
-        return int(self.floor.shape[1]) // 2
-
-    @property
-    def speed_range_hz(self) -> tuple:
-        """Speeds [Hz] every pass covered: (low, high)."""
-        return (max(float(s.min()) for s, _ in self.passes),
-                min(float(s.max()) for s, _ in self.passes))
-
-    def in_range(self, speed_rad_s: float) -> bool:
-        """Whether a window at `speed_rad_s` [rad/s] lies inside every pass's speeds."""
-        lo, hi = self.speed_range_hz
-        return lo <= abs(speed_rad_s) / TWO_PI <= hi
-
-    def reference(self, speed_rad_s: float) -> np.ndarray:
-        """Mean healthy y (H, 2P) complex [m] at `speed_rad_s` [rad/s] over the passes."""
-        s_hz = abs(speed_rad_s) / TWO_PI
-        return np.mean([_interp_pass(s, y, s_hz) for s, y in self.passes], axis=0)
-
-    def slope(self, speed_rad_s: float) -> np.ndarray:
-        """
-        |d y_ref / d Omega| per real coordinate (H, 4P) [m/Hz] of the mean pass.
-
-        The larger of the two one-sided differences over one window spacing: on the top of a
-        resonance the central difference of Re and Im nearly vanishes while the response
-        there is the most sensitive to a speed offset. Measured on the typical coast-down
-        (docs/transients.md): with the central difference two windows of a healthy pass on
-        the 2X peak exceeded the threshold (statistic 12909 and 157 against 35.6); with this
-        slope the largest was 52; the smaller one-sided difference (or the larger of it and
-        the central one) lowered the cracks' statistics further.
-        """
-        s_hz = abs(speed_rad_s) / TWO_PI
-        h = self.slope_step_hz
-        mid = self.reference(TWO_PI * s_hz)
-        up = np.abs(change._real(self.reference(TWO_PI * (s_hz + h)) - mid))
-        down = np.abs(change._real(mid - self.reference(TWO_PI * (s_hz - h))))
-        return np.maximum(up, down) / h
-
-    @property
-    def slope_step_hz(self) -> float:
-        """Speed step [Hz] of the slope's central difference: the passes' window spacing."""
-        return float(np.median(np.concatenate([np.abs(np.diff(np.sort(s)))
-                                               for s, _ in self.passes])))
-
-    def change_variance(self, speed_rad_s: float) -> np.ndarray:
-        """
-        Variance (H, 4P) [m^2] of a new window's change d = y - y_ref at a speed [rad/s].
-
-        floor + (speed_scatter_hz |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's
-        own scatter (module docstring, 2).
-        """
-        var = self.floor + (self.speed_scatter_hz[:, None] * self.slope(speed_rad_s)) ** 2
-        return var * (1.0 + 1.0 / self.n_passes)
-
-    # -- file -----------------------------------------------------------------------------
-    def to_dict(self) -> dict:
-        """Plain JSON types; complex arrays as [re, im] pairs."""
-        return {'format': FORMAT, 'format_version': FORMAT_VERSION,
-                'created_utc': self.created_utc, 'sources': list(self.sources),
-                'units': {'speeds_hz': 'Hz', 'y': 'm', 'floor': 'm^2',
-                          'speed_scatter_hz': 'Hz', 'window_s': 's'},
-                'passes': [{'speeds_hz': s.tolist(),
-                            'y': np.stack([y.real, y.imag], axis=-1).tolist()}
-                           for s, y in self.passes],
-                'floor': self.floor.tolist(), 'floor_dof': self.floor_dof,
-                'speed_scatter_hz': self.speed_scatter_hz.tolist(),
-                'false_alarm_rate': self.false_alarm_rate, 'thresholds': self.thresholds,
-                'window_s': self.window_s, 'hop_s': self.hop_s,
-                'rig': self.rig, 'monitor': self.monitor}
-
-    save = change.LearnedBaseline.save   # atomic JSON write of `to_dict`, the same for both
-
-    @classmethod
-    def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
-        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
-        change.check_format_version(data, FORMAT_VERSION, source)
-        with change.reading_fields(source, 'transient baseline'):
-            passes = []
-            for p in data['passes']:
-                y = np.asarray(p['y'], float)
-                passes.append((np.asarray(p['speeds_hz'], float), y[..., 0] + 1j * y[..., 1]))
-            out = cls(passes=passes, floor=np.asarray(data['floor'], float),
-                      floor_dof=float(data['floor_dof']),
-                      speed_scatter_hz=np.asarray(data['speed_scatter_hz'], float),
-                      false_alarm_rate=float(data['false_alarm_rate']),
-                      thresholds=dict(data['thresholds']),
-                      window_s=float(data['window_s']), hop_s=float(data['hop_s']),
-                      rig=dict(data['rig']), monitor=dict(data['monitor']),
-                      sources=tuple(data.get('sources', ())),
-                      created_utc=str(data.get('created_utc', '')))
-        h = out.floor.shape[0] if out.floor.ndim == 2 else -1
-        n = out.floor.shape[1] // 2 if out.floor.ndim == 2 else -1   # 2P probes
-        shapes_ok = (n >= 2 and out.floor.shape == (h, 2 * n)
-                     and out.speed_scatter_hz.shape == (h,)
-                     and all(y.shape == (s.size, h, n) for s, y in out.passes))
-        if not shapes_ok or len(out.passes) < 2:
-            raise BaselineError(f'{source}: malformed transient baseline (array shapes or '
-                                'fewer than 2 passes)')
-        if not all(np.isfinite(a).all() for a in (out.floor, out.speed_scatter_hz)):
-            raise BaselineError(f'{source}: malformed transient baseline (non-finite numbers)')
-        change.check_thresholds(out.thresholds, STATISTICS, source)
-        return out
-
-
-def load_baseline(path, rig: dict = None, monitor: dict = None):
-    """
-    Read a baseline file of either kind: `change.LearnedBaseline` or `TransientBaseline`.
-
-    The configuration check is `change.LearnedBaseline.load`'s (differing keys named).
-    """
-    path = Path(path)
-    data = change.read_json(path)
-    kind = (TransientBaseline if isinstance(data, dict) and data.get('format') == FORMAT
-            else change.LearnedBaseline)
-    out = kind.from_dict(data, str(path))
-    change.check_probe_count(out.n_probes, path, rig)
-    change.check_configurations(out, path, rig, monitor)
-    return out
-
-
 def _scatter(base: 'TransientBaseline', overlap: float):
     """
     Learn ``floor``, ``floor_dof`` and ``speed_scatter_hz`` of `base` from its passes.
@@ -301,7 +120,7 @@ def _scatter(base: 'TransientBaseline', overlap: float):
         for s_j, y_j in zip(s, y):
             if lo <= s_j <= hi:
                 w = TWO_PI * s_j
-                r.append(change._real(y_j - base.reference(w)))
+                r.append(real_form(y_j - base.reference(w)))
                 g.append(base.slope(w))
     r2 = np.array(r) ** 2 * p / (p - 1)                                  # (m, H, 4P)
     g2 = np.array(g) ** 2
@@ -423,13 +242,13 @@ class TransientMonitor:
     """
 
     def __init__(self, baseline: TransientBaseline, maps: SpeedMaps,
-                 detector_harmonics=(2, 3, 4), settings: change.ChangeSettings = None):
+                 detector_harmonics=(2, 3, 4), settings: ChangeSettings = None):
         """Keep the pieces; nothing depends on a speed until a window comes."""
         self.baseline = baseline
         self.maps = maps
         self.matched = maps.matched
         self.n_probes = change.check_bank_probes(baseline.n_probes, self.matched)
-        self.settings = change.ChangeSettings() if settings is None else settings
+        self.settings = ChangeSettings() if settings is None else settings
         self.detector_orders = tuple(int(k) for k in detector_harmonics)
         self.glr_orders = tuple(int(k) for k in self.matched.orders)
         self.elements = self.matched.elements
@@ -454,7 +273,7 @@ class TransientMonitor:
     def statistics(self, ind) -> dict:
         """Return {'glr', 'hotelling'} [-] and 'glr_elements' (n_el,) of one window."""
         d, sd, pred = self._window(ind)
-        z = change._real(d) / sd                                            # (H, 4P)
+        z = real_form(d) / sd                                            # (H, 4P)
         glr = _glr_identity(z[[k - 1 for k in self.glr_orders]],
                             _whitened_predictions(pred, self.glr_orders, sd))
         return {'glr': float(glr.max()), 'glr_elements': glr,
@@ -480,7 +299,7 @@ class TransientMonitor:
         gamma = self.matched.settings.model_error
         chi2 = 0.0
         for k in self.glr_orders:
-            dk = change._real(d[k - 1])
+            dk = real_form(d[k - 1])
             w = 1.0 / np.sqrt(sd[k - 1] ** 2 + gamma ** 2 * float(dk @ dk) / self.n_probes)
             z = dk * w
             a = change._real_operator(pred[k]) * w[None, :, None]           # (n_el, 4P, 2u)

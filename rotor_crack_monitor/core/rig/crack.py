@@ -65,9 +65,6 @@ from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 ROUTES = ('mayes_davies', 'segment', 'mayes_davies_face')
 DEFAULT_ROUTE = 'mayes_davies'
 MAX_DEPTH = 0.5  # mu = a / (2 R); the strip compliance is singular beyond half the diameter
-# Which elements a crack may be looked for in: the whole shaft, or the span between the
-# outermost bearings (where a rotor carries its bending moments and its impellers)
-SPANS = ('shaft', 'between_bearings')
 
 # Element-local (0..11) indices of the 8 lateral DOFs, node-major [x, y, alpha, beta] x 2
 LATERAL_LOCAL = np.array([elements.X, elements.Y, elements.ALPHA, elements.BETA,
@@ -272,25 +269,6 @@ class CrackStiffness:
         samples = np.array([self.loss(p) for p in phi])
         spec = np.fft.fft(samples, axis=0) / n
         return np.array([spec[j % n] for j in range(-3, 4)])
-
-
-def crackable_elements(rig, span: str = 'shaft') -> tuple[int, ...]:
-    """
-    Return the elements (1-based) a crack may be in: those of solid shaft sections.
-
-    `crack_stiffness` refuses a crack in a hollow section (its crack model is that of a solid
-    circle), so no observer looks for one there. `span` 'shaft' keeps every solid element
-    (the paper rig's 1..31); 'between_bearings' only those between the lowest and highest
-    bearing node (element e joins nodes e and e + 1).
-    """
-    if span not in SPANS:
-        raise ValueError(f'span {span!r}: use one of {", ".join(SPANS)}')
-    shaft = rig.shaft
-    first, last = 1, shaft.n_elements
-    if span == 'between_bearings':
-        nodes = [b.node for b in rig.bearings]
-        first, last = min(nodes), max(nodes) - 1
-    return tuple(e for e in range(first, last + 1) if shaft.section_of(e).is_solid)
 
 
 def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,

@@ -45,6 +45,8 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import non_negative
 from rotor_crack_monitor.core.model.config import positive
+from rotor_crack_monitor.core.records import check_harmonics_sampled
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.core.rig import crack as crack_mod
 from rotor_crack_monitor.core.rig import harmonic
 from rotor_crack_monitor.core.rig import integrate
@@ -53,12 +55,8 @@ from rotor_crack_monitor.core.rig import nuisances as nuisances_mod
 from rotor_crack_monitor.core.rig import speed_profile as profile_mod
 from rotor_crack_monitor.core.rig.loads import AmbExcitation
 from rotor_crack_monitor.core.rig.nuisances import NuisanceSettings
-from rotor_crack_monitor.core.rig.records import RigRecord
 
 STARTS = ('steady', 'static', 'rest')
-# Highest shaft harmonic the crack indicators use (the detector's 2X..4X, MonitorConfig): the
-# published samples must carry it below Nyquist, or 4X aliases onto a lower frequency
-HIGHEST_HARMONIC = 4
 _CHUNK_STEPS = 1 << 16  # bounds the per-step load arrays (~4 MB)
 # A varying speed refactorises the integrator when the set speed has moved this far from the
 # factorised reference [Hz] (docs/speed_profile.md: the error is second order at any value;
@@ -118,22 +116,6 @@ class SimulationSettings:
                 f'the integration rate 1/integration_step_s = {1.0 / self.integration_step_s!r}'
                 f' Hz (ratio {ratio!r})')
         return k
-
-
-def check_harmonics_sampled(sample_rate_hz: float, speed_hz: float,
-                            key: str = 'sample_rate_hz') -> None:
-    """
-    Raise ConfigError naming `key` if `HIGHEST_HARMONIC` x speed_hz [Hz] is not below Nyquist.
-
-    The crack indicators read the shaft harmonics up to `HIGHEST_HARMONIC` x the running speed
-    from the samples; at or above sample_rate_hz / 2 a harmonic folds onto another frequency.
-    """
-    top_hz = HIGHEST_HARMONIC * speed_hz
-    if not top_hz < 0.5 * sample_rate_hz:
-        raise ConfigError(
-            f'{key}: {sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the running speed '
-            f'{speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist frequency '
-            f'{0.5 * sample_rate_hz:g} Hz; need {key} > {2.0 * top_hz:g} Hz')
 
 
 def check_sample_rate(settings: SimulationSettings, max_speed_hz: float,

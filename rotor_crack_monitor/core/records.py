@@ -12,6 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_crack_monitor.core.model.config import ConfigError
+
+# Highest shaft harmonic the crack indicators use (the detector's 2X..4X, MonitorConfig): the
+# published samples must carry it below Nyquist, or 4X aliases onto a lower frequency
+HIGHEST_HARMONIC = 4
+
 
 def probe_names(n_pairs: int) -> tuple[str, ...]:
     """Return the probe channel names y1..y{2P} of P >= 1 probe pairs (the paper rig's y1..y6)."""
@@ -104,3 +110,19 @@ class RigRecord:
     def n_probe_pairs(self) -> int:
         """Return the number P of probe pairs in `probes_m` (y1..y{2P})."""
         return int(self.probes_m.shape[1]) // 2
+
+
+def check_harmonics_sampled(sample_rate_hz: float, speed_hz: float,
+                            key: str = 'sample_rate_hz') -> None:
+    """
+    Raise ConfigError naming `key` if `HIGHEST_HARMONIC` x speed_hz [Hz] is not below Nyquist.
+
+    The crack indicators read the shaft harmonics up to `HIGHEST_HARMONIC` x the running speed
+    from the samples; at or above sample_rate_hz / 2 a harmonic folds onto another frequency.
+    """
+    top_hz = HIGHEST_HARMONIC * speed_hz
+    if not top_hz < 0.5 * sample_rate_hz:
+        raise ConfigError(
+            f'{key}: {sample_rate_hz:g} Hz puts {HIGHEST_HARMONIC}X of the running speed '
+            f'{speed_hz:g} Hz ({top_hz:g} Hz) at or above the Nyquist frequency '
+            f'{0.5 * sample_rate_hz:g} Hz; need {key} > {2.0 * top_hz:g} Hz')

@@ -1,0 +1,481 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Baseline files: their formats, their checks and the one loader (`load_baseline`).
+
+A baseline is what `calibrate` (or the localiser's online learning) learned of a healthy
+machine: `LearnedBaseline` at one speed (`change.py` learns it and judges against it),
+`TransientBaseline` over a speed transient (`transient.py`). Both are strict JSON files tied
+to the rig and monitor configurations they were learned with (`fingerprint`): a monitor with
+other settings refuses them, naming the keys that differ. A key the file lacks (added to the
+configuration after the file was written) is read at its default, with a warning naming it.
+"""
+
+import contextlib
+from dataclasses import dataclass
+import json
+from pathlib import Path
+import warnings
+
+import numpy as np
+
+from rotor_crack_monitor.core import jsonsafe
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.monitor.settings import MonitorConfig
+
+FORMAT = 'rotor_crack_monitor learned baseline'
+FORMAT_VERSION = 1
+STATISTICS = ('glr', 'hotelling', 't1x')
+TRANSIENT_FORMAT = 'rotor_crack_monitor transient baseline'
+TRANSIENT_FORMAT_VERSION = 1
+TRANSIENT_STATISTICS = ('glr', 'hotelling')
+TWO_PI = 2.0 * np.pi
+
+
+class BaselineError(ValueError):
+    """A baseline file or calibration record is unusable; the message says why and what to do."""
+
+
+def real_form(y: np.ndarray) -> np.ndarray:
+    """[Re y; Im y] along the last axis: (..., 2P) complex -> (..., 4P) real."""
+    return np.concatenate([y.real, y.imag], axis=-1)
+
+
+@dataclass
+class LearnedBaseline:
+    """
+    A machine's healthy harmonic content and its scatter, with the thresholds learned from it.
+
+    Arrays: ``reference`` (H, 2P) complex [m] of the P probe pairs it was learned on,
+    ``covariance`` (H, 4P, 4P) [m^2] of [Re y_k; Im y_k], ``runout`` (H, 2P) complex [m] or
+    None (P = 3 on the paper rig: (H, 6), (H, 12, 12)). ``thresholds`` and
+    ``healthy_quantiles`` per statistic name [-]. ``rig`` and ``monitor`` are the
+    configurations it was learned with (plain dicts; a monitor with others refuses it).
+    """
+
+    reference: np.ndarray
+    covariance: np.ndarray
+    n_windows: int
+    n_independent: int
+    record_s: float
+    speed_rad_s: float
+    false_alarm_rate: float
+    thresholds: dict
+    healthy_quantiles: dict
+    calibration_exceedance: dict
+    rig: dict
+    monitor: dict
+    runout: np.ndarray = None
+    sources: tuple = ()
+    created_utc: str = ''
+
+    @property
+    def n_harmonics(self) -> int:
+        """H, harmonics 1X..HX held [-]."""
+        return int(self.reference.shape[0])
+
+    @property
+    def n_probes(self) -> int:
+        """2P, the probes (P pairs) it was learned on [-]."""
+        return int(self.reference.shape[1])
+
+    def probe_noise_m(self) -> np.ndarray:
+        """Scatter (H, 2P) of each probe coefficient, sqrt((var Re + var Im) / 2) [m]."""
+        var = np.diagonal(self.covariance, axis1=1, axis2=2)              # (H, 4P)
+        return np.sqrt(0.5 * (var[:, :self.n_probes] + var[:, self.n_probes:]))
+
+    def compensated_reference(self) -> np.ndarray:
+        """Return the reference minus the slow-roll runout (H, 2P) complex [m] (as is if none)."""
+        return self.reference - (0 if self.runout is None else self.runout)
+
+    # -- file -----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain JSON types; complex arrays as [re, im] pairs."""
+        def cplx(a):
+            return None if a is None else np.stack([a.real, a.imag], axis=-1).tolist()
+        return {'format': FORMAT, 'format_version': FORMAT_VERSION,
+                'created_utc': self.created_utc, 'sources': list(self.sources),
+                'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
+                          'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
+                'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
+                'n_windows': self.n_windows, 'n_independent': self.n_independent,
+                'n_probe_pairs': self.n_probes // 2,
+                'false_alarm_rate': self.false_alarm_rate,
+                'thresholds': self.thresholds, 'healthy_quantiles': self.healthy_quantiles,
+                'calibration_exceedance': self.calibration_exceedance,
+                'probe_noise_m': self.probe_noise_m().tolist(),
+                'reference': cplx(self.reference), 'runout': cplx(self.runout),
+                'covariance': self.covariance.tolist(),
+                'rig': self.rig, 'monitor': self.monitor}
+
+    def save(self, path) -> Path:
+        """Write the JSON file atomically (strict JSON, a temporary file renamed)."""
+        return jsonsafe.write(path, self.to_dict(), indent=1)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = 'baseline') -> 'LearnedBaseline':
+        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+        if not isinstance(data, dict) or data.get('format') != FORMAT:
+            raise BaselineError(f'{source}: not a rotor_crack_monitor baseline file (no '
+                                f'"format": "{FORMAT}")')
+        check_format_version(data, FORMAT_VERSION, source)
+        with reading_fields(source, 'baseline'):
+            ref = np.asarray(data['reference'], float)
+            reference = ref[..., 0] + 1j * ref[..., 1]
+            cov = np.asarray(data['covariance'], float)
+            run = data.get('runout')
+            runout = None if run is None else (np.asarray(run, float)[..., 0]
+                                               + 1j * np.asarray(run, float)[..., 1])
+            out = cls(reference=reference, covariance=cov,
+                      n_windows=int(data['n_windows']),
+                      n_independent=int(data['n_independent']),
+                      record_s=float(data['record_s']),
+                      speed_rad_s=float(data['speed_rad_s']),
+                      false_alarm_rate=float(data['false_alarm_rate']),
+                      thresholds={k: float(v) for k, v in data['thresholds'].items()},
+                      healthy_quantiles=dict(data['healthy_quantiles']),
+                      calibration_exceedance=dict(data['calibration_exceedance']),
+                      rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
+                      sources=tuple(data.get('sources', ())),
+                      created_utc=str(data.get('created_utc', '')))
+        check_probe_arrays(out, data, source)
+        if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
+            raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
+        check_thresholds(out.thresholds, STATISTICS, source)
+        return out
+
+    @classmethod
+    def load(cls, path, rig: dict = None, monitor: dict = None) -> 'LearnedBaseline':
+        """
+        Read a baseline file and check it was learned with the given configurations.
+
+        :param rig: the monitor's rig configuration as a plain dict (`config.to_dict`).
+        :param monitor: the monitor configuration as a plain dict.
+        :raises BaselineError: missing, unreadable, corrupt, or learned with other
+            configurations (the differing keys are named).
+        """
+        path = Path(path)
+        out = cls.from_dict(read_json(path), str(path))
+        check_probe_count(out.n_probes, path, rig)
+        check_configurations(out, path, rig, monitor)
+        return out
+
+
+def check_probe_arrays(baseline: LearnedBaseline, data: dict, source: str) -> None:
+    """
+    Raise BaselineError unless the arrays are (H, 2P), (H, 4P, 4P), (H, 2P) for P >= 1 pairs.
+
+    P is the file's ``n_probe_pairs`` (a file written before it was stored: the reference's).
+    """
+    ref, cov = baseline.reference, baseline.covariance
+    h, n = ref.shape if ref.ndim == 2 else (-1, -1)
+    pairs = data.get('n_probe_pairs', n // 2)
+    if (n < 2 or n % 2 or pairs != n // 2 or cov.shape != (h, 2 * n, 2 * n)
+            or (baseline.runout is not None and baseline.runout.shape != (h, n))):
+        raise BaselineError(f'{source}: malformed baseline (array shapes {ref.shape}, '
+                            f'{cov.shape}, n_probe_pairs {pairs!r})')
+
+
+def check_probe_count(n_probes: int, source, rig=None) -> None:
+    """
+    Refuse a baseline of `n_probes` = 2P probes for a rig with another number of probe pairs.
+
+    :param rig: the running rig, a `RigConfig` or its plain dict (`config.to_dict`); None:
+        nothing to check.
+    :raises BaselineError: naming both pair counts.
+    """
+    if rig is None:
+        return
+    probes = rig.get('probes') if isinstance(rig, dict) else rig.probes
+    if probes is not None and 2 * len(probes) != n_probes:
+        raise BaselineError(
+            f'{source}: learned on {n_probes // 2} probe pairs ({n_probes} probes), the rig '
+            f'has {len(probes)} ({2 * len(probes)} probes); calibrate again on this rig')
+
+
+def check_format_version(data: dict, version: int, source: str) -> None:
+    """Raise BaselineError unless the file's format_version is `version`."""
+    if data.get('format_version') != version:
+        raise BaselineError(f'{source}: format_version {data.get("format_version")!r}, '
+                            f'this monitor reads {version}')
+
+
+@contextlib.contextmanager
+def reading_fields(source: str, kind: str):
+    """Turn a missing or mistyped field met inside into BaselineError naming it."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        name = exc.args[0] if isinstance(exc, KeyError) else exc
+        raise BaselineError(f'{source}: malformed {kind} ({name!r})') from None
+
+
+def check_thresholds(thresholds: dict, statistics, source: str) -> None:
+    """Raise BaselineError if a statistic of `statistics` has no threshold."""
+    missing = [s for s in statistics if s not in thresholds]
+    if missing:
+        raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+
+
+def read_json(path: Path):
+    """Return the parsed JSON of a baseline file (any kind); `BaselineError` saying why not."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
+    try:
+        return json.loads(text)
+    except ValueError as exc:
+        raise BaselineError(f'{path}: not a baseline file (invalid JSON: {exc})') from None
+
+
+def check_configurations(baseline, path, rig: dict = None, monitor: dict = None) -> None:
+    """
+    Refuse a baseline (any kind) learned with other configurations than `rig`, `monitor`.
+
+    :raises BaselineError: naming the differing keys (a key the file lacks is read at its
+        default, `_with_defaults`).
+    """
+    for name, want in (('rig', rig), ('monitor', monitor)):
+        if want is None:
+            continue
+        lacks = []
+        diff = config_mod.config_differences(
+            _stored_config(name, getattr(baseline, name), lacks), want)
+        if lacks and not diff:
+            shown = ', '.join(lacks[:8]) + (f' and {len(lacks) - 8} more' if len(lacks) > 8
+                                            else '')
+            warnings.warn(config_mod.FormatUpgradeWarning(
+                f'{path}: written by an older version (baseline format_version '
+                f'{getattr(baseline, "format_version", 1)}) without the {name} keys {shown}; '
+                'read at their defaults, the behaviour it was learned with'), stacklevel=2)
+        if diff:
+            shown = ', '.join(diff[:8]) + (f' and {len(diff) - 8} more' if len(diff) > 8
+                                           else '')
+            raise BaselineError(
+                f'{path}: learned with another {name} configuration (differs in {shown});'
+                ' calibrate again with this configuration')
+
+
+def _stored_config(name: str, stored, lacks: list = None):
+    """
+    Return a baseline's stored configuration in today's form, to compare with the running one.
+
+    A rig is read as a rig file is (`config.rig_from_dict`: the first rig form upgraded, its
+    defaults filled in); a monitor configuration gets the defaults of keys it lacks. A rig that
+    no longer loads is compared as stored (it then differs).
+    """
+    if name == 'rig' and isinstance(stored, dict):
+        try:
+            return config_mod.to_dict(config_mod.rig_from_dict(stored))
+        except config_mod.ConfigError:
+            return stored
+    return _with_defaults(stored, _default_config(name), lacks)
+
+
+def _default_config(name: str) -> dict:
+    """Return the fingerprint of the default configuration `name` ({} for the rig)."""
+    if name != 'monitor':
+        return {}
+    return fingerprint(None, MonitorConfig())[1]
+
+
+def _with_defaults(stored: dict, defaults: dict, lacks: list = None, prefix: str = '') -> dict:
+    """
+    Return `stored` with the keys it lacks taken from `defaults` (recursively).
+
+    A key added to the configuration after a baseline was written is read at its default, the
+    behaviour the baseline was learned with (the defaults of new keys keep the old behaviour:
+    e.g. ``schedule.speed_range_hz: []``, one design). The dotted names of the keys taken
+    from `defaults` are appended to `lacks` (when given).
+    """
+    if not isinstance(stored, dict) or not isinstance(defaults, dict):
+        return stored
+    out = dict(stored)
+    for key, value in defaults.items():
+        if key in out:
+            out[key] = _with_defaults(out[key], value, lacks, f'{prefix}{key}.')
+        else:
+            out[key] = value
+            if lacks is not None:
+                lacks.append(f'{prefix}{key}')
+    return out
+
+
+def fingerprint(rig, monitor) -> tuple:
+    """
+    Return the (rig, monitor) configurations a baseline is tied to, as plain dicts.
+
+    Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
+    with the measured one, so restating the noise must not invalidate it) and
+    ``change.evidence_windows`` (how many windows the location averages; nothing learned
+    depends on it).
+    """
+    mon = config_mod.to_dict(monitor)
+    mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
+    mon['change'] = {k: v for k, v in mon.get('change', {}).items()
+                     if k != 'evidence_windows'}
+    return (None if rig is None else config_mod.to_dict(rig)), json.loads(json.dumps(mon))
+
+
+def _interp_pass(speeds_hz: np.ndarray, y: np.ndarray, s_hz: float) -> np.ndarray:
+    """Linear interpolation in speed of one pass's y (n, H, 2P) at s_hz; (H, 2P) complex."""
+    order = np.argsort(speeds_hz)
+    s, yy = speeds_hz[order], y[order]
+    j = int(np.clip(np.searchsorted(s, s_hz) - 1, 0, s.size - 2)) if s.size > 1 else 0
+    if s.size == 1 or s[j + 1] == s[j]:
+        return yy[j]
+    a = float(np.clip((s_hz - s[j]) / (s[j + 1] - s[j]), 0.0, 1.0))
+    return (1.0 - a) * yy[j] + a * yy[j + 1]
+
+
+@dataclass
+class TransientBaseline:
+    """
+    Healthy passes of a transient, their pass-to-pass scatter and the thresholds.
+
+    ``passes``: [(speeds (n_p,) [Hz], y (n_p, H, 2P) complex [m])] of the P probe pairs it
+    was learned on (six probes on the paper rig); ``floor`` (H, 4P) [m^2] the pass-to-pass
+    variance of each real coordinate [Re y; Im y] where nothing resonates,
+    with ``floor_dof`` [-] degrees of freedom; ``speed_scatter_hz`` (H,) [Hz] the speed
+    offset between passes that explains the scatter on the resonances.
+    """
+
+    passes: list
+    floor: np.ndarray
+    floor_dof: float
+    speed_scatter_hz: np.ndarray
+    false_alarm_rate: float
+    thresholds: dict
+    window_s: float
+    hop_s: float
+    rig: dict
+    monitor: dict
+    sources: tuple = ()
+    created_utc: str = ''
+
+    @property
+    def n_passes(self) -> int:
+        """P, healthy passes [-]."""
+        return len(self.passes)
+
+    @property
+    def n_probes(self) -> int:
+        """2P, the probes (P pairs) it was learned on [-]."""
+        return int(self.floor.shape[1]) // 2
+
+    @property
+    def speed_range_hz(self) -> tuple:
+        """Speeds [Hz] every pass covered: (low, high)."""
+        return (max(float(s.min()) for s, _ in self.passes),
+                min(float(s.max()) for s, _ in self.passes))
+
+    def in_range(self, speed_rad_s: float) -> bool:
+        """Whether a window at `speed_rad_s` [rad/s] lies inside every pass's speeds."""
+        lo, hi = self.speed_range_hz
+        return lo <= abs(speed_rad_s) / TWO_PI <= hi
+
+    def reference(self, speed_rad_s: float) -> np.ndarray:
+        """Mean healthy y (H, 2P) complex [m] at `speed_rad_s` [rad/s] over the passes."""
+        s_hz = abs(speed_rad_s) / TWO_PI
+        return np.mean([_interp_pass(s, y, s_hz) for s, y in self.passes], axis=0)
+
+    def slope(self, speed_rad_s: float) -> np.ndarray:
+        """
+        |d y_ref / d Omega| per real coordinate (H, 4P) [m/Hz] of the mean pass.
+
+        The larger of the two one-sided differences over one window spacing: on the top of a
+        resonance the central difference of Re and Im nearly vanishes while the response
+        there is the most sensitive to a speed offset. Measured on the typical coast-down
+        (docs/transients.md): with the central difference two windows of a healthy pass on
+        the 2X peak exceeded the threshold (statistic 12909 and 157 against 35.6); with this
+        slope the largest was 52; the smaller one-sided difference (or the larger of it and
+        the central one) lowered the cracks' statistics further.
+        """
+        s_hz = abs(speed_rad_s) / TWO_PI
+        h = self.slope_step_hz
+        mid = self.reference(TWO_PI * s_hz)
+        up = np.abs(real_form(self.reference(TWO_PI * (s_hz + h)) - mid))
+        down = np.abs(real_form(mid - self.reference(TWO_PI * (s_hz - h))))
+        return np.maximum(up, down) / h
+
+    @property
+    def slope_step_hz(self) -> float:
+        """Speed step [Hz] of the slope's central difference: the passes' window spacing."""
+        return float(np.median(np.concatenate([np.abs(np.diff(np.sort(s)))
+                                               for s, _ in self.passes])))
+
+    def change_variance(self, speed_rad_s: float) -> np.ndarray:
+        """
+        Variance (H, 4P) [m^2] of a new window's change d = y - y_ref at a speed [rad/s].
+
+        floor + (speed_scatter_hz |d y_ref / d Omega|)^2, times 1 + 1/P for the reference's
+        own scatter (module docstring, 2).
+        """
+        var = self.floor + (self.speed_scatter_hz[:, None] * self.slope(speed_rad_s)) ** 2
+        return var * (1.0 + 1.0 / self.n_passes)
+
+    # -- file -----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Plain JSON types; complex arrays as [re, im] pairs."""
+        return {'format': TRANSIENT_FORMAT, 'format_version': TRANSIENT_FORMAT_VERSION,
+                'created_utc': self.created_utc, 'sources': list(self.sources),
+                'units': {'speeds_hz': 'Hz', 'y': 'm', 'floor': 'm^2',
+                          'speed_scatter_hz': 'Hz', 'window_s': 's'},
+                'passes': [{'speeds_hz': s.tolist(),
+                            'y': np.stack([y.real, y.imag], axis=-1).tolist()}
+                           for s, y in self.passes],
+                'floor': self.floor.tolist(), 'floor_dof': self.floor_dof,
+                'speed_scatter_hz': self.speed_scatter_hz.tolist(),
+                'false_alarm_rate': self.false_alarm_rate, 'thresholds': self.thresholds,
+                'window_s': self.window_s, 'hop_s': self.hop_s,
+                'rig': self.rig, 'monitor': self.monitor}
+
+    save = LearnedBaseline.save   # atomic JSON write of `to_dict`, the same for both
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
+        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+        check_format_version(data, TRANSIENT_FORMAT_VERSION, source)
+        with reading_fields(source, 'transient baseline'):
+            passes = []
+            for p in data['passes']:
+                y = np.asarray(p['y'], float)
+                passes.append((np.asarray(p['speeds_hz'], float), y[..., 0] + 1j * y[..., 1]))
+            out = cls(passes=passes, floor=np.asarray(data['floor'], float),
+                      floor_dof=float(data['floor_dof']),
+                      speed_scatter_hz=np.asarray(data['speed_scatter_hz'], float),
+                      false_alarm_rate=float(data['false_alarm_rate']),
+                      thresholds=dict(data['thresholds']),
+                      window_s=float(data['window_s']), hop_s=float(data['hop_s']),
+                      rig=dict(data['rig']), monitor=dict(data['monitor']),
+                      sources=tuple(data.get('sources', ())),
+                      created_utc=str(data.get('created_utc', '')))
+        h = out.floor.shape[0] if out.floor.ndim == 2 else -1
+        n = out.floor.shape[1] // 2 if out.floor.ndim == 2 else -1   # 2P probes
+        shapes_ok = (n >= 2 and out.floor.shape == (h, 2 * n)
+                     and out.speed_scatter_hz.shape == (h,)
+                     and all(y.shape == (s.size, h, n) for s, y in out.passes))
+        if not shapes_ok or len(out.passes) < 2:
+            raise BaselineError(f'{source}: malformed transient baseline (array shapes or '
+                                'fewer than 2 passes)')
+        if not all(np.isfinite(a).all() for a in (out.floor, out.speed_scatter_hz)):
+            raise BaselineError(f'{source}: malformed transient baseline (non-finite numbers)')
+        check_thresholds(out.thresholds, TRANSIENT_STATISTICS, source)
+        return out
+
+
+def load_baseline(path, rig: dict = None, monitor: dict = None):
+    """
+    Read a baseline file of either kind: `LearnedBaseline` or `TransientBaseline`.
+
+    The configuration check is `LearnedBaseline.load`'s (differing keys named).
+    """
+    path = Path(path)
+    data = read_json(path)
+    kind = (TransientBaseline if isinstance(data, dict) and data.get('format') == TRANSIENT_FORMAT
+            else LearnedBaseline)
+    out = kind.from_dict(data, str(path))
+    check_probe_count(out.n_probes, path, rig)
+    check_configurations(out, path, rig, monitor)
+    return out

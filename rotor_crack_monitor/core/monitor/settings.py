@@ -1,0 +1,101 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The crack monitor's settings (`config/monitor.yaml`, section `monitor`), in one module.
+
+Each trade keeps the settings of its own parameters beside its code (the observer's, the
+indicators', the localiser's, the schedule's); the two that belong to no single module (the
+change against a baseline, the transients) and the whole `MonitorConfig` live here, so every
+monitor module can import the configuration without importing another's code (no circle).
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+
+from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model import crackable
+from rotor_crack_monitor.core.monitor.indicators import DetectorSettings
+from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
+from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
+from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
+from rotor_crack_monitor.core.monitor.observer import ObserverSettings
+from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
+
+
+@dataclass(frozen=True)
+class ChangeSettings:
+    """Learning the baseline and testing against it (`config/monitor.yaml`, `change:`)."""
+
+    alarm_statistic: str = field(default='glr', metadata={
+        'doc': "statistic the alarm is raised on: 'glr' (matched likelihood ratio, 2X/3X) or "
+               "'hotelling' (2X..4X probe-coefficient change)"})
+    min_windows_per_dimension: float = field(default=10.0, metadata=config_mod._spec(
+        2.0, None, doc="independent calibration windows per dimension of one harmonic's "
+                       'covariance (4P for P probe pairs: 12 on the paper rig) required [-]'))
+    monte_carlo_draws: int = field(default=20000, metadata=config_mod._spec(
+        1000, 10_000_000, doc='Monte Carlo draws of the null distribution for thresholds [-]'))
+    seed: int = field(default=0, metadata=config_mod._spec(
+        0, None, doc='seed of the threshold Monte Carlo [-]'))
+    evidence_windows: int = field(default=10, metadata=config_mod._spec(
+        1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
+                      'window alone; 10 = 10 s at the default 1 s hop)'))
+
+    def __post_init__(self):
+        """Check the statistic name."""
+        if self.alarm_statistic not in ('glr', 'hotelling'):
+            raise config_mod.ConfigError(
+                f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
+
+
+@dataclass(frozen=True)
+class TransientSettings:
+    """Learning and judging speed transients (`config/monitor.yaml`, `transient:`)."""
+
+    min_passes: int = field(default=2, metadata=config_mod._spec(
+        2, 1000, doc='healthy transients of the same profile a baseline needs [-]'))
+    speed_resolution_hz: float = field(default=0.01, metadata=config_mod.positive(
+        'window speeds this close share their probe map and predictions [Hz]'))
+    threshold_speeds: int = field(default=12, metadata=config_mod._spec(
+        1, 1000, doc='speeds over the learned range the thresholds are computed at [-]'))
+    min_speed_span: float = field(default=0.05, metadata=config_mod._spec(
+        0.0, 10.0, doc='relative speed span of a record above which calibrate learns a '
+                       'transient baseline [-]'))
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """The crack monitor's parameter sets (`config/monitor.yaml`, section `monitor`)."""
+
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    auxiliary: AuxiliaryParams = field(default_factory=AuxiliaryParams)
+    candidates: tuple[int, ...] = field(default=(), metadata={
+        'doc': 'candidate node numbers (1-based); empty = the solid-section elements of '
+               '`candidate_span` (core.rig.crack.crackable_elements)'})
+    candidate_span: str = field(default='shaft', metadata={
+        'doc': "with no candidates: 'shaft' (every solid element; the paper's 1..31) or "
+               "'between_bearings'"})
+    indicators: IndicatorSettings = field(default_factory=IndicatorSettings)
+    detector: DetectorSettings = field(default_factory=DetectorSettings)
+    localiser: LocaliserSettings = field(default_factory=LocaliserSettings)
+    change: ChangeSettings = field(default_factory=ChangeSettings)
+    schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
+    transient: TransientSettings = field(default_factory=TransientSettings)
+
+    def __post_init__(self):
+        """Check the candidate span's name."""
+        if self.candidate_span not in crackable.SPANS:
+            raise config_mod.ConfigError(
+                f'candidate_span: unknown {self.candidate_span!r} (known: '
+                f'{", ".join(crackable.SPANS)})')
+
+
+def monitor_candidates(monitor: MonitorConfig, rig) -> tuple[int, ...]:
+    """Return the candidate nodes of `monitor` on `rig`: the listed ones, else the span's."""
+    if monitor.candidates:
+        return tuple(int(q) for q in monitor.candidates)
+    return crackable.crackable_elements(rig, monitor.candidate_span)
+
+
+def load_monitor(path=None) -> MonitorConfig:
+    """Load the monitor configuration (strict; `ConfigError` names the key)."""
+    return config_mod.load_section(MonitorConfig, 'monitor.yaml', 'monitor', path)
