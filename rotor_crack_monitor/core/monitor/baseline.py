@@ -307,11 +307,12 @@ def fingerprint(rig, monitor) -> tuple:
     Return the (rig, monitor) configurations a baseline is tied to, as plain dicts.
 
     Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
-    with the measured one, so restating the noise must not invalidate it) and
-    ``change.evidence_windows`` (how many windows the location averages; nothing learned
-    depends on it).
+    with the measured one, so restating the noise must not invalidate it),
+    ``change.evidence_windows`` (how many windows the location averages) and ``judge`` (how
+    judged windows become the verdict): nothing learned depends on those.
     """
     mon = config_mod.to_dict(monitor)
+    mon.pop('judge', None)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()
                      if k != 'evidence_windows'}

@@ -63,6 +63,25 @@ class TransientSettings:
 
 
 @dataclass(frozen=True)
+class JudgeSettings:
+    """
+    How judged windows become the verdict (`config/monitor.yaml`, `judge:`).
+
+    One set for the live localiser, `analyze`, `report`, `calibrate` and the benchmarks
+    (`core.monitor.judge`): the same record gives the same verdict everywhere.
+    """
+
+    danger_windows: int = field(default=5, metadata=config_mod._spec(
+        1, 1000, doc='consecutive detected windows that raise ERROR and publish the location '
+                     '[-] (one window exceeds its threshold at the false-alarm rate)'))
+    speed_tolerance: float = field(default=0.05, metadata=config_mod._spec(
+        0.0, 10.0, doc='without a speed schedule: relative departure of a window\'s mean '
+                       'speed from the design speed beyond which it is not judged [-] (the '
+                       'observers and the noise model are designed at one speed); with one, '
+                       'windows outside schedule.speed_range_hz are not judged'))
+
+
+@dataclass(frozen=True)
 class MonitorConfig:
     """The crack monitor's parameter sets (`config/monitor.yaml`, section `monitor`)."""
 
@@ -80,6 +99,7 @@ class MonitorConfig:
     change: ChangeSettings = field(default_factory=ChangeSettings)
     schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
     transient: TransientSettings = field(default_factory=TransientSettings)
+    judge: JudgeSettings = field(default_factory=JudgeSettings)
 
     def __post_init__(self):
         """Check the candidate span's name."""
