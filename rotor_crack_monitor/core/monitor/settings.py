@@ -75,8 +75,8 @@ class JudgeSettings:
         1, 1000, doc='consecutive detected windows that raise ERROR and publish the location '
                      '[-] (one window exceeds its threshold at the false-alarm rate)'))
     speed_tolerance: float = field(default=0.05, metadata=config_mod._spec(
-        0.0, 10.0, doc='without a speed schedule: relative departure of a window\'s mean '
-                       'speed from the design speed beyond which it is not judged [-] (the '
+        0.0, 10.0, doc='without a speed schedule: relative departure of the mean speed of a '
+                       'window from the design speed beyond which it is not judged [-] (the '
                        'observers and the noise model are designed at one speed); with one, '
                        'windows outside schedule.speed_range_hz are not judged'))
 
