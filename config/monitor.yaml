@@ -57,6 +57,9 @@ monitor:
     speed_resolution_hz: 0.01         # window speeds this close share probe map and predictions [Hz]
     threshold_speeds: 12              # speeds over the learned range the thresholds are computed at
     min_speed_span: 0.05              # calibrate: relative speed span above which a record is a transient
+  stream:                             # the bank's input, live and offline
+    speed_step_hz: 1.0                # speed change between two samples above this: restart [Hz]
+    gap_factor: 1.5                   # a step above this many sample periods is a gap: restart
   judge:                              # how judged windows become the verdict, live and offline
     danger_windows: 5                 # consecutive detected windows: ERROR and the location
     speed_tolerance: 0.05             # no schedule: speed off the design by more is not judged [-]

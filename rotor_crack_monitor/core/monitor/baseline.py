@@ -308,10 +308,12 @@ def fingerprint(rig, monitor) -> tuple:
 
     Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
     with the measured one, so restating the noise must not invalidate it),
-    ``change.evidence_windows`` (how many windows the location averages) and ``judge`` (how
-    judged windows become the verdict): nothing learned depends on those.
+    ``change.evidence_windows`` (how many windows the location averages), ``stream`` (gap and
+    speed-step handling) and ``judge`` (how judged windows become the verdict): nothing
+    learned depends on those.
     """
     mon = config_mod.to_dict(monitor)
+    mon.pop('stream', None)
     mon.pop('judge', None)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()

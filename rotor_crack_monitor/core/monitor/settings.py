@@ -63,6 +63,22 @@ class TransientSettings:
 
 
 @dataclass(frozen=True)
+class StreamSettings:
+    """
+    How the bank takes its input stream (`config/monitor.yaml`, `stream:`).
+
+    One set for the live observers and every offline run (`core.monitor.stream.BankStream`).
+    """
+
+    speed_step_hz: float = field(default=1.0, metadata=config_mod._spec(
+        1e-6, 1e6, doc='a change of the measured shaft speed between two consecutive samples '
+                       'above this is a speed step: the observers restart at it [Hz]'))
+    gap_factor: float = field(default=1.5, metadata=config_mod._spec(
+        1.0, 1e6, exclusive_minimum=True, doc='a step between samples above this many sample '
+                                              'periods is a gap: the observers restart [-]'))
+
+
+@dataclass(frozen=True)
 class JudgeSettings:
     """
     How judged windows become the verdict (`config/monitor.yaml`, `judge:`).
@@ -99,6 +115,7 @@ class MonitorConfig:
     change: ChangeSettings = field(default_factory=ChangeSettings)
     schedule: ScheduleSettings = field(default_factory=ScheduleSettings)
     transient: TransientSettings = field(default_factory=TransientSettings)
+    stream: StreamSettings = field(default_factory=StreamSettings)
     judge: JudgeSettings = field(default_factory=JudgeSettings)
 
     def __post_init__(self):

@@ -1,0 +1,415 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The judge: complete bank windows in, window verdicts and the record verdict out. No ROS.
+
+The one place where the monitor decides, for the live localiser (`nodes/localiser.py` only
+decodes, joins and publishes), `analyze`, `report`, `calibrate`'s online twin and every
+benchmark. `Judge.add` takes the bank's complete windows (`Indicators` over every candidate)
+in order and returns a `WindowVerdict` per window:
+
+1. **Gating**: a window whose indicators are not finite, whose mean speed lies outside the
+   speeds the observers are valid at (`SpeedGate`: the schedule's range, or
+   ``judge.speed_tolerance`` of the design speed without one), or outside the speeds a
+   transient baseline was learned over, is *not judged*: no detection, no location, the
+   reason stated. It breaks the ERROR streak and restarts the location's evidence (a gap in
+   what was judged).
+2. **Detection** in the judge's mode (``mode``):
+   - ``absolute``: no baseline; the bank chi-square detector with the configured probe noise
+     and the localiser of ``localiser.method``, both at the first judged window's speed
+     (runout or asymmetry alarm it);
+   - ``learning``: the first ``learn_s`` seconds of judged windows (of the rig clock) are the
+     healthy machine's; their probe coefficients are kept, no verdict is given; then
+     `learn()` (seconds of Monte Carlo: the node runs it in a thread) learns the baseline
+     exactly as ``calibrate`` does and saves it;
+   - ``monitoring``: change against the baseline (`change.ChangeMonitor`, or
+     `transient.TransientMonitor` for a transient baseline). Windows that arrive while
+     `learn()` runs are kept and judged as soon as it has finished.
+3. **The ERROR rule**: ``judge.danger_windows`` consecutive detected windows raise ERROR;
+   only an ERROR window carries the located element and position (a single window exceeds
+   its threshold at the false-alarm rate: persistence is what a user acts on).
+
+`RecordVerdict` sums a record's window verdicts up into the one verdict every command
+reports: detected when some window raised ERROR, the location of the last ERROR window, the
+time of the first.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import threading
+import typing
+
+import numpy as np
+
+from rotor_crack_monitor.core.model.crackable import crackable_elements
+from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor import transient
+from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
+from rotor_crack_monitor.core.monitor.localise import build_localiser
+from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
+
+MODES = ('absolute', 'learning', 'monitoring')
+LEVELS = ('OK', 'WARN', 'ERROR', 'NOT_JUDGED')
+TWO_PI = 2.0 * np.pi
+
+
+class SpeedGate:
+    """
+    Whether a speed lies where the observers are valid; the reason when it does not.
+
+    With a speed schedule (``schedule.speed_range_hz``) its range; without one, within
+    `tolerance` (default ``judge.speed_tolerance``) of the design speed: the observers and the
+    noise model are designed at one speed.
+    """
+
+    def __init__(self, monitor, design_speed_rad_s: float, tolerance: float = None):
+        """Keep the schedule and the design speed [rad/s]."""
+        self.schedule = monitor.schedule
+        self.design_speed_rad_s = float(design_speed_rad_s)
+        self.tolerance = float(monitor.judge.speed_tolerance if tolerance is None
+                               else tolerance)
+
+    def reason(self, speed_rad_s: float) -> str:
+        """Why a speed [rad/s] is outside the valid range ('' inside)."""
+        speed = float(speed_rad_s)
+        if self.schedule.enabled:
+            if in_speed_range(self.schedule, speed):
+                return ''
+            low, high = self.schedule.speed_range_hz
+            return (f'shaft speed {speed / TWO_PI:.3f} Hz outside the speed range '
+                    f'{low:.4f}..{high:.4f} Hz of the observers (monitor '
+                    'schedule.speed_range_hz)')
+        design = self.design_speed_rad_s
+        if abs(speed - design) <= self.tolerance * abs(design):
+            return ''
+        return (f'shaft speed {speed / TWO_PI:.3f} Hz departs from the design speed '
+                f'{design / TWO_PI:.3f} Hz by more than {100 * self.tolerance:.3g} % '
+                '(judge.speed_tolerance)')
+
+
+@dataclass
+class WindowVerdict:
+    """
+    One window, judged or not: detection, statistic, level and (at ERROR) the location.
+
+    ``level``: 'OK' (not detected), 'WARN' (detected, fewer than danger_windows in a row),
+    'ERROR' (danger_windows in a row: ``element`` and ``position_m`` are published) or
+    'NOT_JUDGED' (``reason`` says why). ``location`` is the localiser's result for the
+    window (scores, confidence; None when not judged); ``statistic`` [-] the alarm
+    statistic (nan when not judged) against ``threshold`` [-]; ``streak`` the consecutive
+    detected windows ending here [-].
+    """
+
+    t_start_s: float
+    t_end_s: float
+    speed_rad_s: float
+    judged: bool
+    detected: bool
+    statistic: float
+    threshold: float
+    streak: int
+    level: str
+    location: typing.Optional[Location] = None
+    reason: str = ''
+    statistics: dict = field(default_factory=dict)
+
+    @property
+    def error(self) -> bool:
+        """Whether this window is in ERROR (the location is published)."""
+        return self.level == 'ERROR'
+
+    @property
+    def element(self) -> typing.Optional[int]:
+        """Return the element published at ERROR (1-based), else None."""
+        return self.location.element if self.error and self.location is not None else None
+
+    @property
+    def position_m(self) -> typing.Optional[float]:
+        """The published position [m] at ERROR, else None."""
+        return float(self.location.position_m) if self.element is not None else None
+
+    def row(self) -> dict:
+        """Return the window's row of the record table (JSON-ready; SI units in the keys)."""
+        loc = self.location
+        return {'t_start_s': self.t_start_s, 't_end_s': self.t_end_s,
+                'speed_hz': self.speed_rad_s / TWO_PI, 'judged': self.judged,
+                'statistic': self.statistic, 'threshold': self.threshold,
+                'detected': self.detected, 'level': self.level, 'element': self.element,
+                'position_m': self.position_m,
+                'top_element': None if loc is None else loc.top_element,
+                'confidence': None if loc is None else float(loc.confidence),
+                'reason': self.reason}
+
+
+class Judge:
+    """
+    Gating, detection, the ERROR rule and location of each complete window (module docstring).
+
+    :param model: RotorModel; ``bank``: its ObserverBank (or scheduled bank);
+        ``monitor``: MonitorConfig (its ``judge`` settings unless overridden here);
+    :param rig: RigConfig (tied to a learned baseline).
+    :param window_samples: na of the windows [-].
+    :param baseline: a `LearnedBaseline` or `TransientBaseline` (monitoring from the start)
+        or None.
+    :param learn_s: learn the baseline from the first `learn_s` seconds [s] (0: do not).
+    :param save_path: where `learn()` writes the learned baseline (None: not saved).
+    :param danger_windows: ERROR after this many detected windows in a row [-] (None:
+        ``monitor.judge.danger_windows``); ``speed_tolerance`` likewise (`SpeedGate`).
+    """
+
+    def __init__(self, model, bank, monitor, rig, window_samples: int, baseline=None,
+                 learn_s: float = 0.0, save_path=None, danger_windows: int = None,
+                 speed_tolerance: float = None):
+        """Build the probe map; the detectors are built at the first judged window's speed."""
+        if baseline is not None and learn_s > 0:
+            raise ValueError('give a baseline or learn one (learn_baseline_s > 0), not both')
+        self.model, self.bank, self.monitor, self.rig = model, bank, monitor, rig
+        self.window_samples = int(window_samples)
+        self.design_speed_rad_s = float(bank.designs[0].model.speed_rad_s)
+        self.gate = SpeedGate(monitor, self.design_speed_rad_s, speed_tolerance)
+        self.danger_windows = int(monitor.judge.danger_windows if danger_windows is None
+                                  else danger_windows)
+        self.probe_map = None   # only a baseline needs the probe coefficients (>= 6 candidates)
+        if baseline is not None or learn_s > 0:
+            self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
+                                                 monitor.indicators.n_harmonics)
+        self.learn_s = float(learn_s)
+        self.save_path = save_path
+        self.baseline = baseline
+        self.mode = 'monitoring' if baseline is not None else (
+            'learning' if learn_s > 0 else 'absolute')
+        self._learning_y, self._learning_t0, self._learning_t = [], None, None
+        self._backlog = []
+        self.learn_error = None
+        self._lock = threading.Lock()
+        self._detector = self._localiser = self._change = None
+        self._matched = None
+        self._last_judged_t = None   # end of the last judged window [s]
+        self.streak = 0              # consecutive detected windows [-]
+
+    # -- learning ---------------------------------------------------------------------------
+    @property
+    def learned_s(self) -> float:
+        """Rig time covered by the learning windows so far [s]."""
+        if self._learning_t0 is None:
+            return 0.0
+        return float(self._learning_t - self._learning_t0 + self.monitor.indicators.hop_s)
+
+    @property
+    def ready_to_learn(self) -> bool:
+        """Whether enough windows have been collected and `learn()` should run now."""
+        return self.mode == 'learning' and self.learned_s >= self.learn_s
+
+    def _matched_localiser(self):
+        if self._matched is None:
+            self._matched = change.matched_localiser(self.model, self.bank.designs,
+                                                     self.monitor, self.window_samples,
+                                                     self.design_speed_rad_s)
+        return self._matched
+
+    def learn(self) -> bool:
+        """
+        Learn the baseline from the collected windows, save it, switch to monitoring.
+
+        Return True on success. On a `BaselineError` (too few windows for the covariance)
+        `learn_error` holds the reason, False is returned, and the judge collects more
+        windows (the windows that arrived meanwhile included) before it is due again.
+        """
+        with self._lock:
+            y = np.stack(self._learning_y)
+            record_s = self.learned_s
+        try:
+            base = change.learn_for_monitor(y, self.monitor, self.rig, self._matched_localiser(),
+                                            self.design_speed_rad_s, record_s,
+                                            ('online learning',))
+        except baselines.BaselineError as exc:
+            with self._lock:
+                self.learn_error = str(exc)
+                self.learn_s = record_s + 10.0 * self.monitor.indicators.window_s
+                backlog, self._backlog = self._backlog, []
+            for ind in backlog:
+                self.add(ind)
+            return False
+        if self.save_path is not None:
+            base.save(self.save_path)
+        with self._lock:
+            self.baseline, self.learn_error = base, None
+            self.mode = 'monitoring'
+        return True
+
+    # -- judging ----------------------------------------------------------------------------
+    def add(self, ind) -> list:
+        """Take one complete window; return the `WindowVerdict`s now available (in order)."""
+        reason = self._not_judged(ind)
+        with self._lock:
+            if self.mode == 'learning':
+                if self.ready_to_learn:   # learn() is due or running: judge this one later
+                    self._backlog.append(ind)
+                    return []
+                if reason:
+                    return [self._verdict(ind, None, reason)]
+                if self._learning_t0 is None:
+                    self._learning_t0 = ind.t_end_s
+                self._learning_t = ind.t_end_s
+                self._learning_y.append(self.probe_map.probe_coefficients(ind))
+                return []
+            pending, self._backlog = self._backlog + [ind], []
+        return [self._verdict(i, None if (r := self._not_judged(i)) else self._judge(i), r)
+                for i in pending]
+
+    def _not_judged(self, ind) -> str:
+        """Why a window cannot be judged ('' when it can): gating, module docstring 1."""
+        arrays = (ind.harmonics_x, ind.mean_x, ind.std_x, ind.mean_v, ind.std_v)
+        if not all(np.isfinite(a).all() for a in arrays):
+            return 'non-finite indicators'
+        off = self.gate.reason(ind.speed_rad_s)
+        if off:
+            return off
+        if isinstance(self.baseline, baselines.TransientBaseline) \
+                and not self.baseline.in_range(ind.speed_rad_s):
+            lo, hi = self.baseline.speed_range_hz
+            return (f'shaft speed {abs(ind.speed_rad_s) / TWO_PI:.3f} Hz outside the speeds '
+                    f'the transient baseline was learned over ({lo:.2f}-{hi:.2f} Hz)')
+        return ''
+
+    def _verdict(self, ind, judged, reason: str) -> WindowVerdict:
+        """Return the verdict with the ERROR rule; `judged`: `_judge`'s result or None."""
+        if judged is None:
+            self.streak = 0
+            self._last_judged_t = None   # the evidence restarts at the next judged window
+            if self._change is not None:
+                self._change.reset_evidence()
+            return WindowVerdict(ind.t_start_s, ind.t_end_s, ind.speed_rad_s, False, False,
+                                 float('nan'), float('nan'), 0, 'NOT_JUDGED', None, reason)
+        detected, statistic, threshold, loc, stats = judged
+        self.streak = self.streak + 1 if detected else 0
+        level = ('ERROR' if self.streak >= self.danger_windows else 'WARN') if detected \
+            else 'OK'
+        return WindowVerdict(ind.t_start_s, ind.t_end_s, ind.speed_rad_s, True, bool(detected),
+                             float(statistic), float(threshold), self.streak, level, loc, '',
+                             stats)
+
+    def _judge(self, ind) -> tuple:
+        """Detect and locate one judged window: (detected, statistic, threshold, loc, stats)."""
+        if self.mode == 'absolute':
+            if self._detector is None:   # the noise model at the measured speed
+                self._detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
+                                                  self.window_samples, ind.speed_rad_s)
+                self._localiser = build_localiser(
+                    self.model, self.bank, self.monitor.localiser,
+                    self.monitor.detector.probe_noise_m, self.window_samples, ind.speed_rad_s,
+                    crackable_elements(self.model.config, self.monitor.candidate_span))
+            detected, stat = self._detector.detect(ind)
+            loc = self._localiser.locate(ind, detected)
+            return (detected, float(np.max(stat)), float(self._detector.threshold), loc,
+                    {'chi2': np.asarray(stat, float)})
+        if self._change is None:
+            self._change = self._change_monitor()
+        name = self.monitor.change.alarm_statistic
+        # the location averages consecutive windows: a gap (restart, windows not judged) or
+        # a jump back (replay) starts the average afresh; order-domain windows end a number
+        # of revolutions apart, so their spacing in time follows the speed (a transient's
+        # windows are consecutive when one starts before the last one ended)
+        last, self._last_judged_t = self._last_judged_t, ind.t_end_s
+        if isinstance(self.baseline, baselines.TransientBaseline):
+            if last is not None and not (ind.t_start_s <= last < ind.t_end_s):
+                self._change.reset_evidence()
+            detected, stats = self._change.detect(ind)
+            loc = self._change.locate(ind, detected)
+            keys = baselines.TRANSIENT_STATISTICS
+        else:
+            hop = self.monitor.indicators.hop_time_s(ind.speed_rad_s)
+            if last is not None and not (0.0 < ind.t_end_s - last < 1.5 * hop):
+                self._change.reset_evidence()
+            y = self.probe_map.probe_coefficients(ind)
+            detected, stats = self._change.detect(y)
+            loc = self._change.locate(y, detected)
+            keys = baselines.STATISTICS
+        return (detected, float(stats[name]), float(self._change.threshold), loc,
+                {k: stats[k] for k in keys + ('glr_elements',) if k in stats})
+
+    def _change_monitor(self):
+        """Return the change monitor of the baseline's kind (constant speed or transient)."""
+        if isinstance(self.baseline, baselines.TransientBaseline):
+            maps = transient.SpeedMaps(self._matched_localiser(), self.bank,
+                                       self.monitor.indicators.n_harmonics,
+                                       self.monitor.transient.speed_resolution_hz)
+            return transient.TransientMonitor(self.baseline, maps,
+                                              self.monitor.detector.harmonics,
+                                              self.monitor.change)
+        return change.ChangeMonitor(self.baseline, self._matched_localiser(),
+                                    self.monitor.detector.harmonics, self.monitor.change)
+
+
+@dataclass
+class RecordVerdict:
+    """
+    The verdict of a record: what the live localiser would have raised over it.
+
+    ``detected``: some window raised ERROR (danger_windows consecutive detected windows);
+    ``located_element`` / ``position_m`` [m] / ``confidence`` [-]: the location published
+    at the last ERROR window (None when none); ``first_alarm_t_s`` [s]: the rig time (window
+    end) of the first ERROR window (None when none); ``windows``: every `WindowVerdict`.
+    """
+
+    detected: bool
+    located_element: typing.Optional[int]
+    position_m: typing.Optional[float]
+    confidence: typing.Optional[float]
+    first_alarm_t_s: typing.Optional[float]
+    windows: list
+
+    @classmethod
+    def of(cls, verdicts) -> 'RecordVerdict':
+        """Sum up a record's `WindowVerdict`s (in order)."""
+        verdicts = list(verdicts)
+        errors = [v for v in verdicts if v.error]
+        last = errors[-1] if errors else None
+        return cls(detected=bool(errors),
+                   located_element=None if last is None else last.element,
+                   position_m=None if last is None else last.position_m,
+                   confidence=None if last is None else float(last.location.confidence),
+                   first_alarm_t_s=float(errors[0].t_end_s) if errors else None,
+                   windows=verdicts)
+
+    @property
+    def judged_windows(self) -> int:
+        """Windows judged [-] (the others were gated out; `WindowVerdict.reason`)."""
+        return sum(v.judged for v in self.windows)
+
+    @property
+    def detected_windows(self) -> int:
+        """Windows whose statistic exceeded the threshold [-]."""
+        return sum(v.detected for v in self.windows)
+
+    @property
+    def error_windows(self) -> int:
+        """Windows in ERROR [-]."""
+        return sum(v.error for v in self.windows)
+
+    @property
+    def last_alarm(self) -> typing.Optional[WindowVerdict]:
+        """The last ERROR window (its location is the record's), None when none."""
+        errors = [v for v in self.windows if v.error]
+        return errors[-1] if errors else None
+
+    def not_judged_reasons(self) -> dict:
+        """{reason: windows} of the windows not judged."""
+        out = {}
+        for v in self.windows:
+            if not v.judged:
+                out[v.reason] = out.get(v.reason, 0) + 1
+        return out
+
+    def to_dict(self) -> dict:
+        """Return the verdict keys of ``analyze --json`` (docs/commands.md): JSON-ready."""
+        return {'detected': self.detected, 'located_element': self.located_element,
+                'position_m': self.position_m, 'confidence': self.confidence,
+                'first_alarm_t_s': self.first_alarm_t_s, 'n_windows': len(self.windows),
+                'judged_windows': self.judged_windows,
+                'detected_windows': self.detected_windows,
+                'error_windows': self.error_windows,
+                'not_judged': self.not_judged_reasons(),
+                'windows': [v.row() for v in self.windows]}
