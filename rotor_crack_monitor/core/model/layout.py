@@ -22,7 +22,6 @@ the choice are in docs/layout_search.md.
 """
 
 import argparse
-import dataclasses
 from dataclasses import dataclass
 import sys
 
@@ -214,19 +213,6 @@ def probe_nodes_for(config: RigConfig, bearing_nodes) -> tuple[int, int, int]:
     near_1 = b1 + 1 if b1 < n else b1 - 1
     near_2 = b2 - 1 if b2 > 1 else b2 + 1
     return near_1, config.exciter.node, near_2
-
-
-def apply_layout(config: RigConfig, candidate: LayoutCandidate) -> RigConfig:
-    """Return `config` with the candidate's disk, bearing and probe nodes."""
-    probes = probe_nodes_for(config, candidate.bearing_nodes)
-    return dataclasses.replace(
-        config,
-        disks=(dataclasses.replace(config.disks[0], node=candidate.disk_node),
-               *config.disks[1:]),
-        bearings=tuple(dataclasses.replace(b, node=n)
-                       for b, n in zip(config.bearings, candidate.bearing_nodes)),
-        probes=tuple(dataclasses.replace(p, node=n) for p, n in zip(config.probes, probes)),
-    )
 
 
 def _format(c: LayoutCandidate, config: RigConfig) -> str:

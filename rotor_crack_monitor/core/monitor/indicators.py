@@ -305,11 +305,6 @@ class HarmonicDetector:
         self.threshold = float(scipy.stats.chi2.isf(
             self.settings.false_alarm_rate / len(self.designs), dof))
 
-    @property
-    def degrees_of_freedom(self) -> int:
-        """Degrees of freedom of T under the healthy hypothesis [-]."""
-        return 2 * int(self.orders.size)
-
     def coefficients(self, ind: Indicators) -> np.ndarray:
         """Return the C_k (c, h) of the statistic's harmonic orders."""
         h = ind.harmonics_x.shape[1]

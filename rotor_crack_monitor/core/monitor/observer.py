@@ -82,11 +82,6 @@ class AuxiliaryParams:
     coupling_x_n_per_m: float = field(default=1.0, metadata={'doc': 'kfx [N/m], on x of node q'})
     coupling_y_n_per_m: float = field(default=1.0, metadata={'doc': 'kfy [N/m], on y of node q'})
 
-    @property
-    def natural_frequency_hz(self) -> float:
-        """Undamped natural frequency sqrt(ka / ma) / (2 pi) [Hz]."""
-        return float(np.sqrt(self.stiffness_n_per_m / self.mass_kg) / (2.0 * np.pi))
-
 
 @dataclass(frozen=True)
 class ObserverSettings:

@@ -76,8 +76,8 @@ class GainContinuation:
     """
     The anchor design's gain carried to other speeds with exact eq 39 poles (module docstring).
 
-    `gain_at(speed_rad_s)` marches from the anchor speed in equal steps of at most
-    `step_rad_s`; `gains_at(speeds)` does the sorted speeds in one march each way.
+    `gains_at(speeds)` marches from the anchor speed in equal steps of at most `step_rad_s`,
+    the sorted speeds in one march each way.
     """
 
     def __init__(self, model, reduced, node, aux, settings, anchor_design, step_rad_s):
@@ -141,10 +141,6 @@ class GainContinuation:
             for i, gain in zip(idx, self._march([float(speeds[i]) for i in idx])):
                 out[i] = gain
         return out
-
-    def gain_at(self, speed_rad_s: float) -> np.ndarray:
-        """Continued gain L (n, 2P_y) at one speed [rad/s]."""
-        return self.gains_at([speed_rad_s])[0]
 
 
 @numba.njit(cache=True, fastmath=True)

@@ -637,10 +637,6 @@ class NewmarkIntegrator:
         self.damping = damping
         self._factorise()
 
-    def reset_history(self) -> None:
-        """Forget v_{n-1} of the speed correction (the next run extrapolates v constant once)."""
-        self._has_history = False
-
     def _set_block(self, i, block):
         """Write block i's rotation terms (on its basis) and their Woodbury products."""
         rows = slice(int(self._bstart[i]), int(self._bstart[i + 1]))
@@ -668,13 +664,6 @@ class NewmarkIntegrator:
             self._set_block(0, crack)  # same range (a deeper crack): no refactorisation
         else:
             self._setup_blocks()  # e.g. from a zero crack: new basis, Z and S
-
-    def crack_weights(self, angle_rad) -> np.ndarray:
-        """(n_steps, 3) weights f(psi) (1, cos 2psi, sin 2psi) at shaft angles phi [rad]."""
-        angle = np.atleast_1d(np.asarray(angle_rad, dtype=float))
-        if self.crack is None:
-            return np.zeros((angle.size, 3))
-        return self.crack.weights(angle)
 
     def block_weights(self, angle_rad) -> np.ndarray:
         """(n_steps, n_blocks, 3) weights of every block at shaft angles phi [rad]."""

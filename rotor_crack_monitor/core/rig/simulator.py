@@ -451,14 +451,6 @@ class RigSimulator:
         """Time of the next sample [s]."""
         return self._step * self.step_s
 
-    def full_state(self) -> tuple:
-        """Return the current (q, v) in the full DOF space, each (n_dof,); axial/torsion 0."""
-        q = np.zeros(self.model.n_dof)
-        v = np.zeros(self.model.n_dof)
-        q[self._lat] = self.q
-        v[self._lat] = self.v
-        return q, v
-
     def shaft_angle(self, t_s) -> np.ndarray:
         """
         Shaft angle phi(t) [rad] (unwrapped) of the set speed (no speed jitter).

@@ -184,11 +184,6 @@ class SpeedProfile:
         return float(self.speeds_hz[0])
 
     @property
-    def initial_speed_rad_s(self) -> float:
-        """Omega(0) [rad/s]."""
-        return float(self.speeds_rad_s[0])
-
-    @property
     def range_rad_s(self) -> tuple:
         """(min, max) set speed over all time [rad/s]."""
         return float(self.speeds_rad_s.min()), float(self.speeds_rad_s.max())
