@@ -261,7 +261,7 @@ def test_layout_file_is_current_and_reads_existing_topics():
         output = re.search(r'export const output = "(.*?)";', code)[1]
         fields = re.search(r'type Output = \{(.*?)\};', code, re.S)[1]
         scripts[output] = set(re.findall(r'(\w+): number', fields))
-        for topic in inputs:      # only topics of the README's topic table
+        for topic in inputs:      # only topics of docs/topics.md's table
             assert (topic in contract.RIG_STREAMS
                     or topic in (contract.LOCATION_TOPIC, contract.ORDERS_TOPIC)
                     or re.fullmatch(r'/crack_monitor/q\d\d/(indicators|estimates)', topic)), topic

@@ -235,7 +235,7 @@ def test_damaged_bags_read_or_raise_bag_error(good_bag, data):
             except bagio.BagError:
                 got = None
             # rosbags writes MCAP chunks without CRC: an overwritten payload byte can pass
-            # undetected (README), so only the other kinds must keep the data exact
+            # undetected (docs/robustness.md), so only the other kinds must keep the data exact
             exact = kind != 'overwrite'
             if got is not None and exact:
                 n = got.t_s.size

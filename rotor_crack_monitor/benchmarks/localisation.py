@@ -639,7 +639,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
 
 
 def headline(summary) -> dict:
-    """Return the numbers the README quotes (nan where the case was not run)."""
+    """Return the headline numbers docs/localisation.md quotes (nan where a case was not run)."""
     def get(sp, w_s, d, reg, key):
         for s in summary:
             if (s['speed_hz'], s['window_s'], s['depth'], s['region']) == (sp, w_s, d, reg):

@@ -5,23 +5,11 @@ Bring a `RigRecord` sampled at a data-acquisition rate to the monitor's rate.
 
 Decision (issue 14): the observers stay designed at `observer.sample_rate_hz` (1 kHz) and a
 record at any other rate is resampled to it here, rather than designing the bank at the
-record's rate. Measured on the same simulated run (crack element 16, mu = 0.4, 27 Hz, Newmark
-step 1/64000 s for every rate, so the rates sample one trajectory) recorded at 1000 Hz and at
-2560 Hz (`test/test_resample.py`; README "Acquisition rates"):
-
-- resampled 2560 -> 1000 Hz (this module), noise-free, 6 s: located element 16 as at 1 kHz,
-  every candidate's detection statistic within 0.27 % of the 1 kHz record's (largest
-  statistic 24393 against 24331; part of the difference is the aliasing of the rig's modes
-  above 500 Hz in the 1 kHz record itself, which the anti-alias filter removes). With
-  0.1 um probe noise, 12 s (Newmark step 1/128000 s): 24277 (2560 Hz) and 24269 (5120 Hz)
-  against 24344 (-0.27 %, -0.31 %; the chi-square spread of the statistic is about
-  2 sqrt(T) = 1.3 %), element 16 and the same 10 windows each time;
-- bank designed at the record's rate (same noisy 12 s runs): element 16 too, but the
-  largest statistic is 61983 at 2560 Hz and 123924 at 5120 Hz (2.55x and 5.09x): the
-  detector's noise model is white per sample (`detector.probe_noise_m` at the sample
-  rate), so the statistic and its calibration scale with the rate; and the bank costs the
-  rate ratio in CPU (25.6x at 25.6 kHz), which the live bank cannot afford (0.42 s per s
-  at 1 kHz).
+record's rate, because the detector's noise model is white per sample
+(`detector.probe_noise_m` at the sample rate): a bank designed at the record's rate scales the
+statistic and its calibration with the rate (2.55x at 2560 Hz) and costs the rate ratio in CPU
+(25.6x at 25.6 kHz), while a resampled record gives the 1 kHz record's statistics
+(`test/test_resample.py`; measurements: docs/results/acquisition_rates.md).
 
 Probes and AMB forces go through `scipy.signal.resample_poly` (polyphase FIR, Kaiser
 window, zero phase: output sample k is at t0 + k / rate_out) with the rational ratio

@@ -35,14 +35,11 @@ couples two nodes; half bandwidth 7); A is factorised as block LU without pivoti
 symmetric part K0 + a0 M + a1 Dd is positive definite) and the step runs in one compiled loop
 (numba).
 
-Speed (paper rig, n = 128, one crack; per step, measured against the previous kernel in one
-process): the banded row-by-row substitution (1.95 us per solve, latency-bound: each row
-waits for the previous one) became a block Thomas solve unrolled for 4 x 4 blocks (0.40 us:
-each node waits for one 4 x 4 product); a dense product with a precomputed A^-1 took 0.95 us
-at n = 128 (L2-bound, growing as n^2), so it is not used at any size. The crack's 8 x 8
-terms have rank 4 (`low_rank_basis`): the Woodbury solve is 4 x 4 with 4 columns of Z. The
-whole step went from 3.3 to 1.55 us (30x to 64x real time at 1e-4 s), the compressor's (n =
-224) from 6.1 to 3.1 us; outputs equal to about 3e-12 of their peak-to-peak.
+Speed: the solve is a block Thomas solve unrolled for 4 x 4 blocks, because each node then
+waits for one 4 x 4 product where a banded row-by-row substitution waits for every row; a
+dense product with a precomputed A^-1 is L2-bound and grows as n^2, so it is not used. The
+crack's 8 x 8 terms have rank 4 (`low_rank_basis`): the Woodbury solve is 4 x 4 with 4 columns
+of Z. Measurements: docs/results/README.md (simulate).
 
 Varying speed (`core.rig.speed_profile`): A is factorised at a reference speed and the rest
 of Omega(t) G goes to the right-hand side with an extrapolated velocity (`NewmarkIntegrator`),
@@ -172,9 +169,8 @@ def _block_solve4(r, lower, inverse, right, y):  # pragma: no cover
     Run `_block_solve` for b = 4, unrolled, the neighbour block's 4 values kept in registers.
 
     With a loop over b the compiled code keeps reloading the last block from memory and
-    chains its sums; unrolled, a block costs one 4 x 4 product's latency (measured on the
-    paper rig, n = 128: 0.40 us per solve against 0.95 us for the loop over b and 1.95 us for
-    the banded substitution).
+    chains its sums; unrolled, a block costs one 4 x 4 product's latency (measured:
+    docs/results/README.md, simulate).
     """
     nblk = lower.shape[0]
     p0 = r[0]

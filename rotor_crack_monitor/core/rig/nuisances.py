@@ -70,9 +70,9 @@ Unbalance drift (`UnbalanceDrift`)
     dm(t)) and u + dp(t), dm and dp independent Ornstein-Uhlenbeck processes (bounded random
     walks: stationary, std sigma, correlation exp(-|tau| / T)), an exact AR(1) drawn every
     `update_period_s` (1 s) and a C1 quadratic B-spline in between (`KnottedProcess`):
-    thermal drift is smooth, while an OU path is rough at short times (drawn every 1 ms its
-    modulation of the 1X force excited the first mode to 46 um pp at the AMB probe, and with
-    linear interpolation between 1 s knots the kinks still gave 8 um pp; now 0.17 um pp).
+    thermal drift is smooth, while an OU path is rough at short times: drawn per sample, or
+    interpolated linearly between knots, it excites the first mode (docs/results/README.md,
+    Nuisance processes).
     typical sigma_m = 10 %, sigma_p = 5 deg, T = 300 s; severe 20 %, 10 deg.
     The time derivative of the drifting unbalance (relative rate sigma / T = 3e-4 /s) is
     neglected against Omega.
