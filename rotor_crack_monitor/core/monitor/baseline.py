@@ -482,3 +482,19 @@ def load_baseline(path, rig: dict = None, monitor: dict = None):
     check_probe_count(out.n_probes, path, rig)
     check_configurations(out, path, rig, monitor)
     return out
+
+
+def stored_monitor(baseline) -> MonitorConfig:
+    """
+    Return the monitor configuration a baseline was learned with, as a `MonitorConfig`.
+
+    What the fingerprint leaves out (the configured probe noise, the evidence windows, the
+    stream and judge settings) is read at its default; keys the file lacks likewise
+    (`_with_defaults`, with a `FormatUpgradeWarning` from the check on load).
+    """
+    stored = _with_defaults(baseline.monitor, _default_config('monitor'))
+    try:
+        return config_mod.from_dict(MonitorConfig, stored, 'monitor')
+    except config_mod.ConfigError as exc:
+        raise BaselineError(f'the monitor configuration stored in the baseline does not load '
+                            f'({exc}); give the monitor configuration with --config') from None

@@ -101,3 +101,13 @@ def resample_record(record: RigRecord, rate_hz: float) -> RigRecord:
         amb_force_n=np.ascontiguousarray(force[keep]),
         shaft_angle_rad=np.interp(t_new, record.t_s, record.shaft_angle_rad),
         shaft_speed_rad_s=np.interp(t_new, record.t_s, record.shaft_speed_rad_s))
+
+
+def at_rate(record: RigRecord, rate_hz: float) -> tuple:
+    """
+    Return (`record` at `rate_hz` [Hz], the record's own rate [Hz]).
+
+    :raises ValueError: gapped or uneven sample times, or a rate that cannot be resampled.
+    """
+    rate_in = record_rate_hz(record)   # raises on a gap or uneven step
+    return resample_record(record, rate_hz), rate_in

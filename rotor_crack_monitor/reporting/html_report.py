@@ -1,7 +1,7 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-``rotor-crack-monitor report BAG --out DIR``: a self-contained HTML report of a recorded run.
+The HTML report of a recorded run (``rotor-crack-monitor report BAG --out DIR``, `api.report`).
 
 ``DIR/report.html`` (one file: figures embedded as base64 PNG, no external resource, no
 script to run) and ``DIR/analysis.json``. Contents, for a condition-monitoring engineer:
@@ -21,12 +21,11 @@ script to run) and ``DIR/analysis.json``. Contents, for a condition-monitoring e
   2X per probe against speed (blocks of whole revolutions) with the first critical speed and
   the 2X resonance at half of it marked, and the cascade of a probe with the order lines.
 
-Numbers: the verdict, location, confidence, statistics and indicators are those of
-`commands.analyze.analyze_record` on the same bag and configuration, i.e. of ``analyze
---json``; they are embedded verbatim as ``<script type="application/json" id="analysis">``.
-The per-window history (``id="history"``) comes from a second pass of the same bank over the
-same blocks (analyze_record returns only the last window); its last window is the one
-analyze reports.
+Numbers: the verdict, location, confidence, statistics, indicators and the per-window
+history are those of `api.analyze` on the same bag, baseline and configuration, i.e. of
+``analyze --json`` (one pass of the bank, `core.monitor.offline.analyze_record`); they are
+embedded verbatim as ``<script type="application/json" id="analysis">``, the window table as
+``id="history"``.
 
 Conventions (stated in the report too): displacement amplitudes are peak-to-peak [um pp]
 = 2 x the 0-peak amplitude |C_k| of the harmonic fit; the phase is the lag phi_k = -arg C_k
@@ -40,10 +39,10 @@ is the auxiliary oscillator's state, not a shaft displacement: it stays in m.
 import base64
 import html
 import io
-import json
-import pathlib
 
 import numpy as np
+
+from rotor_crack_monitor.core import jsonsafe
 
 #: Figures of the report, in order: (id, title).
 FIGURES = (
@@ -65,26 +64,9 @@ TRANSIENT_SPAN = 0.05        # (max - min) / mean speed above which a record is 
 TRACK_REVOLUTIONS = 8.0      # revolutions per Bode / polar point [-]
 CASCADE_BLOCK_S = 1.0        # cascade block length [s]
 UM = 1e6                     # m -> um (display only)
-DANGER_WINDOWS = 5           # the localiser node's default danger_windows [-]
-LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
-LEVEL_COLOURS = {0: '#2e7d32', 1: '#ef6c00', 2: '#c62828', 3: '#757575'}
-
-
-def add_arguments(parser):
-    """Add this subcommand's options to ``parser``."""
-    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory with the rig streams')
-    parser.add_argument('--out', metavar='DIR', required=True,
-                        help='directory for report.html and analysis.json (created)')
-    parser.add_argument('--config', metavar='YAML', default=None,
-                        help='monitor configuration (default config/monitor.yaml)')
-    parser.add_argument('--rig-config', metavar='YAML', default=None,
-                        help="rig configuration (default: the bag's own, from /rig/info, "
-                             'else config/rig.yaml)')
-    parser.add_argument('--trend-window', type=float, default=0.25, metavar='S',
-                        help='window of the 1X/2X vector trends [s] (default 0.25)')
-    parser.add_argument('--danger-windows', type=int, default=DANGER_WINDOWS, metavar='N',
-                        help='consecutive detections graded ERROR, as the localiser node '
-                             f'(default {DANGER_WINDOWS})')
+LEVEL_NAMES = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE', 4: 'NOT_JUDGED'}
+LEVEL_COLOURS = {0: '#2e7d32', 1: '#ef6c00', 2: '#c62828', 3: '#757575', 4: '#9e9e9e'}
+LEVEL_OF = {name: level for level, name in LEVEL_NAMES.items()}
 
 
 def probe_labels(n_pairs: int) -> tuple:
@@ -130,55 +112,6 @@ def vector_trends(record, window_s, orders=(1, 2)):
             out[f'amp_pp_m_{k}'].append(2.0 * np.abs(c))
             out[f'lag_deg_{k}'].append(np.mod(-np.degrees(np.angle(c)), 360.0))
     return {key: np.asarray(v) for key, v in out.items()}
-
-
-def bank_history(record, monitor, rig, danger_windows):
-    """
-    Run the bank over `record` as analyze_record does; return the windows and x_hat_a.
-
-    Returns
-    -------
-    dict
-        ``candidates`` (c,) bank nodes, ``t_s`` (n,), ``xa`` (n, c) [m], ``threshold``,
-        ``windows``: one dict per window (t_start_s, t_end_s, statistic_max, argmax
-        candidate, detected, level graded as the localiser node does: WARN when detected,
-        ERROR after `danger_windows` consecutive detections).
-
-    """
-    from rotor_crack_monitor.core.model.assembly import build_model
-    from rotor_crack_monitor.core.monitor.bank import BankOutput
-    from rotor_crack_monitor.core.monitor.bank import ObserverBank
-    from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
-    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
-    from rotor_crack_monitor.core.monitor.settings import monitor_candidates
-
-    model = build_model(rig)
-    dt = 1.0 / monitor.observer.sample_rate_hz
-    bank = ObserverBank(model, monitor_candidates(monitor, rig), monitor.auxiliary,
-                        monitor.observer)
-    window = int(round(monitor.indicators.window_s / dt))
-    det = HarmonicDetector(bank.designs, monitor.detector, window,
-                           float(np.mean(record.shaft_speed_rad_s)))
-    acc = IndicatorAccumulator(monitor.indicators, dt, det)
-    outs, results = [], []
-    for block in record.blocks(1000):   # the blocks analyze_record uses: identical numbers
-        out = bank.update(block)
-        outs.append(out)
-        results += acc.update(out)
-    allout = BankOutput.concatenate(outs)
-    windows, run = [], 0
-    for w in results:
-        run = run + 1 if w.detected else 0
-        level = 0 if not w.detected else (2 if run >= danger_windows else 1)
-        windows.append({'t_start_s': float(w.indicators.t_start_s),
-                        't_end_s': float(w.indicators.t_end_s),
-                        'statistic_max': float(np.max(w.statistic)),
-                        'argmax_candidate': int(bank.candidates[int(np.argmax(w.statistic))]),
-                        'detected': bool(w.detected), 'level': level,
-                        'level_name': LEVEL_NAMES[level]})
-    return {'candidates': np.asarray(bank.candidates), 't_s': allout.t_s,
-            'xa': allout.aux_displacement, 'threshold': float(det.threshold),
-            'windows': windows, 'model': model}
 
 
 def read_diagnostics(path):
@@ -331,13 +264,17 @@ def _fig_indicators(plt, res, candidates):
     ind = res['indicators']
     c = np.asarray(candidates)
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
-    stat = np.asarray(res['statistic'])
-    colours = ['C3' if s > res['threshold'] else 'C0' for s in stat]
-    axes[0].bar(c, stat, color=colours)
-    axes[0].axhline(res['threshold'], color='k', ls='--',
-                    label=f'threshold {res["threshold"]:.3g}')
+    stat = np.asarray(res['statistic'] or [np.nan], float)
+    # the statistic is per bank candidate (configured noise) or per localiser element
+    # (against a baseline); one number (hotelling) is drawn over every candidate
+    x = c if stat.size == c.size else (np.asarray(res['candidates']) if stat.size > 1 else c)
+    stat = stat if stat.size == x.size else np.full(x.size, stat[0])
+    threshold = np.nan if res['threshold'] is None else res['threshold']
+    colours = ['C3' if s > threshold else 'C0' for s in stat]
+    axes[0].bar(x, stat, color=colours)
+    axes[0].axhline(threshold, color='k', ls='--', label=f'threshold {threshold:.3g}')
     axes[0].set_yscale('log')
-    axes[0].set_ylabel('statistic T_q [-]')
+    axes[0].set_ylabel('statistic [-]')
     axes[0].legend(fontsize=7)
     harm = np.asarray(ind['harmonic_amplitudes_x'])       # (c, H) |C_k| [m]
     width = 0.8 / max(1, harm.shape[1] - 1)
@@ -353,14 +290,15 @@ def _fig_indicators(plt, res, candidates):
     axes[2].set_ylabel('x_hat_a [m]')
     axes[2].set_xlabel('candidate node q')
     axes[2].legend(fontsize=7)
-    axes[0].set_title('Last window, every candidate of the bank')
+    axes[0].set_title(f'The reported window (ending at {res["reported_window_t_end_s"]:.2f} s), '
+                      'every candidate of the bank')
     fig.tight_layout()
     return fig
 
 
 def _fig_location(plt, res, true_element):
-    cand = np.asarray(res['candidates'])
-    scores = np.asarray(res['scores'])
+    cand = np.asarray(res['candidates'] or [])
+    scores = np.asarray(res['scores'] or [])
     fig, ax = plt.subplots(figsize=(10, 3.6))
     colours = ['C3' if q == res['located_element'] else 'C0' for q in cand]
     ax.bar(cand, scores, color=colours)
@@ -372,7 +310,7 @@ def _fig_location(plt, res, true_element):
     ax.set_xlabel(f'candidate {unit}')
     ax.set_ylabel('score [-]')
     where = (f'element {res["located_element"]} at z = {res["position_m"]:.3f} m, confidence '
-             f'{res["confidence"]:.2f}' if res['detected'] else 'no crack detected')
+             f'{res["confidence"]:.2f}' if res['detected'] else 'no crack located')
     ax.set_title(f'{res.get("localiser", "")} localiser: {where}', fontsize=10)
     fig.tight_layout()
     return fig
@@ -381,8 +319,8 @@ def _fig_location(plt, res, true_element):
 def _fig_alarms(plt, hist, diagnostics):
     w = hist['windows']
     t = np.array([x['t_end_s'] for x in w])
-    s = np.array([x['statistic_max'] for x in w])
-    levels = [x['level'] for x in w]
+    s = np.array([np.nan if x['statistic'] is None else x['statistic'] for x in w])
+    levels = [LEVEL_OF[x['level']] for x in w]
     rows = 2 if diagnostics else 1
     fig, axes = plt.subplots(rows, 1, figsize=(10, 3.2 * rows), squeeze=False)
     ax = axes[0, 0]
@@ -390,12 +328,13 @@ def _fig_alarms(plt, hist, diagnostics):
     for lev in sorted(set(levels)):
         m = np.array(levels) == lev
         ax.plot(t[m], s[m], 'o', color=LEVEL_COLOURS[lev], label=LEVEL_NAMES[lev])
-    ax.axhline(hist['threshold'], color='k', ls='--', label='threshold (WARN)')
+    if hist['threshold'] is not None:
+        ax.axhline(hist['threshold'], color='k', ls='--', label='threshold (WARN)')
     ax.set_yscale('log')
     ax.set_xlabel('window end t [s]')
-    ax.set_ylabel('max_q T_q [-]')
+    ax.set_ylabel('alarm statistic [-]')
     ax.legend(fontsize=7)
-    ax.set_title('Detection per window, graded as the localiser node does')
+    ax.set_title('Every window as the localiser node judges it (the record verdict)')
     if diagnostics:
         ax2 = axes[1, 0]
         names = sorted({d['name'] for d in diagnostics})
@@ -505,7 +444,7 @@ def _table(header, rows) -> str:
 
 
 def _json_script(element_id, obj) -> str:
-    text = json.dumps(obj).replace('</', '<\\/')   # never closes the script element early
+    text = jsonsafe.dumps(obj).replace('</', '<\\/')   # never closes the script element early
     return f'<script type="application/json" id="{element_id}">{text}</script>'
 
 
@@ -520,15 +459,26 @@ img { max-width: 100%; display: block; margin: 0.5em 0; }
 """
 
 
+def headline(res) -> tuple:
+    """Return (level name, text) of the record verdict (``analyze --json`` keys)."""
+    if res['detected']:
+        return 'ERROR', (f'Crack detected: element {res["located_element"]} at z = '
+                         f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f} '
+                         f'({res.get("localiser", "")} localiser), first alarm at '
+                         f't = {res["first_alarm_t_s"]:.2f} s'
+                         + (f', ambiguous with {res["ambiguous"]}' if res['ambiguous'] else ''))
+    if not res['judged_windows']:
+        reasons = '; '.join(res['not_judged']) or 'no window'
+        return 'NOT_JUDGED', f'Not judged: no window could be judged ({reasons})'
+    return 'OK', (f'No crack detected: {res["judged_windows"]} of {res["n_windows"]} windows '
+                  f'judged, {res["detected_windows"]} over the threshold, none in ERROR')
+
+
 def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> str:
     """Return the HTML page of the report (figures: {id: base64 PNG})."""
     crack = (info.get('crack') if isinstance(info, dict) else None) or {}
-    level = hist['windows'][-1]['level'] if hist['windows'] else 0
-    verdict = (f'Crack detected: element {res["located_element"]} at z = '
-               f'{res["position_m"]:.4f} m, confidence {res["confidence"]:.2f} '
-               f'({res.get("localiser", "")} localiser)'
-               + (f', ambiguous with {res["ambiguous"]}' if res['ambiguous'] else '')
-               if res['detected'] else 'No crack detected')
+    level_name, verdict = headline(res)
+    level = LEVEL_OF[level_name]
     speed_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
     run_rows = [('bag', str(bag_path)), ('samples', len(record)),
                 ('duration [s]', f'{len(record) * record.sample_period_s:.3f}'),
@@ -542,23 +492,29 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
                 ('position [m]', res['position_m']), ('confidence [-]', res['confidence']),
                 ('ambiguous with', res['ambiguous'] or '-'),
                 ('top element', res['top_element']), ('localiser', res.get('localiser')),
-                ('max statistic [-]', max(res['statistic'])), ('threshold [-]', res['threshold']),
-                ('windows detected', f'{res["detected_windows"]} of {res["n_windows"]}')]
+                ('statistic of the reported window [-]',
+                 max(res['statistic']) if res['statistic'] else None),
+                ('threshold [-]', res['threshold']),
+                ('windows judged', f'{res["judged_windows"]} of {res["n_windows"]}'),
+                ('windows detected', res['detected_windows']),
+                ('windows in ERROR', res['error_windows']),
+                ('first alarm [s]', res['first_alarm_t_s'])]
     vec_rows = []
     for p, label in enumerate(probe_labels(record.n_probe_pairs)):
         vec_rows.append((label,
                          *(f'{trends[f"amp_pp_m_{k}"][-1, p] * UM:.4g}' for k in (1, 2)),
                          *(f'{trends[f"lag_deg_{k}"][-1, p]:.1f}' for k in (1, 2))))
-    alarm_rows = [(f'{w["t_start_s"]:.3f}', f'{w["t_end_s"]:.3f}', f'{w["statistic_max"]:.4g}',
-                   f'q{w["argmax_candidate"]:02d}', w['detected'], w['level_name'])
+    alarm_rows = [(f'{w["t_start_s"]:.3f}', f'{w["t_end_s"]:.3f}',
+                   '-' if w['statistic'] is None else f'{w["statistic"]:.4g}',
+                   '-' if w['top_element'] is None else w['top_element'], w['detected'],
+                   w['level'] + (f' ({w["reason"]})' if w['reason'] else ''))
                   for w in hist['windows']]
     parts = ['<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
              f'<title>rotor_crack_monitor report: {html.escape(str(bag_path))}</title>',
              f'<style>{CSS}</style></head><body>',
              '<h1>rotor_crack_monitor: report of a recorded run</h1>',
              f'<p class="verdict" style="border-color:{LEVEL_COLOURS[level]}" id="verdict">'
-             f'{html.escape(verdict)}. Alarm level of the last window: '
-             f'<b>{LEVEL_NAMES[level]}</b>.</p>',
+             f'{html.escape(verdict)}. Record verdict: <b>{level_name}</b>.</p>',
              _table(('run', ''), run_rows),
              '<p class="note">Conventions: displacement amplitudes in um peak-to-peak (2 x the '
              '0-peak amplitude of the harmonic fit); phase = lag in degrees [0, 360) relative '
@@ -572,8 +528,8 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
                                  '2X lag [deg]'), vec_rows)
         + '<p class="note">Last trend window.</p>',
         'location': _table(('location', ''), loc_rows),
-        'alarms': _table(('window start [s]', 'end [s]', 'max T [-]', 'at', 'detected',
-                          'level'), alarm_rows)
+        'alarms': _table(('window start [s]', 'end [s]', 'statistic [-]', 'top element',
+                          'detected', 'level'), alarm_rows)
         + ('' if diagnostics else '<p class="note">The bag holds no /diagnostics.</p>')
         + (_table(('log time [s]', 'status', 'level', 'message'),
                   [(f'{d["t_s"]:.3f}', d['name'], d['level_name'], d['message'])
@@ -604,78 +560,41 @@ def _transitions(diagnostics):
     return out
 
 
-def build_report(bag_path, monitor=None, rig=None, trend_window_s=0.25,
-                 danger_windows=DANGER_WINDOWS, rig_config=None):
+def render_report(bag_path, analysis, trend_window_s: float = 0.25) -> str:
     """
-    Analyse a rig bag and return ``(html, analysis)``.
+    Return the HTML page of a bag's `Analysis` (`api.analyze` with ``keep_outputs``).
 
-    `analysis` is the dict of `analyze_record` (what ``analyze --json`` prints). The rig model:
-    ``rig`` (a RigConfig) if given, else as analyze chooses it (`commands.analyze.bag_rig`:
-    the bag's own, ``rig_config`` overriding it with a warning, else config/rig.yaml).
+    The record is shown as the bank saw it: at the observers' rate.
     """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    from rotor_crack_monitor.commands.analyze import analyze_record
-    from rotor_crack_monitor.commands.analyze import bag_rig
-    from rotor_crack_monitor.core.monitor.resample import record_rate_hz
-    from rotor_crack_monitor.core.monitor.resample import resample_record
-    from rotor_crack_monitor.core.monitor.settings import load_monitor
-    from rotor_crack_monitor.io.bag import read_rig_info
-    from rotor_crack_monitor.io.bag import read_rig_record
-
-    monitor = load_monitor() if monitor is None else monitor
-    # a record at a DAQ rate is shown as the bank sees it: resampled to the observers' rate
-    record = read_rig_record(bag_path, rig)   # None: the bag's own rig's exciters
-    rate_in = record_rate_hz(record)
-    record = resample_record(record, monitor.observer.sample_rate_hz)
-    info = read_rig_info(bag_path)
-    rig_warnings = []
-    if rig is None:
-        rig, rig_warnings = bag_rig(bag_path, rig_config, info)
-    res = analyze_record(record, monitor, rig)
-    res['record_rate_hz'] = rate_in
-    res['warnings'] = rig_warnings + res['warnings']
-    hist = bank_history(record, monitor, rig, danger_windows)
+    record, res = analysis.record, analysis.to_dict()
+    hist = {'candidates': np.asarray(res['bank_candidates']),
+            't_s': analysis.outputs.t_s, 'xa': analysis.outputs.aux_displacement,
+            'threshold': res['threshold'], 'windows': res['windows']}
     trends = vector_trends(record, trend_window_s)
     diagnostics = read_diagnostics(bag_path)
-    q_index = int(np.argmax(res['statistic']))
+    info = analysis.info
     crack = info.get('crack') or {}
     true_el = crack.get('element') if crack.get('depth') else None
     running_hz = float(np.mean(record.shaft_speed_rad_s)) / (2 * np.pi)
+    shown = res['located_element'] or res['top_element']
+    bank = res['bank_candidates']
+    q_index = bank.index(shown) if shown in bank else int(np.argmax(
+        np.asarray(res['statistic'] or [0.0]))) % len(bank)
     figures = {
-        'campbell': _png(_fig_campbell(plt, hist['model'], running_hz)),
-        'orbits': _png(_fig_orbits(plt, record, pair_labels(rig))),
+        'campbell': _png(_fig_campbell(plt, analysis.model, running_hz)),
+        'orbits': _png(_fig_orbits(plt, record, pair_labels(analysis.rig))),
         'vector_trends': _png(_fig_trends(plt, trends)),
-        'spectra': _png(_fig_spectra(plt, record, hist, q_index, monitor.indicators.window_s)),
+        'spectra': _png(_fig_spectra(plt, record, hist, q_index,
+                                     analysis.monitor.indicators.window_s)),
         'indicators': _png(_fig_indicators(plt, res, hist['candidates'])),
         'location': _png(_fig_location(plt, res, true_el)),
         'alarms': _png(_fig_alarms(plt, hist, diagnostics)),
     }
     if is_transient(record):
         figures.update({fid: _png(fig) for fid, fig in
-                        transient_figures(plt, record, hist['model']).items()})
-    return render(bag_path, record, info, res, hist, trends, diagnostics, figures), res
-
-
-def run(args):
-    """Write DIR/report.html and DIR/analysis.json; return 0."""
-    import sys
-
-    from rotor_crack_monitor.core.monitor.settings import load_monitor
-
-    if args.trend_window <= 0:
-        raise ValueError(f'--trend-window must be > 0 s, got {args.trend_window!r}')
-    if args.danger_windows < 1:
-        raise ValueError(f'--danger-windows must be >= 1, got {args.danger_windows!r}')
-    page, res = build_report(args.bag, load_monitor(args.config), None, args.trend_window,
-                             args.danger_windows, rig_config=args.rig_config)
-    for warning in res['warnings']:
-        print(f'warning: {warning}', file=sys.stderr)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / 'report.html').write_text(page, encoding='utf-8')
-    (out / 'analysis.json').write_text(json.dumps(res) + '\n', encoding='utf-8')
-    print(f'wrote {out / "report.html"} ({len(page) / 1e6:.2f} MB)')
-    return 0
+                        transient_figures(plt, record, analysis.model).items()})
+    return render(bag_path, record, info, res, hist, trends, diagnostics, figures)

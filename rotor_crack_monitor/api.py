@@ -1,0 +1,212 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The public API: what the commands do, as functions returning typed results. No ROS graph.
+
+A notebook gets the same verdict as the command line and the live graph::
+
+    from rotor_crack_monitor import api
+    result = api.analyze('bags/crack_e16_mu040')
+    result.verdict.detected, result.verdict.located_element, result.verdict.first_alarm_t_s
+    print(result.to_json())
+
+- `analyze(bag)` -> `core.monitor.offline.Analysis` (``to_dict()``, ``to_json()``);
+- `calibrate(bags, out=...)` -> `core.monitor.learn.Calibration`;
+- `report(bag, out_dir)` -> `Report` (the HTML page and its analysis);
+- `read_bag(bag)` -> `BagRecord` (the record, the rig model chosen for it, its metadata).
+
+Each ``commands/*`` module only parses its arguments, calls one of these and prints. The
+configuration a bag is judged with: the rig is the bag's own (the ``rig`` of ``/rig/info``,
+else config/rig.yaml; ``rig_config`` overrides it with a warning naming the differences);
+the monitor settings are ``config`` when given, else those the baseline was learned with
+when a baseline is given (so a calibrated machine is judged as it was calibrated), else
+config/monitor.yaml.
+"""
+
+from dataclasses import dataclass
+from dataclasses import field
+import pathlib
+
+from rotor_crack_monitor.core import jsonsafe
+
+
+@dataclass
+class BagRecord:
+    """A bag read for the monitor: ``record``, its ``rig`` (RigConfig), ``info``, ``warnings``."""
+
+    record: object
+    rig: object
+    info: dict
+    warnings: list = field(default_factory=list)
+
+
+@dataclass
+class Report:
+    """A written report: ``html_path``, ``json_path``, the page's size [B] and its `Analysis`."""
+
+    html_path: pathlib.Path
+    json_path: pathlib.Path
+    size_bytes: int
+    analysis: object
+
+    def to_dict(self) -> dict:
+        """Return the analysis JSON object written beside the page."""
+        return self.analysis.to_dict()
+
+    def to_json(self) -> str:
+        """Return `to_dict` as strict JSON."""
+        return jsonsafe.dumps(self.to_dict())
+
+
+def bag_rig(bag_path, rig_config=None, info=None):
+    """
+    Return ``(rig, warnings)``: the rig model to analyse a bag with (module docstring).
+
+    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :raises ConfigError: the bag's rig configuration is invalid (and not overridden), or
+        ``rig_config`` is.
+    """
+    from rotor_crack_monitor.core.model.config import config_differences
+    from rotor_crack_monitor.core.model.config import ConfigError
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.model.config import rig_from_dict
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+
+    info = read_rig_info(bag_path) if info is None else info
+    source = f'{bag_path}: {RIG_INFO_TOPIC} rig'
+    if rig_config is None:
+        if info.get('rig') is None:
+            return load_rig(), []
+        return rig_from_dict(info['rig'], source), []
+    rig = load_rig(rig_config)
+    if info.get('rig') is None:
+        return rig, []
+    try:
+        own = rig_from_dict(info['rig'], source)
+    except ConfigError as exc:
+        return rig, [f'the rig configuration in the bag is invalid ({exc}); using '
+                     f'--rig-config {rig_config}']
+    differ = config_differences(own, rig)
+    if not differ:
+        return rig, []
+    return rig, [f'--rig-config {rig_config} differs from the rig configuration the bag was '
+                 f'recorded with ({RIG_INFO_TOPIC}) in {", ".join(differ)}; analysing with '
+                 '--rig-config']
+
+
+def read_bag(bag, rig_config=None, rig=None) -> BagRecord:
+    """Read a rig bag with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig)."""
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.bag import read_rig_record
+
+    info = read_rig_info(bag)
+    warnings = []
+    if rig is None:
+        rig, warnings = bag_rig(bag, rig_config, info)
+    return BagRecord(read_rig_record(bag, rig), rig, info, warnings)
+
+
+def monitor_and_baseline(config=None, baseline=None, rig=None):
+    """
+    Return ``(MonitorConfig, baseline or None)`` for judging (module docstring).
+
+    :param config: monitor YAML path, or None; ``baseline``: a baseline file path or None;
+    :param rig: the RigConfig the baseline must have been learned on.
+    :raises BaselineError: the baseline is unusable or learned with other configurations.
+    """
+    from rotor_crack_monitor.core.monitor import baseline as baselines
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+
+    if baseline is None:
+        return load_monitor(config), None
+    if config is None:
+        base = baselines.load_baseline(baseline, baselines.fingerprint(rig, None)[0])
+        monitor = baselines.stored_monitor(base)
+    else:
+        monitor = load_monitor(config)
+    base = baselines.load_baseline(baseline, *baselines.fingerprint(rig, monitor))
+    return monitor, base
+
+
+def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
+            keep_outputs: bool = False):
+    """
+    Judge a rig bag as the live graph would; return the `Analysis`.
+
+    :param bag: rosbag2 directory with the rig streams.
+    :param baseline: learned baseline file (`calibrate`) or None (configured-noise detector).
+    :param config: monitor YAML or None (module docstring); ``rig_config``: rig YAML or None.
+    :param progress: optional wrapper of the block iterator, ``progress(blocks, n)``.
+    :param keep_outputs: keep the bank's x_hat_a, v_hat_a of the whole record (``outputs``).
+    """
+    from rotor_crack_monitor.core.monitor.offline import analyze_record
+    from rotor_crack_monitor.io.bag import read_rig_info
+
+    info = read_rig_info(bag)
+    rig, warnings = bag_rig(bag, rig_config, info)
+    # the baseline is checked before the bag is read: a bad file costs nothing
+    monitor, base = monitor_and_baseline(config, baseline, rig)
+    read = read_bag(bag, rig=rig)
+    result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
+    result.warnings = warnings + result.warnings
+    result.info = info
+    return result
+
+
+def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, progress=None):
+    """
+    Learn a baseline from healthy bags of one machine; write it to `out` (never overwritten).
+
+    :raises ValueError: `out` exists, the bags are of different rigs, or (BaselineError)
+        they cannot give a baseline (the message says what to do).
+    """
+    from rotor_crack_monitor.core.model.config import config_differences
+    from rotor_crack_monitor.core.monitor.learn import learn_from_records
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+
+    bags = [str(b) for b in bags]
+    if out is not None and pathlib.Path(out).exists():
+        raise ValueError(f'{out} exists: choose another --out (a baseline is never '
+                         'overwritten)')
+    monitor = load_monitor(config)
+    reads = [read_bag(b, rig_config) for b in bags]   # as analyze chooses the model
+    rig = reads[0].rig
+    warnings = []
+    for bag, read in zip(bags, reads):
+        warnings += [f'{bag}: {w}' for w in read.warnings]
+        differ = config_differences(rig, read.rig)
+        if differ:
+            raise ValueError(f'{bag} was recorded on another rig than {bags[0]} (differs '
+                             f'in {", ".join(differ[:5])}): calibrate one machine at a time')
+    slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
+    result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags), slow,
+                                progress)
+    if out is not None:
+        result.baseline.save(out)
+        result.summary['file'] = str(out)
+    result.warnings = warnings
+    return result
+
+
+def report(bag, out_dir, baseline=None, config=None, rig_config=None,
+           trend_window_s: float = 0.25, progress=None) -> Report:
+    """
+    Write ``out_dir/report.html`` and ``out_dir/analysis.json``; return the `Report`.
+
+    The verdict is `analyze`'s on the same bag, baseline and configuration (one pass).
+    """
+    from rotor_crack_monitor.reporting.html_report import render_report
+
+    out = pathlib.Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f'--out {out}: exists and is not a directory')
+    if trend_window_s <= 0:
+        raise ValueError(f'--trend-window must be > 0 s, got {trend_window_s!r}')
+    result = analyze(bag, baseline, config, rig_config, progress, keep_outputs=True)
+    page = render_report(bag, result, trend_window_s)
+    out.mkdir(parents=True, exist_ok=True)
+    html_path = out / 'report.html'
+    html_path.write_text(page, encoding='utf-8')
+    json_path = jsonsafe.write(out / 'analysis.json', result.to_dict())
+    return Report(html_path, json_path, len(page.encode('utf-8')), result)
