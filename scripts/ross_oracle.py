@@ -133,7 +133,7 @@ def main():
     }
     out = pathlib.Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1) + '\n')
+    out.write_text(json.dumps(result, indent=1, allow_nan=False) + '\n')   # strict JSON
     print(f'wrote {out}: mass {rotor.m:.6f} kg')
     for m in modal:
         print(f"  {m['speed_rad_per_s']:g} rad/s: wd [Hz] "

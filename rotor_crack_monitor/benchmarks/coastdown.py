@@ -26,7 +26,6 @@ and ``coastdown.png`` (statistic and located element against speed for every cra
 import concurrent.futures
 import csv
 import dataclasses
-import json
 import multiprocessing
 from pathlib import Path
 import time
@@ -34,6 +33,7 @@ import time
 import numpy as np
 
 from rotor_crack_monitor.benchmarks import common
+from rotor_crack_monitor.core import jsonsafe
 
 NAME = 'coastdown'
 DESCRIPTION = ('0.2 cracks in 35 -> 12 Hz coast-downs with typical nuisances: detection and '
@@ -251,7 +251,7 @@ def run(args):
                                          sources=[j['name'] for j in jobs
                                                   if j['role'] == 'learn'])
     baseline.save(out / 'baseline.json')
-    (out / 'monitor.json').write_text(json.dumps(mon_fp, indent=1) + '\n')
+    jsonsafe.write(out / 'monitor.json', mon_fp, indent=1)
     learn_s = time.perf_counter() - t1
     tests = [results[j['name']] for j in jobs if j['role'] == 'test']
     rows = judge(tests, baseline, ctx)
@@ -265,7 +265,7 @@ def run(args):
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    (out / 'summary.json').write_text(json.dumps(summary, indent=1, default=float) + '\n')
+    jsonsafe.write(out / 'summary.json', summary, indent=1)
     table = markdown(summary)
     (out / 'summary.md').write_text(table + '\n')
     plot(out / 'coastdown.png', rows, summary)

@@ -204,8 +204,7 @@ def run(args):
               f'{[r["element"] for r in rows if not r[n]["located"]]}')
     print(f'  {time.monotonic() - started:.1f} s wall')
     if args.json:
-        import json
-        with open(args.json, 'w') as fh:
-            json.dump({'rows': rows, 'sag_m': sag.tolist(), 'amp_1x_m': amp_1x.tolist()}, fh,
-                      indent=1, default=float)
+        # a crack no record length reveals (statistic or margin <= 0): needed_s null
+        from rotor_crack_monitor.core import jsonsafe
+        jsonsafe.write(args.json, {'rows': rows, 'sag_m': sag, 'amp_1x_m': amp_1x}, indent=1)
     return 0

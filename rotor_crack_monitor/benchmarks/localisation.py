@@ -40,7 +40,6 @@ import csv
 import dataclasses
 from dataclasses import dataclass
 import functools
-import json
 import os
 from pathlib import Path
 import time
@@ -48,6 +47,7 @@ import time
 import numpy as np
 
 from rotor_crack_monitor.benchmarks import common
+from rotor_crack_monitor.core import jsonsafe
 
 NAME = 'localisation'
 DESCRIPTION = ('crack detection at 1 % false alarms and localisation over the shaft: paper, '
@@ -632,7 +632,7 @@ def write_outputs(out: Path, rows, summary, bench, noise, elapsed_s, make_plots=
                          for k, v in dataclasses.asdict(bench).items()},
             'noise_m': {f'{k:g}': v for k, v in noise.items()}, 'elapsed_s': elapsed_s,
             'headline': head}
-    (out / 'summary.json').write_text(json.dumps(info, indent=1, default=float))
+    jsonsafe.write(out / 'summary.json', info, indent=1)
     if make_plots:
         plots(out, rows, summary, speeds, windows, n_el, fitted)
     return info
@@ -732,7 +732,7 @@ def run_benchmark(bench: BenchSettings, out: Path, make_plots=True, log=print) -
     info = write_outputs(Path(out), rows, summary, bench, noise, time.perf_counter() - t0,
                          make_plots)
     info['thresholds'] = {f'{k[0]:g}hz_{k[1]:g}s_{k[2]}': v for k, v in thr.items()}
-    (Path(out) / 'summary.json').write_text(json.dumps(info, indent=1, default=float))
+    jsonsafe.write(Path(out) / 'summary.json', info, indent=1)
     info['summary'] = summary
     info['rows'] = rows
     return info

@@ -42,6 +42,8 @@ import time
 
 import numpy as np
 
+from rotor_crack_monitor.core import jsonsafe
+
 NAME = 'realistic'
 DESCRIPTION = ('learned baseline on a machine with runout, noise, asymmetry, drift and jitter: '
                'false alarms over hours, crack growth along the span')
@@ -347,14 +349,14 @@ def run(args):
 
         def record(fut):            # in the pool's thread, as each job finishes
             if fut.exception() is None:
-                log.write(json.dumps(fut.result()) + '\n')
+                log.write(jsonsafe.dumps(fut.result()) + '\n')
                 log.flush()
 
         cal = {p: submit(Job('calibrate', p, args.machine_seed, 1000,
                              60.0 * args.calibration_min)) for p in presets}
         baselines = {p: f.result()['baseline'] for p, f in cal.items()}
         for p, b in baselines.items():
-            (out / f'baseline_{p}.json').write_text(json.dumps(b, indent=1))
+            jsonsafe.write(out / f'baseline_{p}.json', b, indent=1)
             print(f'  {p}: baseline from {b["record_s"]:.0f} s, thresholds '
                   + ', '.join(f'{k} {v:.4g}' for k, v in b['thresholds'].items()), flush=True)
         futures = {}
@@ -402,9 +404,8 @@ def run(args):
         dataclasses.asdict(Job('calibrate', p, args.machine_seed, 1000,
                                60.0 * args.calibration_min)) for p in presets]
     rig_s = sum(j['duration_s'] for j in ran if Job(**j) not in done)   # simulated in this run
-    (out / 'summary.json').write_text(json.dumps(
-        {'summaries': summaries, 'wall_s': wall, 'rig_time_s': rig_s,
-         'args': vars(args)}, indent=1))
+    jsonsafe.write(out / 'summary.json', {'summaries': summaries, 'wall_s': wall,
+                                          'rig_time_s': rig_s, 'args': vars(args)}, indent=1)
     (out / 'summary.md').write_text(table + '\n')
     print(table)
     print(f'  {rig_s / 3600:.1f} h of rig time in {wall / 60:.1f} min wall on {args.workers} '

@@ -6,22 +6,22 @@
 Offline, no ROS graph: the bag's rig streams are read into one record, the observer bank
 (config/monitor.yaml) runs over it, and the indicators of the last complete window (after
 settling) go to the chi-square detector and the paper's localiser. Text output: one line per
-candidate and the located crack; ``--json``: an object with ``located_element`` (int or
-null), ``detected``, ``scores`` (over candidates), ``candidates``, ``statistic``,
-``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of str, also
-printed to stderr: windows whose shaft speed departs from the design speed by more than
-`SPEED_TOLERANCE`), ``record_rate_hz`` and ``monitor_rate_hz``. A bag at another sample rate
-than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz, e.g. from ``import-daq``) is
-resampled to it first (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle;
-the decision and its measurement are in that module and the README). Bad input is an error
-naming what is wrong (exit 2): an unreadable, truncated or empty bag, a bag without the rig
-streams, non-finite samples, a gap in the sample times, a rate that is not a small rational
-multiple of the observers'. The rig model is the
-bag's own (the ``rig`` of ``/rig/info``), else config/rig.yaml; ``--rig-config`` overrides
-it (`bag_rig`), with a warning naming the fields that differ from the bag's.
+candidate and the located crack; ``--json``: one strict JSON object (`core.jsonsafe`: a number
+that is not finite is null) with ``located_element`` (int or null), ``position_m`` ([m], null
+when nothing is located), ``detected``, ``scores`` (over candidates), ``candidates``,
+``statistic``, ``threshold``, ``indicators`` (per-candidate lists) and ``warnings`` (list of
+str, also printed to stderr: windows whose shaft speed departs from the design speed by more
+than `SPEED_TOLERANCE`), ``record_rate_hz`` and ``monitor_rate_hz``. A bag at another sample
+rate than ``observer.sample_rate_hz`` (a DAQ's 2.56 .. 25.6 kHz, e.g. from ``import-daq``) is
+resampled to it first (`core.monitor.resample`: anti-alias FIR, interpolated shaft angle; the
+decision and its measurement are in that module and the README). Bad input is an error naming
+what is wrong (exit 2): an unreadable, truncated or empty bag, a bag without the rig streams,
+non-finite samples, a gap in the sample times, a rate that is not a small rational multiple of
+the observers'. The rig model is the bag's own (the ``rig`` of ``/rig/info``), else
+config/rig.yaml; ``--rig-config`` overrides it (`bag_rig`), with a warning naming the fields
+that differ from the bag's.
 """
 
-import json
 import sys
 
 SPEED_TOLERANCE = 0.05  # as the nodes' speed_tolerance parameter [-]
@@ -266,6 +266,7 @@ def at_monitor_rate(record, monitor):
 
 def run(args):
     """Analyze the bag; print text or JSON; return 0."""
+    from rotor_crack_monitor.core import jsonsafe
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -283,8 +284,7 @@ def run(args):
     for warning in res['warnings']:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:
-        json.dump(res, sys.stdout)
-        sys.stdout.write('\n')
+        sys.stdout.write(jsonsafe.dumps(res) + '\n')
         return 0
     ind = res['indicators']
     base = res['baseline']

@@ -21,7 +21,6 @@ how many seconds more), windows off the design speed, an existing ``--out`` file
 `analyze` would refuse.
 """
 
-import json
 import sys
 
 
@@ -145,6 +144,7 @@ def _print_transient(baseline, out, as_json: bool) -> int:
     """Print what a user checks after learning a transient baseline; return 0."""
     import numpy as np
 
+    from rotor_crack_monitor.core import jsonsafe
     from rotor_crack_monitor.core.monitor.transient import STATISTICS
 
     lo, hi = baseline.speed_range_hz
@@ -157,8 +157,7 @@ def _print_transient(baseline, out, as_json: bool) -> int:
             'false_alarm_rate': baseline.false_alarm_rate,
             'thresholds': {k: baseline.thresholds[k] for k in STATISTICS}}
     if as_json:
-        json.dump(info, sys.stdout)
-        sys.stdout.write('\n')
+        sys.stdout.write(jsonsafe.dumps(info) + '\n')
         return 0
     print(f'transient baseline written to {out}: {info["passes"]} healthy passes, '
           f'{lo:.2f}-{hi:.2f} Hz, windows per pass {info["windows_per_pass"]}')
@@ -176,6 +175,7 @@ def run(args):
     from pathlib import Path
 
     from rotor_crack_monitor.commands.analyze import bag_rig
+    from rotor_crack_monitor.core import jsonsafe
     from rotor_crack_monitor.core.model.config import config_differences
     from rotor_crack_monitor.core.monitor.bank import load_monitor
     from rotor_crack_monitor.core.monitor.transient import TransientBaseline
@@ -205,8 +205,7 @@ def run(args):
     info = summary(baseline, window)
     info['file'] = str(out)
     if args.json:
-        json.dump(info, sys.stdout)
-        sys.stdout.write('\n')
+        sys.stdout.write(jsonsafe.dumps(info) + '\n')
         return 0
     print(f'baseline written to {out}: {info["windows"]} windows '
           f'({info["independent_windows"]} independent) from {info["record_s"]:.0f} s at '

@@ -9,7 +9,6 @@ and ``fig6_frf.png`` (receptance from the AMB force to the probes, full model ag
 reduced r = 6 model, magnitude and phase, like the paper's Fig 6) into ``--out``.
 """
 
-import json
 import math
 from pathlib import Path
 
@@ -149,6 +148,7 @@ def run(args):
     """
     import numpy as np
 
+    from rotor_crack_monitor.core import jsonsafe
     from rotor_crack_monitor.core.model.analysis import campbell
     from rotor_crack_monitor.core.model.analysis import critical_speeds
     from rotor_crack_monitor.core.model.analysis import fig6_comparison
@@ -170,7 +170,7 @@ def run(args):
         plot_fig6(args.out / 'fig6_frf.png', fig6_comparison(model), model.n_dof)
         files = [str(args.out / 'campbell.png'), str(args.out / 'fig6_frf.png')]
     if args.json:
-        print(json.dumps({
+        print(jsonsafe.dumps({
             'forward_critical_speeds_hz': [float(f) for f in crit.forward_hz],
             'backward_critical_speeds_hz': [float(f) for f in crit.backward_hz],
             'running_speed_hz': float(running),

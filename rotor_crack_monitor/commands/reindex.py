@@ -10,7 +10,6 @@ already reads is left alone. Prints the messages recovered per topic and any dam
 ``--json`` prints the same as one object.
 """
 
-import json
 import sys
 
 
@@ -22,12 +21,12 @@ def add_arguments(parser):
 
 def run(args):
     """Reindex the bag; return 0 (an unrecoverable bag raises BagError: exit 2)."""
+    from rotor_crack_monitor.core import jsonsafe
     from rotor_crack_monitor.io.bag import reindex
 
     res = reindex(args.bag)
     if args.json:
-        json.dump(res, sys.stdout)
-        sys.stdout.write('\n')
+        sys.stdout.write(jsonsafe.dumps(res) + '\n')
         return 0
     verdict = ('already readable, left unchanged' if res['status'] == 'readable'
                else 'reindexed (originals kept as *.orig)')

@@ -40,10 +40,11 @@ is the auxiliary oscillator's state, not a shaft displacement: it stays in m.
 import base64
 import html
 import io
-import json
 import pathlib
 
 import numpy as np
+
+from rotor_crack_monitor.core import jsonsafe
 
 #: Figures of the report, in order: (id, title).
 FIGURES = (
@@ -505,7 +506,7 @@ def _table(header, rows) -> str:
 
 
 def _json_script(element_id, obj) -> str:
-    text = json.dumps(obj).replace('</', '<\\/')   # never closes the script element early
+    text = jsonsafe.dumps(obj).replace('</', '<\\/')   # never closes the script element early
     return f'<script type="application/json" id="{element_id}">{text}</script>'
 
 
@@ -676,6 +677,6 @@ def run(args):
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'report.html').write_text(page, encoding='utf-8')
-    (out / 'analysis.json').write_text(json.dumps(res) + '\n', encoding='utf-8')
+    jsonsafe.write(out / 'analysis.json', res)
     print(f'wrote {out / "report.html"} ({len(page) / 1e6:.2f} MB)')
     return 0

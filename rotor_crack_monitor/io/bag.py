@@ -27,6 +27,7 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from rotor_crack_monitor import __version__
+from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.rig.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import amb_force_spec
@@ -341,11 +342,13 @@ class BagWriter:
         """
         Write run metadata as JSON on ``/rig/info`` (``std_msgs/msg/String``, latched QoS).
 
-        :param info: JSON-serialisable dict (rig config, crack element/depth, seed, ...).
+        :param info: JSON-serialisable dict (rig config, crack element/depth, seed, ...),
+            written as strict JSON (`core.jsonsafe`: numpy as plain numbers, non-finite
+            numbers as null).
         """
         if RIG_INFO_TOPIC not in self._connections:
             self.add_raw_connection(RIG_INFO_TOPIC, STRING, QOS_LATCHED if qos is None else qos)
-        text = json.dumps(info, sort_keys=True, allow_nan=False)
+        text = jsonsafe.dumps(info, sort_keys=True)
         raw = typestore().serialize_cdr(self._string_cls(data=text), STRING)
         self.write_raw(RIG_INFO_TOPIC, bytes(raw), log_time_ns)
 

@@ -34,6 +34,7 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
+from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
@@ -263,7 +264,7 @@ export default function script(event: Input<"/crack_monitor/q01/indicators">): O
   for (const f of FIELDS) { out[f] = qs.map((k) => latest[k][f]); }
   return out as Output;
 }
-""" % json.dumps(_indicator_topics())
+""" % jsonsafe.dumps(_indicator_topics())
 
 LOCATION_TS = """import { Input } from "./types";
 """ + _COLUMNS_TS + """
@@ -377,8 +378,8 @@ export default function script(event: Input<"/crack_monitor/orders">): Output {
   }
   return out as Output;
 }
-""" % (_ts_type(['speed_hz'] + _orders_fields()), json.dumps(list(LAYOUT_ORDERS)),
-       json.dumps(list(LAYOUT_PROBES)))
+""" % (_ts_type(['speed_hz'] + _orders_fields()), jsonsafe.dumps(list(LAYOUT_ORDERS)),
+       jsonsafe.dumps(list(LAYOUT_PROBES)))
 
 
 def build_layout() -> dict:
@@ -486,8 +487,7 @@ def write_layout(path=None) -> pathlib.Path:
     """Write `build_layout()` to `path` (default config/foxglove_layout.json of the source)."""
     path = pathlib.Path(path) if path else (
         pathlib.Path(__file__).resolve().parents[2] / 'config' / 'foxglove_layout.json')
-    path.write_text(json.dumps(build_layout(), indent=1) + '\n')
-    return path
+    return jsonsafe.write(path, build_layout(), indent=1)
 
 
 def main(args=None):

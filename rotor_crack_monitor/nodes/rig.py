@@ -15,13 +15,13 @@ the wall clock since the start; a late timer publishes the blocks that are due (
 """
 
 import dataclasses
-import json
 import math
 import time
 
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
 from rotor_crack_monitor.core.rig import simulator as rig_mod
@@ -147,8 +147,8 @@ class Rig(Node):
             for spec in self._streams.values()}
         self._info_pub = self.create_publisher(String, contract.RIG_INFO_NAME,
                                                common.latched_qos())
-        self._info_pub.publish(String(data=json.dumps(rig_mod.run_info(self.sim),
-                                                      sort_keys=True)))
+        self._info_pub.publish(String(data=jsonsafe.dumps(rig_mod.run_info(self.sim),
+                                                          sort_keys=True)))
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.blocks_published = 0
         self._gate = common.StartGate(self._pubs.values(), p['wait_for_subscribers'],

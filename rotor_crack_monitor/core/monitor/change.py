@@ -336,12 +336,9 @@ class LearnedBaseline:
                 'rig': self.rig, 'monitor': self.monitor}
 
     def save(self, path) -> Path:
-        """Write the JSON file atomically (a temporary file renamed); return its path."""
-        path = Path(path)
-        tmp = path.with_name(path.name + '.tmp')
-        tmp.write_text(json.dumps(self.to_dict(), indent=1) + '\n')
-        tmp.replace(path)
-        return path
+        """Write the strict JSON file atomically (`core.jsonsafe.write`); return its path."""
+        from rotor_crack_monitor.core import jsonsafe
+        return jsonsafe.write(path, self.to_dict(), indent=1)
 
     @classmethod
     def from_dict(cls, data: dict, source: str = 'baseline') -> 'LearnedBaseline':
