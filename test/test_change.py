@@ -118,7 +118,7 @@ def test_bank_learns_runout_as_reference_and_white_noise_as_3_sigma2_over_na(set
     probes = probes + rng.normal(0.0, sigma, probes.shape)
     rec = RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
                     shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, OMEGA))
-    windows = offline.windows(rec, mon)
+    windows = offline.windows(rec)
     y = offline.probe_coefficients(windows)
     base = _learn(y, setup)
     # 2X..4X: the bank's observers carry no known input there, so y is the probe content

@@ -10,13 +10,17 @@ the 40 % crack in element 16 must be detected and located within one element (th
 matched localiser; the paper's does not find it on this rig, docs/observer_design.md).
 """
 
+import dataclasses
+
 from graph_helpers import Listener
 from graph_helpers import NodeProcess
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
 
-from rotor_crack_monitor.commands.analyze import analyze_record
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor.offline import analyze_record
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes.common import status_qos
@@ -93,7 +97,12 @@ def test_live_replay_and_analyze_agree(tmp_path):
     np.testing.assert_allclose(replay[:2], live[:2], rtol=1e-9, atol=0.0)
     np.testing.assert_allclose(replay_q16[:2], live_q16[:2], rtol=1e-9, atol=0.0)
 
-    offline = analyze_record(bagio.read_rig_record(tmp_path / 'live'))
+    # judged as the localiser above was (danger_windows 1): the same code, the same verdict
+    monitor = load_monitor()
+    monitor = dataclasses.replace(monitor, judge=dataclasses.replace(monitor.judge,
+                                                                     danger_windows=1))
+    offline = analyze_record(bagio.read_rig_record(tmp_path / 'live'), monitor,
+                             load_rig()).to_dict()
     last = live[1]
     scores = last[names.index('score_01'):]
     np.testing.assert_allclose(scores, offline['scores'], rtol=1e-9)

@@ -165,7 +165,7 @@ def test_hop_time_follows_the_speed_in_the_order_domain():
 
 def test_judge_averages_consecutive_order_windows_at_low_speed():
     """At 15 Hz, 27-revolution windows (1.8 s apart) are consecutive; a skipped one is not."""
-    from rotor_crack_monitor.core.monitor import online
+    from rotor_crack_monitor.core.monitor import judge as judge_mod
     from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 
     class Change:
@@ -187,7 +187,7 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
 
     order = ind.IndicatorSettings(window_revolutions=54.0, hop_revolutions=27.0)
     monitor = MonitorConfig(indicators=order)
-    judge = online.WindowJudge.__new__(online.WindowJudge)
+    judge = judge_mod.Judge.__new__(judge_mod.Judge)
     judge.mode, judge.monitor, judge.baseline = 'monitoring', monitor, object()
     judge._change, judge.probe_map, judge._last_judged_t = Change(), ProbeMap(), None
     window = dataclasses.make_dataclass('Window', ['t_end_s', 'speed_rad_s'])

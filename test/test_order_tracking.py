@@ -225,8 +225,9 @@ def test_cracked_coast_down_2x_resonates_at_half_the_first_critical():
 
 @pytest.mark.slow
 def test_report_of_a_coast_down_shows_bode_polar_and_cascade(tmp_path):
-    from rotor_crack_monitor.commands import report
+    from rotor_crack_monitor import api
     from rotor_crack_monitor.io import bag
+    from rotor_crack_monitor.reporting import html_report as report
 
     rig = load_rig()
     cfg = simulator.load_simulation()
@@ -235,9 +236,11 @@ def test_report_of_a_coast_down_shows_bode_polar_and_cascade(tmp_path):
     rec = sim.advance(8000)
     assert report.is_transient(rec)
     bag.write_rig_record(tmp_path / 'coast', rec, 50, info={'source': 'test coast-down'})
-    page, res = report.build_report(tmp_path / 'coast', rig=rig)
+    rep = api.report(tmp_path / 'coast', tmp_path / 'report')
+    page, res = rep.html_path.read_text(), rep.to_dict()
     shown = [fid for fid, _t in report.FIGURES + report.TRANSIENT_FIGURES
              if f'id="fig-{fid}"' in page]
     assert shown == [fid for fid, _t in report.FIGURES + report.TRANSIENT_FIGURES]
-    # the windows off the observers' design speed are said to be invalid, not hidden
-    assert any('design speed' in w for w in res['warnings'])
+    # the windows off the observers' design speed are not judged, and said so
+    assert any('not judged' in w and 'design speed' in w for w in res['warnings'])
+    assert res['judged_windows'] < res['n_windows']

@@ -20,7 +20,7 @@ import sys
 import numpy as np
 import pytest
 
-from rotor_crack_monitor.commands import report
+from rotor_crack_monitor.reporting import html_report as report
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 BAG = ROOT / 'bags' / 'crack_e16_mu040'
@@ -130,11 +130,13 @@ def test_report_numbers_equal_analyze_json(rendered):
     embedded = json.loads(parser.text['analysis'])
     assert embedded == analysis
     assert json.loads((out / 'analysis.json').read_text()) == analysis
-    # the window history ends with the window analyze reports
+    # the window history is analyze's, and holds the window analyze reports
     history = json.loads(parser.text['history'])
-    assert len(history) == analysis['n_windows']
+    assert history == analysis['windows'] and len(history) == analysis['n_windows']
     assert sum(w['detected'] for w in history) == analysis['detected_windows']
-    assert history[-1]['statistic_max'] == max(analysis['statistic'])
+    reported = [w for w in history if w['t_end_s'] == analysis['reported_window_t_end_s']]
+    assert reported[0]['statistic'] == max(analysis['statistic'])
+    assert reported[0]['level'] == 'ERROR'
     # the verdict shown is analyze's
     verdict = parser.text['verdict']
     assert f'element {analysis["located_element"]} ' in verdict

@@ -11,8 +11,8 @@ from test_import_daq import export_csv
 from test_import_daq import write_map
 
 from rotor_crack_monitor import cli
-from rotor_crack_monitor.commands.analyze import analyze_record
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor.offline import analyze_record
 from rotor_crack_monitor.core.monitor.resample import rate_ratio
 from rotor_crack_monitor.core.monitor.resample import record_rate_hz
 from rotor_crack_monitor.core.monitor.resample import resample_record
@@ -96,16 +96,17 @@ def test_2560_hz_record_gives_the_1khz_result(tmp_path):
         settings = dataclasses.replace(sim.settings, integration_step_s=1 / 64000,
                                        sample_rate_hz=rate, noise_std_m=0.0)
         records[rate] = simulator.simulate(rig, crack, 6.0, sim.amb, settings)
-        results[rate] = analyze_record(records[rate], monitor, rig)
+        results[rate] = analyze_record(records[rate], monitor, rig).to_dict()
     ref, res = results[1000.0], results[2560.0]
     assert res['record_rate_hz'] == pytest.approx(2560.0)
-    assert ref['located_element'] == res['located_element'] == 16
+    # 6 s: 4 windows, no ERROR yet (5 in a row): the reported window's top element
+    assert ref['top_element'] == res['top_element'] == 16
     assert res['n_windows'] == ref['n_windows']
     np.testing.assert_allclose(res['statistic'], ref['statistic'], rtol=0.01)
     at_rate = dataclasses.replace(monitor, observer=dataclasses.replace(
         monitor.observer, sample_rate_hz=2560.0))
-    designed = analyze_record(records[2560.0], at_rate, rig)
-    assert designed['located_element'] == 16
+    designed = analyze_record(records[2560.0], at_rate, rig).to_dict()
+    assert designed['top_element'] == 16
     assert max(designed['statistic']) > 2.0 * max(ref['statistic'])
     # the same 2560 Hz record as a DAQ export (probes in V at +-45 deg, keyphasor), imported
     export_csv(records[2560.0], tmp_path / 'daq.csv', volts_per_m=VOLTS_PER_M)
@@ -114,7 +115,7 @@ def test_2560_hz_record_gives_the_1khz_result(tmp_path):
     mp = write_map(tmp_path / 'map.yaml', probes=probes)
     assert cli.main(['import-daq', str(tmp_path / 'daq.csv'), '--map', str(mp), '--out',
                      str(tmp_path / 'bag')]) == 0
-    imported = analyze_record(read_rig_record(tmp_path / 'bag'), monitor, rig)
+    imported = analyze_record(read_rig_record(tmp_path / 'bag'), monitor, rig).to_dict()
     assert imported['record_rate_hz'] == pytest.approx(2560.0)
-    assert imported['located_element'] == 16
+    assert imported['top_element'] == 16
     np.testing.assert_allclose(imported['statistic'], res['statistic'], rtol=1e-6)

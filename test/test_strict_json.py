@@ -225,7 +225,7 @@ def test_rig_info_in_a_bag(tmp_path):
     data = strict(texts[0], '/rig/info')
     assert data['extra'] == {'nan': None, 'inf': None, 'seed': 3, 'depths': [0.1, None]}
     assert data['rig'] == info['rig'] and bagio.read_rig_info(bag) == data
-    from rotor_crack_monitor.commands.analyze import bag_rig
+    from rotor_crack_monitor.api import bag_rig
     rig, warnings = bag_rig(bag)        # analyze reads the bag's own rig from it
     assert warnings == [] and rig.speed_hz == info['rig']['speed_hz']
 

@@ -229,10 +229,9 @@ def test_probe_map_at_the_window_speed_gives_the_probes_own_harmonics():
     matched = change.matched_localiser(model, offline.bank.designs, mon, 1000,
                                        float(offline.bank.designs[0].model.speed_rad_s))
     maps = transient.SpeedMaps(matched, offline.bank)
-    windows = offline.windows(rec, mon)
+    windows = offline.windows(rec)
     assert len(windows) >= 5
-    for w in windows:
-        ind = w.indicators
+    for ind in windows:
         m = (rec.t_s >= ind.t_start_s - 1e-9) & (rec.t_s <= ind.t_end_s + 1e-9)
         _, own = harmonic_fit(rec.probes_m[m], rec.shaft_angle_rad[m], 4)      # (6, 4)
         y = maps.probe_coefficients(ind)                                        # (4, 6)

@@ -84,7 +84,7 @@ def test_refusals(bags, tmp_path, capsys):
 
 def test_analyze_names_the_revolutions_a_short_record_lacks(bags):
     """Order-domain windows: the refusal counts shaft revolutions, not the seconds grid."""
-    from rotor_crack_monitor.commands.analyze import analyze_record
+    from rotor_crack_monitor.core.monitor.offline import analyze_record
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
@@ -93,7 +93,7 @@ def test_analyze_names_the_revolutions_a_short_record_lacks(bags):
     monitor = load_monitor(bags['monitor'])
     record = simulate(load_rig(), CrackSpec(16, 0.0), 1.3, speed_hz=27.0)
     with pytest.raises(ValueError, match='hop_revolutions') as err:
-        analyze_record(record, monitor)
+        analyze_record(record, monitor, load_rig())
     # after settle_s = 1 s, 0.3 s - one sample period at 27 Hz: 8.07 revolutions
     turned = float(re.search(r'turns ([0-9.]+) rev', str(err.value)).group(1))
     assert turned == pytest.approx(0.299 * 27.0, rel=2e-3)

@@ -4,15 +4,15 @@ rosbag2_bagfile_information:
   custom_data:
     rotor_crack_monitor.version: 0.1.0
   duration:
-    nanoseconds: 5999000000
+    nanoseconds: 11999000000
   files:
   - duration:
-      nanoseconds: 5999000000
-    message_count: 361
+      nanoseconds: 11999000000
+    message_count: 721
     path: healthy_27hz.mcap
     starting_time:
       nanoseconds_since_epoch: 0
-  message_count: 361
+  message_count: 721
   relative_file_paths:
   - healthy_27hz.mcap
   ros_distro: rosbags
@@ -20,7 +20,7 @@ rosbag2_bagfile_information:
     nanoseconds_since_epoch: 0
   storage_identifier: mcap
   topics_with_message_count:
-  - message_count: 120
+  - message_count: 240
     topic_metadata:
       name: /rig/probes
       offered_qos_profiles:
@@ -43,7 +43,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 120
+  - message_count: 240
     topic_metadata:
       name: /rig/amb_force
       offered_qos_profiles:
@@ -66,7 +66,7 @@ rosbag2_bagfile_information:
       type: std_msgs/msg/Float64MultiArray
       type_description_hash: 
         RIHS01_1025ddc6b9552d191f89ef1a8d2f60f3d373e28b283d8891ddcc974e8c55397f
-  - message_count: 120
+  - message_count: 240
     topic_metadata:
       name: /rig/shaft
       offered_qos_profiles:

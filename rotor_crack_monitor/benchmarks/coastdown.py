@@ -14,7 +14,7 @@ every 16 revolutions, written to ``monitor.json`` in the output):
    baseline, ``baseline.json``);
 2. one more healthy coast-down (other seeds): the false alarms;
 3. one coast-down per element with a crack of ``--depth`` (0.2), judged window by window as
-   the live localiser does (`core.monitor.online.WindowJudge`): *detected* when the alarm
+   the live localiser does (`core.monitor.judge.Judge`): *detected* when the alarm
    persists for ``danger_windows`` (5) consecutive windows (ERROR), *located* when the
    location published from the first ERROR on is within one element of the crack in at least
    half of the ERROR windows.
@@ -84,8 +84,7 @@ def run_job(job: dict) -> dict:
     rec = simulator.simulate(ctx['rig'], simulator.CrackSpec(job['element'], job['depth']),
                              job['duration_s'], ctx['sim_cfg'].waveforms(ctx['rig']), settings,
                              nuisances=nz, speed_profile=profile)
-    wins = ctx['offline'].windows(rec, ctx['monitor'])
-    return {**job, 'windows': [w.indicators for w in wins],
+    return {**job, 'windows': ctx['offline'].windows(rec),
             'wall_s': time.perf_counter() - start}
 
 
@@ -105,23 +104,17 @@ def add_arguments(parser):
 
 def judge(runs, baseline, ctx) -> list:
     """Judge every window of `runs` against `baseline`; rows (dicts) per window."""
-    from rotor_crack_monitor.core.monitor.online import persistent_verdicts
-    from rotor_crack_monitor.core.monitor.online import WindowJudge
-
-    monitor = ctx['monitor']
     rows = []
     for run in runs:
-        wj = WindowJudge(ctx['model'], ctx['offline'].bank, monitor, {}, 1000,
-                         baseline=baseline)
-        for ind, v, error in persistent_verdicts(wj, run['windows']):
+        judge_ = ctx['offline'].judge(ctx['rig'], baseline)   # the live localiser's judge
+        for v in (v for ind in run['windows'] for v in judge_.add(ind)):
             rows.append({'run': run['name'], 'element': run['element'],
                          'depth': run['depth'], 't_end_s': v.t_end_s,
-                         'speed_hz': ind.speed_rad_s / (2 * np.pi),
-                         'judged': int(v.statistics.get('judged', 1)),
-                         'statistic': v.statistic_max, 'threshold': v.threshold,
-                         'detected': int(v.detected), 'error': int(error),
-                         'top_element': v.location.top_element,
-                         'confidence': v.location.confidence})
+                         'speed_hz': v.speed_rad_s / (2 * np.pi), 'judged': int(v.judged),
+                         'statistic': v.statistic, 'threshold': v.threshold,
+                         'detected': int(v.detected), 'error': int(v.error),
+                         'top_element': v.location.top_element if v.judged else None,
+                         'confidence': v.location.confidence if v.judged else None})
     return rows
 
 
@@ -143,7 +136,7 @@ def summarise(rows, elements, depth) -> dict:
             'located_fraction': float(np.mean(within)) if within else None,
             'located': bool(within) and float(np.mean(within)) >= 0.5,
             'max_statistic': max(r['statistic'] for r in rr if r['judged']),
-            'threshold': rr[0]['threshold']})
+            'threshold': next((r['threshold'] for r in rr if r['judged']), None)})
     cracked = [r for r in out['runs'] if r['element']]
     healthy = [r for r in out['runs'] if not r['element']]
     out['detected_fraction'] = float(np.mean([r['error_windows'] > 0 for r in cracked]))

@@ -19,10 +19,11 @@ simulated *machine* (its runout and probe gains drawn from one machine seed):
    at the first ERROR, the depth from which the location stays within one element, and the
    confident wrong answers (confidence >= 0.9, more than one element off).
 
-The persistence rule is the localiser's: ERROR after ``danger_windows`` consecutive detected
-windows; a location (element) is published only then. Its healthy rate is derived in the
-README: windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows every 1 s), so
-under the null they exceed independently and P(ERROR) <= alpha^3 per window.
+Every window is judged by the live localiser's judge (`core.monitor.judge.Judge`): ERROR
+after ``judge.danger_windows`` consecutive detected windows; a location (element) is
+published only then. Its healthy rate is derived in docs/real_machines.md#alarm-rate:
+windows t, t + 2 s, t + 4 s of a run of 5 are disjoint (2 s windows every 1 s), so under the
+null they exceed independently and P(ERROR) <= alpha^3 per window.
 
 Output (``--out``): ``baseline_<preset>.json`` (the learned baseline, as ``calibrate`` writes
 it), ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies; ``--resume``
@@ -51,7 +52,6 @@ DEFAULT_POSITIONS = (9, 12, 15, 18, 21, 24, 27, 30)   # elements between the bea
 CHUNK_S = 60.0          # rig time simulated and judged per step [s]
 HEALTHY_JOB_S = 900.0   # healthy monitoring is run as independent runs of this length [s]
 CONFIDENT = 0.9         # confidence of a "confident" answer [-]
-DANGER_WINDOWS = 5      # the localiser's default persistence rule [-]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,21 +109,18 @@ def _simulator(job: Job):
 
 
 def _stream(job: Job, sim):
-    """Yield the `WindowResult`s of the run, chunk by chunk, the bank running throughout."""
-    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
-
+    """Yield the complete windows (`Indicators`) of the run, the bank running throughout."""
     ctx = _context()
-    offline = ctx['offline']
-    offline.bank.reset()
-    acc = IndicatorAccumulator(ctx['monitor'].indicators, offline.sample_period_s)
     n_total = int(round(job.duration_s * sim.settings.sample_rate_hz))
     chunk = int(round(CHUNK_S * sim.settings.sample_rate_hz))
-    done = 0
-    while done < n_total:
-        rec = sim.advance(min(chunk, n_total - done))
-        done += len(rec)
-        for block in rec.blocks(1000):
-            yield from acc.update(offline.bank.update(block))
+
+    def chunks():
+        done = 0
+        while done < n_total:
+            rec = sim.advance(min(chunk, n_total - done))
+            done += len(rec)
+            yield rec
+    yield from ctx['offline'].iter_windows(chunks())
 
 
 def run_job(job: Job, baseline_dict=None) -> dict:
@@ -136,37 +133,35 @@ def run_job(job: Job, baseline_dict=None) -> dict:
     sim = _simulator(job)
     offline = ctx['offline']
     if job.kind == 'calibrate':
-        y = np.stack([offline.probe_map.probe_coefficients(w.indicators)
-                      for w in _stream(job, sim)])
+        y = np.stack([offline.probe_map.probe_coefficients(w) for w in _stream(job, sim)])
         base = change.learn_for_monitor(
             y, ctx['monitor'], ctx['rig'], ctx['matched'], offline.probe_map.speed_rad_s,
             job.duration_s, (f'bench realistic {job.preset} machine {job.machine_seed}',))
         return {'job': dataclasses.asdict(job), 'baseline': base.to_dict(),
                 'wall_s': time.perf_counter() - start}
     base = baselines.LearnedBaseline.from_dict(baseline_dict)
-    cm = change.ChangeMonitor(base, ctx['matched'], ctx['monitor'].detector.harmonics,
-                              ctx['monitor'].change)
-    rows, consecutive, errors = [], 0, 0
-    for w in _stream(job, sim):
-        y = offline.probe_map.probe_coefficients(w.indicators)
-        detected, stats = cm.detect(y)
-        loc = cm.locate(y, detected)
-        consecutive = consecutive + 1 if detected else 0
-        errors += int(consecutive == DANGER_WINDOWS)          # a new ERROR alarm
-        t = w.indicators.t_end_s
-        rows.append({'t_s': t, 'depth': float(sim.depth_at(t)), 'detected': int(detected),
-                     'error': int(consecutive >= DANGER_WINDOWS), 'glr': stats['glr'],
-                     'hotelling': stats['hotelling'], 't1x': stats['t1x'],
-                     'top_element': loc.top_element, 'confidence': loc.confidence})
+    judge = offline.judge(ctx['rig'], base, ctx['matched'])   # the live localiser's judge
+    rows, errors = [], 0
+    for ind in _stream(job, sim):
+        for v in judge.add(ind):
+            errors += int(v.error and v.streak == judge.danger_windows)   # a new ERROR alarm
+            t = v.t_end_s
+            stats = v.statistics
+            rows.append({'t_s': t, 'depth': float(sim.depth_at(t)), 'detected': int(v.detected),
+                         'error': int(v.error), 'glr': stats.get('glr'),
+                         'hotelling': stats.get('hotelling'), 't1x': stats.get('t1x'),
+                         'top_element': v.location.top_element if v.judged else None,
+                         'confidence': v.location.confidence if v.judged else None,
+                         'judged': int(v.judged)})
     out = {'job': dataclasses.asdict(job), 'n_windows': len(rows),
            'raw_detections': int(sum(r['detected'] for r in rows)),
            'error_alarms': errors, 'wall_s': time.perf_counter() - start,
            'thresholds': base.thresholds}
     if job.kind == 'healthy':
         out['locations_published'] = int(sum(r['error'] for r in rows))
-        out['max_glr'] = float(max(r['glr'] for r in rows))
-        out['hotelling_detections'] = int(sum(r['hotelling'] > base.thresholds['hotelling']
-                                              for r in rows))
+        out['max_glr'] = float(max(r['glr'] for r in rows if r['judged']))
+        out['hotelling_detections'] = int(sum(r['judged'] and r['hotelling']
+                                              > base.thresholds['hotelling'] for r in rows))
     else:
         out.update(growth_metrics(rows, job.element))
         out['rows'] = rows
@@ -178,7 +173,7 @@ def growth_metrics(rows, element: int) -> dict:
     def first(key):
         hit = [r['depth'] for r in rows if r[key]]
         return hit[0] if hit else None
-    ok = [abs(r['top_element'] - element) <= 1 and r['error'] for r in rows]
+    ok = [bool(r['error']) and abs(r['top_element'] - element) <= 1 for r in rows]
     stable = None
     for i in range(len(rows) - 1, -1, -1):   # earliest depth after which every window is ok
         if not ok[i]:
@@ -308,7 +303,7 @@ def plot_growth(path: Path, preset: str, growth: list, threshold: float):
             twin.set_ylabel('depth mu [-]', color='tab:red')
         ax2 = axes[1, j]
         err = np.array([r['error'] for r in rows], bool)
-        top = np.array([r['top_element'] for r in rows])
+        top = np.array([np.nan if r['top_element'] is None else r['top_element'] for r in rows])
         ax2.plot(t[~err], top[~err], '.', color='0.7', ms=1.5, label='not confirmed')
         ax2.plot(t[err], top[err], '.', color='tab:blue', ms=1.5, label='ERROR (published)')
         ax2.axhline(g['job']['element'], color='k', lw=0.8)

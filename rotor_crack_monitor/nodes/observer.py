@@ -36,8 +36,10 @@ Bad input never stops the node; each case is counted, named on the log and on `/
   is a duplicate or older than the last one is rejected (`io.sync.RigBlockAssembler`);
 - samples whose partner topic is missing are dropped (named per topic); a late topic, up to
   50 blocks late, loses nothing;
-- a gap in the sample times (lost or rejected blocks) restarts the observers at the next
-  block: state from the new samples, settling again, windows on the grid;
+- gaps, speed steps and non-finite estimates are handled by the core's stream
+  (`core.monitor.stream.BankStream`, the same code every offline run uses): a gap in the
+  sample times (lost or rejected blocks) restarts the observers at the next block: state
+  from the new samples, settling again, windows on the grid;
 - a measured shaft speed outside the speed range the observers are valid over is flagged
   (`off-speed blocks`) for as long as it lasts, estimates still published; the windows carry
   the speed, and the localiser does not locate from them. The range: with a schedule, every
@@ -75,8 +77,7 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
-from rotor_crack_monitor.core.monitor.bank import BankOutput
-from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+from rotor_crack_monitor.core.monitor.stream import BankStream
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.io.sync import RigBlockAssembler
@@ -90,18 +91,19 @@ CONFIG_PARAMS = (
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidate', 16, 'candidate node q of this observer (1-based)', 1, 10000,
                  read_only=True),
-    common.Param('speed_tolerance', 0.05, 'without a speed schedule in the monitor config: '
+    common.Param('speed_tolerance', -1.0, 'without a speed schedule in the monitor config: '
                  'relative departure of the measured shaft speed from the design speed that '
                  'raises WARN (estimates not valid) [-]; with one, its speed_range_hz is '
-                 'the valid range', 0.0, 10.0),
-    common.Param('speed_step_hz', 1.0, 'a change of the measured shaft speed between two '
+                 'the valid range; < 0 = judge.speed_tolerance of the monitor config (0.05)',
+                 -1.0, 10.0),
+    common.Param('speed_step_hz', 0.0, 'a change of the measured shaft speed between two '
                  'consecutive samples above this is a speed step: WARN and the observers '
-                 'restart at it [Hz]', 1e-6, 1e6),
+                 'restart at it [Hz]; 0 = stream.speed_step_hz of the monitor config (1.0)',
+                 0.0, 1e6),
     common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
                  'STALE; later data is a new run [s]', 0.1, 3600.0),
 )
 RUNTIME_PARAMS = ('speed_tolerance', 'speed_step_hz', 'stale_timeout_s')
-GAP_FACTOR = 1.5  # a step between blocks above this many sample periods is a gap [-]
 TWO_PI = 2.0 * np.pi
 
 
@@ -139,35 +141,47 @@ class BankPipeline:
                                       candidates=tuple(int(q) for q in candidates))
         self.bank = scheduled.build_bank(shared.model, monitor, reduced=shared.reduced)
         self.bank.warm_up()  # compile before subscribing, not in the first block's callback
+        self.monitor = monitor
         self.scheduled = isinstance(self.bank, scheduled.ScheduledObserverBank)
         self.candidates = [int(q) for q in self.bank.candidates]
         self.dt = self.bank.sample_period_s
         self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
-        self.indicator_settings = monitor.indicators
         self.indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
-        self.accumulator = IndicatorAccumulator(monitor.indicators, self.dt)
+        self.stream = BankStream(self.bank, monitor.indicators, monitor.stream)
         # the force block carries one [Fx, Fy] per exciter of the rig config
         self.streams = tuple(contract.rig_streams(shared.rig).values())
         self.assembler = RigBlockAssembler(rig=shared.rig)
         c = len(self.candidates)
         self.observers = [None] * c
         # per-candidate counters and settings as arrays: the per-block work is vectorised
-        self.samples_processed = np.zeros(c, dtype=np.int64)
         self.off_speed_blocks = np.zeros(c, dtype=np.int64)
         self.speed_tolerance = np.zeros(c)
-        self.alone = set()      # candidates restarted alone: windows of their own
         self.listened = set()   # candidates whose estimates have subscribers
         self.rejected_blocks = 0
         self.rate_mismatch_blocks = 0   # blocks evenly spaced at another sample rate [-]
         self.rate_problem = None        # the last rate mismatch message
-        self.gaps = 0                   # restarts after a gap in the samples [-]
-        self.speed_steps = 0            # restarts at a speed step [-]
-        self.measured_speed_rad_s = None
         self.last_data = None           # monotonic time of the last rig message [s]
         self._stale = False
-        self._last_t = None             # last processed sample time [s]
-        self._last_speed = None         # measured speed of that sample [rad/s]
-        self.speed_step_rad_s = np.inf
+
+    @property
+    def samples_processed(self) -> np.ndarray:
+        """Samples processed per candidate (c,) [-]."""
+        return self.stream.samples_processed
+
+    @property
+    def gaps(self) -> int:
+        """Restarts after a gap in the samples [-]."""
+        return self.stream.gaps
+
+    @property
+    def speed_steps(self) -> int:
+        """Restarts at a speed step [-]."""
+        return self.stream.speed_steps
+
+    @property
+    def measured_speed_rad_s(self):
+        """Mean measured speed of the last block [rad/s] (None before the first)."""
+        return self.stream.measured_speed_rad_s
 
     def attach(self, observer: 'Observer') -> int:
         """Publish candidate `observer.candidate` through `observer`; return its column."""
@@ -184,10 +198,12 @@ class BankPipeline:
     def parameters_changed(self):
         """Take the observers' current parameters (the smallest speed_step_hz governs)."""
         attached = [o for o in self.observers if o is not None]
+        judge, stream = self.monitor.judge, self.monitor.stream
         for o in attached:
-            self.speed_tolerance[o.index] = o.params['speed_tolerance']
-        steps = [o.params['speed_step_hz'] for o in attached]
-        self.speed_step_rad_s = TWO_PI * min(steps) if steps else np.inf
+            tol = o.params['speed_tolerance']
+            self.speed_tolerance[o.index] = tol if tol >= 0 else judge.speed_tolerance
+        steps = [o.params['speed_step_hz'] or stream.speed_step_hz for o in attached]
+        self.stream.speed_step_rad_s = TWO_PI * min(steps or [stream.speed_step_hz])
 
     def subscribe(self):
         """Create the subscriptions and the diagnostics timer (after the last `attach`)."""
@@ -230,14 +246,14 @@ class BankPipeline:
 
     def restart_all(self, reason):
         """Start every observer afresh at the next sample (state, settling, window grid)."""
-        self.bank.reset()
-        self.accumulator.reset()
-        self._last_t = None
-        self._last_speed = None
-        self.alone.clear()
-        for o in self.observers:
-            o.restarted(reason, alone=False)
-        self._log.warning(f'observers restarted: {reason}', throttle_duration_sec=1.0)
+        self._restarted(self.stream.restart(reason))
+
+    def _restarted(self, event):
+        """Tell the observers of a restart of the stream (`core.monitor.stream.StreamEvent`)."""
+        for j in (range(len(self.observers)) if event.candidates is None else event.candidates):
+            self.observers[j].restarted(event.text, alone=event.candidates is not None)
+        if event.candidates is None:
+            self._log.warning(f'observers restarted: {event.text}', throttle_duration_sec=1.0)
 
     # -- input -------------------------------------------------------------------------------
     def _on_message(self, spec, msg):
@@ -282,71 +298,28 @@ class BankPipeline:
             self._process(record)
 
     def _process(self, record):
-        """Gap and speed-step handling, then the bank on the pieces between steps."""
-        t = record.t_s
-        if self._last_t is not None and t[0] - self._last_t > GAP_FACTOR * self.dt:
-            self.gaps += 1
-            self.restart_all(f'gap of {t[0] - self._last_t - self.dt:.4g} s in the samples '
-                             f'before t = {t[0]:.4f} s')
+        """Run the core's stream on the assembled samples; publish what comes out."""
         speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
-        before = speed[0] if self._last_speed is None else self._last_speed
-        jump = np.abs(np.diff(speed, prepend=before))
-        start = 0
-        for k in np.flatnonzero(jump > self.speed_step_rad_s):
-            if k > start:
-                self._run(record.samples(start, k))
-            prev = speed[k - 1] if k else before
-            self.speed_steps += 1
-            self.restart_all(f'speed step of {jump[k] / TWO_PI:.4g} Hz at t = {t[k]:.4f} s '
-                             f'({prev / TWO_PI:.3f} -> {speed[k] / TWO_PI:.3f} Hz, more than '
-                             f'speed_step_hz = {self.speed_step_rad_s / TWO_PI:.4g} Hz)')
-            start = k
-        self._run(record if start == 0 else record.samples(start, len(record)))
-
-    def _run(self, record):
-        """Run the bank on consecutive samples and publish each observer's column."""
-        speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
-        mean = float(np.mean(speed))
-        self.measured_speed_rad_s = mean
-        self._check_speed(record, speed, mean)
-        out = self.bank.update(record)
-        x, v = out.aux_displacement, out.aux_velocity
-        finite = np.isfinite(x).all(axis=0) & np.isfinite(v).all(axis=0)
-        all_finite = bool(finite.all())
-        if not all_finite:
-            reason = (f'estimates not finite at t = {record.t_s[0]:.4f} s (input out of the '
-                      'range of the model)')
-            if not finite.any():
-                self.restart_all(reason)
-                return
-            bad = ~finite
-            self.bank.reset(bad)
-            x[:, bad] = 0.0   # the shared windows must stay finite; these are not published
-            v[:, bad] = 0.0
-            for j in np.flatnonzero(bad):
-                self.alone.add(int(j))
-                self.observers[j].restarted(reason, alone=True)
-        self._last_t = float(record.t_s[-1])
-        self._last_speed = float(speed[-1])
-        n = len(out)
-        self.samples_processed += n * finite
-        if self.listened:   # estimates only to candidates with subscribers
-            est = np.empty((x.shape[1], n, 3))   # (c, n, 3): t [s], x_hat_a [m], v_hat_a [m/s]
-            est[:, :, 0] = out.t_s
-            est[:, :, 1] = x.T
-            est[:, :, 2] = v.T
-            for j in self.listened:
-                if finite[j]:
-                    self.observers[j].publish_estimates(est[j])
-        windows = self.accumulator.update(out)
-        for w in windows:
-            rows = contract.indicators_to_rows(w.indicators)
-            for j, o in enumerate(self.observers):
-                if finite[j] and o.own_windows is None:
-                    o.publish_window(rows[j:j + 1])
-        for j in self.alone:
-            if finite[j]:
-                self.observers[j].own_window_update(out)
+        self._check_speed(record, speed, float(np.mean(speed)))
+        step = self.stream.process(record)
+        for event in step.events:
+            self._restarted(event)
+        for out, finite in step.outputs:
+            if self.listened:   # estimates only to candidates with subscribers
+                n = len(out)
+                est = np.empty((finite.size, n, 3))   # (c, n, 3): t [s], x_hat_a, v_hat_a
+                est[:, :, 0] = out.t_s
+                est[:, :, 1] = out.aux_displacement.T
+                est[:, :, 2] = out.aux_velocity.T
+                for j in self.listened:
+                    if finite[j]:
+                        self.observers[j].publish_estimates(est[j])
+        for window, columns in step.windows:
+            rows = contract.indicators_to_rows(window.indicators)
+            for j in np.flatnonzero(columns):
+                self.observers[j].publish_window(rows[j:j + 1])
+        for j, window in step.own_windows:
+            self.observers[j].publish_window(contract.indicators_to_rows(window.indicators))
 
     def _check_speed(self, record, speed, mean):
         """Count and name the blocks outside the observers' valid speed range."""
@@ -414,7 +387,6 @@ class Observer(Node):
         self.restarts = 0           # restarts of this observer for any reason [-]
         self.problems = []          # problems since the last diagnostics message
         self.stale = False
-        self.own_windows = None     # this candidate's accumulator after a restart alone
         self._reported_drops = 0
         self._reported_missing = {}
         self._reported_rate = 0
@@ -449,10 +421,8 @@ class Observer(Node):
         self.pipeline.parameters_changed()
 
     def restarted(self, reason, alone):
-        """Count a restart; `alone`: only this candidate, its windows start afresh."""
+        """Count a restart; `alone`: only this candidate (its windows start afresh)."""
         self.restarts += 1
-        self.own_windows = IndicatorAccumulator(self.pipeline.indicator_settings,
-                                                self.pipeline.dt) if alone else None
         self.problems.append(f'observer restarted: {reason}')
         if alone:
             self.get_logger().warning(f'observer restarted: {reason}',
@@ -476,15 +446,6 @@ class Observer(Node):
             msg.data = array.array('d', np.ascontiguousarray(row, dtype=float).tobytes())
         self._indicators_pub.publish(msg)
         self.windows_published += 1
-
-    def own_window_update(self, out):
-        """Feed this candidate's column of `out` to its own windows (after a restart alone)."""
-        j = self.index
-        mine = BankOutput(out.t_s, out.aux_displacement[:, j:j + 1],
-                          out.aux_velocity[:, j:j + 1], out.shaft_angle_rad,
-                          out.shaft_speed_rad_s)
-        for window in self.own_windows.update(mine):
-            self.publish_window(contract.indicators_to_rows(window.indicators))
 
     def diagnostic_status(self):
         """Return this observer's /diagnostics status for the last period (`BankPipeline`)."""
@@ -538,7 +499,7 @@ class Observer(Node):
             'measured speed (Hz)': '' if speed is None else f'{speed / TWO_PI:.4f}',
             'design speed (Hz)': f'{design_hz:.4f}',
             'valid speed range (Hz)': pl.valid_range_text() or (
-                f'{design_hz:.4f} +- {100 * self.params["speed_tolerance"]:.3g} %'),
+                f'{design_hz:.4f} +- {100 * pl.speed_tolerance[self.index]:.3g} %'),
             'problems this period': problems,
         })
 

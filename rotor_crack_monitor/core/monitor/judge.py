@@ -157,11 +157,13 @@ class Judge:
     :param save_path: where `learn()` writes the learned baseline (None: not saved).
     :param danger_windows: ERROR after this many detected windows in a row [-] (None:
         ``monitor.judge.danger_windows``); ``speed_tolerance`` likewise (`SpeedGate`).
+    :param matched: the bank's `MatchedLocaliser` if already designed (None: designed when
+        first needed, `change.matched_localiser`).
     """
 
     def __init__(self, model, bank, monitor, rig, window_samples: int, baseline=None,
                  learn_s: float = 0.0, save_path=None, danger_windows: int = None,
-                 speed_tolerance: float = None):
+                 speed_tolerance: float = None, matched=None):
         """Build the probe map; the detectors are built at the first judged window's speed."""
         if baseline is not None and learn_s > 0:
             raise ValueError('give a baseline or learn one (learn_baseline_s > 0), not both')
@@ -185,7 +187,7 @@ class Judge:
         self.learn_error = None
         self._lock = threading.Lock()
         self._detector = self._localiser = self._change = None
-        self._matched = None
+        self._matched = matched
         self._last_judged_t = None   # end of the last judged window [s]
         self.streak = 0              # consecutive detected windows [-]
 

@@ -100,26 +100,40 @@ class OfflineMonitor:
         :param progress: optional wrapper of the block iterator (e.g. `progress.progress`).
         :param keep_outputs: keep the bank's outputs (x_hat_a, v_hat_a) of the whole record.
         """
-        self.bank.reset()
-        stream = BankStream(self.bank, self.monitor.indicators, self.monitor.stream)
-        joiner = WindowJoiner(self.bank.n_candidates)
         blocks = record.blocks(block_samples)
         if progress is not None:
             blocks = progress(blocks, -(-len(record) // block_samples))
-        windows, events, outputs = [], [], []
-        for block in blocks:
-            step = stream.process(block)
-            events += step.events
-            for w, columns in step.windows:
-                cols = np.flatnonzero(columns)
-                windows += joiner.add(cols, w.indicators if columns.all()
-                                      else select_indicators(w.indicators, cols))
-            for j, w in step.own_windows:
-                windows += joiner.add([j], w.indicators)
-            if keep_outputs:
-                outputs += [out for out, _finite in step.outputs]
-        out = BankOutput.concatenate(outputs) if keep_outputs and outputs else None
+        events, outputs = [], [] if keep_outputs else None
+        windows = list(self.iter_windows(blocks, events, outputs))
+        out = BankOutput.concatenate(outputs) if outputs else None
         return OfflineRun(windows, events, out)
+
+    def iter_windows(self, records, events: list = None, outputs: list = None,
+                     block_samples: int = BLOCK_SAMPLES):
+        """
+        Yield the complete bank windows (`Indicators`) of consecutive `RigRecord` pieces.
+
+        The bank starts from a fresh state; pieces longer than `block_samples` are cut into
+        blocks of that length. The stream's events are appended to `events` and the bank's
+        outputs to `outputs` (when given).
+        """
+        self.bank.reset()
+        stream = BankStream(self.bank, self.monitor.indicators, self.monitor.stream)
+        joiner = WindowJoiner(self.bank.n_candidates)
+        for piece in records:
+            for block in (piece.blocks(block_samples) if len(piece) > block_samples
+                          else (piece,)):
+                step = stream.process(block)
+                if events is not None:
+                    events += step.events
+                if outputs is not None:
+                    outputs += [out for out, _finite in step.outputs]
+                for w, columns in step.windows:
+                    cols = np.flatnonzero(columns)
+                    yield from joiner.add(cols, w.indicators if columns.all()
+                                          else select_indicators(w.indicators, cols))
+                for j, w in step.own_windows:
+                    yield from joiner.add([j], w.indicators)
 
     def windows(self, record, progress=None) -> list:
         """Return every complete bank window of a record: `run(record).windows`."""
@@ -133,10 +147,11 @@ class OfflineMonitor:
                              f'the bank has {len(self.bank.designs)} (monitor.candidates)')
         return np.stack([self.probe_map.probe_coefficients(w) for w in windows])
 
-    def judge(self, rig=None, baseline=None) -> Judge:
+    def judge(self, rig=None, baseline=None, matched=None) -> Judge:
         """Return a fresh `Judge` of this bank (against `baseline`, or absolute)."""
         model = self.model if self.model is not None else build_model(rig)
-        return Judge(model, self.bank, self.monitor, rig, self.window_samples, baseline)
+        return Judge(model, self.bank, self.monitor, rig, self.window_samples, baseline,
+                     matched=matched)
 
 
 @dataclass

@@ -311,15 +311,3 @@ class TransientMonitor:
     def reset_evidence(self):
         """Forget the windows of the location (a restart, a gap, a window out of range)."""
         self._history = []
-
-
-def transient_passes(offline, records, monitor, maps: SpeedMaps, progress=None) -> list:
-    """Run the bank over healthy transient records; [(speeds (n,) [rad/s], y (n, H, 2P))]."""
-    out = []
-    for rec in records:
-        wins = offline.windows(rec, monitor, progress=progress)
-        if len(wins) < 2:
-            raise BaselineError(f'a healthy transient gave {len(wins)} windows: record longer')
-        out.append((np.array([w.indicators.speed_rad_s for w in wins]),
-                    np.stack([maps.probe_coefficients(w.indicators) for w in wins])))
-    return out
