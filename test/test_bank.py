@@ -12,6 +12,7 @@ from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import bank as bk
 from rotor_crack_monitor.core.monitor import observer as ob
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 
 CANDIDATES = (3, 9, 16, 24)
 
@@ -81,14 +82,14 @@ def test_modal_backend_is_the_default_and_keeps_the_dense_state(setup, monkeypat
 
 
 def test_monitor_config_loads_and_is_strict(tmp_path):
-    cfg = bk.load_monitor()
+    cfg = load_monitor()
     assert cfg.observer.n_modes == 6
     assert cfg.auxiliary.stiffness_n_per_m == pytest.approx(5.12e4)
     assert cfg.detector.harmonics == (2, 3, 4)
     bad = tmp_path / 'm.yaml'
     bad.write_text('monitor:\n  observer:\n    n_mode: 6\n')
     with pytest.raises(ConfigError, match='n_mode'):
-        bk.load_monitor(bad)
+        load_monitor(bad)
 
 
 @pytest.mark.parametrize('backend', ['numpy', 'numba', 'modal'])

@@ -11,6 +11,7 @@ from rotor_crack_monitor.core.monitor import bank as bk
 from rotor_crack_monitor.core.monitor.indicators import window_indicators
 from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
 from rotor_crack_monitor.core.monitor.localise import PaperLocaliser
+from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import simulator as rig_mod
 
 
@@ -58,7 +59,7 @@ def test_two_separated_peaks_are_ambiguous():
 def test_paper_localiser_finds_element_16():
     rig_cfg = load_rig()
     model = build_model(rig_cfg)
-    monitor = bk.load_monitor()
+    monitor = load_monitor()
     sim = rig_mod.load_simulation()
     rec = rig_mod.simulate(rig_cfg, rig_mod.CrackSpec(element=16, depth=0.4), 2.0, sim.amb,
                            sim.settings)

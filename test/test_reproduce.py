@@ -91,13 +91,14 @@ def test_analyze_bag_json(tmp_path, capsys):
     from rotor_crack_monitor.io.bag import write_rig_record
 
     sim = rig_mod.load_simulation()
-    rec = rig_mod.simulate(load_rig(), rig_mod.CrackSpec(element=16, depth=0.4), 3.0,
+    # 7 s: windows ending at 3..7 s, the fifth detected one in a row raises ERROR
+    rec = rig_mod.simulate(load_rig(), rig_mod.CrackSpec(element=16, depth=0.4), 7.0,
                            sim.amb, sim.settings)
     bag = tmp_path / 'cracked'
     write_rig_record(bag, rec, 100)
     assert cli.main(['analyze', str(bag), '--json']) == 0
     res = json.loads(capsys.readouterr().out)
-    assert res['detected'] is True
+    assert res['detected'] is True and res['first_alarm_t_s'] == pytest.approx(6.999)
     assert isinstance(res['located_element'], int)
     assert len(res['scores']) == 31 and abs(sum(res['scores']) - 1.0) < 1e-9
     assert len(res['indicators']['std_x']) == 31

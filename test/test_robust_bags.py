@@ -136,9 +136,12 @@ def test_speed_change_is_flagged(tmp_path, capsys):
     code, out, err = analyze(capsys, spliced, '--json')
     assert code == 0
     res = json.loads(out)
-    speed = [w for w in res['warnings'] if w.startswith('shaft speed departs')]
-    assert len(speed) == 1 and 'warning: shaft speed departs' in err
-    assert '27.000 Hz' in err and '35.000 Hz' in err and '3 of 4 windows' in err
+    # the step restarts the observers (as live), and the windows at 35 Hz are not judged
+    speed = [w for w in res['warnings'] if 'not judged: shaft speed 35.000 Hz departs' in w]
+    assert len(speed) == 1 and 'from the design speed 27.000 Hz' in speed[0]
+    assert 'windows not judged: shaft speed' in err and 'speed step of 8 Hz' in err
+    assert res['judged_windows'] < res['n_windows']
+    assert all(w['element'] is None for w in res['windows'] if not w['judged'])
     code, out, err = analyze(capsys, HEALTHY, '--json')
     # at 27 Hz the only warning is that there is no learned baseline
     assert code == 0 and [w[:12] for w in json.loads(out)['warnings']] == ['no baseline:']

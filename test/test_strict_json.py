@@ -28,7 +28,7 @@ from rotor_crack_monitor import cli
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.config import packaged_config_path
 from rotor_crack_monitor.core.monitor.change import LearnedBaseline
-from rotor_crack_monitor.core.rig.records import RigRecord
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -66,8 +66,9 @@ def test_analyze_a_coast_down_against_it(bags, capsys):
     assert cli.main(['analyze', str(bags['crack'])] + args) == 0
     cracked = json.loads(capsys.readouterr().out)
     assert healthy['baseline']['kind'] == 'transient'
-    assert healthy['baseline']['error_windows'] == 0
-    assert cracked['baseline']['error_windows'] > 0
+    assert healthy['error_windows'] == 0 and healthy['detected'] is False
+    assert healthy['located_element'] is None
+    assert cracked['error_windows'] > 0 and cracked['detected'] is True
     assert abs(cracked['located_element'] - 16) <= 1
     assert not any('design speed' in w for w in cracked['warnings'])
 

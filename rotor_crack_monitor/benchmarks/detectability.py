@@ -108,6 +108,7 @@ def run(args):
     from rotor_crack_monitor.benchmarks import common
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.model.crackable import crackable_elements
     from rotor_crack_monitor.core.monitor.bank import ObserverBank
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
     from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
@@ -141,7 +142,7 @@ def run(args):
     elements = monitor_candidates(monitor, rig)
     bank = ObserverBank(model, elements, monitor.auxiliary, monitor.observer)
     matched = MatchedLocaliser(model, bank.designs, settings=MatchedLocaliserSettings(),
-                               elements=crack_mod.crackable_elements(
+                               elements=crackable_elements(
                                    rig, monitor.candidate_span))
     loads = RigLoads(model, AmbExcitation())   # the exciter is off: shaft harmonics only
     orders = (1,) + matched.orders

@@ -273,7 +273,8 @@ def _fig_indicators(plt, res, candidates):
     colours = ['C3' if s > threshold else 'C0' for s in stat]
     axes[0].bar(x, stat, color=colours)
     axes[0].axhline(threshold, color='k', ls='--', label=f'threshold {threshold:.3g}')
-    axes[0].set_yscale('log')
+    if np.any(stat > 0):
+        axes[0].set_yscale('log')
     axes[0].set_ylabel('statistic [-]')
     axes[0].legend(fontsize=7)
     harm = np.asarray(ind['harmonic_amplitudes_x'])       # (c, H) |C_k| [m]
@@ -330,7 +331,8 @@ def _fig_alarms(plt, hist, diagnostics):
         ax.plot(t[m], s[m], 'o', color=LEVEL_COLOURS[lev], label=LEVEL_NAMES[lev])
     if hist['threshold'] is not None:
         ax.axhline(hist['threshold'], color='k', ls='--', label='threshold (WARN)')
-    ax.set_yscale('log')
+    if np.any(s > 0):   # nothing judged: no statistic to draw on a log scale
+        ax.set_yscale('log')
     ax.set_xlabel('window end t [s]')
     ax.set_ylabel('alarm statistic [-]')
     ax.legend(fontsize=7)

@@ -263,7 +263,7 @@ class ObserverBank:
         Design one observer per candidate.
 
         :param candidates: node numbers (1-based); None or empty = the solid-section
-            elements (`crack.crackable_elements`; the paper rig's 1..31).
+            elements (`core.model.crackable.crackable_elements`; the paper rig's 1..31).
         :param backend: 'auto' ('modal' when every observer is well conditioned, else
             'numba'), 'modal' (compiled, modal coordinates: `ModalForm`), 'numba' (compiled,
             dense Phi), 'numpy' (the reference loop).

@@ -312,13 +312,16 @@ def fingerprint(rig, monitor) -> tuple:
     speed-step handling) and ``judge`` (how judged windows become the verdict): nothing
     learned depends on those.
     """
+    rig_fp = None if rig is None else config_mod.to_dict(rig)
+    if monitor is None:
+        return rig_fp, None
     mon = config_mod.to_dict(monitor)
     mon.pop('stream', None)
     mon.pop('judge', None)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()
                      if k != 'evidence_windows'}
-    return (None if rig is None else config_mod.to_dict(rig)), json.loads(json.dumps(mon))
+    return rig_fp, json.loads(jsonsafe.dumps(mon))
 
 
 def _interp_pass(speeds_hz: np.ndarray, y: np.ndarray, s_hz: float) -> np.ndarray:

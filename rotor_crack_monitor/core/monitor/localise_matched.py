@@ -193,7 +193,8 @@ class MatchedLocaliser:
         :param window_samples: na of the indicator windows (noise variance of the fit).
         :param speed_rad_s: Omega [rad/s]; the designs' speed by default.
         :param elements: the elements (1-based) a crack is fitted in; by default those a
-            crack can be in (`crack.crackable_elements`: the solid ones; paper rig 1..31).
+            crack can be in (`core.model.crackable.crackable_elements`: the solid ones;
+            paper rig 1..31).
         """
         self.settings = MatchedLocaliserSettings() if settings is None else settings
         self.designs = list(designs)

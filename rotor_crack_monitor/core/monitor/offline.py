@@ -295,22 +295,27 @@ def analyze_record(record, monitor, rig, baseline=None, progress=None,
         warnings.append(NO_BASELINE_WARNING.format(noise=monitor.detector.probe_noise_m))
     for reason, n in verdict.not_judged_reasons().items():
         warnings.append(f'{n} of {len(verdicts)} windows not judged: {reason}')
+    if run.events:
+        more = f' (and {len(run.events) - 1} more)' if len(run.events) > 1 else ''
+        warnings.append(f'observers restarted {len(run.events)} times: '
+                        f'{run.events[0].text}{more}')
     return Analysis(
         verdict=verdict, reported=rep, indicators=ind,
         localiser=monitor.localiser.method if baseline is None else 'matched_change',
         bank_candidates=[int(q) for q in offline.bank.candidates], record_rate_hz=rate_in,
         monitor_rate_hz=monitor.observer.sample_rate_hz,
-        baseline=None if baseline is None else baseline_summary(baseline, rep),
+        baseline=None if baseline is None else baseline_summary(baseline, rep, monitor),
         warnings=warnings, events=[e.text for e in run.events], outputs=run.outputs,
         record=record, monitor=monitor, rig=rig, model=offline.model)
 
 
-def baseline_summary(baseline, reported) -> dict:
+def baseline_summary(baseline, reported, monitor) -> dict:
     """Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics)."""
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
     stats = {} if reported is None else reported.statistics
     out = {'kind': 'transient' if transient else 'constant_speed',
+           'alarm_statistic': monitor.change.alarm_statistic,
            'statistics': {k: stats.get(k) for k in keys},
            'thresholds': {k: baseline.thresholds[k] for k in keys},
            'sources': list(baseline.sources)}

@@ -105,7 +105,7 @@ class MonitorConfig:
     auxiliary: AuxiliaryParams = field(default_factory=AuxiliaryParams)
     candidates: tuple[int, ...] = field(default=(), metadata={
         'doc': 'candidate node numbers (1-based); empty = the solid-section elements of '
-               '`candidate_span` (core.rig.crack.crackable_elements)'})
+               '`candidate_span` (core.model.crackable.crackable_elements)'})
     candidate_span: str = field(default='shaft', metadata={
         'doc': "with no candidates: 'shaft' (every solid element; the paper's 1..31) or "
                "'between_bearings'"})
