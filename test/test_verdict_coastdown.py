@@ -4,13 +4,14 @@
 One verdict on a coast-down: a healthy pass against a two-pass baseline is not a crack.
 
 The case reported against the old `analyze`: healthy 35 -> 12 Hz coast-downs in 60 s of one
-machine with the `typical` nuisances (runout, unstated noise, asymmetry, misalignment, drift,
-jitter; docs/nuisances.md), a transient baseline learned from two of them, a third judged
-against it. A window or two over the threshold near a resonance is the false-alarm rate at
-work; the verdict is the live localiser's (ERROR after judge.danger_windows windows in a
-row), so the record is ``detected: false`` with nothing located, and its table says how many
-windows were judged and over the threshold. A 0.4 crack on the same machine is detected and
-located within one element, so the test cannot pass by never alarming.
+machine (docs/transients/simulation_coastdown.yaml) with the `typical` nuisances (runout,
+unstated noise, asymmetry, misalignment, drift, jitter; docs/nuisances.md), a transient
+baseline learned from two of them, a third judged against it. A window or two over the
+threshold near a resonance is the false-alarm rate at work; the verdict is the live
+localiser's (ERROR after judge.danger_windows windows in a row), so the record is
+``detected: false`` with nothing located, and its table says how many windows were judged
+and over the threshold. A 0.4 crack on the same machine is detected and located within one
+element, so the test cannot pass by never alarming.
 """
 
 import json
@@ -24,6 +25,9 @@ pytestmark = pytest.mark.slow
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 MONITOR = ROOT / 'docs' / 'transients' / 'monitor_coastdown.yaml'
+# the benchmark's machine (nuisances typical, machine_seed 11: the same runout and probe
+# gains in every run; each run its own noise, drift and jitter seed)
+SIMULATION = ROOT / 'docs' / 'transients' / 'simulation_coastdown.yaml'
 PROFILE = 'ramp:35:12:60'
 
 
@@ -34,8 +38,8 @@ def coastdowns(tmp_path_factory):
     for name, seed, depth in (('h1', 1, 0.0), ('h2', 2, 0.0), ('h3', 3, 0.0),
                               ('crack', 4, 0.4)):
         out[name] = root / name
-        assert cli.main(['simulate', '--duration', '62', '--speed-profile', PROFILE,
-                         '--nuisances', 'typical', '--nuisance-seed', str(seed),
+        assert cli.main(['simulate', '--config', str(SIMULATION), '--duration', '62',
+                         '--speed-profile', PROFILE, '--nuisance-seed', str(seed),
                          '--crack-element', '18', '--crack-depth', str(depth),
                          '--out', str(out[name])]) == 0
     out['baseline'] = root / 'two_passes.json'

@@ -11,8 +11,8 @@ reports:
   /diagnostics counters: every observer must have processed every sample, none rejected);
 - CPU of the bank process [s of CPU per s of rig time] (from /proc), and, as the baselines
   measured in the same run on the same samples in the same blocks, in this process: the
-  offline monitor (the observer bank and its indicator windows, `ObserverBank.update` and
-  `IndicatorAccumulator.update`, the arithmetic `analyze` runs and the bank node must run
+  offline monitor (the observer bank, its input stream and indicator windows,
+  `core.monitor.stream.BankStream.process`: the code `analyze` runs and the bank node runs
   too) and the observer bank alone; the ratio live / offline monitor is the ROS overhead
   (decoding, checking and assembling the three streams, publishing 31 nodes' windows,
   diagnostics, the middleware);
@@ -86,12 +86,14 @@ def _offline_cpu_s(args) -> dict:
     CPU [s per s of rig time] of the offline monitor and of its bank on the same rig data.
 
     :return: {'monitor' | 'bank': (back to back, paced: one block period of sleep between
-        blocks)}; monitor: the bank and its indicator windows, in blocks of `--block-size`.
+        blocks)}; monitor: the bank's input stream and its indicator windows
+        (`core.monitor.stream.BankStream`, what the nodes and the offline commands run), in
+        blocks of `--block-size`.
     """
     from rotor_crack_monitor.core.model.assembly import build_model
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
     from rotor_crack_monitor.core.monitor.scheduled import build_bank
+    from rotor_crack_monitor.core.monitor.stream import BankStream
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
@@ -106,11 +108,10 @@ def _offline_cpu_s(args) -> dict:
     all_blocks = list(record.blocks(args.block_size))
     paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, args.duration) / period_s)))]
 
-    windows = IndicatorAccumulator(monitor.indicators, bank.sample_period_s)
+    stream = BankStream(bank, monitor.indicators, monitor.stream)   # what the nodes run
 
     def cpu_s(blocks, step, pause_s):
-        bank.reset()
-        windows.reset()
+        stream.restart('new run')
         spent = 0.0
         for block in blocks:
             start = time.process_time()
@@ -119,7 +120,7 @@ def _offline_cpu_s(args) -> dict:
             time.sleep(pause_s)
         return spent / (len(blocks) * period_s)
 
-    steps = {'bank': bank.update, 'monitor': lambda block: windows.update(bank.update(block))}
+    steps = {'bank': bank.update, 'monitor': stream.process}
     return {name: (cpu_s(all_blocks, step, 0.0), cpu_s(paced_blocks, step, period_s))
             for name, step in steps.items()}
 

@@ -175,20 +175,22 @@ def _context(speed_hz: float, window_s: float, noise_m: float, bench: BenchSetti
 
 
 def _windows(ctx, rec, bench):
-    from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
+    """Return the detected windows of a record, through the monitor's stream (`OfflineMonitor`)."""
     from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
+    from rotor_crack_monitor.core.monitor.indicators import WindowResult
+    from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
     w_s = ctx['window'] * ctx['dt']
-    bank = ctx['bank']
-    bank.reset()
     # windows start on multiples of hop_s on the rig clock (IndicatorAccumulator): a hop
     # equal to the settling time puts the record's one window right after the settling
-    acc = IndicatorAccumulator(IndicatorSettings(window_s=w_s, hop_s=bench.settle_s,
-                                                 settle_s=bench.settle_s,
-                                                 n_harmonics=4), ctx['dt'], ctx['det'])
-    windows = []
-    for block in rec.blocks(5000):
-        windows += acc.update(bank.update(block))
-    return windows
+    monitor = dataclasses.replace(ctx['mon'], indicators=IndicatorSettings(
+        window_s=w_s, hop_s=bench.settle_s, settle_s=bench.settle_s, n_harmonics=4))
+    offline = OfflineMonitor.build(ctx['model'], monitor, bank=ctx['bank'])
+    det = ctx['det']
+    out = []
+    for ind in offline.windows(rec):
+        detected, stat = det.detect(ind)
+        out.append(WindowResult(ind, stat, det.threshold, detected))
+    return out
 
 
 def _simulate(ctx, element, depth, window_s, bench):
