@@ -28,7 +28,7 @@
     monitor_config: ''
     candidates: [0]
     stale_timeout_s: 5.0
-    danger_windows: 5               # consecutive detected windows: ERROR + location
+    danger_windows: 0               # 0 = judge.danger_windows of the monitor config (5)
 /**/order_tracker:
   ros__parameters:
     rig_config: ''                  # its exciters fix the /rig/amb_force channels

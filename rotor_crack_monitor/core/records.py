@@ -19,13 +19,6 @@ from rotor_crack_monitor.core.model.config import ConfigError
 HIGHEST_HARMONIC = 4
 
 
-def probe_names(n_pairs: int) -> tuple[str, ...]:
-    """Return the probe channel names y1..y{2P} of P >= 1 probe pairs (the paper rig's y1..y6)."""
-    if n_pairs < 1:
-        raise ValueError(f'a rig has at least one probe pair, got {n_pairs}')
-    return tuple(f'y{i}' for i in range(1, 2 * n_pairs + 1))
-
-
 @dataclass(frozen=True)
 class RigRecord:
     """

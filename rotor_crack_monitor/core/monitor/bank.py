@@ -37,7 +37,6 @@ from rotor_crack_monitor.core.model.reduction import ReducedModel
 from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import design_observer
 from rotor_crack_monitor.core.monitor.observer import observer_inputs
-from rotor_crack_monitor.core.monitor.observer import ObserverDesign
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.observer import static_initial_state
 from rotor_crack_monitor.core.records import check_harmonics_sampled
@@ -462,8 +461,3 @@ class ObserverBank:
                           aux_displacement=xa, aux_velocity=va,
                           shaft_angle_rad=np.asarray(record.shaft_angle_rad, float).copy(),
                           shaft_speed_rad_s=np.asarray(record.shaft_speed_rad_s, float).copy())
-
-
-def design_list(bank: ObserverBank) -> list[ObserverDesign]:
-    """Return the bank's per-candidate designs (for reports)."""
-    return list(bank.designs)
