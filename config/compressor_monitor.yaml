@@ -1,60 +1,10 @@
 # Crack monitor for the compressor (config/compressor.yaml, 143.24 Hz): config/monitor.yaml
-# with the numbers the compressor needs (marked "compressor"); analyse with
+# with the numbers the compressor needs; analyse with
 #   rotor-crack-monitor analyze BAG --config config/compressor_monitor.yaml
+# Only what differs from the base is stated (`extends`: merged key by key over it).
 # Measurements behind them: docs/compressor.md.
+extends: monitor.yaml
 monitor:
   observer:
-    n_modes: 6                        # paper: r = 6
-    gain_design: place                # 'place' (eq 39) or 'lq' (eqs 41-42); see docs
-    q_displacement: 1.0e8             # paper q1
-    q_aux_displacement: 1.0           # paper q3
-    q_velocity: 1.0e8                 # paper q2
-    q_aux_velocity: 1.0               # paper q4
-    r_output: 0.1                     # paper r1 (outputs in metres)
-    pole_factor: 4.0                  # paper eq 39: 4 Re(lambda) + j Im(lambda)
-    pole_min_damping_ratio: 0.05      # floor on requested poles (undamped auxiliary mode)
-    pole_min_decay_rate_per_s: 5.0    # floor on requested poles [1/s]
-    lq_aux_unit: normalised           # LQ weights on xa in the normalised unit
-    sample_rate_hz: 2500.0            # compressor: 4X = 573 Hz needs > 1146 Hz; the bag's rate
-    hold: foh                         # exact first-order-hold discretisation
-    min_observability: 1.0e-8         # least scaled PBH margin
-  auxiliary:                          # paper Figs 11, 14-17: ma = 1, ka = 5.12e4, kf = 1
-    mass_kg: 1.0
-    stiffness_n_per_m: 5.12e4
-    damping_n_s_per_m: 0.0            # paper: da = 0, Da = 0
-    coupling_x_n_per_m: 1.0           # kfx, on x of node q
-    coupling_y_n_per_m: 1.0           # kfy, on y of node q
-  candidates: []                      # empty: the solid elements of candidate_span
-  candidate_span: between_bearings    # compressor: elements 8..48 (bearings at nodes 8, 49)
-  indicators:
-    window_s: 2.0                     # indicators change < 1 % when halved (test_reproduce)
-    hop_s: 1.0                        # sliding windows, a new one every second
-    settle_s: 1.0                     # observer start-up transient skipped
-    n_harmonics: 4
-    window_revolutions: 0.0           # > 0: order-domain windows of this many shaft revolutions
-    hop_revolutions: 27.0             # order domain: revolutions between window starts
-  detector:
-    probe_noise_m: 1.0e-7             # 0.1 um rms probe noise assumed
-    false_alarm_rate: 1.0e-3          # per window, whole bank
-    harmonics: [2, 3, 4]
-  localiser:
-    method: matched                   # matched (core/monitor/localise_matched.py) | paper (Figs 14-15)
-    score: x_mean_sigma
-    ambiguity_ratio: 0.9
-  change:                             # detection as change against a learned baseline (docs/baseline.md)
-    alarm_statistic: glr              # glr (matched likelihood ratio, 2X/3X) | hotelling (2X..4X)
-    min_windows_per_dimension: 10.0   # independent calibration windows per covariance dimension (12)
-    monte_carlo_draws: 20000          # null-distribution draws for the thresholds
-    seed: 0                           # threshold Monte Carlo seed
-    evidence_windows: 10              # windows averaged for the location [-] (10 s)
-  schedule:                           # observers over a speed range (docs/speed_observers.md)
-    speed_range_hz: []                # [low, high] [Hz], e.g. [12, 35]; [] = off (one design)
-    speed_grid_step_hz: 2.5           # largest step between grid speeds [Hz] (docs: 1 Hz no better)
-    interpolation: linear             # linear (discrete matrices) | nearest (switching)
-    switch_hysteresis_hz: 0.1         # nearest: past the midpoint before a switch [Hz]
-    continuation_step_hz: 0.25        # gain continuation step from the anchor design [Hz]
-  transient:                          # run-up / coast-down against healthy passes (docs/transients.md)
-    min_passes: 2                     # healthy transients of the same profile a baseline needs
-    speed_resolution_hz: 0.01         # window speeds this close share probe map and predictions [Hz]
-    threshold_speeds: 12              # speeds over the learned range the thresholds are computed at
-    min_speed_span: 0.05              # calibrate: relative speed span above which a record is a transient
+    sample_rate_hz: 2500.0            # 4X = 573 Hz needs > 1146 Hz; the bag's rate
+  candidate_span: between_bearings    # elements 8..48 (bearings at nodes 8, 49)

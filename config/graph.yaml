@@ -1,6 +1,7 @@
 # ROS 2 parameters of the monitoring graph (`--ros-args --params-file config/graph.yaml`).
 # Read by `rotor-crack-monitor demo` and launch/monitor.launch.py. Every parameter, its unit
-# and range is listed in the README (Parameters); `ros2 param describe` shows the same.
+# and range is listed in docs/parameters.md (generated from the nodes' declarations:
+# `rotor-crack-monitor params`); `ros2 param describe` shows the same.
 # Keys are '/**/<node>': a node of that name in any namespace (one namespace per machine;
 # a plain 'rig:' matches /rig only). Relative topic patterns resolve in the node's namespace.
 /**/rig:

@@ -33,6 +33,8 @@ COMMANDS = {
     'import-ross': ('rotor_crack_monitor.commands.import_ross',
                     'convert a ROSS rotor (.toml/.json) into a rig YAML'),
     'reindex': ('rotor_crack_monitor.commands.reindex', 'make an interrupted recording readable'),
+    'params': ('rotor_crack_monitor.commands.params',
+               'the node parameters and configuration keys as markdown (docs/parameters.md)'),
     'demo': ('rotor_crack_monitor.commands.demo',
              'run the whole monitoring graph on the simulated rig and locate the crack'),
 }

@@ -10,6 +10,7 @@ import yaml
 
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import default_rig_path
+from rotor_crack_monitor.core.model.config import FormatUpgradeWarning
 from rotor_crack_monitor.core.model.config import load_rig
 
 
@@ -50,7 +51,8 @@ def test_the_first_rig_form_loads_as_the_same_rig(tmp_path):
         'probes': [{'name': 'bearing_1', 'node': 9}, {'name': 'amb', 'node': 12},
                    {'name': 'bearing_2', 'node': 31}],
         'speed_hz': 27.0, 'gravity_m_per_s2': 9.81}}
-    assert load_rig(write(tmp_path, legacy)) == load_rig()
+    with pytest.warns(FormatUpgradeWarning, match='first rig form'):   # never silently
+        assert load_rig(write(tmp_path, legacy)) == load_rig()
     with pytest.raises(ConfigError, match='shaft.colour_m'):
         legacy['rig']['shaft']['colour_m'] = 1.0
         load_rig(write(tmp_path, legacy))

@@ -110,6 +110,10 @@ def test_analyze_rejects_bad_monitor_config(tmp_path, capsys, case):
     bag = pathlib.Path(__file__).parent.parent / 'bags' / 'healthy_27hz'
     assert cli.main(['analyze', str(bag), '--config', path]) == 2
     err = capsys.readouterr().err
-    assert err.startswith('error: ')
+    # one error line; before it at most 'warning:' lines (the sample bag's rig is of the first
+    # form, upgraded with a warning)
+    lines = err.splitlines()
+    assert lines[-1].startswith('error: ') and 'Traceback' not in err, err
+    assert all(line.startswith('warning: ') for line in lines[:-1]), err
     for word in words:
-        assert word in err, (word, err)
+        assert word in lines[-1], (word, err)

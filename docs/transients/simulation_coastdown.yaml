@@ -1,24 +1,9 @@
+# The simulated rig of the live coast-down run (docs/transients.md, Live): the packaged
+# config/simulation.yaml (the 0.4 crack at element 16) with only what differs stated
+# (`extends`: merged key by key over it).
+extends: simulation.yaml
 simulation:
-  amb:
-    amplitude_n: 10.0
-    direction: rotating
-    frequency_hz: 70.0
-    phase_rad: 0.0
-    tones: []
-    waveform: sine
-  crack:
-    depth: 0.4
-    element: 16
-    phase_rad: 0.0
-    route: mayes_davies
   nuisances:
-    machine_seed: 11
-    preset: typical
-    seed: 500
-  settings:
-    harmonics: 20
-    integration_step_s: 0.0001
-    noise_std_m: 0.0
-    sample_rate_hz: 1000.0
-    seed: 0
-    start: steady
+    preset: typical                   # the real-machine nuisances of the benchmark
+    machine_seed: 11                  # the benchmark's machine (coastdown.MACHINE_SEED)
+    seed: 500                         # a run of its own: other processes than the passes

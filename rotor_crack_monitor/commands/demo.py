@@ -57,12 +57,11 @@ def run(args):
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.rig.simulator import load_simulation
     from rotor_crack_monitor.io import contract
+    from rotor_crack_monitor.nodes import rig as rig_node
     from rotor_crack_monitor.nodes.common import status_qos
     from rotor_crack_monitor.paths import config_path
     from rotor_crack_monitor.paths import packaged_rig_files
 
-    if not 0.0 <= args.crack_depth <= 0.5:
-        raise ValueError(f'--crack-depth {args.crack_depth!r}: must be in [0, 0.5]')
     if args.duration < MIN_DURATION_S:
         raise ValueError(f'--duration must be >= {MIN_DURATION_S:g} s (1 s settling + 2 s window '
                          '+ 4 more windows every 1 s: the localiser publishes the location after '
@@ -77,8 +76,15 @@ def run(args):
     # the packaged files for every node; blocks of 50 ms (20 messages/s per topic, as at 1 kHz)
     files = {'rig_config': str(rig_file), 'monitor_config': str(monitor_file)}
     rig_params = {'rig_config': str(rig_file), 'simulation_config': str(sim_file),
-                  'speed_hz': rig.speed_hz,
+                  'speed_hz': rig.speed_hz, 'crack_element': args.crack_element,
+                  'crack_depth': args.crack_depth, 'duration_s': args.duration,
                   'block_size': max(1, int(round(sim.settings.sample_rate_hz / 20.0)))}
+    # what the rig node will make of them, checked before any process starts (its override
+    # path: `nodes.rig.configs_from_parameters`)
+    rig_node.configs_from_parameters({**{p.name: p.default for p in rig_node.PARAMS},
+                                      **rig_params},
+                                     labels={'crack_element': '--crack-element',
+                                             'crack_depth': '--crack-depth'})
     namespace = launcher.check_namespace(args.namespace)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -112,8 +118,7 @@ def run(args):
         start('observer_bank', **files)
         # the bank (one subscription per stream, made once every observer is built) and the
         # recorder must see the first block (volatile QoS)
-        start('rig', crack_element=args.crack_element, crack_depth=args.crack_depth,
-              duration_s=args.duration, rate=args.rate, wait_for_subscribers=2, **rig_params)
+        start('rig', rate=args.rate, wait_for_subscribers=2, **rig_params)
         deadline = time.monotonic() + args.timeout
         shown = 0
         while procs['rig'].poll() is None:

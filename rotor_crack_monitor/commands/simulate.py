@@ -15,6 +15,10 @@ import sys
 import time
 
 DEFAULT_BLOCK_SIZE = 50  # samples per message: 20 messages/s at 1000 Hz
+# The options that set a key of the simulation config: option -> dotted key (`overrides`)
+SIMULATION_KEYS = {'crack_element': 'crack.element', 'crack_depth': 'crack.depth',
+                   'noise_std': 'settings.noise_std_m', 'seed': 'settings.seed',
+                   'nuisance_seed': 'nuisances.seed'}
 
 
 def add_arguments(parser):
@@ -61,8 +65,6 @@ def add_arguments(parser):
 
 def _load_configs(path, rig_path=None):
     """Return (RigConfig, SimulationConfig) from --config and --rig-config (or the defaults)."""
-    import yaml
-
     from rotor_crack_monitor.core.model import config
     from rotor_crack_monitor.core.rig import simulator as rig
 
@@ -71,12 +73,34 @@ def _load_configs(path, rig_path=None):
     if path is None:
         return config.load_rig(), rig.load_simulation()
     sim = rig.load_simulation(path)
-    try:
-        with open(path) as fh:
-            has_rig = 'rig' in (yaml.safe_load(fh) or {})
-    except OSError as exc:
-        raise config.ConfigError(f'{path}: cannot read ({exc.strerror})') from None
+    has_rig = 'rig' in (config.read_config(path) or {})   # its `extends:` base's too
     return (config.load_rig(path) if has_rig else config.load_rig()), sim
+
+
+def overrides(args, sim_cfg) -> tuple[dict, dict, dict]:
+    """
+    Return the overrides the options give: (simulation {key: value}, rig, labels).
+
+    For `core.model.config.override`, the one override path (the rig node's parameters and
+    `demo` use it too): each value is checked as the key in the file is, and an error names
+    the option and the key. ``--nuisances`` replaces the section by the preset, keeping the
+    config's seed.
+    """
+    from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
+
+    sim, labels = {}, {}
+    if args.nuisances is not None:
+        sim['nuisances'] = dataclasses.replace(nuisance_mod.preset(args.nuisances, '--nuisances'),
+                                               seed=sim_cfg.nuisances.seed)
+    for option, key in SIMULATION_KEYS.items():
+        if getattr(args, option) is not None:
+            sim[key] = getattr(args, option)
+            labels[key] = '--' + option.replace('_', '-')
+    rig = {}
+    if args.speed is not None:
+        rig['speed_hz'] = args.speed
+        labels['speed_hz'] = '--speed'
+    return sim, rig, labels
 
 
 def run(args):
@@ -90,7 +114,6 @@ def run(args):
 
     from rotor_crack_monitor.core.model import config
     from rotor_crack_monitor.core.records import RigRecord
-    from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
     from rotor_crack_monitor.core.rig import simulator as rig
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
     from rotor_crack_monitor.io import bag
@@ -102,40 +125,18 @@ def run(args):
     if not args.duration > 0.0:
         raise ValueError(f'--duration must be > 0 s, got {args.duration!r}')
     rig_cfg, sim_cfg = _load_configs(args.config, args.rig_config)
-    crack = sim_cfg.crack
-    if args.crack_element is not None:
-        crack = dataclasses.replace(crack, element=args.crack_element)
-    if args.crack_depth is not None:
-        if not 0.0 <= args.crack_depth <= 0.5:
-            raise config.ConfigError(f'--crack-depth: {args.crack_depth!r} is outside [0, 0.5]')
-        crack = dataclasses.replace(crack, depth=args.crack_depth)
-    settings = sim_cfg.settings
-    if args.noise_std is not None:
-        if args.noise_std < 0.0:
-            raise config.ConfigError(f'--noise-std: {args.noise_std!r} must be >= 0')
-        settings = dataclasses.replace(settings, noise_std_m=args.noise_std)
-    if args.seed is not None:
-        if args.seed < 0:
-            raise config.ConfigError(f'--seed: {args.seed!r} must be >= 0')
-        settings = dataclasses.replace(settings, seed=args.seed)
-    if args.speed is not None and not args.speed >= 0.0:
-        raise config.ConfigError(f'--speed: {args.speed!r} must be >= 0')
+    if args.speed is not None and args.speed_profile is not None:
+        raise config.ConfigError('--speed and --speed-profile: give one of them')
+    sim_keys, rig_keys, labels = overrides(args, sim_cfg)
+    sim_cfg = config.override(sim_cfg, sim_keys, labels)
+    rig_cfg = config.override(rig_cfg, rig_keys, labels)
+    crack, settings, nuisances = sim_cfg.crack, sim_cfg.settings, sim_cfg.nuisances
     profile = None
     if args.speed_profile is not None:
-        if args.speed is not None:
-            raise config.ConfigError('--speed and --speed-profile: give one of them')
         try:
             profile = SpeedProfile.parse(args.speed_profile)
         except config.ConfigError as exc:
             raise config.ConfigError(f'--speed-profile: {exc}') from None
-    nuisances = sim_cfg.nuisances
-    if args.nuisances is not None:
-        nuisances = dataclasses.replace(nuisance_mod.preset(args.nuisances, '--nuisances'),
-                                        seed=nuisances.seed)
-    if args.nuisance_seed is not None:
-        if args.nuisance_seed < 0:
-            raise config.ConfigError(f'--nuisance-seed: {args.nuisance_seed!r} must be >= 0')
-        nuisances = dataclasses.replace(nuisances, seed=args.nuisance_seed)
 
     growth = None
     if args.crack_depth_final is not None:
@@ -144,7 +145,7 @@ def run(args):
                                      f'outside [0, 0.5]')
         growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
 
-    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings, args.speed,
+    sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings, None,
                            nuisances, growth, speed_profile=profile)
     n_total = int(round(args.duration * settings.sample_rate_hz))
     if n_total < 1:

@@ -9,6 +9,7 @@ publish. Nothing numerical lives here.
 """
 
 import array
+import dataclasses
 from dataclasses import dataclass
 import signal
 import time
@@ -30,6 +31,7 @@ from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
+from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.io import contract
 
 # Diagnostic levels as plain ints (DiagnosticStatus constants are bytes)
@@ -104,6 +106,12 @@ class Param:
 
     `minimum`/`maximum` become a FloatingPointRange (float default) or IntegerRange (int
     default); rclpy then rejects out-of-range sets with a message naming the bounds.
+
+    A parameter that sets a key of a configuration file (`from_field`) names its parameter set
+    (`config`: MonitorConfig, SimulationConfig, RigConfig) and the dotted `key`; its value
+    reaches the set through `apply_parameters` (`core.model.config.override`: checked as the
+    key in the file is), unless it is one of `unset` (the file's value is kept).
+    docs/parameters.md is generated from these declarations (`rotor-crack-monitor params`).
     """
 
     name: str
@@ -112,6 +120,32 @@ class Param:
     minimum: float | None = None
     maximum: float | None = None
     read_only: bool = False
+    config: type | None = None
+    key: str = ''
+    unset: tuple = ()
+
+    @classmethod
+    def from_field(cls, config, key: str, name: str = None, note: str = '',
+                   **changes) -> 'Param':
+        """
+        Return the parameter that sets dotted `key` of parameter set class `config`.
+
+        Default, range and description are the field's (its metadata, `core.model.config`),
+        `note` appended to the description; `changes` replaces any of them (a narrower range,
+        read_only, a sentinel default with `unset`).
+        ``Param.from_field(MonitorConfig, 'judge.danger_windows', name='danger_windows')``.
+        """
+        f = config_mod.field_at(config, key)
+        meta = f.metadata
+        default = config_mod.field_default(f)
+        if default is dataclasses.MISSING:
+            raise ValueError(f'{config.__name__}.{key} has no default: no parameter can '
+                             'default to it')
+        lo, hi = meta.get('min'), meta.get('max')
+        doc = '; '.join(t for t in (meta.get('doc', ''), note) if t)
+        param = cls(name or key.rsplit('.', 1)[-1], _ros_value(default), doc, lo, hi,
+                    config=config, key=key)
+        return dataclasses.replace(param, **changes)
 
     def descriptor(self) -> ParameterDescriptor:
         """Return the ParameterDescriptor announced to `ros2 param describe`."""
@@ -128,6 +162,41 @@ class Param:
                 d.floating_point_range = [FloatingPointRange(from_value=float(lo),
                                                              to_value=float(hi), step=0.0)]
         return d
+
+
+def _ros_value(value):
+    """Return a field default as a ROS parameter value (tuples as lists)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+def config_overrides(config_cls, params, values: dict, labels: dict = None) -> tuple:
+    """
+    Return ({dotted key: value}, {dotted key: label}) of the `params` that set `config_cls`.
+
+    `values` are the parameters' values ({name: value}, `declare_parameters`); a value in a
+    parameter's `unset` keeps the file's. A label names the parameter (``parameter
+    crack_depth``, or ``labels[name]``) in the error messages of
+    `core.model.config.override`.
+    """
+    labels = labels or {}
+    chosen = [p for p in params if p.config is config_cls and p.key and p.name in values
+              and not any(values[p.name] == u for u in p.unset)]
+    return ({p.key: values[p.name] for p in chosen},
+            {p.key: labels.get(p.name, f'parameter {p.name}') for p in chosen})
+
+
+def apply_parameters(cfg, params, values: dict, skip=(), labels: dict = None):
+    """
+    Return parameter set `cfg` with the values of the `params` that set its keys.
+
+    The one override path (`core.model.config.override`): each value is checked as the key in
+    the YAML file is, and a ConfigError names the parameter and the key (``parameter
+    crack_depth: crack.depth: 0.7 is out of range (must be <= 0.5)``). Parameters named in
+    `skip` are left out; `labels` ({name: label}) renames parameters in the messages.
+    """
+    overrides, names = config_overrides(type(cfg), [p for p in params if p.name not in skip],
+                                        values, labels)
+    return config_mod.override(cfg, overrides, names)
 
 
 def unknown_overrides(node, known_elsewhere=()) -> list:

@@ -23,8 +23,11 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model.config import RigConfig
 from rotor_crack_monitor.core.rig import nuisances as nuisance_mod
 from rotor_crack_monitor.core.rig import simulator as rig_mod
+from rotor_crack_monitor.core.rig.simulator import SimulationConfig
+from rotor_crack_monitor.core.rig.speed_profile import MAX_SPEED_HZ
 from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
@@ -38,29 +41,33 @@ PARAMS = (
     common.Param('simulation_config', '',
                  'simulation YAML (section simulation:); empty: the packaged simulation.yaml',
                  read_only=True),
-    common.Param('crack_element', 16, 'cracked element (1-based)', 1, 10000, read_only=True),
-    common.Param('crack_depth', 0.4, 'crack depth mu = a/(2R) [-]; 0 = healthy rotor',
-                 0.0, 0.5, read_only=True),
+    # the parameters from_field set a key of the simulation or rig config (apply_parameters)
+    common.Param.from_field(SimulationConfig, 'crack.element', name='crack_element',
+                            maximum=10000, read_only=True),
+    common.Param.from_field(SimulationConfig, 'crack.depth', name='crack_depth',
+                            read_only=True),
     common.Param('crack_depth_final', -1.0,
                  'grow the depth linearly from crack_depth at t = 0 to this at duration_s '
                  '(which must be > 0) [-]; -1: constant depth', -1.0, 0.5, read_only=True),
-    common.Param('crack_phase_rad', 0.0, 'crack phase relative to the unbalance [rad]',
-                 -10.0, 10.0, read_only=True),
-    common.Param('speed_hz', 27.0, 'running speed [Hz]', 0.0, 500.0, read_only=True),
+    common.Param.from_field(SimulationConfig, 'crack.phase_rad', name='crack_phase_rad',
+                            minimum=-10.0, maximum=10.0, read_only=True),
+    common.Param.from_field(RigConfig, 'speed_hz', maximum=MAX_SPEED_HZ, read_only=True),
     common.Param('speed_profile', '',
                  "speed over time, replacing speed_hz: a constant in Hz ('27'), a linear ramp "
                  "'ramp:F0_HZ:F1_HZ:SECONDS' (then F1) or a CSV file of rows t_s,speed_hz "
                  '(docs/speed_profile.md); empty: constant speed_hz; a bad spec is refused '
                  'with the reason', read_only=True),
-    common.Param('noise_std_m', 0.0, 'white probe noise std [m]', 0.0, 1e-2, read_only=True),
-    common.Param('seed', 0, 'probe-noise seed [-]', 0, 2**31 - 1, read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.noise_std_m', maximum=1e-2,
+                            read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.seed', maximum=2**31 - 1,
+                            read_only=True),
     common.Param('nuisances', '',
                  "real-machine nuisances preset: 'none', 'typical' or 'severe' "
                  "(docs/nuisances.md); empty: the simulation config's nuisances section",
                  read_only=True),
-    common.Param('nuisance_seed', -1,
-                 'seed of the drawn runout, sensitivities and nuisance processes [-]; -1: the '
-                 "simulation config's", -1, 2**31 - 1, read_only=True),
+    common.Param.from_field(SimulationConfig, 'nuisances.seed', name='nuisance_seed',
+                            note="-1: the simulation config's", default=-1, unset=(-1,),
+                            minimum=-1, maximum=2**31 - 1, read_only=True),
     common.Param('block_size', 50, 'samples per published block [-]', 1, 100000,
                  read_only=True),
     common.Param('rate', 1.0, 'rig time per wall time [-] (1 = real time)', 0.01, 100.0),
@@ -96,20 +103,30 @@ def validate_parameters(p: dict) -> str | None:
     return None
 
 
-def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
-    """Build the RigSimulator of the node parameters `p` (config files plus overrides)."""
+def configs_from_parameters(p: dict, labels: dict = None) -> tuple[RigConfig, SimulationConfig]:
+    """
+    Return the rig and simulation configurations of the node parameters `p`.
+
+    The files (`rig_config`, `simulation_config`) with the parameters that set their keys
+    applied (`common.apply_parameters`, the one override path of `core.model.config.override`:
+    checked as the keys in the files are; `speed_hz` not with a `speed_profile`). `nuisances`
+    replaces the section by the preset, keeping the file's seed. `demo` checks its options
+    with this before it starts the graph (`labels`: {parameter name: its option}).
+    """
     rig_cfg = config_mod.load_rig(p['rig_config'] or None)
     sim_cfg = rig_mod.load_simulation(p['simulation_config'] or None)
-    crack = dataclasses.replace(sim_cfg.crack, element=p['crack_element'],
-                                depth=p['crack_depth'], phase_rad=p['crack_phase_rad'])
-    settings = dataclasses.replace(sim_cfg.settings, noise_std_m=p['noise_std_m'],
-                                   seed=p['seed'])
-    nuisances = sim_cfg.nuisances
-    if p['nuisances']:
-        nuisances = dataclasses.replace(nuisance_mod.preset(p['nuisances'], 'nuisances'),
-                                        seed=nuisances.seed)
-    if p['nuisance_seed'] >= 0:
-        nuisances = dataclasses.replace(nuisances, seed=p['nuisance_seed'])
+    if p.get('nuisances'):
+        preset = nuisance_mod.preset(p['nuisances'], 'nuisances')
+        sim_cfg = config_mod.override(sim_cfg, {'nuisances': dataclasses.replace(
+            preset, seed=sim_cfg.nuisances.seed)})
+    skip = ('speed_hz',) if speed_profile_from_parameters(p) is not None else ()
+    return (common.apply_parameters(rig_cfg, PARAMS, p, skip, labels),
+            common.apply_parameters(sim_cfg, PARAMS, p, labels=labels))
+
+
+def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
+    """Build the RigSimulator of the node parameters `p` (config files plus overrides)."""
+    rig_cfg, sim_cfg = configs_from_parameters(p)
     growth = None
     final = p.get('crack_depth_final', -1.0)
     if final is not None and final >= 0.0:
@@ -119,8 +136,8 @@ def simulator_from_parameters(p: dict) -> rig_mod.RigSimulator:
                 f'then be > 0 s (got {p["duration_s"]!r})')
         growth = rig_mod.CrackGrowth(final_depth=float(final), duration_s=p['duration_s'])
     profile = speed_profile_from_parameters(p)
-    return rig_mod.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings,
-                                p['speed_hz'] if profile is None else None, nuisances, growth,
+    return rig_mod.RigSimulator(rig_cfg, sim_cfg.crack, sim_cfg.waveforms(rig_cfg),
+                                sim_cfg.settings, None, sim_cfg.nuisances, growth,
                                 speed_profile=profile)
 
 

@@ -9,16 +9,31 @@ explicitly (``index = number - 1``).
 
 Loading is strict: an unknown key, a missing key, a wrong type or an impossible value raises
 `ConfigError` naming the dotted key path (``bearings[1].stiffness_n_per_m``).
+
+One configuration model:
+
+- a field's range and description are its metadata (`_spec`, `positive`, `non_negative`);
+  `check_fields`, called from the ``__post_init__`` of every parameter set with ranges, checks
+  them wherever the set is built (`from_dict`, code, ``dataclasses.replace``);
+- `override` is the one way to change keys of a loaded set (the CLI options, the rig node's
+  parameters, `demo`): by dotted key, through `from_dict`, so the value is checked as if it
+  were in the file and an error names the key;
+- a file may start with ``extends: BASE`` (`read_config`): it then states only what differs
+  from BASE (a path relative to the file, or a packaged config name), merged over it key by
+  key (a list or a scalar replaces), and the result is validated as a whole file is.
 """
 
+from collections.abc import Sequence
 import dataclasses
 from dataclasses import dataclass
 from dataclasses import field
 from functools import cached_property
 import math
+import numbers
 from pathlib import Path
 import re
 import typing
+import warnings
 
 import numpy as np
 import yaml
@@ -50,6 +65,37 @@ def non_negative(doc=''):
     return _spec(0.0, None, doc=doc)
 
 
+_RANGED = {}   # dataclass -> ((field name, metadata), ...) of its fields with a range
+
+
+def _ranged_fields(cls) -> tuple:
+    """Return (name, metadata) of the fields of dataclass `cls` whose metadata has a range."""
+    out = _RANGED.get(cls)
+    if out is None:
+        out = tuple((f.name, f.metadata) for f in dataclasses.fields(cls)
+                    if f.metadata.get('min') is not None or f.metadata.get('max') is not None)
+        _RANGED[cls] = out
+    return out
+
+
+def check_fields(obj) -> None:
+    """
+    Raise ConfigError naming the field if a number of dataclass `obj` is outside its range.
+
+    The range is the field's metadata (`_spec`). Every parameter set with ranged fields calls
+    this from its ``__post_init__``, so a set built in code or by ``dataclasses.replace`` is
+    checked as one loaded from YAML is (`from_dict` names the whole dotted key). None (an
+    optional field left out) and non-numbers (tuples) are not checked here.
+    """
+    for name, meta in _ranged_fields(type(obj)):
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            continue
+        if not math.isfinite(value):
+            raise ConfigError(f'{name}: expected a finite number, got {value!r}')
+        _check_range(value, meta, name)
+
+
 @dataclass(frozen=True)
 class Material:
     """Isotropic, linear-elastic shaft material."""
@@ -59,6 +105,10 @@ class Material:
     poisson_ratio: float = field(metadata=_spec(-1.0, 0.5, exclusive_minimum=True,
                                                 doc='Poisson ratio nu [-]'))
     density_kg_per_m3: float = field(metadata=positive('density rho [kg/m^3]'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -73,7 +123,8 @@ class ShaftSegment:
         'bore diameter [m]; 0 for a solid section'))
 
     def __post_init__(self):
-        """Check that the bore is inside the section."""
+        """Check the ranges and that the bore is inside the section."""
+        check_fields(self)
         if self.inner_diameter_m >= self.outer_diameter_m:
             raise ConfigError('inner_diameter_m: must be below outer_diameter_m')
 
@@ -93,7 +144,8 @@ class Sleeve:
     inner_diameter_m: float = field(default=0.0, metadata=non_negative('bore diameter [m]'))
 
     def __post_init__(self):
-        """Check that the bore is inside the sleeve."""
+        """Check the ranges and that the bore is inside the sleeve."""
+        check_fields(self)
         if self.inner_diameter_m >= self.outer_diameter_m:
             raise ConfigError('inner_diameter_m: must be below outer_diameter_m')
 
@@ -190,7 +242,8 @@ class Disk:
     _INERTIAL = ('mass_kg', 'polar_inertia_kg_m2', 'diametral_inertia_kg_m2')
 
     def __post_init__(self):
-        """Check that exactly one of the two forms is given, completely."""
+        """Check the ranges and that exactly one of the two forms is given, completely."""
+        check_fields(self)
         geo = [getattr(self, k) is not None for k in self._GEOMETRIC]
         ine = [getattr(self, k) is not None for k in self._INERTIAL]
         if any(geo) and any(ine):
@@ -253,7 +306,8 @@ class Bearing:
     myy_kg: tuple[float, ...] = _coefficient('M_yy [kg]')
 
     def __post_init__(self):
-        """Check the forms, the table's speeds and each coefficient's length."""
+        """Check the ranges, the forms, the table's speeds and each coefficient's length."""
+        check_fields(self)
         full = [k for k in _COEFFICIENTS + ('speed_hz',) if getattr(self, k)]
         short = [k for k in ('stiffness_n_per_m', 'damping_n_s_per_m')
                  if getattr(self, k) is not None]
@@ -348,7 +402,8 @@ class ProbePair:
         'doc': 'mounting angle of each probe from +x towards +y [deg]'})
 
     def __post_init__(self):
-        """Check that there are two probes whose axes are not parallel."""
+        """Check the node number and that the two probes' axes are not parallel."""
+        check_fields(self)
         if len(self.angles_deg) != 2:
             raise ConfigError(f'angles_deg: a pair has two probes, got {len(self.angles_deg)}')
         if abs(math.sin(math.radians(self.angles_deg[1] - self.angles_deg[0]))) < 0.1:
@@ -370,6 +425,10 @@ class Exciter:
     name: str = field(default='amb', metadata={'doc': 'label of the exciter'})
     node: int = field(default=1, metadata=_spec(1, None, doc='node number (1-based)'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
+
 
 @dataclass(frozen=True)
 class Damping:
@@ -379,6 +438,10 @@ class Damping:
         'coefficient a of D = a M + b K [1/s]'))
     rayleigh_stiffness_s: float = field(default=0.0, metadata=non_negative(
         'coefficient b of D = a M + b K [s]'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
 
 @dataclass(frozen=True)
@@ -398,7 +461,8 @@ class RigConfig:
         'gravity, acting along -y [m/s^2]'))
 
     def __post_init__(self):
-        """Check the cross-field constraints (node numbers, materials, counts)."""
+        """Check the ranges and the cross-field constraints (node numbers, materials, counts)."""
+        check_fields(self)
         n_nodes = self.shaft.n_nodes
         nodes = [(f'disks[{i}].node', d.node) for i, d in enumerate(self.disks)]
         for key in ('bearings', 'seals', 'exciters', 'probes'):
@@ -487,18 +551,26 @@ class RigConfig:
         """Return a copy running at another speed [Hz]."""
         return dataclasses.replace(self, speed_hz=speed_hz)
 
+    _FIRST_FORM = ('material', 'disk', 'amb')   # the keys only the first rig form has
+
     @staticmethod
-    def upgrade(data):
+    def upgrade(data, source=''):
         """
         Return the mapping of a rig in the first (uniform shaft, one disk, one AMB) form.
 
         Rig files, bags' ``/rig/info`` and baselines written before the general description
         (docs/rotor_description.md) keep loading: ``material``, ``shaft.length_m``,
         ``shaft.diameter_m``, ``disk`` and ``amb`` become their general equivalents, which
-        give the same model. Any other mapping is returned unchanged.
+        give the same model, with a `FormatUpgradeWarning` naming the form and `source` (the
+        file, when known). Any other mapping is returned unchanged.
         """
-        if not isinstance(data, dict) or not ({'material', 'disk', 'amb'} & set(data)):
+        if not isinstance(data, dict) or not (set(RigConfig._FIRST_FORM) & set(data)):
             return data
+        old = ', '.join(k for k in RigConfig._FIRST_FORM if k in data)
+        warnings.warn(FormatUpgradeWarning(
+            f'{source + ": " if source else ""}first rig form (uniform shaft, one disk, one '
+            f'AMB; keys {old}) upgraded to the general rotor description '
+            '(docs/rotor_description.md), which gives the same model'), stacklevel=2)
         out = {k: v for k, v in data.items() if k not in ('material', 'disk', 'amb')}
         if 'material' in data:
             out['materials'] = {'steel': data['material']}
@@ -607,35 +679,158 @@ def from_dict(cls, data, path=''):
     try:
         return cls(**kwargs)
     except ConfigError as exc:
-        # 'field: why' from a __post_init__ becomes 'path.field: why' (the key's dotted path)
+        # 'field: why' (or 'field[i].sub: why') from a __post_init__ becomes 'path.field: why'
+        # (the key's dotted path)
         text = str(exc)
-        head = text.split(':', 1)[0]
-        if path and head in fields:
+        head = re.match(r'[A-Za-z_]\w*', text.split(':', 1)[0])
+        if path and head is not None and head.group(0) in fields:
             raise ConfigError(f'{path}.{text}') from None
         raise ConfigError(f'{path + ": " if path else ""}{text}') from None
 
 
+def _plain(value):
+    """Return `value` as YAML would give it: dataclasses as mappings, sequences as lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = dataclasses.asdict(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, Sequence) and not isinstance(value, (str, bytes)):
+        return [_plain(v) for v in value]   # tuples, lists, array.array (ROS parameters)
+    return value
+
+
 def to_dict(obj) -> dict:
     """Inverse of `from_dict`: a plain mapping (tuples as lists) for YAML or JSON."""
-    def plain(value):
-        if isinstance(value, (tuple, list)):
-            return [plain(v) for v in value]
-        if isinstance(value, dict):
-            return {k: plain(v) for k, v in value.items()}
-        return value
-    return plain(dataclasses.asdict(obj))
+    return _plain(obj)
 
 
 def rig_from_dict(data, source='') -> RigConfig:
     """
     Build a `RigConfig` from a mapping (e.g. the ``rig`` of a bag's ``/rig/info`` JSON).
 
-    Validation is that of `load_rig` (`from_dict`): a ConfigError names ``source`` and the key.
+    Validation is that of `load_rig` (`from_dict`): a ConfigError names ``source`` and the key;
+    a rig of the first form is upgraded with a warning naming ``source``.
     """
     try:
-        return from_dict(RigConfig, data)
+        return from_dict(RigConfig, RigConfig.upgrade(data, source))
     except ConfigError as exc:
         raise ConfigError(f'{source}: {exc}' if source else str(exc)) from None
+
+
+_KEY_PART = re.compile(r'([A-Za-z_]\w*)((?:\[\d+\])*)')
+
+
+def _key_parts(key: str) -> list:
+    """Split a dotted key (``bearings[0].stiffness_n_per_m``) into names and list indices."""
+    parts = []
+    for segment in str(key).split('.'):
+        match = _KEY_PART.fullmatch(segment)
+        if match is None:
+            raise ConfigError(f'{key}: not a dotted key (such as crack.depth or '
+                              'bearings[0].stiffness_n_per_m)')
+        parts.append(match.group(1))
+        parts += [int(i) for i in re.findall(r'\[(\d+)\]', match.group(2))]
+    return parts
+
+
+def _set_key(data: dict, key: str, value) -> None:
+    """Set dotted `key` of the plain mapping `data` to `value` (missing mappings are made)."""
+    parts = _key_parts(key)
+    node, where = data, ''
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(part, int):
+            if not isinstance(node, list):
+                raise ConfigError(f'{key}: {where} is not a list')
+            if not 0 <= part < len(node):
+                raise ConfigError(f'{key}: {where} has {len(node)} items (indices 0..'
+                                  f'{len(node) - 1})')
+            where = f'{where}[{part}]'
+        else:
+            if not isinstance(node, dict):
+                raise ConfigError(f'{key}: {where} is not a mapping')
+            where = f'{where}.{part}' if where else part
+            if not last and part not in node:
+                node[part] = {}   # a new entry of a mapping-typed key (exciters.NAME)
+        if last:
+            node[part] = value
+        else:
+            node = node[part]
+
+
+def override(cfg, overrides: dict, labels: dict = None):
+    """
+    Return parameter set `cfg` with the keys in `overrides` ({dotted key: value}) changed.
+
+    The one way the CLI options, the rig node's parameters and `demo` change a loaded
+    configuration: the values go through `from_dict` as if they were in the file (types,
+    ranges and the cross-field checks; a mapping or a dataclass replaces the key's whole
+    value), in the order given. A ConfigError names the dotted key, after ``labels[key]``
+    when given (the option or parameter the value came from: ``--crack-depth: crack.depth:
+    0.7 is out of range (must be <= 0.5)``).
+    """
+    if not overrides:
+        return cfg
+    labels = labels or {}
+    data = to_dict(cfg)
+    for key, value in overrides.items():
+        try:
+            _set_key(data, key, _plain(value))
+        except ConfigError as exc:
+            raise ConfigError(f'{labels[key]}: {exc}' if key in labels else str(exc)) from None
+    try:
+        return from_dict(type(cfg), data)
+    except ConfigError as exc:
+        text = str(exc)
+        for key in sorted(overrides, key=len, reverse=True):   # the most specific key first
+            if key in labels and re.match(rf'(unknown key |missing key )?{re.escape(key)}\b',
+                                          text):
+                raise ConfigError(f'{labels[key]}: {text}') from None
+        raise
+
+
+def _strip_optional(typ):
+    """Return X of Optional[X], else `typ`."""
+    if typing.get_origin(typ) is typing.Union:
+        (typ,) = [a for a in typing.get_args(typ) if a is not type(None)]
+    return typ
+
+
+def field_at(cls, key: str):
+    """
+    Return the dataclass Field that dotted `key` names in parameter set `cls`.
+
+    ``field_at(MonitorConfig, 'judge.danger_windows')``; through a list or a mapping of sets
+    give the item (``bearings[0].node``, ``exciters.shaker.waveform``).
+    """
+    typ, found = cls, None
+    for part in _key_parts(key):
+        typ = _strip_optional(typ)
+        origin = typing.get_origin(typ)
+        if origin is tuple and isinstance(part, int):
+            typ = typing.get_args(typ)[0]
+        elif origin is dict and isinstance(part, str):
+            typ = typing.get_args(typ)[1]   # `part` is the entry's name
+        elif dataclasses.is_dataclass(typ) and isinstance(part, str):
+            fields = {f.name: f for f in dataclasses.fields(typ)}
+            if part not in fields:
+                raise ConfigError(f'{key}: unknown key {part!r} (known: '
+                                  f'{", ".join(sorted(fields))})')
+            found, typ = fields[part], typing.get_type_hints(typ)[part]
+        else:
+            raise ConfigError(f'{key}: {part!r} does not name a field')
+    if found is None:
+        raise ConfigError(f'{key}: names no field')
+    return found
+
+
+def field_default(f):
+    """Return the default of dataclass Field `f` (dataclasses.MISSING if it has none)."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return dataclasses.MISSING
 
 
 def config_differences(a, b) -> list:
@@ -662,11 +857,48 @@ def config_differences(a, b) -> list:
     return walk(plain(a), plain(b), '')
 
 
-def load_yaml(path, cls=RigConfig, section=None):
-    """
-    Load dataclass `cls` from a YAML file (optionally from one top-level `section`).
+def deep_merge(base: dict, over: dict) -> dict:
+    """Return `base` with `over` merged in: mappings key by key, anything else replaces."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
-    Raises ConfigError naming the file and the key for any problem.
+
+EXTENDS = 'extends'   # the top-level key naming the file a config file varies
+
+
+def _base_path(path: Path, name) -> Path:
+    """Return the file `extends: name` of `path` names (beside it, else a packaged one)."""
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f'{path}: {EXTENDS}: expected a file name, got {name!r}')
+    local = path.parent / name
+    if local.is_file() and local.resolve() != path.resolve():
+        return local
+    if Path(name).name == name:   # a bare name: a packaged config file (a my/monitor.yaml
+        # with `extends: monitor.yaml` varies the packaged one)
+        try:
+            return packaged_config_path(name)
+        except (OSError, ValueError):
+            pass
+    if local.is_file():
+        raise ConfigError(f'{path}: {EXTENDS}: {name!r} is the file itself')
+    raise ConfigError(f'{path}: {EXTENDS}: {name!r} not found (neither {local} nor a packaged '
+                      'config file)')
+
+
+def read_config(path, _chain=()) -> object:
+    """
+    Return the parsed YAML of config file `path`, its ``extends:`` base merged under it.
+
+    ``extends: monitor.yaml`` at the top of a file makes it a variant: the base (a path
+    relative to the file, else a packaged config name; it may extend another) is read, and
+    the file's keys are merged over it (`deep_merge`: mappings key by key, a list or a scalar
+    replaces). A missing or unreadable base, or a cycle of ``extends``, is a ConfigError naming
+    the file.
     """
     path = Path(path)
     try:
@@ -677,12 +909,39 @@ def load_yaml(path, cls=RigConfig, section=None):
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ConfigError(f'{path}: not valid YAML ({exc})') from None
+    if not isinstance(data, dict) or EXTENDS not in data:
+        return data
+    data = dict(data)
+    name = data.pop(EXTENDS)
+    base_path = _base_path(path, name)
+    chain = _chain + (path.resolve(),)
+    if base_path.resolve() in chain:
+        loop = ' -> '.join(str(p) for p in chain + (base_path.resolve(),))
+        raise ConfigError(f'{path}: {EXTENDS}: {name!r} makes a cycle ({loop})')
+    base = read_config(base_path, chain)
+    if not isinstance(base, dict):
+        raise ConfigError(f'{path}: {EXTENDS}: {base_path} is not a mapping of sections')
+    return deep_merge(base, data)
+
+
+def load_yaml(path, cls=RigConfig, section=None):
+    """
+    Load dataclass `cls` from a YAML file (optionally from one top-level `section`).
+
+    The file may extend another (`read_config`). Raises ConfigError naming the file and the
+    dotted key from the file's top (``monitor.detector.false_alarm_rate``) for any problem; a
+    rig of the first form is upgraded with a warning naming the file.
+    """
+    path = Path(path)
+    data = read_config(path)
     if section is not None:
         if not isinstance(data, dict) or section not in data:
             raise ConfigError(f'{path}: missing section {section!r}')
         data = data[section]
     try:
-        return from_dict(cls, data)
+        if hasattr(cls, 'upgrade'):
+            data = cls.upgrade(data, str(path))
+        return from_dict(cls, data, section or '')   # keys named from the file's top
     except ConfigError as exc:
         raise ConfigError(f'{path}: {exc}') from None
 

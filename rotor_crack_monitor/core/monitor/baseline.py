@@ -241,7 +241,7 @@ def check_configurations(baseline, path, rig: dict = None, monitor: dict = None)
             continue
         lacks = []
         diff = config_mod.config_differences(
-            _stored_config(name, getattr(baseline, name), lacks), want)
+            _stored_config(name, getattr(baseline, name), lacks, f'{path} ({name})'), want)
         if lacks and not diff:
             shown = ', '.join(lacks[:8]) + (f' and {len(lacks) - 8} more' if len(lacks) > 8
                                             else '')
@@ -257,17 +257,18 @@ def check_configurations(baseline, path, rig: dict = None, monitor: dict = None)
                 ' calibrate again with this configuration')
 
 
-def _stored_config(name: str, stored, lacks: list = None):
+def _stored_config(name: str, stored, lacks: list = None, source: str = ''):
     """
     Return a baseline's stored configuration in today's form, to compare with the running one.
 
     A rig is read as a rig file is (`config.rig_from_dict`: the first rig form upgraded, its
-    defaults filled in); a monitor configuration gets the defaults of keys it lacks. A rig that
-    no longer loads is compared as stored (it then differs).
+    defaults filled in; the first form with a warning naming `source`); a monitor configuration
+    gets the defaults of keys it lacks. A rig that no longer loads is compared as stored (it
+    then differs).
     """
     if name == 'rig' and isinstance(stored, dict):
         try:
-            return config_mod.to_dict(config_mod.rig_from_dict(stored))
+            return config_mod.to_dict(config_mod.rig_from_dict(stored, source))
         except config_mod.ConfigError:
             return stored
     return _with_defaults(stored, _default_config(name), lacks)

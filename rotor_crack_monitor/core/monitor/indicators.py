@@ -55,6 +55,7 @@ from dataclasses import field
 import numpy as np
 import scipy.stats
 
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import non_negative
 from rotor_crack_monitor.core.model.config import positive
 
@@ -74,6 +75,10 @@ class IndicatorSettings:
         'min': 0.0, 'doc': 'window length in shaft revolutions [rev]; 0: window_s (seconds)'})
     hop_revolutions: float = field(default=27.0, metadata=positive(
         'revolutions between window starts [rev] (with window_revolutions > 0)'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
     @property
     def order_domain(self) -> bool:
@@ -103,6 +108,10 @@ class DetectorSettings:
         'min': 1e-12, 'max': 0.5, 'doc': 'bank-wide false-alarm probability per window [-]'})
     harmonics: tuple[int, ...] = field(default=(2, 3, 4), metadata={
         'doc': 'harmonic orders k of x_hat_a in the statistic'})
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
 
 def hann(n: int) -> np.ndarray:

@@ -19,6 +19,7 @@ import typing
 
 import numpy as np
 
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
@@ -43,7 +44,8 @@ class LocaliserSettings:
         'doc': 'candidates scoring at least this fraction of the top score are ambiguous [-]'})
 
     def __post_init__(self):
-        """Check the method and score names."""
+        """Check the ranges and the method and score names."""
+        check_fields(self)
         if self.method not in METHODS:
             raise ValueError(f'method {self.method!r}: use one of {METHODS}')
         if self.score not in SCORES:

@@ -82,6 +82,7 @@ import numpy as np
 
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.analysis import frequency_response
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor.indicators import hann
 from rotor_crack_monitor.core.monitor.indicators import Indicators
@@ -111,7 +112,8 @@ class MatchedLocaliserSettings:
                'coefficient of harmonic k'})
 
     def __post_init__(self):
-        """Check the force model."""
+        """Check the ranges and the force model."""
+        check_fields(self)
         if self.force_model not in FORCE_MODELS:
             raise ValueError(f'force_model {self.force_model!r}: use one of {FORCE_MODELS}')
 

@@ -55,6 +55,7 @@ import scipy.signal
 
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.assembly import RotorModel
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import non_negative
 from rotor_crack_monitor.core.model.config import positive
 from rotor_crack_monitor.core.model.reduction import ReducedModel
@@ -81,6 +82,10 @@ class AuxiliaryParams:
     damping_n_s_per_m: float = field(default=0.0, metadata=non_negative('da [N s/m]'))
     coupling_x_n_per_m: float = field(default=1.0, metadata={'doc': 'kfx [N/m], on x of node q'})
     coupling_y_n_per_m: float = field(default=1.0, metadata={'doc': 'kfy [N/m], on y of node q'})
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
     @property
     def natural_frequency_hz(self) -> float:
@@ -119,7 +124,8 @@ class ObserverSettings:
         'least scaled PBH margin accepted [-]'))
 
     def __post_init__(self):
-        """Check the choices."""
+        """Check the ranges and the choices."""
+        check_fields(self)
         if self.gain_design not in GAIN_DESIGNS:
             raise ObserverDesignError(f'gain_design {self.gain_design!r}: use one of '
                                       f'{GAIN_DESIGNS}')

@@ -37,6 +37,7 @@ from dataclasses import field
 import numpy as np
 import scipy.stats
 
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.monitor.indicators import hann
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.location import Location
@@ -54,6 +55,10 @@ class BaselineSettings:
         'min': 0.0, 'max': 1.0,
         'doc': 'probe elements whose 2X-change share is at least this fraction of the top '
                'are ambiguous [-]'})
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        check_fields(self)
 
 
 def probe_coefficients(probes_m: np.ndarray, angle_rad: np.ndarray,

@@ -41,7 +41,8 @@ class ChangeSettings:
                       'window alone; 10 = 10 s at the default 1 s hop)'))
 
     def __post_init__(self):
-        """Check the statistic name."""
+        """Check the ranges and the statistic name."""
+        config_mod.check_fields(self)
         if self.alarm_statistic not in ('glr', 'hotelling'):
             raise config_mod.ConfigError(
                 f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
@@ -61,6 +62,10 @@ class TransientSettings:
         0.0, 10.0, doc='relative speed span of a record above which calibrate learns a '
                        'transient baseline [-]'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
 
 @dataclass(frozen=True)
 class JudgeSettings:
@@ -79,6 +84,10 @@ class JudgeSettings:
                        'window from the design speed beyond which it is not judged [-] (the '
                        'observers and the noise model are designed at one speed); with one, '
                        'windows outside schedule.speed_range_hz are not judged'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
 
 
 @dataclass(frozen=True)

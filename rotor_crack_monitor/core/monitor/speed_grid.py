@@ -7,6 +7,7 @@ from dataclasses import field
 
 import numpy as np
 
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import positive
 
@@ -30,7 +31,8 @@ class ScheduleSettings:
         'largest speed step of the gain continuation from the anchor design [Hz]'))
 
     def __post_init__(self):
-        """Check the range and the choice."""
+        """Check the ranges, the speed range and the choice."""
+        check_fields(self)
         if self.interpolation not in INTERPOLATIONS:
             raise ConfigError(f'interpolation {self.interpolation!r}: use one of '
                               f'{INTERPOLATIONS}')

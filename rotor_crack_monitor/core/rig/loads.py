@@ -26,6 +26,7 @@ from dataclasses import field
 
 import numpy as np
 
+from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import non_negative
 
@@ -49,7 +50,8 @@ class AmbTone:
     direction: str = field(default='x', metadata={'doc': "'x', 'y' or 'rotating'"})
 
     def __post_init__(self):
-        """Check the direction name."""
+        """Check the ranges and the direction name."""
+        check_fields(self)
         _check_direction(self.direction, 'direction')
 
     def phasor(self) -> np.ndarray:
@@ -76,7 +78,8 @@ class AmbExcitation:
     tones: tuple[AmbTone, ...] = field(default=(), metadata={'doc': 'multisine tones'})
 
     def __post_init__(self):
-        """Check the waveform and direction names and that a multisine has tones."""
+        """Check the ranges, the waveform and direction names and that a multisine has tones."""
+        check_fields(self)
         if self.waveform not in WAVEFORMS:
             raise ConfigError(f'waveform: unknown {self.waveform!r} (known: '
                               f'{", ".join(WAVEFORMS)})')

@@ -133,7 +133,8 @@ class ProbeRunout:
         0.0, 1.0, doc='per probe and order, |R| = pp/2 (1 + s u), u uniform in [-1, 1] [-]'))
 
     def __post_init__(self):
-        """Check the amplitudes (finite, >= 0, at most 8 orders)."""
+        """Check the ranges and the amplitudes (finite, >= 0, at most 8 orders)."""
+        config_mod.check_fields(self)
         if len(self.peak_to_peak_m) > N_HARMONICS_MAX:
             raise ConfigError(f'peak_to_peak_m: at most {N_HARMONICS_MAX} orders, got '
                               f'{len(self.peak_to_peak_m)}')
@@ -151,6 +152,10 @@ class ProbeSensitivity:
 
     spread: float = field(default=0.0, metadata=config_mod._spec(
         0.0, 0.5, doc='half-width s of the uniform gain error, g = 1 + s u [-] (0.03: +-3 %)'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
 
     @property
     def is_zero(self) -> bool:
@@ -170,7 +175,8 @@ class ProbeNoise:
         'lowest relaxation corner f_lo: the 1/f PSD flattens below it [Hz]'))
 
     def __post_init__(self):
-        """Check that the 1/f band is not empty."""
+        """Check the ranges and that the 1/f band is not empty."""
+        config_mod.check_fields(self)
         if self.pink_corner_hz > 0.0 and not self.pink_lowest_hz < self.pink_corner_hz:
             raise ConfigError(f'pink_lowest_hz: {self.pink_lowest_hz!r} must be below '
                               f'pink_corner_hz = {self.pink_corner_hz!r}')
@@ -210,7 +216,8 @@ class ShaftAsymmetry:
         'doc': 'angle of the weak direction from the shaft reference mark [rad]'})
 
     def __post_init__(self):
-        """Check the element numbers (>= 1, distinct)."""
+        """Check the ranges and the element numbers (>= 1, distinct)."""
+        config_mod.check_fields(self)
         if len(set(self.elements)) != len(self.elements):
             raise ConfigError(f'elements: {list(self.elements)} repeats an element')
         for i, e in enumerate(self.elements):
@@ -239,7 +246,8 @@ class CouplingMisalignment:
         'doc': 'phases [p_x, p_y] of the 2X force, F = A cos(2 phi + p) [rad]'})
 
     def __post_init__(self):
-        """Check that every vector has two finite entries (amplitudes >= 0)."""
+        """Check the node and that every vector has two finite entries (amplitudes >= 0)."""
+        config_mod.check_fields(self)
         for name in ('force_1x_n', 'force_2x_n'):
             _check_tuple(getattr(self, name), name, 2, 0.0)
         for name in ('phase_1x_rad', 'phase_2x_rad'):
@@ -277,6 +285,10 @@ class UnbalanceDrift:
         'the OU process is drawn every update_period_s (a whole number of samples), a C1 '
         'quadratic B-spline in between [s]'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
     @property
     def is_zero(self) -> bool:
         """True when the unbalance is constant."""
@@ -295,6 +307,10 @@ class SpeedJitter:
         'the OU process is drawn every update_period_s (a whole number of samples), a C1 '
         'quadratic B-spline in between [s]'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
     @property
     def is_zero(self) -> bool:
         """True at constant speed."""
@@ -306,7 +322,7 @@ class NuisanceSettings:
     """Every nuisance of the simulated rig; the default (all zero) is the ideal rig."""
 
     seed: int = field(default=0, metadata=config_mod._spec(
-        0, None, doc='seed of the drawn runout, sensitivities and random processes (>= 0)'))
+        0, None, doc='seed of the drawn runout, sensitivities and random processes [-]'))
     machine_seed: int = field(default=-1, metadata=config_mod._spec(
         -1, None, doc='seed of what belongs to the machine, not the run (runout vectors, '
                       'probe gains); -1: seed. Runs of one machine share it, so a baseline '
@@ -319,15 +335,19 @@ class NuisanceSettings:
     unbalance_drift: UnbalanceDrift = field(default_factory=UnbalanceDrift)
     speed_jitter: SpeedJitter = field(default_factory=SpeedJitter)
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
     @classmethod
     def from_config(cls, value, path=''):
         """
         Build from a YAML value: a preset name, or a mapping of fields over `preset`.
 
-        ``nuisances: typical`` is the preset; ``{preset: typical, noise: {white_rms_m: 1e-6}}``
-        is the preset with those fields replaced (nested mappings merge key by key); a mapping
-        without `preset` starts from 'none'. Unknown keys and bad values are ConfigError
-        naming the key.
+        ``nuisances: typical`` is the preset ('none', 'typical' or 'severe'); ``{preset:
+        typical, noise: {white_rms_m: 1e-6}}`` is the preset with those fields replaced (nested
+        mappings merge key by key); a mapping without `preset` starts from 'none'. Unknown keys
+        and bad values are ConfigError naming the key.
         """
         if isinstance(value, str):
             return preset(value, path)
@@ -336,7 +356,8 @@ class NuisanceSettings:
                               f'{type(value).__name__}')
         value = dict(value)
         base = preset(value.pop('preset', 'none'), f'{path}.preset' if path else 'preset')
-        return config_mod.from_dict(cls, _merge(config_mod.to_dict(base), value), path)
+        return config_mod.from_dict(cls, config_mod.deep_merge(config_mod.to_dict(base), value),
+                                    path)
 
     @property
     def probe_side_is_zero(self) -> bool:
@@ -348,17 +369,6 @@ class NuisanceSettings:
         """True for the ideal rig (no nuisance at all)."""
         return (self.probe_side_is_zero and self.asymmetry.is_zero and self.misalignment.is_zero
                 and self.unbalance_drift.is_zero and self.speed_jitter.is_zero)
-
-
-def _merge(base: dict, over: dict) -> dict:
-    """Return `base` with `over` merged in (nested dicts key by key; unknown keys kept)."""
-    out = dict(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
 
 
 TYPICAL_ASYMMETRY = 0.04  # relative stiffness difference d [-]: ~0.5 um pp 2X at the probes

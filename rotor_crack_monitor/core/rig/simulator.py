@@ -69,16 +69,19 @@ SPEED_TOLERANCE_HZ = 5.0
 class CrackSpec:
     """A breathing crack; depth 0 is the healthy rotor."""
 
-    element: int = field(default=16, metadata={'doc': 'cracked element number (1-based)'})
+    element: int = field(default=16, metadata=config_mod._spec(
+        1, None, doc='cracked element number (1-based; on the shaft: 1..n_elements)'))
     depth: float = field(default=0.4, metadata=config_mod._spec(
-        0.0, crack_mod.MAX_DEPTH, doc='mu = a/(2R) [-] (0.4 is the paper\'s "40 % crack")'))
+        0.0, crack_mod.MAX_DEPTH, doc='crack depth mu = a/(2R) [-]; 0 = healthy rotor (0.4 is '
+                                      'the paper\'s "40 % crack")'))
     phase_rad: float = field(default=0.0, metadata={
         'doc': 'crack phase [rad]: f = (1 - cos(phi - phase))/2, open at phi = phase + pi'})
     route: str = field(default=crack_mod.DEFAULT_ROUTE, metadata={
         'doc': "depth-to-stiffness route: 'mayes_davies', 'segment', 'mayes_davies_face'"})
 
     def __post_init__(self):
-        """Check the route name and the element number's lower bound."""
+        """Check the ranges, the route name and the element number's lower bound."""
+        config_mod.check_fields(self)
         if self.route not in crack_mod.ROUTES:
             raise ConfigError(f'route: unknown {self.route!r} (known: '
                               f'{", ".join(crack_mod.ROUTES)})')
@@ -94,13 +97,15 @@ class SimulationSettings:
     sample_rate_hz: float = field(default=1000.0, metadata=positive('output sample rate [Hz]'))
     noise_std_m: float = field(default=0.0, metadata=non_negative(
         'std of white noise added to each probe [m]'))
-    seed: int = field(default=0, metadata=config_mod._spec(0, None, doc='noise seed (>= 0)'))
+    seed: int = field(default=0, metadata=config_mod._spec(
+        0, None, doc='seed of the white probe noise (noise_std_m) [-]'))
     start: str = field(default='steady', metadata={'doc': "'steady', 'static' or 'rest'"})
     harmonics: int = field(default=20, metadata=config_mod._spec(
         1, 200, doc='harmonic-balance orders kept for the steady start'))
 
     def __post_init__(self):
-        """Check the start name and that the sample period is a whole number of steps."""
+        """Check the ranges, the start name and that the sample period is whole steps."""
+        config_mod.check_fields(self)
         if self.start not in STARTS:
             raise ConfigError(f'start: unknown {self.start!r} (known: {", ".join(STARTS)})')
         self.decimation  # noqa: B018 - raises ConfigError for a non-integer ratio
@@ -203,6 +208,7 @@ class CrackGrowth:
                               f'{self.duration_s!r}')
         if not self.interval_s > 0.0:
             raise ConfigError(f'interval_s: {self.interval_s!r} must be > 0 s')
+        config_mod.check_fields(self)   # after: the messages above name the rig parameter
 
 
 def default_simulation_path():
