@@ -48,6 +48,7 @@ from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.judge import Judge
+from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 from rotor_crack_monitor.core.monitor.stream import WindowJoiner
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -60,14 +61,14 @@ PARAMS = CONFIG_PARAMS + (
                  read_only=True),
     common.Param('stale_timeout_s', 5.0, 'a candidate silent this long is STALE [s]',
                  0.1, 3600.0),
-    common.Param('danger_windows', 0, 'consecutive detected windows that raise ERROR and '
-                 'publish the location [-]; 0 = judge.danger_windows of the monitor config '
-                 '(5)', 0, 1000, read_only=True),
-    common.Param('speed_tolerance', -1.0, 'without a speed schedule in the monitor config: '
-                 'relative departure of the mean speed of a window from the design speed '
-                 'beyond which it is not judged [-]; with one, windows outside its '
-                 'speed_range_hz are not judged; < 0 = judge.speed_tolerance of the monitor '
-                 'config (0.05)', -1.0, 10.0, read_only=True),
+    # the judge's settings, from the monitor config's schema; the sentinel default keeps
+    # the monitor config's value (one override path: common.apply_parameters)
+    common.Param.from_field(MonitorConfig, 'judge.danger_windows', name='danger_windows',
+                            note='0 = the monitor config value', default=0, minimum=0,
+                            unset=(0,), read_only=True),
+    common.Param.from_field(MonitorConfig, 'judge.speed_tolerance', name='speed_tolerance',
+                            note='< 0 = the monitor config value', default=-1.0, minimum=-1.0,
+                            unset=(-1.0,), read_only=True),
     common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
                  "detect and locate the change against it; '' = none", read_only=True),
     common.Param('learn_baseline_s', 0.0, 'learn the baseline from the first this many '
@@ -87,7 +88,7 @@ class Localiser(Node):
         super().__init__('localiser', **kwargs)
         p = common.declare_parameters(self, PARAMS)
         shared = SharedModels(p['rig_config'], p['monitor_config'])
-        self.monitor = shared.monitor
+        self.monitor = common.apply_parameters(shared.monitor, PARAMS, p)
         candidates = [q for q in p['candidates'] if q] or \
             list(settings_mod.monitor_candidates(shared.monitor, shared.rig))
         # the bank the observers run (scheduled when the monitor has a speed range), as
@@ -116,10 +117,7 @@ class Localiser(Node):
             if save.exists():
                 raise ValueError(f'localiser: baseline_out {save} exists (never overwritten)')
         self.judge = Judge(shared.model, self.bank, self.monitor, shared.rig,
-                           self._window_samples, baseline, p['learn_baseline_s'], save,
-                           danger_windows=p['danger_windows'] or None,
-                           speed_tolerance=(p['speed_tolerance']
-                                            if p['speed_tolerance'] >= 0 else None))
+                           self._window_samples, baseline, p['learn_baseline_s'], save)
         self._baseline_name = p['baseline'] or (str(save) if save else '')
         self._learner = None   # thread running judge.learn()
         self._channels = None

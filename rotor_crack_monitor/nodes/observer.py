@@ -77,6 +77,7 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.reduction import reduce_model
 from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
+from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 from rotor_crack_monitor.core.monitor.stream import BankStream
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
@@ -91,15 +92,15 @@ CONFIG_PARAMS = (
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidate', 16, 'candidate node q of this observer (1-based)', 1, 10000,
                  read_only=True),
-    common.Param('speed_tolerance', -1.0, 'without a speed schedule in the monitor config: '
-                 'relative departure of the measured shaft speed from the design speed that '
-                 'raises WARN (estimates not valid) [-]; with one, its speed_range_hz is '
-                 'the valid range; < 0 = judge.speed_tolerance of the monitor config (0.05)',
-                 -1.0, 10.0),
-    common.Param('speed_step_hz', 0.0, 'a change of the measured shaft speed between two '
-                 'consecutive samples above this is a speed step: WARN and the observers '
-                 'restart at it [Hz]; 0 = stream.speed_step_hz of the monitor config (1.0)',
-                 0.0, 1e6),
+    # sentinel defaults keep the monitor config's judge.speed_tolerance and
+    # stream.speed_step_hz; per observer and settable at run time
+    common.Param.from_field(MonitorConfig, 'judge.speed_tolerance', name='speed_tolerance',
+                            note='here: the departure that raises WARN (estimates not valid); '
+                                 '< 0 = the monitor config value', default=-1.0, minimum=-1.0,
+                            unset=(-1.0,)),
+    common.Param.from_field(MonitorConfig, 'stream.speed_step_hz', name='speed_step_hz',
+                            note='0 = the monitor config value', default=0.0, minimum=0.0,
+                            unset=(0.0,)),
     common.Param('stale_timeout_s', 2.0, 'no rig data for this long after data has flowed is '
                  'STALE; later data is a new run [s]', 0.1, 3600.0),
 )
