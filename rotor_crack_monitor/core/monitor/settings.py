@@ -82,6 +82,10 @@ class StreamSettings:
         1.0, 1e6, exclusive_minimum=True, doc='a step between samples above this many sample '
                                               'periods is a gap: the observers restart [-]'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
 
 @dataclass(frozen=True)
 class JudgeSettings:
