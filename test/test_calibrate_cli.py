@@ -114,3 +114,24 @@ def test_bad_baselines_and_records_are_refused(bags, tmp_path, capsys):
     assert cli.main(['calibrate', str(bags['healthy']), '--out', str(bags['baseline'])]) == 2
     assert 'never overwritten' in capsys.readouterr().err
     assert bags['baseline'].read_text() == before
+
+
+def test_report_judges_as_analyze_against_the_baseline(bags, tmp_path, capsys):
+    """`report --baseline` writes the verdict `analyze --baseline` prints, to the key."""
+    for name in ('later', 'changed'):
+        capsys.readouterr()
+        assert cli.main(['analyze', str(bags[name]), '--baseline', str(bags['baseline']),
+                         '--json']) == 0
+        analysis = json.loads(capsys.readouterr().out)
+        out = tmp_path / f'report_{name}'
+        assert cli.main(['report', str(bags[name]), '--baseline', str(bags['baseline']),
+                         '--out', str(out)]) == 0
+        written = json.loads((out / 'analysis.json').read_text())
+        assert written == analysis
+        assert written['baseline']['kind'] == 'constant_speed'
+        page = (out / 'report.html').read_text()
+        headline = 'Crack detected' if analysis['detected'] else 'No crack detected'
+        assert headline in page
+    # the healthy record is not a crack against its baseline; the changed one is
+    assert not json.loads((tmp_path / 'report_later' / 'analysis.json').read_text())['detected']
+    assert json.loads((tmp_path / 'report_changed' / 'analysis.json').read_text())['detected']

@@ -153,19 +153,19 @@ def test_speed_step_restarts_at_its_sample(context, tmp_path):
 
 
 def test_parameters_reach_the_pipeline(context):
-    """A set speed_step_hz or speed_tolerance takes effect; the bank uses the smallest step."""
+    """A set speed_step_hz or speed_tolerance takes effect; the stream uses the smallest step."""
     _shared, pipeline, _rows = _pipeline(context)
     obs = pipeline.observers
-    assert pipeline.speed_step_rad_s == pytest.approx(2 * np.pi * 1.0)
+    assert pipeline.stream.speed_step_rad_s == pytest.approx(2 * np.pi * 1.0)
     obs[0].set_parameters([Parameter('speed_step_hz', value=5.0),
                            Parameter('speed_tolerance', value=0.1)])
-    assert pipeline.speed_step_rad_s == pytest.approx(2 * np.pi * 1.0)   # the others: 1 Hz
+    assert pipeline.stream.speed_step_rad_s == pytest.approx(2 * np.pi * 1.0)   # the others: 1 Hz
     for o in obs[1:]:
         o.set_parameters([Parameter('speed_step_hz', value=3.0)])
-    assert pipeline.speed_step_rad_s == pytest.approx(2 * np.pi * 3.0)
+    assert pipeline.stream.speed_step_rad_s == pytest.approx(2 * np.pi * 3.0)
     assert pipeline.speed_tolerance.tolist() == [0.1, 0.05, 0.05]
     assert not obs[0].set_parameters([Parameter('speed_step_hz', value=-1.0)])[0].successful
-    assert pipeline.speed_step_rad_s == pytest.approx(2 * np.pi * 3.0)
+    assert pipeline.stream.speed_step_rad_s == pytest.approx(2 * np.pi * 3.0)
 
 
 def test_status_refreshed_in_place_says_what_a_new_one_says(context):
