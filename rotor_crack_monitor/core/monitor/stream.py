@@ -91,6 +91,8 @@ class BankStream:
         self.gaps = 0                   # restarts after a gap [-]
         self.speed_steps = 0            # restarts at a speed step [-]
         self.samples_processed = np.zeros(bank.n_candidates, dtype=np.int64)
+        self._all_columns = np.ones(bank.n_candidates, bool)
+        self._all_columns.flags.writeable = False   # shared by every step's outputs
         self.measured_speed_rad_s = None
         self._last_t = None             # last processed sample time [s]
         self._last_speed = None         # measured speed of that sample [rad/s]
@@ -122,9 +124,14 @@ class BankStream:
                 f'{t[0]:.4f} s', 'gap', float(t[0])))
         speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
         before = speed[0] if self._last_speed is None else self._last_speed
-        jump = np.abs(np.diff(speed, prepend=before))
+        jump = np.empty_like(speed)
+        jump[0] = speed[0] - before
+        np.subtract(speed[1:], speed[:-1], out=jump[1:])
+        np.abs(jump, out=jump)
+        steps = np.flatnonzero(jump > self.speed_step_rad_s) if jump.max() > \
+            self.speed_step_rad_s else ()   # one reduction in the common case: no step
         start = 0
-        for k in np.flatnonzero(jump > self.speed_step_rad_s):
+        for k in steps:
             if k > start:
                 self._run(record.samples(start, k), step)
             prev = speed[k - 1] if k else before
@@ -142,7 +149,10 @@ class BankStream:
         self.measured_speed_rad_s = float(np.mean(record.shaft_speed_rad_s))
         out = self.bank.update(record)
         x, v = out.aux_displacement, out.aux_velocity
-        finite = np.isfinite(x).all(axis=0) & np.isfinite(v).all(axis=0)
+        if np.isfinite(x.sum() + v.sum()):   # all finite (a sum that overflows: checked below)
+            finite = self._all_columns
+        else:
+            finite = np.isfinite(x).all(axis=0) & np.isfinite(v).all(axis=0)
         if not finite.all():
             reason = (f'estimates not finite at t = {record.t_s[0]:.4f} s (input out of the '
                       'range of the model)')
@@ -161,7 +171,7 @@ class BankStream:
         self._last_speed = float(record.shaft_speed_rad_s[-1])
         self.samples_processed += len(out) * finite
         step.outputs.append((out, finite))
-        shared = finite & self.shared_columns
+        shared = finite if not self.alone else finite & self.shared_columns
         step.windows += [(w, shared) for w in self.accumulator.update(out)]
         for j, acc in self.alone.items():
             if finite[j]:
