@@ -63,3 +63,10 @@ monitor:
   judge:                              # how judged windows become the verdict, live and offline
     danger_windows: 5                 # consecutive detected windows: ERROR and the location
     speed_tolerance: 0.05             # no schedule: speed off the design by more is not judged [-]
+  health:                             # every channel OK / NOT OK from the data (docs/channel_health.md)
+    enabled: true                     # false: every channel taken as OK (no checks)
+    span_s: 0.5                       # segments of the rig clock the channels are judged over [s]
+    flat_pp_m: 1.0e-9                 # probe peak-to-peak at most this: dead (flat) [m]
+    linear_range_m: 0.002             # |y| above: outside the linear range (API 670 probe: 2 mm) [m]
+    plausible_pp_m: 0.002             # probe peak-to-peak above: implausible amplitude [m]
+    angle_tolerance: 0.02             # angle advance off the integrated speed by more: NOT OK [-]

@@ -142,6 +142,9 @@ def test_report_numbers_equal_analyze_json(rendered):
     assert f'element {analysis["located_element"]} ' in verdict
     assert f'confidence {analysis["confidence"]:.2f}' in verdict
     assert analysis['located_element'] == 16      # the bag's simulated crack
+    # the channel health table: every channel of the simulated rig OK
+    assert [c['state'] for c in analysis['channels']] == ['OK'] * 10
+    assert 'Every channel OK over the whole record.' in parser.text['section-channels']
 
 
 def test_vector_trends_recover_a_known_1x_2x_vector():

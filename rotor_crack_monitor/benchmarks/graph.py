@@ -108,7 +108,7 @@ def _offline_cpu_s(args) -> dict:
     all_blocks = list(record.blocks(args.block_size))
     paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, args.duration) / period_s)))]
 
-    stream = BankStream(bank, monitor.indicators, monitor.stream)   # what the nodes run
+    stream = BankStream(bank, monitor.indicators, monitor.stream, monitor.health)   # as nodes
 
     def cpu_s(blocks, step, pause_s):
         stream.restart('new run')

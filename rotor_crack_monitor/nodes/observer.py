@@ -147,7 +147,7 @@ class BankPipeline:
         self.dt = self.bank.sample_period_s
         self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
         self.indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
-        self.stream = BankStream(self.bank, monitor.indicators, monitor.stream)
+        self.stream = BankStream(self.bank, monitor.indicators, monitor.stream, monitor.health)
         # the force block carries one [Fx, Fy] per exciter of the rig config
         self.streams = tuple(contract.rig_streams(shared.rig).values())
         self.assembler = RigBlockAssembler(rig=shared.rig)

@@ -476,6 +476,22 @@ def headline(res) -> tuple:
                   f'judged, {res["detected_windows"]} over the threshold, none in ERROR')
 
 
+def channels_section(channels) -> str:
+    """Return the channel health table (``analyze --json`` ``channels``; '' without)."""
+    if not channels:
+        return ''
+    rows = [(c['name'], c['state'], f'{c["not_ok_s"]:.3g}', c['not_ok_windows'],
+             '; '.join(c['reasons']) or '-') for c in channels]
+    bad = [c['name'] for c in channels if c['state'] != 'OK']
+    note = (f'Channels NOT OK: {", ".join(bad)}. A window over NOT OK samples is not judged '
+            'and never located (docs/channel_health.md).' if bad
+            else 'Every channel OK over the whole record.')
+    return ('<section id="section-channels"><h2>Channel health (OK / NOT OK, as API 670 '
+            'monitors give each transducer channel)</h2>'
+            + _table(('channel', 'state', 'NOT OK [s]', 'windows not judged', 'reasons'), rows)
+            + f'<p class="note">{html.escape(note)}</p></section>')
+
+
 def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> str:
     """Return the HTML page of the report (figures: {id: base64 PNG})."""
     crack = (info.get('crack') if isinstance(info, dict) else None) or {}
@@ -518,6 +534,7 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
              f'<p class="verdict" style="border-color:{LEVEL_COLOURS[level]}" id="verdict">'
              f'{html.escape(verdict)}. Record verdict: <b>{level_name}</b>.</p>',
              _table(('run', ''), run_rows),
+             channels_section(res.get('channels') or []),
              '<p class="note">Conventions: displacement amplitudes in um peak-to-peak (2 x the '
              '0-peak amplitude of the harmonic fit); phase = lag in degrees [0, 360) relative '
              'to the measured shaft angle (the reference mark at angle 0): the kX component '

@@ -309,7 +309,8 @@ def fingerprint(rig, monitor) -> tuple:
     Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
     with the measured one, so restating the noise must not invalidate it),
     ``change.evidence_windows`` (how many windows the location averages), ``stream`` (gap and
-    speed-step handling) and ``judge`` (how judged windows become the verdict): nothing
+    speed-step handling), ``judge`` (how judged windows become the verdict) and ``health``
+    (the channel checks: a window with a NOT OK channel is never learned from): nothing
     learned depends on those.
     """
     rig_fp = None if rig is None else config_mod.to_dict(rig)
@@ -318,6 +319,7 @@ def fingerprint(rig, monitor) -> tuple:
     mon = config_mod.to_dict(monitor)
     mon.pop('stream', None)
     mon.pop('judge', None)
+    mon.pop('health', None)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()
                      if k != 'evidence_windows'}
@@ -492,7 +494,7 @@ def stored_monitor(baseline) -> MonitorConfig:
     Return the monitor configuration a baseline was learned with, as a `MonitorConfig`.
 
     What the fingerprint leaves out (the configured probe noise, the evidence windows, the
-    stream and judge settings) is read at its default; keys the file lacks likewise
+    stream, judge and health settings) is read at its default; keys the file lacks likewise
     (`_with_defaults`, with a `FormatUpgradeWarning` from the check on load).
     """
     stored = _with_defaults(baseline.monitor, _default_config('monitor'))

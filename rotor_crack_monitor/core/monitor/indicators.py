@@ -164,6 +164,9 @@ class Indicators:
     n_samples : na [-]
     revolutions : shaft revolutions spanned, (last - first angle) / 2 pi + one sample's
         share [rev]
+    not_ok : ((channel, (fault kind, ...)), ...) of the rig channels NOT OK over the
+        window's samples (`core.monitor.health`); empty: every channel OK. A window with one
+        is not judged (`core.monitor.judge`)
 
     """
 
@@ -182,6 +185,7 @@ class Indicators:
     speed_rad_s: float
     n_samples: int
     revolutions: float = float('nan')
+    not_ok: tuple = ()
 
     @property
     def harmonic_amplitudes_x(self) -> np.ndarray:

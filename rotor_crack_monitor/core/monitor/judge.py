@@ -8,7 +8,10 @@ decodes, joins and publishes), `analyze`, `report`, `calibrate`'s online twin an
 benchmark. `Judge.add` takes the bank's complete windows (`Indicators` over every candidate)
 in order and returns a `WindowVerdict` per window:
 
-1. **Gating**: a window whose indicators are not finite, whose mean speed lies outside the
+1. **Gating**: a window over samples of a rig channel that was NOT OK
+   (`core.monitor.health`: dead, clipped or out-of-range probe, implausible force or speed,
+   shaft angle inconsistent with the speed; `Indicators.not_ok`, reason 'channels y3, y4
+   NOT OK: dead (flat)'), whose indicators are not finite, whose mean speed lies outside the
    speeds the observers are valid at (`SpeedGate`: the schedule's range, or
    ``judge.speed_tolerance`` of the design speed without one), or outside the speeds a
    transient baseline was learned over, is *not judged*: no detection, no location, the
@@ -45,6 +48,7 @@ from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import transient
+from rotor_crack_monitor.core.monitor.health import faults_text
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
@@ -263,6 +267,9 @@ class Judge:
 
     def _not_judged(self, ind) -> str:
         """Why a window cannot be judged ('' when it can): gating, module docstring 1."""
+        not_ok = getattr(ind, 'not_ok', ())
+        if not_ok:
+            return faults_text(not_ok)
         arrays = (ind.harmonics_x, ind.mean_x, ind.std_x, ind.mean_v, ind.std_v)
         if not all(np.isfinite(a).all() for a in arrays):
             return 'non-finite indicators'

@@ -9,7 +9,8 @@ and the live graph. Records at constant speed pool their windows' probe coeffici
 that are speed transients of one profile (window speeds spanning more than
 ``transient.min_speed_span``) are each one healthy pass of a `TransientBaseline`
 (`transient.learn_transient`). A window the judge would not judge (off the observers' speed,
-non-finite) is never learned from: `calibrate` refuses the record, naming it.
+non-finite, over samples of a NOT OK channel: `health`) is never learned from: `calibrate`
+refuses the record, naming it.
 """
 
 import dataclasses
@@ -25,6 +26,7 @@ from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.baseline import fingerprint
 from rotor_crack_monitor.core.monitor.baseline import TRANSIENT_STATISTICS
 from rotor_crack_monitor.core.monitor.baseline import TransientBaseline
+from rotor_crack_monitor.core.monitor.health import faults_text
 from rotor_crack_monitor.core.monitor.judge import SpeedGate
 from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
 from rotor_crack_monitor.core.monitor.resample import at_rate
@@ -65,7 +67,7 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
     :param slow_roll: a slow-roll `RigRecord` to fit the probe runout on, or None.
     :param progress: optional wrapper of the block iterators (`progress.progress` style).
     :raises BaselineError: (a ValueError) too short, off-speed, mixed or identical records,
-        with what to do.
+        or records with NOT OK channels, with what to do.
     """
     model = build_model(rig)
     offline = OfflineMonitor.build(model, monitor)
@@ -76,6 +78,12 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
         runs.append(offline.windows(record, progress))
         record_s += len(record) * record.sample_period_s
     names = [sources[i] if i < len(sources) else f'record {i + 1}' for i in range(len(runs))]
+    for name, windows in zip(names, runs):
+        bad = [w for w in windows if w.not_ok]
+        if bad:
+            raise BaselineError(f'{name}: {len(bad)} of {len(windows)} windows over samples of '
+                                f'NOT OK channels ({faults_text(bad[0].not_ok)}): calibrate '
+                                'on records whose channels are all OK (docs/channel_health.md)')
     matched = change.matched_localiser(model, offline.bank.designs, monitor,
                                        offline.window_samples, design)
     speeds = [np.array([w.speed_rad_s for w in r]) for r in runs]

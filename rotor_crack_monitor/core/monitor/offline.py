@@ -46,14 +46,17 @@ class OfflineRun:
     """
     A record through the bank: complete windows, the stream's events, optionally the outputs.
 
-    ``windows``: `Indicators` of every complete bank window in order; ``events``: the
-    stream's `StreamEvent`s (restarts); ``outputs``: the `BankOutput` of the whole record
-    (the columns not finite zeroed) when asked for, else None.
+    ``windows``: `Indicators` of every complete bank window in order (``not_ok``: the
+    channels NOT OK over its samples); ``events``: the stream's `StreamEvent`s (restarts);
+    ``outputs``: the `BankOutput` of the whole record (the columns not finite zeroed) when
+    asked for, else None; ``channels``: `health.ChannelHealth.summary` of the record (empty
+    with the checks disabled).
     """
 
     windows: list
     events: list
     outputs: typing.Optional[BankOutput] = None
+    channels: list = field(default_factory=list)
 
 
 @dataclass
@@ -103,22 +106,24 @@ class OfflineMonitor:
         blocks = record.blocks(block_samples)
         if progress is not None:
             blocks = progress(blocks, -(-len(record) // block_samples))
-        events, outputs = [], [] if keep_outputs else None
-        windows = list(self.iter_windows(blocks, events, outputs))
+        events, outputs, channels = [], [] if keep_outputs else None, []
+        windows = list(self.iter_windows(blocks, events, outputs, channels=channels))
         out = BankOutput.concatenate(outputs) if outputs else None
-        return OfflineRun(windows, events, out)
+        return OfflineRun(windows, events, out, channels)
 
     def iter_windows(self, records, events: list = None, outputs: list = None,
-                     block_samples: int = BLOCK_SAMPLES):
+                     block_samples: int = BLOCK_SAMPLES, channels: list = None):
         """
         Yield the complete bank windows (`Indicators`) of consecutive `RigRecord` pieces.
 
         The bank starts from a fresh state; pieces longer than `block_samples` are cut into
-        blocks of that length. The stream's events are appended to `events` and the bank's
-        outputs to `outputs` (when given).
+        blocks of that length. The stream's events are appended to `events`, the bank's
+        outputs to `outputs` and, once the pieces are exhausted, the channel health summary
+        (`health.ChannelHealth.summary`) to `channels` (when given).
         """
         self.bank.reset()
-        stream = BankStream(self.bank, self.monitor.indicators, self.monitor.stream)
+        stream = BankStream(self.bank, self.monitor.indicators, self.monitor.stream,
+                            self.monitor.health)
         joiner = WindowJoiner(self.bank.n_candidates)
         for piece in records:
             for block in (piece.blocks(block_samples) if len(piece) > block_samples
@@ -134,6 +139,8 @@ class OfflineMonitor:
                                           else select_indicators(w.indicators, cols))
                 for j, w in step.own_windows:
                     yield from joiner.add([j], w.indicators)
+        if channels is not None and stream.health is not None:
+            channels += stream.health.summary()
 
     def windows(self, record, progress=None) -> list:
         """Return every complete bank window of a record: `run(record).windows`."""
@@ -164,7 +171,10 @@ class Analysis:
     last window; None for a record without windows) with its ``indicators``;
     ``localiser`` (name), ``bank_candidates`` (c,), ``record_rate_hz`` and
     ``monitor_rate_hz`` [Hz], ``baseline`` (summary dict or None), ``warnings`` (str),
-    ``events`` (the stream's restarts, str) and, when asked for, ``outputs`` (BankOutput).
+    ``events`` (the stream's restarts, str), ``channels`` (per rig channel: name, state
+    'OK' or 'NOT OK' (at some time in the record), reasons, not_ok_s, first_not_ok_t_s,
+    last_not_ok_t_s, not_ok_windows; `channel_summary`) and, when asked for, ``outputs``
+    (BankOutput).
     For a report: ``record`` (the RigRecord at the monitor's rate), ``monitor``, ``rig``,
     ``model`` and ``info`` (the bag's metadata, when read from a bag).
     """
@@ -179,6 +189,7 @@ class Analysis:
     baseline: typing.Optional[dict]
     warnings: list = field(default_factory=list)
     events: list = field(default_factory=list)
+    channels: list = field(default_factory=list)
     outputs: typing.Optional[BankOutput] = None
     record: object = None
     monitor: object = None
@@ -223,7 +234,8 @@ class Analysis:
             monitor_rate_hz=self.monitor_rate_hz,
             bank_candidates=[int(q) for q in self.bank_candidates],
             indicators=None if self.indicators is None else self.indicators.as_dict(),
-            baseline=self.baseline, events=list(self.events), warnings=list(self.warnings))
+            baseline=self.baseline, events=list(self.events),
+            channels=[dict(c) for c in self.channels], warnings=list(self.warnings))
         return out
 
     def to_json(self) -> str:
@@ -293,6 +305,8 @@ def analyze_record(record, monitor, rig, baseline=None, progress=None,
     warnings = []
     if baseline is None:
         warnings.append(NO_BASELINE_WARNING.format(noise=monitor.detector.probe_noise_m))
+    channels = channel_summary(run.channels, run.windows)
+    warnings += channel_warnings(channels, len(run.windows))
     for reason, n in verdict.not_judged_reasons().items():
         warnings.append(f'{n} of {len(verdicts)} windows not judged: {reason}')
     if run.events:
@@ -305,8 +319,41 @@ def analyze_record(record, monitor, rig, baseline=None, progress=None,
         bank_candidates=[int(q) for q in offline.bank.candidates], record_rate_hz=rate_in,
         monitor_rate_hz=monitor.observer.sample_rate_hz,
         baseline=None if baseline is None else baseline_summary(baseline, rep, monitor),
-        warnings=warnings, events=[e.text for e in run.events], outputs=run.outputs,
+        warnings=warnings, events=[e.text for e in run.events], channels=channels,
+        outputs=run.outputs,
         record=record, monitor=monitor, rig=rig, model=offline.model)
+
+
+def channel_summary(channels, windows) -> list:
+    """
+    Return the ``channels`` of ``analyze --json``: the health summary with not_ok_windows.
+
+    :param channels: `health.ChannelHealth.summary` of the record; ``windows``: its
+        `Indicators` (``not_ok``: the channels NOT OK over each window's samples).
+    """
+    counts = {}
+    for w in windows:
+        for name, _kinds in w.not_ok:
+            counts[name] = counts.get(name, 0) + 1
+    return [dict(c, not_ok_windows=counts.get(c['name'], 0)) for c in channels]
+
+
+def channel_warnings(channels, n_windows: int) -> list:
+    """Return one warning per group of channels NOT OK alike: which, how long, why."""
+    groups = {}
+    for c in channels:
+        if c['state'] == 'NOT OK':
+            key = (tuple(r.split(':')[0] for r in c['reasons']), c['not_ok_s'],
+                   c['first_not_ok_t_s'], c['last_not_ok_t_s'], c['not_ok_windows'])
+            groups.setdefault(key, []).append(c)
+    out = []
+    for (kinds, not_ok_s, first, last, n_bad), group in groups.items():
+        names = ', '.join(c['name'] for c in group)
+        word = 'channel' if len(group) == 1 else 'channels'
+        out.append(f'{word} {names} NOT OK for {not_ok_s:.4g} s (t = {first:.3f}..{last:.3f} '
+                   f's): {"; ".join(group[0]["reasons"])}; {n_bad} of {n_windows} windows over '
+                   'these samples not judged')
+    return out
 
 
 def baseline_summary(baseline, reported, monitor) -> dict:

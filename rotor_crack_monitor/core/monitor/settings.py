@@ -14,6 +14,7 @@ from dataclasses import field
 
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model import crackable
+from rotor_crack_monitor.core.monitor.health import HealthSettings
 from rotor_crack_monitor.core.monitor.indicators import DetectorSettings
 from rotor_crack_monitor.core.monitor.indicators import IndicatorSettings
 from rotor_crack_monitor.core.monitor.localise import LocaliserSettings
@@ -117,6 +118,7 @@ class MonitorConfig:
     transient: TransientSettings = field(default_factory=TransientSettings)
     stream: StreamSettings = field(default_factory=StreamSettings)
     judge: JudgeSettings = field(default_factory=JudgeSettings)
+    health: HealthSettings = field(default_factory=HealthSettings)
 
     def __post_init__(self):
         """Check the candidate span's name."""

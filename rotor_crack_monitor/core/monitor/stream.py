@@ -19,6 +19,19 @@ into `RigRecord` pieces and publishes what comes out) and for every offline run 
   concerned (`ObserverBank.reset(mask)`); their columns are zeroed so that the shared windows
   stay finite, and those candidates get windows of their own (on the same rig-clock grid)
   until the next restart of the whole bank; all of them: a restart of the bank;
+- channel health (`core.monitor.health.ChannelHealth`, ``monitor.health``): every piece is
+  checked channel by channel, segment by segment on the rig clock, before the bank runs on
+  it; each window carries the channels NOT OK over its samples (`Indicators.not_ok`), and
+  the judge does not judge such a window. The NOT OK samples still go through the bank (a
+  hole in its input would be a gap), but the state they leave must not outlive them: a
+  linear observer forgets a 1e30 m burst only at the rate of its slowest pole, and a
+  window judged on that residue would locate a crack from NOT OK data. So when every
+  channel the bank reads (probes, forces, speed; not the angle, which only the windows
+  use) is OK again for one whole segment, the whole bank restarts after that segment's last
+  sample (event 'channel_ok'): settling again, windows on the grid, as after a gap. The
+  restart is at a sample fixed by the segment grid, not by where a piece ends, so live and
+  offline restart at the same sample. A channel NOT OK for good (a dead probe) never
+  restarts the bank: its windows are simply not judged;
 - `WindowJoiner` joins windows of subsets of candidates by their end time into complete bank
   windows, as the localiser receives them from separate observer nodes.
 """
@@ -28,6 +41,7 @@ from dataclasses import field
 
 import numpy as np
 
+from rotor_crack_monitor.core.monitor import health as health_mod
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.core.monitor.indicators import Indicators
@@ -42,7 +56,8 @@ class StreamEvent:
     """
     Something the stream did to the bank, with the reason a user reads.
 
-    ``kind``: 'gap', 'speed_step', 'restart' (asked for: new run, silence) or 'non_finite';
+    ``kind``: 'gap', 'speed_step', 'restart' (asked for: new run, silence), 'non_finite' or
+    'channel_ok' (channels NOT OK are OK again: module docstring);
     ``candidates``: the bank columns restarted (None: all); ``t_s``: where [s].
     """
 
@@ -60,13 +75,16 @@ class StreamStep:
     ``outputs``: [(BankOutput, finite (c,) bool)] in time order, the columns not finite
     zeroed; ``windows``: [(`WindowResult` of every column, columns (c,) bool whose window it
     is: not those restarted alone)]; ``own_windows``: [(column j, `WindowResult` of that
-    candidate alone)]; ``events``: `StreamEvent`s.
+    candidate alone)]; ``events``: `StreamEvent`s; ``health``: the `health.SegmentHealth`s
+    completed (empty without channel checks). Every window's `Indicators.not_ok` names the
+    channels NOT OK over its samples.
     """
 
     outputs: list = field(default_factory=list)
     windows: list = field(default_factory=list)
     own_windows: list = field(default_factory=list)
     events: list = field(default_factory=list)
+    health: list = field(default_factory=list)
 
 
 class BankStream:
@@ -76,11 +94,15 @@ class BankStream:
     :param bank: ObserverBank or ScheduledObserverBank.
     :param indicators: IndicatorSettings of the windows.
     :param settings: StreamSettings (speed step, gap); `speed_step_rad_s` may be changed later.
+    :param health: `health.HealthSettings` of the channel checks (None: the defaults; with
+        ``enabled: false`` none: `health` is None and every window's `not_ok` empty).
     """
 
-    def __init__(self, bank, indicators, settings: StreamSettings = None):
+    def __init__(self, bank, indicators, settings: StreamSettings = None,
+                 health: health_mod.HealthSettings = None):
         """Keep the bank; the accumulator starts with the first sample."""
         settings = StreamSettings() if settings is None else settings
+        health = health_mod.optional_settings(health)
         self.bank = bank
         self.indicator_settings = indicators
         self.dt = float(bank.sample_period_s)
@@ -94,6 +116,8 @@ class BankStream:
         self.measured_speed_rad_s = None
         self._last_t = None             # last processed sample time [s]
         self._last_speed = None         # measured speed of that sample [rad/s]
+        self.health = None if health is None else health_mod.ChannelHealth(self.dt, health)
+        self._recovered = ()            # channels OK again at the end of the last piece
 
     @property
     def shared_columns(self) -> np.ndarray:
@@ -109,7 +133,15 @@ class BankStream:
         self.alone.clear()
         self._last_t = None
         self._last_speed = None
+        self._recovered = ()
         return StreamEvent(kind, reason, t_s)
+
+    def _recovery(self, names, t_s: float) -> StreamEvent:
+        """Restart the bank after channels NOT OK are OK again (module docstring)."""
+        word = 'channel' if len(names) == 1 else 'channels'
+        return self.restart(f'{word} {", ".join(names)} OK again from t = {t_s:.4f} s: the '
+                            'observers restart (their state holds the NOT OK samples)',
+                            'channel_ok', float(t_s))
 
     def process(self, record) -> StreamStep:
         """Run the bank over the next samples (`RigRecord`, times after the last ones)."""
@@ -120,22 +152,44 @@ class BankStream:
             step.events.append(self.restart(
                 f'gap of {t[0] - self._last_t - self.dt:.4g} s in the samples before t = '
                 f'{t[0]:.4f} s', 'gap', float(t[0])))
+        if self._recovered:   # the channels recovered with the last sample of the last piece
+            step.events.append(self._recovery(self._recovered, float(t[0])))
+        recover = {}          # sample index -> channels OK again before it
+        if self.health is not None:
+            step.health = self.health.update(record)
+            for seg in step.health:
+                if seg.restart_after:
+                    recover[int(np.searchsorted(t, seg.t_end_s, 'right'))] = seg.recovered
+        pending = recover.pop(len(record), ())   # after the last sample: at the next piece
         speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
         before = speed[0] if self._last_speed is None else self._last_speed
         jump = np.abs(np.diff(speed, prepend=before))
+        steps = set(np.flatnonzero(jump > self.speed_step_rad_s).tolist())
         start = 0
-        for k in np.flatnonzero(jump > self.speed_step_rad_s):
+        for k in sorted(steps | set(recover)):
             if k > start:
                 self._run(record.samples(start, k), step)
-            prev = speed[k - 1] if k else before
-            self.speed_steps += 1
-            step.events.append(self.restart(
-                f'speed step of {jump[k] / TWO_PI:.4g} Hz at t = {t[k]:.4f} s '
-                f'({prev / TWO_PI:.3f} -> {speed[k] / TWO_PI:.3f} Hz, more than speed_step_hz '
-                f'= {self.speed_step_rad_s / TWO_PI:.4g} Hz)', 'speed_step', float(t[k])))
+            if k in steps:
+                prev = speed[k - 1] if k else before
+                self.speed_steps += 1
+                step.events.append(self.restart(
+                    f'speed step of {jump[k] / TWO_PI:.4g} Hz at t = {t[k]:.4f} s '
+                    f'({prev / TWO_PI:.3f} -> {speed[k] / TWO_PI:.3f} Hz, more than '
+                    f'speed_step_hz = {self.speed_step_rad_s / TWO_PI:.4g} Hz)', 'speed_step',
+                    float(t[k])))
+            else:
+                step.events.append(self._recovery(recover[k], float(t[k])))
             start = k
         self._run(record if start == 0 else record.samples(start, len(record)), step)
+        self._recovered = pending
         return step
+
+    def _mark(self, window):
+        """Put the channels NOT OK over a window's samples on its indicators."""
+        if self.health is not None:
+            ind = window.indicators
+            ind.not_ok = tuple(self.health.window_faults(ind.t_start_s, ind.t_end_s).items())
+        return window
 
     def _run(self, record, step: StreamStep):
         """Run the bank on consecutive samples; windows and own windows into `step`."""
@@ -162,19 +216,20 @@ class BankStream:
         self.samples_processed += len(out) * finite
         step.outputs.append((out, finite))
         shared = finite & self.shared_columns
-        step.windows += [(w, shared) for w in self.accumulator.update(out)]
+        step.windows += [(self._mark(w), shared) for w in self.accumulator.update(out)]
         for j, acc in self.alone.items():
             if finite[j]:
                 mine = BankOutput(out.t_s, x[:, j:j + 1], v[:, j:j + 1], out.shaft_angle_rad,
                                   out.shaft_speed_rad_s)
-                step.own_windows += [(j, w) for w in acc.update(mine)]
+                step.own_windows += [(j, self._mark(w)) for w in acc.update(mine)]
 
 
 def select_indicators(ind: Indicators, columns) -> Indicators:
     """Return the indicators of the bank columns `columns` (index array) of one window."""
     per = {k: np.asarray(getattr(ind, k))[columns] for k in PER_CANDIDATE}
     return Indicators(t_start_s=ind.t_start_s, t_end_s=ind.t_end_s, speed_rad_s=ind.speed_rad_s,
-                      n_samples=ind.n_samples, revolutions=ind.revolutions, **per)
+                      n_samples=ind.n_samples, revolutions=ind.revolutions, not_ok=ind.not_ok,
+                      **per)
 
 
 def stack_indicators(parts) -> Indicators:
@@ -185,7 +240,17 @@ def stack_indicators(parts) -> Indicators:
     per['harmonics_x'] = np.concatenate([np.atleast_2d(p.harmonics_x) for p in parts])
     return Indicators(t_start_s=first.t_start_s, t_end_s=first.t_end_s,
                       speed_rad_s=first.speed_rad_s, n_samples=first.n_samples,
-                      revolutions=first.revolutions, **per)
+                      revolutions=first.revolutions, not_ok=_union_not_ok(parts), **per)
+
+
+def _union_not_ok(parts) -> tuple:
+    """Return the channels NOT OK in any part of one window (`Indicators.not_ok`)."""
+    out = {}
+    for p in parts:
+        for name, kinds in p.not_ok:
+            have = out.setdefault(name, [])
+            have += [k for k in kinds if k not in have]
+    return tuple((name, tuple(kinds)) for name, kinds in out.items())
 
 
 PER_CANDIDATE = ('mean_x', 'abs_mean_x', 'mean_abs_x', 'std_x', 'mean_v', 'abs_mean_v',
