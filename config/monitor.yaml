@@ -68,5 +68,5 @@ monitor:
     span_s: 0.5                       # segments of the rig clock the channels are judged over [s]
     flat_pp_m: 1.0e-9                 # probe peak-to-peak at most this: dead (flat) [m]
     linear_range_m: 0.002             # |y| above: outside the linear range (API 670 probe: 2 mm) [m]
-    plausible_pp_m: 0.002             # probe peak-to-peak above: implausible amplitude [m]
+    plausible_pp_m: 0.004             # probe peak-to-peak above: implausible amplitude [m]
     angle_tolerance: 0.02             # angle advance off the integrated speed by more: NOT OK [-]

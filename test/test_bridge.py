@@ -67,6 +67,7 @@ def _indicator_row():
     row = np.arange(len(channels), dtype=float) * 0.25 + 1.0
     row[0] = 12.5                              # window end [s]
     row[contract.indicator_channels(4).index(contract.Channel('n_samples', '1'))] = 2000.0
+    row[contract.indicator_channels(4).index(contract.Channel('not_ok', '1'))] = 4.0   # y3
     return row, channels
 
 
@@ -217,8 +218,8 @@ def test_bridge_serves_decodable_indicators_location_orders_and_diagnostics(tmp_
             deserialize_message(payload, Float64MultiArray))
         assert tuple(channels_rx) == ind_channels
         np.testing.assert_array_equal(block[0], ind_row)
-        ind = contract.indicators_from_rows(block, Indicators)
-        assert ind.t_end_s == 12.5 and ind.n_samples == 2000
+        ind = contract.indicators_from_rows(block, Indicators, ('y1', 'y2', 'y3'))
+        assert ind.t_end_s == 12.5 and ind.n_samples == 2000 and ind.not_ok == (('y3', ()),)
     for _log_time, payload in got[LOCATION]:
         block, channels_rx = contract.decode_multiarray(
             deserialize_message(payload, Float64MultiArray))

@@ -24,10 +24,12 @@ from rotor_crack_monitor.core.monitor import health
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.health import ChannelHealth
 from rotor_crack_monitor.core.monitor.health import HealthSettings
+from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.learn import learn_from_records
 from rotor_crack_monitor.core.monitor.offline import analyze_record
 from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 from rotor_crack_monitor.core.records import RigRecord
+from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.reporting.html_report import channels_section
 
 BAGS = pathlib.Path(__file__).resolve().parents[1] / 'bags'
@@ -140,11 +142,13 @@ def test_probes_scaled_by_a_million_are_not_ok():
     assert all(s.faults for s in segments)
 
 
-def test_amplitude_above_the_linear_range_is_implausible():
-    """3 mm peak-to-peak within +-2 mm: implausible amplitude, not outside the range."""
-    rec = synthetic(amplitude_m=1.4e-3)
-    _mon, segments = feed(rec)
+def test_amplitude_above_the_plausible_peak_to_peak_is_implausible():
+    """4.4 mm pp within a 5 mm linear range: implausible amplitude, not outside the range."""
+    rec = synthetic(amplitude_m=2e-3)
+    _mon, segments = feed(rec, settings=HealthSettings(linear_range_m=5e-3))
     assert kinds(segments, 'y1') == {health.IMPLAUSIBLE_AMPLITUDE}
+    _mon, segments = feed(synthetic(amplitude_m=1.6e-3))   # 3.5 mm pp, as near the critical
+    assert not not_ok_names(segments)
 
 
 def test_frozen_angle_is_not_ok():
@@ -234,6 +238,25 @@ def test_faults_text_groups_the_channels():
                                ('angle', (health.FROZEN,))))
     assert text == ('channels y3, y4 NOT OK: dead (flat); channel angle NOT OK: shaft angle '
                     'frozen')
+
+
+def test_indicator_rows_carry_the_not_ok_channels():
+    """The `not_ok` column: a bit mask of the rig's channels, back to their names."""
+    names = health.channel_names(6, 1)
+    ind = Indicators(0.0, 1.999, *(np.zeros(2) for _ in range(9)), np.zeros((2, 4), complex),
+                     SPEED, 2000, not_ok=(('y3', (health.DEAD,)), ('angle', (health.FROZEN,))))
+    rows = contract.indicators_to_rows(ind, names)
+    column = contract.indicator_channels(4).index(contract.Channel('not_ok', '1'))
+    assert rows[:, column].tolist() == [2.0 ** 2 + 2.0 ** 8] * 2
+    back = contract.indicators_from_rows(rows, Indicators, names)
+    assert back.not_ok == (('y3', ()), ('angle', ()))
+    assert health.faults_text(back.not_ok) == 'channels y3, angle NOT OK'
+    ind.not_ok = ()
+    assert contract.indicators_from_rows(contract.indicators_to_rows(ind, names), Indicators,
+                                         names).not_ok == ()
+    rows[:, column] = 0.5
+    with pytest.raises(contract.BlockDecodeError, match='not a channel bit mask'):
+        contract.indicators_from_rows(rows, Indicators, names)
 
 
 def test_settings_load_from_the_monitor_config(tmp_path):

@@ -29,6 +29,9 @@ import re
 
 import numpy as np
 
+from rotor_crack_monitor.core.monitor.health import not_ok_from_mask
+from rotor_crack_monitor.core.monitor.health import not_ok_mask
+
 FLOAT64_MULTIARRAY = 'std_msgs/msg/Float64MultiArray'
 STRING = 'std_msgs/msg/String'
 SAMPLE_LABEL = 'sample'
@@ -532,13 +535,16 @@ def rig_record_blocks(record):
 
 # -- indicator and location topics -----------------------------------------------------------
 #: Scalar fields of one candidate's window indicators, in row order after t[s] (the window
-#: end); `core.monitor.indicators.Indicators` attribute names with their units.
+#: end); `core.monitor.indicators.Indicators` attribute names with their units. ``not_ok``:
+#: the rig channels NOT OK over the window's samples as a bit mask (`core.monitor.health.
+#: not_ok_mask`; 0: every channel OK); the localiser does not judge such a window.
 INDICATOR_FIELDS = (
     ('t_start_s', 't_start', 's'), ('mean_x', 'mean_x', 'm'), ('abs_mean_x', 'abs_mean_x', 'm'),
     ('mean_abs_x', 'mean_abs_x', 'm'), ('std_x', 'std_x', 'm'), ('mean_v', 'mean_v', 'm/s'),
     ('abs_mean_v', 'abs_mean_v', 'm/s'), ('mean_abs_v', 'mean_abs_v', 'm/s'),
     ('std_v', 'std_v', 'm/s'), ('offset_x', 'offset_x', 'm'),
     ('speed_rad_s', 'speed', 'rad/s'), ('n_samples', 'n_samples', '1'),
+    ('not_ok', 'not_ok', '1'),
 )
 
 
@@ -556,28 +562,33 @@ def indicator_channels(n_harmonics: int) -> tuple:
     return tuple(channels)
 
 
-def indicators_to_rows(ind) -> np.ndarray:
+def indicators_to_rows(ind, channel_names=()) -> np.ndarray:
     """
     Return the rows (c, n_channels) of a `core.monitor.indicators.Indicators` for its c candidates.
 
-    Row j is candidate j's message body on its indicators topic.
+    Row j is candidate j's message body on its indicators topic. ``channel_names``: the rig's
+    (`core.monitor.health.channel_names`), the bits of ``not_ok``.
     """
     c = np.asarray(ind.mean_x).shape[0]
     cols = [np.full(c, ind.t_end_s)]
     for attr, _name, _unit in INDICATOR_FIELDS:
-        cols.append(np.broadcast_to(np.asarray(getattr(ind, attr), dtype=float), (c,)))
+        value = getattr(ind, attr)
+        if attr == 'not_ok':
+            value = not_ok_mask(value, channel_names)
+        cols.append(np.broadcast_to(np.asarray(value, dtype=float), (c,)))
     h = np.asarray(ind.harmonics_x).reshape(c, -1)
     for k in range(h.shape[1]):
         cols += [np.abs(h[:, k]), h[:, k].real, h[:, k].imag]
     return np.column_stack(cols)
 
 
-def indicators_from_rows(rows: np.ndarray, indicators_cls):
+def indicators_from_rows(rows: np.ndarray, indicators_cls, channel_names=()):
     """
     Rebuild an `Indicators` (class `indicators_cls`) of c candidates from rows (c, k).
 
-    Inverse of `indicators_to_rows`; the window limits, speed and sample count are taken from
-    the first row (all candidates of one window share them).
+    Inverse of `indicators_to_rows` (``channel_names`` likewise, the names of ``not_ok``'s
+    bits); the window limits, speed, sample count and NOT OK channels are taken from the
+    first row (all candidates of one window share them).
     """
     rows = np.atleast_2d(np.asarray(rows, dtype=float))
     n_fixed = 1 + len(INDICATOR_FIELDS)
@@ -586,10 +597,14 @@ def indicators_from_rows(rows: np.ndarray, indicators_cls):
                                f'{n_fixed} + 3 per harmonic order')
     values = {attr: rows[:, 1 + i] for i, (attr, _n, _u) in enumerate(INDICATOR_FIELDS)}
     harm = rows[:, n_fixed:].reshape(rows.shape[0], -1, 3)
+    try:
+        not_ok = not_ok_from_mask(float(values.pop('not_ok')[0]), channel_names)
+    except ValueError as exc:
+        raise BlockDecodeError(str(exc)) from None
     return indicators_cls(
         t_start_s=float(values.pop('t_start_s')[0]), t_end_s=float(rows[0, 0]),
         speed_rad_s=float(values.pop('speed_rad_s')[0]),
-        n_samples=int(values.pop('n_samples')[0]),
+        n_samples=int(values.pop('n_samples')[0]), not_ok=not_ok,
         harmonics_x=harm[:, :, 1] + 1j * harm[:, :, 2], **values)
 
 

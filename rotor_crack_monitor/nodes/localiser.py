@@ -19,10 +19,11 @@ same code `analyze` runs offline). Each judged window gives one row on
   clock's hop_s grid, so the bank is complete again after the restarted observer's settling
   and first window.
 
-Windows the judge does not judge (non-finite indicators; a mean speed outside the range the
-observers are valid over: the schedule's, or ``judge.speed_tolerance`` of the design speed;
-outside a transient baseline's speeds) publish no row: they are counted and named on
-`/diagnostics` (WARN "... not located: <reason>") and break the ERROR streak.
+Windows the judge does not judge (over samples of a rig channel NOT OK: the row's
+``not_ok`` bit mask, docs/channel_health.md; non-finite indicators; a mean speed outside the
+range the observers are valid over: the schedule's, or ``judge.speed_tolerance`` of the
+design speed; outside a transient baseline's speeds) publish no row: they are counted and
+named on `/diagnostics` (WARN "... not located: <reason>") and break the ERROR streak.
 
 Baseline: without one the detector is the bank chi-square with the configured probe noise
 (`/diagnostics` says so: runout or asymmetry will alarm); ``baseline`` loads a learned one
@@ -44,6 +45,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 
 from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor import health as health_mod
 from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.indicators import Indicators
@@ -98,8 +100,11 @@ class Localiser(Node):
         self.candidates = [int(q) for q in self.bank.candidates]
         self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
         self._expected = contract.indicator_channels(self.monitor.indicators.n_harmonics)
+        self._channel_names = health_mod.channel_names(shared.rig.n_probes,
+                                                       shared.rig.n_force_pairs)
         self.rejected = 0
-        self.off_speed_windows = 0   # windows not judged (off-speed, non-finite) [-]
+        self.off_speed_windows = 0   # windows not judged (off-speed, non-finite, NOT OK) [-]
+        self.not_ok_windows = 0      # of which over samples of NOT OK channels [-]
         self._problems = []   # problems since the last diagnostics message
         self._window_samples = int(round(self.monitor.indicators.window_s
                                          / self.bank.sample_period_s))
@@ -158,7 +163,13 @@ class Localiser(Node):
             return
         self._last_seen[q] = time.monotonic()
         for row in rows:
-            ind = contract.indicators_from_rows(row[None, :], Indicators)
+            try:
+                ind = contract.indicators_from_rows(row[None, :], Indicators,
+                                                    self._channel_names)
+            except BlockDecodeError as exc:
+                self.rejected += 1
+                self._problem(f'q{q:02d}: rejected indicators: {exc}')
+                continue
             for window in self._joiner.add([self._column[q]], ind):
                 self._judge(window)
 
@@ -168,6 +179,7 @@ class Localiser(Node):
                 self._publish(verdict)
             else:
                 self.off_speed_windows += 1
+                self.not_ok_windows += ' NOT OK' in verdict.reason   # health.faults_text
                 self._problem(f'window ending at {verdict.t_end_s:.3f} s not located: '
                               f'{verdict.reason}')
         if self.judge.ready_to_learn and self._learner is None:
@@ -250,6 +262,7 @@ class Localiser(Node):
         values = {'windows located': self.windows_located,
                   'rejected indicator messages': self.rejected,
                   'off-speed windows': self.off_speed_windows,
+                  'windows over NOT OK channels': self.not_ok_windows,
                   'consecutive detections': self.judge.streak,
                   'stale candidates': ','.join(map(str, stale)),
                   'problems this period': problems,

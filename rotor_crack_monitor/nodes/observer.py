@@ -58,6 +58,14 @@ Bad input never stops the node; each case is counted, named on the log and on `/
 - estimates that are not finite (e.g. absurd but finite inputs) restart the observer: only
   the candidates whose estimates are not finite (`ObserverBank.reset(mask)`, their windows
   afresh), the others carry on;
+- channel health (`core.monitor.health`, done by the core's stream, docs/channel_health.md):
+  every probe, force, angle and speed channel is OK or NOT OK (dead, clipped, outside the
+  linear range, implausible; the angle frozen or inconsistent with the speed); a value per
+  channel on `/diagnostics`, WARN naming the channels while one is NOT OK. A window over NOT
+  OK samples is still published, its ``not_ok`` column the bit mask of those channels
+  (`io.contract.INDICATOR_FIELDS`): the localiser does not judge it, exactly as `analyze`
+  does not. Once the channels are OK again for a segment the observers restart (their state
+  holds the NOT OK samples);
 - no rig data for `stale_timeout_s` (rig stopped or killed) is STALE; data that then
   arrives is a new run (times may start again from zero) and restarts the observers.
 """
@@ -75,6 +83,7 @@ from std_msgs.msg import Float64MultiArray
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.reduction import reduce_model
+from rotor_crack_monitor.core.monitor import health as health_mod
 from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.stream import BankStream
@@ -147,6 +156,8 @@ class BankPipeline:
         self.dt = self.bank.sample_period_s
         self.design_speed_rad_s = float(self.bank.designs[0].model.speed_rad_s)
         self.indicator_channels = contract.indicator_channels(monitor.indicators.n_harmonics)
+        self.channel_names = health_mod.channel_names(shared.rig.n_probes,
+                                                      shared.rig.n_force_pairs)
         self.stream = BankStream(self.bank, monitor.indicators, monitor.stream, monitor.health)
         # the force block carries one [Fx, Fy] per exciter of the rig config
         self.streams = tuple(contract.rig_streams(shared.rig).values())
@@ -302,6 +313,10 @@ class BankPipeline:
         speed = np.asarray(record.shaft_speed_rad_s, dtype=float)
         self._check_speed(record, speed, float(np.mean(speed)))
         step = self.stream.process(record)
+        for seg in step.health:
+            if seg.faults:   # named in every period it happens (a 0.1 s burst included)
+                self._problem_all(health_mod.faults_text(
+                    {n: tuple(f.kind for f in got) for n, got in seg.faults.items()}))
         for event in step.events:
             self._restarted(event)
         for out, finite in step.outputs:
@@ -315,11 +330,23 @@ class BankPipeline:
                     if finite[j]:
                         self.observers[j].publish_estimates(est[j])
         for window, columns in step.windows:
-            rows = contract.indicators_to_rows(window.indicators)
+            rows = contract.indicators_to_rows(window.indicators, self.channel_names)
             for j in np.flatnonzero(columns):
                 self.observers[j].publish_window(rows[j:j + 1])
         for j, window in step.own_windows:
-            self.observers[j].publish_window(contract.indicators_to_rows(window.indicators))
+            self.observers[j].publish_window(contract.indicators_to_rows(window.indicators,
+                                                                         self.channel_names))
+
+    def channel_values(self) -> dict:
+        """Return the /diagnostics values of the rig channels: 'OK' or 'NOT OK: reasons'."""
+        health = self.stream.health
+        if health is None:
+            return {}
+        out = {}
+        for name, st in health.states.items():
+            out[f'channel {name}'] = 'OK' if st.ok else f'NOT OK: {st.reason()}'
+        out['channels NOT OK'] = ','.join(health.not_ok())
+        return out
 
     def _check_speed(self, record, speed, mean):
         """Count and name the blocks outside the observers' valid speed range."""
@@ -463,6 +490,10 @@ class Observer(Node):
         if drops:
             self.problems.append(f'{drops} incomplete blocks dropped (topics missing or late: '
                                  f'{", ".join(missing) or "none, time columns differ"})')
+        not_ok = {} if pl.stream.health is None else pl.stream.health.not_ok()
+        if not_ok:   # the state now, named until the channels are OK again
+            self.problems.append(health_mod.faults_text(
+                {n: tuple(f.kind for f in st.faults) for n, st in not_ok.items()}))
         rate_problem = pl.rate_problem if pl.rate_mismatch_blocks > self._reported_rate else None
         self._reported_rate = pl.rate_mismatch_blocks
         samples = self.samples_processed
@@ -501,6 +532,7 @@ class Observer(Node):
             'valid speed range (Hz)': pl.valid_range_text() or (
                 f'{design_hz:.4f} +- {100 * pl.speed_tolerance[self.index]:.3g} %'),
             'problems this period': problems,
+            **pl.channel_values(),
         })
 
 

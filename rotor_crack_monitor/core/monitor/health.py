@@ -44,6 +44,7 @@ from rotor_crack_monitor.core.model import config as config_mod
 
 TWO_PI = 2.0 * np.pi
 HISTORY_SEGMENTS = 2400   # judged segments kept for the windows still open (20 min at 0.5 s)
+MASK_BITS = 52            # channels a float64 bit mask names one by one (integers exact < 2^53)
 
 # the short names of the faults: stable texts (a window's reason groups by them)
 DEAD = 'dead (flat)'
@@ -90,9 +91,10 @@ class HealthSettings:
         'a probe reading |y| above this is outside its linear range [m] (2 mm: the linear '
         'range of the API 670 standard proximity probe, 80 mils; a per-probe rig-file field '
         'should replace it)'))
-    plausible_pp_m: float = field(default=2e-3, metadata=config_mod.positive(
-        'a probe peak-to-peak above this over a segment is an implausible amplitude [m] (a '
-        'vibration larger than the linear range of the probe cannot be read linearly)'))
+    plausible_pp_m: float = field(default=4e-3, metadata=config_mod.positive(
+        'a probe peak-to-peak above this over a segment is an implausible amplitude [m] (4 '
+        'mm: twice the linear range, a reading spanning more than the probe can read on '
+        'both sides; the simulated rig reaches 3.6 mm near its critical speed, 33 Hz)'))
     implausible_m: float = field(default=1.0, metadata=config_mod.positive(
         'a probe value |y| above this is never a shaft displacement [m]'))
     max_force_n: float = field(default=1e6, metadata=config_mod.positive(
@@ -201,7 +203,8 @@ def faults_text(faults) -> str:
     """
     Return a window's reason from its NOT OK channels ``{channel: kinds}`` ('' when none).
 
-    'channels y3, y4 NOT OK: dead (flat)'; channels of different faults in groups.
+    'channels y3, y4 NOT OK: dead (flat)'; channels of different faults in groups; without
+    kinds (a window from the indicator topic: `not_ok_from_mask`) 'channels y3, y4 NOT OK'.
     """
     groups = OrderedDict()
     for name, kinds in dict(faults).items():
@@ -209,8 +212,38 @@ def faults_text(faults) -> str:
     parts = []
     for kinds, names in groups.items():
         word = 'channel' if len(names) == 1 else 'channels'
-        parts.append(f'{word} {", ".join(names)} NOT OK: {", ".join(kinds)}')
+        detail = f': {", ".join(kinds)}' if kinds else ''
+        parts.append(f'{word} {", ".join(names)} NOT OK{detail}')
     return '; '.join(parts)
+
+
+def not_ok_mask(not_ok, names) -> float:
+    """
+    Return the bit mask of a window's NOT OK channels, as the indicator topic carries it.
+
+    Bit i: channel ``names[i]`` (`channel_names`) NOT OK; channels from the `MASK_BITS`-th on
+    (and names not in `names`) share bit `MASK_BITS`. 0.0: every channel OK.
+    """
+    index = {n: i for i, n in enumerate(names)}
+    mask = 0
+    for name, _kinds in not_ok:
+        mask |= 1 << min(index.get(name, MASK_BITS), MASK_BITS)
+    return float(mask)
+
+
+def not_ok_from_mask(mask: float, names) -> tuple:
+    """Return `Indicators.not_ok` (channels, no kinds) of a `not_ok_mask` [-]."""
+    if not np.isfinite(mask) or mask < 0 or mask != int(mask) or mask >= 2.0 ** (MASK_BITS + 1):
+        raise ValueError(f'not_ok: {mask!r} is not a channel bit mask')
+    bits = int(mask)
+    out = []
+    for i in range(MASK_BITS + 1):
+        if bits >> i & 1:
+            if i < min(len(names), MASK_BITS):
+                out.append(names[i])
+            else:
+                out.append(f'#{i + 1}' + (' (or later)' if i == MASK_BITS else ''))
+    return tuple((name, ()) for name in out)
 
 
 def _longest_run(mask: np.ndarray) -> int:
