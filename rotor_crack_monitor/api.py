@@ -185,7 +185,7 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
     if out is not None:
         result.baseline.save(out)
         result.summary['file'] = str(out)
-    result.warnings = warnings
+    result.warnings = warnings + result.warnings
     return result
 
 

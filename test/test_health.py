@@ -20,13 +20,16 @@ import pytest
 
 from rotor_crack_monitor import api
 from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import health
+from rotor_crack_monitor.core.monitor import learn
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.health import ChannelHealth
 from rotor_crack_monitor.core.monitor.health import HealthSettings
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.learn import learn_from_records
 from rotor_crack_monitor.core.monitor.offline import analyze_record
+from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
 from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import contract
@@ -308,6 +311,24 @@ def test_burst_on_a_healthy_record_is_never_located(bags):
     assert any('OK again from t = 7.5000 s' in e for e in out['events'])
 
 
+def test_live_blocks_and_offline_blocks_give_the_same_windows_and_restarts(bags):
+    """50-sample blocks (live) or 1000 (offline): the same windows, NOT OK marks, restarts."""
+    monitor, rig, healthy, _ = bags
+    probes = healthy.probes_m.copy()
+    probes[(healthy.t_s >= 5.03) & (healthy.t_s < 5.13), 2] = 1e30
+    record = replace(healthy, probes_m=probes)
+    offline = OfflineMonitor.build(build_model(rig), monitor)
+    runs = [offline.run(record, block_samples=n) for n in (50, 1000)]
+    for run in runs:
+        assert [(w.t_end_s, w.not_ok) for w in run.windows] == \
+            [(w.t_end_s, w.not_ok) for w in runs[1].windows]
+        assert [(e.kind, e.t_s) for e in run.events] == [('channel_ok', 6.0)]
+        np.testing.assert_allclose(np.stack([w.harmonics_x for w in run.windows]),   # rounding
+                                   np.stack([w.harmonics_x for w in runs[1].windows]),
+                                   rtol=1e-9, atol=1e-15)
+    assert [w.t_end_s for w in runs[1].windows if w.not_ok] == pytest.approx([5.999])
+
+
 def test_dead_probe_pair_on_a_cracked_record_never_locates_elsewhere(bags):
     """y3, y4 zero for 12 s on the 0.4 crack at element 16: not judged, never element 26."""
     monitor, rig, _, cracked = bags
@@ -354,15 +375,27 @@ def test_records_without_faults_get_the_same_verdict(bags, which):
     assert with_checks['status'] == ('no crack' if which == 2 else 'crack')
 
 
-def test_calibrate_refuses_a_record_with_a_not_ok_channel(bags):
-    """A baseline is never learned from NOT OK samples: the record is refused, naming them."""
+def test_calibrate_never_learns_from_not_ok_samples(bags, monkeypatch):
+    """Windows over NOT OK samples left out with a warning; a record NOT OK throughout refused."""
     monitor, rig, healthy, _ = bags
     probes = healthy.probes_m.copy()
     probes[:, 4] = 0.0
-    with pytest.raises(BaselineError, match=r'healthy\.bag: 10 of 10 windows .*channel y5 NOT '
-                                            r'OK: dead \(flat\)'):
+    with pytest.raises(BaselineError, match=r'healthy\.bag: every window \(10\) over samples of '
+                                            r'NOT OK channels \(channel y5 NOT OK: dead'):
         learn_from_records([replace(healthy, probes_m=probes)], monitor, rig,
                            sources=('healthy.bag',))
+    # 0.2 s of y5 at 1 m: that window left out (12 s are too few windows for a real
+    # baseline: the learning itself is stubbed, it receives the windows' probe coefficients)
+    monkeypatch.setattr(learn.change, 'learn_for_monitor', lambda y, *args: y)
+    monkeypatch.setattr(learn, 'summary', lambda base, window_samples: {})
+    probes = healthy.probes_m.copy()
+    probes[(healthy.t_s >= 5.0) & (healthy.t_s < 5.2), 4] = 1.0
+    cal = learn_from_records([replace(healthy, probes_m=probes)], monitor, rig,
+                             sources=('healthy.bag',))
+    assert cal.baseline.shape[0] == 7   # 8 windows (the restart after the burst costs 2)
+    assert cal.warnings == ['healthy.bag: 1 of 8 windows left out, over samples of NOT OK '
+                            'channels (channel y5 NOT OK: outside the linear range, clipped, '
+                            'implausible amplitude; t = 4.000..5.999 s)']
 
 
 def test_report_table_names_the_not_ok_channels():

@@ -8,9 +8,11 @@ and the live graph. Records at constant speed pool their windows' probe coeffici
 `LearnedBaseline` (`change.learn_for_monitor`: reference, covariance, thresholds); records
 that are speed transients of one profile (window speeds spanning more than
 ``transient.min_speed_span``) are each one healthy pass of a `TransientBaseline`
-(`transient.learn_transient`). A window the judge would not judge (off the observers' speed,
-non-finite, over samples of a NOT OK channel: `health`) is never learned from: `calibrate`
-refuses the record, naming it.
+(`transient.learn_transient`). A window the judge would not judge is never learned from:
+off the observers' speed or non-finite, `calibrate` refuses the record, naming it; over
+samples of a NOT OK channel (`health`: e.g. the probes outside their linear range through
+a resonance), the window is left out with a warning, and a record left without windows is
+refused.
 """
 
 import dataclasses
@@ -67,7 +69,7 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
     :param slow_roll: a slow-roll `RigRecord` to fit the probe runout on, or None.
     :param progress: optional wrapper of the block iterators (`progress.progress` style).
     :raises BaselineError: (a ValueError) too short, off-speed, mixed or identical records,
-        or records with NOT OK channels, with what to do.
+        or records NOT OK throughout, with what to do.
     """
     model = build_model(rig)
     offline = OfflineMonitor.build(model, monitor)
@@ -78,18 +80,24 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
         runs.append(offline.windows(record, progress))
         record_s += len(record) * record.sample_period_s
     names = [sources[i] if i < len(sources) else f'record {i + 1}' for i in range(len(runs))]
-    for name, windows in zip(names, runs):
+    warnings = []
+    for i, (name, windows) in enumerate(zip(names, runs)):
         bad = [w for w in windows if w.not_ok]
+        if bad and len(bad) == len(windows):
+            raise BaselineError(f'{name}: every window ({len(bad)}) over samples of NOT OK '
+                                f'channels ({faults_text(bad[0].not_ok)}): calibrate on '
+                                'records whose channels are OK (docs/channel_health.md)')
         if bad:
-            raise BaselineError(f'{name}: {len(bad)} of {len(windows)} windows over samples of '
-                                f'NOT OK channels ({faults_text(bad[0].not_ok)}): calibrate '
-                                'on records whose channels are all OK (docs/channel_health.md)')
+            warnings.append(f'{name}: {len(bad)} of {len(windows)} windows left out, over '
+                            f'samples of NOT OK channels ({faults_text(bad[0].not_ok)}; '
+                            f't = {bad[0].t_start_s:.3f}..{bad[-1].t_end_s:.3f} s)')
+            runs[i] = [w for w in windows if not w.not_ok]
     matched = change.matched_localiser(model, offline.bank.designs, monitor,
                                        offline.window_samples, design)
     speeds = [np.array([w.speed_rad_s for w in r]) for r in runs]
     if any(transient.is_transient(s, monitor.transient) for s in speeds):
         base = _transient_baseline(runs, speeds, names, offline, matched, monitor, rig)
-        return Calibration(base, transient_summary(base))
+        return Calibration(base, transient_summary(base), warnings)
     # a constant-speed baseline maps every window at the design speed: its windows must lie
     # within judge.speed_tolerance of it, whether or not the observers have a speed range
     gate = SpeedGate(dataclasses.replace(monitor, schedule=ScheduleSettings()), design)
@@ -109,7 +117,7 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
     base = change.learn_for_monitor(y, monitor, rig, matched, design, record_s, sources,
                                     runout)
-    return Calibration(base, summary(base, offline.window_samples))
+    return Calibration(base, summary(base, offline.window_samples), warnings)
 
 
 def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
