@@ -113,6 +113,10 @@ class HealthSettings:
         0.0, 1.0, doc='an angle advancing less than this fraction of the integral of the '
                       'speed is frozen [-]'))
 
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
 
 @dataclass(frozen=True)
 class Fault:
