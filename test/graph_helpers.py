@@ -140,3 +140,36 @@ class Listener:
         self.node.destroy_node()
         self.executor.shutdown()
         self._rclpy.try_shutdown(context=self.context)
+
+
+def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0.0):
+    """
+    Replay `bag` live through player -> observer_bank -> localiser; return the location rows.
+
+    `listener` must already subscribe to the location topic (and whatever else the test
+    reads); waits for `n_locations` location messages, spins `linger_s` more [s] (late
+    statuses), stops the nodes (each must exit 0) and closes the listener. Returns (rows
+    (n, k), channel names) of the location messages.
+    """
+    import numpy as np
+
+    from rotor_crack_monitor.io import contract
+
+    bank = NodeProcess('observer_bank', {}, tmp_path, node_name=f'bank_{tag}')
+    localiser = NodeProcess('localiser', {}, tmp_path, node_name=f'localiser_{tag}')
+    player = NodeProcess('player', {'bag': str(bag), 'rate': 1.0, 'publish_clock': False,
+                                    'wait_for_subscribers': 1}, tmp_path,
+                         node_name=f'player_{tag}')
+    topic = contract.LOCATION_TOPIC
+    try:
+        listener.spin_until(lambda: len(listener.messages[topic]) >= n_locations, 180.0,
+                            f'{n_locations} location updates', [bank, localiser, player])
+        end = time.monotonic() + linger_s
+        while time.monotonic() < end:
+            listener.executor.spin_once(timeout_sec=0.05)
+    finally:
+        for p in (player, bank, localiser):
+            assert p.stop() == 0, p.log()
+        listener.close()
+    decoded = [contract.decode_multiarray(m) for m in listener.messages[topic]]
+    return np.vstack([r[0] for r in decoded]), [c.name for c in decoded[0][1]]

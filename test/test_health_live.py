@@ -14,7 +14,7 @@ import pathlib
 
 from diagnostic_msgs.msg import DiagnosticArray
 from graph_helpers import Listener
-from graph_helpers import NodeProcess
+from graph_helpers import replay_through_monitor
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
@@ -53,26 +53,8 @@ def test_burst_replayed_live_is_never_located(tmp_path):
     listener = Listener('health_live_listener')
     listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
     listener.subscribe(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, status_qos())
-    bank = NodeProcess('observer_bank', {}, tmp_path, node_name='bank_health')
-    localiser = NodeProcess('localiser', {}, tmp_path, node_name='localiser_health')
-    player = NodeProcess('player', {'bag': str(bag), 'rate': 1.0, 'publish_clock': False,
-                                    'wait_for_subscribers': 1}, tmp_path,
-                         node_name='player_health')
-    procs = [bank, localiser, player]
-    try:
-        listener.spin_until(
-            lambda: len(listener.messages[contract.LOCATION_TOPIC]) >= len(judged_t), 180.0,
-            f'{len(judged_t)} location updates', procs)
-        end = listener.node.get_clock().now().nanoseconds + 2.5e9
-        while listener.node.get_clock().now().nanoseconds < end:   # the last statuses
-            listener.executor.spin_once(timeout_sec=0.05)
-    finally:
-        for p in (player, bank, localiser):
-            assert p.stop() == 0, p.log()
-        listener.close()
-    decoded = [contract.decode_multiarray(m) for m in listener.messages[contract.LOCATION_TOPIC]]
-    rows = np.vstack([r[0] for r in decoded])
-    names = [c.name for c in decoded[0][1]]
+    rows, names = replay_through_monitor(tmp_path, bag, listener, len(judged_t), 'health',
+                                         linger_s=2.5)   # the last statuses
     # the windows judged live are those analyze judged; none published an element
     np.testing.assert_allclose(rows[:, names.index('t')], judged_t, atol=1e-6)
     assert not (rows[:, names.index('element')] > 0).any()

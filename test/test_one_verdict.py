@@ -19,7 +19,7 @@ import subprocess
 import sys
 
 from graph_helpers import Listener
-from graph_helpers import NodeProcess
+from graph_helpers import replay_through_monitor
 import numpy as np
 import pytest
 from std_msgs.msg import Float64MultiArray
@@ -48,23 +48,7 @@ def test_replayed_bag_alarms_live_as_analyze_says(tmp_path):
     n_windows = offline['n_windows']
     listener = Listener('one_verdict_listener')
     listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
-    bank = NodeProcess('observer_bank', {}, tmp_path, node_name='bank_verdict')
-    localiser = NodeProcess('localiser', {}, tmp_path, node_name='localiser_verdict')
-    player = NodeProcess('player', {'bag': str(BAG), 'rate': 1.0, 'publish_clock': False,
-                                    'wait_for_subscribers': 1}, tmp_path,
-                         node_name='player_verdict')
-    procs = [bank, localiser, player]
-    try:
-        listener.spin_until(
-            lambda: len(listener.messages[contract.LOCATION_TOPIC]) >= n_windows, 180.0,
-            f'{n_windows} location updates', procs)
-    finally:
-        for p in (player, bank, localiser):
-            assert p.stop() == 0, p.log()
-        listener.close()
-    decoded = [contract.decode_multiarray(m) for m in listener.messages[contract.LOCATION_TOPIC]]
-    rows = np.vstack([r[0] for r in decoded])
-    names = [c.name for c in decoded[0][1]]
+    rows, names = replay_through_monitor(tmp_path, BAG, listener, n_windows, 'verdict')
     t, element = rows[:, names.index('t')], rows[:, names.index('element')]
     # every window of the bag judged live, in the order analyze judged them
     np.testing.assert_allclose(t, [w['t_end_s'] for w in offline['windows']], atol=1e-6)
