@@ -95,12 +95,16 @@ def bag_rig(bag_path, rig_config=None, info=None):
                  '--rig-config']
 
 
-def read_bag(bag, rig_config=None, rig=None) -> BagRecord:
-    """Read a rig bag with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig)."""
+def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
+    """
+    Read a rig bag with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig).
+
+    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    """
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.bag import read_rig_record
 
-    info = read_rig_info(bag)
+    info = read_rig_info(bag) if info is None else info
     warnings = []
     if rig is None:
         rig, warnings = bag_rig(bag, rig_config, info)
@@ -147,7 +151,7 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     rig, warnings = bag_rig(bag, rig_config, info)
     # the baseline is checked before the bag is read: a bad file costs nothing
     monitor, base = monitor_and_baseline(config, baseline, rig)
-    read = read_bag(bag, rig=rig)
+    read = read_bag(bag, rig=rig, info=info)
     result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
     result.warnings = warnings + result.warnings
     result.info = info
