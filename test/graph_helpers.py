@@ -142,14 +142,16 @@ class Listener:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0.0):
+def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0.0,
+                           until=None):
     """
     Replay `bag` live through player -> observer_bank -> localiser; return the location rows.
 
     `listener` must already subscribe to the location topic (and whatever else the test
-    reads); waits for `n_locations` location messages, spins `linger_s` more [s] (late
-    statuses), stops the nodes (each must exit 0) and closes the listener. Returns (rows
-    (n, k), channel names) of the location messages.
+    reads); waits for `n_locations` location messages (or, given `until`, until `until()` is
+    true: a record whose windows are all not judged publishes none), spins `linger_s` more
+    [s] (late statuses), stops the nodes (each must exit 0) and closes the listener. Returns
+    (rows (n, k), channel names) of the location messages ((0, 0), [] if there were none).
     """
     import numpy as np
 
@@ -162,8 +164,8 @@ def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0
                          node_name=f'player_{tag}')
     topic = contract.LOCATION_TOPIC
     try:
-        listener.spin_until(lambda: len(listener.messages[topic]) >= n_locations, 180.0,
-                            f'{n_locations} location updates', [bank, localiser, player])
+        done = until or (lambda: len(listener.messages[topic]) >= n_locations)
+        listener.spin_until(done, 180.0, 'the replay', [bank, localiser, player])
         end = time.monotonic() + linger_s
         while time.monotonic() < end:
             listener.executor.spin_once(timeout_sec=0.05)
@@ -172,4 +174,6 @@ def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0
             assert p.stop() == 0, p.log()
         listener.close()
     decoded = [contract.decode_multiarray(m) for m in listener.messages[topic]]
+    if not decoded:
+        return np.zeros((0, 0)), []
     return np.vstack([r[0] for r in decoded]), [c.name for c in decoded[0][1]]
