@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
+from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import default_rig_path
 from rotor_crack_monitor.core.model.config import FormatUpgradeWarning
@@ -73,6 +74,53 @@ def mutate(data, path, value):
 
 TABLE = {'node': 8, 'speed_hz': [30.0, 50.0], 'kxx_n_per_m': [1e6, 2e6],
          'kyy_n_per_m': [1e6, 2e6], 'kxy_n_per_m': [1e5]}
+
+
+def test_a_key_given_twice_is_refused_naming_the_key_and_both_lines(tmp_path):
+    """PyYAML alone keeps the last value: the rig would load at the second line's speed."""
+    text = default_rig_path().read_text()
+    lines = text.splitlines()
+    i = next(n for n, line in enumerate(lines) if line.strip().startswith('speed_hz:'))
+    lines.insert(i + 1, lines[i].replace('27.0', '54.0'))
+    path = tmp_path / 'rig.yaml'
+    path.write_text('\n'.join(lines) + '\n')
+    assert yaml.safe_load(path.read_text())['rig']['speed_hz'] == 54.0   # what it did
+    with pytest.raises(ConfigError, match=rf"rig\.yaml: not valid YAML \(line {i + 2}, column "
+                                          rf"\d+: duplicate key 'speed_hz' \(first at line "
+                                          rf'{i + 1}\)\)'):
+        load_rig(path)
+    path.write_text('rig: {speed_hz: 27.0, speed_hz: 27.0}\n')   # even with equal values
+    with pytest.raises(ConfigError, match="duplicate key 'speed_hz'"):
+        load_rig(path)
+
+
+def test_a_merge_key_override_is_not_a_duplicate(tmp_path):
+    path = tmp_path / 'm.yaml'
+    path.write_text('base: &b {x: 1, y: 2}\nmine:\n  <<: *b\n  x: 3\n')
+    assert config_mod.parse_yaml(path) == {'base': {'x': 1, 'y': 2}, 'mine': {'x': 3, 'y': 2}}
+
+
+def test_an_oversize_file_is_refused_unparsed(tmp_path, monkeypatch):
+    path = tmp_path / 'big.yaml'
+    path.write_bytes(b'#' * config_mod.MAX_CONFIG_BYTES + b'\n')   # one comment line
+    monkeypatch.setattr(yaml, 'load', lambda *a, **k: pytest.fail('parsed'))
+    with pytest.raises(ConfigError, match=r'big\.yaml: more than 1048576 bytes'):
+        load_rig(path)
+    with pytest.raises(ConfigError, match=r'more than 1048576 bytes'):
+        load_rig('/dev/zero')   # endless: read up to the bound only
+
+
+@pytest.mark.parametrize('content, message', [
+    (b'rig: \xff\xfe\n', r'not UTF-8 text \(byte 5: invalid start byte\)'),
+    (b'[' * 3000 + b']' * 3000, 'not valid YAML'),   # nesting deeper than the parser's stack
+    (b'rig:\n\t speed_hz: 1\n', r'not valid YAML \(line 2, column 1: .*token'),
+])
+def test_undecodable_or_unparsable_files_are_one_line_errors(tmp_path, content, message):
+    path = tmp_path / 'x.yaml'
+    path.write_bytes(content)
+    with pytest.raises(ConfigError, match=message) as exc:
+        load_rig(path)
+    assert '\n' not in str(exc.value) and str(path) in str(exc.value)
 
 
 @pytest.mark.parametrize('path, value, key_in_message', [

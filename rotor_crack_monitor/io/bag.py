@@ -28,6 +28,7 @@ from rosbags.typesys import Stores
 
 from rotor_crack_monitor import __version__
 from rotor_crack_monitor.core import jsonsafe
+from rotor_crack_monitor.core.model.config import MAX_CONFIG_BYTES
 from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import amb_force_spec
@@ -360,6 +361,10 @@ def _open_reader(path):
         raise BagError(f'{path}: no such bag')
     if not path.is_dir():
         raise BagError(f'{path}: not a rosbag2 directory (expected metadata.yaml + .mcap)')
+    meta = path / 'metadata.yaml'
+    if meta.is_file() and meta.stat().st_size > MAX_CONFIG_BYTES:   # a few kB when real
+        raise BagError(f'{path}: metadata.yaml has {meta.stat().st_size} bytes, more than a '
+                       f'configuration file may have ({MAX_CONFIG_BYTES}); refused unread')
     try:
         reader = Reader(path)
         reader.open()

@@ -39,14 +39,15 @@ import math
 import pathlib
 
 import numpy as np
-import yaml
 
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import parse_yaml
 from rotor_crack_monitor.core.records import RigRecord
 
 LENGTH_UNITS_M = {'m': 1.0, 'mm': 1e-3, 'um': 1e-6, 'mils': 25.4e-6}
 FORCE_UNITS_N = {'N': 1.0, 'kN': 1e3}
 TIME_UNITS_S = {'s': 1.0, 'ms': 1e-3}
-STEP_TOLERANCE = 1e-3   # relative departure of a time step from the median step [-]
+GRID_TOLERANCE = 0.05   # largest distance of a stamp from the even time grid [periods]
 MIN_PULSES = 3          # keyphasor pulses needed (two revolutions) [-]
 PULSE_INTERVAL_TOLERANCE = 0.5  # interval off the median by more than this fraction [-]
 
@@ -110,16 +111,14 @@ def load_daq_map(path):
     """
     Read and check a map file (section ``daq_map``); return it as a plain dict.
 
-    :raises DaqError: unreadable file, unknown or missing key, bad value (named).
+    :raises DaqError: unreadable or oversize file, invalid YAML or a duplicate key
+        (`core.model.config.parse_yaml`), unknown or missing key, bad value (named).
     """
     path = pathlib.Path(path)
     try:
-        with open(path) as fh:
-            doc = yaml.safe_load(fh)
-    except OSError as exc:
-        raise DaqError(f'{path}: cannot read map ({exc.strerror})') from None
-    except yaml.YAMLError as exc:
-        raise DaqError(f'{path}: not valid YAML: {exc}') from None
+        doc = parse_yaml(path, 'DAQ channel map')
+    except ConfigError as exc:
+        raise DaqError(str(exc)) from None
     doc = _strict(str(path), doc or {}, ['daq_map'])
     m = _strict(f'{path}: daq_map', doc['daq_map'],
                 ['probes', 'amb', 'keyphasor'], ['time', 'sample_rate_hz', 'delimiter'])
@@ -234,20 +233,25 @@ def read_daq_table(path, delimiter=','):
         return table
     if suffix != '.csv':
         raise DaqError(f'{path}: unknown export type {suffix!r} (use .csv or .npz)')
-    with open(path, newline='') as fh:
-        skipped = 0
-        header = None
-        for line in fh:
-            skipped += 1
-            if line.strip() and not line.lstrip().startswith('#'):
-                header = next(csv.reader([line], delimiter=delimiter))
-                break
-        if header is None:
-            raise DaqError(f'{path}: no header line of channel names')
-        header = [h.strip() for h in header]
-        if len(set(header)) != len(header):
-            raise DaqError(f'{path}: duplicate channel names in the header {header}')
-        body = fh.read()
+    try:
+        with open(path, newline='', encoding='utf-8') as fh:
+            skipped = 0
+            header = None
+            for line in fh:
+                skipped += 1
+                if line.strip() and not line.lstrip().startswith('#'):
+                    header = next(csv.reader([line], delimiter=delimiter))
+                    break
+            body = fh.read()
+    except OSError as exc:
+        raise DaqError(f'{path}: cannot read ({exc.strerror})') from None
+    except UnicodeDecodeError as exc:
+        raise DaqError(f'{path}: not UTF-8 text (byte {exc.start}: {exc.reason})') from None
+    if header is None:
+        raise DaqError(f'{path}: no header line of channel names')
+    header = [h.strip() for h in header]
+    if len(set(header)) != len(header):
+        raise DaqError(f'{path}: duplicate channel names in the header {header}')
     try:   # fast path: numpy's parser (NaN written as 'nan' reads as NaN)
         data = np.loadtxt(io.StringIO(body), delimiter=delimiter, dtype=float, ndmin=2)
         if data.shape[1] != len(header):

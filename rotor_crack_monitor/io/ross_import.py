@@ -52,6 +52,9 @@ import math
 import pathlib
 import tomllib
 
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import read_config_text
+
 SUPPORTED_CLASSES = ('ShaftElement', 'DiskElement', 'BearingElement', 'SealElement')
 _DRAWING_KEYS = {'tag', 'color', 'scale_factor'}
 _SHAFT_KEYS = {'L', 'idl', 'odl', 'idr', 'odr', 'material', 'n', 'axial_force', 'torque',
@@ -74,21 +77,24 @@ def read_ross_file(path):
     """
     Parse a ROSS save file (``.toml`` or ``.json``, by its suffix) into a dict.
 
-    :raises RossImportError: unreadable, not TOML/JSON, or not a ROSS rotor file.
-    :raises FileNotFoundError: the file does not exist.
+    :raises RossImportError: unreadable, larger than `config.MAX_CONFIG_BYTES`, not UTF-8,
+        not TOML/JSON (or nested too deeply to parse), or not a ROSS rotor file.
     """
     path = pathlib.Path(path)
-    raw = path.read_bytes()
     suffix = path.suffix.lower()
+    if suffix not in ('.json', '.toml'):
+        raise RossImportError(f'{path}: not a ROSS file (expected .toml or .json)')
     try:
-        if suffix == '.json':
-            data = json.loads(raw.decode('utf-8'))
-        elif suffix == '.toml':
-            data = tomllib.loads(raw.decode('utf-8'))
-        else:
-            raise RossImportError(f'{path}: not a ROSS file (expected .toml or .json)')
-    except (UnicodeDecodeError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = read_config_text(path, 'ROSS rotor file')
+    except ConfigError as exc:
+        raise RossImportError(str(exc)) from None
+    try:
+        data = json.loads(text) if suffix == '.json' else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
         raise RossImportError(f'{path}: not valid {suffix[1:].upper()}: {exc}') from None
+    except RecursionError:
+        raise RossImportError(f'{path}: not valid {suffix[1:].upper()}: nested too deeply '
+                              'to read') from None
     if not isinstance(data, dict):
         raise RossImportError(f'{path}: not a ROSS rotor file (top level is not a table)')
     return data

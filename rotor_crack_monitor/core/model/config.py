@@ -890,6 +890,89 @@ def _base_path(path: Path, name) -> Path:
                       'config file)')
 
 
+#: Largest configuration file read [B] (rig, monitor and simulation YAML, DAQ map, ROSS rotor,
+#: speed profile, bag metadata): 28 x the largest packaged one (config/compressor.yaml,
+#: 37 kB); a file of this size parses in under 4 s. A larger file is refused unread.
+MAX_CONFIG_BYTES = 1 << 20
+
+
+def read_config_text(path, what='configuration file') -> str:
+    """
+    Return the text of a configuration file, read only if at most MAX_CONFIG_BYTES [B].
+
+    At most MAX_CONFIG_BYTES + 1 bytes are read, so a device or a growing file cannot
+    exhaust memory. `what` names the file in the errors.
+
+    :raises ConfigError: unreadable (the OS's reason), larger than MAX_CONFIG_BYTES, or
+        not UTF-8 text; the message names the file.
+    """
+    path = Path(path)
+    try:
+        with open(path, 'rb') as fh:
+            raw = fh.read(MAX_CONFIG_BYTES + 1)
+    except OSError as exc:
+        raise ConfigError(f'{path}: cannot read the {what} ({exc.strerror})') from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ConfigError(f'{path}: more than {MAX_CONFIG_BYTES} bytes, the most a {what} '
+                          'may have (MAX_CONFIG_BYTES, 1 MiB); refused unread')
+    try:
+        return raw.decode('utf-8')
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f'{path}: the {what} is not UTF-8 text (byte {exc.start}: '
+                          f'{exc.reason})') from None
+
+
+class _StrictLoader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """A YAML safe loader (libyaml's when installed) that refuses duplicate mapping keys."""
+
+    def construct_mapping(self, node, deep=False):
+        """Refuse a key given twice in one mapping (PyYAML would keep the last silently)."""
+        if isinstance(node, yaml.MappingNode):
+            first = {}
+            for key_node, _value in node.value:
+                if key_node.tag == 'tag:yaml.org,2002:merge':
+                    continue   # `<<: *base` then a key: an intended override, not a duplicate
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    seen = key in first
+                except TypeError:
+                    continue   # an unhashable key: the base constructor names it
+                if seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f'duplicate key {key!r} (first at line {first[key] + 1})',
+                        key_node.start_mark)
+                first[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep)
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """Return a YAML error as one line: ``line L, column C: problem (context)``."""
+    mark = getattr(exc, 'problem_mark', None)
+    problem = getattr(exc, 'problem', None)
+    if mark is None or problem is None:
+        return ' '.join(str(exc).split())
+    context = getattr(exc, 'context', None)
+    return (f'line {mark.line + 1}, column {mark.column + 1}: {problem}'
+            + (f' ({context})' if context else ''))
+
+
+def parse_yaml(path, what='configuration file'):
+    """
+    Return the parsed YAML of `path`: the one YAML reader of every configuration file.
+
+    Read with `read_config_text` (size bound, UTF-8), parsed safely; a key given twice in a
+    mapping, a nesting too deep for the parser, or invalid YAML is a ConfigError naming the
+    file, the line and the key.
+    """
+    text = read_config_text(path, what)
+    try:
+        return yaml.load(text, Loader=_StrictLoader)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path}: not valid YAML ({_yaml_problem(exc)})') from None
+    except RecursionError:
+        raise ConfigError(f'{path}: not valid YAML (nested too deeply to read)') from None
+
+
 def read_config(path, _chain=()) -> object:
     """
     Return the parsed YAML of config file `path`, its ``extends:`` base merged under it.
@@ -898,17 +981,10 @@ def read_config(path, _chain=()) -> object:
     relative to the file, else a packaged config name; it may extend another) is read, and
     the file's keys are merged over it (`deep_merge`: mappings key by key, a list or a scalar
     replaces). A missing or unreadable base, or a cycle of ``extends``, is a ConfigError naming
-    the file.
+    the file; the file itself is read by `parse_yaml`.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f'{path}: cannot read ({exc.strerror})') from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f'{path}: not valid YAML ({exc})') from None
+    data = parse_yaml(path)
     if not isinstance(data, dict) or EXTENDS not in data:
         return data
     data = dict(data)

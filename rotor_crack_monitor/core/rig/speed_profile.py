@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import read_config_text
 
 TWO_PI = 2.0 * np.pi
 MAX_SPEED_HZ = 500.0  # the rig node's speed_hz range: above it the 1e-4 s step is too coarse
@@ -64,22 +65,22 @@ class SpeedProfile:
         if not (np.all(np.isfinite(t)) and np.all(np.isfinite(w))):
             raise ConfigError(f'{where}times and speeds must be finite numbers')
         if t[0] < 0.0:
-            raise ConfigError(f'{where}the first time {t[0]!r} s is negative')
+            raise ConfigError(f'{where}the first time {float(t[0])!r} s is negative')
         steps = np.flatnonzero(np.diff(t) <= 0.0)
         if steps.size:
             i = int(steps[0])
             raise ConfigError(
-                f'{where}times must be strictly increasing: row {i + 2} (t = {t[i + 1]!r} s) '
-                f'follows t = {t[i]!r} s; for a speed step use a short ramp (two rows a few '
-                f'ms apart)')
+                f'{where}times must be strictly increasing: row {i + 2} '
+                f'(t = {float(t[i + 1])!r} s) follows t = {float(t[i])!r} s; for a speed step '
+                f'use a short ramp (two rows a few ms apart)')
         if np.any(w < 0.0):
             i = int(np.flatnonzero(w < 0.0)[0])
-            raise ConfigError(f'{where}negative speed {f[i]!r} Hz at t = {t[i]!r} s '
-                              f'(speeds must be >= 0)')
+            raise ConfigError(f'{where}negative speed {float(f[i])!r} Hz at '
+                              f't = {float(t[i])!r} s (speeds must be >= 0)')
         if np.any(f > MAX_SPEED_HZ):
             i = int(np.argmax(w))
-            raise ConfigError(f'{where}speed {f[i]!r} Hz at t = {t[i]!r} s is above '
-                              f'{MAX_SPEED_HZ:g} Hz')
+            raise ConfigError(f'{where}speed {float(f[i])!r} Hz at t = {float(t[i])!r} s is '
+                              f'above {MAX_SPEED_HZ:g} Hz')
         object.__setattr__(self, 'times_s', t)
         object.__setattr__(self, 'speeds_hz', f)
         object.__setattr__(self, 'speeds_rad_s', w)
@@ -146,10 +147,10 @@ class SpeedProfile:
         """Read rows `t_s,speed_hz` (optional header, `#` comments) [s, Hz]."""
         spec = spec if spec is not None else str(path)
         try:
-            lines = Path(path).read_text().splitlines()
-        except OSError as exc:
+            lines = read_config_text(path, 'speed profile CSV').splitlines()
+        except ConfigError as exc:
             raise ConfigError(f'speed profile {spec!r}: not a number, not ramp:F0:F1:SECONDS '
-                              f'and not a readable CSV file ({exc.strerror})') from None
+                              f'and not a readable CSV file ({exc})') from None
         rows = []
         header_allowed = True  # the first content line may be a header (t_s,speed_hz)
         for number, line in enumerate(lines, start=1):
