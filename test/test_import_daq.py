@@ -289,6 +289,43 @@ def test_csv_empty_field_reads_as_nan_and_is_reported(tmp_path):
         daq._get(table, 'A', 'x', 'src')
 
 
+def _round_9_digits(cols):
+    cols['Time'] = np.array([float(f'{t:.9g}') for t in cols['Time']])
+
+
+def test_time_rounded_to_9_digits_gives_the_true_rate(tmp_path, capsys):
+    """5 s at 2560 Hz, stamps as a DAQ prints them: analyze refused 2559.999997 Hz before."""
+    from rotor_crack_monitor.core.monitor.resample import at_rate
+
+    src = _synthetic_csv(tmp_path / 'x.csv', n=12800, rate=2560.0, edit=_round_9_digits)
+    stamps = np.loadtxt(src, delimiter=',', skiprows=1)[:, 0]
+    assert abs((stamps.size - 1) / (stamps[-1] - stamps[0]) / 2560.0 - 1.0) > 1e-9   # ends
+    out = tmp_path / 'bag'
+    assert cli.main(['import-daq', str(src), '--map', str(write_map(tmp_path / 'm.yaml')),
+                     '--out', str(out)]) == 0
+    assert 'time stamps replaced by the even grid' in capsys.readouterr().err
+    rec = read_rig_record(out)
+    rate = (len(rec) - 1) / (rec.t_s[-1] - rec.t_s[0])
+    assert abs(rate / 2560.0 - 1.0) < 1e-9
+    np.testing.assert_allclose(rec.t_s, np.arange(12800) / 2560.0, rtol=1e-9, atol=0)
+    resampled, rate_in = at_rate(rec, 1000.0)   # what analyze does first (it refused)
+    assert len(resampled) == 5000 and rate_in == pytest.approx(2560.0, rel=1e-9)
+
+
+def test_stamps_off_the_grid_within_the_tolerance_are_regridded():
+    """Jitter of 2 % of a period is the stamps' rounding; a dropped sample is a gap."""
+    rng = np.random.default_rng(1)
+    k = np.arange(2000)
+    jittered = 7.0 + k * 1e-3 + rng.uniform(-2e-5, 2e-5, k.size)
+    t0, dt, departure = daq.even_time_base(jittered, 'x')
+    assert dt == pytest.approx(1e-3, rel=1e-6) and t0 == pytest.approx(7.0, abs=2e-6)
+    assert 0.01 < departure < 0.025   # from the fitted grid, not the true one
+    dropped = np.delete(7.0 + k * 1e-3, 300)
+    with pytest.raises(daq.DaqError, match=r'x: uneven time step 0\.00(2|19+)\d* s at sample '
+                                           r'300 \(t = 7\.301 s'):
+        daq.even_time_base(dropped, 'x')
+
+
 def _two_exciter_rig(tmp_path):
     rig = yaml.safe_load(default_rig_path().read_text())
     rig['rig']['exciters'] = [{'name': 'amb', 'node': 12}, {'name': 'shaker', 'node': 20}]

@@ -7,8 +7,10 @@ A map file (YAML, section ``daq_map``, strict: an unknown key is an error naming
 which columns hold what; `load_daq_map` reads it, `read_daq_table` reads the export and
 `daq_to_record` converts to the rig streams in SI units (`docs/import_daq.md`):
 
-- time: a time column (``s`` or ``ms``) or a ``sample_rate_hz`` (t = k / rate); the steps must
-  be increasing and even (within 1e-3 of the median step);
+- time: a time column (``s`` or ``ms``) or a ``sample_rate_hz`` (t = k / rate). A column must
+  increase and lie on an even grid (every stamp within GRID_TOLERANCE sample periods of the
+  least-squares line through all of them, `even_time_base`); the record gets that grid,
+  from 0, so rounded stamps give the exact rate;
 - probes: one or more pairs (P, in the rig config's order: y1, y2 | y3, y4 | ...; the paper
   rig's three), each two channels with their mounting angles and unit (``m``, ``um``,
   ``mils``, or ``V`` with ``sensitivity_mv_per_um`` or ``sensitivity_mv_per_mil``), an
@@ -293,28 +295,43 @@ def _get(table, name, what, source):
     return x
 
 
-def check_time(t, source):
+def even_time_base(t, source):
     """
-    Check that sample times increase evenly; return the sample rate [Hz].
+    Return ``(t0 [s], dt [s], departure [-])``: the even grid t0 + k dt the stamps `t` lie on.
 
-    :raises DaqError: fewer than two samples, a step <= 0 (non-monotonic time) or a step off
-        the median step by more than STEP_TOLERANCE, naming the sample.
+    The grid is the least-squares line through every stamp against its index k, so the
+    stamps' rounding averages out: stamps rounded to 9 significant digits give the rate to
+    ~1e-11 relative (`analyze` needs 1e-9 to find the ratio to the observers' rate), where
+    the first and last stamp alone give ~1e-9. `departure` is the largest distance of a stamp
+    from the grid in sample periods; above GRID_TOLERANCE the samples are not evenly spaced.
+    A missing or repeated sample moves the stamps after it by a whole period, so some stamp
+    is at least half a period off any line; rounding moves a stamp by less than its last
+    digit (5e-7 s at 9 digits below 1000 s: 1.3 % of a 25.6 kHz period).
+
+    :raises DaqError: fewer than two samples, a step <= 0 (non-monotonic time), or a stamp
+        more than GRID_TOLERANCE periods off the grid, naming the sample of the largest
+        departure from the median step.
     """
+    t = np.asarray(t, dtype=float)
     if t.size < 2:
         raise DaqError(f'{source}: {t.size} samples; need at least 2')
     steps = np.diff(t)
     if (steps <= 0).any():
         i = int(np.argmax(steps <= 0)) + 1
-        raise DaqError(f'{source}: time not increasing at sample {i} (t = {t[i - 1]!r} -> '
-                       f'{t[i]!r} s)')
-    dt = float(np.median(steps))
-    bad = np.abs(steps - dt) > STEP_TOLERANCE * dt
-    if bad.any():
-        i = int(np.argmax(bad)) + 1
+        raise DaqError(f'{source}: time not increasing at sample {i} (t = {float(t[i - 1])!r} '
+                       f'-> {float(t[i])!r} s)')
+    k = np.arange(t.size, dtype=float) - 0.5 * (t.size - 1)   # centred: no cancellation
+    t_mid = float(np.mean(t))
+    dt = float(np.dot(k, t - t_mid) / np.dot(k, k))
+    departure = float(np.max(np.abs(t - t_mid - k * dt)) / dt)
+    if departure > GRID_TOLERANCE:
+        med = float(np.median(steps))
+        i = int(np.argmax(np.abs(steps - med))) + 1
         raise DaqError(f'{source}: uneven time step {float(steps[i - 1])!r} s at sample {i} '
-                       f'(t = {t[i]!r} s; median step {dt!r} s): the observers need evenly '
-                       'spaced samples')
-    return float((t.size - 1) / (t[-1] - t[0]))
+                       f'(t = {float(t[i])!r} s; median step {med!r} s): stamps up to '
+                       f'{departure:.3g} sample periods off an even time grid (at most '
+                       f'{GRID_TOLERANCE:g}); the observers need evenly spaced samples')
+    return t_mid + k[0] * dt, dt, departure
 
 
 def keyphasor_pulses(t, volts, threshold_v, edge='rising'):
@@ -394,13 +411,18 @@ def daq_to_record(table, daq_map, source='export', rig=None):
         raise DaqError(f'{source}: channels of different lengths')
     if 'time' in daq_map:
         tm = daq_map['time']
-        t = _get(table, tm['column'], 'time', source) * TIME_UNITS_S[tm['unit']]
+        stamps = _get(table, tm['column'], 'time', source) * TIME_UNITS_S[tm['unit']]
+        _t0, dt, departure = even_time_base(stamps, source)
+        if stamps[0] != 0.0:
+            notes.append(f'time shifted by {-stamps[0]!r} s to start at 0 (bag times are '
+                         '>= 0)')
+        notes.append(f'time stamps replaced by the even grid k / {1.0 / dt!r} Hz fitted to '
+                     f'all of them (least squares; largest departure {departure:.2g} sample '
+                     'periods)')
     else:
-        t = np.arange(n) / daq_map['sample_rate_hz']
-    rate = check_time(t, source)
-    if t[0] != 0.0:
-        notes.append(f'time shifted by {-t[0]!r} s to start at 0 (bag times are >= 0)')
-        t = t - t[0]
+        dt = 1.0 / daq_map['sample_rate_hz']
+    t = np.arange(n) * dt
+    rate = 1.0 / dt
     probes = np.empty((n, 2 * len(daq_map['probes'])))   # y1..y{2P}
     for i, pair in enumerate(daq_map['probes']):
         raw = []
