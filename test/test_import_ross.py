@@ -170,6 +170,39 @@ def test_malformed_content_names_element_and_field(tmp_path, source, edit, messa
     assert message in str(exc.value)
 
 
+def test_negative_direct_stiffness_or_damping_of_a_bearing_is_warned(source, imported):
+    """Named with the element, the coefficient and the speeds [Hz] of the negative points."""
+    def edit(d):
+        d['BearingElement_Bearing 0']['kxx'][1] = -2.0e6
+        d['BearingElement_Bearing 0']['kxx'][3] = -1.0e6
+        d['BearingElement_Bearing 13']['cyy'] = -5.0e3    # one value: every speed
+        d['SealElement_Seal 1']['kxx'][0] = -3.0e5        # a seal may: not warned
+    rig, warnings = ross_import.ross_to_rig(_edited(source, edit))
+    f_hz = [w / (2 * math.pi) for w in source['BearingElement_Bearing 0']['frequency']]
+    negative = [w for w in warnings if 'negative direct' in w]
+    assert negative == [
+        f'BearingElement_Bearing 0 (node 8): negative direct stiffness kxx at {f_hz[1]:.6g}, '
+        f'{f_hz[3]:.6g} Hz (down to -2e+06 N/m); carried over as given: check the sign and '
+        'unit in the source',
+        'BearingElement_Bearing 13 (node 49): negative direct damping cyy at every speed '
+        '(down to -5000 N s/m); carried over as given: check the sign and unit in the source']
+    assert f'{f_hz[1]:.6g}' == '83.3333' and f'{f_hz[3]:.6g}' == '116.667'
+    assert rig['bearings'][0]['kxx_n_per_m'][1] == -2.0e6   # carried over as given
+    assert not any('negative' in w for w in imported[1])
+
+
+def test_cli_prints_the_negative_stiffness_warning(tmp_path, source, capsys):
+    def edit(d):
+        d['BearingElement_Bearing 0']['kyy'][0] = -1.0
+    path = _write(tmp_path, json.dumps(_edited(source, edit)), 'rotor.json')
+    assert cli.main(['import-ross', str(path), '--out', str(tmp_path / 'r.yaml')]) == 0
+    lines = [e for e in capsys.readouterr().err.splitlines() if 'negative' in e]
+    assert lines == ['import-ross: warning: BearingElement_Bearing 0 (node 8): negative direct '
+                     'stiffness kyy at 66.6667 Hz (down to -1 N/m); carried over as given: '
+                     'check the sign and unit in the source']
+    assert 'negative direct stiffness kyy' in (tmp_path / 'r.yaml').read_text()   # header
+
+
 def test_truncated_file_is_an_error(tmp_path):
     text = TOML.read_text()
     path = _write(tmp_path, text[:len(text) // 3].rsplit('\n', 3)[0] + '\nkxx = [ 1.0,')

@@ -43,8 +43,9 @@ Rayleigh damping, bearings linked to another node (``n_link``), and element type
 the four above (point masses, couplings, gears, magnetic or rolling bearings, ...). Carried
 over with a warning: non-zero axial coefficients (``kzz``, ``czz``, ``mzz``; we model lateral
 motion only), shear methods other than Cowper's, element Rayleigh damping (ROSS damps the
-shaft elements only), and unknown keys. Ignored silently: ``tag``, ``color``,
-``scale_factor`` (drawing only).
+shaft elements only), unknown keys, and a bearing's negative direct stiffness or damping
+(kxx, kyy, cxx, cyy; named with the speeds where it is negative). Ignored silently:
+``tag``, ``color``, ``scale_factor`` (drawing only).
 """
 
 import json
@@ -236,6 +237,29 @@ def _bearing(name, el, n_nodes_ross, warnings):
     return n, str(tag), frequency, table
 
 
+def _negative_direct(name, node, frequency, table, warnings):
+    """
+    Warn of negative direct stiffness or damping in a bearing's table, naming the speeds.
+
+    A bearing film or a support pushes the journal back and damps it: kxx, kyy, cxx, cyy < 0
+    is almost always a sign or unit slip in the source. It is carried over as given (a
+    negative direct term is admissible in the model); a seal's is not warned of, since
+    annular seals can have negative direct stiffness.
+    """
+    for key in ('kxx', 'kyy', 'cxx', 'cyy'):
+        values = table[key]
+        bad = [i for i, v in enumerate(values) if v < 0.0]
+        if not bad:
+            continue
+        what = 'stiffness' if key[0] == 'k' else 'damping'
+        unit = 'N/m' if key[0] == 'k' else 'N s/m'
+        where = ('at every speed' if frequency is None or len(bad) == len(values) else
+                 'at ' + ', '.join(f'{frequency[i] / (2.0 * math.pi):.6g}' for i in bad) + ' Hz')
+        warnings.append(f'{name} (node {node + 1}): negative direct {what} {key} {where} '
+                        f'(down to {min(values[i] for i in bad):.6g} {unit}); carried over '
+                        'as given: check the sign and unit in the source')
+
+
 def _rig_bearing(node, tag, frequency, table):
     """Return a bearing or seal in the rig description's full form."""
     out = {'node': node, 'name': tag}
@@ -401,7 +425,10 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
     supports = {'BearingElement': [], 'SealElement': []}
     for cls in supports:
         for name, el in groups[cls]:
-            supports[cls].append(_bearing(name, el, n_nodes, warnings))
+            node, tag, frequency, table = _bearing(name, el, n_nodes, warnings)
+            if cls == 'BearingElement':
+                _negative_direct(name, node, frequency, table, warnings)
+            supports[cls].append((node, tag, frequency, table))
         supports[cls].sort(key=lambda b: b[0])
     if not supports['BearingElement']:
         raise RossImportError('no BearingElement: the rotor has no support')
