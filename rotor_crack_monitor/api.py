@@ -25,6 +25,7 @@ config/monitor.yaml.
 
 from dataclasses import dataclass
 from dataclasses import field
+import math
 import pathlib
 
 from rotor_crack_monitor.core import jsonsafe
@@ -205,12 +206,15 @@ def report(bag, out_dir, baseline=None, config=None, rig_config=None,
     out = pathlib.Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f'--out {out}: exists and is not a directory')
-    if trend_window_s <= 0:
-        raise ValueError(f'--trend-window must be > 0 s, got {trend_window_s!r}')
+    if not 0.0 < trend_window_s < math.inf:
+        raise ValueError(f'--trend-window must be > 0 s and finite, got {trend_window_s!r}')
     result = analyze(bag, baseline, config, rig_config, progress, keep_outputs=True)
     page = render_report(bag, result, trend_window_s)
-    out.mkdir(parents=True, exist_ok=True)
-    html_path = out / 'report.html'
-    html_path.write_text(page, encoding='utf-8')
-    json_path = jsonsafe.write(out / 'analysis.json', result.to_dict())
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        html_path = out / 'report.html'
+        html_path.write_text(page, encoding='utf-8')
+        json_path = jsonsafe.write(out / 'analysis.json', result.to_dict())
+    except OSError as exc:
+        raise ValueError(f'--out {out}: cannot write the report ({exc.strerror})') from None
     return Report(html_path, json_path, len(page.encode('utf-8')), result)

@@ -42,9 +42,17 @@ COMMANDS = {
 EXIT_USAGE = 2
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one ``error:`` line, as the commands' are."""
+
+    def error(self, message):
+        """Print ``error: <message> (see <prog> --help)`` and exit 2."""
+        self.exit(EXIT_USAGE, f'error: {message} (see {self.prog} --help)\n')
+
+
 def _build_parser(commands):
     """Build the top-level parser with one (lazily filled) subparser per command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog='rotor-crack-monitor',
         description='Online crack detection for rotating machinery (ROS 2 Jazzy).')
     parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
@@ -101,7 +109,8 @@ def main(argv=None, commands=None):
             rc = module.run(args)
     except (ValueError, FileNotFoundError) as exc:
         # Bad input: ValueError covers core.model.config.ConfigError and io.bag.BagError.
-        print(f'error: {exc}', file=sys.stderr)
+        # One line, even when a library's message (a YAML parser's) spans several.
+        print(f'error: {" ".join(str(exc).split())}', file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         return 130

@@ -12,8 +12,11 @@ reduced r = 6 model, magnitude and phase, like the paper's Fig 6) into ``--out``
 import math
 from pathlib import Path
 
+from rotor_crack_monitor.commands.arguments import output_dir
+
 DEFAULT_OUT = Path('out') / 'campbell'
 DEFAULT_SPEEDS_HZ = (0.0, 300.0, 151)
+MAX_SPEEDS = 10000  # Campbell grid points: about 10 ms each on the paper rig, so < 2 min
 N_MODES = 8  # Campbell branches computed (4 forward/backward pairs)
 
 
@@ -53,8 +56,10 @@ def _speed_grid(values, speed_range_hz=(0.0, math.inf)):
     except ValueError:
         raise ValueError(f'--speeds-hz: expected two numbers and an integer, got {values}') \
             from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo or n < 2:
-        raise ValueError(f'--speeds-hz: need 0 <= LO < HI and N >= 2, got {lo} {hi} {n}')
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo \
+            or not 2 <= n <= MAX_SPEEDS:
+        raise ValueError(f'--speeds-hz: need 0 <= LO < HI [Hz], finite, and 2 <= N <= '
+                         f'{MAX_SPEEDS} speeds, got {lo} {hi} {n}')
     tol = 1e-9 * max(hi, 1.0)
     if lo < table_lo - tol or hi > table_hi + tol:
         raise ValueError(f'--speeds-hz: {lo:g}..{hi:g} Hz leaves the bearing and seal tables '
@@ -164,7 +169,7 @@ def run(args):
     modes = modal_analysis(model, 2.0 * np.pi * running, 6)
     files = []
     if not args.no_plots:
-        args.out.mkdir(parents=True, exist_ok=True)
+        output_dir(args.out)
         result = campbell(model, np.linspace(lo, hi, n), n_modes=N_MODES)
         plot_campbell(args.out / 'campbell.png', result, crit, running)
         plot_fig6(args.out / 'fig6_frf.png', fig6_comparison(model), model.n_dof)

@@ -19,6 +19,8 @@ import os
 import sys
 import time
 
+from rotor_crack_monitor.commands.arguments import number
+
 MIN_DURATION_S = 7.0   # settle 1 s + window 2 s + (danger_windows 5 - 1) hops of 1 s [s]
 
 
@@ -31,9 +33,11 @@ def add_arguments(parser):
                              'simulation file: 16 on the paper rig)')
     parser.add_argument('--crack-depth', type=float, default=0.4, metavar='MU',
                         help="crack depth a/D (default 0.4, the paper's 40 %% crack)")
-    parser.add_argument('--duration', type=float, default=8.0, metavar='S',
-                        help='rig time to simulate [s] (default 8)')
-    parser.add_argument('--rate', type=float, default=1.0, metavar='X',
+    parser.add_argument('--duration', type=number('s', MIN_DURATION_S), default=8.0,
+                        metavar='S', help=f'rig time to simulate [s] (default 8; at least '
+                                          f'{MIN_DURATION_S:g}: settling, a window and 4 '
+                                          'more, after which the location is published)')
+    parser.add_argument('--rate', type=number(above=0.0), default=1.0, metavar='X',
                         help='rig time per wall time (default 1: real time, what the monitor '
                              'must keep up with on a machine like this one)')
     parser.add_argument('--out', default='bags', metavar='DIR',
@@ -41,7 +45,7 @@ def add_arguments(parser):
     parser.add_argument('--namespace', default='/', metavar='NS',
                         help='ROS namespace of every node (default /): one per machine, so '
                              'several monitors share a domain (topics NS/rig/probes, ...)')
-    parser.add_argument('--timeout', type=float, default=300.0, metavar='S',
+    parser.add_argument('--timeout', type=number('s', above=0.0), default=300.0, metavar='S',
                         help='give up after this many wall seconds (default 300)')
 
 
@@ -62,10 +66,9 @@ def run(args):
     from rotor_crack_monitor.paths import config_path
     from rotor_crack_monitor.paths import packaged_rig_files
 
-    if args.duration < MIN_DURATION_S:
-        raise ValueError(f'--duration must be >= {MIN_DURATION_S:g} s (1 s settling + 2 s window '
-                         '+ 4 more windows every 1 s: the localiser publishes the location after '
-                         '5 consecutive detected windows, config/graph.yaml danger_windows)')
+    declared = {p.name: p for p in rig_node.PARAMS}
+    declared['rate'].check(args.rate, '--rate')   # the rig node's ranges, before it starts
+    declared['duration_s'].check(args.duration, '--duration')
     rig_file, sim_file, monitor_file = packaged_rig_files(args.rig)
     rig, sim = load_rig(rig_file), load_simulation(sim_file)
     if args.crack_element is None:

@@ -17,7 +17,7 @@ unknown map key) is an error naming the problem (exit 2); nothing is written the
 import shutil
 import sys
 
-DEFAULT_BLOCK_SIZE = 50  # samples per message, as simulate
+from rotor_crack_monitor.commands.arguments import add_block_size
 
 
 def add_arguments(parser):
@@ -27,8 +27,7 @@ def add_arguments(parser):
                         help='channel map (section daq_map; docs/import_daq.md)')
     parser.add_argument('--out', required=True, metavar='BAG',
                         help='bag directory to create (must not exist)')
-    parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
-                        help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
+    add_block_size(parser)
     parser.add_argument('--rig-config', metavar='RIG.yaml',
                         help='rig the export was taken on: its exciters and probe pairs fix '
                              'the force and probe channels, and the bag carries it on '
@@ -46,8 +45,6 @@ def run(args):
     out = pathlib.Path(args.out)
     if out.exists():
         raise ValueError(f'{out}: already exists; refusing to overwrite')
-    if args.block_size < 1:
-        raise ValueError(f'--block-size must be >= 1, got {args.block_size}')
     daq_map = daq.load_daq_map(args.map)
     rig = None
     if getattr(args, 'rig_config', None):

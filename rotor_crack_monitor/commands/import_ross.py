@@ -13,6 +13,9 @@ file or argument is an error (exit 2); an existing ``--out`` is kept unless ``--
 
 import sys
 
+from rotor_crack_monitor.commands.arguments import number
+from rotor_crack_monitor.commands.arguments import write_text
+
 
 def _ints(text):
     """Parse ``N1,N2,...`` as integers (argparse type)."""
@@ -23,23 +26,21 @@ def _ints(text):
         raise argparse.ArgumentTypeError(f'expected comma-separated integers, got {text!r}')
 
 
-def _floats(text):
-    """Parse ``A,B,...`` as floats (argparse type)."""
-    import argparse
-    try:
-        return [float(v) for v in text.split(',')]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {text!r}')
+def _angles(text):
+    """Parse ``A,B,...`` as finite angles [deg] (argparse type)."""
+    angle = number('deg')
+    return [angle(v) for v in text.split(',')]
 
 
 def _unbalance(text):
-    """Parse ``NODE:ECCENTRICITY_M`` (argparse type)."""
+    """Parse ``NODE:ECCENTRICITY_M``, the eccentricity finite and >= 0 m (argparse type)."""
     import argparse
     try:
         node, eccentricity = text.split(':')
-        return int(node), float(eccentricity)
+        node = int(node)
     except ValueError:
         raise argparse.ArgumentTypeError(f'expected NODE:ECCENTRICITY_M, got {text!r}')
+    return node, number('m', 0.0)(eccentricity)
 
 
 def add_arguments(parser):
@@ -50,12 +51,12 @@ def add_arguments(parser):
     parser.add_argument('--probe-nodes', type=_ints, metavar='N1,N2,...',
                         help='nodes of the probe pairs, one pair each (default three: '
                              'bearing 1, midway between the first two bearings, bearing 2)')
-    parser.add_argument('--probe-angles-deg', type=_floats, metavar='A,B',
+    parser.add_argument('--probe-angles-deg', type=_angles, metavar='A,B',
                         help='axes of every probe pair [deg from +x towards +y] (default 0,90)')
     parser.add_argument('--exciter-node', type=int, metavar='N', action='append',
                         help='node of an exciter (AMB or shaker); repeat for several '
                              '(default none)')
-    parser.add_argument('--speed-hz', type=float, metavar='F',
+    parser.add_argument('--speed-hz', type=number('Hz', above=0.0), metavar='F',
                         help="running speed [Hz] (default: ROSS's rated_w, else the middle of "
                              'the range all bearing and seal tables cover)')
     parser.add_argument('--unbalance', type=_unbalance, metavar='NODE:ECC_M',
@@ -100,7 +101,7 @@ def run(args):
     for warning in warnings:
         print(f'import-ross: warning: {warning}', file=sys.stderr)
     text = render(rig, args.file, ross_import.ross_version(data), warnings, args.comment)
-    out.write_text(text)
+    write_text(out, text)
     print(f'wrote {out}: {len(rig["shaft"]["sections"])} elements, '
           f'{len(rig["shaft"]["sleeves"])} sleeves, {len(rig["disks"])} disks, '
           f'{len(rig["bearings"])} bearings, {len(rig["seals"])} seals, '

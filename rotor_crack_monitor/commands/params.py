@@ -14,6 +14,8 @@ so the file never drifts from the code).
 
 import sys
 
+from rotor_crack_monitor.commands.arguments import write_text
+
 DOC_PATH = 'docs/parameters.md'
 
 # (module under nodes/, heading, note after the table)
@@ -222,7 +224,7 @@ def run(args):
             return 1
         return 0
     if args.out:
-        pathlib.Path(args.out).write_text(text)
+        write_text(args.out, text)
         print(f'wrote {args.out}')
         return 0
     sys.stdout.write(text)

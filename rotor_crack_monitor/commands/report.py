@@ -11,6 +11,7 @@ the same bag, baseline and configuration: the same verdict, `api.report`).
 import sys
 
 from rotor_crack_monitor.commands.analyze import add_judging_arguments
+from rotor_crack_monitor.commands.arguments import number
 
 
 def add_arguments(parser):
@@ -19,7 +20,7 @@ def add_arguments(parser):
     parser.add_argument('--out', metavar='DIR', required=True,
                         help='directory for report.html and analysis.json (created)')
     add_judging_arguments(parser)
-    parser.add_argument('--trend-window', type=float, default=0.25, metavar='S',
+    parser.add_argument('--trend-window', type=number('s', above=0.0), default=0.25, metavar='S',
                         help='window of the 1X/2X vector trends [s] (default 0.25)')
 
 

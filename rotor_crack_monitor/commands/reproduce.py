@@ -14,6 +14,14 @@ import pathlib
 
 import numpy as np
 
+from rotor_crack_monitor.commands.arguments import number
+from rotor_crack_monitor.commands.arguments import output_dir
+
+#: Memory per simulated second [B/s]: every record and the bank's outputs over it are held,
+#: measured 311 MB at 3 s and 374 MB at 12 s of --duration.
+BYTES_PER_S = 7e6
+#: Longest --duration [s]: about 1 GB of memory; the figures need a few seconds.
+MAX_DURATION_S = 120.0
 # (ma [kg], ka [N/m], kfy = kfx [N/m], q) of the paper's Figs 8-13
 PARAMETER_SETS = ((1.0, 1.0, 1e-3, 16), (1.0, 1.0, 1.0, 16), (1.0, 5.12e4, 1e-3, 16),
                   (1.0, 5.12e4, 1.0, 16), (1.0, 5.12e4, 1.0, 12), (1.0, 5.12e4, 1.0, 5))
@@ -23,8 +31,10 @@ LOCALISATION_CRACKS = (5, 8, 12, 16, 20, 25)
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
     parser.add_argument('--out', required=True, metavar='DIR', help='output directory')
-    parser.add_argument('--duration', type=float, default=3.0,
-                        help='simulated seconds per run, settle time included (3.0)')
+    parser.add_argument('--duration', type=number('s', above=0.0), default=3.0, metavar='S',
+                        help='simulated seconds per run, settle time included (3.0; at least '
+                             'settle_s + window_s of the monitor config, at most '
+                             f'{MAX_DURATION_S:g})')
     parser.add_argument('--monitor-config', metavar='YAML', default=None,
                         help='monitor configuration (default config/monitor.yaml)')
 
@@ -71,9 +81,17 @@ def compute(out_dir, duration_s=3.0, monitor=None, make_plots=True, crack_positi
     from rotor_crack_monitor.core.rig import simulator as rig_mod
     from rotor_crack_monitor.progress import progress
 
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     monitor = load_monitor() if monitor is None else monitor
+    shortest = monitor.indicators.settle_s + monitor.indicators.window_s
+    if not duration_s >= shortest:
+        raise ValueError(f'--duration {duration_s:g} s: shorter than one settled window '
+                         f'(settle_s + window_s = {shortest:g} s of the monitor config)')
+    if not duration_s <= MAX_DURATION_S:
+        raise ValueError(f'--duration {duration_s:g} s: would hold about '
+                         f'{BYTES_PER_S * duration_s / 1e9:.3g} GB in memory '
+                         f'({BYTES_PER_S / 1e6:g} MB per simulated second); at most '
+                         f'{MAX_DURATION_S:g} s')
+    out_dir = output_dir(out_dir)
     rig_cfg = load_rig()
     model = build_model(rig_cfg)
     reduced = reduce_model(model, monitor.observer.n_modes)

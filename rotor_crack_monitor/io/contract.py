@@ -35,6 +35,9 @@ from rotor_crack_monitor.core.monitor.health import not_ok_mask
 FLOAT64_MULTIARRAY = 'std_msgs/msg/Float64MultiArray'
 STRING = 'std_msgs/msg/String'
 SAMPLE_LABEL = 'sample'
+#: Most samples in one block a writer makes [-] (the rig node, simulate, import-daq): 100 s
+#: at 1 kHz, 8 MB for the probe block of three pairs.
+MAX_BLOCK_SAMPLES = 100_000
 
 _NAME_RE = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 _UNIT_RE = re.compile(r'[A-Za-z0-9_/^.*+-]+')

@@ -163,6 +163,20 @@ class Param:
                                                              to_value=float(hi), step=0.0)]
         return d
 
+    def check(self, value, label: str = None) -> None:
+        """
+        Raise ValueError if `value` is outside the range rclpy would enforce for this parameter.
+
+        For a caller that passes the value on to a node (`demo`) and must refuse it first;
+        the message names `label` (an option, default the parameter) and the range.
+        """
+        lo, hi = self.minimum, self.maximum
+        if (lo is not None and not value >= lo) or (hi is not None and not value <= hi):
+            bounds = ' and '.join(t for t in (f'>= {lo:g}' if lo is not None else '',
+                                              f'<= {hi:g}' if hi is not None else '') if t)
+            raise ValueError(f'{label or self.name} {value!r}: out of range (the {self.name} '
+                             f'parameter must be {bounds}: {self.description})')
+
 
 def _ros_value(value):
     """Return a field default as a ROS parameter value (tuples as lists)."""

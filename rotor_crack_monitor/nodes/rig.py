@@ -57,10 +57,8 @@ PARAMS = (
                  "'ramp:F0_HZ:F1_HZ:SECONDS' (then F1) or a CSV file of rows t_s,speed_hz "
                  '(docs/speed_profile.md); empty: constant speed_hz; a bad spec is refused '
                  'with the reason', read_only=True),
-    common.Param.from_field(SimulationConfig, 'settings.noise_std_m', maximum=1e-2,
-                            read_only=True),
-    common.Param.from_field(SimulationConfig, 'settings.seed', maximum=2**31 - 1,
-                            read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.noise_std_m', read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.seed', read_only=True),
     common.Param('nuisances', '',
                  "real-machine nuisances preset: 'none', 'typical' or 'severe' "
                  "(docs/nuisances.md); empty: the simulation config's nuisances section",
@@ -68,8 +66,8 @@ PARAMS = (
     common.Param.from_field(SimulationConfig, 'nuisances.seed', name='nuisance_seed',
                             note="-1: the simulation config's", default=-1, unset=(-1,),
                             minimum=-1, maximum=2**31 - 1, read_only=True),
-    common.Param('block_size', 50, 'samples per published block [-]', 1, 100000,
-                 read_only=True),
+    common.Param('block_size', 50, 'samples per published block [-]', 1,
+                 contract.MAX_BLOCK_SAMPLES, read_only=True),
     common.Param('rate', 1.0, 'rig time per wall time [-] (1 = real time)', 0.01, 100.0),
     common.Param('duration_s', 0.0, 'rig time to simulate [s]; 0 runs until stopped',
                  0.0, 1e7, read_only=True),

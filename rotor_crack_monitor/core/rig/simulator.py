@@ -43,7 +43,6 @@ import numpy as np
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import ConfigError
-from rotor_crack_monitor.core.model.config import non_negative
 from rotor_crack_monitor.core.model.config import positive
 from rotor_crack_monitor.core.records import check_harmonics_sampled
 from rotor_crack_monitor.core.records import RigRecord
@@ -95,10 +94,10 @@ class SimulationSettings:
 
     integration_step_s: float = field(default=1.0e-4, metadata=positive('Newmark step dt [s]'))
     sample_rate_hz: float = field(default=1000.0, metadata=positive('output sample rate [Hz]'))
-    noise_std_m: float = field(default=0.0, metadata=non_negative(
-        'std of white noise added to each probe [m]'))
+    noise_std_m: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 1e-2, doc='std of white noise added to each probe [m]'))   # 10 mm: beyond any probe
     seed: int = field(default=0, metadata=config_mod._spec(
-        0, None, doc='seed of the white probe noise (noise_std_m) [-]'))
+        0, 2**31 - 1, doc='seed of the white probe noise (noise_std_m) [-]'))
     start: str = field(default='steady', metadata={'doc': "'steady', 'static' or 'rest'"})
     harmonics: int = field(default=20, metadata=config_mod._spec(
         1, 200, doc='harmonic-balance orders kept for the steady start'))
