@@ -94,6 +94,42 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, message):
     assert not out.exists()
 
 
+def test_a_record_is_written_part_by_part_in_whole_blocks(tmp_path, monkeypatch):
+    """2.5 s in blocks of 37: parts of 27 blocks (999 samples), the same bag as at once."""
+    parts = []
+    write = bag.write_rig_records
+
+    def spy(path, records, block_size, info=None):
+        return write(path, (parts.append(len(r)) or r for r in records), block_size, info)
+    monkeypatch.setattr(bag, 'write_rig_records', spy)
+    out = tmp_path / 'bag'
+    assert cli.main(['simulate', '--crack-depth', '0.4', '--duration', '2.5', '--noise-std',
+                     '1e-6', '--seed', '3', '--block-size', '37', '--out', str(out)]) == 0
+    assert parts == [999, 999, 502]
+    expected = _expected(0.4, noise=1e-6, seed=3, duration=2.5)
+    rec = bag.read_rig_record(out)
+    np.testing.assert_array_equal(rec.t_s, expected.t_s)
+    np.testing.assert_array_equal(rec.probes_m, expected.probes_m)
+    sizes = [len(b) for _t, _l, b, _c in bag.read_blocks(out, ['/rig/probes'])]
+    assert sizes == [37] * 67 + [2500 - 37 * 67]
+
+
+def test_a_bag_larger_than_the_free_space_is_refused_before_simulating(tmp_path, capsys,
+                                                                       monkeypatch):
+    import shutil
+
+    free = 10_000_000   # 10 MB: 96 s of the paper rig (13 columns at 1 kHz, 8 B each)
+    monkeypatch.setattr(shutil, 'disk_usage', lambda path: shutil._ntuple_diskusage(
+        2 * free, free, free))
+    monkeypatch.setattr(rig, 'RigSimulator', lambda *a, **k: pytest.fail('simulated'))
+    out = tmp_path / 'bag'
+    assert cli.main(['simulate', '--duration', '100', '--out', str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == (f'error: --duration 100 s: the bag would take 0.0104 GB (1e+05 samples at '
+                   f'1000 Hz x 13 columns x 8 B), more than the 0.01 GB free on {tmp_path}\n')
+    assert not out.exists()
+
+
 def test_refuses_to_overwrite(tmp_path, capsys):
     out = tmp_path / 'bag'
     out.mkdir()
@@ -106,11 +142,11 @@ def test_refuses_to_overwrite(tmp_path, capsys):
 def test_failed_write_deletes_the_partial_bag(tmp_path, capsys, monkeypatch):
     out = tmp_path / 'bag'
 
-    def broken(path, record, block_size, info=None):
+    def broken(path, records, block_size, info=None):
         path.mkdir()
         (path / 'half.mcap').write_bytes(b'\x89MCAP')
         raise OSError('disk full')
-    monkeypatch.setattr(bag, 'write_rig_record', broken)
+    monkeypatch.setattr(bag, 'write_rig_records', broken)
     with pytest.raises(OSError, match='disk full'):
         cli.main(['simulate', '--duration', '0.05', '--out', str(out)])
     assert 'partial bag was deleted' in capsys.readouterr().err

@@ -5,8 +5,11 @@
 
 The bag holds the rig's published streams (``/rig/probes``, ``/rig/amb_force``,
 ``/rig/shaft``; `io.contract`) in blocks of ``--block-size`` samples and the run metadata
-(rig, crack, AMB, settings) as JSON on ``/rig/info``. The whole record is simulated first,
-then written; a bag that fails while being written is deleted and the error says so.
+(rig, crack, AMB, settings) as JSON on ``/rig/info``. The record is simulated and written one
+part (about a simulated second) at a time, so memory stays flat however long ``--duration``
+is; a bag larger than the free space of the disk it goes to is refused before anything is
+simulated, with the estimate (samples x columns x 8 B). A bag that fails while being written
+is deleted and the error says so.
 """
 
 import dataclasses
@@ -14,7 +17,9 @@ import shutil
 import sys
 import time
 
-DEFAULT_BLOCK_SIZE = 50  # samples per message: 20 messages/s at 1000 Hz
+from rotor_crack_monitor.commands.arguments import add_block_size
+from rotor_crack_monitor.commands.arguments import number
+
 # The options that set a key of the simulation config: option -> dotted key (`overrides`)
 SIMULATION_KEYS = {'crack_element': 'crack.element', 'crack_depth': 'crack.depth',
                    'noise_std': 'settings.noise_std_m', 'seed': 'settings.seed',
@@ -31,8 +36,9 @@ def add_arguments(parser):
                         help='grow the depth linearly from --crack-depth at t = 0 to this at '
                              'the end of --duration (stiffness recomputed every 0.1 s; '
                              'run_info gives the law); default constant depth')
-    parser.add_argument('--duration', type=float, required=True, metavar='S',
-                        help='simulated time [s]')
+    parser.add_argument('--duration', type=number('s', above=0.0), required=True,
+                        metavar='S', help='simulated time [s]; the bag must fit the free '
+                                          'disk space (refused with the estimate otherwise)')
     parser.add_argument('--speed', type=float, metavar='HZ',
                         help='running speed [Hz]; default the rig config (27 Hz)')
     parser.add_argument('--speed-profile', metavar='SPEC',
@@ -57,10 +63,37 @@ def add_arguments(parser):
                         help='rig YAML (a `rig:` section, e.g. config/compressor.yaml); '
                              "replaces --config's rig; default --config's rig, else "
                              'config/rig.yaml')
-    parser.add_argument('--block-size', type=int, default=DEFAULT_BLOCK_SIZE, metavar='N',
-                        help=f'samples per message (default {DEFAULT_BLOCK_SIZE})')
+    add_block_size(parser)
     parser.add_argument('--out', required=True, metavar='DIR',
                         help='bag directory to create (must not exist)')
+
+
+def bag_bytes(duration_s, sample_rate_hz, rig) -> tuple[float, float, int]:
+    """
+    Return (bytes [B], samples, columns): the size of the rig streams of a simulated bag.
+
+    Every sample is a float64 in each column of the three streams: the time column of each,
+    the 2P probes, the force pairs of the exciters, angle and speed. The bag adds about
+    100 B per message of 50 samples (under 2 %). In floats, so an absurd duration gives inf.
+    """
+    columns = 3 + rig.n_probes + 2 * rig.n_force_pairs + 2
+    samples = float(duration_s) * float(sample_rate_hz)
+    return samples * columns * 8.0, samples, columns
+
+
+def check_disk_space(out, duration_s, sample_rate_hz, rig) -> None:
+    """Refuse a bag larger than the free space where `out` is created (ValueError)."""
+    import pathlib
+
+    where = pathlib.Path(out).absolute().parent
+    while not where.exists():
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    need, samples, columns = bag_bytes(duration_s, sample_rate_hz, rig)
+    if need > free:
+        raise ValueError(f'--duration {duration_s:g} s: the bag would take {need / 1e9:.3g} GB '
+                         f'({samples:.3g} samples at {sample_rate_hz:g} Hz x {columns} columns '
+                         f'x 8 B), more than the {free / 1e9:.3g} GB free on {where}')
 
 
 def _load_configs(path, rig_path=None):
@@ -113,7 +146,6 @@ def run(args):
     import pathlib
 
     from rotor_crack_monitor.core.model import config
-    from rotor_crack_monitor.core.records import RigRecord
     from rotor_crack_monitor.core.rig import simulator as rig
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
     from rotor_crack_monitor.io import bag
@@ -122,8 +154,6 @@ def run(args):
     out = pathlib.Path(args.out)
     if out.exists():
         raise ValueError(f'{out}: already exists; refusing to overwrite')
-    if not args.duration > 0.0:
-        raise ValueError(f'--duration must be > 0 s, got {args.duration!r}')
     rig_cfg, sim_cfg = _load_configs(args.config, args.rig_config)
     if args.speed is not None and args.speed_profile is not None:
         raise config.ConfigError('--speed and --speed-profile: give one of them')
@@ -144,38 +174,44 @@ def run(args):
             raise config.ConfigError(f'--crack-depth-final: {args.crack_depth_final!r} is '
                                      f'outside [0, 0.5]')
         growth = rig.CrackGrowth(final_depth=args.crack_depth_final, duration_s=args.duration)
+    rate = settings.sample_rate_hz
+    check_disk_space(out, args.duration, rate, rig_cfg)   # before anything is simulated
+    n_total = int(round(args.duration * rate))
+    if n_total < 1:
+        raise ValueError(f'--duration {args.duration!r} s gives no sample')
 
     sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings, None,
                            nuisances, growth, speed_profile=profile)
-    n_total = int(round(args.duration * settings.sample_rate_hz))
-    if n_total < 1:
-        raise ValueError(f'--duration {args.duration!r} s gives no sample')
-    chunk = max(1, int(round(settings.sample_rate_hz)))  # one simulated second per chunk
-    started = time.monotonic()
-    bar = Progress('simulate', n_total / settings.sample_rate_hz, 's')  # terminal only
-    parts = []
-    done = 0
-    while done < n_total:
-        m = min(chunk, n_total - done)
-        parts.append(sim.advance(m))
-        done += m
-        bar.update(done / settings.sample_rate_hz)
-    bar.close()
-    record = RigRecord.concatenate(parts)
     info = rig.run_info(sim)  # the same metadata the live rig node publishes on /rig/info
     info['source'] = 'rotor-crack-monitor simulate'
-    info['duration_s'] = n_total / settings.sample_rate_hz
+    info['duration_s'] = n_total / rate
+    # about a simulated second per part, whole blocks, so the bag's blocks are as if the
+    # record had been written at once
+    chunk = args.block_size * max(1, int(round(rate / args.block_size)))
+    started = time.monotonic()
+    bar = Progress('simulate', n_total / rate, 's')  # terminal only
+
+    def parts():
+        done = 0
+        while done < n_total:
+            m = min(chunk, n_total - done)
+            yield sim.advance(m)
+            done += m
+            bar.update(done / rate)
+
     try:
-        bag.write_rig_record(out, record, args.block_size, info=info)
+        n_written, t_last = bag.write_rig_records(out, parts(), args.block_size, info=info)
     except BaseException:
         if out.exists():
             shutil.rmtree(out, ignore_errors=True)
             print(f'simulate: writing {out} failed; the partial bag was deleted',
                   file=sys.stderr)
         raise
+    finally:
+        bar.close()
     wall = time.monotonic() - started
-    print(f'wrote {out}: {len(record)} samples at {settings.sample_rate_hz:g} Hz '
-          f'({record.t_s[-1] + 1.0 / settings.sample_rate_hz:g} s), crack element '
+    print(f'wrote {out}: {n_written} samples at {rate:g} Hz '
+          f'({t_last + 1.0 / rate:g} s), crack element '
           f'{crack.element} depth {crack.depth:g}'
           + (f' -> {growth.final_depth:g}' if growth is not None else '')
           + (f', speed profile {profile.spec}' if profile is not None else '')

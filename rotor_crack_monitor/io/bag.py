@@ -9,6 +9,7 @@ Bags written here are rosbag2 directories (``metadata.yaml`` + one ``.mcap``) th
 JSON in ``std_msgs/msg/String`` on the latched ``/rig/info`` topic, like on the live graph.
 """
 
+import itertools
 import json
 import math
 import pathlib
@@ -481,22 +482,43 @@ def write_rig_record(path, record, block_size, info=None):
     :param block_size: samples per block (the last block may be shorter).
     :param info: optional JSON-serialisable dict of run metadata (rig config, crack, seed).
     """
+    return write_rig_records(path, [record], block_size, info)
+
+
+def write_rig_records(path, records, block_size, info=None):
+    """
+    Write consecutive rig records as one bag, each as it comes (`write_rig_record`'s form).
+
+    The records (an iterable, e.g. a generator simulating one part at a time) are written
+    and released one by one, so memory holds one of them however long the bag. Every record
+    but the last should have a multiple of ``block_size`` samples: each is cut into blocks
+    of its own. On a failure the bag is aborted (`BagWriter`); the caller removes it.
+
+    :return: ``(samples written, last sample time [s])``.
+    """
     block_size = int(block_size)
     if block_size < 1:
         raise ValueError(f'block_size must be >= 1, got {block_size}')
-    streams = rig_record_blocks(record)
-    n = streams[PROBES.topic].shape[0]
-    if n < 1:
+    records = iter(records)
+    first = next(records, None)
+    if first is None or len(first) < 1:
         raise ValueError('cannot write an empty RigRecord')
-    specs = (probes_spec(record.n_probe_pairs), amb_force_spec(record.n_force_pairs), SHAFT)
+    specs = (probes_spec(first.n_probe_pairs), amb_force_spec(first.n_force_pairs), SHAFT)
+    written, last_t = 0, None
     with BagWriter(path) as bag:
         for spec in specs:
             bag.add_stream(spec)
         if info:
-            bag.write_info(info, seconds_to_ns(float(streams[PROBES.topic][0, 0])))
-        for start in range(0, n, block_size):
-            for spec in specs:
-                bag.write_block(spec.topic, streams[spec.topic][start:start + block_size])
+            bag.write_info(info, seconds_to_ns(float(first.t_s[0])))
+        for record in itertools.chain([first], records):
+            streams = rig_record_blocks(record)
+            n = streams[PROBES.topic].shape[0]
+            for start in range(0, n, block_size):
+                for spec in specs:
+                    bag.write_block(spec.topic, streams[spec.topic][start:start + block_size])
+            if n:
+                written, last_t = written + n, float(record.t_s[-1])
+    return written, last_t
 
 
 def info_force_pairs(info) -> int:
