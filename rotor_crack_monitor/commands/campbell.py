@@ -56,10 +56,11 @@ def _speed_grid(values, speed_range_hz=(0.0, math.inf)):
     except ValueError:
         raise ValueError(f'--speeds-hz: expected two numbers and an integer, got {values}') \
             from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi <= lo \
-            or not 2 <= n <= MAX_SPEEDS:
-        raise ValueError(f'--speeds-hz: need 0 <= LO < HI [Hz], finite, and 2 <= N <= '
-                         f'{MAX_SPEEDS} speeds, got {lo} {hi} {n}')
+    from rotor_crack_monitor.core.model.config import MAX_ROTOR_SPEED_HZ
+
+    if not 0.0 <= lo < hi <= MAX_ROTOR_SPEED_HZ or not 2 <= n <= MAX_SPEEDS:
+        raise ValueError(f'--speeds-hz: need 0 <= LO < HI <= {MAX_ROTOR_SPEED_HZ:g} Hz and '
+                         f'2 <= N <= {MAX_SPEEDS} speeds, got {lo} {hi} {n}')
     tol = 1e-9 * max(hi, 1.0)
     if lo < table_lo - tol or hi > table_hi + tol:
         raise ValueError(f'--speeds-hz: {lo:g}..{hi:g} Hz leaves the bearing and seal tables '

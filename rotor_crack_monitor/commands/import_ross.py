@@ -45,6 +45,8 @@ def _unbalance(text):
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
+    from rotor_crack_monitor.core.model.config import MAX_ROTOR_SPEED_HZ
+
     parser.add_argument('file', metavar='ROTOR', help='ROSS rotor file (Rotor.save: .toml, .json)')
     parser.add_argument('--out', required=True, metavar='RIG.yaml', help='rig YAML to write')
     parser.add_argument('--force', action='store_true', help='overwrite an existing --out')
@@ -56,9 +58,10 @@ def add_arguments(parser):
     parser.add_argument('--exciter-node', type=int, metavar='N', action='append',
                         help='node of an exciter (AMB or shaker); repeat for several '
                              '(default none)')
-    parser.add_argument('--speed-hz', type=number('Hz', above=0.0), metavar='F',
-                        help="running speed [Hz] (default: ROSS's rated_w, else the middle of "
-                             'the range all bearing and seal tables cover)')
+    parser.add_argument('--speed-hz', type=number('Hz', above=0.0, maximum=MAX_ROTOR_SPEED_HZ),
+                        metavar='F', help="running speed [Hz] (default: ROSS's rated_w, else "
+                                          'the middle of the range all bearing and seal tables '
+                                          'cover)')
     parser.add_argument('--unbalance', type=_unbalance, metavar='NODE:ECC_M',
                         help='give the disk at NODE an unbalance eccentricity [m] (default none)')
     parser.add_argument('--comment', action='append', default=[], metavar='TEXT',

@@ -40,6 +40,9 @@ import yaml
 
 
 _YAML11_FLOAT = re.compile(r'[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+')
+#: Fastest rotor speed a model takes [Hz] (6e6 rpm, above any machine): the eigensolvers fail
+#: at absurd speeds (ARPACK at 1e200 Hz).
+MAX_ROTOR_SPEED_HZ = 1e5
 
 
 class FormatUpgradeWarning(UserWarning):
@@ -318,8 +321,10 @@ class Bearing:
             raise ConfigError(f"interpolation: {self.interpolation!r} is not 'linear' or "
                               "'ross_spline'")
         speeds = np.asarray(self.speed_hz, dtype=float)
-        if speeds.size and (np.any(speeds < 0.0) or np.any(np.diff(speeds) <= 0.0)):
-            raise ConfigError('speed_hz: must be >= 0 and strictly increasing')
+        if speeds.size and (np.any(speeds < 0.0) or np.any(speeds > MAX_ROTOR_SPEED_HZ)
+                            or np.any(np.diff(speeds) <= 0.0)):
+            raise ConfigError(f'speed_hz: must be >= 0 and <= {MAX_ROTOR_SPEED_HZ:g} Hz, and '
+                              'strictly increasing')
         for key in _COEFFICIENTS:
             n = len(getattr(self, key))
             if n > 1 and n != speeds.size:
@@ -456,7 +461,8 @@ class RigConfig:
     seals: tuple[Bearing, ...] = ()
     exciters: tuple[Exciter, ...] = ()
     damping: Damping = field(default_factory=Damping)
-    speed_hz: float = field(default=27.0, metadata=non_negative('running speed [Hz]'))
+    speed_hz: float = field(default=27.0, metadata=_spec(0.0, MAX_ROTOR_SPEED_HZ,
+                                                         doc='running speed [Hz]'))
     gravity_m_per_s2: float = field(default=9.81, metadata=non_negative(
         'gravity, acting along -y [m/s^2]'))
 
