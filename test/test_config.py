@@ -77,7 +77,7 @@ TABLE = {'node': 8, 'speed_hz': [30.0, 50.0], 'kxx_n_per_m': [1e6, 2e6],
 
 
 def test_a_key_given_twice_is_refused_naming_the_key_and_both_lines(tmp_path):
-    """PyYAML alone keeps the last value: the rig would load at the second line's speed."""
+    """A plain PyYAML load keeps the last value: the rig would run at the second speed."""
     text = default_rig_path().read_text()
     lines = text.splitlines()
     i = next(n for n, line in enumerate(lines) if line.strip().startswith('speed_hz:'))
@@ -85,7 +85,7 @@ def test_a_key_given_twice_is_refused_naming_the_key_and_both_lines(tmp_path):
     path = tmp_path / 'rig.yaml'
     path.write_text('\n'.join(lines) + '\n')
     assert yaml.safe_load(path.read_text())['rig']['speed_hz'] == 54.0   # what it did
-    with pytest.raises(ConfigError, match=rf"rig\.yaml: not valid YAML \(line {i + 2}, column "
+    with pytest.raises(ConfigError, match=rf'rig\.yaml: not valid YAML \(line {i + 2}, column '
                                           rf"\d+: duplicate key 'speed_hz' \(first at line "
                                           rf'{i + 1}\)\)'):
         load_rig(path)
