@@ -3,6 +3,7 @@
 """The rotor-crack-monitor command: lazy subcommands and error handling."""
 
 import importlib
+import re
 import subprocess
 import sys
 import textwrap
@@ -92,3 +93,32 @@ def test_info_command(capsys):
     assert 'rig.yaml:' in out and 'ROS_DOMAIN_ID=' in out
     assert cli.main(['info', '--config', 'nope.yaml']) == 2
     assert capsys.readouterr().err.startswith("error: config file 'nope.yaml' not found")
+
+
+@pytest.mark.parametrize('kwargs, accepted, refused, message', [
+    ({'unit': 's', 'above': 0.0}, ['1e-300', '5', '1e300'], ['0', '-0.0', '-1', 'inf', 'nan', 'x'],
+     'must be a number > 0 s'),
+    ({'unit': 's', 'minimum': 7.0, 'maximum': 10.0}, ['7', '10'], ['6.999', '10.001', '-inf'],
+     'must be a number >= 7 and <= 10 s'),
+    ({'unit': 'samples', 'minimum': 1, 'maximum': 100, 'integer': True}, ['1', '100'],
+     ['0', '101', '1.0', '1e2', '9' * 5000], 'must be an integer >= 1 and <= 100 samples'),
+    ({'unit': 'deg'}, ['-720', '1e308'], ['nan', '-inf'], 'must be a finite number [deg]'),
+])
+def test_the_number_type_of_the_options(kwargs, accepted, refused, message):
+    import argparse
+
+    from rotor_crack_monitor.commands.arguments import number
+
+    parse = number(**kwargs)
+    for text in accepted:
+        assert parse(text) == (int(text) if kwargs.get('integer') else float(text))
+    for text in refused:
+        with pytest.raises(argparse.ArgumentTypeError, match=f'^{re.escape(message)}, got '):
+            parse(text)
+
+
+def test_an_argparse_error_is_one_error_line(fake_commands, capsys):
+    assert cli.main(['fake', '--fail', 'nope'], commands=fake_commands) == 2
+    err = capsys.readouterr().err
+    assert err == ("error: argument --fail: invalid choice: 'nope' (choose from 'value', "
+                   "'missing', 'type', 'code') (see rotor-crack-monitor fake --help)\n")
