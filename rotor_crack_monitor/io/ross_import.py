@@ -43,14 +43,18 @@ Rayleigh damping, bearings linked to another node (``n_link``), and element type
 the four above (point masses, couplings, gears, magnetic or rolling bearings, ...). Carried
 over with a warning: non-zero axial coefficients (``kzz``, ``czz``, ``mzz``; we model lateral
 motion only), shear methods other than Cowper's, element Rayleigh damping (ROSS damps the
-shaft elements only), and unknown keys. Ignored silently: ``tag``, ``color``,
-``scale_factor`` (drawing only).
+shaft elements only), unknown keys, and a bearing's negative direct stiffness or damping
+(kxx, kyy, cxx, cyy; named with the speeds where it is negative). Ignored silently:
+``tag``, ``color``, ``scale_factor`` (drawing only).
 """
 
 import json
 import math
 import pathlib
 import tomllib
+
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import read_config_text
 
 SUPPORTED_CLASSES = ('ShaftElement', 'DiskElement', 'BearingElement', 'SealElement')
 _DRAWING_KEYS = {'tag', 'color', 'scale_factor'}
@@ -74,21 +78,24 @@ def read_ross_file(path):
     """
     Parse a ROSS save file (``.toml`` or ``.json``, by its suffix) into a dict.
 
-    :raises RossImportError: unreadable, not TOML/JSON, or not a ROSS rotor file.
-    :raises FileNotFoundError: the file does not exist.
+    :raises RossImportError: unreadable, larger than `config.MAX_CONFIG_BYTES`, not UTF-8,
+        not TOML/JSON (or nested too deeply to parse), or not a ROSS rotor file.
     """
     path = pathlib.Path(path)
-    raw = path.read_bytes()
     suffix = path.suffix.lower()
+    if suffix not in ('.json', '.toml'):
+        raise RossImportError(f'{path}: not a ROSS file (expected .toml or .json)')
     try:
-        if suffix == '.json':
-            data = json.loads(raw.decode('utf-8'))
-        elif suffix == '.toml':
-            data = tomllib.loads(raw.decode('utf-8'))
-        else:
-            raise RossImportError(f'{path}: not a ROSS file (expected .toml or .json)')
-    except (UnicodeDecodeError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = read_config_text(path, 'ROSS rotor file')
+    except ConfigError as exc:
+        raise RossImportError(str(exc)) from None
+    try:
+        data = json.loads(text) if suffix == '.json' else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
         raise RossImportError(f'{path}: not valid {suffix[1:].upper()}: {exc}') from None
+    except RecursionError:
+        raise RossImportError(f'{path}: not valid {suffix[1:].upper()}: nested too deeply '
+                              'to read') from None
     if not isinstance(data, dict):
         raise RossImportError(f'{path}: not a ROSS rotor file (top level is not a table)')
     return data
@@ -228,6 +235,29 @@ def _bearing(name, el, n_nodes_ross, warnings):
                             'model is lateral only)')
     tag = el.get('tag', name.split('_', 1)[1] if '_' in name else name)
     return n, str(tag), frequency, table
+
+
+def _negative_direct(name, node, frequency, table, warnings):
+    """
+    Warn of negative direct stiffness or damping in a bearing's table, naming the speeds.
+
+    A bearing film or a support pushes the journal back and damps it: kxx, kyy, cxx, cyy < 0
+    is almost always a sign or unit slip in the source. It is carried over as given (a
+    negative direct term is admissible in the model); a seal's is not warned of, since
+    annular seals can have negative direct stiffness.
+    """
+    for key in ('kxx', 'kyy', 'cxx', 'cyy'):
+        values = table[key]
+        bad = [i for i, v in enumerate(values) if v < 0.0]
+        if not bad:
+            continue
+        what = 'stiffness' if key[0] == 'k' else 'damping'
+        unit = 'N/m' if key[0] == 'k' else 'N s/m'
+        where = ('at every speed' if frequency is None or len(bad) == len(values) else
+                 'at ' + ', '.join(f'{frequency[i] / (2.0 * math.pi):.6g}' for i in bad) + ' Hz')
+        warnings.append(f'{name} (node {node + 1}): negative direct {what} {key} {where} '
+                        f'(down to {min(values[i] for i in bad):.6g} {unit}); carried over '
+                        'as given: check the sign and unit in the source')
 
 
 def _rig_bearing(node, tag, frequency, table):
@@ -395,7 +425,10 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
     supports = {'BearingElement': [], 'SealElement': []}
     for cls in supports:
         for name, el in groups[cls]:
-            supports[cls].append(_bearing(name, el, n_nodes, warnings))
+            node, tag, frequency, table = _bearing(name, el, n_nodes, warnings)
+            if cls == 'BearingElement':
+                _negative_direct(name, node, frequency, table, warnings)
+            supports[cls].append((node, tag, frequency, table))
         supports[cls].sort(key=lambda b: b[0])
     if not supports['BearingElement']:
         raise RossImportError('no BearingElement: the rotor has no support')
