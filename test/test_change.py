@@ -190,10 +190,10 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
     # the location's averaging is not part of the fingerprint either
     baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, dataclasses.replace(
         mon, change=dataclasses.replace(mon.change, evidence_windows=3))))
-    # a file written before a key existed: the key is read at its default, with a warning
-    # naming it (an upgrade is never silent) ...
+    # a file written before a key existed (and before content digests): the key is read at
+    # its default, with a warning naming it (an upgrade is never silent) ...
     data = json.loads(path.read_text())
-    del data['monitor']['schedule']
+    del data['monitor']['schedule'], data[baselines.DIGEST_KEY]
     old = tmp_path / 'old.json'
     old.write_text(json.dumps(data))
     with pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):

@@ -9,18 +9,36 @@ machine: `LearnedBaseline` at one speed (`change.py` learns it and judges agains
 to the rig and monitor configurations they were learned with (`fingerprint`): a monitor with
 other settings refuses them, naming the keys that differ. A key the file lacks (added to the
 configuration after the file was written) is read at its default, with a warning naming it.
+
+A file cannot fool the monitor (docs/baseline.md, "Files that cannot be fooled"):
+
+- **Values checked on load** (`from_dict`, both kinds): thresholds finite, > 0 and no larger
+  than the null distribution allows (`threshold_bound`); covariance blocks symmetric positive
+  definite; references and passes plausible for the probes (`plausible_rms_m`: no window the
+  channel checks call OK carries more); counts, rates and degrees of freedom consistent.
+  Each refusal names the field, its value and the bound.
+- **Content digest**: `save` writes ``content_sha256``, the SHA-256 of the file's canonical
+  strict JSON without it (`content_digest`); `load_baseline` refuses a file whose content
+  no longer matches ("modified since calibration") unless ``accept_modified`` (then with a
+  `ModifiedBaselineWarning`; the value checks still apply). A file written before digests
+  existed loads with a `FormatUpgradeWarning`.
 """
 
 import contextlib
 from dataclasses import dataclass
+import hashlib
 import json
+import math
 from pathlib import Path
 import warnings
 
 import numpy as np
+import scipy.stats
 
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model import config as config_mod
+from rotor_crack_monitor.core.monitor.health import HealthSettings
+from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 from rotor_crack_monitor.core.monitor.settings import MonitorConfig
 
 FORMAT = 'rotor_crack_monitor learned baseline'
@@ -30,10 +48,22 @@ TRANSIENT_FORMAT = 'rotor_crack_monitor transient baseline'
 TRANSIENT_FORMAT_VERSION = 1
 TRANSIENT_STATISTICS = ('glr', 'hotelling')
 TWO_PI = 2.0 * np.pi
+DIGEST_KEY = 'content_sha256'
+ACCEPT_OPTION = ('--accept-modified-baseline (localiser parameter '
+                 'accept_modified_baseline)')
+# estimated harmonics may exceed the window's own content by the bank's probe-map error:
+# 0.5 % at constant speed, up to 30 % on a transient's resonances (docs/transients.md)
+PLAUSIBLE_MARGIN = 1.3
+# a threshold above `threshold_bound` arises from a healthy Monte Carlo with this probability
+THRESHOLD_BOUND_PROBABILITY = 1e-9
 
 
 class BaselineError(ValueError):
     """A baseline file or calibration record is unusable; the message says why and what to do."""
+
+
+class ModifiedBaselineWarning(UserWarning):
+    """A baseline file modified since calibration was loaded because the user accepted it."""
 
 
 def real_form(y: np.ndarray) -> np.ndarray:
@@ -109,12 +139,19 @@ class LearnedBaseline:
                 'rig': self.rig, 'monitor': self.monitor}
 
     def save(self, path) -> Path:
-        """Write the JSON file atomically (strict JSON, a temporary file renamed)."""
-        return jsonsafe.write(path, self.to_dict(), indent=1)
+        """Write the JSON file atomically, with its content digest (`write_file`)."""
+        return write_file(path, self.to_dict())
 
     @classmethod
-    def from_dict(cls, data: dict, source: str = 'baseline') -> 'LearnedBaseline':
-        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+    def from_dict(cls, data: dict, source: str = 'baseline',
+                  health: HealthSettings = None) -> 'LearnedBaseline':
+        """
+        Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong.
+
+        The values are checked (module docstring; `check_learned_values`), the reference and
+        runout against the probes of `health` (the monitor's channel checks; default
+        `HealthSettings()`).
+        """
         if not isinstance(data, dict) or data.get('format') != FORMAT:
             raise BaselineError(f'{source}: not a rotor_crack_monitor baseline file (no '
                                 f'"format": "{FORMAT}")')
@@ -142,23 +179,19 @@ class LearnedBaseline:
         if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
             raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
         check_thresholds(out.thresholds, STATISTICS, source)
+        check_learned_values(out, source, health)
         return out
 
     @classmethod
-    def load(cls, path, rig: dict = None, monitor: dict = None) -> 'LearnedBaseline':
+    def load(cls, path, rig: dict = None, monitor: dict = None, health: HealthSettings = None,
+             accept_modified: bool = False) -> 'LearnedBaseline':
         """
-        Read a baseline file and check it was learned with the given configurations.
+        Read a constant-speed baseline file: `load_baseline` of this kind only.
 
-        :param rig: the monitor's rig configuration as a plain dict (`config.to_dict`).
-        :param monitor: the monitor configuration as a plain dict.
-        :raises BaselineError: missing, unreadable, corrupt, or learned with other
-            configurations (the differing keys are named).
+        :raises BaselineError: missing, unreadable, corrupt, implausible, modified since
+            calibration, or learned with other configurations (the differing keys named).
         """
-        path = Path(path)
-        out = cls.from_dict(read_json(path), str(path))
-        check_probe_count(out.n_probes, path, rig)
-        check_configurations(out, path, rig, monitor)
-        return out
+        return load_baseline(path, rig, monitor, health, accept_modified, kind=cls)
 
 
 def check_probe_arrays(baseline: LearnedBaseline, data: dict, source: str) -> None:
@@ -215,6 +248,242 @@ def check_thresholds(thresholds: dict, statistics, source: str) -> None:
     missing = [s for s in statistics if s not in thresholds]
     if missing:
         raise BaselineError(f'{source}: malformed baseline (no threshold for {missing})')
+
+
+def independent_windows(n: int, window_s: float, hop_s: float) -> int:
+    """Return the non-overlapping windows' worth of n windows of window_s every hop_s [-]."""
+    return int(math.floor(n * min(1.0, hop_s / window_s) + 1e-9))
+
+
+def required_windows(min_windows_per_dimension: float, n_probes: int) -> int:
+    """
+    Return the independent windows a constant-speed baseline of 2P = `n_probes` needs [-].
+
+    ``change.min_windows_per_dimension`` x 4P, the dimension of one harmonic's covariance.
+    """
+    return int(math.ceil(float(min_windows_per_dimension) * 2 * n_probes))
+
+
+def plausible_rms_m(health: HealthSettings = None) -> float:
+    """
+    Return the largest RMS [m] of a probe's harmonic content a baseline may hold.
+
+    A window is learned from only when its probes are OK (`health`): every sample within
+    ``linear_range_m`` and the peak-to-peak within ``plausible_pp_m``. The harmonic part of
+    such a window has an RMS sqrt(sum_k |y_k|^2 / 2) at most min(linear_range_m,
+    plausible_pp_m / 2) (Bessel's inequality: a projection is no larger than the signal, whose
+    RMS about any level is at most its largest departure from it), times `PLAUSIBLE_MARGIN`
+    for the estimation error. With the checks disabled, ``implausible_m`` (never a
+    displacement).
+    """
+    health = HealthSettings() if health is None else health
+    if not health.enabled:
+        return PLAUSIBLE_MARGIN * health.implausible_m
+    return PLAUSIBLE_MARGIN * min(health.linear_range_m, 0.5 * health.plausible_pp_m)
+
+
+def _bound_text(health: HealthSettings) -> str:
+    """Return where `plausible_rms_m` comes from, for a refusal."""
+    health = HealthSettings() if health is None else health
+    if not health.enabled:
+        return f'health.implausible_m {health.implausible_m:g} m'
+    return (f'health.linear_range_m {health.linear_range_m:g} m, health.plausible_pp_m '
+            f'{health.plausible_pp_m:g} m')
+
+
+def check_plausible_harmonics(y: np.ndarray, what: str, source: str,
+                              health: HealthSettings = None, first: int = 2) -> None:
+    """
+    Refuse probe coefficients y (..., H, 2P) complex [m] no OK window can carry.
+
+    Harmonics `first`..H are checked: the bank's coefficients mapped back to the probes are
+    the probes' own 2X..HX, but their 1X carries a constant of the known unbalance input
+    (`change`, 1), no probe reading; a slow-roll runout is the probes' own from 1X.
+
+    :raises BaselineError: naming the field, the probe, its RMS and the bound
+        (`plausible_rms_m`).
+    """
+    part = y[..., first - 1:, :]
+    rms = np.sqrt(0.5 * np.sum(np.abs(part) ** 2, axis=-2))                # (..., 2P)
+    bound = plausible_rms_m(health)
+    if rms.size and float(rms.max()) > bound:
+        probe = int(np.unravel_index(np.argmax(rms), rms.shape)[-1]) + 1
+        raise BaselineError(
+            f'{source}: implausible {what}: probe y{probe} carries {float(rms.max()):.4g} m RMS '
+            f'over {first}X..{y.shape[-2]}X, above {bound:.4g} m, the most a window whose '
+            f'probes are OK can carry ({_bound_text(health)}, x {PLAUSIBLE_MARGIN:g} for the '
+            'estimation error); calibrate again')
+
+
+def _check_positive(value, what: str, source: str, low: float = 0.0, high: float = math.inf,
+                    closed: bool = False) -> None:
+    """Refuse a value that is not finite inside (low, high) ([low, high) when `closed`)."""
+    v = float(value)
+    ok = math.isfinite(v) and (v >= low if closed else v > low) and v < high
+    if not ok:
+        interval = f'{"[" if closed else "("}{low:g}, {high:g})'
+        raise BaselineError(f'{source}: implausible baseline: {what} = {v:.6g}, must be '
+                            f'finite and in {interval}; calibrate again')
+
+
+def _monte_carlo_exceedance(false_alarm_rate: float) -> float:
+    """
+    Return beta: a threshold Monte Carlo exceeds the null's (1 - beta) quantile rarely.
+
+    The (1 - alpha) quantile of N draws lies above the true (1 - beta) quantile only when at
+    least m = N - ceil((N - 1)(1 - alpha)) draws do: P = I_beta(m, N - m + 1), set to
+    `THRESHOLD_BOUND_PROBABILITY` at the fewest draws allowed (``change.monte_carlo_draws``
+    minimum 1000; more draws concentrate the quantile further).
+    """
+    draws = int(ChangeSettings.__dataclass_fields__['monte_carlo_draws'].metadata['min'])
+    m = max(1, draws - math.ceil((draws - 1) * (1.0 - false_alarm_rate) - 1e-12))
+    return float(scipy.stats.beta.ppf(THRESHOLD_BOUND_PROBABILITY, m, draws - m + 1))
+
+
+def threshold_bound(false_alarm_rate: float, n_harmonics: int, dim: int,
+                    n_independent: int = None, dof: float = None) -> float:
+    """
+    Return the largest threshold [-] a healthy Monte Carlo gives (`THRESHOLD_BOUND_PROBABILITY`).
+
+    Every statistic (glr, hotelling, t1x) is at most the sum Q over the H harmonics of the
+    whitened change's squared norm (a projection is no larger). With beta from
+    `_monte_carlo_exceedance`:
+
+    - constant speed (`n_independent` n): each harmonic's term is the Hotelling prediction
+      form (n + 1) p (n - 1) / (n (n - p)) F(p, n - p), p = `dim` (4P); P(Q > H q(beta / H))
+      <= beta by the union bound;
+    - transient (`dof` nu): each of the m = H p whitened coordinates is N(0, 1) /
+      sqrt(chi2_nu / nu); Q <= chi2_m / v0 unless some chi2_nu / nu < v0, so with v0 the
+      beta / (2 m) quantile of chi2_nu / nu the bound is the chi2_m (1 - beta / 2) quantile
+      over v0.
+    """
+    beta = _monte_carlo_exceedance(false_alarm_rate)
+    h, p = int(n_harmonics), int(dim)
+    if dof is None:
+        n = int(n_independent)
+        f = scipy.stats.f.isf(beta / h, p, n - p)
+        return float(h * (n + 1) * p * (n - 1) / (n * (n - p)) * f)
+    m = h * p
+    v0 = scipy.stats.chi2.ppf(beta / (2 * m), dof) / dof
+    return float(scipy.stats.chi2.isf(beta / 2, m) / v0)
+
+
+def _check_threshold_values(baseline, statistics, bound: float, basis: str, source: str):
+    """Refuse thresholds that are not finite and > 0, or above `bound` (`threshold_bound`)."""
+    for name in statistics:
+        value = baseline.thresholds[name]
+        _check_positive(value, f'thresholds.{name}', source)
+        if value > bound:
+            raise BaselineError(
+                f'{source}: implausible baseline: thresholds.{name} = {value:.6g}, above '
+                f'{bound:.6g}, the most the null distribution gives ({basis}, false_alarm_rate '
+                f'{baseline.false_alarm_rate:g}); calibrate again')
+
+
+def check_learned_values(baseline: 'LearnedBaseline', source: str,
+                         health: HealthSettings = None) -> None:
+    """
+    Refuse a constant-speed baseline whose values no calibration gives (module docstring).
+
+    :raises BaselineError: naming the field, its value and the bound.
+    """
+    _check_positive(baseline.false_alarm_rate, 'false_alarm_rate', source, high=1.0)
+    _check_positive(baseline.record_s, 'record_s', source)
+    _check_positive(abs(baseline.speed_rad_s), '|speed_rad_s|', source)
+    stored = _stored_section(baseline.monitor, 'change').get(
+        'min_windows_per_dimension', ChangeSettings.min_windows_per_dimension)
+    need = required_windows(stored, baseline.n_probes)
+    if baseline.n_independent < need or baseline.n_independent > baseline.n_windows:
+        raise BaselineError(
+            f'{source}: implausible baseline: n_independent = {baseline.n_independent}, must '
+            f'be {need} (change.min_windows_per_dimension x {2 * baseline.n_probes}) to '
+            f'n_windows = {baseline.n_windows}; calibrate again')
+    for k, block in enumerate(baseline.covariance, start=1):
+        scale = float(np.max(np.abs(np.diagonal(block))))
+        if not np.all(np.abs(block - block.T) <= 1e-9 * scale):
+            raise BaselineError(f'{source}: implausible baseline: covariance of the {k}X is '
+                                'not symmetric; calibrate again')
+        try:
+            np.linalg.cholesky(block)
+        except np.linalg.LinAlgError:
+            raise BaselineError(f'{source}: implausible baseline: covariance of the {k}X is '
+                                'not positive definite (a covariance is); calibrate '
+                                'again') from None
+    _check_variances(np.diagonal(baseline.covariance, axis1=1, axis2=2), 'covariance', source,
+                     health)
+    check_plausible_harmonics(baseline.reference, 'reference', source, health)
+    if baseline.runout is not None:
+        check_plausible_harmonics(baseline.runout, 'runout', source, health, first=1)
+    dim = int(baseline.covariance.shape[-1])
+    bound = threshold_bound(baseline.false_alarm_rate, baseline.n_harmonics, dim,
+                            n_independent=baseline.n_independent)
+    _check_threshold_values(baseline, STATISTICS, bound, f'{baseline.n_independent} '
+                            f'independent windows, {baseline.n_harmonics} harmonics of {dim} '
+                            'coordinates', source)
+
+
+def _check_variances(var: np.ndarray, what: str, source: str, health: HealthSettings):
+    """
+    Refuse a variance of a probe coordinate [m^2] above 2 `plausible_rms_m` ^2.
+
+    |Re y_k| <= |y_k| <= sqrt(2) RMS of the window's harmonic content, so no coordinate of an
+    OK window scatters more.
+    """
+    bound = 2.0 * plausible_rms_m(health) ** 2
+    worst = float(np.max(var))
+    if worst > bound:
+        raise BaselineError(
+            f'{source}: implausible baseline: a variance of {what} is {worst:.4g} m^2, above '
+            f'{bound:.4g} m^2, the most a probe coefficient of a window whose probes are OK '
+            f'can scatter ({_bound_text(health)}); calibrate again')
+
+
+def _stored_section(monitor: dict, name: str) -> dict:
+    """Return section `name` of a stored monitor configuration ({} when absent)."""
+    section = monitor.get(name) if isinstance(monitor, dict) else None
+    return section if isinstance(section, dict) else {}
+
+
+def content_digest(data: dict) -> str:
+    """
+    Return the SHA-256 (hex) of a baseline file's content without its ``content_sha256``.
+
+    Canonical strict JSON (`jsonsafe.dumps`, keys sorted, no spaces): the same for the dict
+    `save` writes and for the one `json.loads` reads back (floats round-trip exactly).
+    """
+    body = {k: v for k, v in jsonsafe.plain(data).items() if k != DIGEST_KEY}
+    text = jsonsafe.dumps(body, sort_keys=True, separators=(',', ':'))
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()
+
+
+def write_file(path, data: dict) -> Path:
+    """Write a baseline's `to_dict` output atomically (strict JSON) with its content digest."""
+    data = jsonsafe.plain(data)
+    data[DIGEST_KEY] = content_digest(data)
+    return jsonsafe.write(path, data, indent=1)
+
+
+def check_digest(data: dict, source, accept_modified: bool = False) -> None:
+    """
+    Refuse a file whose content differs from what was calibrated (`content_digest`).
+
+    No digest (a file written before digests existed): a `FormatUpgradeWarning`. A digest
+    that differs: `BaselineError`, or with `accept_modified` a `ModifiedBaselineWarning`.
+    """
+    stored = data.get(DIGEST_KEY)
+    if stored is None:
+        warnings.warn(config_mod.FormatUpgradeWarning(
+            f'{source}: no content digest (written before digests existed): an edit since '
+            'calibration cannot be detected; calibrate again to add one'), stacklevel=3)
+        return
+    if stored == content_digest(data):
+        return
+    if not accept_modified:
+        raise BaselineError(f'{source}: modified since calibration (content digest differs): '
+                            f'calibrate again, or accept it with {ACCEPT_OPTION}')
+    warnings.warn(ModifiedBaselineWarning(
+        f'{source}: modified since calibration (content digest differs); accepted as asked: '
+        'its values passed the checks on load, what was edited is not known'), stacklevel=3)
 
 
 def read_json(path: Path):
@@ -442,9 +711,26 @@ class TransientBaseline:
 
     save = LearnedBaseline.save   # atomic JSON write of `to_dict`, the same for both
 
+    def floor_degrees_of_freedom(self) -> float:
+        """
+        Degrees of freedom [-] of the floor's median estimate from the windows in range.
+
+        2/pi of the (P - 1) / P independent windows' worth of the pass windows inside
+        `speed_range_hz` (`transient._scatter`).
+        """
+        lo, hi = self.speed_range_hz
+        inside = sum(int(np.sum((s >= lo) & (s <= hi))) for s, _ in self.passes)
+        p = self.n_passes
+        return float(2.0 / np.pi * inside * (p - 1) / p * min(1.0, self.hop_s / self.window_s))
+
     @classmethod
-    def from_dict(cls, data: dict, source: str = 'baseline') -> 'TransientBaseline':
-        """Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong."""
+    def from_dict(cls, data: dict, source: str = 'baseline',
+                  health: HealthSettings = None) -> 'TransientBaseline':
+        """
+        Rebuild from `to_dict` output; `BaselineError` naming what is missing or wrong.
+
+        The values are checked as a constant-speed baseline's are (`check_transient_values`).
+        """
         check_format_version(data, TRANSIENT_FORMAT_VERSION, source)
         with reading_fields(source, 'transient baseline'):
             passes = []
@@ -471,20 +757,61 @@ class TransientBaseline:
         if not all(np.isfinite(a).all() for a in (out.floor, out.speed_scatter_hz)):
             raise BaselineError(f'{source}: malformed transient baseline (non-finite numbers)')
         check_thresholds(out.thresholds, TRANSIENT_STATISTICS, source)
+        check_transient_values(out, source, health)
         return out
 
 
-def load_baseline(path, rig: dict = None, monitor: dict = None):
+def check_transient_values(baseline: TransientBaseline, source: str,
+                           health: HealthSettings = None) -> None:
+    """
+    Refuse a transient baseline whose values no calibration gives (module docstring).
+
+    :raises BaselineError: naming the field, its value and the bound.
+    """
+    _check_positive(baseline.false_alarm_rate, 'false_alarm_rate', source, high=1.0)
+    _check_positive(baseline.window_s, 'window_s', source)
+    _check_positive(baseline.hop_s, 'hop_s', source)
+    for i, (s, y) in enumerate(baseline.passes, start=1):
+        if not (np.isfinite(s).all() and np.all(s >= 0) and np.isfinite(y).all()):
+            raise BaselineError(f'{source}: implausible baseline: pass {i} holds speeds < 0 '
+                                'or non-finite numbers; calibrate again')
+        check_plausible_harmonics(y, f'pass {i}', source, health)
+    _check_positive(float(np.min(baseline.floor)), 'min(floor)', source)
+    _check_variances(baseline.floor, 'floor', source, health)
+    _check_positive(float(np.min(baseline.speed_scatter_hz)), 'min(speed_scatter_hz)', source,
+                    closed=True)
+    want = baseline.floor_degrees_of_freedom()
+    if not (want > 0 and abs(baseline.floor_dof - want) <= 1e-9 * want):
+        raise BaselineError(
+            f'{source}: implausible baseline: floor_dof = {baseline.floor_dof:.6g}, its passes '
+            f'give {want:.6g} (transient._scatter); calibrate again')
+    h, dim = baseline.floor.shape
+    bound = threshold_bound(baseline.false_alarm_rate, h, dim, dof=baseline.floor_dof)
+    _check_threshold_values(baseline, TRANSIENT_STATISTICS, bound,
+                            f'{baseline.floor_dof:.4g} degrees of freedom, {h} harmonics of '
+                            f'{dim} coordinates', source)
+
+
+def load_baseline(path, rig: dict = None, monitor: dict = None, health: HealthSettings = None,
+                  accept_modified: bool = False, kind=None):
     """
     Read a baseline file of either kind: `LearnedBaseline` or `TransientBaseline`.
 
-    The configuration check is `LearnedBaseline.load`'s (differing keys named).
+    Checked in this order: the values (`from_dict`, the probes against `health`, the
+    monitor's channel checks; default `HealthSettings()`), the content digest
+    (`check_digest`: a file modified since calibration is refused unless
+    `accept_modified`), the probe count and the configurations (differing keys named).
+
+    :param kind: the class the file must be (None: the file's own kind).
+    :raises BaselineError: saying why and what to do.
     """
     path = Path(path)
     data = read_json(path)
-    kind = (TransientBaseline if isinstance(data, dict) and data.get('format') == TRANSIENT_FORMAT
-            else LearnedBaseline)
-    out = kind.from_dict(data, str(path))
+    if kind is None:
+        kind = (TransientBaseline if isinstance(data, dict)
+                and data.get('format') == TRANSIENT_FORMAT else LearnedBaseline)
+    out = kind.from_dict(data, str(path), health)
+    check_digest(data, path, accept_modified)
     check_probe_count(out.n_probes, path, rig)
     check_configurations(out, path, rig, monitor)
     return out

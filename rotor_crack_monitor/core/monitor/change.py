@@ -74,8 +74,10 @@ import scipy.stats
 from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.baseline import fingerprint
+from rotor_crack_monitor.core.monitor.baseline import independent_windows
 from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
 from rotor_crack_monitor.core.monitor.baseline import real_form
+from rotor_crack_monitor.core.monitor.baseline import required_windows
 from rotor_crack_monitor.core.monitor.baseline import STATISTICS
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.indicators import Indicators
@@ -382,9 +384,9 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                          f'got {y.shape}')
     n = y.shape[0]
     record = (n - 1) * hop_s + window_s if record_s is None else float(record_s)
-    n_indep = int(math.floor(n * min(1.0, hop_s / window_s) + 1e-9))
+    n_indep = independent_windows(n, window_s, hop_s)
     dim = 2 * n_probes   # [Re y; Im y] of one harmonic
-    need = int(math.ceil(settings.min_windows_per_dimension * dim))
+    need = required_windows(settings.min_windows_per_dimension, n_probes)
     if n_indep < need:
         more = (need - n_indep) * max(window_s, hop_s)
         raise BaselineError(

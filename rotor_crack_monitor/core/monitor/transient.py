@@ -104,7 +104,7 @@ class SpeedMaps:
         return self.at(ind.speed_rad_s)[0].probe_coefficients(ind)
 
 
-def _scatter(base: 'TransientBaseline', overlap: float):
+def _scatter(base: 'TransientBaseline'):
     """
     Learn ``floor``, ``floor_dof`` and ``speed_scatter_hz`` of `base` from its passes.
 
@@ -133,8 +133,7 @@ def _scatter(base: 'TransientBaseline', overlap: float):
     base.speed_scatter_hz = np.sqrt(np.maximum(
         np.sum(excess * g2, axis=(0, 2)) / np.maximum(np.sum(g2 * g2, axis=(0, 2)), 1e-300),
         0.0))
-    # median estimate: 2/pi of the (P - 1) independent windows' degrees of freedom
-    base.floor_dof = float(2.0 / np.pi * r2.shape[0] * (p - 1) / p * overlap)
+    base.floor_dof = base.floor_degrees_of_freedom()   # the windows in range, as r2
 
 
 def null_thresholds(baseline: TransientBaseline, maps: SpeedMaps, detector_harmonics,
@@ -218,7 +217,7 @@ def learn_transient(passes, *, maps: SpeedMaps, monitor, rig: dict, monitor_fp: 
         sources=tuple(str(s) for s in sources),
         created_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(
             timespec='seconds'))
-    _scatter(base, min(1.0, hop_s / window_s))
+    _scatter(base)
     base.thresholds = null_thresholds(base, maps, monitor.detector.harmonics,
                                       maps.matched.orders, monitor.change.monte_carlo_draws,
                                       monitor.change.seed, settings.threshold_speeds)
