@@ -158,12 +158,16 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     return result
 
 
-def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, progress=None):
+def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, progress=None,
+              leave_out_not_ok: bool = False):
     """
     Learn a baseline from healthy bags of one machine; write it to `out` (never overwritten).
 
+    :param leave_out_not_ok: leave the windows over NOT OK channels out (with a warning)
+        instead of refusing the bag (`core.monitor.learn`).
     :raises ValueError: `out` exists, the bags are of different rigs, or (BaselineError)
-        they cannot give a baseline (the message says what to do).
+        they cannot give a baseline: a bag given twice, with NOT OK channels, looking
+        changed against the others, too short (the message says what to do).
     """
     from rotor_crack_monitor.core.model.config import config_differences
     from rotor_crack_monitor.core.monitor.learn import learn_from_records
@@ -185,7 +189,7 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
                              f'in {", ".join(differ[:5])}): calibrate one machine at a time')
     slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
     result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags), slow,
-                                progress)
+                                progress, leave_out_not_ok)
     if out is not None:
         result.baseline.save(out)
         result.summary['file'] = str(out)

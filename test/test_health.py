@@ -376,22 +376,30 @@ def test_records_without_faults_get_the_same_verdict(bags, which):
 
 
 def test_calibrate_never_learns_from_not_ok_samples(bags, monkeypatch):
-    """Windows over NOT OK samples left out with a warning; a record NOT OK throughout refused."""
+    """NOT OK samples: the record refused, or (asked) those windows left out with a warning."""
     monitor, rig, healthy, _ = bags
     probes = healthy.probes_m.copy()
     probes[:, 4] = 0.0
-    with pytest.raises(BaselineError, match=r'healthy\.bag: every window \(10\) over samples of '
-                                            r'NOT OK channels \(channel y5 NOT OK: dead'):
-        learn_from_records([replace(healthy, probes_m=probes)], monitor, rig,
-                           sources=('healthy.bag',))
-    # 0.2 s of y5 at 1 m: that window left out (12 s are too few windows for a real
-    # baseline: the learning itself is stubbed, it receives the windows' probe coefficients)
+    for leave_out in (False, True):   # NOT OK throughout: refused either way
+        with pytest.raises(BaselineError, match=r'healthy\.bag: every window \(10\) over '
+                                                r'samples of NOT OK channels \(channel y5 NOT '
+                                                r'OK: dead'):
+            learn_from_records([replace(healthy, probes_m=probes)], monitor, rig,
+                               sources=('healthy.bag',), leave_out_not_ok=leave_out)
+    # 0.2 s of y5 at 1 m (12 s are too few windows for a real baseline: the learning itself is
+    # stubbed, it receives the windows' probe coefficients)
     monkeypatch.setattr(learn.change, 'learn_for_monitor', lambda y, *args: y)
     monkeypatch.setattr(learn, 'summary', lambda base, window_samples: {})
     probes = healthy.probes_m.copy()
     probes[(healthy.t_s >= 5.0) & (healthy.t_s < 5.2), 4] = 1.0
-    cal = learn_from_records([replace(healthy, probes_m=probes)], monitor, rig,
-                             sources=('healthy.bag',))
+    burst = [replace(healthy, probes_m=probes)]
+    with pytest.raises(BaselineError, match=r'healthy\.bag: 1 of 8 windows over samples of NOT '
+                                            r'OK channels \(channel y5 NOT OK: outside the '
+                                            r'linear range, clipped, implausible amplitude; t = '
+                                            r'4\.000\.\.5\.999 s\): .*--leave-out-not-ok'):
+        learn_from_records(burst, monitor, rig, sources=('healthy.bag',))
+    cal = learn_from_records(burst, monitor, rig, sources=('healthy.bag',),
+                             leave_out_not_ok=True)
     assert cal.baseline.shape[0] == 7   # 8 windows (the restart after the burst costs 2)
     assert cal.warnings == ['healthy.bag: 1 of 8 windows left out, over samples of NOT OK '
                             'channels (channel y5 NOT OK: outside the linear range, clipped, '

@@ -10,8 +10,8 @@ machine seed; every run its own noise, drift and jitter seeds) coasting down 35 
 (``config/monitor.yaml`` with ``schedule.speed_range_hz`` [11, 36] and 32-revolution windows
 every 16 revolutions, written to ``monitor.json`` in the output):
 
-1. ``--passes`` healthy coast-downs -> `core.monitor.transient.learn_transient` (the
-   baseline, ``baseline.json``);
+1. ``--passes`` healthy coast-downs -> `core.monitor.learn.learn_from_windows`, as
+   ``calibrate --leave-out-not-ok`` learns (the baseline, ``baseline.json``);
 2. one more healthy coast-down (other seeds): the false alarms;
 3. one coast-down per element with a crack of ``--depth`` (0.2), judged window by window as
    the live localiser does (`core.monitor.judge.Judge`): *detected* when the alarm
@@ -200,8 +200,7 @@ def plot(path: Path, rows, summary):
 
 def run(args):
     """Run the benchmark; print the table; 0 when every run finished."""
-    from rotor_crack_monitor.core.monitor import change
-    from rotor_crack_monitor.core.monitor import transient
+    from rotor_crack_monitor.core.monitor import learn
 
     if args.passes < 2:
         raise ValueError('--passes must be >= 2 (a transient baseline needs two healthy '
@@ -230,22 +229,19 @@ def run(args):
     ctx = _context()
     monitor = ctx['monitor']
     offline = ctx['offline']
-    matched = change.matched_localiser(ctx['model'], offline.bank.designs, monitor,
-                                       offline.window_samples,
-                                       float(offline.bank.designs[0].model.speed_rad_s))
-    maps = transient.SpeedMaps(matched, offline.bank, monitor.indicators.n_harmonics,
-                               monitor.transient.speed_resolution_hz)
-    passes = [(np.array([w.speed_rad_s for w in results[j['name']]['windows']]),
-               np.stack([maps.probe_coefficients(w) for w in results[j['name']]['windows']]))
-              for j in jobs if j['role'] == 'learn']
+    learn_runs = [j['name'] for j in jobs if j['role'] == 'learn']
     t1 = time.perf_counter()
-    rig_fp, mon_fp = baselines.fingerprint(ctx['rig'], monitor)
-    baseline = transient.learn_transient(passes, maps=maps, monitor=monitor, rig=rig_fp,
-                                         monitor_fp=mon_fp,
-                                         sources=[j['name'] for j in jobs
-                                                  if j['role'] == 'learn'])
+    # as calibrate learns, with --leave-out-not-ok: from 35 Hz the probes read beyond their
+    # 2 mm linear range near the critical speed (docs/channel_health.md), windows the judge
+    # does not judge either
+    cal = learn.learn_from_windows([results[n]['windows'] for n in learn_runs], offline,
+                                   monitor, ctx['rig'], learn_runs, leave_out_not_ok=True)
+    for warning in cal.warnings:
+        print(f'  warning: {warning}')
+    baseline = cal.baseline
     baseline.save(out / 'baseline.json')
-    jsonsafe.write(out / 'monitor.json', mon_fp, indent=1)
+    jsonsafe.write(out / 'monitor.json', baselines.fingerprint(ctx['rig'], monitor)[1],
+                   indent=1)
     learn_s = time.perf_counter() - t1
     tests = [results[j['name']] for j in jobs if j['role'] == 'test']
     rows = judge(tests, baseline, ctx)

@@ -8,7 +8,7 @@ monitor is not told, shaft asymmetry, misalignment, unbalance drift, speed jitte
 simulated *machine* (its runout and probe gains drawn from one machine seed):
 
 1. calibration: ``--calibration-min`` minutes of a healthy run (its own noise seed) ->
-   `core.monitor.change.learn_baseline`, exactly as ``rotor-crack-monitor calibrate``;
+   `core.monitor.learn.learn_from_windows`, exactly as ``rotor-crack-monitor calibrate``;
 2. healthy monitoring: ``--hours`` of healthy running against that baseline, as independent
    15-minute runs of the same machine (other noise, drift and jitter seeds; each starts from
    its steady state; runs of this length spread over the workers), every window judged as the
@@ -126,18 +126,18 @@ def _stream(job: Job, sim):
 def run_job(job: Job, baseline_dict=None) -> dict:
     """Run one job in this process; return its result (JSON-ready)."""
     from rotor_crack_monitor.core.monitor import baseline as baselines
-    from rotor_crack_monitor.core.monitor import change
+    from rotor_crack_monitor.core.monitor import learn
 
     ctx = _context()
     start = time.perf_counter()
     sim = _simulator(job)
     offline = ctx['offline']
-    if job.kind == 'calibrate':
-        y = np.stack([offline.probe_map.probe_coefficients(w) for w in _stream(job, sim)])
-        base = change.learn_for_monitor(
-            y, ctx['monitor'], ctx['rig'], ctx['matched'], offline.probe_map.speed_rad_s,
-            job.duration_s, (f'bench realistic {job.preset} machine {job.machine_seed}',))
-        return {'job': dataclasses.asdict(job), 'baseline': base.to_dict(),
+    if job.kind == 'calibrate':   # as calibrate learns (its refusals included)
+        cal = learn.learn_from_windows(
+            [list(_stream(job, sim))], offline, ctx['monitor'], ctx['rig'],
+            [f'bench realistic {job.preset} machine {job.machine_seed}'], job.duration_s,
+            matched=ctx['matched'])
+        return {'job': dataclasses.asdict(job), 'baseline': cal.baseline.to_dict(),
                 'wall_s': time.perf_counter() - start}
     base = baselines.LearnedBaseline.from_dict(baseline_dict)
     judge = offline.judge(ctx['rig'], base, ctx['matched'])   # the live localiser's judge
@@ -322,6 +322,7 @@ def plot_growth(path: Path, preset: str, growth: list, threshold: float):
 def run(args):
     """Run every preset's jobs on the worker pool; print and write the results."""
     from rotor_crack_monitor.benchmarks.common import print_header
+    from rotor_crack_monitor.core.monitor.baseline import write_file
     from rotor_crack_monitor.core.monitor.settings import load_monitor
 
     print_header('realistic', DESCRIPTION)
@@ -352,7 +353,7 @@ def run(args):
                              60.0 * args.calibration_min)) for p in presets}
         baselines = {p: f.result()['baseline'] for p, f in cal.items()}
         for p, b in baselines.items():
-            jsonsafe.write(out / f'baseline_{p}.json', b, indent=1)
+            write_file(out / f'baseline_{p}.json', b)   # as calibrate: with its digest
             print(f'  {p}: baseline from {b["record_s"]:.0f} s, thresholds '
                   + ', '.join(f'{k} {v:.4g}' for k, v in b['thresholds'].items()), flush=True)
         futures = {}

@@ -17,8 +17,11 @@ as [re, im]) records the rig and monitor configurations it was learned with; `an
 --baseline` and the localiser's ``baseline`` parameter refuse it under others.
 
 Refused (exit 2, nothing written): a record too short for the covariance (the message says
-how many seconds more), windows off the design speed, an existing ``--out`` file, any bag
-`analyze` would refuse.
+how many seconds more), windows off the design speed, a bag given twice (the same samples,
+under any path), a bag with NOT OK channels (``--leave-out-not-ok`` leaves those windows out
+instead, with a warning), a bag that looks changed against the others (a crack?), an
+existing ``--out`` file, any bag `analyze` would refuse (`core.monitor.learn`). The file
+carries a content digest: `analyze` and the localiser refuse it once edited.
 """
 
 import sys
@@ -37,6 +40,9 @@ def add_arguments(parser):
     parser.add_argument('--rig-config', metavar='YAML', default=None,
                         help="rig configuration (default: the bags' own, from /rig/info, else "
                              'config/rig.yaml)')
+    parser.add_argument('--leave-out-not-ok', action='store_true',
+                        help='leave the windows over NOT OK channels out, with a warning '
+                             '(default: refuse such a bag; docs/channel_health.md)')
     parser.add_argument('--json', action='store_true', help='print the summary as JSON')
 
 
@@ -46,7 +52,8 @@ def run(args):
     from rotor_crack_monitor.progress import progress
 
     cal = api.calibrate(args.bags, args.out, args.slow_roll, args.config, args.rig_config,
-                        lambda blocks, n: progress(blocks, 'calibrate', n, 'blocks'))
+                        lambda blocks, n: progress(blocks, 'calibrate', n, 'blocks'),
+                        args.leave_out_not_ok)
     for warning in cal.warnings:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:

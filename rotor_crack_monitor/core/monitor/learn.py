@@ -8,17 +8,39 @@ and the live graph. Records at constant speed pool their windows' probe coeffici
 `LearnedBaseline` (`change.learn_for_monitor`: reference, covariance, thresholds); records
 that are speed transients of one profile (window speeds spanning more than
 ``transient.min_speed_span``) are each one healthy pass of a `TransientBaseline`
-(`transient.learn_transient`). A window the judge would not judge is never learned from:
-off the observers' speed or non-finite, `calibrate` refuses the record, naming it; over
-samples of a NOT OK channel (`health`: e.g. the probes outside their linear range through
-a resonance), the window is left out with a warning, and a record left without windows is
-refused.
+(`transient.learn_transient`). `learn_from_windows` is the one place a baseline is learned
+from records' windows (`calibrate` and the benchmarks). It refuses, naming the record
+(docs/baseline.md, "Records that cannot fool calibrate"):
+
+1. **A record given twice** (`record_digest`: the SHA-256 of its samples, so the same bag
+   under another path or a copy counts; `learn_from_records`): its windows would count twice
+   as independent (measured: glr threshold 39.9 from one 250 s record, 35.3 from it twice).
+2. **Windows the judge would not judge**: off the observers' speed or non-finite; over
+   samples of a NOT OK channel (`health`), naming the channels, the reason and the time
+   span. ``leave_out_not_ok`` leaves the NOT OK windows out with a warning instead (the old
+   behaviour, e.g. a coast-down whose probes leave their linear range through a resonance);
+   a record left without windows is refused either way.
+3. **A record that looks changed against the others** (`check_consistent`, with two records
+   or more): its windows are judged against a leave-one-out baseline learned from the other
+   records' windows exactly as the baseline is (`change.learn_for_monitor`,
+   `transient.learn_transient`: no second pass through the bank), with the monitor's alarm
+   statistic and threshold (`ChangeMonitor.detect`, `TransientMonitor.detect`). A healthy
+   window exceeds at the rate a = max(false-alarm rate, fraction of the other records' own
+   windows above that threshold: a machine whose healthy windows exceed more often than
+   the Gaussian model says is not refused for it). k of n windows above is refused when
+   P(Binomial(n', a) >= k') < `CHANGED_PROBABILITY`, with n', k' counted in independent
+   (non-overlapping) windows, as the thresholds count them. Skipped with a warning when the
+   others are too few to learn from (shorter than a baseline needs; a transient with fewer
+   than ``transient.min_passes`` other passes). Two records that differ both look changed
+   against each other: the refusal names both.
 """
 
 import dataclasses
 from dataclasses import dataclass
+import hashlib
 
 import numpy as np
+import scipy.stats
 
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.assembly import build_model
@@ -26,6 +48,8 @@ from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
 from rotor_crack_monitor.core.monitor.baseline import fingerprint
+from rotor_crack_monitor.core.monitor.baseline import independent_windows
+from rotor_crack_monitor.core.monitor.baseline import required_windows
 from rotor_crack_monitor.core.monitor.baseline import TRANSIENT_STATISTICS
 from rotor_crack_monitor.core.monitor.baseline import TransientBaseline
 from rotor_crack_monitor.core.monitor.health import faults_text
@@ -35,6 +59,8 @@ from rotor_crack_monitor.core.monitor.resample import at_rate
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 
 TWO_PI = 2.0 * np.pi
+# a healthy record is refused as changed with at most this probability (module docstring, 3)
+CHANGED_PROBABILITY = 1e-6
 
 
 @dataclass
@@ -59,8 +85,40 @@ class Calibration:
         return jsonsafe.dumps(self.to_dict())
 
 
-def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
-                       progress=None) -> Calibration:
+def record_names(n: int, sources=()) -> list:
+    """Return a name per record: its source (bag path) when given, else 'record i'."""
+    return [str(sources[i]) if i < len(sources) else f'record {i + 1}' for i in range(n)]
+
+
+def record_digest(record) -> str:
+    """
+    Return the SHA-256 (hex) of a `RigRecord`'s samples: probes, forces, angle and speed.
+
+    Not the clock: the same samples stamped anew are the same run of the machine.
+    """
+    h = hashlib.sha256()
+    for a in (record.probes_m, record.amb_force_n, record.shaft_angle_rad,
+              record.shaft_speed_rad_s):
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def check_distinct(records, names) -> None:
+    """Refuse a record given twice (module docstring, 1): `BaselineError` naming both."""
+    seen = {}
+    for name, record in zip(names, records):
+        digest = record_digest(record)
+        if digest in seen:
+            raise BaselineError(
+                f'{name} is {seen[digest]} again (same samples): its windows would count twice '
+                'as independent; give each run of the machine once')
+        seen[digest] = name
+
+
+def learn_from_records(records, monitor, rig, sources=(), slow_roll=None, progress=None,
+                       leave_out_not_ok: bool = False) -> 'Calibration':
     """
     Learn a baseline from healthy `RigRecord`s (module docstring).
 
@@ -68,35 +126,47 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
     :param sources: a name per record (bag paths), used in messages and stored in the file.
     :param slow_roll: a slow-roll `RigRecord` to fit the probe runout on, or None.
     :param progress: optional wrapper of the block iterators (`progress.progress` style).
-    :raises BaselineError: (a ValueError) too short, off-speed, mixed or identical records,
-        or records NOT OK throughout, with what to do.
+    :param leave_out_not_ok: leave windows over NOT OK channels out (with a warning) instead
+        of refusing the record.
+    :raises BaselineError: (a ValueError) a record given twice, too short, off-speed, with
+        NOT OK channels, looking changed against the others, or mixed records, with what to do.
     """
-    model = build_model(rig)
-    offline = OfflineMonitor.build(model, monitor)
-    design = offline.design_speed_rad_s
+    records = list(records)
+    names = record_names(len(records), sources)
+    check_distinct(records, names)   # before the bank: a repeated record costs nothing
+    offline = OfflineMonitor.build(build_model(rig), monitor)
     runs, record_s = [], 0.0
     for record in records:
         record, _rate = at_rate(record, monitor.observer.sample_rate_hz)
         runs.append(offline.windows(record, progress))
         record_s += len(record) * record.sample_period_s
-    names = [sources[i] if i < len(sources) else f'record {i + 1}' for i in range(len(runs))]
+    return learn_from_windows(runs, offline, monitor, rig, names, record_s, slow_roll,
+                              leave_out_not_ok)
+
+
+def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = None,
+                       slow_roll=None, leave_out_not_ok: bool = False,
+                       matched=None) -> 'Calibration':
+    """
+    Learn a baseline from the complete bank windows of healthy records (module docstring).
+
+    :param runs: per record, its windows (`Indicators`) in order (`OfflineMonitor.windows`).
+    :param offline: the `OfflineMonitor` that made them; ``names``: a name per record.
+    :param record_s: the records' total length [s] (None: the windows' spans).
+    :param matched: the bank's `MatchedLocaliser` if already designed (None: designed here).
+    :raises BaselineError: as `learn_from_records` (but a record given twice).
+    """
     warnings = []
-    for i, (name, windows) in enumerate(zip(names, runs)):
-        bad = [w for w in windows if w.not_ok]
-        if bad and len(bad) == len(windows):
-            raise BaselineError(f'{name}: every window ({len(bad)}) over samples of NOT OK '
-                                f'channels ({faults_text(bad[0].not_ok)}): calibrate on '
-                                'records whose channels are OK (docs/channel_health.md)')
-        if bad:
-            warnings.append(f'{name}: {len(bad)} of {len(windows)} windows left out, over '
-                            f'samples of NOT OK channels ({faults_text(bad[0].not_ok)}; '
-                            f't = {bad[0].t_start_s:.3f}..{bad[-1].t_end_s:.3f} s)')
-            runs[i] = [w for w in windows if not w.not_ok]
-    matched = change.matched_localiser(model, offline.bank.designs, monitor,
-                                       offline.window_samples, design)
+    runs = [ok_windows(name, windows, leave_out_not_ok, warnings)
+            for name, windows in zip(names, runs)]
+    design = offline.design_speed_rad_s
+    if matched is None:
+        matched = change.matched_localiser(offline.model, offline.bank.designs, monitor,
+                                           offline.window_samples, design)
     speeds = [np.array([w.speed_rad_s for w in r]) for r in runs]
     if any(transient.is_transient(s, monitor.transient) for s in speeds):
-        base = _transient_baseline(runs, speeds, names, offline, matched, monitor, rig)
+        base = _transient_baseline(runs, speeds, names, offline, matched, monitor, rig,
+                                   warnings)
         return Calibration(base, transient_summary(base), warnings)
     # a constant-speed baseline maps every window at the design speed: its windows must lie
     # within judge.speed_tolerance of it, whether or not the observers have a speed range
@@ -108,20 +178,105 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None,
             raise BaselineError(f'{name}: {len(off)} of {len(windows)} windows not at the '
                                 f'running speed ({gate.reason(off[0].speed_rad_s)}): '
                                 'calibrate on records at the running speed')
-        if windows:
-            ys.append(offline.probe_coefficients(windows))
-    y = np.concatenate(ys) if ys else np.zeros(
-        (0, monitor.indicators.n_harmonics, rig.n_probes), complex)   # (n, H, 2P)
+        ys.append(offline.probe_coefficients(windows) if windows else np.zeros(
+            (0, monitor.indicators.n_harmonics, rig.n_probes), complex))   # (n, H, 2P)
+    check_consistent(ys, names, monitor, rig, matched, design, warnings)
+    if record_s is None:
+        record_s = sum(r[-1].t_end_s - r[0].t_start_s for r in runs if r)
     runout = None
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
-    base = change.learn_for_monitor(y, monitor, rig, matched, design, record_s, sources,
-                                    runout)
+    base = change.learn_for_monitor(np.concatenate(ys), monitor, rig, matched, design,
+                                    record_s, names, runout)
     return Calibration(base, summary(base, offline.window_samples), warnings)
 
 
-def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
-    """Learn a `TransientBaseline`: every record one healthy pass."""
+def ok_windows(name: str, windows: list, leave_out_not_ok: bool, warnings: list) -> list:
+    """
+    Return a record's windows over OK channels only (module docstring, 2).
+
+    :raises BaselineError: some windows over samples of NOT OK channels (unless
+        `leave_out_not_ok`: then left out, a warning appended to `warnings`), or all of them.
+    """
+    bad = [w for w in windows if w.not_ok]
+    if not bad:
+        return windows
+    faults = {}   # every channel NOT OK in some window, with every fault seen
+    for w in bad:
+        for channel, kinds in dict(w.not_ok).items():
+            faults[channel] = tuple(dict.fromkeys(faults.get(channel, ()) + tuple(kinds)))
+    span = f'{faults_text(faults)}; t = {bad[0].t_start_s:.3f}..{bad[-1].t_end_s:.3f} s'
+    remedy = 'calibrate on records whose channels are OK (docs/channel_health.md)'
+    if len(bad) == len(windows):
+        raise BaselineError(f'{name}: every window ({len(bad)}) over samples of NOT OK '
+                            f'channels ({span}): {remedy}')
+    if not leave_out_not_ok:
+        raise BaselineError(f'{name}: {len(bad)} of {len(windows)} windows over samples of NOT '
+                            f'OK channels ({span}): {remedy}, or leave those windows out '
+                            '(calibrate --leave-out-not-ok)')
+    warnings.append(f'{name}: {len(bad)} of {len(windows)} windows left out, over samples of '
+                    f'NOT OK channels ({span})')
+    return [w for w in windows if not w.not_ok]
+
+
+def looks_changed(hits: int, n: int, rate: float, window_s: float, hop_s: float) -> bool:
+    """
+    Whether `hits` of `n` windows above the threshold are beyond healthy exceedances.
+
+    P(Binomial(n', rate) >= k') < `CHANGED_PROBABILITY`, n' and k' the independent windows'
+    worth of `n` and `hits` (windows of `window_s` every `hop_s` [s]; module docstring, 3).
+    """
+    n_ind = independent_windows(n, window_s, hop_s)
+    k_ind = int(np.floor(hits * n_ind / n)) if n else 0
+    return k_ind > 0 and float(scipy.stats.binom.sf(k_ind - 1, n_ind, rate)) \
+        < CHANGED_PROBABILITY
+
+
+def refuse_changed(found: list, n_records: int) -> None:
+    """Raise the refusal naming the records that look changed (none: return)."""
+    if not found:
+        return
+    either = (' (two records that differ: either may be the changed one; a third healthy '
+              'record tells which)' if n_records == 2 and len(found) == 2 else '')
+    raise BaselineError(f'{"; ".join(found)}: a crack? calibrate on healthy records{either}')
+
+
+def check_consistent(ys, names, monitor, rig, matched, design_speed_rad_s: float,
+                     warnings: list) -> None:
+    """
+    Refuse constant-speed records whose windows look changed against the others' (docstring, 3).
+
+    :param ys: per record its windows' probe coefficients (n_i, H, 2P) complex [m].
+    :raises BaselineError: naming each record that looks changed.
+    """
+    if len(ys) < 2:
+        return
+    window_s, hop_s = monitor.indicators.window_s, monitor.indicators.hop_s
+    need = required_windows(monitor.change.min_windows_per_dimension, rig.n_probes)
+    stat = monitor.change.alarm_statistic
+    found = []
+    for i, (name, y) in enumerate(zip(names, ys)):
+        if not len(y):
+            continue
+        others = np.concatenate([o for j, o in enumerate(ys) if j != i])
+        have = independent_windows(len(others), window_s, hop_s)
+        if have < need:
+            warnings.append(f'{name}: not compared with the other records: they give {have} '
+                            f'independent windows, a baseline needs {need} (record longer to '
+                            'have each record checked)')
+            continue
+        loo = change.learn_for_monitor(others, monitor, rig, matched, design_speed_rad_s, None)
+        judge = change.ChangeMonitor(loo, matched, monitor.detector.harmonics, monitor.change)
+        hits = sum(judge.detect(w)[0] for w in y)
+        rate = max(loo.false_alarm_rate, loo.calibration_exceedance[stat])
+        if looks_changed(hits, len(y), rate, window_s, hop_s):
+            found.append(f'{name} looks changed against the other records ({hits} of {len(y)} '
+                         f'windows above the {stat} threshold)')
+    refuse_changed(found, len(ys))
+
+
+def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig, warnings):
+    """Learn a `TransientBaseline`: every record one healthy pass (after `check_passes`)."""
     steady = [n for n, s in zip(names, speeds) if not transient.is_transient(s, monitor.transient)]
     if steady:
         raise BaselineError(
@@ -139,8 +294,45 @@ def _transient_baseline(runs, speeds, names, offline, matched, monitor, rig):
     passes = [(s, np.stack([maps.probe_coefficients(w) for w in r]))
               for s, r in zip(speeds, runs)]
     rig_fp, mon_fp = fingerprint(rig, monitor)
+    check_passes(runs, passes, names, maps, monitor, rig_fp, mon_fp, warnings)
     return transient.learn_transient(passes, maps=maps, monitor=monitor, rig=rig_fp,
                                      monitor_fp=mon_fp, sources=names)
+
+
+def check_passes(runs, passes, names, maps, monitor, rig_fp, mon_fp, warnings) -> None:
+    """
+    Refuse transient passes that look changed against the other passes (docstring, 3).
+
+    :param runs: per pass its windows (`Indicators`); ``passes``: (speeds [rad/s], y).
+    :raises BaselineError: naming each pass that looks changed.
+    """
+    if len(passes) < 2:
+        return
+    if len(passes) - 1 < monitor.transient.min_passes:
+        warnings.append(f'the {len(passes)} passes were not compared with each other: leaving '
+                        f'one out leaves fewer than transient.min_passes = '
+                        f'{monitor.transient.min_passes} to learn from (calibrate '
+                        f'{monitor.transient.min_passes + 1} or more to have each checked)')
+        return
+    stat = monitor.change.alarm_statistic
+    found = []
+    for i, name in enumerate(names):
+        loo = transient.learn_transient([p for j, p in enumerate(passes) if j != i], maps=maps,
+                                        monitor=monitor, rig=rig_fp, monitor_fp=mon_fp)
+        judge = transient.TransientMonitor(loo, maps, monitor.detector.harmonics,
+                                           monitor.change)
+        own = [h for j, r in enumerate(runs) if j != i for h in _detections(judge, r)]
+        hits = _detections(judge, runs[i])
+        rate = max(loo.false_alarm_rate, float(np.mean(own)) if own else 0.0)
+        if looks_changed(sum(hits), len(hits), rate, loo.window_s, loo.hop_s):
+            found.append(f'{name} looks changed against the other passes ({sum(hits)} of '
+                         f'{len(hits)} windows above the {stat} threshold)')
+    refuse_changed(found, len(passes))
+
+
+def _detections(judge, windows) -> list:
+    """Return a `TransientMonitor`'s detections of the windows inside its baseline's speeds."""
+    return [judge.detect(w)[0] for w in windows if judge.in_range(w)]
 
 
 def summary(baseline, window_samples: int) -> dict:
