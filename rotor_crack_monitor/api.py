@@ -26,6 +26,7 @@ config/monitor.yaml.
 from dataclasses import dataclass
 from dataclasses import field
 import pathlib
+import warnings as pywarnings
 
 from rotor_crack_monitor.core import jsonsafe
 
@@ -111,13 +112,17 @@ def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
     return BagRecord(read_rig_record(bag, rig), rig, info, warnings)
 
 
-def monitor_and_baseline(config=None, baseline=None, rig=None):
+def monitor_and_baseline(config=None, baseline=None, rig=None,
+                         accept_modified_baseline: bool = False):
     """
     Return ``(MonitorConfig, baseline or None)`` for judging (module docstring).
 
     :param config: monitor YAML path, or None; ``baseline``: a baseline file path or None;
     :param rig: the RigConfig the baseline must have been learned on.
-    :raises BaselineError: the baseline is unusable or learned with other configurations.
+    :param accept_modified_baseline: load a baseline modified since calibration (with a
+        warning; its values are checked all the same).
+    :raises BaselineError: the baseline is unusable, implausible, modified since calibration
+        or learned with other configurations.
     """
     from rotor_crack_monitor.core.monitor import baseline as baselines
     from rotor_crack_monitor.core.monitor.settings import load_monitor
@@ -125,16 +130,20 @@ def monitor_and_baseline(config=None, baseline=None, rig=None):
     if baseline is None:
         return load_monitor(config), None
     if config is None:
-        base = baselines.load_baseline(baseline, baselines.fingerprint(rig, None)[0])
-        monitor = baselines.stored_monitor(base)
+        with pywarnings.catch_warnings():
+            pywarnings.simplefilter('ignore')   # the load below says it all again
+            monitor = baselines.stored_monitor(baselines.load_baseline(
+                baseline, baselines.fingerprint(rig, None)[0],
+                accept_modified=accept_modified_baseline))
     else:
         monitor = load_monitor(config)
-    base = baselines.load_baseline(baseline, *baselines.fingerprint(rig, monitor))
+    base = baselines.load_baseline(baseline, *baselines.fingerprint(rig, monitor),
+                                   monitor.health, accept_modified_baseline)
     return monitor, base
 
 
 def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
-            keep_outputs: bool = False):
+            keep_outputs: bool = False, accept_modified_baseline: bool = False):
     """
     Judge a rig bag as the live graph would; return the `Analysis`.
 
@@ -143,6 +152,8 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     :param config: monitor YAML or None (module docstring); ``rig_config``: rig YAML or None.
     :param progress: optional wrapper of the block iterator, ``progress(blocks, n)``.
     :param keep_outputs: keep the bank's x_hat_a, v_hat_a of the whole record (``outputs``).
+    :param accept_modified_baseline: judge against a baseline file modified since
+        calibration (refused otherwise; a warning names it).
     """
     from rotor_crack_monitor.core.monitor.offline import analyze_record
     from rotor_crack_monitor.io.bag import read_rig_info
@@ -150,7 +161,7 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     info = read_rig_info(bag)
     rig, warnings = bag_rig(bag, rig_config, info)
     # the baseline is checked before the bag is read: a bad file costs nothing
-    monitor, base = monitor_and_baseline(config, baseline, rig)
+    monitor, base = monitor_and_baseline(config, baseline, rig, accept_modified_baseline)
     read = read_bag(bag, rig=rig, info=info)
     result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
     result.warnings = warnings + result.warnings
@@ -198,7 +209,8 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
 
 
 def report(bag, out_dir, baseline=None, config=None, rig_config=None,
-           trend_window_s: float = 0.25, progress=None) -> Report:
+           trend_window_s: float = 0.25, progress=None,
+           accept_modified_baseline: bool = False) -> Report:
     """
     Write ``out_dir/report.html`` and ``out_dir/analysis.json``; return the `Report`.
 
@@ -211,7 +223,8 @@ def report(bag, out_dir, baseline=None, config=None, rig_config=None,
         raise ValueError(f'--out {out}: exists and is not a directory')
     if trend_window_s <= 0:
         raise ValueError(f'--trend-window must be > 0 s, got {trend_window_s!r}')
-    result = analyze(bag, baseline, config, rig_config, progress, keep_outputs=True)
+    result = analyze(bag, baseline, config, rig_config, progress, keep_outputs=True,
+                     accept_modified_baseline=accept_modified_baseline)
     page = render_report(bag, result, trend_window_s)
     out.mkdir(parents=True, exist_ok=True)
     html_path = out / 'report.html'

@@ -117,3 +117,41 @@ def test_analyze_rejects_bad_monitor_config(tmp_path, capsys, case):
     assert all(line.startswith('warning: ') for line in lines[:-1]), err
     for word in words:
         assert word in lines[-1], (word, err)
+
+
+def _edited_baseline(tmp_path):
+    """Save a baseline of the default rig and monitor; return a copy with one number edited."""
+    import json
+
+    import numpy as np
+
+    from rotor_crack_monitor.core.model.config import load_rig
+    from rotor_crack_monitor.core.monitor import baseline as baselines
+    from rotor_crack_monitor.core.monitor.settings import load_monitor
+
+    rig_fp, mon_fp = baselines.fingerprint(load_rig(), load_monitor())
+    # plausible values (a 0.1 um 2X, 10 nm scatter, thresholds of the null's size): only the
+    # digest can tell the edit
+    base = baselines.LearnedBaseline(
+        reference=np.full((4, 6), 1e-7 + 0j), covariance=np.stack([np.eye(12) * 1e-16] * 4),
+        n_windows=240, n_independent=120, record_s=241.0, speed_rad_s=2 * np.pi * 27.0,
+        false_alarm_rate=1e-3, thresholds={'glr': 40.0, 'hotelling': 80.0, 't1x': 41.0},
+        healthy_quantiles={}, calibration_exceedance={}, rig=rig_fp, monitor=mon_fp)
+    data = json.loads(base.save(tmp_path / 'calibrated.json').read_text())
+    data['covariance'][1][0][0] *= 1.0001
+    edited = tmp_path / 'edited.json'
+    edited.write_text(json.dumps(data))
+    return edited
+
+
+def test_localiser_refuses_an_edited_baseline_unless_accepted(tmp_path):
+    """A baseline file edited since calibration: exit 2 naming it; accepted: a warning."""
+    edited = str(_edited_baseline(tmp_path))
+    _expect_clean_failure(NodeProcess('localiser', {'baseline': edited}, tmp_path),
+                          [edited, 'modified since calibration', 'accept_modified_baseline'])
+    node = NodeProcess('localiser', {'baseline': edited, 'accept_modified_baseline': True},
+                       tmp_path, node_name='localiser_accepting')
+    try:
+        node.wait_for_output('accepted as asked', 120.0)
+    finally:
+        assert node.stop() == 0, node.log()

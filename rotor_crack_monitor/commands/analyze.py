@@ -31,6 +31,10 @@ def add_judging_arguments(parser):
     parser.add_argument('--baseline', metavar='FILE', default=None,
                         help='learned baseline (`rotor-crack-monitor calibrate`): detect and '
                              'locate the change against it')
+    parser.add_argument('--accept-modified-baseline', action='store_true',
+                        help='judge against a baseline file modified since calibration (its '
+                             'content digest differs; refused otherwise), with a warning; '
+                             'its values are checked all the same')
 
 
 def run(args):
@@ -39,7 +43,8 @@ def run(args):
     from rotor_crack_monitor.progress import progress
 
     res = api.analyze(args.bag, args.baseline, args.config, args.rig_config,
-                      lambda blocks, n: progress(blocks, 'analyze', n, 'blocks'))
+                      lambda blocks, n: progress(blocks, 'analyze', n, 'blocks'),
+                      accept_modified_baseline=args.accept_modified_baseline)
     for warning in res.warnings:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:

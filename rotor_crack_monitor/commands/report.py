@@ -30,7 +30,8 @@ def run(args):
 
     rep = api.report(args.bag, args.out, args.baseline, args.config, args.rig_config,
                      args.trend_window,
-                     lambda blocks, n: progress(blocks, 'report', n, 'blocks'))
+                     lambda blocks, n: progress(blocks, 'report', n, 'blocks'),
+                     args.accept_modified_baseline)
     for warning in rep.analysis.warnings:
         print(f'warning: {warning}', file=sys.stderr)
     print(f'wrote {rep.html_path} ({rep.size_bytes / 1e6:.2f} MB) and {rep.json_path}')

@@ -30,7 +30,10 @@ Baseline: without one the detector is the bank chi-square with the configured pr
 (`rotor-crack-monitor calibrate`, refused under another rig or monitor configuration, exit
 2); ``learn_baseline_s`` learns it from the first seconds of a run the user declares healthy
 (in a thread: seconds of Monte Carlo), saves it to ``baseline_out`` and then monitors the
-change; the mode is on `/diagnostics`. Indicator messages that break the contract or carry
+change; the mode is on `/diagnostics`. A baseline file implausible or modified since
+calibration (its content digest differs) is refused, exit 2; ``accept_modified_baseline``
+loads a modified one, with a warning in the log and on `/diagnostics` (its values are checked
+all the same). Indicator messages that break the contract or carry
 another column layout, and non-finite window times, are rejected, counted and named.
 """
 
@@ -39,6 +42,7 @@ import datetime
 from pathlib import Path
 import threading
 import time
+import warnings
 
 import numpy as np
 from rclpy.node import Node
@@ -73,6 +77,10 @@ PARAMS = CONFIG_PARAMS + (
                             unset=(-1.0,), read_only=True),
     common.Param('baseline', '', 'learned baseline file (`rotor-crack-monitor calibrate`): '
                  "detect and locate the change against it; '' = none", read_only=True),
+    common.Param('accept_modified_baseline', False, 'load the baseline file even though it '
+                 'was modified since calibration (its content digest differs; refused '
+                 'otherwise), with a warning; its values are checked all the same',
+                 read_only=True),
     common.Param('learn_baseline_s', 0.0, 'learn the baseline from the first this many '
                  'seconds of windows (the run must be healthy), save it to baseline_out, then '
                  'monitor [s]; 0 = do not learn', 0.0, 1e6, read_only=True),
@@ -110,11 +118,19 @@ class Localiser(Node):
         self._window_samples = int(round(self.monitor.indicators.window_s
                                          / self.bank.sample_period_s))
         baseline = None
+        self._baseline_note = ''   # the mode text's note on the baseline file
         if p['baseline']:
             if p['learn_baseline_s'] > 0:
                 raise ValueError('localiser: give baseline or learn_baseline_s, not both')
-            baseline = baselines.load_baseline(   # constant-speed or transient (file's kind)
-                p['baseline'], *baselines.fingerprint(shared.rig, self.monitor))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter('always')
+                baseline = baselines.load_baseline(   # constant-speed or transient (its kind)
+                    p['baseline'], *baselines.fingerprint(shared.rig, self.monitor),
+                    self.monitor.health, p['accept_modified_baseline'])
+            for w in caught:   # an accepted modified file, a file without a digest: said
+                self.get_logger().warning(str(w.message))
+                if issubclass(w.category, baselines.ModifiedBaselineWarning):
+                    self._baseline_note = ' (modified since calibration, accepted)'
         save = None
         if p['learn_baseline_s'] > 0:
             stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
@@ -219,7 +235,7 @@ class Localiser(Node):
             text = (f'learning the baseline: {judge.learned_s:.0f} of {judge.learn_s:.0f} s '
                     'of healthy windows')
             return text + (f' ({judge.learn_error})' if judge.learn_error else '')
-        return f'monitoring against the baseline {self._baseline_name}'
+        return f'monitoring against the baseline {self._baseline_name}{self._baseline_note}'
 
     def _stale(self) -> list:
         timeout = self.get_parameter('stale_timeout_s').value
