@@ -10,6 +10,7 @@ is not. Bad baseline files, another configuration and a short record: exit 2, no
 """
 
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -135,3 +136,16 @@ def test_report_judges_as_analyze_against_the_baseline(bags, tmp_path, capsys):
     # the healthy record is not a crack against its baseline; the changed one is
     assert not json.loads((tmp_path / 'report_later' / 'analysis.json').read_text())['detected']
     assert json.loads((tmp_path / 'report_changed' / 'analysis.json').read_text())['detected']
+
+
+def test_a_record_given_twice_is_refused(bags, tmp_path, capsys):
+    """The same bag twice, or a copy of it: its windows would count twice as independent."""
+    copy = tmp_path / 'copy_of_healthy'
+    shutil.copytree(bags['healthy'], copy)
+    out = tmp_path / 'twice.json'
+    for again in (bags['healthy'], copy):
+        assert cli.main(['calibrate', str(bags['healthy']), str(bags['later']), str(again),
+                         '--out', str(out)]) == 2
+        assert (f'error: {again} is {bags["healthy"]} again (same samples)'
+                in capsys.readouterr().err)
+        assert not out.exists()

@@ -218,6 +218,26 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
         baselines.LearnedBaseline.load(tmp_path / 'missing.json')
 
 
+def test_the_threshold_bound_holds_the_monte_carlo_at_its_fewest_draws(setup):
+    """
+    No threshold a calibration learns is refused: the Monte Carlo at 1000 draws stays below.
+
+    And from the default minimum record on (120 independent windows) the bound is within 20 x
+    the closed-form quantile of one harmonic (`test_single_harmonic_threshold_is_the_...`);
+    at the smallest allowed (2 x 12) the F(12, 12) tail makes it 200 x.
+    """
+    mon, matched = setup[1], setup[4]
+    eye = np.stack([np.eye(P)] * 4)
+    for n, alpha in ((24, 1e-3), (130, 1e-3), (130, 1e-2), (5000, 1e-3)):
+        bound = baselines.threshold_bound(alpha, 4, P, n_independent=n)
+        single = (n + 1) * P * (n - 1) / (n * (n - P)) * scipy.stats.f.isf(alpha, P, n - P)
+        assert single < bound < (20 if n >= 120 else 250) * single
+        for seed in range(3):
+            settings = dataclasses.replace(mon.change, monte_carlo_draws=1000, seed=seed)
+            thr = change.null_thresholds(n, alpha, matched, (2, 3, 4), eye, settings)
+            assert max(thr.values()) < bound, (n, alpha, thr, bound)
+
+
 def test_short_record_is_refused_saying_how_much_more(setup):
     rng = np.random.default_rng(0)
     y = _gaussian_windows(100, np.stack([np.eye(P) * 1e-8] * 4), rng)

@@ -3,6 +3,7 @@
 """Transient baseline (core/monitor/transient.py): scatter, thresholds, location, files."""
 
 import dataclasses
+import json
 from types import SimpleNamespace
 
 import numpy as np
@@ -189,6 +190,21 @@ def test_baseline_file_round_trip_and_refusals(tmp_path):
     (tmp_path / 'bad.json').write_text(data)
     with pytest.raises(BaselineError, match='floor_dof'):
         baselines.load_baseline(tmp_path / 'bad.json')
+    # an edited file: refused by its values, or (values a machine could have) by its digest
+    edits = {'thresholds': (lambda d: d['thresholds'].update(glr=1e30),
+                            r'thresholds\.glr = 1e\+30, above [0-9.]+, the most the null'),
+             'floor_dof': (lambda d: d.update(floor_dof=d['floor_dof'] / 10),
+                           'floor_dof = [0-9.]+, its passes give'),
+             'floor': (lambda d: d['floor'][1].__setitem__(0, -d['floor'][1][0]),
+                       r'min\(floor\) = -'),
+             'one number': (lambda d: d['floor'][1].__setitem__(0, 1.01 * d['floor'][1][0]),
+                            'modified since calibration')}
+    for name, (edit, match) in edits.items():
+        data = json.loads(path.read_text())
+        edit(data)
+        (tmp_path / f'{name}.json').write_text(json.dumps(data))
+        with pytest.raises(BaselineError, match=match):
+            baselines.load_baseline(tmp_path / f'{name}.json')
 
 
 def test_is_transient():
