@@ -10,7 +10,7 @@ to the rig and monitor configurations they were learned with (`fingerprint`): a 
 other settings refuses them, naming the keys that differ. A key the file lacks (added to the
 configuration after the file was written) is read at its default, with a warning naming it.
 
-A file cannot fool the monitor (docs/baseline.md, "Files that cannot be fooled"):
+A file cannot fool the monitor (docs/baseline.md, "Baselines that cannot be fooled"):
 
 - **Values checked on load** (`from_dict`, both kinds): thresholds finite, > 0 and no larger
   than the null distribution allows (`threshold_bound`); covariance blocks symmetric positive

@@ -10,7 +10,7 @@ that are speed transients of one profile (window speeds spanning more than
 ``transient.min_speed_span``) are each one healthy pass of a `TransientBaseline`
 (`transient.learn_transient`). `learn_from_windows` is the one place a baseline is learned
 from records' windows (`calibrate` and the benchmarks). It refuses, naming the record
-(docs/baseline.md, "Records that cannot fool calibrate"):
+(docs/baseline.md, "The records"):
 
 1. **A record given twice** (`record_digest`: the SHA-256 of its samples, so the same bag
    under another path or a copy counts; `learn_from_records`): its windows would count twice
@@ -205,7 +205,7 @@ def ok_windows(name: str, windows: list, leave_out_not_ok: bool, warnings: list)
     for w in bad:
         for channel, kinds in dict(w.not_ok).items():
             faults[channel] = tuple(dict.fromkeys(faults.get(channel, ()) + tuple(kinds)))
-    span = f'{faults_text(faults)}; t = {bad[0].t_start_s:.3f}..{bad[-1].t_end_s:.3f} s'
+    span = f'{faults_text(faults)}; t = {_spans_text(windows)}'
     remedy = 'calibrate on records whose channels are OK (docs/channel_health.md)'
     if len(bad) == len(windows):
         raise BaselineError(f'{name}: every window ({len(bad)}) over samples of NOT OK '
@@ -217,6 +217,19 @@ def ok_windows(name: str, windows: list, leave_out_not_ok: bool, warnings: list)
     warnings.append(f'{name}: {len(bad)} of {len(windows)} windows left out, over samples of '
                     f'NOT OK channels ({span})')
     return [w for w in windows if not w.not_ok]
+
+
+def _spans_text(windows, shown: int = 4) -> str:
+    """Return the time spans [s] of the runs of consecutive windows over NOT OK channels."""
+    spans = []
+    for before, w in zip([None] + windows[:-1], windows):
+        if w.not_ok:
+            if before is not None and before.not_ok:
+                spans[-1][1] = w.t_end_s
+            else:
+                spans.append([w.t_start_s, w.t_end_s])
+    text = ', '.join(f'{a:.3f}..{b:.3f}' for a, b in spans[:shown])
+    return text + (f' and {len(spans) - shown} more' if len(spans) > shown else '') + ' s'
 
 
 def looks_changed(hits: int, n: int, rate: float, window_s: float, hop_s: float) -> bool:
