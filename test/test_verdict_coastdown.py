@@ -43,8 +43,10 @@ def coastdowns(tmp_path_factory):
                          '--crack-element', '18', '--crack-depth', str(depth),
                          '--out', str(out[name])]) == 0
     out['baseline'] = root / 'two_passes.json'
+    # from 35 Hz the probes read beyond their 2 mm linear range near the critical speed: those
+    # windows are NOT OK, and left out as the benchmark leaves them out
     assert cli.main(['calibrate', str(out['h1']), str(out['h2']), '--config', str(MONITOR),
-                     '--out', str(out['baseline'])]) == 0
+                     '--leave-out-not-ok', '--out', str(out['baseline'])]) == 0
     return out
 
 
