@@ -196,12 +196,15 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
     del data['monitor']['schedule'], data[baselines.DIGEST_KEY]
     old = tmp_path / 'old.json'
     old.write_text(json.dumps(data))
-    with pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):
+    no_digest = r'old\.json: no content digest \(written before digests existed\)'
+    with pytest.warns(FormatUpgradeWarning, match=no_digest), \
+            pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):
         baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, mon))
     # ... so a monitor that sets it otherwise refuses the file, naming it
     scheduled = dataclasses.replace(mon, schedule=dataclasses.replace(
         mon.schedule, speed_range_hz=(12.0, 35.0)))
-    with pytest.raises(baselines.BaselineError, match='schedule.speed_range_hz'):
+    with pytest.warns(FormatUpgradeWarning, match=no_digest), \
+            pytest.raises(baselines.BaselineError, match='schedule.speed_range_hz'):
         baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, scheduled))
     for text, match in (('{', 'invalid JSON'), ('{"format": "x"}', 'not a rotor_crack'),
                         (path.read_text()[:-200], 'invalid JSON')):

@@ -225,7 +225,9 @@ def test_the_coastdown_monitor_is_the_benchmarks_and_its_baseline_still_loads():
     monitor = load_monitor(ROOT / 'docs/transients/monitor_coastdown.yaml')
     assert monitor == coastdown.monitor_config(load_monitor())
     rig, mon = baselines.fingerprint(load_rig(), monitor)
-    with pytest.warns(FormatUpgradeWarning, match=r'baseline\.json \(rig\): first rig form'):
+    # written before content digests existed: said, not refused
+    with pytest.warns(FormatUpgradeWarning, match=r'baseline\.json: no content digest'), \
+            pytest.warns(FormatUpgradeWarning, match=r'baseline\.json \(rig\): first rig form'):
         out = baselines.load_baseline(ROOT / 'docs/transients/baseline.json', rig, mon)
     assert isinstance(out, baselines.TransientBaseline)
 
