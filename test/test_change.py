@@ -190,18 +190,21 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
     # the location's averaging is not part of the fingerprint either
     baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, dataclasses.replace(
         mon, change=dataclasses.replace(mon.change, evidence_windows=3))))
-    # a file written before a key existed: the key is read at its default, with a warning
-    # naming it (an upgrade is never silent) ...
+    # a file written before a key existed (and before content digests): the key is read at
+    # its default, with a warning naming it (an upgrade is never silent) ...
     data = json.loads(path.read_text())
-    del data['monitor']['schedule']
+    del data['monitor']['schedule'], data[baselines.DIGEST_KEY]
     old = tmp_path / 'old.json'
     old.write_text(json.dumps(data))
-    with pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):
+    no_digest = r'old\.json: no content digest \(written before digests existed\)'
+    with pytest.warns(FormatUpgradeWarning, match=no_digest), \
+            pytest.warns(FormatUpgradeWarning, match=r'without the monitor keys schedule;'):
         baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, mon))
     # ... so a monitor that sets it otherwise refuses the file, naming it
     scheduled = dataclasses.replace(mon, schedule=dataclasses.replace(
         mon.schedule, speed_range_hz=(12.0, 35.0)))
-    with pytest.raises(baselines.BaselineError, match='schedule.speed_range_hz'):
+    with pytest.warns(FormatUpgradeWarning, match=no_digest), \
+            pytest.raises(baselines.BaselineError, match='schedule.speed_range_hz'):
         baselines.LearnedBaseline.load(old, *baselines.fingerprint(rig, scheduled))
     for text, match in (('{', 'invalid JSON'), ('{"format": "x"}', 'not a rotor_crack'),
                         (path.read_text()[:-200], 'invalid JSON')):
@@ -216,6 +219,26 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
         baselines.LearnedBaseline.load(tmp_path / 'nocov.json')
     with pytest.raises(baselines.BaselineError, match='cannot read'):
         baselines.LearnedBaseline.load(tmp_path / 'missing.json')
+
+
+def test_the_threshold_bound_holds_the_monte_carlo_at_its_fewest_draws(setup):
+    """
+    No threshold a calibration learns is refused: the Monte Carlo at 1000 draws stays below.
+
+    And from the default minimum record on (120 independent windows) the bound is within 20 x
+    the closed-form quantile of one harmonic (`test_single_harmonic_threshold_is_the_...`);
+    at the smallest allowed (2 x 12) the F(12, 12) tail makes it 200 x.
+    """
+    mon, matched = setup[1], setup[4]
+    eye = np.stack([np.eye(P)] * 4)
+    for n, alpha in ((24, 1e-3), (130, 1e-3), (130, 1e-2), (5000, 1e-3)):
+        bound = baselines.threshold_bound(alpha, 4, P, n_independent=n)
+        single = (n + 1) * P * (n - 1) / (n * (n - P)) * scipy.stats.f.isf(alpha, P, n - P)
+        assert single < bound < (20 if n >= 120 else 250) * single
+        for seed in range(3):
+            settings = dataclasses.replace(mon.change, monte_carlo_draws=1000, seed=seed)
+            thr = change.null_thresholds(n, alpha, matched, (2, 3, 4), eye, settings)
+            assert max(thr.values()) < bound, (n, alpha, thr, bound)
 
 
 def test_short_record_is_refused_saying_how_much_more(setup):
