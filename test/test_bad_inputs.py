@@ -14,6 +14,7 @@ docs/bad_inputs.md is this table (`markdown`), checked below; after changing a r
 commands are also drawn by hypothesis: exit 0 or 2, never a traceback.
 """
 
+import atexit
 import contextlib
 import dataclasses
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ import pathlib
 import shutil
 import signal
 import sys
+import tempfile
 import tomllib
 from types import SimpleNamespace
 
@@ -37,6 +39,7 @@ import pytest
 
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import MAX_CONFIG_BYTES
+from rotor_crack_monitor.core.monitor.baseline import MAX_BASELINE_BYTES
 from rotor_crack_monitor.io import bag as bagio
 from rotor_crack_monitor.io import contract
 
@@ -110,6 +113,18 @@ class Files:
     def out(self, name):
         """Return the path of an output `name` that does not exist yet."""
         return name if self.root is None else str(self.root / name)
+
+    def trained(self, name):
+        """Return a record or the baseline of `_trained` (h1, h2, crack, monitor.yaml...)."""
+        return name if self.root is None else str(_trained()[name])
+
+    def baseline(self, name, edit):
+        """Make baseline file `name`: the healthy baseline of `_trained` with `edit(dict)`."""
+        if self.root is None:
+            return name
+        data = json.loads(_trained()['healthy.json'].read_text())
+        edit(data)
+        return self.file(name, json.dumps(data))
 
 
 @dataclass(frozen=True)
@@ -264,6 +279,72 @@ def _point_mass(d):
     d['PointMass_Pm 0'] = {'n': 3, 'm': 2.0}
 
 
+@functools.lru_cache(maxsize=None)
+def _trained():
+    """
+    Return {name: path} of a small machine that calibrates in seconds (once per process).
+
+    27 s records at 27 Hz, white probe noise 0.1 um, each its own seed: h1, h2 healthy, crack
+    with a 0.3 crack at element 16, dead (h2 with y3, y4 zero from 10 s); a monitor of six
+    candidates and 1 s windows with a short minimum record (monitor.yaml, as
+    test_trusted_calibration's) and its baseline learned on h1 + h2 (healthy.json).
+    """
+    import yaml
+
+    root = pathlib.Path(tempfile.mkdtemp(prefix='bad_inputs_'))
+    atexit.register(shutil.rmtree, root, True)
+    cfg = yaml.safe_load((CONFIG / 'monitor.yaml').read_text())
+    cfg['monitor']['candidates'] = [4, 10, 14, 18, 24, 28]
+    cfg['monitor']['indicators'].update(window_s=1.0, hop_s=1.0)
+    cfg['monitor']['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=2000)
+    paths = {'monitor.yaml': root / 'monitor.yaml'}
+    paths['monitor.yaml'].write_text(yaml.safe_dump(cfg))
+    for name, seed, depth in (('h1', 1, 0.0), ('h2', 2, 0.0), ('crack', 4, 0.3)):
+        paths[name] = root / name
+        assert cli.main(['simulate', '--duration', '27', '--noise-std', '1e-7', '--seed',
+                         str(seed), '--crack-element', '16', '--crack-depth', str(depth),
+                         '--out', str(paths[name])]) == 0
+    record, info = bagio.read_rig_record(paths['h2']), bagio.read_rig_info(paths['h2'])
+    probes = record.probes_m.copy()
+    probes[record.t_s >= 10.0, 2:4] = 0.0
+    paths['dead'] = root / 'dead'
+    bagio.write_rig_record(paths['dead'], dataclasses.replace(record, probes_m=probes), 50,
+                           info)
+    paths['healthy.json'] = root / 'healthy.json'
+    assert cli.main(['calibrate', str(paths['h1']), str(paths['h2']), '--config',
+                     str(paths['monitor.yaml']), '--out', str(paths['healthy.json'])]) == 0
+    return paths
+
+
+def _thresholds(value):
+    return lambda d: d['thresholds'].update(dict.fromkeys(d['thresholds'], value))
+
+
+def _times_1000(key):
+    def edit(d):
+        d[key] = (1e3 * np.asarray(d[key])).tolist()
+    return edit
+
+
+def _indefinite(d):
+    d['covariance'][1][0][0] = -d['covariance'][1][0][0]
+
+
+def _one_number(d):
+    d['covariance'][2][3][3] *= 1.0001
+
+
+def _judge_with(name, edit, *extra):
+    """Return the command line analysing the cracked record against an edited baseline."""
+    return lambda f: ['analyze', f.trained('crack'), '--baseline', f.baseline(name, edit),
+                      *extra]
+
+
+def _calibrate(*records):
+    return lambda f: ['calibrate', *map(f.trained, records), '--config',
+                      f.trained('monitor.yaml'), '--out', f.out('b.json')]
+
+
 HEALTHY, CRACKED = 'healthy_27hz', 'crack_e16_mu040'
 ROSS_TOML = 'ross/compressor_example.toml'
 
@@ -384,8 +465,39 @@ ROWS = (
             'profile.csv', b't_s,speed_hz\n0,\xff\n'), '--out', f.out('sim')],
         'the speed profile CSV is not UTF-8 text'),
     # -- baselines ------------------------------------------------------------------------------
-    # The baseline-file checks (edited thresholds, thresholds of -1, the digest) are added with
-    # that work; these already give an error.
+    # a baseline learned on h1 + h2 (`_trained`), edited; the cracked record judged against it
+    Row('baseline', 'thresholds edited to 1e30 (made every crack invisible)', _judge_with(
+        'b.json', _thresholds(1e30)), 'the most the null distribution gives'),
+    Row('baseline', 'thresholds edited to -1 (were accepted)', _judge_with(
+        'b.json', _thresholds(-1.0)), 'thresholds.glr = -1, must be finite and in (0, inf)'),
+    Row('baseline', 'thresholds -1, accepted as modified', _judge_with(
+        'b.json', _thresholds(-1.0), '--accept-modified-baseline'),
+        'thresholds.glr = -1, must be finite and in (0, inf)'),
+    Row('baseline', 'references x 1000 (moved the location)', _judge_with(
+        'b.json', _times_1000('reference')),
+        'modified since calibration (content digest differs): calibrate again, or accept it '
+        'with --accept-modified-baseline'),
+    Row('baseline', 'a covariance made indefinite', _judge_with('b.json', _indefinite),
+        'covariance of the 2X is not positive definite'),
+    Row('baseline', 'one number changed by 1e-4', _judge_with('b.json', _one_number),
+        'modified since calibration (content digest differs)'),
+    Row('baseline', 'one number changed, accepted as modified', _judge_with(
+        'b.json', _one_number, '--accept-modified-baseline'),
+        'modified since calibration (content digest differs); accepted as asked', 'warning'),
+    Row('baseline', 'not UTF-8', lambda f: [
+        'analyze', f.sample(HEALTHY), '--baseline', f.file('b.json', b'{"\xff": 1}')],
+        'the baseline file is not UTF-8 text'),
+    Row('baseline', 'a baseline file of 64 MiB + 1 B', lambda f: [
+        'analyze', f.sample(HEALTHY), '--baseline', f.file(
+            'big.json', lambda p: b' ' * (MAX_BASELINE_BYTES + 1))],
+        f'more than {MAX_BASELINE_BYTES} bytes, the most a baseline file may have'),
+    Row('calibrate', 'a 0.3-cracked record among healthy ones (was learned from)', _calibrate(
+        'h1', 'h2', 'crack'), 'looks changed against the other records'),
+    Row('calibrate', 'the same record twice (its windows counted twice)', _calibrate(
+        'h1', 'h2', 'h1'), 'again (same samples)'),
+    Row('calibrate', 'a record with a dead probe pair (was learned from)', _calibrate(
+        'h1', 'dead'), 'windows over samples of NOT OK channels (channels y3, y4 NOT OK: '
+                       'dead (flat)'),
     Row('baseline', 'no such file', lambda f: [
         'analyze', f.sample(HEALTHY), '--baseline', f.out('none.json')],
         'cannot read the baseline'),

@@ -902,25 +902,25 @@ def _base_path(path: Path, name) -> Path:
 MAX_CONFIG_BYTES = 1 << 20
 
 
-def read_config_text(path, what='configuration file') -> str:
+def read_config_text(path, what='configuration file', max_bytes: int = MAX_CONFIG_BYTES) -> str:
     """
-    Return the text of a configuration file, read only if at most MAX_CONFIG_BYTES [B].
+    Return the text of a configuration file, read only if at most `max_bytes` [B].
 
-    At most MAX_CONFIG_BYTES + 1 bytes are read, so a device or a growing file cannot
-    exhaust memory. `what` names the file in the errors.
+    At most `max_bytes` + 1 bytes are read, so a device or a growing file cannot exhaust
+    memory. `what` names the file in the errors.
 
-    :raises ConfigError: unreadable (the OS's reason), larger than MAX_CONFIG_BYTES, or
-        not UTF-8 text; the message names the file.
+    :raises ConfigError: unreadable (the OS's reason), larger than `max_bytes`, or not UTF-8
+        text; the message names the file.
     """
     path = Path(path)
     try:
         with open(path, 'rb') as fh:
-            raw = fh.read(MAX_CONFIG_BYTES + 1)
+            raw = fh.read(max_bytes + 1)
     except OSError as exc:
         raise ConfigError(f'{path}: cannot read the {what} ({exc.strerror})') from None
-    if len(raw) > MAX_CONFIG_BYTES:
-        raise ConfigError(f'{path}: more than {MAX_CONFIG_BYTES} bytes, the most a {what} '
-                          'may have (MAX_CONFIG_BYTES, 1 MiB); refused unread')
+    if len(raw) > max_bytes:
+        raise ConfigError(f'{path}: more than {max_bytes} bytes, the most a {what} may have '
+                          f'({max_bytes / 2**20:g} MiB); refused unread')
     try:
         return raw.decode('utf-8')
     except UnicodeDecodeError as exc:

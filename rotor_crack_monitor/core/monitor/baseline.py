@@ -48,6 +48,7 @@ TRANSIENT_FORMAT = 'rotor_crack_monitor transient baseline'
 TRANSIENT_FORMAT_VERSION = 1
 TRANSIENT_STATISTICS = ('glr', 'hotelling')
 TWO_PI = 2.0 * np.pi
+MAX_BASELINE_BYTES = 64 << 20   # the largest baseline file read [B]
 DIGEST_KEY = 'content_sha256'
 ACCEPT_OPTION = ('--accept-modified-baseline (localiser parameter '
                  'accept_modified_baseline)')
@@ -487,11 +488,16 @@ def check_digest(data: dict, source, accept_modified: bool = False) -> None:
 
 
 def read_json(path: Path):
-    """Return the parsed JSON of a baseline file (any kind); `BaselineError` saying why not."""
+    """
+    Return the parsed JSON of a baseline file (any kind); `BaselineError` saying why not.
+
+    Read only if at most MAX_BASELINE_BYTES (a transient baseline of 20 passes of 1000
+    windows is ~22 MB of JSON), so a device or a wrong file cannot exhaust memory.
+    """
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise BaselineError(f'{path}: cannot read the baseline ({exc.strerror})') from None
+        text = config_mod.read_config_text(path, 'baseline file', MAX_BASELINE_BYTES)
+    except config_mod.ConfigError as exc:
+        raise BaselineError(str(exc)) from None
     try:
         return json.loads(text)
     except ValueError as exc:
