@@ -1,0 +1,202 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Added bending compliance of a cracked element, ours and the published ones (issue 24).
+
+Pure numerics for the comparison with the 3D elasticity reference
+(``scripts/crack3d/crack3d_reference.py``, stored in ``test/data/crack3d/``); nothing here is
+used by the simulator.
+
+Added compliance
+    The extra end-to-end rotation per unit pure end moment [rad/(N m)] of the cracked element
+    over the intact one, about the axis parallel to the crack front (``par``: that bending opens
+    the crack) and about the perpendicular axis (``perp``). For a Nelson (Timoshenko) element
+    under a pure moment the shear force is zero, so the rotation is M l / (E I) whatever the
+    shear parameter: added = l / (E (J0 - dJ)) - l / (E J0). `element_added_compliance` takes
+    it from the element stiffness itself (node a clamped, moment at node b), which checks that.
+
+Published compliances (strip method, Dimarogonas / Papadopoulos; C.A. Papadopoulos, "Some
+comments on the calculation of the local flexibility of cracked shafts", JSV 278 (2004)
+1205-1211, its table of c55, c44, c45 as stored in ROSS ``ross/faults/data/PAPADOPOULOS.csv``)
+    c55: `crack.papadopoulos_c55`. c44 about the perpendicular axis uses Tada's tension factor
+    F1; the table's c44 is half the full-width integral (research notes 1.2), i.e. one half of
+    the front open; ``full_width=True`` gives the linear open crack (both halves), the
+    counterpart of the 3D open-crack solution.
+
+ROSS's Mayes crack as ROSS applies it (ross-rotordynamics 2.3.0, ``ross/faults/crack.py``,
+``Crack.__init__``, ``Crack.mayes`` and ``Crack._compute_crack_stiffness_gasch_mayes``)
+    The cantilever flexibility Co (tip [x, y, alpha, beta], shear parameter phi in the tip
+    translation) gets c55 on alpha-alpha, c44 on beta-beta and c45 between; Kc = Co^-1 of that.
+    Only the tip translational stiffnesses Kc[0, 0], Kc[1, 1] are steered and put back into the
+    intact 2 x 2 cantilever stiffness (the coupling and rotational entries stay those of Ko);
+    the element is T k T'. `ross_mayes_added_compliance` rebuilds that for the fully open
+    crack and returns its pure-moment added compliance (stored ROSS numbers in
+    ``test/data/crack3d/ross_mayes_oracle.json``).
+"""
+
+import numpy as np
+
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.rig import crack
+
+_BENDING_B = {'perp': elements.DOF_PER_NODE + elements.BETA,    # deflection x, about eta
+              'par': elements.DOF_PER_NODE + elements.ALPHA}   # deflection y, about xi
+
+
+def _tada_f1(s):
+    """Tada tension factor F1(s) [-] of an edge-cracked strip, s = depth / height."""
+    lam = 0.5 * np.pi * s
+    lam = np.where(lam == 0.0, 1e-300, lam)
+    return (np.sqrt(np.tan(lam) / lam) * (0.752 + 2.02 * s + 0.37 * (1.0 - np.sin(lam))**3)
+            / np.cos(lam))
+
+
+def _strip_integral(depth_over_radius, kernel, n_points=64):
+    """Return (32/pi) int_{-b}^{b} int_0^{amax} kernel(xi, alpha, s) d alpha d xi [-]."""
+    m = float(depth_over_radius)
+    if not 0.0 <= m <= 1.0:
+        raise ValueError(f'a/R must be in [0, 1], got {m!r}')
+    if m == 0.0:
+        return 0.0
+    nodes, weights = np.polynomial.legendre.leggauss(n_points)
+    b = np.sqrt(m * (2.0 - m))
+    theta = 0.25 * np.pi * (nodes + 1.0)
+    w_theta = 0.25 * np.pi * weights
+    xi = b * np.sin(theta)
+    dxi = b * np.cos(theta)
+    root = np.sqrt(1.0 - xi**2)
+    amax = root - (1.0 - m)
+    alpha = 0.5 * amax[:, None] * (nodes[None, :] + 1.0)
+    w_alpha = 0.5 * amax[:, None] * weights[None, :]
+    s = alpha / (2.0 * root[:, None])
+    inner = (w_alpha * kernel(xi[:, None], alpha, s, root[:, None])).sum(axis=1)
+    return float(32.0 / np.pi * 2.0 * np.sum(w_theta * dxi * inner))
+
+
+def papadopoulos_c44(depth_over_radius: float, full_width: bool = False) -> float:
+    """
+    Return the dimensionless compliance c44 [-] about the axis perpendicular to the front.
+
+    (32/pi) int int xi^2 alpha F1(s)^2 over the crack (strip method); the published table
+    (Papadopoulos 2004, ROSS PAPADOPOULOS.csv) holds half of it, which is the default here.
+    Scale by (1 - nu^2) / (E R^3) for [rad/(N m)].
+    """
+    full = _strip_integral(depth_over_radius,
+                           lambda xi, a, s, root: xi**2 * a * _tada_f1(s)**2)
+    return full if full_width else 0.5 * full
+
+
+def papadopoulos_c45(depth_over_radius: float) -> float:
+    """Return the table's cross compliance c45 [-], (32/pi) int int |xi| sqrt(1-xi^2) a F1 F2."""
+    return _strip_integral(depth_over_radius,
+                           lambda xi, a, s, root: np.abs(xi) * root * a * _tada_f1(s)
+                           * crack._tada_f2(s))
+
+
+def local_compliance(depth: float, radius_m: float, youngs_modulus_pa: float,
+                     poisson_ratio: float, full_width: bool = True) -> tuple:
+    """
+    Return the strip-method local compliances (c_par, c_perp) [rad/(N m)] of an open crack.
+
+    depth is mu = a / (2 R) [-]. c_par = c55 (1 - nu^2) / (E R^3); c_perp from c44 (both
+    halves open with ``full_width``, the table's half otherwise).
+    """
+    crack._check_depth(depth)
+    scale = (1.0 - poisson_ratio**2) / (youngs_modulus_pa * radius_m**3)
+    m = 2.0 * depth
+    return (crack.papadopoulos_c55(m) * scale,
+            papadopoulos_c44(m, full_width=full_width) * scale)
+
+
+def _solid_section(radius_m, youngs_modulus_pa, poisson_ratio, shear_deformation):
+    return elements.ShaftSection.solid_circle(2.0 * radius_m, youngs_modulus_pa,
+                                              poisson_ratio, 7850.0, shear_deformation)
+
+
+def _tip_rotation(k12, axis):
+    """Rotation of node b per unit end moment [rad/(N m)], node a clamped."""
+    b = elements.DOF_PER_NODE + np.array([elements.X, elements.Y, elements.ALPHA,
+                                          elements.BETA])
+    flex = np.linalg.inv(k12[np.ix_(b, b)])
+    i = int(np.nonzero(b == _BENDING_B[axis])[0][0])
+    return float(flex[i, i])
+
+
+def element_added_compliance(depth: float, radius_m: float, element_length_m: float,
+                             youngs_modulus_pa: float, poisson_ratio: float,
+                             route: str = crack.DEFAULT_ROUTE, steering: float = 1.0,
+                             shear_deformation: bool = True) -> tuple:
+    """
+    Return our cracked element's added compliance (par, perp) [rad/(N m)] under a pure moment.
+
+    The element is what `crack.crack_stiffness` builds: K0 - steering Kc, Kc the loss of the
+    fully open crack (dJ_par, dJ_perp of ``route``), steering f in [0, 1] (1 fully open).
+    Computed from the element stiffness (node a clamped, unit moment at node b), so the
+    Timoshenko shear parameter is in it.
+    """
+    section = _solid_section(radius_m, youngs_modulus_pa, poisson_ratio, shear_deformation)
+    loss_par, loss_perp = crack.second_moment_losses(depth, radius_m, element_length_m,
+                                                     poisson_ratio, route)
+    j0 = section.second_moment_m4
+    intact = elements.shaft_element_stiffness(section, element_length_m)
+    reduced = elements.shaft_element_stiffness(section, element_length_m,
+                                               second_moment_xz_m4=j0 - loss_perp,
+                                               second_moment_yz_m4=j0 - loss_par)
+    k = intact - steering * (intact - reduced)
+    return tuple(_tip_rotation(k, ax) - _tip_rotation(intact, ax) for ax in ('par', 'perp'))
+
+
+def beam_added_compliance(loss_m4: float, second_moment_m4: float, element_length_m: float,
+                          youngs_modulus_pa: float) -> float:
+    """Return l / (E (J0 - dJ)) - l / (E J0) [rad/(N m)], the closed form of the above."""
+    return (element_length_m / (youngs_modulus_pa * (second_moment_m4 - loss_m4))
+            - element_length_m / (youngs_modulus_pa * second_moment_m4))
+
+
+def compliance_equivalent_loss(compliance_rad_per_n_m: float, second_moment_m4: float,
+                               element_length_m: float, youngs_modulus_pa: float) -> float:
+    """
+    Return the loss dJ [m^4] that gives an element of length l the added compliance c.
+
+    dJ / J0 = q / (1 + q), q = E J0 c / l (the inverse of `beam_added_compliance`); with a
+    length-independent c the element's added compliance is mesh-independent about that axis.
+    """
+    q = youngs_modulus_pa * second_moment_m4 * compliance_rad_per_n_m / element_length_m
+    return second_moment_m4 * q / (1.0 + q)
+
+
+def ross_mayes_added_compliance(depth: float, radius_m: float, element_length_m: float,
+                                youngs_modulus_pa: float, poisson_ratio: float) -> tuple:
+    """
+    Return the added compliance (par, perp) [rad/(N m)] of ROSS's open Mayes crack element.
+
+    Rebuilds ROSS 2.3.0's construction (module docstring) with the table coefficients from
+    the strip integrals (c55, half-width c44, c45) and the element's Timoshenko phi (Cowper
+    kappa). par is ROSS's alpha (yz plane, c55), perp its beta (xz plane, c44). A negative or
+    huge value means ROSS's open element is not positive definite under a pure moment.
+    """
+    crack._check_depth(depth)
+    length, e = element_length_m, youngs_modulus_pa
+    section = _solid_section(radius_m, e, poisson_ratio, True)
+    ie = section.second_moment_m4
+    phi = section.shear_parameter(length, ie)
+    co1, co2, co3 = length**3 * (1.0 + phi / 4.0) / 3.0, length**2 / 2.0, length
+    co = np.array([[co1, 0.0, 0.0, co2], [0.0, co1, -co2, 0.0],
+                   [0.0, -co2, co3, 0.0], [co2, 0.0, 0.0, co3]]) / (e * ie)
+    scale = (1.0 - poisson_ratio**2) / (e * radius_m**3)
+    m = 2.0 * depth
+    c55 = crack.papadopoulos_c55(m) * scale
+    c44 = papadopoulos_c44(m) * scale
+    c45 = papadopoulos_c45(m) * scale
+    cc = co.copy()
+    cc[2:, 2:] += np.array([[c55, c45], [c45, c44]])
+    ko, kc = np.linalg.inv(co), np.linalg.inv(cc)
+
+    def rotation(k_tip, k_cross, k_rot):
+        # the element T k T' under a pure moment: the cantilever's rotational flexibility
+        return k_tip / (k_tip * k_rot - k_cross**2)
+
+    intact = rotation(ko[0, 0], ko[0, 3], ko[3, 3])
+    perp = rotation(kc[0, 0], ko[0, 3], ko[3, 3]) - intact   # x-z plane, beta, c44
+    par = rotation(kc[1, 1], ko[1, 2], ko[2, 2]) - intact    # y-z plane, alpha, c55
+    return float(par), float(perp)
