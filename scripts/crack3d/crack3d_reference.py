@@ -498,6 +498,8 @@ def main():
                         help='two coarse levels, a/D 0.2 and 0.4, L/D 1 (a smoke check)')
     parser.add_argument('--out', type=pathlib.Path, default=None)
     parser.add_argument('--levels', type=int, default=len(LEVELS))
+    parser.add_argument('--extras-only', action='store_true',
+                        help='only --deep / --contact / --full-check, added to the existing --out')
     parser.add_argument('--depths', type=float, nargs='+', default=None, help='a/D values')
     parser.add_argument('--lengths', type=float, nargs='+', default=None, help='L/D values')
     parser.add_argument('--full-check', action='store_true',
@@ -530,6 +532,9 @@ def main():
                      'scikit_fem': skfem.__version__, 'numpy': np.__version__,
                      'scipy': scipy.__version__, 'pyamg': pyamg.__version__},
         'closed_form': [], 'cases': []}
+    if args.extras_only:
+        result = json.loads(out_file.read_text())
+        lengths = []
     # 1. closed form: the uncracked cylinder, L / (E I), on a crack-free mesh
     for l_d in lengths:
         half = l_d * RADIUS
@@ -616,10 +621,11 @@ def main():
         log(f'full model a/D={a_d} L/D={l_d}: C_x {r["compliance_x_e_r3"]:.6f} vs half '
             f'{r["half_model_open_x_e_r3"]:.6f}; C_y {r["compliance_y_e_r3"]:.6f} vs '
             f'{r["half_model_open_y_e_r3"]:.6f}')
-    result['wall_time_s'] = time.perf_counter() - t_start
+    result['wall_time_extras_s' if args.extras_only else 'wall_time_s'] = \
+        time.perf_counter() - t_start
     out_file.parent.mkdir(parents=True, exist_ok=True)
     out_file.write_text(json.dumps(result, indent=1) + '\n')
-    log(f'wrote {out_file} in {result["wall_time_s"]:.0f} s')
+    log(f'wrote {out_file} in {time.perf_counter() - t_start:.0f} s')
     return 0
 
 
