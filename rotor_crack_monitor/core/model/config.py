@@ -268,6 +268,9 @@ _COEFFICIENTS = tuple(f'{kind}{ij}_{unit}'
                       for ij in ('xx', 'xy', 'yx', 'yy'))
 
 
+INTERPOLATIONS = ('linear', 'pchip', 'ross_spline')   # of a bearing's speed_hz table
+
+
 def _coefficient(doc):
     return field(default=(), metadata={'doc': doc + '; one value, or one per speed_hz'})
 
@@ -278,7 +281,8 @@ class Bearing:
     Bearing or seal on the lateral displacements (x, y) of one node.
 
     The force on the shaft is -(K q + C q' + M q''), q = [x, y], with K, C, M (2, 2) whose
-    entries are constant or tabulated over `speed_hz` and interpolated linearly.
+    entries are constant or tabulated over `speed_hz` and interpolated (`interpolation`,
+    default linear).
     `stiffness_n_per_m` and `damping_n_s_per_m` are the isotropic shorthand (kxx = kyy,
     cxx = cyy, no cross terms) and exclude the full form.
     """
@@ -292,9 +296,10 @@ class Bearing:
     speed_hz: tuple[float, ...] = field(default=(), metadata={
         'doc': 'speeds [Hz] of the coefficient tables, increasing; empty: constant'})
     interpolation: str = field(default='linear', metadata={
-        'doc': 'between table speeds: linear, or ross_spline (ROSS: a cubic smoothing '
-               'spline, scipy UnivariateSpline with s = n, for 4+ points; a polynomial '
-               'through 2 or 3)'})
+        'doc': 'between table speeds: linear; pchip (ROSS 3: scipy PchipInterpolator, '
+               'shape-preserving cubic through 3+ points, linear through 2); or ross_spline '
+               '(ROSS 2: a cubic smoothing spline, scipy UnivariateSpline with s = n, for 4+ '
+               'points; a polynomial through 2 or 3)'})
     kxx_n_per_m: tuple[float, ...] = _coefficient('K_xx [N/m]')
     kxy_n_per_m: tuple[float, ...] = _coefficient('K_xy [N/m] (x force per y displacement)')
     kyx_n_per_m: tuple[float, ...] = _coefficient('K_yx [N/m]')
@@ -317,9 +322,9 @@ class Bearing:
         if full and short:
             raise ConfigError(f'{short[0]}: the isotropic shorthand excludes the full form '
                               f'({full[0]})')
-        if self.interpolation not in ('linear', 'ross_spline'):
-            raise ConfigError(f"interpolation: {self.interpolation!r} is not 'linear' or "
-                              "'ross_spline'")
+        if self.interpolation not in INTERPOLATIONS:
+            raise ConfigError(f'interpolation: {self.interpolation!r} is not one of '
+                              + ', '.join(repr(v) for v in INTERPOLATIONS))
         speeds = np.asarray(self.speed_hz, dtype=float)
         if speeds.size and (np.any(speeds < 0.0) or np.any(speeds > MAX_ROTOR_SPEED_HZ)
                             or np.any(np.diff(speeds) <= 0.0)):
@@ -381,9 +386,13 @@ class Bearing:
                 return 0.0
             if len(v) == 1:
                 return float(v[0])
-            if self.interpolation == 'linear':
+            if self.interpolation == 'linear' or (self.interpolation == 'pchip'
+                                                  and len(v) == 2):
                 return float(np.interp(speed_hz, self.speed_hz, v))
             import scipy.interpolate   # only for a rotor that asks for it
+            if self.interpolation == 'pchip':
+                # ROSS 3's tables: passes through the points and does not overshoot them
+                return float(scipy.interpolate.PchipInterpolator(self.speed_hz, v)(speed_hz))
             if len(v) >= 4:
                 return float(scipy.interpolate.UnivariateSpline(self.speed_hz, v)(speed_hz))
             return float(scipy.interpolate.interp1d(self.speed_hz, v,
