@@ -1,17 +1,26 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
-"""import-ross against ROSS's own file and numbers (test/data, from scripts/ross_oracle.py)."""
+"""
+import-ross against ROSS's own files and numbers.
+
+test/data: ROSS 2.3's from scripts/ross_oracle.py, ROSS 3.1's from scripts/ross3_oracle.py.
+"""
 
 import json
 import math
 import pathlib
 import tomllib
 
+import numpy as np
 import pytest
 import yaml
 
 from rotor_crack_monitor import cli
+from rotor_crack_monitor.core.model import analysis
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import Bearing
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.config import rig_from_dict
 from rotor_crack_monitor.io import ross_import
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -248,3 +257,220 @@ def test_cli_bad_arguments_exit_2(tmp_path, capsys, extra, message):
     assert cli.main(['import-ross', str(TOML), '--out', str(out), *extra]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
+
+
+# ROSS 3 (test/data/ross3, saved and computed by scripts/ross3_oracle.py with ROSS 3.1).
+ROSS3 = ROOT / 'test' / 'data' / 'ross3'
+ORACLE3 = json.loads((ROOT / 'test' / 'data' / 'ross3_oracle.json').read_text())
+CRITICAL_RTOL = 2e-6    # issue 23: forward critical speeds
+FREQUENCY_RTOL = 1e-6   # issue 23: natural frequencies
+
+
+DAMPED_SPEED_HZ = 50.0   # rotor_example_with_damping has no rated_w and constant bearings
+
+
+def _import3(name, **kwargs):
+    if name.startswith('damped'):
+        kwargs.setdefault('speed_hz', DAMPED_SPEED_HZ)
+    return ross_import.ross_to_rig(ross_import.read_ross_file(ROSS3 / name), **kwargs)
+
+
+@pytest.fixture(scope='module', params=['compressor', 'stepped_hollow', 'damped'])
+def ross3(request):
+    name = request.param
+    rig, warnings = _import3(f'{name}.toml')
+    return name, ORACLE3['rotors'][name], build_model(rig_from_dict(rig)), rig, warnings
+
+
+def test_ross3_oracle_is_ross_3_1():
+    assert ORACLE3['ross_version'].startswith('3.1')
+    assert all(ross_import.ross_version(ross_import.read_ross_file(ROSS3 / f'{name}.toml'))
+               == ORACLE3['ross_version'] for name in ORACLE3['rotors'])
+
+
+def test_ross3_natural_frequencies_equal_ross_3_1(ross3):
+    name, oracle, model, _rig, _warnings = ross3
+    for case in oracle['modal']:
+        n = len(case['wd_hz'])
+        modes = analysis.modal_analysis(model, case['speed_rad_per_s'], n_modes=n + 2)
+        wd = modes.natural_frequencies_hz[:n]
+        wn = np.abs(modes.eigenvalues[:n]) / (2 * np.pi)
+        np.testing.assert_allclose(wd, case['wd_hz'], rtol=FREQUENCY_RTOL, err_msg=name)
+        np.testing.assert_allclose(wn, case['wn_hz'], rtol=FREQUENCY_RTOL, err_msg=name)
+        # the damping ratios carry the rotor's Rayleigh damping (damped: 25x without it)
+        np.testing.assert_allclose(modes.damping_ratios[:n], case['damping_ratio'],
+                                   rtol=1e-4, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize('name', ['compressor', 'stepped_hollow'])
+def test_ross3_forward_critical_speed_equals_ross_3_1(name):
+    rig, _warnings = _import3(f'{name}.toml')
+    theirs = ORACLE3['rotors'][name]['critical_speeds']['forward_wd_hz']
+    ours = analysis.critical_speeds(build_model(rig_from_dict(rig)), n_forward=1,
+                                    n_backward=0)
+    assert theirs is not None and len(ours.forward_hz) == 1
+    assert ours.forward_hz[0] == pytest.approx(theirs, rel=CRITICAL_RTOL)
+
+
+def test_ross3_tables_and_interpolation_are_carried_over(ross3):
+    name, _oracle, _model, rig, warnings = ross3
+    source = tomllib.loads((ROSS3 / f'{name}.toml').read_text())
+    for ours in rig['bearings'] + rig['seals']:
+        theirs = [el for key, el in source.items() if key.split('_')[0] in (
+            'BearingElement', 'SealElement') and el['tag'] == ours['name']][0]
+        if 'speed' in theirs:
+            assert ours['speed_hz'] == pytest.approx([w / (2 * math.pi)
+                                                      for w in theirs['speed']])
+            assert ours['interpolation'] == theirs['interpolation']
+            assert ours['kxy_n_per_m'] == theirs['kxy']
+        else:
+            assert 'speed_hz' not in ours and ours['kxx_n_per_m'] == theirs['kxx']
+    if name == 'stepped_hollow':   # a pchip bearing, a linear seal, cross-coupled
+        assert [b['interpolation'] for b in rig['bearings']] == ['pchip', 'pchip']
+        assert rig['seals'][0]['interpolation'] == 'linear'
+        assert rig['bearings'][0]['kxy_n_per_m'][-1] > 0 > rig['bearings'][0]['kyx_n_per_m'][-1]
+        assert rig['speed_hz'] == pytest.approx(900.0 / (2 * math.pi))   # rated_w
+    params = source['parameters']
+    assert rig['damping'] == {'rayleigh_mass_per_s': params['alpha'],
+                              'rayleigh_stiffness_s': params['beta']}
+    # nothing is lost from ROSS 3's own files but the unbalance ROSS does not store
+    assert [w for w in warnings if 'unbalance' not in w] == []
+
+
+def test_ross2_file_still_reads_its_frequency_as_speed_with_the_ross2_spline(imported):
+    rig, _warnings = imported
+    assert {b['interpolation'] for b in rig['bearings'] + rig['seals']} == {'ross_spline'}
+    assert rig['damping'] == {'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0}
+
+
+def test_ross3_whirl_frequency_table_is_refused_ross2_frequency_is_speed():
+    data = tomllib.loads((ROSS3 / 'stepped_hollow.toml').read_text())
+    journal = data['BearingElement_Journal 0']
+    journal['frequency'] = journal.pop('speed')
+    with pytest.raises(ross_import.RossImportError,
+                       match=r'BearingElement_Journal 0.frequency: a table over whirl '
+                             r"frequency \(ROSS 3 'frequency' is the whirl frequency"):
+        ross_import.ross_to_rig(data)
+    journal['speed'] = list(journal['frequency'])
+    with pytest.raises(ross_import.RossImportError, match='a 2-D table over spin speed'):
+        ross_import.ross_to_rig(data)
+    del journal['speed']
+    as_ross3, _w = _import3('stepped_hollow.toml')
+    data['ross_version'] = '2.3.0'   # ROSS 2: 'frequency' is the spin speed
+    for key in [k for k in data if k.split('_')[0] in ('BearingElement', 'SealElement')]:
+        data[key]['frequency'] = data[key].pop('speed', data[key].get('frequency'))
+    as_ross2, _w = ross_import.ross_to_rig(data)
+    assert [b['speed_hz'] for b in as_ross2['bearings']] == [
+        b['speed_hz'] for b in as_ross3['bearings']]
+    assert as_ross2['bearings'][1]['interpolation'] == 'pchip'   # as the file says
+
+
+def test_table_without_its_axis_says_so():
+    data = tomllib.loads((ROSS3 / 'compressor.toml').read_text())
+    del data['BearingElement_Bearing 0']['speed']
+    with pytest.raises(ross_import.RossImportError) as exc:
+        ross_import.ross_to_rig(data)
+    assert str(exc.value).startswith(
+        "BearingElement_Bearing 0.kxx: 8 values, but the element has no table axis ('speed' "
+        "[rad/s], ROSS 2: 'frequency')")
+
+
+def test_unknown_interpolation_is_refused():
+    data = tomllib.loads((ROSS3 / 'compressor.toml').read_text())
+    data['SealElement_Seal 1']['interpolation'] = 'cubic'
+    with pytest.raises(ross_import.RossImportError,
+                       match="SealElement_Seal 1.interpolation = 'cubic': not one of ROSS's "
+                             "'pchip', 'linear'"):
+        ross_import.ross_to_rig(data)
+
+
+def test_magnetic_bearing_is_named_and_refused():
+    with pytest.raises(ross_import.RossImportError) as exc:
+        _import3('magnetic.toml')
+    text = str(exc.value)
+    assert text.startswith('BearingElement_Magnetic 0: a magnetic bearing (ROSS '
+                           'MagneticBearingElement, saved as a BearingElement; fields g0, '
+                           'i0, ag, nw, ...)')
+    assert 'whirl frequency' in text and 'refusing' in text
+
+
+def test_modal_damping_is_refused_unless_rayleigh_overrides_it():
+    data = tomllib.loads((ROSS3 / 'damped.toml').read_text())
+    data['parameters']['modal_damping_ratio'] = [0.02, 0.03]
+    # ROSS uses alpha/beta then: so do we
+    _rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+    assert 'parameters.modal_damping_ratio ignored, as ROSS ignores it when the rotor has ' \
+           'parameters.alpha/beta' in warnings
+    data['parameters'].update(alpha=0.0, beta=0.0)
+    with pytest.raises(ross_import.RossImportError,
+                       match=r'parameters.modal_damping_ratio = \[0.02, 0.03\]: modal damping '
+                             'is not modelled'):
+        ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+
+
+def test_rotor_rayleigh_overrides_element_damping_as_in_ross():
+    data = tomllib.loads((ROSS3 / 'damped.toml').read_text())
+    for key in [k for k in data if k.startswith('ShaftElement')]:
+        data[key].update(alpha=1.0, beta=2e-6)
+    rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+    assert rig['damping'] == {'rayleigh_mass_per_s': 8.0501, 'rayleigh_stiffness_s': 1e-5}
+    assert any(w.startswith('shaft elements: alpha/beta (element damping) ignored')
+               for w in warnings)
+
+
+def test_json_with_nulls_imports_as_the_toml():
+    """Unset fields, null in ROSS's JSON, carry nothing: nothing is warned."""
+    source = json.loads((ROSS3 / 'damped.json').read_text())
+    assert source['BearingElement_Bearing 0']['speed'] is None   # the nulls are there
+    assert source['BearingElement_Bearing 0']['radial_clearance'] is None
+    from_json, warnings = _import3('damped.json')
+    from_toml, _warnings = _import3('damped.toml')
+    assert from_json == from_toml
+    assert [w for w in warnings if 'unbalance' not in w] == []
+
+
+def test_unknown_field_is_warned_once_where_it_holds_something():
+    data = tomllib.loads((ROSS3 / 'compressor.toml').read_text())
+    seals = [k for k in data if k.startswith('SealElement')]
+    for key in seals:
+        data[key]['radial_clearance'] = 2e-4
+    data['BearingElement_Bearing 0']['radial_clearance'] = None   # JSON null: nothing
+    data['BearingElement_Bearing 13']['swirl'] = []               # empty: nothing
+    data['parameters']['speed_profile'] = 'ramp'
+    _rig, warnings = ross_import.ross_to_rig(data)
+    unknown = [w for w in warnings if 'not carried over' in w]
+    assert unknown == [
+        "parameters: field 'speed_profile' is not carried over",
+        f"field 'radial_clearance' is not carried over ({len(seals)} elements: "
+        f'{", ".join(seals[:3])}, ...)']
+
+
+def test_cli_prints_the_warnings_gathered_before_an_error(tmp_path, capsys):
+    data = tomllib.loads((ROSS3 / 'magnetic.toml').read_text())
+    data['ShaftElement_Shaft Element 0']['temperature'] = 300.0
+    path = _write(tmp_path, json.dumps(data), 'rotor.json')
+    assert cli.main(['import-ross', str(path), '--out', str(tmp_path / 'r.yaml')]) == 2
+    err = capsys.readouterr().err
+    assert ("import-ross: warning: ShaftElement_Shaft Element 0: field 'temperature' is not "
+            'carried over') in err
+    assert 'BearingElement_Magnetic 0: a magnetic bearing' in err
+    assert not (tmp_path / 'r.yaml').exists()
+
+
+@pytest.mark.parametrize('points', [3, 6])
+def test_pchip_bearing_is_scipy_pchip_through_the_points(points):
+    import scipy.interpolate
+    speeds = [10.0 * (i + 1) ** 1.5 for i in range(points)]
+    kxx = [1e6 * (1.0 + 0.5 * math.sin(i)) for i in range(points)]
+    bearing = Bearing(node=1, speed_hz=tuple(speeds), kxx_n_per_m=tuple(kxx),
+                      cxx_n_s_per_m=(5.0,), interpolation='pchip')
+    mid = 0.3 * speeds[0] + 0.7 * speeds[1]
+    assert bearing.coefficients_at(mid)[0][0, 0] == pytest.approx(
+        float(scipy.interpolate.PchipInterpolator(speeds, kxx)(mid)), rel=1e-14)
+    assert bearing.coefficients_at(mid)[0][0, 0] != pytest.approx(
+        float(np.interp(mid, speeds, kxx)), rel=1e-6)   # not linear between the points
+    assert [bearing.coefficients_at(s)[0][0, 0] for s in speeds] == pytest.approx(kxx,
+                                                                                  rel=1e-14)
+    two = Bearing(node=1, speed_hz=(10.0, 20.0), kxx_n_per_m=(1.0, 3.0), cxx_n_s_per_m=(0.0,),
+                  interpolation='pchip')
+    assert two.coefficients_at(12.5)[0][0, 0] == 1.5   # ROSS: linear through two points

@@ -88,6 +88,11 @@ def render(rig, source, version, warnings, comments=()):
     return '\n'.join(lines) + '\n' + body
 
 
+def _print_warnings(warnings):
+    for warning in warnings:
+        print(f'import-ross: warning: {warning}', file=sys.stderr)
+
+
 def run(args):
     """Convert the file; return 0 (bad input raises ValueError, exit 2)."""
     import pathlib
@@ -98,11 +103,14 @@ def run(args):
     if out.exists() and not args.force:
         raise ValueError(f'{out}: already exists; refusing to overwrite (use --force)')
     data = ross_import.read_ross_file(args.file)
-    rig, warnings = ross_import.ross_to_rig(
-        data, probe_nodes=args.probe_nodes, probe_angles_deg=args.probe_angles_deg,
-        exciter_nodes=args.exciter_node, speed_hz=args.speed_hz, unbalance=args.unbalance)
-    for warning in warnings:
-        print(f'import-ross: warning: {warning}', file=sys.stderr)
+    try:
+        rig, warnings = ross_import.ross_to_rig(
+            data, probe_nodes=args.probe_nodes, probe_angles_deg=args.probe_angles_deg,
+            exciter_nodes=args.exciter_node, speed_hz=args.speed_hz, unbalance=args.unbalance)
+    except ross_import.RossImportError as exc:
+        _print_warnings(exc.warnings)   # what was found before the error still matters
+        raise
+    _print_warnings(warnings)
     text = render(rig, args.file, ross_import.ross_version(data), warnings, args.comment)
     write_text(out, text)
     print(f'wrote {out}: {len(rig["shaft"]["sections"])} elements, '

@@ -3,11 +3,14 @@
 """
 A ROSS rotor file (``Rotor.save`` output, ``.toml`` or ``.json``) to a ``rig:`` mapping.
 
-The format is that of ross-rotordynamics 2.3.0 (``Rotor.save``/``Rotor.load``): a top-level
-``ross_version`` and ``parameters`` (``min_w``, ``max_w``, ``rated_w`` [rad/s]) and one table
-per element named ``<Class>_<tag>``, holding the element's constructor arguments. ROSS is
-not imported: the file is read with `tomllib`/`json`. The result is the plain mapping of
+The formats are those of ross-rotordynamics 2.x and 3.x (``Rotor.save``/``Rotor.load``;
+checked against 2.3.0 and 3.1.0): a top-level ``ross_version`` and ``parameters``
+(``min_w``, ``max_w``, ``rated_w`` [rad/s]; in 3.x also the rotor's damping) and one table per
+element named ``<Class>_<tag>``, holding the element's constructor arguments. ROSS is not
+imported: the file is read with `tomllib`/`json`. The result is the plain mapping of
 `docs/rotor_description.md` plus a list of warnings naming what could not be carried over.
+The major version of ``ross_version`` decides what a bearing's ``frequency`` means (below);
+a file without one is read as ROSS 2.
 
 Mapping, and the decisions where ROSS and the rig description differ:
 
@@ -24,12 +27,19 @@ Mapping, and the decisions where ROSS and the rig description differ:
 - **Disks** in the inertial form (``m``, ``Ip``, ``Id`` as ROSS stores them); no unbalance
   (ROSS has none) unless `ross_to_rig` is given one.
 - **Bearings and seals** (``BearingElement``, ``SealElement``): full K, C (and M when it is
-  not zero) tables over ``speed_hz`` = ROSS ``frequency`` / (2 pi) (ROSS stores rad/s).
-  Omitted ROSS coefficients take ROSS's defaults (kyy = kxx, cyy = cxx, myy = mxx, the rest
-  0). Tables are written with ``interpolation: ross_spline``, ROSS's own interpolation (a
-  cubic smoothing spline, ``scipy.interpolate.UnivariateSpline``, for 4 or more points), so
-  the coefficients between table points are ROSS's; unlike ROSS, the loader refuses a speed
-  outside the tables instead of extrapolating.
+  not zero) tables over ``speed_hz`` = ROSS's table axis / (2 pi) (ROSS stores rad/s): the
+  axis is ``speed`` in ROSS 3 and ``frequency`` in ROSS 2 (evaluated at the spin speed
+  there). Omitted ROSS coefficients take ROSS's defaults (kyy = kxx, cyy = cxx, myy = mxx,
+  the rest 0). ROSS's interpolation is kept, so the coefficients between table points are
+  ROSS's: ``interpolation = "pchip"`` (ROSS 3's default, also for a 3.x file without the
+  key) and ``"linear"`` as they are; a ROSS 2 file gets ``ross_spline``, ROSS 2's cubic
+  smoothing spline (``scipy.interpolate.UnivariateSpline``, for 4 or more points). Unlike
+  ROSS, the loader refuses a speed outside the tables instead of extrapolating.
+- **Damping.** ROSS 3's rotor damping ``parameters.alpha/beta`` [1/s, s] (D = alpha M +
+  beta K of the rotor without bearings) is the rig's ``damping`` exactly; ROSS then ignores
+  the element and modal damping, and so does this (with a warning if they are given).
+  Otherwise the shaft elements' own alpha/beta (uniform) is carried over with a warning
+  (ROSS damps the shaft elements only, the rig the disks' mass as well).
 - **Speed**: the argument, else ROSS's ``rated_w``, else the middle of the speed range that
   every table covers.
 - **Probes** (ROSS has none): by default three pairs, at bearing 1, at the node midway between
@@ -39,13 +49,19 @@ Mapping, and the decisions where ROSS and the rig description differ:
 Refused (`RossImportError`, because dropping them would change the dynamics): tapered shaft
 elements (idl != idr or odl != odr), non-zero ``axial_force`` or ``torque``, elements with
 ``rotary_inertia`` or ``gyroscopic`` false, mixed ``shear_effects``, non-uniform element
-Rayleigh damping, bearings linked to another node (``n_link``), and element types other than
-the four above (point masses, couplings, gears, magnetic or rolling bearings, ...). Carried
-over with a warning: non-zero axial coefficients (``kzz``, ``czz``, ``mzz``; we model lateral
-motion only), shear methods other than Cowper's, element Rayleigh damping (ROSS damps the
-shaft elements only), unknown keys, and a bearing's negative direct stiffness or damping
-(kxx, kyy, cxx, cyy; named with the speeds where it is negative). Ignored silently:
-``tag``, ``color``, ``scale_factor`` (drawing only).
+Rayleigh damping, modal damping (``parameters.modal_damping_ratio`` without rotor
+alpha/beta), bearings linked to another node (``n_link``), ROSS 3 tables over whirl
+``frequency`` (1-D or 2-D with ``speed``), magnetic bearings (ROSS 3 saves them as
+``BearingElement_<tag>`` with their controller's fields and a whirl-frequency table; named
+as such), and element types other than the four above (point masses, couplings, gears,
+rolling bearings, ...). Carried over with a warning: non-zero axial coefficients (``kzz``,
+``czz``, ``mzz``; we model lateral motion only), shear methods other than Cowper's, element
+Rayleigh damping, a bearing's negative direct stiffness or damping (kxx, kyy, cxx, cyy; named
+with the speeds where it is negative), and unknown fields, each once with the elements that
+have it, and only where it holds something (not an absent, null or empty field). Ignored
+silently: ``tag``, ``color``, ``scale_factor`` (drawing only), ``seal_leakage`` (a result),
+``default_damping_ratio`` without modal damping (ROSS ignores it too). A refused file's
+`RossImportError` carries the warnings gathered before the error.
 """
 
 import json
@@ -65,13 +81,52 @@ _MATERIAL_KEYS = {'name', 'rho', 'E', 'G_s', 'color'}
 _DISK_KEYS = {'n', 'm', 'Id', 'Ip'}
 _LATERAL = ('kxx', 'kxy', 'kyx', 'kyy', 'cxx', 'cxy', 'cyx', 'cyy', 'mxx', 'mxy', 'myx', 'myy')
 _AXIAL = ('kzz', 'czz', 'mzz')
-_BEARING_KEYS = set(_LATERAL) | set(_AXIAL) | {'n', 'frequency', 'n_link', 'seal_leakage'}
+_BEARING_KEYS = set(_LATERAL) | set(_AXIAL) | {
+    'n', 'frequency', 'speed', 'interpolation', 'n_link', 'seal_leakage'}
+# Fields of ROSS's MagneticBearingElement, which ROSS 3 saves as a BearingElement_<tag> table.
+_MAGNETIC_KEYS = ('g0', 'i0', 'ag', 'nw', 'kp_pid', 'kd_pid', 'ki_pid', 'k_amp', 'k_sense',
+                  'n_f', 'sensors_axis_rotation', 'sensor_node', 'controller_transfer_function')
+_PARAMETER_KEYS = {'min_w', 'max_w', 'rated_w', 'alpha', 'beta', 'modal_damping_ratio',
+                   'default_damping_ratio'}
+# ROSS's interpolation of a table -> the rig's; a file without the key is ROSS 2's spline
+# (ROSS 2 had no choice) or ROSS 3's default, pchip.
+_INTERPOLATIONS = {'pchip': 'pchip', 'linear': 'linear'}
 _UNITS = {'k': 'n_per_m', 'c': 'n_s_per_m', 'm': 'kg'}
 DEFAULT_PROBE_ANGLES_DEG = (0.0, 90.0)
 
 
 class RossImportError(ValueError):
-    """A ROSS file is malformed or holds something the rig description cannot carry."""
+    """
+    A ROSS file is malformed or holds something the rig description cannot carry.
+
+    ``warnings`` holds the warnings `ross_to_rig` had gathered before the error (a list of
+    strings, possibly empty), so that a refused file still shows them.
+    """
+
+    warnings = ()
+
+
+class _Warnings(list):
+    """The warnings of one import; unknown fields are gathered and reported once each."""
+
+    def __init__(self):
+        super().__init__()
+        self.unknown = {}   # field -> names of the elements that carry it
+
+    def unknown_field(self, key, where):
+        self.unknown.setdefault(key, []).append(where)
+
+    def flush(self):
+        """Append one warning per unknown field, naming its elements; return self."""
+        for key, where in self.unknown.items():
+            if len(where) == 1:
+                self.append(f'{where[0]}: field {key!r} is not carried over')
+            else:
+                names = ', '.join(where[:3]) + (', ...' if len(where) > 3 else '')
+                self.append(f'field {key!r} is not carried over ({len(where)} elements: '
+                            f'{names})')
+        self.unknown = {}
+        return self
 
 
 def read_ross_file(path):
@@ -127,9 +182,15 @@ def _required(element, key, where):
     return element[key]
 
 
+def _carries_something(value):
+    """Return False for what ROSS writes for an unset field (null, an empty list or table)."""
+    return value is not None and value != [] and value != {}
+
+
 def _unknown_keys(element, known, where, warnings):
     for key in sorted(set(element) - known - _DRAWING_KEYS):
-        warnings.append(f'{where}: field {key!r} is not carried over')
+        if _carries_something(element[key]):
+            warnings.unknown_field(key, where)
 
 
 def _shaft_element(name, el, warnings):
@@ -181,24 +242,83 @@ def _shaft_element(name, el, warnings):
             'ei': mat['E'] * math.pi * (odl ** 4 - idl ** 4) / 64.0}
 
 
-def _coefficient_table(el, key, n_points, where):
+def _coefficient_table(el, key, n_points, axis_key, where):
     """One coefficient as a list of n_points floats (a scalar is constant)."""
     value = el[key]
     if isinstance(value, list):
         if n_points is None and len(value) == 1:
             return [_number(value[0], f'{where}.{key}[0]')]
-        if n_points is None or len(value) != n_points:
-            expected = 'one value (no frequency table)' if n_points is None else \
-                f'{n_points} values (one per frequency)'
-            raise RossImportError(f'{where}.{key}: expected {expected}, got {len(value)}')
+        if n_points is None:
+            raise RossImportError(
+                f'{where}.{key}: {len(value)} values, but the element has no table axis '
+                "('speed' [rad/s], ROSS 2: 'frequency'); give one value, or the axis")
+        if len(value) != n_points:
+            raise RossImportError(f'{where}.{key}: expected {n_points} values (one per '
+                                  f'{axis_key!r} point), got {len(value)}')
         return [_number(v, f'{where}.{key}[{i}]') for i, v in enumerate(value)]
     v = _number(value, f'{where}.{key}')
     return [v] * (n_points or 1)
 
 
-def _bearing(name, el, n_nodes_ross, warnings):
-    """Check one ROSS bearing or seal; return (ross node, tag, speed table, coefficients)."""
+def _table_axis(el, where, ross3):
+    """
+    Return (key, speeds [rad/s] or None) of a bearing's table over spin speed.
+
+    ROSS 2 tabulates over ``frequency``, evaluated at the spin speed; ROSS 3 over ``speed``
+    and, separately, over whirl ``frequency`` (an AMB's controller, a seal's 2-D table),
+    which the rig's coefficients (functions of the spin speed) cannot carry: refused.
+    """
+    speed, frequency = el.get('speed'), el.get('frequency')
+    if ross3 and frequency is not None:
+        what = ('a 2-D table over spin speed and whirl frequency' if speed is not None
+                else 'a table over whirl frequency')
+        raise RossImportError(
+            f"{where}.frequency: {what} (ROSS 3 'frequency' is the whirl frequency, not the "
+            "spin speed); the rig's bearing coefficients depend on the spin speed only, so "
+            'reading it as a speed table would change the dynamics; refusing it')
+    if speed is not None and frequency is not None:
+        raise RossImportError(f"{where}: both 'speed' and 'frequency' (a ROSS 3 2-D table) in "
+                              'a ROSS 2 file')
+    key = 'speed' if speed is not None else 'frequency'
+    axis = el.get(key)
+    if axis is None:
+        return key, None
+    if not isinstance(axis, list) or not axis:
+        raise RossImportError(f'{where}.{key}: expected a list of rad/s, got {axis!r}')
+    # ROSS speeds are rad/s; the rig description tabulates over Hz.
+    axis = [_number(f, f'{where}.{key}[{i}]', minimum=0.0) for i, f in enumerate(axis)]
+    if any(b <= a for a, b in zip(axis, axis[1:])):
+        raise RossImportError(f'{where}.{key}: must be strictly increasing')
+    return key, axis
+
+
+def _interpolation(el, where, ross3):
+    """Return the rig's interpolation for ROSS's: pchip, linear as given, else the version's."""
+    value = el.get('interpolation')
+    if value is None:
+        return 'pchip' if ross3 else 'ross_spline'
+    if value not in _INTERPOLATIONS:
+        raise RossImportError(f"{where}.interpolation = {value!r}: not one of ROSS's "
+                              + ', '.join(repr(v) for v in _INTERPOLATIONS))
+    return _INTERPOLATIONS[value]
+
+
+def _bearing(name, el, n_nodes_ross, warnings, ross3):
+    """
+    Check one ROSS bearing or seal.
+
+    :return: (ross node, tag, speeds [rad/s] or None, coefficients, rig interpolation).
+    """
     w = name
+    magnetic = [key for key in _MAGNETIC_KEYS if _carries_something(el.get(key))]
+    if magnetic:
+        raise RossImportError(
+            f'{w}: a magnetic bearing (ROSS MagneticBearingElement, saved as a '
+            f'BearingElement; fields {", ".join(magnetic[:4])}, ...): its stiffness and '
+            "damping are its controller's response over whirl frequency, which the rig's "
+            'bearings (coefficients over spin speed) cannot carry; refusing rather than '
+            'reading it as a speed table. Replace it in ROSS by a BearingElement with its '
+            'equivalent stiffness and damping at the running speed')
     _unknown_keys(el, _BEARING_KEYS, w, warnings)
     n = _number(_required(el, 'n', w), f'{w}.n', minimum=0, integer=True)
     if n >= n_nodes_ross:
@@ -209,22 +329,14 @@ def _bearing(name, el, n_nodes_ross, warnings):
                               'node (support mass) is not supported')
     for key in ('kxx', 'cxx'):
         _required(el, key, w)
-    frequency = el.get('frequency')
-    n_points = None
-    if frequency is not None:
-        if not isinstance(frequency, list) or not frequency:
-            raise RossImportError(f'{w}.frequency: expected a list of rad/s, got {frequency!r}')
-        # ROSS frequencies are rad/s; the rig description tabulates over Hz.
-        frequency = [_number(f, f'{w}.frequency[{i}]', minimum=0.0)
-                     for i, f in enumerate(frequency)]
-        if any(b <= a for a, b in zip(frequency, frequency[1:])):
-            raise RossImportError(f'{w}.frequency: must be strictly increasing')
-        n_points = len(frequency)
+    axis_key, frequency = _table_axis(el, w, ross3)
+    n_points = None if frequency is None else len(frequency)
+    interpolation = _interpolation(el, w, ross3)
     defaults = {'kyy': 'kxx', 'cyy': 'cxx', 'myy': 'mxx'}
     table = {}
     for key in _LATERAL + _AXIAL:
         if key in el:
-            table[key] = _coefficient_table(el, key, n_points, w)
+            table[key] = _coefficient_table(el, key, n_points, axis_key, w)
         elif key in defaults and defaults[key] in table:
             table[key] = list(table[defaults[key]])
         else:
@@ -234,7 +346,7 @@ def _bearing(name, el, n_nodes_ross, warnings):
             warnings.append(f'{w}.{key}: axial coefficients are not carried over (the rig '
                             'model is lateral only)')
     tag = el.get('tag', name.split('_', 1)[1] if '_' in name else name)
-    return n, str(tag), frequency, table
+    return n, str(tag), frequency, table, interpolation
 
 
 def _negative_direct(name, node, frequency, table, warnings):
@@ -260,12 +372,12 @@ def _negative_direct(name, node, frequency, table, warnings):
                         'as given: check the sign and unit in the source')
 
 
-def _rig_bearing(node, tag, frequency, table):
+def _rig_bearing(node, tag, frequency, table, interpolation):
     """Return a bearing or seal in the rig description's full form."""
     out = {'node': node, 'name': tag}
     if frequency is not None and len(frequency) > 1:
         out['speed_hz'] = [f / (2.0 * math.pi) for f in frequency]
-        out['interpolation'] = 'ross_spline'
+        out['interpolation'] = interpolation
     has_mass = any(v != 0.0 for key in _LATERAL if key[0] == 'm' for v in table[key])
     for key in _LATERAL:
         if key[0] == 'm' and not has_mass:
@@ -376,12 +488,71 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
     :param unbalance: ``(node, eccentricity_m)`` for the disk at that node; default none.
     :return: ``(rig, warnings)``: the mapping (plain dicts, lists, floats) and the list of
         things not carried over, each naming the element and field.
-    :raises RossImportError: malformed file or unsupported content, naming the element.
+    :raises RossImportError: malformed file or unsupported content, naming the element;
+        its ``warnings`` are those gathered before the error.
     """
-    warnings = []
+    warnings = _Warnings()
+    try:
+        rig = _convert(data, warnings, probe_nodes, probe_angles_deg, exciter_nodes,
+                       speed_hz, unbalance)
+    except RossImportError as exc:
+        exc.warnings = list(warnings.flush())
+        raise
+    return rig, list(warnings.flush())
+
+
+def _major_version(data):
+    """Return the major version of the ROSS that wrote the file; None when unknown."""
+    try:
+        return int(str(data.get('ross_version', '')).split('.')[0])
+    except ValueError:
+        return None
+
+
+def _rotor_damping(params, shaft_damping, warnings):
+    """
+    Return the rig's Rayleigh (a [1/s], b [s]) from ROSS's rotor-level and element damping.
+
+    ROSS 3's rotor damping ``parameters.alpha/beta`` is D = a M + b K of the rotor without
+    its bearings, the rig's `Damping` exactly; when given, ROSS ignores the elements' and the
+    modal damping, and so does this. Modal damping (``modal_damping_ratio``) is refused: the
+    rig has none, and dropping it would change the damping ratios.
+    """
+    alpha, beta = (_number(0 if params.get(key) is None else params[key], f'parameters.{key}',
+                           minimum=0.0) for key in ('alpha', 'beta'))
+    modal = params.get('modal_damping_ratio')
+    if alpha or beta:
+        if any(shaft_damping):
+            warnings.append('shaft elements: alpha/beta (element damping) ignored, as ROSS '
+                            'ignores them when the rotor has parameters.alpha/beta')
+        if _carries_something(modal):
+            warnings.append('parameters.modal_damping_ratio ignored, as ROSS ignores it when '
+                            'the rotor has parameters.alpha/beta')
+        return alpha, beta
+    if _carries_something(modal):
+        raise RossImportError(
+            f'parameters.modal_damping_ratio = {modal!r}: modal damping is not modelled (the '
+            'rig has Rayleigh damping D = a M + b K only); refusing rather than dropping it. '
+            'Give the rotor alpha/beta in ROSS instead')
+    alpha, beta = shaft_damping
+    if alpha or beta:
+        warnings.append(f'shaft elements: alpha = {alpha:g} 1/s, beta = {beta:g} s carried '
+                        'over as damping; ROSS damps the shaft elements only')
+    return alpha, beta
+
+
+def _convert(data, warnings, probe_nodes, probe_angles_deg, exciter_nodes, speed_hz,
+             unbalance):
+    """`ross_to_rig`'s work; warnings are appended to ``warnings``."""
+    major = _major_version(data)
+    ross3 = major is not None and major >= 3
+    params = data.get('parameters') or {}
+    if not isinstance(params, dict):
+        raise RossImportError(f'parameters: expected a table, got {params!r}')
+    _unknown_keys(params, _PARAMETER_KEYS, 'parameters', warnings)
     groups = _parse_elements(data)
     shaft = [_shaft_element(name, el, warnings) for name, el in groups['ShaftElement']]
-    spans, shear, (alpha, beta) = _spans(shaft)
+    spans, shear, shaft_damping = _spans(shaft)
     n_nodes = len(spans) + 1
     materials = _materials(spans, warnings)
 
@@ -425,16 +596,17 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
     supports = {'BearingElement': [], 'SealElement': []}
     for cls in supports:
         for name, el in groups[cls]:
-            node, tag, frequency, table = _bearing(name, el, n_nodes, warnings)
+            node, tag, frequency, table, interpolation = _bearing(
+                name, el, n_nodes, warnings, ross3)
             if cls == 'BearingElement':
                 _negative_direct(name, node, frequency, table, warnings)
-            supports[cls].append((node, tag, frequency, table))
+            supports[cls].append((node, tag, frequency, table, interpolation))
         supports[cls].sort(key=lambda b: b[0])
     if not supports['BearingElement']:
         raise RossImportError('no BearingElement: the rotor has no support')
     tables = [b for cls in supports.values() for b in cls if b[2] is not None and len(b[2]) > 1]
-    bearings = [_rig_bearing(n + 1, tag, f, t) for n, tag, f, t in supports['BearingElement']]
-    seals = [_rig_bearing(n + 1, tag, f, t) for n, tag, f, t in supports['SealElement']]
+    bearings = [_rig_bearing(n + 1, *rest) for n, *rest in supports['BearingElement']]
+    seals = [_rig_bearing(n + 1, *rest) for n, *rest in supports['SealElement']]
 
     low_hz = max((b[2][0] for b in tables), default=None)
     high_hz = min((b[2][-1] for b in tables), default=None)
@@ -442,9 +614,7 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
         low_hz, high_hz = low_hz / (2 * math.pi), high_hz / (2 * math.pi)
         if low_hz > high_hz:
             raise RossImportError('bearings/seals: their speed tables have no common range')
-    params = data.get('parameters') or {}
-    if not isinstance(params, dict):
-        raise RossImportError(f'parameters: expected a table, got {params!r}')
+    alpha, beta = _rotor_damping(params, shaft_damping, warnings)
     if speed_hz is None and params.get('rated_w') is not None:
         speed_hz = _number(params['rated_w'], 'parameters.rated_w', minimum=0.0,
                            strict=True) / (2 * math.pi)
@@ -480,9 +650,6 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
         name = 'exciter' if i == 0 else f'exciter_{i + 1}'
         exciters.append({'name': name, 'node': _check_node(node, n_nodes, name)})
 
-    if alpha or beta:
-        warnings.append(f'shaft elements: alpha = {alpha:g} 1/s, beta = {beta:g} s carried '
-                        'over as damping; ROSS damps the shaft elements only')
     rig = {
         'materials': materials,
         'shaft': {'shear_deformation': shear, 'sections': sections, 'sleeves': sleeves},
@@ -495,7 +662,7 @@ def ross_to_rig(data, *, probe_nodes=None, probe_angles_deg=None, exciter_nodes=
         'speed_hz': speed_hz,
         'gravity_m_per_s2': 9.81,
     }
-    return rig, warnings
+    return rig
 
 
 def ross_version(data):
