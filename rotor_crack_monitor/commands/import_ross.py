@@ -3,12 +3,13 @@
 """
 ``rotor-crack-monitor import-ross ROTOR.toml|.json --out RIG.yaml``: a ROSS rotor to a rig YAML.
 
-Converts a ROSS save file (`io.ross_import`; ROSS itself is not needed) into the ``rig:``
-form of `docs/rotor_description.md`. Node numbers on the command line are ours, 1-based
-(ROSS node n is node n + 1), as in the written file. The file starts with a comment naming
-the source, the ROSS version that wrote it and every warning (what was not carried over);
-the warnings also go to stderr. No date is written, so the output is reproducible. A bad
-file or argument is an error (exit 2); an existing ``--out`` is kept unless ``--force``.
+Converts a ROSS 2.x or 3.x save file (`io.ross_import`; ROSS itself is not needed) into
+the ``rig:`` form of `docs/rotor_description.md`. Node numbers on the command line are ours,
+1-based (ROSS node n is node n + 1), as in the written file. The file starts with a comment
+naming the source, the ROSS version that wrote it and every warning (what was not carried
+over); the warnings also go to stderr. No date is written, so the output is reproducible. A
+bad file or argument is an error (exit 2), after the warnings gathered before it; an
+existing ``--out`` is kept unless ``--force``.
 """
 
 import sys
