@@ -5,11 +5,38 @@ import os
 
 from setuptools import find_packages
 from setuptools import setup
+from setuptools.command.build_py import build_py
 
 package_name = 'rotor_crack_monitor'
 CONFIG_FILES = sorted(f for f in glob('config/*') if os.path.isfile(f))
 # ROSS's rotor files (the sources of config/compressor.yaml), in config/ross/.
 ROSS_FILES = sorted(f for f in glob('config/ross/*') if os.path.isfile(f))
+# config/ is also copied into the package, as rotor_crack_monitor/data/config/, so that a plain
+# `pip install` finds it through importlib.resources with no ament index to look it up in
+# (rotor_crack_monitor.paths); the source tree and colcon's share/ layout stay as they are.
+PACKAGE_DATA_DIR = os.path.join(package_name, 'data')
+
+
+class BuildPyWithData(build_py):
+    """build_py that also copies config/ into the built package (not for editable installs)."""
+
+    def _data_copies(self):
+        if getattr(self, 'editable_mode', False):
+            return []   # an editable install reads the source tree's config/ directly
+        return [(f, os.path.join(self.build_lib, PACKAGE_DATA_DIR, f))
+                for f in CONFIG_FILES + ROSS_FILES]
+
+    def run(self):
+        """Build the modules, then copy the data files beside them."""
+        super().run()
+        for src, dst in self._data_copies():
+            self.mkpath(os.path.dirname(dst))
+            self.copy_file(src, dst, preserve_mode=False)
+
+    def get_outputs(self, include_bytecode=1):
+        """Return the built files, the copied data files included (install --record)."""
+        return super().get_outputs(include_bytecode) + [d for _s, d in self._data_copies()]
+
 
 # Node executables: one per module under rotor_crack_monitor/nodes/, each a main(args=None).
 # setup.cfg puts them in lib/rotor_crack_monitor/, where `ros2 run` looks.
@@ -60,8 +87,9 @@ setup(
         ('share/' + package_name + '/config/ross', ROSS_FILES),
         ('share/' + package_name + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
+    cmdclass={'build_py': BuildPyWithData},
     install_requires=INSTALL_REQUIRES,
-    zip_safe=True,
+    zip_safe=False,   # the data files are read as files (paths.py)
     maintainer='rotor_crack_monitor developers',
     maintainer_email='rotor-crack-monitor@example.invalid',
     description='Online crack detection for rotating machinery as ROS 2 Jazzy Python nodes.',

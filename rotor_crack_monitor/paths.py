@@ -1,13 +1,16 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Locate the package's data files (``config/``, ``launch/``).
+Locate the package's data files (``config/``; ``launch/`` where installed by colcon).
 
-Two layouts are supported:
+One lookup (`share_dir`), three layouts, first found wins:
 
-* installed (``colcon build``, or a non-editable ``pip install .`` with
-  ``AMENT_PREFIX_PATH`` naming the prefix): the package is registered in the ament index and
-  its files are under ``<prefix>/share/rotor_crack_monitor``;
+* ament index (``colcon build``, or ``pip install`` with ``AMENT_PREFIX_PATH`` naming the
+  prefix): the package is registered and its files are under
+  ``<prefix>/share/rotor_crack_monitor``;
+* installed package (a wheel or ``pip install .``; no environment variable needed): the copy
+  of ``config/`` that setup.py puts inside the package, ``rotor_crack_monitor/data/config``,
+  found with ``importlib.resources``;
 * source tree (``pip install -e .``, which installs no data files): the directory above the
   ``rotor_crack_monitor`` package, when it contains ``config/``.
 """
@@ -15,6 +18,8 @@ Two layouts are supported:
 import pathlib
 
 PACKAGE_NAME = 'rotor_crack_monitor'
+# The folder inside the package that holds the packaged copy of config/ (setup.py).
+PACKAGE_DATA_DIR = 'data'
 
 
 class DataFileNotFoundError(FileNotFoundError):
@@ -34,6 +39,22 @@ def _installed_share_dir():
         return None
 
 
+def package_data_dir():
+    """
+    Return the data directory inside the installed package (holding ``config/``), or None.
+
+    :return: ``pathlib.Path`` of ``rotor_crack_monitor/data`` when it has ``config/``; None
+        in the source tree (nothing is copied there) or when the package is not on a file
+        system (a zip: the files could not be opened by path).
+    """
+    from importlib import resources
+
+    data = resources.files(PACKAGE_NAME) / PACKAGE_DATA_DIR
+    if isinstance(data, pathlib.Path) and (data / 'config').is_dir():
+        return data
+    return None
+
+
 def source_root():
     """
     Return the source tree root (the directory holding ``config/``), or None.
@@ -48,25 +69,25 @@ def source_root():
 
 def share_dir():
     """
-    Return the directory that holds ``config/`` (and ``launch/``) for this package.
+    Return the directory that holds ``config/`` for this package (module docstring).
 
-    The installed share directory wins when the package is registered in the ament index;
-    otherwise the source tree root is used.
+    The ament index's share directory when the package is registered there, else the data
+    directory inside the installed package, else the source tree root.
 
     :return: ``pathlib.Path`` of the share directory.
-    :raises DataFileNotFoundError: when neither location exists.
+    :raises DataFileNotFoundError: when none of them exists.
     """
     installed = _installed_share_dir()
     if installed is not None and installed.is_dir():
         return installed
-    root = source_root()
-    if root is not None:
-        return root
-    missing = pathlib.Path(__file__).resolve().parent.parent / 'config'
+    for found in (package_data_dir(), source_root()):
+        if found is not None:
+            return found
+    package = pathlib.Path(__file__).resolve().parent
     raise DataFileNotFoundError(
         f'cannot find the {PACKAGE_NAME} data files: the package is not registered in the '
-        'ament index (is AMENT_PREFIX_PATH set to the install prefix?) and '
-        f'{missing} does not exist')
+        f'ament index (AMENT_PREFIX_PATH), and neither {package / PACKAGE_DATA_DIR / "config"} '
+        f'(an installed package) nor {package.parent / "config"} (the source tree) exists')
 
 
 def config_path(name):

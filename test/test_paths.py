@@ -1,8 +1,12 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
-"""Locating config/ in the source tree and in an installed (ament-indexed) prefix."""
+"""Locating config/: the ament index, the installed package's copy, the source tree."""
 
+import os
 import pathlib
+import shutil
+import subprocess
+import sys
 
 import pytest
 
@@ -45,5 +49,41 @@ def test_missing_and_bad_names():
 def test_nothing_found(monkeypatch):
     monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
     monkeypatch.setattr(paths, 'source_root', lambda: None)
-    with pytest.raises(FileNotFoundError, match='AMENT_PREFIX_PATH'):
+    monkeypatch.setattr(paths, 'package_data_dir', lambda: None)
+    with pytest.raises(FileNotFoundError, match='AMENT_PREFIX_PATH.*data/config'):
         paths.share_dir()
+
+
+def test_source_tree_has_no_package_data_dir():
+    assert paths.package_data_dir() is None   # setup.py copies config/ only into a build
+
+
+_SHARE_DIR = 'from rotor_crack_monitor import paths; print(paths.share_dir())'
+
+
+def _fake_installed_package(root, with_data):
+    """Write a package of paths.py alone under root/site (as a wheel installs it)."""
+    package = root / 'site' / 'rotor_crack_monitor'
+    package.mkdir(parents=True)
+    (package / '__init__.py').write_text('')
+    shutil.copy2(pathlib.Path(paths.__file__), package / 'paths.py')
+    if with_data:
+        (package / 'data' / 'config').mkdir(parents=True)
+        (package / 'data' / 'config' / 'rig.yaml').write_text('rig: {}\n')
+    return package
+
+
+@pytest.mark.parametrize('with_data', [True, False])
+def test_installed_package_data_is_found_without_ament_prefix_path(tmp_path, with_data):
+    """importlib.resources finds the package's data/ with no environment variable set."""
+    package = _fake_installed_package(tmp_path, with_data)
+    env = {k: v for k, v in os.environ.items() if k not in ('AMENT_PREFIX_PATH', 'PYTHONPATH')}
+    env['PYTHONPATH'] = str(tmp_path / 'site')
+    out = subprocess.run([sys.executable, '-c', _SHARE_DIR], env=env, cwd=tmp_path,
+                         capture_output=True, text=True, timeout=60)
+    if with_data:
+        assert out.returncode == 0, out.stderr
+        assert out.stdout.strip() == str(package / 'data')
+    else:   # and the site folder has no config/ above the package either
+        assert out.returncode != 0
+        assert 'cannot find the rotor_crack_monitor data files' in out.stderr

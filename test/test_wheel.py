@@ -7,9 +7,11 @@ The package files (as `test_colcon.package_files` selects them) are copied to a 
 directory, ``pip wheel --no-deps`` builds the wheel there (the working tree is never written
 to), a new venv without pip gets it from this venv's pip (``pip --python``) with every
 dependency from what ``pip install`` reaches here (index, find-links, cache), bytecode
-compilation skipped for speed. Then, outside the source tree and without PYTHONPATH: every
-module of the package imports (all runtime dependencies are declared), and
-``rotor-crack-monitor info`` and ``campbell --json`` succeed with the installed data files.
+compilation skipped for speed. Then, outside the source tree, without PYTHONPATH and without
+AMENT_PREFIX_PATH (a Python user sets neither): every module of the package imports (all
+runtime dependencies are declared), ``rotor-crack-monitor info`` finds the data files inside the
+installed package, and ``campbell --json``, ``simulate`` and ``analyze`` of its bag succeed.
+With AMENT_PREFIX_PATH naming the venv, the ament index's share directory is used instead.
 """
 
 import json
@@ -62,14 +64,28 @@ def test_wheel_installs_and_runs_in_a_clean_venv(tmp_path):
     _run([sys.executable, '-m', 'pip', '--python', python, 'install', '-q', '--no-compile',
           wheel], 1200)
     env = {k: v for k, v in os.environ.items() if k not in ('PYTHONPATH', 'AMENT_PREFIX_PATH')}
-    env['AMENT_PREFIX_PATH'] = str(venv)   # as for any pip install of ROS packages
     run_dir = tmp_path / 'elsewhere'
     run_dir.mkdir()
     lines = _run([python, '-c', _IMPORT_ALL], 300, env=env, cwd=run_dir).splitlines()
     assert lines[0].startswith(str(venv)), lines[0]       # the installed copy, not the source
     assert lines[1:] == [] or lines[1:] == [''], lines[1:]
+    package = pathlib.Path(lines[0]).parent
     exe = venv / 'bin' / 'rotor-crack-monitor'
-    info = _run([exe, 'info'], 300, env=env, cwd=run_dir)
-    assert f'share dir: {venv / "share" / "rotor_crack_monitor"}' in info
+    info = _run([exe, 'info'], 300, env=env, cwd=run_dir).splitlines()
+    assert f'share dir: {package / "data"}' in info, info
+    configs = sorted(pathlib.PurePath(n).relative_to('config').as_posix()
+                     for n in package_files() if n.startswith('config/'))
+    assert f'config files: {", ".join(configs)}' in info, info
+    for name in configs:
+        assert (package / 'data' / 'config' / name).read_bytes() == \
+            (ROOT / 'config' / name).read_bytes(), name
     camp = json.loads(_run([exe, 'campbell', '--json'], 300, env=env, cwd=run_dir))
     assert camp['running_speed_hz'] == 27.0 and len(camp['forward_critical_speeds_hz']) >= 2
+    _run([exe, 'simulate', '--duration', '3.5', '--out', 'bag'], 300, env=env, cwd=run_dir)
+    analysis = json.loads(_run([exe, 'analyze', 'bag', '--json'], 600, env=env, cwd=run_dir))
+    assert analysis['bank_candidates'] == list(range(1, 32)), analysis['bank_candidates']
+
+    # With the venv's ament index (where the ROS wheels register), its share dir wins.
+    ament_env = dict(env, AMENT_PREFIX_PATH=str(venv))
+    info = _run([exe, 'info'], 300, env=ament_env, cwd=run_dir)
+    assert f'share dir: {venv / "share" / "rotor_crack_monitor"}' in info
