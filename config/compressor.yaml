@@ -7,6 +7,9 @@
 # collar (element 53): where a real compressor can carry a magnetic exciter or AMB; the drive
 # end (nodes 1-4) holds the coupling hub and its 15 kg mass.
 # Unbalance 2.8 um on the middle impeller (node 27): ISO 1940 G2.5 at 900 rad/s (2.5 mm/s / 900).
+# The monitor settings made for this rotor: a bag recorded on it carries the name in /rig/info
+# and analyze, calibrate and report use them without --config (docs/commands.md).
+monitor_config: compressor_monitor.yaml
 rig:
   materials:
     shaft_mat_3: {youngs_modulus_pa: 206842300000.0, poisson_ratio: 0.24999969783750764, density_kg_per_m3: 7833.412}

@@ -19,8 +19,10 @@ Each ``commands/*`` module only parses its arguments, calls one of these and pri
 configuration a bag is judged with: the rig is the bag's own (the ``rig`` of ``/rig/info``,
 else config/rig.yaml; ``rig_config`` overrides it with a warning naming the differences);
 the monitor settings are ``config`` when given, else those the baseline was learned with
-when a baseline is given (so a calibrated machine is judged as it was calibrated), else
-config/monitor.yaml.
+when a baseline is given (so a calibrated machine is judged as it was calibrated), else those
+made for the bag's rig (`rig_monitor_path`: the ``monitor_config`` that ``rig_config`` names,
+else the one ``/rig/info`` carries, e.g. ``compressor_monitor.yaml`` for a bag recorded on
+config/compressor.yaml), else config/monitor.yaml.
 """
 
 from dataclasses import dataclass
@@ -97,6 +99,37 @@ def bag_rig(bag_path, rig_config=None, info=None):
                  '--rig-config']
 
 
+def rig_monitor_path(bag_path, rig_config=None, info=None):
+    """
+    Return the monitor YAML made for a bag's rig, or None (then config/monitor.yaml).
+
+    The ``monitor_config`` the rig file ``rig_config`` names, else the one the bag's
+    ``/rig/info`` carries (`simulate` and the rig node copy it there from the rig file the
+    bag was recorded with); a packaged config file name either way.
+
+    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :raises ConfigError: the name is not a packaged config file (the message names where it
+        comes from and says to give ``--config``).
+    """
+    from rotor_crack_monitor.core.model.config import MONITOR_CONFIG_KEY
+    from rotor_crack_monitor.core.model.config import packaged_monitor_path
+    from rotor_crack_monitor.core.model.config import rig_monitor_config
+    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
+
+    if rig_config is not None:
+        name = rig_monitor_config(rig_config)
+        if name is not None:
+            return packaged_monitor_path(name, f'--rig-config {rig_config}: '
+                                               f'{MONITOR_CONFIG_KEY}')
+    info = read_rig_info(bag_path) if info is None else info
+    if info.get(MONITOR_CONFIG_KEY) is None:
+        return None
+    return packaged_monitor_path(info[MONITOR_CONFIG_KEY],
+                                 f'{bag_path}: {RIG_INFO_TOPIC} {MONITOR_CONFIG_KEY} (give '
+                                 '--config to choose the monitor settings)')
+
+
 def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
     """
     Read a rig bag with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig).
@@ -114,12 +147,14 @@ def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
 
 
 def monitor_and_baseline(config=None, baseline=None, rig=None,
-                         accept_modified_baseline: bool = False):
+                         accept_modified_baseline: bool = False, rig_monitor=None):
     """
     Return ``(MonitorConfig, baseline or None)`` for judging (module docstring).
 
     :param config: monitor YAML path, or None; ``baseline``: a baseline file path or None;
     :param rig: the RigConfig the baseline must have been learned on.
+    :param rig_monitor: the monitor YAML made for the rig (`rig_monitor_path`) or None: used
+        when neither ``config`` nor ``baseline`` decides.
     :param accept_modified_baseline: load a baseline modified since calibration (with a
         warning; its values are checked all the same).
     :raises BaselineError: the baseline is unusable, implausible, modified since calibration
@@ -129,7 +164,7 @@ def monitor_and_baseline(config=None, baseline=None, rig=None,
     from rotor_crack_monitor.core.monitor.settings import load_monitor
 
     if baseline is None:
-        return load_monitor(config), None
+        return load_monitor(config if config is not None else rig_monitor), None
     if config is None:
         with pywarnings.catch_warnings():
             pywarnings.simplefilter('ignore')   # the load below says it all again
@@ -162,7 +197,10 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     info = read_rig_info(bag)
     rig, warnings = bag_rig(bag, rig_config, info)
     # the baseline is checked before the bag is read: a bad file costs nothing
-    monitor, base = monitor_and_baseline(config, baseline, rig, accept_modified_baseline)
+    rig_monitor = (rig_monitor_path(bag, rig_config, info)
+                   if config is None and baseline is None else None)
+    monitor, base = monitor_and_baseline(config, baseline, rig, accept_modified_baseline,
+                                         rig_monitor)
     read = read_bag(bag, rig=rig, info=info)
     result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
     result.warnings = warnings + result.warnings
@@ -189,7 +227,7 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
     if out is not None and pathlib.Path(out).exists():
         raise ValueError(f'{out} exists: choose another --out (a baseline is never '
                          'overwritten)')
-    monitor = load_monitor(config)
+    monitor = None if config is None else load_monitor(config)   # a bad file costs nothing
     reads = [read_bag(b, rig_config) for b in bags]   # as analyze chooses the model
     rig = reads[0].rig
     warnings = []
@@ -199,6 +237,9 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
         if differ:
             raise ValueError(f'{bag} was recorded on another rig than {bags[0]} (differs '
                              f'in {", ".join(differ[:5])}): calibrate one machine at a time')
+    # as analyze chooses the settings (the bags are of one rig, so the first bag's decides)
+    if monitor is None:
+        monitor = load_monitor(rig_monitor_path(bags[0], rig_config, reads[0].info))
     slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
     result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags), slow,
                                 progress, leave_out_not_ok)

@@ -24,7 +24,8 @@ def add_judging_arguments(parser):
     """Add the options that choose how a bag is judged (analyze and report)."""
     parser.add_argument('--config', metavar='YAML', default=None,
                         help="monitor configuration (default: the baseline's when --baseline "
-                             'is given, else config/monitor.yaml)')
+                             "is given, else the one the bag's rig names (monitor_config, "
+                             'e.g. compressor_monitor.yaml), else config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
                         help="rig configuration (default: the bag's own, from /rig/info, "
                              'else config/rig.yaml)')

@@ -36,7 +36,9 @@ def add_arguments(parser):
     parser.add_argument('--slow-roll', metavar='BAG', default=None,
                         help='slow-roll recording: fit the probe runout vectors on it')
     parser.add_argument('--config', metavar='YAML', default=None,
-                        help='monitor configuration (default config/monitor.yaml)')
+                        help="monitor configuration (default: the one the bags' rig names "
+                             '(monitor_config, e.g. compressor_monitor.yaml), else '
+                             'config/monitor.yaml)')
     parser.add_argument('--rig-config', metavar='YAML', default=None,
                         help="rig configuration (default: the bags' own, from /rig/info, else "
                              'config/rig.yaml)')

@@ -66,8 +66,11 @@ def run(args):
             'map': str(args.map), 'sample_rate_hz': 1.0 / record.sample_period_s,
             'notes': notes}
     if rig is not None:
-        from rotor_crack_monitor.core.model.config import to_dict
-        info['rig'] = to_dict(rig)
+        from rotor_crack_monitor.core.model import config
+        info['rig'] = config.to_dict(rig)
+        monitor = config.rig_monitor_config(args.rig_config)   # as simulate carries it
+        if monitor is not None:
+            info[config.MONITOR_CONFIG_KEY] = monitor
     try:
         bag.write_rig_record(out, record, args.block_size, info=info)
     except BaseException:

@@ -96,18 +96,21 @@ def check_disk_space(out, duration_s, sample_rate_hz, rig) -> None:
                          f'x 8 B), more than the {free / 1e9:.3g} GB free on {where}')
 
 
+def _rig_file(path, rig_path=None):
+    """Return the file the rig is read from: --rig-config, else --config if it has `rig:`."""
+    from rotor_crack_monitor.core.model import config
+
+    if rig_path is not None or path is None:
+        return rig_path
+    return path if 'rig' in (config.read_config(path) or {}) else None  # `extends:` too
+
+
 def _load_configs(path, rig_path=None):
     """Return (RigConfig, SimulationConfig) from --config and --rig-config (or the defaults)."""
     from rotor_crack_monitor.core.model import config
     from rotor_crack_monitor.core.rig import simulator as rig
 
-    if rig_path is not None:
-        return config.load_rig(rig_path), rig.load_simulation(path)
-    if path is None:
-        return config.load_rig(), rig.load_simulation()
-    sim = rig.load_simulation(path)
-    has_rig = 'rig' in (config.read_config(path) or {})   # its `extends:` base's too
-    return (config.load_rig(path) if has_rig else config.load_rig()), sim
+    return config.load_rig(_rig_file(path, rig_path)), rig.load_simulation(path)
 
 
 def overrides(args, sim_cfg) -> tuple[dict, dict, dict]:
@@ -182,7 +185,8 @@ def run(args):
 
     sim = rig.RigSimulator(rig_cfg, crack, sim_cfg.waveforms(rig_cfg), settings, None,
                            nuisances, growth, speed_profile=profile)
-    info = rig.run_info(sim)  # the same metadata the live rig node publishes on /rig/info
+    # the same metadata the live rig node publishes on /rig/info
+    info = rig.run_info(sim, config.rig_monitor_config(_rig_file(args.config, args.rig_config)))
     info['source'] = 'rotor-crack-monitor simulate'
     info['duration_s'] = n_total / rate
     # about a simulated second per part, whole blocks, so the bag's blocks are as if the

@@ -162,8 +162,8 @@ class Rig(Node):
             for spec in self._streams.values()}
         self._info_pub = self.create_publisher(String, contract.RIG_INFO_NAME,
                                                common.latched_qos())
-        self._info_pub.publish(String(data=jsonsafe.dumps(rig_mod.run_info(self.sim),
-                                                          sort_keys=True)))
+        info = rig_mod.run_info(self.sim, config_mod.rig_monitor_config(p['rig_config'] or None))
+        self._info_pub.publish(String(data=jsonsafe.dumps(info, sort_keys=True)))
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.blocks_published = 0
         self._gate = common.StartGate(self._pubs.values(), p['wait_for_subscribers'],

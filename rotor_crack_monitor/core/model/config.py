@@ -1048,3 +1048,43 @@ def default_rig_path() -> Path:
 def load_rig(path=None) -> RigConfig:
     """Load the rig configuration, the paper's rig by default."""
     return load_section(RigConfig, 'rig.yaml', 'rig', path)
+
+
+#: The top-level key of a rig file naming the monitor settings made for that rotor (a packaged
+#: config file, e.g. ``monitor_config: compressor_monitor.yaml``). Outside the ``rig:``
+#: section, so it is not part of the RigConfig (nor of a baseline's rig fingerprint).
+MONITOR_CONFIG_KEY = 'monitor_config'
+
+
+def packaged_monitor_path(name, source) -> Path:
+    """
+    Return the path of packaged monitor file `name` (a file name under config/).
+
+    :param source: what names it, for the error (a file and key, or a bag's /rig/info).
+    :raises ConfigError: not a bare file name, or no such packaged file.
+    """
+    if not isinstance(name, str) or not name or Path(name).name != name:
+        raise ConfigError(f'{source}: expected the file name of a packaged monitor config '
+                          f'(under config/, e.g. compressor_monitor.yaml), got {name!r}')
+    try:
+        return packaged_config_path(name)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f'{source}: {exc}') from None
+
+
+def rig_monitor_config(path=None):
+    """
+    Return the ``monitor_config`` file name rig file `path` names, or None (packaged rig.yaml).
+
+    Read with the file's ``extends:`` base (a variant of the compressor keeps its monitor
+    settings); the name is checked to be a packaged config file.
+
+    :raises ConfigError: the file is unreadable, or the name is not a packaged config file.
+    """
+    path = default_rig_path() if path is None else Path(path)
+    data = read_config(path)
+    if not isinstance(data, dict) or data.get(MONITOR_CONFIG_KEY) is None:
+        return None
+    name = data[MONITOR_CONFIG_KEY]
+    packaged_monitor_path(name, f'{path}: {MONITOR_CONFIG_KEY}')
+    return name

@@ -668,9 +668,16 @@ def simulate(rig, crack: CrackSpec | None, duration_s: float, amb=None,
     return sim.advance(n)
 
 
-def run_info(sim: RigSimulator) -> dict:
-    """Describe a simulator's run as a JSON-ready dict (published on `/rig/info`)."""
+def run_info(sim: RigSimulator, monitor_config=None) -> dict:
+    """
+    Describe a simulator's run as a JSON-ready dict (published on `/rig/info`).
+
+    :param monitor_config: the monitor settings the rig file names
+        (`config.rig_monitor_config`), carried so that `analyze`, `calibrate` and `report`
+        of the bag use them (api.py); left out when None.
+    """
     return {
+        **({config_mod.MONITOR_CONFIG_KEY: monitor_config} if monitor_config else {}),
         'source': 'rotor_crack_monitor simulated rig',
         'rig': config_mod.to_dict(sim.rig),
         'crack': dataclasses.asdict(sim.crack),
