@@ -27,7 +27,6 @@ frequencies).
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 
 @dataclass(frozen=True)
@@ -134,7 +133,7 @@ class HarmonicBalance:
                 e = np.zeros((n, m_c))
                 e[self.crack_index, np.arange(m_c)] = 1.0
                 rhs = np.hstack([rhs, e])
-            sol = scipy.linalg.solve(dyn, rhs)
+            sol = np.linalg.solve(dyn, rhs)   # gesv as scipy's; scipy takes 0.3 s to import
             x_forced[i] = sol[:, 0]
             if cracked:
                 z_e[i] = sol[:, 1:]

@@ -97,7 +97,6 @@ from dataclasses import dataclass
 from dataclasses import field
 
 import numpy as np
-import scipy.signal
 
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.config import ConfigError
@@ -455,6 +454,8 @@ class ProbeNoiseStream:
         n_poles = self.corners_hz.size
         if n_samples <= 0:  # lfilter of an empty block would not return the state
             return np.zeros((0, self.n_channels))
+        import scipy.signal   # here: 1.9 s of CPU to import, and only a 1/f noise needs it
+
         w = self._rng.standard_normal((int(n_samples), self.n_channels, n_poles + 1))
         out = self.noise.white_rms_m * w[:, :, n_poles]
         for j in range(n_poles):
@@ -566,6 +567,8 @@ class OrnsteinUhlenbeck:
         n = int(n_samples)
         if n <= 0:
             return np.zeros((0, self.std.size))
+        import scipy.signal   # here: costly to import, and only drifting nuisances need it
+
         w = self._rng.standard_normal((n, self.std.size)) * self._b
         x, _zf = scipy.signal.lfilter([1.0], [1.0, -self.a], w, axis=0,
                                       zi=(self.a * self.value)[None, :])

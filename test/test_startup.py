@@ -1,0 +1,73 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Commands load only the heavy modules they use (issue 23: start-up CPU).
+
+Deterministic stand-in for the timing (`bench startup` measures it; no timing is asserted,
+machines are noisy): each command runs in a fresh interpreter and the test reads
+``sys.modules`` at its end. `simulate` without nuisances loads no scipy.signal (1.9 s of CPU
+with the scipy.stats it pulls in), no scipy.stats and no matplotlib; with the nuisances' 1/f
+noise it does (the check can tell); `info` loads not even numpy.
+"""
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+_LOADED = """
+import json, sys
+from rotor_crack_monitor import cli
+try:
+    code = cli.main(sys.argv[2:])
+except SystemExit as exc:
+    code = exc.code
+with open(sys.argv[1], 'w') as fh:
+    json.dump({'exit': code, 'modules': sorted(sys.modules)}, fh)
+"""
+
+HEAVY = ('scipy.signal', 'scipy.stats', 'scipy.interpolate', 'matplotlib', 'rclpy')
+
+
+def _loaded(tmp_path, *args):
+    """Return (exit code, set of module names loaded) of one command in a fresh interpreter."""
+    out = tmp_path / 'loaded.json'
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, '-c', _LOADED, str(out), *map(str, args)],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert out.is_file(), done.stderr[-3000:]
+    result = json.loads(out.read_text())
+    return result['exit'], set(result['modules'])
+
+
+def test_info_loads_no_numpy(tmp_path):
+    code, modules = _loaded(tmp_path, 'info')
+    assert code == 0
+    assert 'numpy' not in modules and not modules & set(HEAVY)
+
+
+@pytest.mark.parametrize('nuisances', ['none', 'typical'])
+def test_simulate_loads_scipy_signal_only_for_nuisances(tmp_path, nuisances):
+    code, modules = _loaded(tmp_path, 'simulate', '--duration', '0.05', '--out',
+                            tmp_path / 'bag', '--nuisances', nuisances)
+    assert code == 0
+    assert {'numpy', 'numba', 'rosbags'} <= modules     # what it does use
+    assert ('scipy.signal' in modules) == (nuisances == 'typical')
+    if nuisances == 'none':
+        assert not modules & set(HEAVY), modules & set(HEAVY)
+
+
+def test_analyze_and_calibrate_load_no_plotting_and_no_ros(tmp_path):
+    code, _ = _loaded(tmp_path, 'simulate', '--duration', '0.05', '--out', tmp_path / 'bag')
+    assert code == 0
+    for args in (['analyze', tmp_path / 'bag', '--json'],
+                 ['calibrate', tmp_path / 'bag', '--out', tmp_path / 'b.json']):
+        code, modules = _loaded(tmp_path, *args)
+        assert code == 2   # too short to judge or learn from: refused after the imports
+        assert 'rotor_crack_monitor.core.monitor.bank' in modules   # got as far as the bank
+        assert not modules & {'matplotlib', 'rclpy'}, args
