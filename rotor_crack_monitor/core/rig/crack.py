@@ -80,7 +80,7 @@ def _check_depth(depth):
         raise ValueError(f'crack depth mu = a/(2R) must be in [0, {MAX_DEPTH}], got {depth!r}')
 
 
-def _tada_f2(s):
+def tada_f2(s):
     """Tada bending factor F2(s) [-] of an edge-cracked strip, s = depth / height."""
     lam = 0.5 * np.pi * s
     lam = np.where(lam == 0.0, 1e-300, lam)
@@ -88,15 +88,22 @@ def _tada_f2(s):
             / np.cos(lam))
 
 
-def papadopoulos_c55(depth_over_radius: float, n_points: int = 64) -> float:
-    """
-    Return the dimensionless bending compliance c55 [-] of a straight-front crack.
+def tada_f1(s):
+    """Tada tension factor F1(s) [-] of an edge-cracked strip, s = depth / height."""
+    lam = 0.5 * np.pi * s
+    lam = np.where(lam == 0.0, 1e-300, lam)
+    return (np.sqrt(np.tan(lam) / lam) * (0.752 + 2.02 * s + 0.37 * (1.0 - np.sin(lam))**3)
+            / np.cos(lam))
 
-    Strip method (research notes 1.2):
-    c55 = (32/pi) int_{-b}^{b} int_0^{amax(xi)} (1 - xi^2) a F2(a / (2 sqrt(1 - xi^2)))^2
-    da dxi, with amax = sqrt(1 - xi^2) - (1 - a/R) and b = sqrt(m (2 - m)), m = a/R <= 1.
-    The local rotational compliance is c55 (1 - nu^2) / (E R^3) [rad/(N m)]. Gauss-Legendre
-    in both directions (outer xi = b sin(theta), which is smooth at the ends).
+
+def strip_integral(depth_over_radius: float, kernel, n_points: int = 64) -> float:
+    """
+    Return (32/pi) int_{-b}^{b} int_0^{amax(xi)} kernel(xi, a, s, root) da dxi [-].
+
+    The strip method's compliance integral over a straight-front crack of depth m = a/R <= 1
+    (research notes 1.2): amax = sqrt(1 - xi^2) - (1 - m), b = sqrt(m (2 - m)), s = a / (2
+    root) the strip's relative depth, root = sqrt(1 - xi^2). `kernel` must be even in xi.
+    Gauss-Legendre in both directions (outer xi = b sin(theta), which is smooth at the ends).
     """
     m = float(depth_over_radius)
     if not 0.0 <= m <= 1.0:
@@ -113,8 +120,22 @@ def papadopoulos_c55(depth_over_radius: float, n_points: int = 64) -> float:
     amax = root - (1.0 - m)
     alpha = 0.5 * amax[:, None] * (nodes[None, :] + 1.0)
     w_alpha = 0.5 * amax[:, None] * weights[None, :]
-    inner = (w_alpha * alpha * _tada_f2(alpha / (2.0 * root[:, None]))**2).sum(axis=1)
-    return float(32.0 / np.pi * 2.0 * np.sum(w_theta * dxi * (1.0 - xi**2) * inner))
+    s = alpha / (2.0 * root[:, None])
+    inner = (w_alpha * kernel(xi[:, None], alpha, s, root[:, None])).sum(axis=1)
+    return float(32.0 / np.pi * 2.0 * np.sum(w_theta * dxi * inner))
+
+
+def papadopoulos_c55(depth_over_radius: float, n_points: int = 64) -> float:
+    """
+    Return the dimensionless bending compliance c55 [-] of a straight-front crack.
+
+    Strip method (research notes 1.2, `strip_integral`):
+    c55 = (32/pi) int_{-b}^{b} int_0^{amax(xi)} (1 - xi^2) a F2(a / (2 sqrt(1 - xi^2)))^2
+    da dxi, m = a/R <= 1. The local rotational compliance is c55 (1 - nu^2) / (E R^3)
+    [rad/(N m)].
+    """
+    return strip_integral(depth_over_radius,
+                          lambda xi, a, s, root: (1.0 - xi**2) * a * tada_f2(s)**2, n_points)
 
 
 def mayes_davies_f(depth: float) -> float:

@@ -43,36 +43,6 @@ _BENDING_B = {'perp': elements.DOF_PER_NODE + elements.BETA,    # deflection x, 
               'par': elements.DOF_PER_NODE + elements.ALPHA}   # deflection y, about xi
 
 
-def _tada_f1(s):
-    """Tada tension factor F1(s) [-] of an edge-cracked strip, s = depth / height."""
-    lam = 0.5 * np.pi * s
-    lam = np.where(lam == 0.0, 1e-300, lam)
-    return (np.sqrt(np.tan(lam) / lam) * (0.752 + 2.02 * s + 0.37 * (1.0 - np.sin(lam))**3)
-            / np.cos(lam))
-
-
-def _strip_integral(depth_over_radius, kernel, n_points=64):
-    """Return (32/pi) int_{-b}^{b} int_0^{amax} kernel(xi, alpha, s) d alpha d xi [-]."""
-    m = float(depth_over_radius)
-    if not 0.0 <= m <= 1.0:
-        raise ValueError(f'a/R must be in [0, 1], got {m!r}')
-    if m == 0.0:
-        return 0.0
-    nodes, weights = np.polynomial.legendre.leggauss(n_points)
-    b = np.sqrt(m * (2.0 - m))
-    theta = 0.25 * np.pi * (nodes + 1.0)
-    w_theta = 0.25 * np.pi * weights
-    xi = b * np.sin(theta)
-    dxi = b * np.cos(theta)
-    root = np.sqrt(1.0 - xi**2)
-    amax = root - (1.0 - m)
-    alpha = 0.5 * amax[:, None] * (nodes[None, :] + 1.0)
-    w_alpha = 0.5 * amax[:, None] * weights[None, :]
-    s = alpha / (2.0 * root[:, None])
-    inner = (w_alpha * kernel(xi[:, None], alpha, s, root[:, None])).sum(axis=1)
-    return float(32.0 / np.pi * 2.0 * np.sum(w_theta * dxi * inner))
-
-
 def papadopoulos_c44(depth_over_radius: float, full_width: bool = False) -> float:
     """
     Return the dimensionless compliance c44 [-] about the axis perpendicular to the front.
@@ -81,16 +51,16 @@ def papadopoulos_c44(depth_over_radius: float, full_width: bool = False) -> floa
     (Papadopoulos 2004, ROSS PAPADOPOULOS.csv) holds half of it, which is the default here.
     Scale by (1 - nu^2) / (E R^3) for [rad/(N m)].
     """
-    full = _strip_integral(depth_over_radius,
-                           lambda xi, a, s, root: xi**2 * a * _tada_f1(s)**2)
+    full = crack.strip_integral(depth_over_radius,
+                                lambda xi, a, s, root: xi**2 * a * crack.tada_f1(s)**2)
     return full if full_width else 0.5 * full
 
 
 def papadopoulos_c45(depth_over_radius: float) -> float:
     """Return the table's cross compliance c45 [-], (32/pi) int int |xi| sqrt(1-xi^2) a F1 F2."""
-    return _strip_integral(depth_over_radius,
-                           lambda xi, a, s, root: np.abs(xi) * root * a * _tada_f1(s)
-                           * crack._tada_f2(s))
+    return crack.strip_integral(depth_over_radius,
+                                lambda xi, a, s, root: np.abs(xi) * root * a
+                                * crack.tada_f1(s) * crack.tada_f2(s))
 
 
 def local_compliance(depth: float, radius_m: float, youngs_modulus_pa: float,
