@@ -15,7 +15,6 @@ commands are also drawn by hypothesis: exit 0 or 2, never a traceback.
 """
 
 import atexit
-import contextlib
 import dataclasses
 from dataclasses import dataclass
 import functools
@@ -23,12 +22,12 @@ import json
 import math
 import pathlib
 import shutil
-import signal
 import sys
 import tempfile
 import tomllib
 from types import SimpleNamespace
 
+from hang import no_hang
 from hypothesis import event
 from hypothesis import given
 from hypothesis import HealthCheck
@@ -48,20 +47,6 @@ BAGS = ROOT / 'bags'
 CONFIG = ROOT / 'config'
 DOC = ROOT / 'docs' / 'bad_inputs.md'
 HANG_S = 60   # a row taking longer than this is a hang [s] (analyze of a 12 s bag: ~3 s)
-
-
-@contextlib.contextmanager
-def no_hang(seconds=HANG_S):
-    """Fail (instead of waiting forever) if the body runs longer than `seconds`."""
-    def on_alarm(*_):
-        raise AssertionError(f'no result after {seconds} s: hang')
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 class Files:
@@ -695,7 +680,7 @@ def files(tmp_path, monkeypatch):
 
 def _run(argv):
     """Run the CLI on `argv` within the hang alarm; return the exit code."""
-    with no_hang():
+    with no_hang(HANG_S):
         return cli.main(argv)
 
 

@@ -12,13 +12,12 @@ once: nothing lost, nothing duplicated.
 """
 
 import array
-import contextlib
 import pathlib
 import shutil
-import signal
 import tempfile
 from types import SimpleNamespace
 
+from hang import no_hang
 from hypothesis import given
 from hypothesis import HealthCheck
 from hypothesis import settings
@@ -34,20 +33,6 @@ from rotor_crack_monitor.io.sync import RigBlockAssembler
 from rotor_crack_monitor.io.sync import TOPICS
 
 HANG_S = 10  # an example taking longer than this is a hang [s]
-
-
-@contextlib.contextmanager
-def no_hang(seconds=HANG_S):
-    """Fail (instead of waiting forever) if the body runs longer than `seconds`."""
-    def on_alarm(*_):
-        raise AssertionError(f'no result after {seconds} s: hang')
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 # -- message decoding ---------------------------------------------------------------------
@@ -87,7 +72,7 @@ def fake_messages(draw):
 @given(fake_messages())
 def test_decode_multiarray_only_raises_block_decode_error(msg):
     """Any message decodes to a consistent (n, c) block or raises BlockDecodeError."""
-    with no_hang():
+    with no_hang(HANG_S):
         try:
             block, channels = contract.decode_multiarray(msg)
         except BlockDecodeError:
@@ -103,7 +88,7 @@ def test_check_stream_block_only_raises_value_error(n, c, values, spec, right_la
     c = spec.n_channels if right_layout else c
     arr = np.resize(np.asarray(values or [0.0]), n * c).reshape(n, c)
     channels = spec.channels if right_layout else contract.parse_channel_label('t[s],x[m]')
-    with no_hang():
+    with no_hang(HANG_S):
         try:
             contract.check_stream_block(arr, channels, spec, 1e-3)
         except ValueError:
@@ -133,7 +118,7 @@ def test_any_interleaving_assembles_every_sample_once(n_blocks, block, data):
     asm = RigBlockAssembler()
     nxt = dict.fromkeys(TOPICS, 0)
     records = []
-    with no_hang():
+    with no_hang(HANG_S):
         for topic in order:
             records += asm.add(topic, streams[topic][nxt[topic]])
             nxt[topic] += 1
@@ -164,7 +149,7 @@ def test_assembler_never_crashes_and_stays_bounded(events, max_pending):
     """Any sequence: ValueError or records in strictly increasing time; bounded memory."""
     asm = RigBlockAssembler(max_pending=max_pending)
     last = -np.inf
-    with no_hang():
+    with no_hang(HANG_S):
         for topic, block in events:
             try:
                 records = asm.add(topic, block)
@@ -229,7 +214,7 @@ def test_damaged_bags_read_or_raise_bag_error(good_bag, data):
         else:
             meta.write_text(data.draw(st.text(max_size=200)))
         mcap.write_bytes(bytes(raw))
-        with no_hang():
+        with no_hang(HANG_S):
             try:
                 got = bagio.read_rig_record(path)
             except bagio.BagError:
