@@ -6,7 +6,7 @@ simulation:
     element: 16                       # paper: crack in element 16 (1-based, 1..31)
     depth: 0.4                        # mu = a/(2R); paper's "40 % crack"; 0 = healthy
     phase_rad: 0.0                    # f = (1 - cos(phi - phase))/2; open at phi = phase + pi
-    route: mayes_davies               # mayes_davies | segment | mayes_davies_face (docs/crack_model.md)
+    route: compliance                 # the crack model, checked against 3D elasticity (docs/crack_model.md)
   amb:
     # The paper injects "about 10 N" at node 12 without giving the waveform. Default: one
     # forward-rotating 10 N tone at 70 Hz, between the two criticals (37.05, 229.05 Hz) and

@@ -60,11 +60,11 @@ def test_segment_moments_against_quadrature(depth):
 def test_mayes_davies_table_of_research_notes():
     # dJ/J0 for a/R = 0.4 (mu = 0.2), nu = 0.3 at l/R = 1, 2, 3 (research notes 1.1)
     for l_over_r, expected in ((1.0, 0.3413), (2.0, 0.2057), (3.0, 0.1473)):
-        loss, _ = crack.second_moment_losses(0.2, 1.0, l_over_r, 0.3, 'mayes_davies')
+        loss, _ = crack.second_moment_losses(0.2, 1.0, l_over_r, 1.0, 0.3)
         assert loss / (np.pi / 4.0) == pytest.approx(expected, abs=6e-5)
 
 
-def test_mayes_davies_element_has_the_crack_compliance():
+def test_element_has_the_crack_compliance():
     # Euler-Bernoulli cantilever element: the extra end rotation under a moment equals the
     # local crack compliance c55 (1 - nu^2) / (E R^3), whatever the element length.
     e_mod, nu, d = 201.1e9, 0.3, 0.015875
@@ -73,7 +73,7 @@ def test_mayes_davies_element_has_the_crack_compliance():
     plane = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
     expected = crack.papadopoulos_c55(0.8) * (1 - nu**2) / (e_mod * r**3)
     for length in (0.005, 0.0223, 0.08):
-        loss, _ = crack.second_moment_losses(0.4, r, length, nu, 'mayes_davies')
+        loss, _ = crack.second_moment_losses(0.4, r, length, e_mod, nu)
 
         def tip_rotation(i):
             k = elements.shaft_element_stiffness(sec, length, second_moment_xz_m4=i)
@@ -116,7 +116,7 @@ def _bending_energy(k8, direction, length):
 def test_rotation_weakens_the_depth_direction(model, phase):
     # dJ_par weakens deflection along eta = (-sin psi, cos psi), dJ_perp along xi, at every
     # shaft angle: the energies equal those of the plane elements with the reduced I.
-    ck = crack.crack_stiffness(model, 10, 0.3, phase_rad=phase, route='segment')
+    ck = crack.crack_stiffness(model, 10, 0.3, phase_rad=phase)
     length = model.element_length_m
     sec = model.element_section(10)
     j0 = sec.second_moment_m4
@@ -161,23 +161,34 @@ def test_invalid_crack_inputs(model):
         crack.crack_stiffness(model, 0, 0.4)
     with pytest.raises(ValueError, match='depth'):
         crack.crack_stiffness(model, 16, 0.51)
-    with pytest.raises(ValueError, match='route'):
+    with pytest.raises(ValueError, match='unknown crack route'):
         crack.crack_stiffness(model, 16, 0.4, route='hinge')
+    # the earlier routes are refused by name, with the reason (issue 24)
+    for removed in ('mayes_davies', 'segment', 'mayes_davies_face'):
+        with pytest.raises(ValueError, match=f"'{removed}' was removed: .*'compliance'"):
+            crack.crack_stiffness(model, 16, 0.4, route=removed)
 
 
-def test_routes_ordering_on_the_paper_rig(model):
-    # l = 2.8 R: the segment route spreads the face loss over the element and overstates it
-    j0 = model.element_section(10).second_moment_m4
-    md = crack.crack_stiffness(model, 16, 0.4, route='mayes_davies').loss_parallel_m4 / j0
-    seg = crack.crack_stiffness(model, 16, 0.4, route='segment').loss_parallel_m4 / j0
-    assert seg == pytest.approx(0.748, abs=1e-3)  # research notes 1.1, a/R = 0.8
-    assert 0.45 < md < 0.55 < seg
+def test_opening_axis_loss_on_the_paper_rig(model):
+    # element 16, l = 22.3 mm = 2.8 R, mu = 0.4: dJ_par / J0 = q / (1 + q) with
+    # q = (R / l)(1 - nu^2)(pi / 4) c55(0.8), c55(0.8) = 3.97355 (Papadopoulos' table as ROSS
+    # stores it, a/R = 0.8); perp by the 3D ratio at a/D 0.4, 0.60287 / 3.4894
+    j0 = model.element_section(16).second_moment_m4
+    ck = crack.crack_stiffness(model, 16, 0.4)
+    material = model.config.materials[model.config.shaft.section_of(16).material]
+    r = 0.5 * model.config.shaft.section_of(16).outer_diameter_m
+    nu = material.poisson_ratio
+    c55 = 3.97355
+    q = r / model.element_length(16) * (1 - nu**2) * np.pi / 4 * c55
+    assert ck.loss_parallel_m4 / j0 == pytest.approx(q / (1 + q), rel=1e-4)
+    q_perp = q * 0.60287 / 3.4894
+    assert ck.loss_perpendicular_m4 / j0 == pytest.approx(q_perp / (1 + q_perp), rel=1e-4)
 
 
 def _jeffcott_harmonics(dk_over_k0, load):
     """Return |X_k|, k = 0..4, of the static (x, y) response of k0 I - loss(psi) over a turn."""
     k0 = 1.0
-    ck = crack.CrackStiffness(element=1, depth=0.1, phase_rad=0.0, route='segment',
+    ck = crack.CrackStiffness(element=1, depth=0.1, phase_rad=0.0, route='compliance',
                               loss_parallel_m4=0.0, loss_perpendicular_m4=0.0,
                               kc12=np.zeros((12, 12)), kc8=np.zeros((8, 8)),
                               dofs=np.arange(8), lateral_index=np.arange(8))
@@ -227,7 +238,7 @@ def _ss_frequency_ratio(l_over_d, mu, n_el):
     sec = elements.ShaftSection.solid_circle(d, e_mod, nu, 7850.0, shear_deformation=False)
     el = elements.shaft_element(sec, length)
     pl = np.array([elements.X, elements.BETA, 6 + elements.X, 6 + elements.BETA])
-    loss, _ = crack.second_moment_losses(mu, d / 2, length, nu, 'mayes_davies')
+    loss, _ = crack.second_moment_losses(mu, d / 2, length, e_mod, nu)
     kc = elements.shaft_element_stiffness(sec, length,
                                           second_moment_xz_m4=sec.second_moment_m4 - loss)
     n = 2 * (n_el + 1)

@@ -1,7 +1,7 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Our crack element against the stored 3D elasticity reference (issue 24, items 1-2).
+Our crack element against the stored 3D elasticity reference (issue 24).
 
 The 3D numbers come from scripts/crack3d/crack3d_reference.py (gmsh + scikit-fem, not a test
 dependency) and ROSS's from scripts/crack3d/ross_mayes_oracle.py; both are stored in
@@ -137,16 +137,16 @@ def test_pure_moment_rotation_does_not_depend_on_the_shear_parameter():
                                                     shear_deformation=False)
                 assert timo == pytest.approx(euler, rel=1e-9)
                 losses = crack.second_moment_losses(a_d, RADIUS_M, l_d * 2 * RADIUS_M,
-                                                    NU, route)
+                                                    YOUNG_PA, NU, route)
                 j0 = math.pi * RADIUS_M**4 / 4
                 closed = [cc.beam_added_compliance(dj, j0, l_d * 2 * RADIUS_M, YOUNG_PA)
                           for dj in losses]
                 assert timo == pytest.approx(tuple(closed), rel=1e-8)
 
 
-def test_mayes_davies_par_is_the_strip_compliance_at_any_length():
+def test_element_par_is_the_strip_compliance_at_any_length():
     for a_d in DEPTHS:
-        c55 = cc.local_compliance(a_d, RADIUS_M, YOUNG_PA, NU)[0] * SCALE
+        c55 = cc.strip_compliances(a_d, RADIUS_M, YOUNG_PA, NU)[0] * SCALE
         for l_d in LENGTHS:
             assert _ours(a_d, l_d)[0] == pytest.approx(c55, rel=1e-9)
 
@@ -170,30 +170,43 @@ def test_default_element_par_within_10_percent_of_3d():
     assert abs(err) <= TOLERANCE, f'a/D, l/D = {key}: {100 * err:+.1f} %'
 
 
-@pytest.mark.xfail(strict=True, reason='issue 24: dJ_perp by the segment ratio rule; par - perp '
-                   'is -27.2 % (a/D 0.5, l/D 3) .. +10.3 % of 3D; not corrected here (changes '
-                   'every bag): proposed fix in docs/crack_model.md')
 def test_default_element_axis_difference_within_10_percent_of_3d():
     key, err = _worst(_errors(2))
     assert abs(err) <= TOLERANCE, f'a/D, l/D = {key}: {100 * err:+.1f} %'
 
 
-@pytest.mark.xfail(strict=True, reason='issue 24: perp is -34.9 % .. +129.2 % (a/D 0.5, l/D 3) '
-                   'of 3D: the ratio rule scales dJ_perp with dJ_par, so it is not '
-                   'compliance-equivalent; proposed fix in docs/crack_model.md')
 def test_default_element_perp_within_10_percent_of_3d():
     key, err = _worst(_errors(1))
     assert abs(err) <= TOLERANCE, f'a/D, l/D = {key}: {100 * err:+.1f} %'
 
 
-@pytest.mark.xfail(strict=True, reason='issue 24: par is length-independent (exact), perp varies '
-                   'by 14 % (a/D 0.1) .. 252 % (a/D 0.5) over l/D 0.3..3')
 def test_default_element_added_compliance_does_not_depend_on_its_length():
     for index in (0, 1):
         for a_d in DEPTHS:
             values = [_ours(a_d, l_d)[index] for l_d in LENGTHS]
             spread = max(values) / min(values) - 1
-            assert spread < 0.01, f'axis {("par", "perp")[index]}, a/D {a_d}: {spread:.1%}'
+            assert spread < 1e-9, f'axis {("par", "perp")[index]}, a/D {a_d}: {spread:.1%}'
+
+
+def test_element_table_is_the_stored_3d_far_field():
+    # crack.py's constants are the stored reference rounded to 5 significant figures
+    assert crack.CRACK3D_A_OVER_D == tuple(DEPTHS)
+    for a_d, par, perp in zip(DEPTHS, crack.CRACK3D_PAR_E_R3, crack.CRACK3D_PERP_E_R3):
+        assert par == pytest.approx(FAR[a_d][0], rel=1e-4)
+        assert perp == pytest.approx(FAR[a_d][1], rel=1e-4)
+
+
+def test_perpendicular_ratio_interpolation_is_within_2_percent_of_a_cubic():
+    # between the 3D points the ratio is linear; a cubic through the same six points (and the
+    # shallow-crack limit r(0) = 0) bounds the interpolation's own uncertainty
+    from scipy.interpolate import CubicSpline
+    x = (0.0,) + crack.CRACK3D_A_OVER_D
+    r = (0.0,) + tuple(p / q for p, q in zip(crack.CRACK3D_PERP_E_R3, crack.CRACK3D_PAR_E_R3))
+    cubic = CubicSpline(x, r, bc_type='natural')
+    for a_d in (0.05, 0.15, 0.25, 0.35, 0.45):
+        assert crack.perpendicular_ratio(a_d) == pytest.approx(float(cubic(a_d)), rel=0.02)
+    for a_d, ratio in zip(x, r):
+        assert crack.perpendicular_ratio(a_d) == pytest.approx(ratio, rel=1e-12, abs=1e-15)
 
 
 def test_3d_free_segment_end_effect_decreases_with_length():
@@ -204,16 +217,3 @@ def test_3d_free_segment_end_effect_decreases_with_length():
         for ax in ('x', 'y'):
             values = [by[(a_d, ld)][f'added_{ax}_e_r3'] for ld in (0.3, 1.0, 3.0)]
             assert values[0] > values[1] > 0.99 * values[2]
-
-
-def test_proposed_correction_meets_the_criteria():
-    # both axes by compliance equivalence from the 3D far field: exact at any length
-    j0 = math.pi * RADIUS_M**4 / 4
-    for a_d in DEPTHS:
-        for l_d in LENGTHS:
-            length = l_d * 2 * RADIUS_M
-            for ref in FAR[a_d]:
-                dj = cc.compliance_equivalent_loss(ref / SCALE, j0, length, YOUNG_PA)
-                assert 0.0 < dj < j0
-                assert cc.beam_added_compliance(dj, j0, length, YOUNG_PA) * SCALE \
-                    == pytest.approx(ref, rel=1e-9)

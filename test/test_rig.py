@@ -78,7 +78,7 @@ def test_decimation_must_be_an_integer():
 
 def test_simulation_config_loading_is_strict(rig_cfg):
     cfg = rig.load_simulation()
-    assert cfg.crack == rig.CrackSpec(16, 0.4, 0.0, 'mayes_davies')
+    assert cfg.crack == rig.CrackSpec(16, 0.4, 0.0, 'compliance')
     assert cfg.settings.integration_step_s == 1e-4 and cfg.settings.sample_rate_hz == 1000.0
     good = {'crack': {'element': 5, 'depth': 0.2}, 'amb': {'waveform': 'multisine', 'tones': [
         {'amplitude_n': 3.0, 'frequency_hz': 40.0, 'direction': 'y'}]}}

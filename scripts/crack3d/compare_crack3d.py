@@ -47,10 +47,10 @@ def far_field(ref):
             for c in ref['cases'] if c['l_over_d'] == longest}
 
 
-def ours(a_d, l_d, route):
+def ours(a_d, l_d):
     """Return our element's added compliance (par, perp) [1/(E R^3)]."""
     par, perp = cc.element_added_compliance(a_d, RADIUS_M, l_d * 2 * RADIUS_M,
-                                            YOUNG_PA, NU, route=route)
+                                            YOUNG_PA, NU)
     return par * SCALE, perp * SCALE
 
 
@@ -63,7 +63,7 @@ def ross_mayes(a_d, l_d):
 
 def strip(a_d):
     """Return the strip-method (c55, full-width c44) compliance [1/(E R^3)]."""
-    par, perp = cc.local_compliance(a_d, RADIUS_M, YOUNG_PA, NU)
+    par, perp = cc.strip_compliances(a_d, RADIUS_M, YOUNG_PA, NU)
     return par * SCALE, perp * SCALE
 
 
@@ -92,29 +92,25 @@ def tables(ref, long_ref):
                      (1, 'perp (about the axis perpendicular to the front)')):
         print(f'\n#### Added compliance {name}, x E R^3\n')
         print('| a/D | element l/D | 3D far field | 3D free segment of length l | 3D over '
-              '+-l/2 in the long segment | ours `mayes_davies` | ours `segment` | ROSS Mayes '
-              '| strip method |')
-        print('|---|---|---|---|---|---|---|---|---|')
+              '+-l/2 in the long segment | ours | ROSS Mayes | strip method |')
+        print('|---|---|---|---|---|---|---|---|')
         for a_d in depths:
             for l_d in L_OVER_D:
                 free = by[(a_d, l_d)][f'added_{"xy"[ax]}_e_r3'] if (a_d, l_d) in by else np.nan
                 sec = sections.get((a_d, round(l_d, 6)), {}).get('xy'[ax], np.nan)
                 if l_d == max(L_OVER_D):
                     sec = free
-                row = [far[a_d][ax], free, sec, ours(a_d, l_d, 'mayes_davies')[ax],
-                       ours(a_d, l_d, 'segment')[ax], ross_mayes(a_d, l_d)[ax], strip(a_d)[ax]]
+                row = [far[a_d][ax], free, sec, ours(a_d, l_d)[ax], ross_mayes(a_d, l_d)[ax],
+                       strip(a_d)[ax]]
                 print(f'| {a_d} | {l_d} | ' + ' | '.join(fmt(v) for v in row) + ' |')
     print('\n#### Ours / 3D far field - 1 (par, perp, par - perp)\n')
-    print('| a/D | l/D | mayes_davies par | perp | par - perp | segment par | perp | '
-          'par - perp |')
-    print('|---|---|---|---|---|---|---|---|')
+    print('| a/D | l/D | par | perp | par - perp |')
+    print('|---|---|---|---|---|')
     for a_d in depths:
         p3, q3 = far[a_d]
         for l_d in L_OVER_D:
-            cells = []
-            for route in ('mayes_davies', 'segment'):
-                p, q = ours(a_d, l_d, route)
-                cells += [p / p3 - 1, q / q3 - 1, (p - q) / (p3 - q3) - 1]
+            p, q = ours(a_d, l_d)
+            cells = [p / p3 - 1, q / q3 - 1, (p - q) / (p3 - q3) - 1]
             print(f'| {a_d} | {l_d} | ' + ' | '.join(f'{100 * v:+.1f} %' for v in cells)
                   + ' |')
     print('\n#### Mesh convergence (added compliance x E R^3, par / perp)\n')
@@ -155,14 +151,10 @@ def plot(ref):
             ax.plot(dep, free, 'o', color='0.55', ls=styles[l_d], lw=1,
                     label=f'3D free segment L/D = {l_d}')
         for l_d in L_OVER_D:
-            md = [ours(a, l_d, 'mayes_davies')[ax_i] for a in fine]
-            sg = [ours(a, l_d, 'segment')[ax_i] for a in fine]
             rm = [ross_mayes(a, l_d)[ax_i] for a in fine]
-            if ax_i == 1 or l_d == 1.0:
-                ax.plot(fine, md, color='C0', ls=styles[l_d],
-                        label=f'ours mayes_davies l/D = {l_d}' if ax_i == 1 else
-                        'ours mayes_davies (any l)')
-            ax.plot(fine, sg, color='C1', ls=styles[l_d], label=f'ours segment l/D = {l_d}')
+            if l_d == 1.0:
+                ax.plot(fine, [ours(a, l_d)[ax_i] for a in fine], color='C0', lw=2,
+                        label='ours (any l)')
             rm = np.where(np.array(rm) > 0, rm, np.nan)
             ax.plot(fine, rm, color='C3', ls=styles[l_d], label=f'ROSS Mayes l/D = {l_d}')
         ax.plot(fine, [strip(a)[ax_i] for a in fine], color='C2', lw=2,

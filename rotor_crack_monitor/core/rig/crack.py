@@ -19,32 +19,41 @@ Which axis is weakened
     dJ_par, the loss of the second moment about the axis parallel to the front (xi), resists
     bending whose neutral axis is parallel to the front, i.e. deflection along eta (the crack
     depth direction): the eta-z plane. dJ_perp (about eta) weakens deflection along xi, much
-    less (4-25 % of dJ_par for 0.1 <= a/R <= 0.5). In crack axes the element is Nelson's
-    element with I_xz = J0 - dJ_perp (deflection xi) and I_yz = J0 - dJ_par (deflection eta).
+    less (the 3D compliance about it is 5-19 % of c_par for 0.1 <= a/D <= 0.5). In crack
+    axes the element is Nelson's element with I_xz = J0 - dJ_perp (deflection xi) and
+    I_yz = J0 - dJ_par (deflection eta).
 
-Routes from depth to the reductions (``route``)
-    'segment' (A): dJ_par (about the centroidal axis of the remaining area) and dJ_perp of the
-        circle minus the cut segment (research notes 1.3, with arccos(1 - m) in dJ_perp), the
-        crack-face loss spread over the whole element.
-    'mayes_davies' (B, the default): eq 5 read as dJ/J0 / (1 - dJ/J0) * l / R = (1 - nu^2) F,
-        i.e. dJ/J0 = q / (1 + q) with q = (R / l) (1 - nu^2) F(mu), and
-        F(mu) = (pi / 4) c55(a/R), c55 the Dimarogonas-Papadopoulos bending compliance from
-        the strip integral (`papadopoulos_c55`). This is exactly the element of length l whose
-        extra end rotation under a moment equals the crack's local compliance, so the cracked
-        element's compliance does not depend on the mesh. dJ_perp is dJ_par times the
-        segment ratio dJ_perp / dJ_par (the compliance table's perpendicular coefficients use
-        an unclear convention, research notes 1.2).
-    'mayes_davies_face': eq 5 with the paper's literal wording "F is the fractional change in
-        the second moment of area measured at the crack face", F = segment dJ_par / J0. Kept
-        for comparison only: it is 4x softer in F than the compliance-consistent F at mu = 0.4.
+Depth to the reductions (the crack element; issue 24: checked against 3D elasticity)
+    Eq 5's compliance equivalence about each axis separately: an element of length l whose
+    second moment about an axis is J0 - dJ has the extra end rotation l / (E (J0 - dJ)) -
+    l / (E J0) per unit moment, which equals the crack's local compliance c about that axis
+    when dJ / J0 = q / (1 + q), q = E J0 c / l. So the cracked element carries exactly the
+    crack's compliance whatever its length, about both axes, and the loss converges with
+    the mesh.
+    c_par = c55 (1 - nu^2) / (E R^3), c55 the Dimarogonas-Papadopoulos strip compliance
+        (`papadopoulos_c55`); eq 5's F(mu) = (pi / 4) c55 (`mayes_davies_f`) is this in the
+        paper's form, q = (R / l) (1 - nu^2) F. It is +1.9 .. +5.5 % of the 3D elasticity
+        far field for a/D 0.1..0.5 (docs/crack_model.md).
+    c_perp = r(a/D) c_par, r the ratio perp / par of the 3D far-field compliances
+        (`CRACK3D_*`, from scripts/crack3d, stored in test/data/crack3d), interpolated
+        linearly in a/D with r(0) = 0. Why the 3D ratio: no published formula is close (the
+        strip method's c44 overstates the 3D perp by 26 % at a/D 0.1 up to 3.7x at 0.5, the
+        Papadopoulos table's c44 is half of that by convention), and the rule used before
+        (dJ_perp = dJ_par x the circle-segment ratio) was not compliance-equivalent: -35 ..
+        +129 % of 3D, varying with l. The ratio carries c55's small offset into perp, so the
+        axis difference c_par - c_perp is within the same +2..+6 % of 3D. Linear in a/D
+        because the ratio is smooth and concave (second differences <= 0.015): between the
+        3D points a cubic differs from it by < 2 % of c_perp (tested), and it needs no
+        scipy.interpolate at start-up.
+    The 3D reference is at nu = 0.3; the (1 - nu^2) factor of c55 carries other Poisson
+    ratios (steel 0.27..0.30), as the strip method does.
 
-    Default reason: the paper says the cracked element's "stiffness matrix is expressed in terms
-    of Mayes and Davies (1984) formulae" (eq 5), whose F(mu) curve is not public; F =
-    (pi/4) c55 is the fracture-mechanics F that makes eq 5 an exact compliance equivalence, so
-    the crack's stiffness loss converges with the mesh (test: natural-frequency drop of a
-    simply supported shaft against the rotational-spring solution). Route A overstates the
-    loss by about l / R (l = 22.3 mm = 2.8 R on the paper's rig: dJ_par / J0 = 0.75 against
-    0.50 for mu = 0.4).
+    ``route`` names this model ('compliance', the only one). Earlier routes are refused by
+    name: 'mayes_davies' (the same c_par, the segment-ratio rule for perp), 'segment' (the
+    circle-segment loss on the whole element: its added compliance grows with l, 4-12x the
+    3D value at l = 3 D) and 'mayes_davies_face' (F = segment dJ_par / J0, the paper's
+    literal "change at the crack face", not compliance-consistent). Bags record the route
+    in /rig/info, so a record made with an earlier model says so.
 
 Stiffness
     Kc (12, 12), crack axes: Nelson element with the intact J minus the element with the reduced
@@ -62,8 +71,23 @@ import numpy as np
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
-ROUTES = ('mayes_davies', 'segment', 'mayes_davies_face')
-DEFAULT_ROUTE = 'mayes_davies'
+ROUTES = ('compliance',)
+DEFAULT_ROUTE = 'compliance'
+# earlier routes, refused with the reason (module docstring, docs/crack_model.md)
+REMOVED_ROUTES = {
+    'mayes_davies': 'its perpendicular axis was not compliance-equivalent (-35 .. +129 % of '
+                    '3D elasticity, varying with the element length)',
+    'segment': 'its added compliance grows with the element length (4-12x 3D elasticity at '
+               'l = 3 D)',
+    'mayes_davies_face': 'its F is a geometric ratio, not the crack compliance',
+}
+
+# 3D elasticity far-field added compliances x E R^3 at nu = 0.3 (open crack, L/D = 3 segment,
+# Richardson-extrapolated; scripts/crack3d/crack3d_reference.py, stored in
+# test/data/crack3d/crack3d_reference.json, which test_crack3d checks these against)
+CRACK3D_A_OVER_D = (0.1, 0.2, 0.3, 0.4, 0.5)
+CRACK3D_PAR_E_R3 = (0.12685, 0.62533, 1.6347, 3.4894, 6.9575)
+CRACK3D_PERP_E_R3 = (0.0068811, 0.066131, 0.23881, 0.60287, 1.2945)
 MAX_DEPTH = 0.5  # mu = a / (2 R); the strip compliance is singular beyond half the diameter
 
 # Element-local (0..11) indices of the 8 lateral DOFs, node-major [x, y, alpha, beta] x 2
@@ -183,26 +207,73 @@ def segment_moments(depth: float, radius_m: float) -> SegmentMoments:
     return SegmentMoments(float(area), float(e), float(j0 - i_par), float(j0 - i_perp))
 
 
-def second_moment_losses(depth: float, radius_m: float, element_length_m: float,
-                         poisson_ratio: float, route: str = DEFAULT_ROUTE) -> tuple:
+def perpendicular_ratio(depth: float) -> float:
     """
-    Return (dJ_par, dJ_perp) [m^4] of the cracked element for crack depth mu [-].
+    Return r = c_perp / c_par [-] of an open crack of depth mu = a / (2 R) [-].
 
-    See the module docstring for the routes. Both are 0 for mu = 0.
+    The ratio of the 3D elasticity far-field compliances (`CRACK3D_*`), linear in a/D = mu
+    between the 3D points, r(0) = 0; mu is at most 0.5, the last 3D point.
     """
-    if route not in ROUTES:
-        raise ValueError(f'unknown crack route {route!r} (known: {", ".join(ROUTES)})')
+    _check_depth(depth)
+    a_over_d = (0.0,) + CRACK3D_A_OVER_D
+    ratio = (0.0,) + tuple(p / q for p, q in zip(CRACK3D_PERP_E_R3, CRACK3D_PAR_E_R3))
+    return float(np.interp(depth, a_over_d, ratio))
+
+
+def local_compliances(depth: float, radius_m: float, youngs_modulus_pa: float,
+                      poisson_ratio: float) -> tuple:
+    """
+    Return the open crack's local compliances (c_par, c_perp) [rad/(N m)].
+
+    c_par = c55 (1 - nu^2) / (E R^3) about the axis parallel to the front (the one that opens
+    the crack), c_perp = `perpendicular_ratio` x c_par; depth mu = a / (2 R) [-], R [m],
+    E [Pa]. Module docstring.
+    """
+    _check_depth(depth)
+    c_par = papadopoulos_c55(2.0 * depth) * (1.0 - poisson_ratio**2) \
+        / (youngs_modulus_pa * radius_m**3)
+    return c_par, perpendicular_ratio(depth) * c_par
+
+
+def compliance_equivalent_loss(compliance_rad_per_n_m: float, second_moment_m4: float,
+                               element_length_m: float, youngs_modulus_pa: float) -> float:
+    """
+    Return the loss dJ [m^4] that gives an element of length l [m] the added compliance c.
+
+    dJ / J0 = q / (1 + q), q = E J0 c / l, c [rad/(N m)], J0 [m^4], E [Pa]: the element's extra
+    end rotation under a pure moment, l / (E (J0 - dJ)) - l / (E J0), is then c whatever l is.
+    """
+    q = youngs_modulus_pa * second_moment_m4 * compliance_rad_per_n_m / element_length_m
+    return second_moment_m4 * q / (1.0 + q)
+
+
+def check_route(route: str) -> None:
+    """Raise ValueError for a route that is not the crack model's, naming why if removed."""
+    if route in ROUTES:
+        return
+    if route in REMOVED_ROUTES:
+        raise ValueError(f'crack route {route!r} was removed: {REMOVED_ROUTES[route]}; the '
+                         f'crack model is {DEFAULT_ROUTE!r} (docs/crack_model.md)')
+    raise ValueError(f'unknown crack route {route!r} (known: {", ".join(ROUTES)})')
+
+
+def second_moment_losses(depth: float, radius_m: float, element_length_m: float,
+                         youngs_modulus_pa: float, poisson_ratio: float,
+                         route: str = DEFAULT_ROUTE) -> tuple:
+    """
+    Return (dJ_par, dJ_perp) [m^4] of the element of length l [m] holding a crack of depth mu.
+
+    Each the compliance-equivalent loss of `local_compliances` (module docstring); both are 0
+    for mu = 0. R [m], E [Pa].
+    """
+    check_route(route)
     _check_depth(depth)
     if depth == 0.0:
         return 0.0, 0.0
-    seg = segment_moments(depth, radius_m)
-    if route == 'segment':
-        return seg.loss_parallel_m4, seg.loss_perpendicular_m4
     j0 = np.pi * radius_m**4 / 4.0
-    f = mayes_davies_f(depth) if route == 'mayes_davies' else seg.loss_parallel_m4 / j0
-    q = radius_m / element_length_m * (1.0 - poisson_ratio**2) * f
-    loss_par = j0 * q / (1.0 + q)
-    return loss_par, loss_par * seg.loss_perpendicular_m4 / seg.loss_parallel_m4
+    return tuple(compliance_equivalent_loss(c, j0, element_length_m, youngs_modulus_pa)
+                 for c in local_compliances(depth, radius_m, youngs_modulus_pa,
+                                            poisson_ratio))
 
 
 def breathing(angle_rad, phase_rad: float = 0.0):
@@ -308,7 +379,7 @@ def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,
     phase_rad : float
         Crack phase [rad] relative to the shaft angle (module docstring).
     route : str
-        'mayes_davies' (default), 'segment' or 'mayes_davies_face'.
+        'compliance', the crack model (module docstring).
 
     """
     n_el = model.config.shaft.n_elements
@@ -326,8 +397,10 @@ def crack_stiffness(model, element: int, depth: float, phase_rad: float = 0.0,
                          f'{segment.inner_diameter_m:g} m): the crack model is that of a '
                          'solid circular section')
     radius = 0.5 * segment.outer_diameter_m
-    loss_par, loss_perp = second_moment_losses(
-        depth, radius, length, model.config.materials[segment.material].poisson_ratio, route)
+    material = model.config.materials[segment.material]
+    loss_par, loss_perp = second_moment_losses(depth, radius, length,
+                                               material.youngs_modulus_pa,
+                                               material.poisson_ratio, route)
     j0 = section.second_moment_m4
     intact = elements.shaft_element_stiffness(section, length)
     cracked = elements.shaft_element_stiffness(section, length,

@@ -5,7 +5,7 @@ Added bending compliance of a cracked element, ours and the published ones (issu
 
 Pure numerics for the comparison with the 3D elasticity reference
 (``scripts/crack3d/crack3d_reference.py``, stored in ``test/data/crack3d/``); nothing here is
-used by the simulator.
+used by the simulator (the crack element itself, with its 3D table, is `crack.py`).
 
 Added compliance
     The extra end-to-end rotation per unit pure end moment [rad/(N m)] of the cracked element
@@ -63,8 +63,8 @@ def papadopoulos_c45(depth_over_radius: float) -> float:
                                 * crack.tada_f1(s) * crack.tada_f2(s))
 
 
-def local_compliance(depth: float, radius_m: float, youngs_modulus_pa: float,
-                     poisson_ratio: float, full_width: bool = True) -> tuple:
+def strip_compliances(depth: float, radius_m: float, youngs_modulus_pa: float,
+                      poisson_ratio: float, full_width: bool = True) -> tuple:
     """
     Return the strip-method local compliances (c_par, c_perp) [rad/(N m)] of an open crack.
 
@@ -100,13 +100,13 @@ def element_added_compliance(depth: float, radius_m: float, element_length_m: fl
     Return our cracked element's added compliance (par, perp) [rad/(N m)] under a pure moment.
 
     The element is what `crack.crack_stiffness` builds: K0 - steering Kc, Kc the loss of the
-    fully open crack (dJ_par, dJ_perp of ``route``), steering f in [0, 1] (1 fully open).
+    fully open crack (`crack.second_moment_losses`), steering f in [0, 1] (1 fully open).
     Computed from the element stiffness (node a clamped, unit moment at node b), so the
     Timoshenko shear parameter is in it.
     """
     section = _solid_section(radius_m, youngs_modulus_pa, poisson_ratio, shear_deformation)
     loss_par, loss_perp = crack.second_moment_losses(depth, radius_m, element_length_m,
-                                                     poisson_ratio, route)
+                                                     youngs_modulus_pa, poisson_ratio, route)
     j0 = section.second_moment_m4
     intact = elements.shaft_element_stiffness(section, element_length_m)
     reduced = elements.shaft_element_stiffness(section, element_length_m,
@@ -121,18 +121,6 @@ def beam_added_compliance(loss_m4: float, second_moment_m4: float, element_lengt
     """Return l / (E (J0 - dJ)) - l / (E J0) [rad/(N m)], the closed form of the above."""
     return (element_length_m / (youngs_modulus_pa * (second_moment_m4 - loss_m4))
             - element_length_m / (youngs_modulus_pa * second_moment_m4))
-
-
-def compliance_equivalent_loss(compliance_rad_per_n_m: float, second_moment_m4: float,
-                               element_length_m: float, youngs_modulus_pa: float) -> float:
-    """
-    Return the loss dJ [m^4] that gives an element of length l the added compliance c.
-
-    dJ / J0 = q / (1 + q), q = E J0 c / l (the inverse of `beam_added_compliance`); with a
-    length-independent c the element's added compliance is mesh-independent about that axis.
-    """
-    q = youngs_modulus_pa * second_moment_m4 * compliance_rad_per_n_m / element_length_m
-    return second_moment_m4 * q / (1.0 + q)
 
 
 def ross_mayes_added_compliance(depth: float, radius_m: float, element_length_m: float,

@@ -608,7 +608,7 @@ class AsymmetryStiffness:
         dofs = model.element_dofs(element)[lat8]
         self.lateral_index = np.searchsorted(model.lateral_dofs, dofs)
         self._crack = crack_mod.CrackStiffness(
-            element=self.element, depth=0.0, phase_rad=self.phase_rad, route='segment',
+            element=self.element, depth=0.0, phase_rad=self.phase_rad, route='asymmetry',
             loss_parallel_m4=j0 * relative_difference, loss_perpendicular_m4=0.0, kc12=kc12,
             kc8=self.kc8, dofs=dofs, lateral_index=self.lateral_index)
         # kc8 = V L V' has rank 2 (bending in one plane); T(psi) V = [V, J V] [cos I; sin I],

@@ -76,14 +76,16 @@ class CrackSpec:
     phase_rad: float = field(default=0.0, metadata={
         'doc': 'crack phase [rad]: f = (1 - cos(phi - phase))/2, open at phi = phase + pi'})
     route: str = field(default=crack_mod.DEFAULT_ROUTE, metadata={
-        'doc': "depth-to-stiffness route: 'mayes_davies', 'segment', 'mayes_davies_face'"})
+        'doc': 'crack model: compliance (compliance-equivalent on both axes, checked '
+               'against 3D elasticity; docs/crack_model.md)'})
 
     def __post_init__(self):
         """Check the ranges, the route name and the element number's lower bound."""
         config_mod.check_fields(self)
-        if self.route not in crack_mod.ROUTES:
-            raise ConfigError(f'route: unknown {self.route!r} (known: '
-                              f'{", ".join(crack_mod.ROUTES)})')
+        try:
+            crack_mod.check_route(self.route)
+        except ValueError as exc:
+            raise ConfigError(f'route: {exc}') from None
         if self.element < 1:
             raise ConfigError(f'element: {self.element} is not an element number (>= 1)')
 
