@@ -14,8 +14,12 @@ import json
 import math
 import pathlib
 
+import numpy as np
 import pytest
 
+from rotor_crack_monitor.core.model import elements
+from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.rig import crack
 from rotor_crack_monitor.core.rig import crack_compliance as cc
 
@@ -217,3 +221,30 @@ def test_3d_free_segment_end_effect_decreases_with_length():
         for ax in ('x', 'y'):
             values = [by[(a_d, ld)][f'added_{ax}_e_r3'] for ld in (0.3, 1.0, 3.0)]
             assert values[0] > values[1] > 0.99 * values[2]
+
+
+def test_ross_mayes_loss_on_our_element_has_ross_added_compliance():
+    # ROSS's breathing Mayes element rebuilt as a loss on the paper rig's element 16 (open,
+    # psi = pi): its pure-moment added compliance is ROSS's (stored oracle, other diameter
+    # and length, so compared per 1/(E R^3) through the same reconstruction at this l/D)
+    model = build_model(load_rig())
+    segment = model.config.shaft.section_of(16)
+    r = 0.5 * segment.outer_diameter_m
+    material = model.config.materials[segment.material]
+    length = model.element_length(16)
+    section = model.element_section(16)
+    intact = elements.shaft_element_stiffness(section, length)
+    for a_d in (0.1, 0.3, 0.5):
+        ross = cc.RossMayesCrack(model, 16, a_d)
+        k = intact.copy()
+        k[np.ix_(crack.LATERAL_LOCAL, crack.LATERAL_LOCAL)] -= ross.loss(math.pi)
+        added = tuple(cc._tip_rotation(k, ax) - cc._tip_rotation(intact, ax)
+                      for ax in ('par', 'perp'))
+        expected = cc.ross_mayes_added_compliance(a_d, r, length, material.youngs_modulus_pa,
+                                                  material.poisson_ratio)
+        assert added == pytest.approx(expected, rel=1e-6)
+        # closed at psi = 0; at psi = pi / 2 the planes swap their losses
+        assert not np.any(ross.loss(0.0))
+        half = ross.loss(0.5 * math.pi)
+        dkx, dky = ross.tip_losses
+        assert half[0, 0] == pytest.approx(0.5 * dky) and half[1, 1] == pytest.approx(0.5 * dkx)

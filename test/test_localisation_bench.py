@@ -82,12 +82,15 @@ def test_summary_rates_are_fractions_of_the_cases(result):
 def test_annotate_and_threshold_logic_on_synthetic_rows():
     """Quantile thresholds, detection gating, within-one and confident-wrong flags."""
     def row(depth, element, stat, located, conf=0.9, amb=''):
+        # 22.3 mm elements: element e's midpoint at (e - 0.5) x 22.3 mm
         r = {'speed_hz': 27.0, 'window_s': 2.0, 'depth': depth, 'element': element,
-             'seed': 1, 'region': bench_mod.region(element, bench_mod.BenchSettings())}
+             'seed': 1, 'region': bench_mod.region(element, bench_mod.BenchSettings()),
+             'position_m': (element - 0.5) * 0.0223}
         for st in bench_mod.STATISTICS:
             r[f'stat_{st}'] = stat
         for n in bench_mod.LOCALISERS:
-            r.update({f'{n}_element': located, f'{n}_confidence': conf, f'{n}_ambiguous': amb})
+            r.update({f'{n}_element': located, f'{n}_confidence': conf, f'{n}_ambiguous': amb,
+                      f'{n}_position_m': (located - 0.5) * 0.0223})
         return r
     rows = [row(0.0, 0, float(i), 1) for i in range(100)]
     rows += [row(0.4, 16, 1e3, 17), row(0.4, 16, 1e3, 20), row(0.4, 16, 1e3, 20, amb='20'),
@@ -101,6 +104,11 @@ def test_annotate_and_threshold_logic_on_synthetic_rows():
     assert not weak['detected_glrt'] and not weak['matched_within1']
     summ = [s for s in bench_mod.summary_table(rows) if s['region'] == 'all'][0]
     assert summ['cases'] == 4 and summ['matched_within1'] == pytest.approx(0.25)
+    # errors in metres over the 3 detected cases: 1, 4 and 4 elements off
+    assert near['matched_error_m'] == pytest.approx(0.0223)
+    assert weak['matched_error_m'] != weak['matched_error_m']  # not detected: NaN
+    assert summ['matched_error_m_median'] == pytest.approx(4 * 0.0223)
+    assert summ['matched_error_m_p90'] == pytest.approx(4 * 0.0223)
 
 
 def test_regions_follow_each_rotors_bearings():

@@ -29,6 +29,13 @@ the three probe pairs; `--static-force-n F --force-node N` adds a constant downw
 (an AMB's or a loading device's static load) at a node: a breathing crack's 2X grows with
 the static bending moment at the crack, which the load raises (the observers know the force,
 it is an input).
+
+Location error in metres: each noise level's row carries the element the matched fit
+prefers noise-free (the smallest noncentrality) and its distance from the crack [m].
+`--compare-crack-model ross_mayes` puts ROSS 2.3's breathing Mayes element
+(`core.rig.crack_compliance.RossMayesCrack`) in the same rotor too: its probe 2X over ours,
+whether it is detected, where the same localiser puts it and how far that is from where it
+puts ours (issue 24: the localiser's robustness to the crack model).
 """
 
 import dataclasses
@@ -48,6 +55,8 @@ def add_arguments(parser):
     parser.add_argument('--rig-config', default='config/compressor.yaml', help='rig YAML')
     parser.add_argument('--config', default='config/compressor_monitor.yaml',
                         help='monitor YAML')
+    parser.add_argument('--candidate-span', default=None, choices=('shaft', 'between_bearings'),
+                        help="elements a crack is looked for in (default the monitor's)")
     parser.add_argument('--sample-rate-hz', type=float, default=None,
                         help="probe sample rate [Hz] (default the monitor's)")
     parser.add_argument('--depth', type=float, default=0.4, help='crack depth mu (0.4)')
@@ -62,19 +71,23 @@ def add_arguments(parser):
                         help='constant downward force at --force-node [N] (0)')
     parser.add_argument('--force-node', type=int, default=None,
                         help="node of the static force (default: the rig's exciter)")
+    parser.add_argument('--compare-crack-model', default=None, choices=('ross_mayes',),
+                        help="also put ROSS's Mayes crack in each element and compare")
     parser.add_argument('--json', default=None, help='also write the table to this JSON file')
 
 
-def probe_harmonics(model, loads, crack, speed_rad_s, orders, static_force=None):
+def probe_harmonics(model, loads, crack, speed_rad_s, orders, static_force=None, blocks=()):
     """
     Return ({k: (2P,) complex [m]} with y(t) = Re(y_k e^{i k phi}), the (2P,) mean [m]).
 
-    `static_force` (n_dof,) [N]: a constant load added to gravity, or None.
+    `static_force` (n_dof,) [N]: a constant load added to gravity, or None. `blocks`: other
+    angle-dependent losses (`harmonic.rig_steady_state`), e.g. another crack model.
     """
     from rotor_crack_monitor.core.rig.harmonic import rig_steady_state
 
     extra = None if static_force is None else {0: static_force}
-    ss = rig_steady_state(model, loads, crack, speed_rad_s, extra_forcing=extra)
+    ss = rig_steady_state(model, loads, crack, speed_rad_s, extra_forcing=extra,
+                          blocks=blocks)
     t = np.arange(N_PHASE) / N_PHASE * 2.0 * np.pi / speed_rad_s
     # the gravity/unbalance family only: the exciter's tones are not shaft harmonics
     x = ss.families[0].displacement(t)
@@ -103,6 +116,67 @@ def evaluate(matched, y, sigma_p, n_samples, false_alarm_rate, likelihood_ratio)
     return lam, energy, threshold, 2.0 * np.log(1.0 / likelihood_ratio)
 
 
+def _judge(matched, y, element, sigma, n_samples, record_s, false_alarm_rate) -> dict:
+    """
+    Return one crack's expected detection and location at one noise level.
+
+    statistic / threshold / detected / margin / rival / located (within one element) as the
+    module docstring says; located_element, the element the fit prefers noise-free, its
+    located_position_m [m] and error_m [m], its distance from the crack; the record lengths
+    [s] that would detect / locate it (statistics grow like the record).
+    """
+    lam, energy, thr, gap = evaluate(matched, y, sigma, n_samples, false_alarm_rate,
+                                     matched.settings.ambiguity_likelihood_ratio)
+    elements = matched.elements
+    i = list(elements).index(element)
+    stat = energy - lam[i]
+    far = np.abs(elements - element) > 1
+    j = int(np.argmin(np.where(far, lam, np.inf)))
+    margin = float(lam[j] - lam[i])
+    best = int(np.argmin(lam))
+    return {'statistic': stat, 'threshold': thr, 'detected': bool(stat > thr),
+            'margin': margin, 'rival': int(elements[j]),
+            'located': bool(stat > thr and margin > gap),
+            'located_element': int(elements[best]),
+            'located_position_m': float(matched.positions[best]),
+            'error_m': float(abs(matched.positions[best] - matched.positions[i])),
+            'detect_needed_s': record_s * thr / stat if stat > 0 else np.inf,
+            'locate_needed_s': record_s * gap / margin if margin > 0 else np.inf}
+
+
+def _print_model_comparison(rows, names):
+    """Print ROSS's Mayes crack against ours, per element, and the location shift [mm]."""
+    print('  ROSS Mayes crack in the same element (2X ours / ROSS: min..max over the probes;'
+          ' at: where the matched fit puts it noise-free; shift: from where it puts ours)')
+    print(f'  {"el":>3} {"2X ours/ROSS":>16}'
+          + ''.join(f' | {n:>14}: {"T/thr":>8} det {"at":>3} {"shift mm":>8}' for n in names))
+    for r in rows:
+        ratio = np.array(r['amp_2x_m']) / np.maximum(np.array(r['ross_mayes_amp_2x_m']),
+                                                     1e-300)
+        line = f'  {r["element"]:>3} {ratio.min():7.3g}..{ratio.max():<8.3g}'
+        for n in names:
+            o = r[n]['ross_mayes']
+            shift = _shift_m(r, n)
+            line += (f' | {"":>14}  {o["statistic"] / o["threshold"]:8.3g}  '
+                     f'{"y" if o["detected"] else "n"} {o["located_element"]:>3} '
+                     f'{1e3 * shift:8.1f}')
+        print(line)
+    for n in names:
+        shift = np.array([_shift_m(r, n) for r in rows])
+        moved = [r['element'] for r in rows
+                 if r[n]['ross_mayes']['located_element'] != r[n]['located_element']]
+        det = sum(r[n]['ross_mayes']['detected'] for r in rows)
+        print(f"  {n}: ROSS's crack detected {det}/{len(rows)}; the location moves in "
+              f'{len(moved)}/{len(rows)} elements {moved}, by median {1e3 * np.median(shift):.1f}'
+              f' mm, max {1e3 * shift.max():.1f} mm')
+
+
+def _shift_m(row, name) -> float:
+    """Distance [m] between where the fit puts ROSS's crack and ours (noise-free)."""
+    return abs(row[name]['ross_mayes']['located_position_m']
+               - row[name]['located_position_m'])
+
+
 def run(args):
     """Print one row per candidate element and noise level; return 0."""
     from rotor_crack_monitor.benchmarks import common
@@ -115,6 +189,7 @@ def run(args):
     from rotor_crack_monitor.core.monitor.settings import load_monitor
     from rotor_crack_monitor.core.monitor.settings import monitor_candidates
     from rotor_crack_monitor.core.rig import crack as crack_mod
+    from rotor_crack_monitor.core.rig.crack_compliance import RossMayesCrack
     from rotor_crack_monitor.core.rig.loads import AmbExcitation
     from rotor_crack_monitor.core.rig.loads import RigLoads
 
@@ -122,6 +197,8 @@ def run(args):
     started = time.monotonic()
     rig = load_rig(args.rig_config)
     monitor = load_monitor(args.config)
+    if args.candidate_span:
+        monitor = dataclasses.replace(monitor, candidate_span=args.candidate_span)
     if args.probe_nodes:
         nodes = [int(n) for n in args.probe_nodes.split(',')]
         if len(nodes) != len(rig.probes):
@@ -164,29 +241,25 @@ def run(args):
         row = {'element': int(e), 'z_m': float(matched.positions[
             list(matched.elements).index(e)]),
                'amp_2x_m': np.abs(y[2]).tolist(), 'amp_3x_m': np.abs(y[3]).tolist()}
+        other = None
+        if args.compare_crack_model:
+            other, _ = probe_harmonics(model, loads, None, omega, orders, static,
+                                       blocks=[RossMayesCrack(model, int(e), args.depth)])
+            row['ross_mayes_amp_2x_m'] = np.abs(other[2]).tolist()
         for name, sigma in levels.items():
-            lam, energy, thr, gap = evaluate(matched, y, sigma, n_samples,
-                                             monitor.detector.false_alarm_rate,
-                                             matched.settings.ambiguity_likelihood_ratio)
-            i = list(matched.elements).index(e)
-            stat = energy - lam[i]
-            far = np.abs(matched.elements - e) > 1
-            j = int(np.argmin(np.where(far, lam, np.inf)))
-            margin = float(lam[j] - lam[i])
-            row[name] = {
-                'statistic': stat, 'threshold': thr, 'detected': bool(stat > thr),
-                'margin': margin, 'rival': int(matched.elements[j]),
-                'located': bool(stat > thr and margin > gap),
-                # statistics grow like the record length
-                'detect_needed_s': args.record_s * thr / stat if stat > 0 else np.inf,
-                'locate_needed_s': args.record_s * gap / margin if margin > 0 else np.inf}
+            row[name] = _judge(matched, y, e, sigma, n_samples, args.record_s,
+                               monitor.detector.false_alarm_rate)
+            if other is not None:
+                row[name]['ross_mayes'] = _judge(matched, other, e, sigma, n_samples,
+                                                 args.record_s,
+                                                 monitor.detector.false_alarm_rate)
         rows.append(row)
     names = list(levels)
     # the 2X amplitude of each pair's first (x) probe [m]
     print(f'  {"el":>3} {"z [m]":>6}'
           + ''.join(f' {"2X " + pair.name:>10.10}' for pair in rig.probes)
-          + ''.join(f' | {n:>14}: {"T/thr":>8} {"margin":>8} det loc {"need_s":>8}'
-                    for n in names))
+          + ''.join(f' | {n:>14}: {"T/thr":>8} {"margin":>8} det loc {"need_s":>8} '
+                    f'{"at":>3} {"err mm":>6}' for n in names))
     for r in rows:
         a2 = r['amp_2x_m']
         line = f'  {r["element"]:>3} {r["z_m"]:6.3f}' + ''.join(f' {a:10.2e}' for a in a2[::2])
@@ -195,14 +268,27 @@ def run(args):
             need = max(v['detect_needed_s'], v['locate_needed_s'])
             line += (f' | {"":>14}  {v["statistic"] / v["threshold"]:8.3g} '
                      f'{v["margin"]:8.3g}  {"y" if v["detected"] else "n"}   '
-                     f'{"y" if v["located"] else "n"} {need:8.3g}')
+                     f'{"y" if v["located"] else "n"} {need:8.3g} '
+                     f'{v["located_element"]:>3} {1e3 * v["error_m"]:6.1f}')
         print(line)
+    if args.compare_crack_model:
+        _print_model_comparison(rows, names)
+    # the record at which 95 % of the elements are detected / located: the statistics grow
+    # like the record, so it is the 95 % order statistic of the elements' needed lengths
+    k95 = int(np.ceil(0.95 * len(rows))) - 1
     for n in names:
         det = [r['element'] for r in rows if r[n]['detected']]
         loc = [r['element'] for r in rows if r[n]['located']]
+        need_det = sorted(r[n]['detect_needed_s'] for r in rows)[k95]
+        need_loc = sorted(max(r[n]['detect_needed_s'], r[n]['locate_needed_s'])
+                          for r in rows)[k95]
+        err = np.array([r[n]['error_m'] for r in rows])
         print(f'  {n}: detected {len(det)}/{len(rows)}, located within one element '
               f'{len(loc)}/{len(rows)}; not located: '
-              f'{[r["element"] for r in rows if not r[n]["located"]]}')
+              f'{[r["element"] for r in rows if not r[n]["located"]]}; record for 95 % of '
+              f'the elements: detected {need_det:.3g} s, located {need_loc:.3g} s; '
+              f'noise-free location error median {1e3 * np.median(err):.1f} mm, max '
+              f'{1e3 * err.max():.1f} mm')
     print(f'  {time.monotonic() - started:.1f} s wall')
     if args.json:
         # a crack no record length reveals (statistic or margin <= 0): needed_s null

@@ -226,6 +226,7 @@ def _evaluate(ctx, rec, bench, noise_free=False) -> dict:
             'baseline': ctx['base'].locate(coef, True)}
     for name, loc in locs.items():
         row[f'{name}_element'] = int(loc.top_element)
+        row[f'{name}_position_m'] = float(loc.position_m)
         row[f'{name}_confidence'] = float(loc.confidence)
         row[f'{name}_ambiguous'] = ' '.join(str(e) for e in loc.ambiguous)
     if noise_free:
@@ -241,9 +242,11 @@ def run_job(job) -> list:
     bench = job['bench']
     ctx = _context(job['speed_hz'], job['window_s'], job['noise_m'], bench)
     rec = _simulate(ctx, job['element'], job['depth'], job['window_s'], bench)
+    nodes = ctx['model'].node_positions_m
     base = {'speed_hz': job['speed_hz'], 'window_s': job['window_s'],
             'element': job['element'], 'depth': job['depth'], 'noise_m': job['noise_m'],
-            'region': region(job['element'], bench)}
+            'region': region(job['element'], bench),
+            'position_m': 0.5 * float(nodes[job['element'] - 1] + nodes[job['element']])}
     rows = []
     if job.get('noise_free'):
         rows.append(dict(base, seed=-1, **_evaluate(ctx, rec, bench, noise_free=True)))
@@ -362,7 +365,12 @@ def thresholds(rows, false_alarm: float) -> dict:
 
 
 def annotate(rows, thr: dict) -> list:
-    """Add detected_<stat>, and per localiser located / within1 / confident_wrong, to rows."""
+    """
+    Add detected_<stat>, and per localiser top1 / within1 / confident_wrong / error_m, to rows.
+
+    error_m [m]: |located position - crack element's midpoint| of a detected case (the
+    element midpoints; the paper localiser's nodes), NaN when not detected.
+    """
     for r in rows:
         key = (r['speed_hz'], r['window_s'])
         for st in STATISTICS:
@@ -372,6 +380,8 @@ def annotate(rows, thr: dict) -> list:
             el = r[f'{name}_element']
             r[f'{name}_top1'] = bool(det and el == r['element'])
             r[f'{name}_within1'] = bool(det and abs(el - r['element']) <= 1)
+            r[f'{name}_error_m'] = (abs(float(r[f'{name}_position_m']) - r['position_m'])
+                                    if det else float('nan'))
             r[f'{name}_confident_wrong'] = bool(det and abs(el - r['element']) > 1
                                                 and r[f'{name}_confidence'] >= 0.5
                                                 and not r[f'{name}_ambiguous'])
@@ -405,6 +415,11 @@ def summary_table(rows) -> list:
                     np.mean([r[f'{name}_within1'] for r in det]) if det else float('nan'))
                 line[f'{name}_ambiguous'] = np.mean([bool(r[f'{name}_ambiguous'])
                                                      for r in det]) if det else float('nan')
+                errors = [r[f'{name}_error_m'] for r in det]
+                line[f'{name}_error_m_median'] = (float(np.median(errors)) if det
+                                                  else float('nan'))
+                line[f'{name}_error_m_p90'] = (float(np.quantile(errors, 0.9)) if det
+                                               else float('nan'))
             out.append(line)
     return out
 
@@ -490,23 +505,31 @@ def _pct(x) -> str:
     return '-' if x != x else f'{100 * x:.0f}'
 
 
+def _mm(median_m, p90_m) -> str:
+    return '-' if median_m != median_m else f'{1e3 * median_m:.0f} / {1e3 * p90_m:.0f}'
+
+
 def markdown_table(summary: list) -> str:
     """
     Markdown of the summary, rates in percent.
 
     det X: detection rate of statistic X at 1 % false alarms; L w1 / top1: located within one
     element / exactly (detected by L's detector), over all cases; L cw: confident wrong
-    (detected, more than one element off, confidence >= 0.5, not flagged ambiguous).
+    (detected, more than one element off, confidence >= 0.5, not flagged ambiguous); L err
+    mm: median / 90 % quantile of the distance [mm] from the located position to the crack's
+    element midpoint over the detected cases.
     """
     cols = [(f'det {st}', f'det_{st}') for st in STATISTICS]
     for name in LOCALISERS:
         cols.append((f'{name} w1', f'{name}_within1'))
         if name.startswith('matched'):
             cols += [(f'{name} top1', f'{name}_top1'), (f'{name} cw', f'{name}_confident_wrong')]
+        cols.append((f'{name} err mm', f'{name}_error_m'))
     head = '| speed Hz | window s | depth | region | cases | ' + ' | '.join(c for c, _ in cols)
     lines = [head + ' |', '|' + '|'.join(['---'] * (5 + len(cols))) + '|']
     for s in summary:
-        vals = ' | '.join(_pct(s[k]) for _, k in cols)
+        vals = ' | '.join(_mm(s[k + '_median'], s[k + '_p90']) if k.endswith('_error_m')
+                          else _pct(s[k]) for _, k in cols)
         lines.append(f"| {s['speed_hz']:g} | {s['window_s']:g} | {s['depth']:g} | "
                      f"{s['region']} | {s['cases']} | {vals} |")
     return '\n'.join(lines) + '\n'
@@ -653,6 +676,8 @@ def headline(summary) -> dict:
         for name in LOCALISERS:
             out[f'{name}_within1_mu0.4_27hz_between_{w_s:g}s'] = get(27.0, w_s, 0.4, 'between',
                                                                      f'{name}_within1')
+            out[f'{name}_error_m_median_mu0.4_27hz_between_{w_s:g}s'] = get(
+                27.0, w_s, 0.4, 'between', f'{name}_error_m_median')
         for st in STATISTICS:
             out[f'det_{st}_mu0.2_27hz_{w_s:g}s'] = get(27.0, w_s, 0.2, 'all', f'det_{st}')
             out[f'det_{st}_mu0.2_18.5hz_{w_s:g}s'] = get(18.5, w_s, 0.2, 'all', f'det_{st}')
@@ -750,7 +775,8 @@ def run(args):
     print(markdown_table(info['summary']))
     for k, v in info['headline'].items():
         if v == v:
-            print(f'  {k:<45s} {100 * v:5.1f} %')
+            print(f'  {k:<52s} {1e3 * v:5.1f} mm' if '_error_m_' in k
+                  else f'  {k:<52s} {100 * v:5.1f} %')
     print(f'  noise std [m]: {info["noise_m"]}')
     print(f'  wrote {args.out}/ in {elapsed:.0f} s ({bench.workers} workers)')
     return 0

@@ -158,3 +158,66 @@ def ross_mayes_added_compliance(depth: float, radius_m: float, element_length_m:
     perp = rotation(kc[0, 0], ko[0, 3], ko[3, 3]) - intact   # x-z plane, beta, c44
     par = rotation(kc[1, 1], ko[1, 2], ko[2, 2]) - intact    # y-z plane, alpha, c55
     return float(par), float(perp)
+
+
+class RossMayesCrack:
+    """
+    ROSS 2.3's breathing Mayes crack element, as an angle-dependent loss on our element.
+
+    For comparing crack models on one rotor (`bench crack-model`), never for simulating: it
+    fails the 3D check (module docstring). ROSS's construction (``Crack.mayes`` and
+    ``_compute_crack_stiffnes_gasch_mayes``): the rotating-frame tip stiffnesses
+    ke = ko - f dk_x, kn = ko - f dk_y, f = (1 - cos psi) / 2, dk_x = Ko[0,0] - Kc[0,0] (c44),
+    dk_y = Ko[1,1] - Kc[1,1] (c55), are turned to fixed axes, T' diag(ke, kn) T, and only the
+    diagonal of that is kept: each plane's tip translational stiffness is lowered by
+    dk_x(psi) = f (cos^2 psi dk_x + sin^2 psi dk_y) in x-z and dk_y(psi) = f (sin^2 psi dk_x +
+    cos^2 psi dk_y) in y-z. In element DOFs the loss is dk_x(psi) t t' + dk_y(psi) s s', t and
+    s the cantilever tip deflections x_b - x_a - l beta_a and y_b - y_a + l alpha_a (ROSS's
+    Toxy, Toyz; beta = dx/dz, alpha = -dy/dz, as ours). psi = phi - phase; closed at psi = 0
+    and open at pi with c55 on y, as our crack (`crack.py`).
+
+    Attributes: ``element``, ``depth``, ``phase_rad``, ``lateral_index`` (8,) into the
+    model's lateral DOFs, ``tip_losses`` (dk_x, dk_y) [N/m] of the open crack.
+    """
+
+    def __init__(self, model, element: int, depth: float, phase_rad: float = 0.0):
+        """Build the loss for `element` (1-based) of `model` with a crack of depth mu [-]."""
+        crack._check_depth(depth)
+        segment = model.config.shaft.section_of(element)
+        material = model.config.materials[segment.material]
+        radius = 0.5 * segment.outer_diameter_m
+        length = model.element_length(element)
+        e, nu = material.youngs_modulus_pa, material.poisson_ratio
+        section = model.element_section(element)
+        ie = section.second_moment_m4
+        phi = section.shear_parameter(length, ie)
+        co1, co2, co3 = length**3 * (1.0 + phi / 4.0) / 3.0, length**2 / 2.0, length
+        co = np.array([[co1, 0.0, 0.0, co2], [0.0, co1, -co2, 0.0],
+                       [0.0, -co2, co3, 0.0], [co2, 0.0, 0.0, co3]]) / (e * ie)
+        scale = (1.0 - nu**2) / (e * radius**3)
+        m = 2.0 * depth
+        cc = co.copy()
+        cc[2:, 2:] += scale * np.array([[crack.papadopoulos_c55(m), papadopoulos_c45(m)],
+                                        [papadopoulos_c45(m), papadopoulos_c44(m)]])
+        ko, kc = np.linalg.inv(co), np.linalg.inv(cc)
+        self.element, self.depth, self.phase_rad = int(element), float(depth), float(phase_rad)
+        self.tip_losses = (float(ko[0, 0] - kc[0, 0]), float(ko[1, 1] - kc[1, 1]))
+        # lateral order [x_a, y_a, alpha_a, beta_a, x_b, y_b, alpha_b, beta_b]
+        self._t = np.array([-1.0, 0.0, 0.0, -length, 1.0, 0.0, 0.0, 0.0])
+        self._s = np.array([0.0, -1.0, length, 0.0, 0.0, 1.0, 0.0, 0.0])
+        dofs = model.element_dofs(element)[crack.LATERAL_LOCAL]
+        self.lateral_index = np.searchsorted(model.lateral_dofs, dofs)
+
+    @property
+    def is_zero(self) -> bool:
+        """True for a healthy rotor (depth 0)."""
+        return self.depth == 0.0
+
+    def loss(self, angle_rad: float) -> np.ndarray:
+        """Return the (8, 8) stiffness loss [SI] in fixed axes at shaft angle phi [rad]."""
+        psi = angle_rad - self.phase_rad
+        f = 0.5 * (1.0 - np.cos(psi))
+        c2, s2 = np.cos(psi)**2, np.sin(psi)**2
+        dkx, dky = self.tip_losses
+        return (f * (c2 * dkx + s2 * dky) * np.outer(self._t, self._t)
+                + f * (s2 * dkx + c2 * dky) * np.outer(self._s, self._s))
