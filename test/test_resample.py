@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import signal
 
 from test_import_daq import export_csv
 from test_import_daq import write_map
@@ -13,6 +14,7 @@ from test_import_daq import write_map
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor.offline import analyze_record
+from rotor_crack_monitor.core.monitor.resample import bandlimited_at
 from rotor_crack_monitor.core.monitor.resample import rate_ratio
 from rotor_crack_monitor.core.monitor.resample import record_rate_hz
 from rotor_crack_monitor.core.monitor.resample import resample_record
@@ -65,6 +67,58 @@ def test_content_above_the_new_nyquist_is_filtered_not_aliased():
     # 800 Hz at 2560 Hz would alias to 200 Hz at 1000 Hz; the FIR stops it
     rec = resample_record(_tones(2560.0, tones=((800.0, 1e-5, 0.0),)), 1000.0)
     assert np.abs(rec.probes_m[20:-20]).max() < 1e-2 * 1e-5
+
+
+SYNC_RATE = 14400.0 / np.pi   # 32 samples per revolution at 900 rad/s [Hz]: 4583.66
+TONES = ((27.0, 1e-5, 0.3), (81.0, 2e-6, 1.1), (300.0, 1e-6, -0.4))
+
+
+def _closed_form(t, tones=TONES, dc=3e-5):
+    return dc + sum(a * np.cos(2 * np.pi * f * t + p) for f, a, p in tones)
+
+
+@pytest.mark.parametrize('rate_in', [SYNC_RATE, 1000.0 * np.sqrt(2.0), 999.0 + np.pi / 10])
+def test_any_ratio_against_the_closed_form(rate_in):
+    """A sum of sines (and a static offset) at a rate with no fraction to 1 kHz."""
+    t = np.arange(int(6.0 * rate_in)) / rate_in
+    w = 2 * np.pi * 27.0
+    probes = np.column_stack([_closed_form(t)] * 6)
+    rec = RigRecord(t, probes, np.column_stack([np.sin(70 * 2 * np.pi * t)] * 2), w * t,
+                    np.full(t.size, w))
+    with pytest.raises(ValueError, match='not a fraction'):
+        rate_ratio(rate_in, 1000.0)
+    out = resample_record(rec, 1000.0)
+    assert record_rate_hz(out) == pytest.approx(1000.0, rel=1e-12)
+    np.testing.assert_allclose(out.t_s, np.arange(len(out)) / 1000.0, rtol=0, atol=1e-12)
+    assert len(out) == int((t[-1]) * 1000.0) + 1   # the whole span: the 1 kHz record's grid
+    inner = slice(40, len(out) - 40)   # 40 ms: more than the kernel's 16 ms half-width
+    err = np.abs(out.probes_m[:, 0] - _closed_form(out.t_s))[inner]
+    assert err.max() < 1e-4 * 1e-5   # measured 5.4e-10 m at 4583.66 Hz (5.4e-5 of 1e-5 m)
+    np.testing.assert_allclose(out.amb_force_n[inner, 0],
+                               np.sin(70 * 2 * np.pi * out.t_s[inner]), rtol=0, atol=1e-4)
+    np.testing.assert_allclose(out.shaft_angle_rad, w * out.t_s, rtol=1e-13)
+
+
+def test_any_ratio_filters_what_would_alias():
+    """700 Hz at 4583.66 Hz would alias to 300 Hz at 1 kHz: stopped below 1e-4."""
+    t = np.arange(int(4.0 * SYNC_RATE)) / SYNC_RATE
+    t_out = np.arange(3990) / 1000.0
+    y = bandlimited_at(np.cos(2 * np.pi * 700.0 * t), t_out * SYNC_RATE, SYNC_RATE / 1000.0)
+    assert np.abs(y[40:-40]).max() < 1e-4   # measured 2.9e-5
+
+
+def test_windowed_sinc_agrees_with_resample_poly_at_2560_hz():
+    """The two paths of resample_record (another method as the oracle), both to the sines."""
+    rate = 2560.0
+    t = np.arange(int(4.0 * rate)) / rate
+    x = _closed_form(t)
+    t_out = np.arange(4000) / 1000.0
+    poly = signal.resample_poly(x, 25, 64, padtype='line')[:4000]
+    sinc = bandlimited_at(x, t_out * rate, rate / 1000.0)
+    inner = slice(40, -40)
+    assert np.abs(sinc - poly)[inner].max() < 2e-3 * 1e-5
+    assert np.abs(sinc - _closed_form(t_out))[inner].max() < 1e-4 * 1e-5
+    assert np.abs(poly - _closed_form(t_out))[inner].max() < 2e-3 * 1e-5
 
 
 def test_same_rate_is_unchanged_and_uneven_is_an_error():
