@@ -22,7 +22,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!--
     Not expressible as rosdep keys here, installed from PyPI (see requirements.txt):
-    python-control (control), rosbags, mcap, mcap-ros2-support.
+    python-control (control), rosbags, mcap, mcap-ros2-support, npTDMS and pyuff (import-daq's
+    TDMS and UFF 58 readers).
   -->
 
   <test_depend>ament_flake8</test_depend>

@@ -70,6 +70,8 @@ INSTALL_REQUIRES = [
     'matplotlib>=3.11,<4',
     'numba>=0.68,<1',
     'foxglove-sdk>=0.30.3,<0.31',
+    'npTDMS>=1.14,<2',
+    'pyuff>=2.5.8,<3',
 ]
 
 CLI_SCRIPTS = [

@@ -31,30 +31,37 @@ def _pulse(angle, notch_rad, volts=5.0, ramp=0.6, width=1.0):
     return volts * rise * fall
 
 
-def export_csv(record, path, volts_per_m=None):
-    """Write a RigRecord as a DAQ CSV: um (or V), probes at +45/-45 deg, keyphasor, no angle."""
+def export_columns(record, volts_per_m=None):
+    """Return a RigRecord as DAQ channels: um (or V), probes at 45/135 deg, keyphasor."""
     scale = 1.0 / UM if volts_per_m is None else volts_per_m
     cols = {'Time': record.t_s}
     for i in range(3):
         x, y = record.probes_m[:, 2 * i], record.probes_m[:, 2 * i + 1]
-        cols[f'P{i + 1}A'] = (x + y) * SQ * scale     # at +45 deg: x sin45 + y cos45
-        cols[f'P{i + 1}B'] = (y - x) * SQ * scale     # at -45 deg: -x sin45 + y cos45
+        cols[f'P{i + 1}A'] = (x + y) * SQ * scale     # at 45 deg: x cos45 + y sin45
+        cols[f'P{i + 1}B'] = (y - x) * SQ * scale     # at 135 deg: x cos135 + y sin135
     cols['FX'] = record.amb_force_n[:, 0]
     cols['FY'] = record.amb_force_n[:, 1]
     cols['KP'] = _pulse(record.shaft_angle_rad, math.radians(NOTCH_DEG))
+    return cols
+
+
+def export_csv(record, path, volts_per_m=None):
+    """Write a RigRecord as a DAQ CSV (`export_columns`): no angle, a keyphasor instead."""
+    cols = export_columns(record, volts_per_m)
     data = np.column_stack(list(cols.values()))
     np.savetxt(path, data, delimiter=',', header=','.join(cols), comments='', fmt='%.12g')
 
 
 def write_map(path, **changes):
-    """Write the map that matches `export_csv`, with top-level `changes` to daq_map."""
-    m = {'time': {'column': 'Time', 'unit': 's'},
-         'probes': [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'um'}
+    """Write the map that matches `export_csv`, with top-level `changes` (None: drop a key)."""
+    m = {'format': 2, 'time': {'column': 'Time', 'unit': 's'},
+         'probes': [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, 135], 'unit': 'um'}
                     for i in (1, 2, 3)],
          'amb': {'fx': 'FX', 'fy': 'FY', 'unit': 'N'},
          'keyphasor': {'channel': 'KP', 'threshold_v': 2.5, 'edge': 'rising',
                        'notch_angle_deg': NOTCH_DEG}}
     m.update(changes)
+    m = {k: v for k, v in m.items() if v is not None}
     path.write_text(yaml.safe_dump({'daq_map': m}))
     return path
 
@@ -78,17 +85,22 @@ def _synthetic_csv(path, n=600, rate=1000.0, edit=None):
 
 # -- unit tests --------------------------------------------------------------------------------
 def test_rotation_of_a_known_vector():
+    """Angles from +x towards +y, as the rig file's (core.model.config.ProbePair)."""
     x, y = 3.0, 4.0
-    r = daq.probe_rotation([45, -45])
+    r = daq.probe_rotation([45, 135])
     np.testing.assert_allclose(r @ [(x + y) * SQ, (y - x) * SQ], [x, y], rtol=1e-12)
-    # probe at 90 deg reads x, at 0 deg reads y
-    np.testing.assert_allclose(daq.probe_rotation([90, 0]) @ [x, y], [x, y], atol=1e-12)
+    # probe at 0 deg reads x, at 90 deg reads y
+    np.testing.assert_allclose(daq.probe_rotation([0, 90]) @ [x, y], [x, y], atol=1e-12)
     # non-orthogonal pair: 30 deg and -60 deg
     a, b = math.radians(30), math.radians(-60)
-    s = [x * math.sin(a) + y * math.cos(a), x * math.sin(b) + y * math.cos(b)]
+    s = [x * math.cos(a) + y * math.sin(a), x * math.cos(b) + y * math.sin(b)]
     np.testing.assert_allclose(daq.probe_rotation([30, -60]) @ s, [x, y], rtol=1e-12)
     with pytest.raises(daq.DaqError, match='parallel'):
         daq.probe_rotation([45, 225])
+    # the rig file reads a probe the same way: u = x cos(a) + y sin(a)
+    from rotor_crack_monitor.core.model.config import ProbePair
+    pair = ProbePair(name='p', node=1, angles_deg=(30.0, -60.0))
+    np.testing.assert_allclose(pair.directions @ [x, y], s, rtol=1e-12)
 
 
 @pytest.mark.parametrize('pair, volts, expected_m', [
@@ -99,7 +111,7 @@ def test_rotation_of_a_known_vector():
     ({'unit': 'm'}, 2e-5, 2e-5),
 ])
 def test_units_to_metres(tmp_path, pair, volts, expected_m):
-    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [90, 0], 'unit': 'um'}
+    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [0, 90], 'unit': 'um'}
               for i in (1, 2, 3)]
     probes[0] = dict(probes[0], **pair)
     m = daq.load_daq_map(write_map(tmp_path / 'map.yaml', probes=probes, amb='none'))
@@ -221,11 +233,7 @@ def test_npz_and_sample_rate(tmp_path):
     header = src.read_text().splitlines()[0].split(',')
     data = np.loadtxt(src, delimiter=',', skiprows=1)
     np.savez(tmp_path / 'x.npz', **{h: data[:, j] for j, h in enumerate(header)})
-    mp = write_map(tmp_path / 'map.yaml', time=None)
-    m = yaml.safe_load(mp.read_text())
-    del m['daq_map']['time']
-    m['daq_map']['sample_rate_hz'] = 1000.0
-    mp.write_text(yaml.safe_dump(m))
+    mp = write_map(tmp_path / 'map.yaml', time=None, sample_rate_hz=1000.0)   # None: left out
     out = tmp_path / 'bag'
     assert cli.main(['import-daq', str(tmp_path / 'x.npz'), '--map', str(mp),
                      '--out', str(out)]) == 0

@@ -164,7 +164,7 @@ def test_2560_hz_record_gives_the_1khz_result(tmp_path):
     assert max(designed['statistic']) > 2.0 * max(ref['statistic'])
     # the same 2560 Hz record as a DAQ export (probes in V at +-45 deg, keyphasor), imported
     export_csv(records[2560.0], tmp_path / 'daq.csv', volts_per_m=VOLTS_PER_M)
-    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'V',
+    probes = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, 135], 'unit': 'V',
                'sensitivity_mv_per_mil': 200.0} for i in (1, 2, 3)]
     mp = write_map(tmp_path / 'map.yaml', probes=probes)
     assert cli.main(['import-daq', str(tmp_path / 'daq.csv'), '--map', str(mp), '--out',

@@ -1,17 +1,20 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-``rotor-crack-monitor import-daq FILE.csv|.npz --map MAP.yaml --out BAG``: DAQ export to bag.
+``rotor-crack-monitor import-daq FILE --map MAP.yaml --out BAG``: DAQ export to bag.
 
-Reads a data-acquisition export, converts it with the map file (`io.daq`; units, probe
-mounting angles, keyphasor to shaft angle and speed; `docs/import_daq.md`) and writes a rig
+Reads a data-acquisition export (CSV, NPZ, NI TDMS, UFF 58), converts it with the map file
+(`io.daq`; units, probe mounting angles, keyphasor or speed to shaft angle and speed, uneven
+synchronous time stamps resampled onto an even grid; `docs/import_daq.md`) and writes a rig
 bag with the streams the simulator writes (``/rig/probes`` y1..y{2P} [m] of the map's P probe
 pairs, ``/rig/amb_force``
 fx, fy [N], ``/rig/shaft`` angle [rad], speed [rad/s]) at the export's sample rate, plus
 ``/rig/info`` naming the source. `analyze`, `report` and `player` read it; `analyze`
 resamples a rate other than the observers' (`core.monitor.resample`). Bad input (a missing
 channel, NaN, uneven or non-monotonic time, too few or irregular keyphasor pulses, an
-unknown map key) is an error naming the problem (exit 2); nothing is written then.
+unknown map key) is an error naming the problem (exit 2); nothing is written then. What the
+map says another way than it is now read (a format-1 map's probe angles) is converted and
+warned about on stderr (``import-daq: warning: ...``) and kept in ``/rig/info``.
 """
 
 import shutil
@@ -22,7 +25,9 @@ from rotor_crack_monitor.commands.arguments import add_block_size
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
-    parser.add_argument('file', metavar='FILE', help='DAQ export (.csv with a header, or .npz)')
+    parser.add_argument('file', metavar='FILE',
+                        help='DAQ export: .csv with a header, .npz, NI .tdms, or UFF 58 '
+                             '(.uff, .unv)')
     parser.add_argument('--map', required=True, metavar='MAP.yaml',
                         help='channel map (section daq_map; docs/import_daq.md)')
     parser.add_argument('--out', required=True, metavar='BAG',
@@ -58,13 +63,16 @@ def run(args):
         raise ValueError(f'{args.map}: daq_map.probes maps {len(daq_map["probes"])} probe '
                          'pairs: give --rig-config (the rig they belong to, so that the bag '
                          'says so)')
-    table = daq.read_daq_table(args.file, daq_map['delimiter'])
-    record, notes = daq.daq_to_record(table, daq_map, source=str(args.file), rig=rig)
+    for warning in daq_map['warnings']:
+        print(f'import-daq: warning: {warning}', file=sys.stderr)
+    table, waveform = daq.read_daq_export(args.file, daq_map['delimiter'])
+    record, notes = daq.daq_to_record(table, daq_map, source=str(args.file), rig=rig,
+                                      waveform=waveform)
     for note in notes:
         print(f'import-daq: {note}', file=sys.stderr)
     info = {'source': 'rotor-crack-monitor import-daq', 'file': str(args.file),
             'map': str(args.map), 'sample_rate_hz': 1.0 / record.sample_period_s,
-            'notes': notes}
+            'notes': daq_map['warnings'] + notes}
     if rig is not None:
         from rotor_crack_monitor.core.model import config
         info['rig'] = config.to_dict(rig)
