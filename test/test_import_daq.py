@@ -366,3 +366,194 @@ def test_a_force_pair_per_exciter_with_the_rig_config(tmp_path, capsys):
                      '--rig-config', str(rig)]) == 0
     assert read_rig_record(tmp_path / 'b0').amb_force_n.shape == (600, 4)
     assert not read_rig_record(tmp_path / 'b0').amb_force_n.any()
+
+
+# -- issue 23: one probe-angle convention, TDMS, UFF 58, speed instead of keyphasor, uneven ----
+def _import(tmp_path, src, mp, *extra):
+    out = tmp_path / f'bag_{src.stem}_{mp.stem}'
+    assert cli.main(['import-daq', str(src), '--map', str(mp), '--out', str(out), *extra]) == 0
+    return read_rig_record(out)
+
+
+def _expected_probes(n=600, rate=1000.0):
+    """Return the probes of `_synthetic_csv` [m]: x = 10 cos, y = 20 sin (um) at 27 Hz."""
+    angle = 2 * np.pi * SPEED_HZ * np.arange(n) / rate
+    x, y = 10e-6 * np.cos(angle), 20e-6 * np.sin(angle)
+    return np.column_stack([x, y] * 3)
+
+
+def test_format_1_map_is_read_in_its_convention_and_warned_about(tmp_path, capsys):
+    """A map without format: 2 had its angles from +y towards +x: converted, never silent."""
+    src = _synthetic_csv(tmp_path / 'x.csv')
+    old = [{'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'um'}
+           for i in (1, 2, 3)]
+    rec = _import(tmp_path, src, write_map(tmp_path / 'old.yaml', format=None, probes=old))
+    err = capsys.readouterr().err
+    assert re.search(r'warning: .*probes\[0\]\.angles_deg: the map has no format: 2, so its '
+                     r'angles \[45, -45\] deg are read in the former convention .* \[45, 135\] '
+                     'deg', err), err
+    np.testing.assert_allclose(rec.probes_m, _expected_probes(), rtol=0, atol=1e-15)
+    # the same probes written in format 2: the same record, no warning
+    new = _import(tmp_path, src, write_map(tmp_path / 'new.yaml'))
+    assert 'warning' not in capsys.readouterr().err
+    np.testing.assert_array_equal(new.probes_m, rec.probes_m)
+    # format 2 with the old numbers is a different (mirrored) mounting, read as written
+    mirrored = _import(tmp_path, src, write_map(tmp_path / 'f2.yaml', probes=old))
+    assert np.abs(mirrored.probes_m - rec.probes_m).max() > 1e-6
+    with pytest.raises(daq.DaqError, match=r'daq_map\.format: expected 2 .or 1'):
+        daq.load_daq_map(write_map(tmp_path / 'f3.yaml', format=3))
+
+
+def test_pairs_are_written_along_the_rig_files_probe_axes(tmp_path):
+    """A rig pair at [45, 135] deg reads u = x cos(a) + y sin(a): the bag holds those readings."""
+    rig = yaml.safe_load(default_rig_path().read_text())
+    rig['rig']['probes'][1]['angles_deg'] = [45.0, 135.0]
+    path = tmp_path / 'rig45.yaml'
+    path.write_text(yaml.safe_dump(rig))
+    rec = _import(tmp_path, _synthetic_csv(tmp_path / 'x.csv'), write_map(tmp_path / 'm.yaml'),
+                  '--rig-config', str(path))
+    want = _expected_probes()
+    x, y = want[:, 2], want[:, 3]
+    want[:, 2], want[:, 3] = (x + y) * SQ, (y - x) * SQ
+    np.testing.assert_allclose(rec.probes_m, want, rtol=0, atol=1e-15)
+
+
+def _synthetic_columns():
+    """Return (channels, edit): `_synthetic_csv(edit=edit)` fills channels with its columns."""
+    channels = {}
+    return channels, channels.update
+
+
+def test_tdms_written_by_nptdms_imports(tmp_path):
+    """Import what npTDMS's TdmsWriter wrote: waveform channels, time from wf_increment."""
+    from nptdms import ChannelObject
+    from nptdms import TdmsWriter
+
+    cols, keep = _synthetic_columns()
+    _synthetic_csv(tmp_path / 'x.csv', edit=keep)
+    rate = 1000.0
+    with TdmsWriter(tmp_path / 'x.tdms') as writer:
+        writer.write_segment([
+            ChannelObject('Probes' if name.startswith('P') else 'Other', name, values,
+                          properties={'wf_increment': 1.0 / rate, 'wf_start_offset': 2.5})
+            for name, values in cols.items() if name != 'Time'])
+    probes = [{'channels': [f'Probes/P{i}A', f'P{i}B'], 'angles_deg': [45, 135], 'unit': 'um'}
+              for i in (1, 2, 3)]   # group/channel, or the bare name where it is unique
+    mp = write_map(tmp_path / 'm.yaml', time={'waveform': True}, probes=probes)
+    rec = _import(tmp_path, tmp_path / 'x.tdms', mp)
+    np.testing.assert_allclose(rec.t_s, np.arange(600) / rate, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rec.probes_m, _expected_probes(), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rec.amb_force_n, np.tile([1.0, -1.0], (600, 1)))
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, 2 * np.pi * SPEED_HZ, rtol=1e-9)
+    table, waveform = daq.read_daq_export(tmp_path / 'x.tdms')
+    assert 'Other/KP' in table and 'KP' in table and waveform['KP'][0] == 2.5
+
+
+@pytest.mark.parametrize('binary', [0, 1])
+def test_uff58_written_by_pyuff_imports(tmp_path, binary):
+    """
+    Import what pyuff's write_sets wrote: one dataset 58 (time response) per channel, by id1.
+
+    binary 1: every set but the first as 58b (pyuff 2.5.8 reads back no file whose first set
+    is a 58b: read_sets finds no set at all).
+    """
+    import pyuff
+
+    cols, keep = _synthetic_columns()
+    _synthetic_csv(tmp_path / 'x.csv', edit=keep)
+    t = cols.pop('Time')
+    sets = [pyuff.prepare_58(
+        binary=binary if i else 0, id1=name, func_type=1, rsp_node=i + 1, rsp_dir=1, ref_node=0,
+        ref_dir=0, ord_data_type=4, data=values, x=t, abscissa_spacing=1, abscissa_min=0.0,
+        abscissa_inc=1e-3, abscissa_spec_data_type=17, ordinate_spec_data_type=8,
+        orddenom_spec_data_type=0, z_axis_spec_data_type=0, rsp_ent_name='rig',
+        ref_ent_name='none') for i, (name, values) in enumerate(cols.items())]
+    pyuff.UFF(str(tmp_path / 'x.uff')).write_sets(sets, mode='overwrite')
+    rec = _import(tmp_path, tmp_path / 'x.uff', write_map(tmp_path / 'm.yaml',
+                                                          time={'waveform': True}))
+    np.testing.assert_allclose(rec.t_s, np.arange(600) / 1000.0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rec.probes_m, _expected_probes(), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, 2 * np.pi * SPEED_HZ, rtol=1e-9)
+
+
+def test_speed_channel_or_constant_speed_instead_of_the_keyphasor(tmp_path, capsys):
+    """Angle = offset + cumulative trapezoid of the speed: exact for a linear ramp."""
+    n, rate = 3000, 1000.0
+    t = np.arange(n) / rate
+    w0, alpha = 2 * np.pi * 20.0, 2 * np.pi * 4.0   # 20 Hz, +4 Hz/s [rad/s, rad/s^2]
+
+    def ramp(cols):
+        cols['RPM'] = (w0 + alpha * t) * 60 / (2 * np.pi)
+    src = _synthetic_csv(tmp_path / 'x.csv', n=n, edit=ramp)
+    speed = {'channel': 'RPM', 'unit': 'rpm', 'angle_offset_deg': 30.0}
+    rec = _import(tmp_path, src, write_map(tmp_path / 'm.yaml', keyphasor=None, speed=speed))
+    assert 'no keyphasor, so the absolute phase is that assumption' in capsys.readouterr().err
+    want = math.radians(30.0) + w0 * t + 0.5 * alpha * t ** 2
+    np.testing.assert_allclose(rec.shaft_angle_rad, want, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, w0 + alpha * t, rtol=1e-11)
+    const = {'constant': 27.0, 'unit': 'Hz'}
+    rec = _import(tmp_path, src, write_map(tmp_path / 'c.yaml', keyphasor=None, speed=const))
+    np.testing.assert_allclose(rec.shaft_angle_rad, 2 * np.pi * 27.0 * t, rtol=1e-12)
+    for changes, message in [
+            ({'speed': const}, 'exactly one of keyphasor .* and speed'),
+            ({'keyphasor': None}, 'exactly one of keyphasor .* and speed'),
+            ({'keyphasor': None, 'speed': {'constant': 27.0}}, "speed: missing key 'unit'"),
+            ({'keyphasor': None, 'speed': dict(const, channel='RPM')},
+             'exactly one of channel .* and constant'),
+            ({'keyphasor': None, 'speed': {'constant': 27.0, 'unit': 'rps'}},
+             "'rps' is not one of rad/s, Hz, rpm")]:
+        with pytest.raises(daq.DaqError, match=message):
+            daq.load_daq_map(write_map(tmp_path / 'bad.yaml', **changes))
+
+
+SPR = 32   # samples per revolution of the synchronous record [-]
+
+
+def _synchronous(revs=120, w0=2 * np.pi * 25.0, alpha=2 * np.pi * 3.0):
+    """Return samples at theta_n = 2 pi n / SPR of a run-up theta = w0 t + alpha t^2 / 2."""
+    theta = 2 * np.pi * np.arange(revs * SPR) / SPR
+    t = (np.sqrt(w0 ** 2 + 2 * alpha * theta) - w0) / alpha   # theta(t) = theta_n, closed form
+    return t, theta, w0, alpha
+
+
+def _orders(theta):
+    """Probe signal of orders 1..4 (and a static part) [um], a function of the angle."""
+    return 15.0 + 10.0 * np.cos(theta + 0.2) + 3.0 * np.cos(2 * theta - 1.0) \
+        + 1.0 * np.cos(3 * theta + 0.5) + 0.5 * np.cos(4 * theta)
+
+
+def test_synchronous_record_is_regridded_against_the_closed_form(tmp_path, capsys):
+    """32 samples/rev over a run-up 25 -> ~31 Hz: uneven stamps, resampled band-limited."""
+    t, theta, w0, alpha = _synchronous()
+    cols = {'Time': t}
+    for i in (1, 2, 3):
+        cols[f'P{i}A'] = _orders(theta) * SQ        # x = y = orders / 2: 45 deg reads x + y
+        cols[f'P{i}B'] = np.zeros_like(t)
+    cols.update(FX=np.cos(theta), FY=np.sin(theta), SPD=w0 + alpha * t)
+    src = tmp_path / 'sync.csv'
+    np.savetxt(src, np.column_stack(list(cols.values())), delimiter=',',
+               header=','.join(cols), comments='', fmt='%.17g')
+    speed = {'channel': 'SPD', 'unit': 'rad/s'}
+    even = write_map(tmp_path / 'even.yaml', keyphasor=None, speed=speed)
+    assert cli.main(['import-daq', str(src), '--map', str(even), '--out',
+                     str(tmp_path / 'refused')]) == 2
+    assert 'uneven time step' in capsys.readouterr().err
+    rec = _import(tmp_path, src, write_map(tmp_path / 'm.yaml', keyphasor=None, speed=speed,
+                                           time={'column': 'Time', 'grid': 'uneven'}))
+    assert 'resampled onto the even grid' in capsys.readouterr().err
+    rate = 1.0 / np.diff(t).min()   # the highest local rate
+    np.testing.assert_allclose(np.diff(rec.t_s), 1.0 / rate, rtol=1e-9)
+    true_theta = w0 * rec.t_s + 0.5 * alpha * rec.t_s ** 2
+    inner = slice(SPR, len(rec) - SPR)   # a revolution from each end: the line extension
+    err = np.abs(rec.probes_m[:, 0] - 0.5 * _orders(true_theta) * UM)[inner]
+    assert err.max() < 1e-4 * 10 * UM   # measured 3.8e-5 of the 1X amplitude
+    np.testing.assert_allclose(rec.amb_force_n[inner], np.column_stack(
+        [np.cos(true_theta), np.sin(true_theta)])[inner], rtol=0, atol=1e-4)
+    # speed: 7e-9 inside, 1.8e-6 at the ends; angle (its integral): 1.7e-7 rad
+    np.testing.assert_allclose(rec.shaft_speed_rad_s[inner], w0 + alpha * rec.t_s[inner],
+                               rtol=1e-7)
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, w0 + alpha * rec.t_s, rtol=1e-5)
+    np.testing.assert_allclose(rec.shaft_angle_rad, true_theta, rtol=0, atol=1e-6)
+    # a missing sample: the step doubles, refused naming it
+    with pytest.raises(daq.DaqError, match=r'time step .* at sample 500 .* more than 25% apart'):
+        daq.uneven_time_base(np.delete(t, 500), 'x')
