@@ -4,6 +4,7 @@
 
 import json
 import math
+import pathlib
 import re
 
 import numpy as np
@@ -12,6 +13,7 @@ import yaml
 
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import default_rig_path
+from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import daq
 from rotor_crack_monitor.io.bag import read_rig_record
 
@@ -557,3 +559,98 @@ def test_synchronous_record_is_regridded_against_the_closed_form(tmp_path, capsy
     # a missing sample: the step doubles, refused naming it
     with pytest.raises(daq.DaqError, match=r'time step .* at sample 500 .* more than 25% apart'):
         daq.uneven_time_base(np.delete(t, 500), 'x')
+
+
+# -- acceptance (issue 23): simulate -> 4583.66 Hz as TDMS and UFF 58 -> import -> analyze -----
+SYNC_RATE_HZ = 14400.0 / np.pi   # 32 samples per revolution at 900 rad/s: 4583.66 Hz
+
+
+def _export_rate(record, rate_hz, up=64):
+    """
+    Return `record`'s channels at rate_hz, band-limited, with scipy (not the code under test).
+
+    resample_poly up by an integer factor (band-limited: its FIR keeps the 1 kHz record's
+    content and removes the images), then a cubic spline onto the new stamps (at 64 kHz a
+    500 Hz tone's spline error is ~1e-8 of it); the unwrapped angle interpolated linearly
+    (exact at the record's constant speed).
+    """
+    from scipy import interpolate
+    from scipy import signal
+
+    rate_in = (len(record) - 1) / (record.t_s[-1] - record.t_s[0])
+    fine_t = record.t_s[0] + np.arange(len(record) * up) / (rate_in * up)
+    t = record.t_s[0] + np.arange(int((record.t_s[-1] - record.t_s[0]) * rate_hz) + 1) / rate_hz
+    both = np.hstack([record.probes_m, record.amb_force_n])
+    fine = signal.resample_poly(both, up, 1, axis=0, padtype='line')
+    values = interpolate.CubicSpline(fine_t, fine, axis=0)(t)
+    angle = np.interp(t, record.t_s, record.shaft_angle_rad)
+    speed = np.interp(t, record.t_s, record.shaft_speed_rad_s)
+    n = record.probes_m.shape[1]
+    return RigRecord(t, values[:, :n], values[:, n:], angle, speed)
+
+
+def _write_tdms(path, cols, rate_hz):
+    from nptdms import ChannelObject
+    from nptdms import TdmsWriter
+
+    with TdmsWriter(path) as writer:
+        writer.write_segment([ChannelObject('DAQ', name, values, properties={
+            'wf_increment': 1.0 / rate_hz, 'wf_start_offset': 0.0})
+            for name, values in cols.items() if name != 'Time'])
+
+
+def _write_uff(path, cols, rate_hz):
+    import pyuff
+
+    t = cols['Time']
+    pyuff.UFF(str(path)).write_sets([pyuff.prepare_58(
+        binary=0, id1=name, func_type=1, rsp_node=i + 1, rsp_dir=1, ref_node=0, ref_dir=0,
+        ord_data_type=4, data=values, x=t, abscissa_spacing=1, abscissa_min=0.0,
+        abscissa_inc=1.0 / rate_hz, abscissa_spec_data_type=17, ordinate_spec_data_type=8,
+        orddenom_spec_data_type=0, z_axis_spec_data_type=0, rsp_ent_name='rig',
+        ref_ent_name='none') for i, (name, values) in enumerate(cols.items()) if name != 'Time'],
+        mode='overwrite')
+
+
+@pytest.mark.slow
+def test_round_trip_at_4583_hz_as_tdms_and_uff58(tmp_path, capsys):
+    """
+    Simulate, export at 4583.66 Hz (no fraction to 1 kHz) as TDMS and UFF 58, import, analyze.
+
+    TDMS with a keyphasor, UFF 58 with a speed channel in rpm (its angle offset the
+    simulated angle at t = 0), both with the file's own time base. Same located element,
+    every statistic and score within 1 % of the simulated bag's. 12.01 s: the export at
+    another rate ends up to one of its periods before the simulated record's last sample, and
+    its 1 kHz resampling must still reach the last window's end, 11.999 s.
+    """
+    from rotor_crack_monitor import api
+
+    bag = tmp_path / 'sim'
+    assert cli.main(['simulate', '--crack-element', '16', '--crack-depth', '0.4',
+                     '--duration', '12.01', '--noise-std', '1e-7', '--out', str(bag)]) == 0
+    original = read_rig_record(bag)
+    fast = _export_rate(original, SYNC_RATE_HZ)
+    cols = export_columns(fast)
+    cols['RPM'] = fast.shaft_speed_rad_s * 60.0 / (2 * np.pi)
+    _write_tdms(tmp_path / 'run.tdms', cols, SYNC_RATE_HZ)
+    _write_uff(tmp_path / 'run.uff', cols, SYNC_RATE_HZ)
+    speed = {'channel': 'RPM', 'unit': 'rpm',
+             'angle_offset_deg': math.degrees(float(original.shaft_angle_rad[0]))}
+    maps = {'run.tdms': write_map(tmp_path / 'tdms.yaml', time={'waveform': True}),
+            'run.uff': write_map(tmp_path / 'uff.yaml', time={'waveform': True},
+                                 keyphasor=None, speed=speed)}
+    ref = api.analyze(bag).to_dict()
+    assert ref['located_element'] == 16 and ref['detected']
+    for name, mp in maps.items():
+        imported = _import(tmp_path, tmp_path / name, mp)
+        rate = (len(imported) - 1) / imported.t_s[-1]
+        assert rate == pytest.approx(SYNC_RATE_HZ, rel=2e-6)   # UFF: 6 digits of abscissa_inc
+        res = api.analyze(tmp_path / f'bag_{pathlib.Path(name).stem}_{mp.stem}').to_dict()
+        assert res['record_rate_hz'] == pytest.approx(SYNC_RATE_HZ, rel=2e-6)
+        assert res['located_element'] == 16 and res['detected'], name
+        assert res['n_windows'] == ref['n_windows']
+        diff = np.abs(np.asarray(res['statistic']) / np.asarray(ref['statistic']) - 1.0)
+        scores = np.abs(np.asarray(res['scores']) - np.asarray(ref['scores']))
+        print(f'{name}: statistic within {diff.max():.3g}, scores within {scores.max():.3g}')
+        np.testing.assert_allclose(res['statistic'], ref['statistic'], rtol=0.01)
+        np.testing.assert_allclose(res['scores'], ref['scores'], rtol=0.01, atol=1e-3)
