@@ -517,6 +517,26 @@ ROWS = (
         "duplicate key 'sample_rate_hz'"),
     Row('DAQ', 'channel map of 1 MiB + 1 B', _import_daq(None, _oversize),
         'more than 1048576 bytes'),
+    Row('DAQ', 'TDMS file that is not TDMS', lambda f: [
+        'import-daq', f.file('x.tdms', b'TDSmgarbage'), '--map', f.file('map.yaml', _daq_map()),
+        '--out', f.out('daq')], 'x.tdms: no channels in the TDMS file'),
+    Row('DAQ', 'UFF file without a time response (dataset 58)', lambda f: [
+        'import-daq', f.file('x.uff', 'not\na\nuniversal file\n'), '--map',
+        f.file('map.yaml', _daq_map()), '--out', f.out('daq')],
+        'no time responses (dataset 58, function type 1)'),
+    Row('DAQ', 'time: waveform on a CSV (no time base in the file)', _import_daq(
+        None, _daq_map(time={'waveform': True})), 'carries no time base'),
+    Row('DAQ', 'a missing sample in a synchronous record (time.grid: uneven)', _import_daq(
+        _daq_csv(_edit_time(lambda t: np.where(np.arange(t.size) >= 300, t + 0.001, t))),
+        _daq_map(time={'column': 'Time', 'grid': 'uneven'})),
+        'more than 25% apart (a missing or repeated sample?)'),
+    Row('DAQ', 'both a keyphasor and a speed in the map', _import_daq(
+        None, _daq_map(speed={'constant': 27.0, 'unit': 'Hz'})),
+        'give exactly one of keyphasor'),
+    Row('DAQ', 'a map without format: 2 (probe angles from +y towards +x)', _import_daq(
+        None, _daq_map(format=None, probes=[
+            {'channels': [f'P{i}A', f'P{i}B'], 'angles_deg': [45, -45], 'unit': 'um'}
+            for i in (1, 2, 3)])), 'read in the former convention of format 1', 'warning'),
     Row('DAQ', 'time stamps rounded to 9 significant digits (2560 Hz, 5 s)', _import_daq(
         _daq_csv(_edit_time(lambda t: np.array([float(f'{v:.9g}') for v in t])), rate=2560.0,
                  n=12800)), 'time stamps replaced by the even grid', 'accepted'),

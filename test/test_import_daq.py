@@ -559,6 +559,22 @@ def test_synchronous_record_is_regridded_against_the_closed_form(tmp_path, capsy
     # a missing sample: the step doubles, refused naming it
     with pytest.raises(daq.DaqError, match=r'time step .* at sample 500 .* more than 25% apart'):
         daq.uneven_time_base(np.delete(t, 500), 'x')
+    # the same record as UFF 58b (binary: ASCII keeps 6 digits of an uneven abscissa) with
+    # the time from the file: the same bag
+    import pyuff
+    sets = [pyuff.prepare_58(
+        binary=int(name != 'NOTE'), id1=name, func_type=1, rsp_node=1, rsp_dir=1, ref_node=0,
+        ref_dir=0, ord_data_type=4, data=values, x=t, abscissa_spacing=0, abscissa_min=0.0,
+        abscissa_inc=0.0, abscissa_spec_data_type=17, ordinate_spec_data_type=8,
+        orddenom_spec_data_type=0, z_axis_spec_data_type=0, rsp_ent_name='rig',
+        ref_ent_name='none')
+        for name, values in dict(NOTE=np.zeros_like(t), **cols).items() if name != 'Time']
+    pyuff.UFF(str(tmp_path / 'sync.uff')).write_sets(sets, mode='overwrite')
+    uff = _import(tmp_path, tmp_path / 'sync.uff', write_map(
+        tmp_path / 'u.yaml', keyphasor=None, speed=speed,
+        time={'waveform': True, 'grid': 'uneven'}))
+    np.testing.assert_array_equal(uff.t_s, rec.t_s)
+    np.testing.assert_allclose(uff.probes_m, rec.probes_m, rtol=0, atol=1e-18)
 
 
 # -- acceptance (issue 23): simulate -> 4583.66 Hz as TDMS and UFF 58 -> import -> analyze -----

@@ -560,7 +560,8 @@ def even_time_base(t, source):
         raise DaqError(f'{source}: uneven time step {float(steps[i - 1])!r} s at sample {i} '
                        f'(t = {float(t[i])!r} s; median step {med!r} s): stamps up to '
                        f'{departure:.3g} sample periods off an even time grid (at most '
-                       f'{GRID_TOLERANCE:g}); the observers need evenly spaced samples')
+                       f'{GRID_TOLERANCE:g}); the observers need evenly spaced samples (a '
+                       'synchronously sampled record: give time.grid: uneven to resample it)')
     return t_mid + k[0] * dt, dt, departure
 
 
