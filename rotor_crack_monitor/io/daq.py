@@ -537,7 +537,7 @@ def even_time_base(t, source):
 
     The grid is the least-squares line through every stamp against its index k, so the
     stamps' rounding averages out: stamps rounded to 9 significant digits give the rate to
-    ~1e-11 relative (`analyze` needs 1e-9 to find the ratio to the observers' rate), where
+    ~1e-11 relative (`analyze` needs 1e-9 to find a rational ratio to the observers' rate), where
     the first and last stamp alone give ~1e-9. `departure` is the largest distance of a stamp
     from the grid in sample periods; above GRID_TOLERANCE the samples are not evenly spaced.
     A missing or repeated sample moves the stamps after it by a whole period, so some stamp
