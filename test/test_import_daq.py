@@ -556,6 +556,19 @@ def test_synchronous_record_is_regridded_against_the_closed_form(tmp_path, capsy
                                rtol=1e-7)
     np.testing.assert_allclose(rec.shaft_speed_rad_s, w0 + alpha * rec.t_s, rtol=1e-5)
     np.testing.assert_allclose(rec.shaft_angle_rad, true_theta, rtol=0, atol=1e-6)
+    # a keyphasor instead: pulses timed on the original stamps; the angle is linear between
+    # pulses, so in a run-up it errs by up to alpha T^2 / 8 (T one revolution; 3.8e-3 rad)
+    # between the first and last pulse (beyond them it is extrapolated)
+    cols['KP'] = _pulse(theta, math.radians(NOTCH_DEG))
+    np.savetxt(src, np.column_stack(list(cols.values())), delimiter=',',
+               header=','.join(cols), comments='', fmt='%.17g')
+    kp = _import(tmp_path, src, write_map(tmp_path / 'kp.yaml',
+                                          time={'column': 'Time', 'grid': 'uneven'}))
+    np.testing.assert_array_equal(kp.probes_m, rec.probes_m)
+    revolution = 2 * np.pi / w0
+    between = (true_theta > math.radians(NOTCH_DEG)) & (true_theta < theta[-1] - 2 * np.pi)
+    np.testing.assert_allclose(kp.shaft_angle_rad[between], true_theta[between], rtol=0,
+                               atol=alpha * revolution ** 2 / 8 * 1.05)
     # a missing sample: the step doubles, refused naming it
     with pytest.raises(daq.DaqError, match=r'time step .* at sample 500 .* more than 25% apart'):
         daq.uneven_time_base(np.delete(t, 500), 'x')
