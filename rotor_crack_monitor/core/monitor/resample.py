@@ -20,8 +20,8 @@ Nyquist frequency is the anti-alias filter. The ends are extended with a fitted 
 unwrapped, so it is linearly interpolated onto the new times (filtering a wrapped angle
 would smear its 2 pi jumps); the speed is interpolated the same way.
 
-Any other ratio (issue 23: a synchronously sampled 4583.66 Hz record, 32 samples per
-revolution at 900 rad/s, is 1000/4583.66 = pi/14.4, no fraction): `bandlimited_interp`, one
+Any other ratio (issue 23: a synchronously sampled 4583.66 Hz record, 32 samples per revolution
+at 900 rad/s, is 1000/4583.66 = pi/14.4, no fraction): `bandlimited_interp`, one
 Kaiser-windowed sinc evaluated at each output sample's own time, t0 + k / rate_out. Its cut-off
 is the lower of the two Nyquist frequencies (as resample_poly's FIR), so the one sum is both
 the anti-alias low-pass at the record's rate and the band-limited interpolation onto the
@@ -30,16 +30,21 @@ up/down plus a fractional correction, because resample_poly's output grid, k dow
 rate_in), drifts from the monitor's grid by a growing fraction of a sample, and correcting that
 is again a band-limited interpolation at the same near-Nyquist bandwidth: two filters where
 this one does both, exactly on the monitor's grid. The exact small fractions keep resample_poly
-(the same filter family, a polyphase FIR and ~4x faster at 25.6 kHz; its measured results in
-docs/results/acquisition_rates.md stand), and `test/test_resample.py` checks the two agree at
-2560 Hz. The kernel: half-width HALF_WIDTH_PERIODS periods of the lower rate, Kaiser beta
-KAISER_BETA (stop band below -80 dB, about 0.16 of the lower rate wide around its Nyquist
-frequency), each output sample's weights normalised to sum 1 (a constant, e.g. the probes'
-static deflection, comes through exact, not scaled by the kernel's ripple at that fraction);
-the ends are extended with the line through the first and last sample, as resample_poly's
-``padtype='line'``. Measured against the closed form (a sum of sines at 27, 81 and 300 Hz
-resampled from 4583.66 Hz against the same sines evaluated on the 1 kHz grid):
-`test/test_resample.py::test_any_ratio_against_the_closed_form`.
+(the same filter family, a polyphase FIR and 20x faster at 25.6 kHz: 0.07 s against 1.5 s CPU
+for 20 s of 8 channels; its measured results in docs/results/acquisition_rates.md stand), and
+`test/test_resample.py` checks the two agree at 2560 Hz. The kernel: half-width
+HALF_WIDTH_PERIODS periods of the lower rate, Kaiser beta KAISER_BETA (measured at a 1 kHz
+output: pass band to 420 Hz within 4e-5, transition band about 430..570 Hz, stop band from 580
+Hz at -82 dB or lower), each output sample's weights normalised to sum 1 (a constant, e.g. the
+probes' static deflection, comes through exact, not scaled by the kernel's ripple at that
+fraction); the ends are extended with the line through the first and last sample, as
+resample_poly's ``padtype='line'``. Measured against the closed form (a sum of sines at 27, 81
+and 300 Hz resampled from 4583.66 Hz against the same sines evaluated on the 1 kHz grid,
+`test/test_resample.py::test_any_ratio_against_the_closed_form`): 5.4e-5 of the largest
+amplitude (resample_poly at 2560 Hz: 1.0e-3); single tones 9e-6..4.6e-5 of theirs from 27 to
+420 Hz, -30 dB at 450 and 550 Hz (the transition band, centred on the Nyquist frequency as
+resample_poly's), a 700 Hz tone that would alias to 300 Hz stopped to 2.9e-5. CPU: 0.14 s for
+12 s of 8 channels at 4583.66 Hz.
 """
 
 from fractions import Fraction
