@@ -20,8 +20,7 @@ which columns hold what; `load_daq_map` reads it, `read_daq_export` reads the ex
   whose rate follows the speed): the stamps must increase with no step more than
   UNEVEN_STEP_TOLERANCE off the one before (a missing or repeated sample is an error); every
   channel is resampled at import onto the even grid at the record's highest local rate (1 /
-  the smallest step), by the band-limited interpolation of `core.monitor.resample`
-  (`regrid`);
+  the smallest step), by the band-limited interpolation of `core.monitor.resample.regrid`;
 - probes: one or more pairs (P, in the rig config's order: y1, y2 | y3, y4 | ...; the paper
   rig's three), each two channels with their mounting angles and unit (``m``, ``um``,
   ``mils``, or ``V`` with ``sensitivity_mv_per_um`` or ``sensitivity_mv_per_mil``), an
@@ -485,7 +484,8 @@ def uneven_time_base(t, source):
     Return the rate [Hz] of the even grid an uneven (synchronous) record is resampled onto.
 
     The rate is 1 / the smallest step, the record's highest local rate, so that the
-    resampling (`regrid`) interpolates everywhere and never needs an anti-alias filter.
+    resampling (`core.monitor.resample.regrid`) interpolates everywhere and never needs an
+    anti-alias filter.
 
     :raises DaqError: fewer than two samples, a step <= 0, or a step more than
         UNEVEN_STEP_TOLERANCE off the step before it (a missing or repeated sample: a
@@ -501,34 +501,6 @@ def uneven_time_base(t, source):
                        f'more than {UNEVEN_STEP_TOLERANCE:.0%} apart (a missing or repeated '
                        "sample?); an uneven record's rate must follow the speed smoothly")
     return 1.0 / float(steps.min())
-
-
-def regrid(stamps, x, rate_hz):
-    """
-    Return (t [s], x on t): uneven samples band-limited onto the even grid t = k / rate_hz.
-
-    Decision (issue 23): the samples are evenly spaced in their index (a synchronous record:
-    evenly in shaft angle), so the band-limited interpolation of `core.monitor.resample`
-    (`bandlimited_at`, the windowed sinc) runs on the index, at the fractional index of each
-    grid time: a C2 cubic spline of index against stamp, monotone for increasing stamps
-    whose steps change smoothly (`uneven_time_base`). At ``rate_hz`` >= 1 / the smallest
-    step the grid is nowhere sparser than the samples: an interpolation, with no anti-alias
-    filter needed. Content is band-limited in the index: in orders for a synchronous record
-    (32 samples per revolution carry up to 16X).
-
-    :param stamps: (n,) increasing sample times [s].
-    :param x: (n,) or (n, c) samples (units kept).
-    :param rate_hz: the even grid's rate [Hz]; t runs from 0 (= stamps[0]) to at most
-        stamps[-1] - stamps[0].
-    """
-    from scipy.interpolate import CubicSpline
-
-    from rotor_crack_monitor.core.monitor.resample import bandlimited_at
-
-    rel = np.asarray(stamps, dtype=float) - float(stamps[0])
-    t = np.arange(int(math.floor(rel[-1] * rate_hz * (1.0 + 1e-12))) + 1) / rate_hz
-    index = np.clip(CubicSpline(rel, np.arange(rel.size, dtype=float))(t), 0.0, rel.size - 1)
-    return t, bandlimited_at(x, index, 1.0)
 
 
 def even_time_base(t, source):
@@ -690,6 +662,7 @@ def daq_to_record(table, daq_map, source='export', rig=None, waveform=None):
         columns = probes + [np.column_stack(force)] if force else list(probes)
         if speed_in is not None:
             columns.append(speed_in[:, None])
+        from rotor_crack_monitor.core.monitor.resample import regrid   # scipy: only here
         t, on_grid = regrid(stamps, np.hstack(columns), rate)
         if speed_in is not None:
             speed_in, on_grid = on_grid[:, -1], on_grid[:, :-1]
@@ -698,7 +671,7 @@ def daq_to_record(table, daq_map, source='export', rig=None, waveform=None):
             force = list(on_grid[:, 2 * len(probes):].T)
         notes.append(f'uneven time stamps (steps {float(steps.min())!r} to '
                      f'{float(steps.max())!r} s) resampled onto the even grid k / {rate!r} Hz '
-                     '(1 / the smallest step), band-limited (io.daq.regrid)')
+                     '(1 / the smallest step), band-limited (core.monitor.resample.regrid)')
         if stamps[0] != 0.0:
             notes.append(f'time shifted by {-stamps[0]!r} s to start at 0 (bag times are '
                          '>= 0)')

@@ -141,6 +141,32 @@ def bandlimited_at(x, positions, step: float = 1.0) -> np.ndarray:
     return y + line(np.clip(u / (n - 1), 0.0, 1.0))
 
 
+def regrid(stamps, x, rate_hz):
+    """
+    Return (t [s], x on t): uneven samples band-limited onto the even grid t = k / rate_hz.
+
+    Decision (issue 23): the samples are evenly spaced in their index (a synchronous record:
+    evenly in shaft angle), so the band-limited interpolation of this module
+    (`bandlimited_at`, the windowed sinc) runs on the index, at the fractional index of each
+    grid time: a C2 cubic spline of index against stamp, monotone for increasing stamps
+    whose steps change smoothly (`io.daq.uneven_time_base` checks it). At ``rate_hz`` >= 1 /
+    the smallest step the grid is nowhere sparser than the samples: an interpolation, with no
+    anti-alias filter needed. Content is band-limited in the index: in orders for a
+    synchronous record (32 samples per revolution carry up to 16X).
+
+    :param stamps: (n,) increasing sample times [s].
+    :param x: (n,) or (n, c) samples (units kept).
+    :param rate_hz: the even grid's rate [Hz]; t runs from 0 (= stamps[0]) to at most
+        stamps[-1] - stamps[0].
+    """
+    from scipy.interpolate import CubicSpline
+
+    rel = np.asarray(stamps, dtype=float) - float(stamps[0])
+    t = np.arange(int(math.floor(rel[-1] * rate_hz * (1.0 + 1e-12))) + 1) / rate_hz
+    index = np.clip(CubicSpline(rel, np.arange(rel.size, dtype=float))(t), 0.0, rel.size - 1)
+    return t, bandlimited_at(x, index, 1.0)
+
+
 def rate_ratio(rate_in_hz: float, rate_out_hz: float) -> tuple[int, int]:
     """
     Return (up, down), the smallest integers with rate_out / rate_in = up / down.
