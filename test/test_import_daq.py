@@ -174,6 +174,7 @@ def test_example_map_in_config_loads():
     from rotor_crack_monitor.paths import config_path
     m = daq.load_daq_map(config_path('daq_map.yaml'))
     assert m['keyphasor']['edge'] == 'falling'
+    assert m['warnings'] == [] and m['probes'][0]['angles_deg'] == [45.0, 135.0]   # format 2
     # 200 mV/mil, sign -1: m per V = -25.4e-6 / 0.2
     assert m['probes'][0]['scale_m'] == pytest.approx(-25.4e-6 / 0.2)
 
