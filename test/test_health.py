@@ -390,6 +390,7 @@ def test_calibrate_never_learns_from_not_ok_samples(bags, monkeypatch):
     # stubbed, it receives the windows' probe coefficients)
     monkeypatch.setattr(learn.change, 'learn_for_monitor', lambda y, *args: y)
     monkeypatch.setattr(learn, 'summary', lambda base, window_samples: {})
+    monkeypatch.setattr(learn, 'own_exceedance_warnings', lambda base: [])
     probes = healthy.probes_m.copy()
     probes[(healthy.t_s >= 5.0) & (healthy.t_s < 5.2), 4] = 1.0
     burst = [replace(healthy, probes_m=probes)]
@@ -401,9 +402,12 @@ def test_calibrate_never_learns_from_not_ok_samples(bags, monkeypatch):
     cal = learn_from_records(burst, monitor, rig, sources=('healthy.bag',),
                              leave_out_not_ok=True)
     assert cal.baseline.shape[0] == 7   # 8 windows (the restart after the burst costs 2)
-    assert cal.warnings == ['healthy.bag: 1 of 8 windows left out, over samples of NOT OK '
-                            'channels (channel y5 NOT OK: outside the linear range, clipped, '
-                            'implausible amplitude; t = 4.000..5.999 s)']
+    assert cal.warnings[0] == ('healthy.bag: 1 of 8 windows left out, over samples of NOT OK '
+                               'channels (channel y5 NOT OK: outside the linear range, '
+                               'clipped, implausible amplitude; t = 4.000..5.999 s)')
+    # bags/healthy_27hz is `simulate` without noise (bags/README.md): said too (issue 23)
+    assert len(cal.warnings) == 2 and cal.warnings[1].startswith(
+        'healthy.bag: probes y1, y2, y3, y4, y5, y6 look noise-free')
 
 
 def test_report_table_names_the_not_ok_channels():

@@ -4,7 +4,8 @@
 `calibrate` cannot be taught a wrong healthy state (issue 26, item 3), on the simulated rig.
 
 Four 27 s records of one machine at 27 Hz with white probe noise, each its own noise seed:
-three healthy and one with a 0.3 crack at element 16 (`simulate`). A monitor with six
+three healthy and one with a 0.3 crack at element 16 (`simulate`), and a fifth without noise
+(calibrate warns it looks noise-free, issue 23). A monitor with six
 candidates, 1 s windows and a short minimum record keeps the test short; the code is
 calibrate's own. The facts checked come from how the records were made, not from the code:
 which record is cracked, which probes were zeroed or which angle frozen and from when.
@@ -61,10 +62,11 @@ def records(tmp_path_factory):
     mon['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=2000)
     paths = {'monitor': root / 'monitor.yaml'}
     paths['monitor'].write_text(yaml.safe_dump(cfg))
-    for name, seed, depth in (('h1', 1, 0.0), ('h2', 2, 0.0), ('h3', 3, 0.0),
-                              ('crack', 4, 0.3)):
+    for name, seed, depth, noise in (('h1', 1, 0.0, 1e-7), ('h2', 2, 0.0, 1e-7),
+                                     ('h3', 3, 0.0, 1e-7), ('crack', 4, 0.3, 1e-7),
+                                     ('quiet', 5, 0.0, 0.0)):
         paths[name] = root / name
-        assert cli.main(['simulate', '--duration', '27', '--noise-std', '1e-7', '--seed',
+        assert cli.main(['simulate', '--duration', '27', '--noise-std', str(noise), '--seed',
                          str(seed), '--crack-element', '16', '--crack-depth', str(depth),
                          '--out', str(paths[name])]) == 0
     paths['dead'] = _variant(paths['h3'], root / 'dead_pair', _dead_pair)
@@ -108,6 +110,9 @@ def test_healthy_records_are_accepted_and_the_crack_is_found(records, healthy, c
     """No false refusal of one machine's healthy records; the baseline finds the crack."""
     out, err, info = healthy
     assert 'looks changed' not in err and 'not compared' not in err
+    # 0.1 um of noise: not noise-free, and no window above its own thresholds (issue 23)
+    assert 'noise-free' not in err and 'exceed their own' not in err
+    assert info['warnings'] == []
     assert info['windows'] >= 3 * 24
     assert cli.main(['analyze', str(records['crack']), '--baseline', str(out), '--json']) == 0
     cracked = json.loads(capsys.readouterr().out)
@@ -227,3 +232,20 @@ def test_not_ok_windows_are_left_out_when_asked(records, tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data['sources'] == [str(records[n]) for n in ('h1', 'h2', 'dead')]
     assert np.isfinite(np.asarray(data['covariance'])).all()
+
+
+def test_a_record_without_noise_is_warned_about(records, tmp_path, capsys):
+    """`simulate` without noise: every probe named noise-free; the baseline is written."""
+    out = tmp_path / 'quiet.json'
+    assert _calibrate(records, ['quiet'], out, '--json') == 0
+    captured = capsys.readouterr()
+    warned = [w for w in captured.err.splitlines() if 'noise-free' in w]
+    assert len(warned) == 1 and warned[0].startswith(
+        f'warning: {records["quiet"]}: probes y1, y2, y3, y4, y5, y6 look noise-free: their '
+        'window-to-window scatter at 2X..4X is that of white probe noise of at most ')
+    level = float(warned[0].split('at most ')[1].split(' m rms')[0])
+    assert level < 1e-12   # numerical residue; 0.1 um of noise gives 1e-7 (above)
+    info = json.loads(captured.out)
+    assert info['warnings'] == [warned[0][len('warning: '):]]   # and for api users
+    assert max(info['equivalent_white_noise_um_rms_at_2x']) < 1e-6
+    assert out.exists()

@@ -33,6 +33,30 @@ from records' windows (`calibrate` and the benchmarks). It refuses, naming the r
    others are too few to learn from (shorter than a baseline needs; a transient with fewer
    than ``transient.min_passes`` other passes). Two records that differ both look changed
    against each other: the refusal names both.
+
+It warns (``Calibration.warnings``: printed by ``calibrate`` as ``warning:`` lines, and in
+`Calibration.to_dict`), learning all the same:
+
+4. **A record that looks noise-free** (`noise_free_warning`): a probe whose windows'
+   coefficients at the detector harmonics scatter as white probe noise of less than
+   `quantisation_floor_m` (the quantisation noise of a `ADC_BITS`-bit converter over the
+   probe's linear range ``health.linear_range_m``, 6.9e-11 m at 2 mm) is named. No sensor
+   chain delivers less broadband noise than its converter's quantisation; a record below it is
+   synthetic (``simulate`` without noise: 1e-16..2e-14 m at 2X..4X) or processed, and its
+   thresholds rest on numerical residue, not on the machine's noise (docs/baseline.md).
+   The scatter is the narrowband view of the broadband level: for white noise of std sigma
+   each harmonic's Hann-weighted fit varies by 3 sigma^2 / na in Re and in Im
+   (`equivalent_white_noise_m`), so the number is the sample-level white noise that would
+   give it; residues after removing only the shaft harmonics would keep the response to the
+   exciter's force (a known input, not noise). Transient baselines: the pooled pass-to-pass
+   floor the same way.
+5. **Calibration windows above their own thresholds more often than the false-alarm rate
+   allows** (`own_exceedance_warnings`, constant speed): for each statistic the monitor can
+   alarm on (``glr``, ``hotelling``; ``t1x`` is reported only and moves with the thermal
+   unbalance drift), k of the n pooled windows above the learned threshold warn when
+   P(Binomial(n', alpha) >= k') < `OWN_EXCEEDANCE_PROBABILITY`, n' and k' in independent
+   windows as in 3 (at alpha = 1e-3 and 124 independent windows: 3 or more). The
+   thresholds assume Gaussian windows; this says the machine's are not.
 """
 
 import dataclasses
@@ -61,6 +85,11 @@ from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 TWO_PI = 2.0 * np.pi
 # a healthy record is refused as changed with at most this probability (module docstring, 3)
 CHANGED_PROBABILITY = 1e-6
+# a Gaussian machine's calibration is warned about its own windows with at most this
+# probability (module docstring, 5): a warning, so one healthy calibration in a thousand
+OWN_EXCEEDANCE_PROBABILITY = 1e-3
+# resolution of the finest probe converter taken to exist [bit] (module docstring, 4)
+ADC_BITS = 24
 
 
 @dataclass
@@ -77,8 +106,8 @@ class Calibration:
     warnings: list = dataclasses.field(default_factory=list)
 
     def to_dict(self) -> dict:
-        """Return the summary (what ``calibrate --json`` prints)."""
-        return dict(self.summary)
+        """Return the summary and the ``warnings`` (what ``calibrate --json`` prints)."""
+        return {**self.summary, 'warnings': list(self.warnings)}
 
     def to_json(self) -> str:
         """Return `to_dict` as strict JSON."""
@@ -167,6 +196,10 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
     if any(transient.is_transient(s, monitor.transient) for s in speeds):
         base = _transient_baseline(runs, speeds, names, offline, matched, monitor, rig,
                                    warnings)
+        noise = equivalent_white_noise_m(np.sqrt(0.5 * (base.floor[:, :rig.n_probes]
+                                                        + base.floor[:, rig.n_probes:])),
+                                         offline.window_samples)
+        warnings += noise_free_warning('the passes', noise, monitor, 'pass-to-pass')
         return Calibration(base, transient_summary(base), warnings)
     # a constant-speed baseline maps every window at the design speed: its windows must lie
     # within judge.speed_tolerance of it, whether or not the observers have a speed range
@@ -181,6 +214,10 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
         ys.append(offline.probe_coefficients(windows) if windows else np.zeros(
             (0, monitor.indicators.n_harmonics, rig.n_probes), complex))   # (n, H, 2P)
     check_consistent(ys, names, monitor, rig, matched, design, warnings)
+    for name, y in zip(names, ys):
+        if len(y) > 1:
+            noise = equivalent_white_noise_m(coefficient_scatter_m(y), offline.window_samples)
+            warnings += noise_free_warning(name, noise, monitor)
     if record_s is None:
         record_s = sum(r[-1].t_end_s - r[0].t_start_s for r in runs if r)
     runout = None
@@ -188,6 +225,7 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
     base = change.learn_for_monitor(np.concatenate(ys), monitor, rig, matched, design,
                                     record_s, names, runout)
+    warnings += own_exceedance_warnings(base)
     return Calibration(base, summary(base, offline.window_samples), warnings)
 
 
@@ -232,17 +270,107 @@ def _spans_text(windows, shown: int = 4) -> str:
     return text + (f' and {len(spans) - shown} more' if len(spans) > shown else '') + ' s'
 
 
+def exceedance_probability(hits: int, n: int, n_independent: int, rate: float) -> tuple:
+    """
+    Return ``(P, k')``: P(Binomial(n', rate) >= k'), the chance of so many exceedances.
+
+    `hits` of `n` windows are above a threshold; n' = `n_independent` is the windows'
+    independent (non-overlapping) worth and k' = floor(hits n' / n) that of the hits (module
+    docstring, 3); P = 1 when k' = 0. ``rate``: a healthy window's probability to exceed [-].
+    """
+    k_ind = int(np.floor(hits * n_independent / n)) if n else 0
+    if k_ind <= 0:
+        return 1.0, k_ind
+    return float(scipy.stats.binom.sf(k_ind - 1, n_independent, rate)), k_ind
+
+
 def looks_changed(hits: int, n: int, rate: float, window_s: float, hop_s: float) -> bool:
     """
     Whether `hits` of `n` windows above the threshold are beyond healthy exceedances.
 
-    P(Binomial(n', rate) >= k') < `CHANGED_PROBABILITY`, n' and k' the independent windows'
-    worth of `n` and `hits` (windows of `window_s` every `hop_s` [s]; module docstring, 3).
+    `exceedance_probability` below `CHANGED_PROBABILITY`, for windows of `window_s` every
+    `hop_s` [s] (module docstring, 3).
     """
     n_ind = independent_windows(n, window_s, hop_s)
-    k_ind = int(np.floor(hits * n_ind / n)) if n else 0
-    return k_ind > 0 and float(scipy.stats.binom.sf(k_ind - 1, n_ind, rate)) \
-        < CHANGED_PROBABILITY
+    return exceedance_probability(hits, n, n_ind, rate)[0] < CHANGED_PROBABILITY
+
+
+def own_exceedance_warnings(base) -> list:
+    """
+    Return a warning per alarm statistic whose calibration windows exceed it too often.
+
+    Module docstring, 5: k of the baseline's n windows above its own threshold with
+    `exceedance_probability` at its false-alarm rate below `OWN_EXCEEDANCE_PROBABILITY`.
+
+    :param base: the `LearnedBaseline` just learned.
+    """
+    alpha, n, n_ind = base.false_alarm_rate, base.n_windows, base.n_independent
+    out = []
+    for stat in TRANSIENT_STATISTICS:   # those change.alarm_statistic may name
+        hits = int(round(base.calibration_exceedance[stat] * n))
+        p, k_ind = exceedance_probability(hits, n, n_ind, alpha)
+        if p < OWN_EXCEEDANCE_PROBABILITY:
+            out.append(f'{hits} of the {n} calibration windows ({100 * hits / n:.2f} %; '
+                       f'{k_ind} of {n_ind} independent) exceed their own {stat} threshold '
+                       f'{base.thresholds[stat]:.4g}, more often than the false-alarm rate '
+                       f'{alpha:g} allows (P(Binomial({n_ind}, {alpha:g}) >= {k_ind}) = '
+                       f'{p:.2g} < {OWN_EXCEEDANCE_PROBABILITY:g}): the windows are not the '
+                       'Gaussian scatter the thresholds assume (drift, bursts, a noise-free '
+                       'record?); expect more false alarms than the rate says')
+    return out
+
+
+def coefficient_scatter_m(y: np.ndarray) -> np.ndarray:
+    """
+    Return the scatter (H, 2P) of windows' probe coefficients, sqrt((var Re + var Im) / 2) [m].
+
+    :param y: (n, H, 2P) complex [m], n >= 2 (variances with n - 1, as the covariance).
+    """
+    return np.sqrt(0.5 * (np.var(y.real, axis=0, ddof=1) + np.var(y.imag, axis=0, ddof=1)))
+
+
+def equivalent_white_noise_m(scatter_m, window_samples: int) -> np.ndarray:
+    """
+    Return the white probe noise std [m] whose windows scatter as `scatter_m` [m].
+
+    The Hann-weighted fit of `window_samples` samples: Var(Re y_k) = 3 sigma^2 / na.
+    """
+    return np.asarray(scatter_m) / np.sqrt(3.0 / window_samples)
+
+
+def quantisation_floor_m(health) -> float:
+    """
+    Return the quantisation noise std [m] of an `ADC_BITS` converter over the linear range.
+
+    LSB / sqrt(12), LSB = 2 ``health.linear_range_m`` / 2^ADC_BITS (module docstring, 4).
+    """
+    return 2.0 * health.linear_range_m / 2.0 ** ADC_BITS / np.sqrt(12.0)
+
+
+def noise_free_warning(name: str, noise_m, monitor, kind: str = 'window-to-window') -> list:
+    """
+    Return ``[warning]`` when probes of record `name` look noise-free (module docstring, 4).
+
+    :param noise_m: (H, 2P) equivalent white noise [m] of each probe coefficient
+        (`equivalent_white_noise_m`); a probe is noise-free when it is below
+        `quantisation_floor_m` at every detector harmonic.
+    :return: [] when no probe is.
+    """
+    harmonics = list(monitor.detector.harmonics)
+    level = np.max(np.asarray(noise_m)[[k - 1 for k in harmonics]], axis=0)   # (2P,)
+    floor = quantisation_floor_m(monitor.health)
+    quiet = np.flatnonzero(level < floor)
+    if not quiet.size:
+        return []
+    probes = ', '.join(f'y{j + 1}' for j in quiet)
+    orders = '..'.join(f'{k}X' for k in (harmonics[0], harmonics[-1]))
+    return [f'{name}: probes {probes} look noise-free: their {kind} scatter at {orders} is '
+            f'that of white probe noise of at most {level[quiet].max():.2g} m rms, below '
+            f'{floor:.2g} m (the quantisation noise of a {ADC_BITS}-bit converter over the '
+            f'probe linear range of +-{monitor.health.linear_range_m:g} m): no probe delivers '
+            'that; a simulated record without noise? The thresholds then rest on numerical '
+            'residue, not on the machine (simulate with --noise-std, or calibrate on measured '
+            'records)']
 
 
 def refuse_changed(found: list, n_records: int) -> None:
@@ -350,8 +478,7 @@ def _detections(judge, windows) -> list:
 
 def summary(baseline, window_samples: int) -> dict:
     """Return what a user checks after calibrating at constant speed (units in the keys)."""
-    # Hann-weighted fit: Var(Re y_k) = 3 sigma^2 / na for white noise of std sigma
-    white = baseline.probe_noise_m() / np.sqrt(3.0 / window_samples)
+    white = equivalent_white_noise_m(baseline.probe_noise_m(), window_samples)
     ref = baseline.compensated_reference()
     return {
         'kind': 'constant_speed',
