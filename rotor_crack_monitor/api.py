@@ -22,9 +22,12 @@ the monitor settings are ``config`` when given, else those the baseline was lear
 when a baseline is given (so a calibrated machine is judged as it was calibrated), else those
 made for the bag's rig (`rig_monitor_path`: the ``monitor_config`` that ``rig_config`` names,
 else the one ``/rig/info`` carries, e.g. ``compressor_monitor.yaml`` for a bag recorded on
-config/compressor.yaml), else config/monitor.yaml.
+config/compressor.yaml), else config/monitor.yaml (with a warning naming the file when the
+bag's rig is a packaged rotor with settings of its own: `config.known_rig_monitor`, the rule
+the live nodes follow too).
 """
 
+import contextlib
 from dataclasses import dataclass
 from dataclasses import field
 import math
@@ -99,35 +102,42 @@ def bag_rig(bag_path, rig_config=None, info=None):
                  '--rig-config']
 
 
-def rig_monitor_path(bag_path, rig_config=None, info=None):
+def rig_monitor_path(bag_path, rig_config=None, info=None, warnings=None):
     """
     Return the monitor YAML made for a bag's rig, or None (then config/monitor.yaml).
 
     The ``monitor_config`` the rig file ``rig_config`` names, else the one the bag's
     ``/rig/info`` carries (`simulate` and the rig node copy it there from the rig file the
-    bag was recorded with); a packaged config file name either way.
+    bag was recorded with); a packaged config file name either way. The rule is
+    `config.known_rig_monitor`, the live nodes' too.
 
     :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :param warnings: a list the warning is appended to when the bag's rig is a packaged rotor
+        with monitor settings its ``/rig/info`` does not name (a bag recorded before the key
+        existed), or None.
     :raises ConfigError: the name is not a packaged config file (the message names where it
         comes from and says to give ``--config``).
     """
-    from rotor_crack_monitor.core.model.config import MONITOR_CONFIG_KEY
-    from rotor_crack_monitor.core.model.config import packaged_monitor_path
-    from rotor_crack_monitor.core.model.config import rig_monitor_config
+    from rotor_crack_monitor.core.model.config import known_rig_monitor
     from rotor_crack_monitor.io.bag import read_rig_info
     from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
 
-    if rig_config is not None:
-        name = rig_monitor_config(rig_config)
-        if name is not None:
-            return packaged_monitor_path(name, f'--rig-config {rig_config}: '
-                                               f'{MONITOR_CONFIG_KEY}')
     info = read_rig_info(bag_path) if info is None else info
-    if info.get(MONITOR_CONFIG_KEY) is None:
-        return None
-    return packaged_monitor_path(info[MONITOR_CONFIG_KEY],
-                                 f'{bag_path}: {RIG_INFO_TOPIC} {MONITOR_CONFIG_KEY} (give '
-                                 '--config to choose the monitor settings)')
+    path, said = known_rig_monitor(rig_config, info, f'{bag_path}: {RIG_INFO_TOPIC}')
+    if warnings is not None:
+        warnings += said
+    return path
+
+
+@contextlib.contextmanager
+def _pointing(said: list):
+    """Add the warnings `said` (`rig_monitor_path`: the file to give) to a ValueError."""
+    try:
+        yield
+    except ValueError as exc:
+        if not said:
+            raise
+        raise ValueError(f'{exc}; {"; ".join(said)}') from None
 
 
 def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
@@ -196,14 +206,16 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
 
     info = read_rig_info(bag)
     rig, warnings = bag_rig(bag, rig_config, info)
+    said = []   # the rig's own monitor settings, not named by the bag: what to give
     # the baseline is checked before the bag is read: a bad file costs nothing
-    rig_monitor = (rig_monitor_path(bag, rig_config, info)
+    rig_monitor = (rig_monitor_path(bag, rig_config, info, said)
                    if config is None and baseline is None else None)
     monitor, base = monitor_and_baseline(config, baseline, rig, accept_modified_baseline,
                                          rig_monitor)
     read = read_bag(bag, rig=rig, info=info)
-    result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
-    result.warnings = warnings + result.warnings
+    with _pointing(said):
+        result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
+    result.warnings = warnings + said + result.warnings
     result.info = info
     return result
 
@@ -238,11 +250,14 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
             raise ValueError(f'{bag} was recorded on another rig than {bags[0]} (differs '
                              f'in {", ".join(differ[:5])}): calibrate one machine at a time')
     # as analyze chooses the settings (the bags are of one rig, so the first bag's decides)
+    said = []   # the rig's own monitor settings, not named by the bags: what to give
     if monitor is None:
-        monitor = load_monitor(rig_monitor_path(bags[0], rig_config, reads[0].info))
+        monitor = load_monitor(rig_monitor_path(bags[0], rig_config, reads[0].info, said))
+    warnings += said
     slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
-    result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags), slow,
-                                progress, leave_out_not_ok)
+    with _pointing(said):
+        result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags),
+                                    slow, progress, leave_out_not_ok)
     if out is not None:
         result.baseline.save(out)
         result.summary['file'] = str(out)

@@ -145,3 +145,28 @@ def test_an_unknown_name_is_an_error_saying_to_give_config(tmp_path, capsys):
         packaged_config_path('rig.yaml').read_text())}))
     with pytest.raises(ConfigError, match=r'rig\.yaml: monitor_config.*nope\.yaml'):
         rig_monitor_config(rig_yaml)
+
+
+def test_an_old_bag_of_a_known_rig_keeps_monitor_yaml_and_names_the_file(
+        bags, tmp_path, capsys):
+    """/rig/info from before monitor_config: config/monitor.yaml as before, and a warning."""
+    info = bagio.read_rig_info(bags['compressor'])
+    del info['monitor_config']
+    old = tmp_path / 'old'
+    bagio.write_rig_record(old, bagio.read_rig_record(bags['compressor']), 50, info)
+    said = []
+    assert api.rig_monitor_path(old, warnings=said) is None
+    monitor = packaged_config_path('compressor_monitor.yaml')
+    assert said == [f'the rig is that of {packaged_config_path("compressor.yaml")}, whose '
+                    'monitor settings are compressor_monitor.yaml, but its run metadata and '
+                    'rig file do not name them (recorded or written before monitor_config '
+                    f'existed): judging with monitor.yaml; give --config {monitor}']
+    # the same through analyze: config/monitor.yaml cannot observe the compressor's 4X at
+    # 1 kHz (exit 2, as before), and the error now says which file to give
+    assert cli.main(['analyze', str(old)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('error: observer.sample_rate_hz: 1000 Hz puts 4X') and \
+        err.rstrip().endswith(f'; {said[0]}'), err
+    # a paper-rig bag without the key: no warning (monitor.yaml is its own)
+    said = []
+    assert api.rig_monitor_path(bags['paper'], warnings=said) is None and said == []

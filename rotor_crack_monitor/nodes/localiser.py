@@ -98,6 +98,7 @@ class Localiser(Node):
         super().__init__('localiser', **kwargs)
         p = common.declare_parameters(self, PARAMS)
         shared = SharedModels(p['rig_config'], p['monitor_config'])
+        shared.watch_rig_info(self)
         self.monitor = common.apply_parameters(shared.monitor, PARAMS, p)
         candidates = [q for q in p['candidates'] if q] or \
             list(settings_mod.monitor_candidates(shared.monitor, shared.rig))

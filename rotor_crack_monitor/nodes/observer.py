@@ -72,6 +72,7 @@ Bad input never stops the node; each case is counted, named on the log and on `/
 
 import array
 import dataclasses
+import json
 import time
 
 import numpy as np
@@ -79,6 +80,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.event_handler import UnsupportedEventTypeError
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import String
 
 from rotor_crack_monitor.core.model import config as config_mod
 from rotor_crack_monitor.core.model.assembly import build_model
@@ -95,9 +97,13 @@ from rotor_crack_monitor.nodes import common
 
 CONFIG_PARAMS = (
     common.Param('rig_config', '', 'rig YAML; empty: the packaged rig.yaml', read_only=True),
-    common.Param('monitor_config', '', 'monitor YAML; empty: the packaged monitor.yaml',
-                 read_only=True),
+    common.Param('monitor_config', '', 'monitor YAML; empty: the one rig_config names '
+                 '(its top-level monitor_config, e.g. compressor_monitor.yaml), else the '
+                 'packaged monitor.yaml', read_only=True),
 )
+# how a node is given other monitor settings, for the warnings of config.known_rig_monitor
+MONITOR_REMEDY = '-p monitor_config:='
+
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidate', 16, 'candidate node q of this observer (1-based)', 1, 10000,
                  read_only=True),
@@ -118,14 +124,89 @@ TWO_PI = 2.0 * np.pi
 
 
 class SharedModels:
-    """The rig model, its reduction and the monitor config, built once per process."""
+    """
+    The rig model, its reduction and the monitor config, built once per process.
+
+    The monitor config is ``monitor_config`` when given, else the one the rig file names
+    (`config.known_rig_monitor`, the rule `analyze`, `calibrate` and `report` follow), else
+    the packaged monitor.yaml. `watch_rig_info` checks it against the graph's /rig/info.
+    """
 
     def __init__(self, rig_config: str = '', monitor_config: str = ''):
-        """Load the two config files (empty: packaged defaults) and build the models."""
-        self.rig = config_mod.load_rig(rig_config or None)
-        self.monitor = settings_mod.load_monitor(monitor_config or None)
+        """Load the two config files (empty: as the class docstring) and build the models."""
+        self.rig_config = rig_config or None
+        self.explicit_monitor = bool(monitor_config)
+        said = []
+        if monitor_config:
+            self.monitor_path = monitor_config
+        else:
+            self.monitor_path, said = config_mod.known_rig_monitor(
+                self.rig_config, info_source='rig_config', remedy=MONITOR_REMEDY)
+        self.rig = config_mod.load_rig(self.rig_config)
+        self.monitor = settings_mod.load_monitor(self.monitor_path)
         self.model = build_model(self.rig)
         self.reduced = reduce_model(self.model, self.monitor.observer.n_modes)
+        self._said = set()          # warnings logged by this process (each once)
+        self._pending = list(said)  # logged by the first node that watches
+        self._info_sub = None
+        self._info_seen = False
+
+    def monitor_text(self) -> str:
+        """Return where the monitor settings come from, for the log."""
+        if self.explicit_monitor:
+            return f'monitor settings {self.monitor_path} (monitor_config)'
+        if self.monitor_path is not None:
+            return f'monitor settings {self.monitor_path} (named by rig_config {self.rig_config})'
+        return 'monitor settings: the packaged monitor.yaml'
+
+    def watch_rig_info(self, node) -> None:
+        """
+        Log the settings' source on `node`, and warn once if the graph's /rig/info disagrees.
+
+        Subscribes `node` to ``rig/info`` (latched); the first message counts. Without an
+        explicit ``monitor_config``: run metadata naming other monitor settings than the ones
+        in use (the rig node or bag of another rig file), or a packaged rotor's rig whose
+        /rig/info names none (a bag recorded before the key existed), is warned about once
+        per process, naming the file to pass (`config.known_rig_monitor`).
+        """
+        node.get_logger().info(self.monitor_text())
+        self._warn(node, self._pending)
+        self._pending = []
+        if self.explicit_monitor or self._info_sub is not None:
+            return
+        self._info_sub = node.create_subscription(
+            String, contract.RIG_INFO_NAME, lambda msg: self._on_info(node, msg),
+            common.latched_qos())
+
+    def _on_info(self, node, msg) -> None:
+        if self._info_seen:   # latched, depth 1: a second only from another publisher
+            return
+        self._info_seen = True
+        try:
+            info = json.loads(msg.data)
+        except ValueError:
+            return
+        if not isinstance(info, dict):
+            return
+        topic = node.resolve_topic_name(contract.RIG_INFO_NAME)
+        try:
+            path, said = config_mod.known_rig_monitor(self.rig_config, info, topic,
+                                                      MONITOR_REMEDY)
+        except config_mod.ConfigError as exc:
+            self._warn(node, [str(exc)])
+            return
+        if path is not None and path != self.monitor_path:
+            said = [f'{topic} names the monitor settings {path}, this process judges with '
+                    f'{self.monitor_path or "the packaged monitor.yaml"}: start it with '
+                    f'{MONITOR_REMEDY}{path} (or a rig_config naming them)'] + said
+        self._warn(node, said)
+        node.get_logger().info(f'{topic}: monitor settings checked against the run metadata')
+
+    def _warn(self, node, texts) -> None:
+        for text in texts:
+            if text not in self._said:
+                self._said.add(text)
+                node.get_logger().warning(text)
 
 
 class BankPipeline:
@@ -393,6 +474,7 @@ class Observer(Node):
         own = pipeline is None
         if own:
             shared = SharedModels(p['rig_config'], p['monitor_config'])
+            shared.watch_rig_info(self)
             try:
                 pipeline = BankPipeline(self, shared, [self.candidate])
             except ValueError as exc:

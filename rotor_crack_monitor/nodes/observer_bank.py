@@ -38,6 +38,7 @@ def make_bank_nodes() -> list:
     p = common.declare_parameters(holder, PARAMS,
                                   known_elsewhere=[par.name for par in OBSERVER_PARAMS])
     shared = SharedModels(p['rig_config'], p['monitor_config'])
+    shared.watch_rig_info(holder)
     candidates = list(dict.fromkeys(q for q in p['candidates'] if q))
     if not candidates:
         candidates = list(settings_mod.monitor_candidates(shared.monitor, shared.rig))

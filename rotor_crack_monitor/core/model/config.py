@@ -1097,3 +1097,52 @@ def rig_monitor_config(path=None):
     name = data[MONITOR_CONFIG_KEY]
     packaged_monitor_path(name, f'{path}: {MONITOR_CONFIG_KEY}')
     return name
+
+
+def known_rig_monitor(rig_config=None, info=None, info_source: str = '/rig/info',
+                      remedy: str = '--config ') -> tuple:
+    """
+    Return ``(path or None, warnings)``: the monitor YAML made for a rig; the one rule.
+
+    Used by `api.rig_monitor_path` (analyze, report, calibrate) and the live observer and
+    localiser nodes when no monitor config is given (docs/commands.md, "Monitor settings of a
+    known rig"):
+
+    1. the ``monitor_config`` rig file `rig_config` names;
+    2. else the ``monitor_config`` of run metadata `info` (a bag's or the graph's /rig/info);
+    3. else None (config/monitor.yaml, as before the key existed), with a warning when the rig
+       (``rig`` of `info`, else `rig_config`'s) is a packaged rotor whose rig file names
+       monitor settings (a bag recorded, or a rig file written, before the key existed): the
+       warning names the file to pass with `remedy` (what precedes a path: ``--config ``,
+       ``-p monitor_config:=``), and is the same whichever of the two told the rig.
+
+    :param info: dict or None; ``info_source``: what it is, for messages (``BAG: /rig/info``).
+    :raises ConfigError: a name that is not a packaged config file (the message names where
+        it comes from and says to give `remedy`).
+    """
+    if rig_config is not None:
+        name = rig_monitor_config(rig_config)
+        if name is not None:
+            return packaged_monitor_path(name, f'{rig_config}: {MONITOR_CONFIG_KEY}'), []
+    info = info or {}
+    if info.get(MONITOR_CONFIG_KEY) is not None:
+        return packaged_monitor_path(info[MONITOR_CONFIG_KEY],
+                                     f'{info_source} {MONITOR_CONFIG_KEY} (give '
+                                     f'{remedy.strip()} to choose the monitor settings)'), []
+    try:
+        rig = (rig_from_dict(info['rig']) if info.get('rig') is not None
+               else None if rig_config is None else load_rig(rig_config))
+    except ConfigError:
+        return None, []   # an invalid rig is refused where the model is built
+    if rig is None:
+        return None, []
+    from rotor_crack_monitor.paths import PACKAGED_RIGS   # no ROS import
+    for rig_file, _simulation, _monitor in PACKAGED_RIGS.values():
+        path = packaged_config_path(rig_file)
+        name = rig_monitor_config(path)
+        if name is not None and not config_differences(rig, load_rig(path)):
+            return None, [f'the rig is that of {path}, whose monitor settings are {name}, '
+                          f'but its run metadata and rig file do not name them (recorded or '
+                          f'written before {MONITOR_CONFIG_KEY} existed): judging with '
+                          f'monitor.yaml; give {remedy}{packaged_monitor_path(name, path)}']
+    return None, []
