@@ -21,7 +21,7 @@
 /**/observer_bank:
   ros__parameters:
     rig_config: ''
-    monitor_config: ''              # '' = packaged config/monitor.yaml
+    monitor_config: ''              # '' = the one rig_config names, else config/monitor.yaml
     candidates: [0]                 # [0] = all candidates
 /**/localiser:
   ros__parameters:

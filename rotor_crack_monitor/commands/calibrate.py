@@ -21,7 +21,10 @@ how many seconds more), windows off the design speed, a bag given twice (the sam
 under any path), a bag with NOT OK channels (``--leave-out-not-ok`` leaves those windows out
 instead, with a warning), a bag that looks changed against the others (a crack?), an
 existing ``--out`` file, any bag `analyze` would refuse (`core.monitor.learn`). The file
-carries a content digest: `analyze` and the localiser refuse it once edited.
+carries a content digest: `analyze` and the localiser refuse it once edited. Warned about
+(``warning:`` on stderr, ``warnings`` in ``--json``), the baseline written all the same: a
+record that looks noise-free, calibration windows above their own thresholds more often than
+the false-alarm rate allows (docs/baseline.md, "Warnings").
 """
 
 import sys

@@ -42,7 +42,7 @@ It warns (``Calibration.warnings``: printed by ``calibrate`` as ``warning:`` lin
    `quantisation_floor_m` (the quantisation noise of a `ADC_BITS`-bit converter over the
    probe's linear range ``health.linear_range_m``, 6.9e-11 m at 2 mm) is named. No sensor
    chain delivers less broadband noise than its converter's quantisation; a record below it is
-   synthetic (``simulate`` without noise: 1e-16..2e-14 m at 2X..4X) or processed, and its
+   synthetic (``simulate`` without noise: 7e-17..1.6e-14 m at 2X..4X) or processed, and its
    thresholds rest on numerical residue, not on the machine's noise (docs/baseline.md).
    The scatter is the narrowband view of the broadband level: for white noise of std sigma
    each harmonic's Hann-weighted fit varies by 3 sigma^2 / na in Re and in Im
