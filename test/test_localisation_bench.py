@@ -119,3 +119,26 @@ def test_regions_follow_each_rotors_bearings():
         ['overhang', 'between', 'between', 'overhang']
     assert [bench_mod.region(e, compressor) for e in (7, 8, 48, 49)] == \
         ['overhang', 'between', 'between', 'overhang']
+
+
+def test_growth_and_coastdown_errors_in_metres_on_synthetic_rows():
+    # bench realistic: the median distance of the ERROR windows from depth 0.35 on; bench
+    # coastdown: of every ERROR window; both against the cracked element's midpoint
+    from rotor_crack_monitor.benchmarks import coastdown
+    from rotor_crack_monitor.benchmarks import realistic
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.model.config import load_rig
+    z16 = 15.5 * 0.6914 / 31          # element 16's midpoint on the paper rig [m]
+    rows = [{'depth': d, 'detected': 1, 'error': e, 'top_element': el, 'confidence': 0.9,
+             'position_m': (el - 0.5) * 0.6914 / 31}
+            for d, e, el in ((0.2, 0, 14), (0.3, 1, 18), (0.35, 1, 17), (0.4, 1, 16),
+                             (0.45, 1, 16))]
+    g = realistic.growth_metrics(rows, 16, z16)
+    assert g['error_m_from_0.35'] == pytest.approx(0.0)      # median of 1, 0, 0 elements
+    assert g['depth_located_from'] == 0.35
+    model = build_model(load_rig())
+    cd = [{'run': 'c16', 'element': 16, 'depth': 0.2, 'judged': 1, 'detected': 1, 'error': 1,
+           'speed_hz': 30.0, 'statistic': 100.0, 'threshold': 30.0, 'top_element': el,
+           'position_m': model.element_midpoint_m(el)} for el in (16, 18, 19)]
+    summary = coastdown.summarise(cd, [16], 0.2, model)
+    assert summary['runs'][0]['error_m_median'] == pytest.approx(2 * 0.6914 / 31)

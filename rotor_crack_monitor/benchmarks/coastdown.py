@@ -114,12 +114,18 @@ def judge(runs, baseline, ctx) -> list:
                          'statistic': v.statistic, 'threshold': v.threshold,
                          'detected': int(v.detected), 'error': int(v.error),
                          'top_element': v.location.top_element if v.judged else None,
+                         'position_m': v.location.position_m if v.judged else None,
                          'confidence': v.location.confidence if v.judged else None})
     return rows
 
 
-def summarise(rows, elements, depth) -> dict:
-    """Return detection (ERROR) and location per run, and the acceptance fractions."""
+def summarise(rows, elements, depth, model) -> dict:
+    """
+    Return detection (ERROR) and location per run, and the acceptance fractions.
+
+    error_m_median [m]: the median distance of the ERROR windows' located positions from the
+    cracked element's midpoint (`model`: the RotorModel).
+    """
     out = {'runs': []}
     for name in dict.fromkeys(r['run'] for r in rows):
         rr = [r for r in rows if r['run'] == name]
@@ -127,6 +133,9 @@ def summarise(rows, elements, depth) -> dict:
         el = rr[0]['element']
         cracked = rr[0]['depth'] > 0
         within = [abs(r['top_element'] - el) <= 1 for r in err]
+        # located position [m] against the cracked element's midpoint
+        errors_m = ([abs(r['position_m'] - model.element_midpoint_m(el)) for r in err]
+                    if cracked else [])
         out['runs'].append({
             'run': name, 'element': el if cracked else 0, 'windows': len(rr),
             'judged': sum(r['judged'] for r in rr),
@@ -135,6 +144,7 @@ def summarise(rows, elements, depth) -> dict:
             'first_error_speed_hz': err[0]['speed_hz'] if err else None,
             'located_fraction': float(np.mean(within)) if within else None,
             'located': bool(within) and float(np.mean(within)) >= 0.5,
+            'error_m_median': float(np.median(errors_m)) if cracked and err else None,
             'max_statistic': max(r['statistic'] for r in rr if r['judged']),
             'threshold': next((r['threshold'] for r in rr if r['judged']), None)})
     cracked = [r for r in out['runs'] if r['element']]
@@ -151,13 +161,14 @@ def summarise(rows, elements, depth) -> dict:
 def markdown(summary) -> str:
     """Return the per-run table (markdown)."""
     lines = ['| run | element | windows judged | detected windows | ERROR windows | '
-             'first ERROR at [Hz] | ERROR windows located within 1 | max statistic '
-             '(threshold) |', '|---|---|---|---|---|---|---|---|']
+             'first ERROR at [Hz] | ERROR windows located within 1 | median error [mm] | '
+             'max statistic (threshold) |', '|---|---|---|---|---|---|---|---|---|']
     for r in summary['runs']:
         first = '' if r['first_error_speed_hz'] is None else f'{r["first_error_speed_hz"]:.1f}'
         loc = '' if r['located_fraction'] is None else f'{100 * r["located_fraction"]:.0f} %'
+        err = '' if r['error_m_median'] is None else f'{1e3 * r["error_m_median"]:.0f}'
         lines.append(f'| {r["run"]} | {r["element"] or "-"} | {r["judged"]} | '
-                     f'{r["detected_windows"]} | {r["error_windows"]} | {first} | {loc} | '
+                     f'{r["detected_windows"]} | {r["error_windows"]} | {first} | {loc} | {err} | '
                      f'{r["max_statistic"]:.0f} ({r["threshold"]:.1f}) |')
     lines += ['', f'Cracks of depth {summary["depth"]:g} detected (ERROR): '
               f'{100 * summary["detected_fraction"]:.0f} %; located within one element: '
@@ -245,7 +256,7 @@ def run(args):
     learn_s = time.perf_counter() - t1
     tests = [results[j['name']] for j in jobs if j['role'] == 'test']
     rows = judge(tests, baseline, ctx)
-    summary = summarise(rows, args.elements, args.depth)
+    summary = summarise(rows, args.elements, args.depth, ctx['model'])
     summary.update(passes=args.passes, profile=args.profile, threshold=baseline.thresholds,
                    floor_dof=baseline.floor_dof,
                    speed_scatter_hz=baseline.speed_scatter_hz.tolist(),

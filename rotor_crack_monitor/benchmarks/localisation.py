@@ -242,11 +242,11 @@ def run_job(job) -> list:
     bench = job['bench']
     ctx = _context(job['speed_hz'], job['window_s'], job['noise_m'], bench)
     rec = _simulate(ctx, job['element'], job['depth'], job['window_s'], bench)
-    nodes = ctx['model'].node_positions_m
     base = {'speed_hz': job['speed_hz'], 'window_s': job['window_s'],
             'element': job['element'], 'depth': job['depth'], 'noise_m': job['noise_m'],
             'region': region(job['element'], bench),
-            'position_m': 0.5 * float(nodes[job['element'] - 1] + nodes[job['element']])}
+            'position_m': (ctx['model'].element_midpoint_m(job['element'])
+                           if job['element'] >= 1 else float('nan'))}   # 0: healthy
     rows = []
     if job.get('noise_free'):
         rows.append(dict(base, seed=-1, **_evaluate(ctx, rec, bench, noise_free=True)))

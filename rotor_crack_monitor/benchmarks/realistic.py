@@ -151,6 +151,7 @@ def run_job(job: Job, baseline_dict=None) -> dict:
                          'error': int(v.error), 'glr': stats.get('glr'),
                          'hotelling': stats.get('hotelling'), 't1x': stats.get('t1x'),
                          'top_element': v.location.top_element if v.judged else None,
+                         'position_m': v.location.position_m if v.judged else None,
                          'confidence': v.location.confidence if v.judged else None,
                          'judged': int(v.judged)})
     out = {'job': dataclasses.asdict(job), 'n_windows': len(rows),
@@ -163,13 +164,19 @@ def run_job(job: Job, baseline_dict=None) -> dict:
         out['hotelling_detections'] = int(sum(r['judged'] and r['hotelling']
                                               > base.thresholds['hotelling'] for r in rows))
     else:
-        out.update(growth_metrics(rows, job.element))
+        out.update(growth_metrics(rows, job.element,
+                                  ctx['model'].element_midpoint_m(job.element)))
         out['rows'] = rows
     return out
 
 
-def growth_metrics(rows, element: int) -> dict:
-    """Depths at first detection / first ERROR / stable location; confident wrong answers."""
+def growth_metrics(rows, element: int, position_m: float) -> dict:
+    """
+    Depths at first detection / first ERROR / stable location; confident wrong answers.
+
+    error_m_from_0.35: the median distance [m] of the ERROR windows' located positions from
+    the crack at `position_m` [m] (its element's midpoint), over the windows from depth 0.35.
+    """
     def first(key):
         hit = [r['depth'] for r in rows if r[key]]
         return hit[0] if hit else None
@@ -181,8 +188,10 @@ def growth_metrics(rows, element: int) -> dict:
         stable = rows[i]['depth']
     wrong = sum(1 for r in rows if r['error'] and r['confidence'] >= CONFIDENT
                 and abs(r['top_element'] - element) > 1)
+    late = [abs(r['position_m'] - position_m) for r in rows if r['error'] and r['depth'] >= 0.35]
     return {'depth_first_detection': first('detected'), 'depth_first_error': first('error'),
-            'depth_located_from': stable, 'confident_wrong_windows': int(wrong)}
+            'depth_located_from': stable, 'confident_wrong_windows': int(wrong),
+            'error_m_from_0.35': float(np.median(late)) if late else None}
 
 
 def add_arguments(parser):
@@ -250,7 +259,8 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
         'error_alarms_healthy': sum(h['error_alarms'] for h in healthy),
         'locations_published_healthy': sum(h['locations_published'] for h in healthy),
         'growth': [{k: g[k] for k in ('depth_first_detection', 'depth_first_error',
-                                      'depth_located_from', 'confident_wrong_windows')}
+                                      'depth_located_from', 'confident_wrong_windows',
+                                      'error_m_from_0.35')}
                    | {'element': g['job']['element']} for g in growth],
         'detected_by_0.25': f'{len(det_ok)}/{len(between)}',
         'located_from_0.35': f'{len(loc_ok)}/{len(between)}',
@@ -271,12 +281,15 @@ def markdown(summaries) -> str:
             f'{s["locations_published_healthy"]} | {s["detected_by_0.25"]} | '
             f'{s["located_from_0.35"]} | {wrong} |')
     lines += ['', '| preset | element | depth at first detection | at first ERROR | '
-              'located within one element from |', '|---|---|---|---|---|']
+              'located within one element from | median error from 0.35 [mm] |',
+              '|---|---|---|---|---|---|']
     for s in summaries:
         for g in s['growth']:
+            err = g['error_m_from_0.35']
             lines.append(f'| {s["preset"]} | {g["element"]} | '
                          f'{_fmt(g["depth_first_detection"])} | {_fmt(g["depth_first_error"])}'
-                         f' | {_fmt(g["depth_located_from"])} |')
+                         f' | {_fmt(g["depth_located_from"])} | '
+                         f'{"-" if err is None else f"{1e3 * err:.0f}"} |')
     return '\n'.join(lines)
 
 
