@@ -154,7 +154,7 @@ def plot(ref):
             rm = [ross_mayes(a, l_d)[ax_i] for a in fine]
             if l_d == 1.0:
                 ax.plot(fine, [ours(a, l_d)[ax_i] for a in fine], color='C0', lw=2,
-                        label='ours (any l)')
+                        ls=(0, (4, 2)), zorder=5, label='ours (any l)')
             rm = np.where(np.array(rm) > 0, rm, np.nan)
             ax.plot(fine, rm, color='C3', ls=styles[l_d], label=f'ROSS Mayes l/D = {l_d}')
         ax.plot(fine, [strip(a)[ax_i] for a in fine], color='C2', lw=2,

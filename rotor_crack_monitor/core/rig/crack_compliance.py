@@ -123,6 +123,31 @@ def beam_added_compliance(loss_m4: float, second_moment_m4: float, element_lengt
             - element_length_m / (youngs_modulus_pa * second_moment_m4))
 
 
+def ross_cantilever_stiffness(section, length_m: float, depth: float, radius_m: float,
+                              poisson_ratio: float) -> tuple:
+    """
+    Return ROSS's cantilever tip stiffnesses (Ko, Kc), each (4, 4) [SI], intact and open.
+
+    Tip [x, y, alpha, beta] of an element of length l [m] clamped at node a: the flexibility
+    Co with the Timoshenko phi in the tip translation, and Cc = Co + the crack's c55 (alpha),
+    c44 (beta, the table's half-width) and c45 (between), scaled (1 - nu^2) / (E R^3);
+    `section` the element's `ShaftSection`, depth mu [-], R [m]. ROSS 2.3.0's
+    ``Crack.__init__``, with the strip integrals for the table.
+    """
+    crack._check_depth(depth)
+    e, ie = section.youngs_modulus_pa, section.second_moment_m4
+    phi = section.shear_parameter(length_m, ie)
+    co1, co2, co3 = length_m**3 * (1.0 + phi / 4.0) / 3.0, length_m**2 / 2.0, length_m
+    co = np.array([[co1, 0.0, 0.0, co2], [0.0, co1, -co2, 0.0],
+                   [0.0, -co2, co3, 0.0], [co2, 0.0, 0.0, co3]]) / (e * ie)
+    m = 2.0 * depth
+    c45 = papadopoulos_c45(m)
+    cc = co.copy()
+    cc[2:, 2:] += (1.0 - poisson_ratio**2) / (e * radius_m**3) * np.array(
+        [[crack.papadopoulos_c55(m), c45], [c45, papadopoulos_c44(m)]])
+    return np.linalg.inv(co), np.linalg.inv(cc)
+
+
 def ross_mayes_added_compliance(depth: float, radius_m: float, element_length_m: float,
                                 youngs_modulus_pa: float, poisson_ratio: float) -> tuple:
     """
@@ -133,22 +158,9 @@ def ross_mayes_added_compliance(depth: float, radius_m: float, element_length_m:
     kappa). par is ROSS's alpha (yz plane, c55), perp its beta (xz plane, c44). A negative or
     huge value means ROSS's open element is not positive definite under a pure moment.
     """
-    crack._check_depth(depth)
-    length, e = element_length_m, youngs_modulus_pa
-    section = _solid_section(radius_m, e, poisson_ratio, True)
-    ie = section.second_moment_m4
-    phi = section.shear_parameter(length, ie)
-    co1, co2, co3 = length**3 * (1.0 + phi / 4.0) / 3.0, length**2 / 2.0, length
-    co = np.array([[co1, 0.0, 0.0, co2], [0.0, co1, -co2, 0.0],
-                   [0.0, -co2, co3, 0.0], [co2, 0.0, 0.0, co3]]) / (e * ie)
-    scale = (1.0 - poisson_ratio**2) / (e * radius_m**3)
-    m = 2.0 * depth
-    c55 = crack.papadopoulos_c55(m) * scale
-    c44 = papadopoulos_c44(m) * scale
-    c45 = papadopoulos_c45(m) * scale
-    cc = co.copy()
-    cc[2:, 2:] += np.array([[c55, c45], [c45, c44]])
-    ko, kc = np.linalg.inv(co), np.linalg.inv(cc)
+    section = _solid_section(radius_m, youngs_modulus_pa, poisson_ratio, True)
+    ko, kc = ross_cantilever_stiffness(section, element_length_m, depth, radius_m,
+                                       poisson_ratio)
 
     def rotation(k_tip, k_cross, k_rot):
         # the element T k T' under a pure moment: the cantilever's rotational flexibility
@@ -182,24 +194,11 @@ class RossMayesCrack:
 
     def __init__(self, model, element: int, depth: float, phase_rad: float = 0.0):
         """Build the loss for `element` (1-based) of `model` with a crack of depth mu [-]."""
-        crack._check_depth(depth)
         segment = model.config.shaft.section_of(element)
-        material = model.config.materials[segment.material]
-        radius = 0.5 * segment.outer_diameter_m
         length = model.element_length(element)
-        e, nu = material.youngs_modulus_pa, material.poisson_ratio
-        section = model.element_section(element)
-        ie = section.second_moment_m4
-        phi = section.shear_parameter(length, ie)
-        co1, co2, co3 = length**3 * (1.0 + phi / 4.0) / 3.0, length**2 / 2.0, length
-        co = np.array([[co1, 0.0, 0.0, co2], [0.0, co1, -co2, 0.0],
-                       [0.0, -co2, co3, 0.0], [co2, 0.0, 0.0, co3]]) / (e * ie)
-        scale = (1.0 - nu**2) / (e * radius**3)
-        m = 2.0 * depth
-        cc = co.copy()
-        cc[2:, 2:] += scale * np.array([[crack.papadopoulos_c55(m), papadopoulos_c45(m)],
-                                        [papadopoulos_c45(m), papadopoulos_c44(m)]])
-        ko, kc = np.linalg.inv(co), np.linalg.inv(cc)
+        ko, kc = ross_cantilever_stiffness(
+            model.element_section(element), length, depth, 0.5 * segment.outer_diameter_m,
+            model.config.materials[segment.material].poisson_ratio)
         self.element, self.depth, self.phase_rad = int(element), float(depth), float(phase_rad)
         self.tip_losses = (float(ko[0, 0] - kc[0, 0]), float(ko[1, 1] - kc[1, 1]))
         # lateral order [x_a, y_a, alpha_a, beta_a, x_b, y_b, alpha_b, beta_b]
