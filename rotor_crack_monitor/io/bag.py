@@ -30,6 +30,7 @@ from rosbags.typesys import Stores
 from rotor_crack_monitor import __version__
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.config import MAX_CONFIG_BYTES
+from rotor_crack_monitor.core.model.config import parse_yaml
 from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io.contract import AMB_FORCE
 from rotor_crack_monitor.io.contract import amb_force_spec
@@ -794,8 +795,20 @@ def reindex(path):
     path = pathlib.Path(path)
     if not path.is_dir():
         raise BagError(f'{path}: no such bag directory')
+    listed = _listed_files(path)
+    unlisted = [p.name for p in path.glob('*.mcap') if listed is not None and p.name not in listed]
+    if listed and unlisted and not any(path.glob('*.orig')):
+        # a split bag (io.bagsplit): the finished files are listed, the one being written not
+        from rotor_crack_monitor.io.bagsplit import reindex_split
+        try:
+            _count_messages(path)
+        except BagError:
+            pass
+        else:
+            return reindex_split(path, listed)
     try:
-        return {'status': 'readable', 'messages': _count_messages(path), 'problems': []}
+        if not unlisted:
+            return {'status': 'readable', 'messages': _count_messages(path), 'problems': []}
     except BagError:
         pass
     sources = sorted(p for p in path.glob('*.mcap'))
@@ -850,6 +863,16 @@ def reindex(path):
     out_dir.rmdir()
     tmp.rmdir()
     return {'status': 'reindexed', 'messages': counts, 'problems': problems}
+
+
+def _listed_files(path):
+    """Return the file names ``metadata.yaml`` lists, or None (no or unreadable metadata)."""
+    try:
+        meta = parse_yaml(pathlib.Path(path) / 'metadata.yaml', 'bag metadata')
+        return [pathlib.PurePath(p).name
+                for p in meta['rosbag2_bagfile_information']['relative_file_paths']]
+    except Exception:  # noqa: B902 - any unreadable metadata: reindex rebuilds it
+        return None
 
 
 def _count_messages(path):

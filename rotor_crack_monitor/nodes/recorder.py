@@ -10,11 +10,26 @@ be started before the publishers. It never overwrites an existing bag: with `bag
 makes a new timestamped directory (`run_<UTC time>`, then `_1`, `_2`, ... when a restart within
 the same second finds it taken), and an explicit name that exists is an error.
 
+Files, as ``ros2 bag record`` writes them: ``<bag>/<bag>_0.mcap``, ``<bag>_1.mcap``, ...
+(`io.bagsplit.SplitBagWriter`): a new file once the current one holds `max_bag_size` bytes or
+spans more than `max_bag_duration` seconds (rosbag2's options and rules; 0: never), and
+`metadata.yaml` is rewritten, listing the finished files, at every split. Retention:
+`max_total_bytes` and `max_files` bound what the bag keeps, the oldest finished files deleted
+first, never the file being written.
+
 Crash safety: MCAP chunks of at most `CHUNK_BYTES` are written, and every `flush_period_s` the
-pending chunk is written and the file flushed (`io.bag.BagWriter.flush`). A recorder killed
-with SIGKILL therefore loses at most the messages it received in the last `flush_period_s`
-(plus those still in DDS queues); the bag has no `metadata.yaml` then, and
-`rotor-crack-monitor reindex BAG` rebuilds it from the .mcap (`io.bag.reindex`).
+pending chunk is written to the file (`SplitBagWriter.flush`). A recorder killed with SIGKILL
+therefore loses at most the messages it received in the last `flush_period_s` (plus those
+still in DDS queues); the files finished before are complete and listed in `metadata.yaml`
+(none before the first split: no `metadata.yaml` then), and `rotor-crack-monitor reindex BAG`
+makes the file being written readable too (`io.bag.reindex`).
+
+A full disk (or any refused write): the recorder reports ERROR on `/diagnostics` naming the
+error, keeps the bytes the disk refused in memory (`max_pending_bytes`; messages beyond are
+dropped and counted), never touches a finished file, and writes on at the first flush the
+disk accepts again (OK again). Status values: `file being written`, `files finished`, `files
+deleted (retention)`, `messages written`, `messages dropped (disk full)`, `bytes waiting for
+the disk (B)`, `disk errors`.
 
 Namespaces: a relative pattern (``rig/*``, the defaults) is resolved in the recorder's
 namespace, as ROS resolves a relative topic name (``rig/*`` in ``/compressor_a`` records
@@ -33,7 +48,7 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 
-from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import bagsplit
 from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.nodes import common
 
@@ -50,8 +65,26 @@ PARAMS = (
                  0.05, 60.0),
     common.Param('flush_period_s', 1.0, 'period of writing buffered messages to the file: '
                  'the most a killed recorder loses [s]', 0.05, 60.0),
+    common.Param('max_bag_size', 0, "rosbag2's max_bag_size: start the next file "
+                 '<bag>_<i>.mcap once the current one holds this many bytes; 0: no split by '
+                 f'size; else >= {bagsplit.MIN_BAG_SIZE} [B]', 0, 2**62),
+    common.Param('max_bag_duration', 0.0, "rosbag2's max_bag_duration: start the next file "
+                 "when a message's log time is more than this after the file's first message; "
+                 '0: no split by duration [s]', 0.0, 1e9),
+    common.Param('max_total_bytes', 0, 'retention: the most bytes the bag keeps (every file, '
+                 'the one being written included); the oldest finished files are deleted '
+                 'first, never the one being written; 0: keep all; else >= 2 x max_bag_size '
+                 '[B]', 0, 2**62),
+    common.Param('max_files', 0, 'retention: the most files the bag keeps (the one being '
+                 'written included), oldest deleted first; 0: keep all; else >= 2 [-]',
+                 0, 2**31),
+    common.Param('max_pending_bytes', 64 * 2**20, 'memory for bytes the disk refused (full '
+                 'disk), written when it accepts again; messages beyond are dropped and '
+                 'counted [B]', 2**20, 2**40),
+    common.Param('diagnostics_period_s', 1.0, 'period of the status on /diagnostics [s]',
+                 0.1, 60.0),
 )
-CHUNK_BYTES = 64 * 1024  # MCAP chunk size [B]: about 0.6 s of the rig streams
+CHUNK_BYTES = bagsplit.DEFAULT_CHUNK_BYTES  # MCAP chunk size [B]: about 0.6 s of the rig streams
 
 
 def new_bag_path(output_dir, bag_name='') -> pathlib.Path:
@@ -94,27 +127,80 @@ def is_latched_topic(topic: str) -> bool:
     return topic == contract.RIG_INFO_TOPIC or topic.endswith(contract.RIG_INFO_TOPIC)
 
 
+def split_policy(values: dict) -> bagsplit.SplitPolicy:
+    """Return the SplitPolicy of the recorder's parameter values (ValueError if invalid)."""
+    return bagsplit.SplitPolicy(
+        max_bag_size=int(values['max_bag_size']),
+        max_bag_duration_s=float(values['max_bag_duration']),
+        max_total_bytes=int(values['max_total_bytes']), max_files=int(values['max_files']),
+        max_pending_bytes=int(values['max_pending_bytes']))
+
+
+def _policy_problem(values: dict):
+    """Return why the split and retention parameters cannot go together, or None."""
+    try:
+        split_policy(values)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
 class Recorder(Node):
-    """Record topics to a rosbag2 MCAP bag until shutdown."""
+    """Record topics to a split rosbag2 MCAP bag until shutdown."""
 
     def __init__(self, **kwargs):
         """Declare parameters, open the bag, start topic discovery."""
         super().__init__('recorder', **kwargs)
-        p = common.declare_parameters(self, PARAMS)
+        self._values = common.declare_parameters(self, PARAMS, _policy_problem)
+        p = self._values
         self.path = new_bag_path(p['output_dir'], p['bag_name'])
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._bag = bagio.BagWriter(self.path, chunk_bytes=CHUNK_BYTES).__enter__()
+        policy = split_policy(p)
+        self._bag = bagsplit.SplitBagWriter(self.path, policy).__enter__()
         self._patterns = list(p['topics'])
         self._topic_subs = {}
         self.n_messages = 0
+        self._diagnostics = common.DiagnosticsPublisher(self)
+        self._status = common.NodeStatus(self)
+        self._reported_error = ''
         self.get_logger().info(f'recording to {self.path}')
         self._discover()
         self.create_timer(p['discovery_period_s'], self._discover)
         self.create_timer(p['flush_period_s'], self._flush)
+        self.create_timer(p['diagnostics_period_s'], self._publish_status)
 
     def _flush(self):
-        if self._bag is not None:
-            self._bag.flush()
+        if self._bag is None:
+            return
+        self._bag.policy = split_policy(self._values)   # validated on set
+        self._bag.flush()
+        self._bag.apply_retention()
+        error = self._bag.status.disk_error
+        if error != self._reported_error:
+            if error:
+                self.get_logger().error(f'cannot write the bag: {error}')
+            else:
+                self.get_logger().info(f'writing again to {self.path}')
+            self._reported_error = error
+
+    def _publish_status(self):
+        if self._bag is None:
+            return
+        st = self._bag.status
+        values = {'bag': str(self.path), 'file being written': self._bag.current_file,
+                  'files finished': st.files_finished,
+                  'files deleted (retention)': st.files_deleted,
+                  'messages written': st.messages_written,
+                  'messages dropped (disk full)': st.messages_dropped,
+                  'bytes waiting for the disk (B)': st.pending_bytes,
+                  'disk errors': st.disk_errors}
+        if st.disk_error:
+            level = common.ERROR
+            message = (f'cannot write the bag: {st.disk_error}; {st.pending_bytes} B waiting '
+                       f'in memory, {st.messages_dropped} messages dropped')
+        else:
+            level, message = common.OK, f'recording to {self._bag.current_file}'
+        self._diagnostics.publish([self._status.update(level, message, values)])
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
@@ -130,7 +216,12 @@ class Recorder(Node):
                 continue
             latched = is_latched_topic(topic)
             qos_spec = contract.QOS_LATCHED if latched else contract.QOS_BLOCK_STREAM
-            self._bag.add_raw_connection(topic, msgtype, qos_spec)
+            try:
+                self._bag.add_raw_connection(topic, msgtype, qos_spec, latched=latched)
+            except bagsplit.BagError as exc:
+                self.get_logger().warning(f'cannot record {topic}: {exc}')
+                self._topic_subs[topic] = None
+                continue
             # Explicit QoS, not BEST_AVAILABLE: that one is resolved once, when the subscription
             # is made, and a publisher not yet fully discovered turned it transient-local
             # (incompatible with the volatile streams). Volatile + reliable matches every
@@ -147,11 +238,14 @@ class Recorder(Node):
         self.n_messages += 1
 
     def close(self):
-        """Close the bag (writes metadata.yaml); called on shutdown."""
+        """Close the bag (finishes the last file, writes metadata.yaml); called on shutdown."""
         if self._bag is not None:
-            self._bag.__exit__(None, None, None)
-            self._bag = None
-            self.get_logger().info(f'closed {self.path}: {self.n_messages} messages')
+            bag, self._bag = self._bag, None
+            bag.close()
+            st = bag.status
+            self.get_logger().info(
+                f'closed {self.path}: {self.n_messages} messages, {len(bag.files)} files'
+                + (f'; the disk refused: {st.disk_error}' if st.disk_error else ''))
 
 
 def main(args=None):
