@@ -349,7 +349,9 @@ class SplitBagWriter:
 
     # -- context -------------------------------------------------------------------------
     def __enter__(self):
-        """Create the bag directory and the first file."""
+        """Create the bag directory and the first file (once: entering again is a no-op)."""
+        if self._current is not None:
+            return self
         try:
             self.path.mkdir(mode=0o755, parents=True)
         except FileExistsError:
