@@ -21,20 +21,26 @@ import yaml
 class ProcessHandle:
     """A process whose output goes to a log file; stop() sends SIGINT and waits."""
 
-    def __init__(self, cmd, env, log_path, label, sigint_ignored=False):
+    def __init__(self, cmd, env, log_path, label, sigint_ignored=False, ignored_signals=()):
         """
         Start `cmd` (argv list) with `env`, stdout and stderr to `log_path`.
 
         :param sigint_ignored: start it with SIGINT ignored, as a shell script's `cmd &` does
             (then only rclpy's own handler sees a SIGINT, once `rclpy.init` installed it).
+        :param ignored_signals: more signals to start it with ignored (SIGXFSZ: a write past
+            RLIMIT_FSIZE then fails with EFBIG instead of killing the process).
         """
         self.module = label
         self.log_path = pathlib.Path(log_path)
         self._log = open(self.log_path, 'w')
-        preexec = (lambda: signal.signal(signal.SIGINT, signal.SIG_IGN)) if sigint_ignored \
-            else None
+        ignored = (*((signal.SIGINT,) if sigint_ignored else ()), *ignored_signals)
+
+        def preexec():
+            for sig in ignored:
+                signal.signal(sig, signal.SIG_IGN)
+
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env,
-                                     preexec_fn=preexec)
+                                     preexec_fn=preexec if ignored else None)
 
     def log(self) -> str:
         """Return everything the process printed so far."""
@@ -86,7 +92,7 @@ class NodeProcess(ProcessHandle):
     """A node executable running in its own process, parameters from a params file."""
 
     def __init__(self, module, params, tmp_path, node_name=None, extra_args=(),
-                 sigint_ignored=False):
+                 sigint_ignored=False, ignored_signals=()):
         """Start `rotor_crack_monitor.nodes.<module>` with ros__parameters `params`."""
         name = node_name or module
         params_file = tmp_path / f'{name}_params.yaml'
@@ -94,7 +100,7 @@ class NodeProcess(ProcessHandle):
         cmd = [sys.executable, '-m', f'rotor_crack_monitor.nodes.{module}', *extra_args,
                '--ros-args', '--params-file', str(params_file)]
         super().__init__(cmd, dict(os.environ), tmp_path / f'{name}.log', module,
-                         sigint_ignored)
+                         sigint_ignored, ignored_signals)
 
 
 class Listener:

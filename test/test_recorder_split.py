@@ -1,0 +1,150 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The recorder splitting a live replay (rosbag2's max_bag_size) and riding out a full disk.
+
+Player and recorder are separate processes on a real ROS graph. The full disk is
+RLIMIT_FSIZE lowered on the running recorder (`resource.prlimit`, no root needed for one's
+own processes) with SIGXFSZ ignored: every write past the limit then fails with EFBIG, as
+on a full disk it fails with ENOSPC (the same `os.write` error path); raising the limit again
+is the space coming back. Every check is against what was published and the files' own bytes.
+"""
+
+import resource
+import signal
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from graph_helpers import Listener
+from graph_helpers import NodeProcess
+import numpy as np
+import pytest
+from std_msgs.msg import Float64MultiArray
+from test_bagsplit import listed
+from test_bagsplit import mcap_files
+from test_bagsplit import summary_start
+from test_recorder_player import synthetic_record
+
+from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import bagsplit
+
+pytestmark = pytest.mark.ros
+
+RIG_TOPICS = ('/rig/probes', '/rig/amb_force', '/rig/shaft')
+
+
+def recorder_status(listener):
+    """Return the recorder's statuses seen so far: [(wall time [s], level, message, values)]."""
+    return [(t, s.level[0], s.message, {kv.key: kv.value for kv in s.values})
+            for t, msg in listener.messages['/diagnostics'] for s in msg.status
+            if s.name == 'recorder']
+
+
+def stamped_listener():
+    """Return a Listener on the rig streams and /diagnostics (arrival time kept for the latter)."""
+    listener = Listener()
+    for topic in RIG_TOPICS:
+        listener.subscribe(Float64MultiArray, topic)
+    listener.messages['/diagnostics'] = []
+    listener.node.create_subscription(
+        DiagnosticArray, '/diagnostics',
+        lambda m: listener.messages['/diagnostics'].append((time.monotonic(), m)), 50)
+    return listener
+
+
+def assert_recorded_equals(path, record):
+    """The bag at `path` holds exactly the record's samples, every file complete."""
+    for p in mcap_files(path):
+        assert bagio._scan_mcap(p) == ([], ''), p
+    assert listed(path) == [p.name for p in mcap_files(path)]
+    got = bagio.read_rig_record(path)
+    np.testing.assert_array_equal(got.t_s, record.t_s)
+    np.testing.assert_array_equal(got.probes_m, record.probes_m)
+    np.testing.assert_array_equal(got.amb_force_n, record.amb_force_n)
+    np.testing.assert_array_equal(got.shaft_angle_rad, record.shaft_angle_rad)
+
+
+def test_recorder_splits_a_replay_by_size(tmp_path):
+    """Files <bag>_<i>.mcap within the size limit; together every published sample."""
+    record = synthetic_record(6000)
+    source = tmp_path / 'source'
+    bagio.write_rig_record(source, record, block_size=50, info={'case': 'split'})
+    size = bagsplit.MIN_BAG_SIZE
+    listener = stamped_listener()
+    recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'rec',
+                                        'topics': ['/rig/*'], 'max_bag_size': size}, tmp_path)
+    player = NodeProcess('player', {'bag': str(source), 'rate': 4.0,
+                                    'wait_for_subscribers': 2}, tmp_path)
+    try:
+        listener.spin_until(lambda: all(len(listener.messages[t]) == 120 for t in RIG_TOPICS),
+                            120.0, 'all 120 blocks of every stream', [recorder, player])
+        assert player.wait(60.0) == 0
+        listener.spin_until(lambda: any(int(v['files finished']) >= 3
+                                        for _t, _l, _m, v in recorder_status(listener)),
+                            30.0, 'the recorder reporting its finished files', [recorder])
+    finally:
+        player.stop()
+        assert recorder.stop() == 0
+        listener.close()
+    path = tmp_path / 'rec'
+    files = mcap_files(path)
+    assert [p.name for p in files] == [f'rec_{i}.mcap' for i in range(len(files))]
+    assert len(files) >= 5
+    for p in files[:-1]:
+        assert p.stat().st_size >= size
+        assert summary_start(p) < size + bagsplit.SplitPolicy(max_bag_size=size).chunk_bytes \
+            + 16384
+    counts = bagio._count_messages(path)
+    assert all(counts[t] == 120 for t in RIG_TOPICS)          # as published
+    assert counts['/rig/info'] == len(files)                   # once per file
+    assert bagio.read_rig_info(path) == {'case': 'split'}
+    assert_recorded_equals(path, record)
+    assert all(level == 0 for _t, level, _m, _v in recorder_status(listener))
+
+
+def test_recorder_full_disk_error_then_resumes(tmp_path):
+    """Writes refused: ERROR on /diagnostics, finished files intact; space back: OK, no loss."""
+    record = synthetic_record(40000)      # 40 s of rig time, replayed in 20 s
+    source = tmp_path / 'source'
+    bagio.write_rig_record(source, record, block_size=50)
+    listener = stamped_listener()
+    recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'rec',
+                                        'topics': ['/rig/*'],
+                                        'max_bag_size': bagsplit.MIN_BAG_SIZE,
+                                        'flush_period_s': 0.2, 'diagnostics_period_s': 0.2},
+                           tmp_path, ignored_signals=(signal.SIGXFSZ,))
+    player = NodeProcess('player', {'bag': str(source), 'rate': 2.0,
+                                    'wait_for_subscribers': 2}, tmp_path)
+    path = tmp_path / 'rec'
+    hard = resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE)[1]
+    procs = [recorder, player]
+    try:
+        listener.spin_until(lambda: listed(path) is not None and len(listed(path)) >= 1, 120.0,
+                            'a finished file', procs)
+        finished = {p.name: p.read_bytes() for p in mcap_files(path)
+                    if p.name in listed(path)}
+        resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE, (1, hard))   # disk full
+        full_at = time.monotonic()
+        listener.spin_until(lambda: any(t > full_at and level == 2 and 'File too large' in m
+                                        for t, level, m, _v in recorder_status(listener)),
+                            60.0, 'the recorder reporting ERROR', procs)
+        waiting = [int(v['bytes waiting for the disk (B)'])
+                   for t, level, _m, v in recorder_status(listener) if level == 2]
+        assert max(waiting) > 0
+        assert {p.name: p.read_bytes() for p in mcap_files(path) if p.name in finished} \
+            == finished                                       # finished files untouched
+        resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE, (hard, hard))  # space back
+        back_at = time.monotonic()
+        listener.spin_until(lambda: any(t > back_at and level == 0
+                                        for t, level, _m, _v in recorder_status(listener)),
+                            60.0, 'the recorder OK again', procs)
+        listener.spin_until(lambda: all(len(listener.messages[t]) == 800 for t in RIG_TOPICS),
+                            120.0, 'all 800 blocks of every stream', procs)
+        assert player.wait(60.0) == 0
+    finally:
+        player.stop()
+        assert recorder.stop() == 0
+        listener.close()
+    last = recorder_status(listener)[-1][3]
+    assert last['messages dropped (disk full)'] == '0' and int(last['disk errors']) >= 1
+    assert_recorded_equals(path, record)
