@@ -77,11 +77,12 @@ def bag_rig(bag_path, rig_config=None, info=None):
     from rotor_crack_monitor.core.model.config import ConfigError
     from rotor_crack_monitor.core.model.config import load_rig
     from rotor_crack_monitor.core.model.config import rig_from_dict
-    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.bag import read_records_info
+    from rotor_crack_monitor.io.bag import record_label
     from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
 
-    info = read_rig_info(bag_path) if info is None else info
-    source = f'{bag_path}: {RIG_INFO_TOPIC} rig'
+    info = read_records_info(bag_path) if info is None else info
+    source = f'{record_label(bag_path)}: {RIG_INFO_TOPIC} rig'
     if rig_config is None:
         if info.get('rig') is None:
             return load_rig(), []
@@ -119,11 +120,13 @@ def rig_monitor_path(bag_path, rig_config=None, info=None, warnings=None):
         comes from and says to give ``--config``).
     """
     from rotor_crack_monitor.core.model.config import known_rig_monitor
-    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.bag import read_records_info
+    from rotor_crack_monitor.io.bag import record_label
     from rotor_crack_monitor.io.contract import RIG_INFO_TOPIC
 
-    info = read_rig_info(bag_path) if info is None else info
-    path, said = known_rig_monitor(rig_config, info, f'{bag_path}: {RIG_INFO_TOPIC}')
+    info = read_records_info(bag_path) if info is None else info
+    path, said = known_rig_monitor(rig_config, info,
+                                   f'{record_label(bag_path)}: {RIG_INFO_TOPIC}')
     if warnings is not None:
         warnings += said
     return path
@@ -140,20 +143,27 @@ def _pointing(said: list):
         raise ValueError(f'{exc}; {"; ".join(said)}') from None
 
 
-def read_bag(bag, rig_config=None, rig=None, info=None) -> BagRecord:
+def read_bag(bag, rig_config=None, rig=None, info=None, gap_factor=None) -> BagRecord:
     """
-    Read a rig bag with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig).
+    Read a rig record with the rig model chosen for it (`bag_rig`), or `rig` (RigConfig).
 
-    :param info: the bag's run metadata if already read (`io.bag.read_rig_info`).
+    :param bag: a bag directory (one file or split by the recorder), a folder of bag
+        directories, or a list of either: one record, the bags joined in time order
+        (`io.bag.read_rig_records`: overlaps and gaps beyond the gap rule are refused).
+    :param info: the record's run metadata if already read (`io.bag.read_records_info`).
+    :param gap_factor: the gap rule between bags [sample periods]; None: the default
+        ``stream.gap_factor`` of the monitor settings.
     """
-    from rotor_crack_monitor.io.bag import read_rig_info
-    from rotor_crack_monitor.io.bag import read_rig_record
+    from rotor_crack_monitor.core.monitor.settings import StreamSettings
+    from rotor_crack_monitor.io.bag import read_records_info
+    from rotor_crack_monitor.io.bag import read_rig_records
 
-    info = read_rig_info(bag) if info is None else info
+    info = read_records_info(bag) if info is None else info
     warnings = []
     if rig is None:
         rig, warnings = bag_rig(bag, rig_config, info)
-    return BagRecord(read_rig_record(bag, rig), rig, info, warnings)
+    gap = StreamSettings().gap_factor if gap_factor is None else gap_factor
+    return BagRecord(read_rig_records(bag, rig, gap), rig, info, warnings)
 
 
 def monitor_and_baseline(config=None, baseline=None, rig=None,
@@ -193,7 +203,8 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
     """
     Judge a rig bag as the live graph would; return the `Analysis`.
 
-    :param bag: rosbag2 directory with the rig streams.
+    :param bag: rosbag2 directory with the rig streams, split or not, a folder of them or a
+        list: one record (`read_bag`).
     :param baseline: learned baseline file (`calibrate`) or None (configured-noise detector).
     :param config: monitor YAML or None (module docstring); ``rig_config``: rig YAML or None.
     :param progress: optional wrapper of the block iterator, ``progress(blocks, n)``.
@@ -202,9 +213,9 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
         calibration (refused otherwise; a warning names it).
     """
     from rotor_crack_monitor.core.monitor.offline import analyze_record
-    from rotor_crack_monitor.io.bag import read_rig_info
+    from rotor_crack_monitor.io.bag import read_records_info
 
-    info = read_rig_info(bag)
+    info = read_records_info(bag)
     rig, warnings = bag_rig(bag, rig_config, info)
     said = []   # the rig's own monitor settings, not named by the bag: what to give
     # the baseline is checked before the bag is read: a bad file costs nothing
@@ -212,7 +223,7 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
                    if config is None and baseline is None else None)
     monitor, base = monitor_and_baseline(config, baseline, rig, accept_modified_baseline,
                                          rig_monitor)
-    read = read_bag(bag, rig=rig, info=info)
+    read = read_bag(bag, rig=rig, info=info, gap_factor=monitor.stream.gap_factor)
     with _pointing(said):
         result = analyze_record(read.record, monitor, rig, base, progress, keep_outputs)
     result.warnings = warnings + said + result.warnings
@@ -235,12 +246,16 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
     from rotor_crack_monitor.core.monitor.learn import learn_from_records
     from rotor_crack_monitor.core.monitor.settings import load_monitor
 
-    bags = [str(b) for b in bags]
+    from rotor_crack_monitor.io.bag import record_label
+
+    records = list(bags)     # each: a bag (split or not), a folder of bags or a list of bags
+    bags = [record_label(b) for b in records]
     if out is not None and pathlib.Path(out).exists():
         raise ValueError(f'{out} exists: choose another --out (a baseline is never '
                          'overwritten)')
     monitor = None if config is None else load_monitor(config)   # a bad file costs nothing
-    reads = [read_bag(b, rig_config) for b in bags]   # as analyze chooses the model
+    gap = None if monitor is None else monitor.stream.gap_factor
+    reads = [read_bag(b, rig_config, gap_factor=gap) for b in records]   # as analyze chooses
     rig = reads[0].rig
     warnings = []
     for bag, read in zip(bags, reads):
@@ -252,7 +267,7 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
     # as analyze chooses the settings (the bags are of one rig, so the first bag's decides)
     said = []   # the rig's own monitor settings, not named by the bags: what to give
     if monitor is None:
-        monitor = load_monitor(rig_monitor_path(bags[0], rig_config, reads[0].info, said))
+        monitor = load_monitor(rig_monitor_path(records[0], rig_config, reads[0].info, said))
     warnings += said
     slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
     with _pointing(said):
@@ -282,7 +297,7 @@ def report(bag, out_dir, baseline=None, config=None, rig_config=None,
         raise ValueError(f'--trend-window must be > 0 s and finite, got {trend_window_s!r}')
     result = analyze(bag, baseline, config, rig_config, progress, keep_outputs=True,
                      accept_modified_baseline=accept_modified_baseline)
-    page = render_report(bag, result, trend_window_s)
+    page = render_report(bag, result, trend_window_s)   # a list or folder: every bag's
     try:
         out.mkdir(parents=True, exist_ok=True)
         html_path = out / 'report.html'

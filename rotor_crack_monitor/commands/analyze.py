@@ -12,10 +12,14 @@ docs/commands.md (``status``, ``detected``, ``located_element``, ``position_m``,
 
 import sys
 
+BAG_HELP = ('rosbag2 directory with the rig streams (one file or split by the recorder), or a '
+            'folder of them; several: one record, the bags joined in time order (overlaps '
+            'and gaps beyond the gap rule are refused)')
+
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
-    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory with the rig streams')
+    parser.add_argument('bag', metavar='BAG', nargs='+', help=BAG_HELP)
     parser.add_argument('--json', action='store_true', help='print one JSON object')
     add_judging_arguments(parser)
 
@@ -43,7 +47,7 @@ def run(args):
     from rotor_crack_monitor import api
     from rotor_crack_monitor.progress import progress
 
-    res = api.analyze(args.bag, args.baseline, args.config, args.rig_config,
+    res = api.analyze(args.bag if len(args.bag) > 1 else args.bag[0], args.baseline, args.config, args.rig_config,
                       lambda blocks, n: progress(blocks, 'analyze', n, 'blocks'),
                       accept_modified_baseline=args.accept_modified_baseline)
     for warning in res.warnings:

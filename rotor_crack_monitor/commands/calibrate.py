@@ -33,7 +33,9 @@ import sys
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
     parser.add_argument('bags', metavar='BAG', nargs='+',
-                        help='rosbag2 directories recorded on the healthy machine')
+                        help='rosbag2 directories recorded on the healthy machine, each one '
+                             'record: a bag (one file or split by the recorder) or a folder '
+                             'of bags joined in time order into one record')
     parser.add_argument('--out', required=True, metavar='FILE',
                         help='baseline file to write (JSON; must not exist)')
     parser.add_argument('--slow-roll', metavar='BAG', default=None,

@@ -11,12 +11,13 @@ the same bag, baseline and configuration: the same verdict, `api.report`).
 import sys
 
 from rotor_crack_monitor.commands.analyze import add_judging_arguments
+from rotor_crack_monitor.commands.analyze import BAG_HELP
 from rotor_crack_monitor.commands.arguments import number
 
 
 def add_arguments(parser):
     """Add this subcommand's options to ``parser``."""
-    parser.add_argument('bag', metavar='BAG', help='rosbag2 directory with the rig streams')
+    parser.add_argument('bag', metavar='BAG', nargs='+', help=BAG_HELP)
     parser.add_argument('--out', metavar='DIR', required=True,
                         help='directory for report.html and analysis.json (created)')
     add_judging_arguments(parser)
@@ -29,7 +30,7 @@ def run(args):
     from rotor_crack_monitor import api
     from rotor_crack_monitor.progress import progress
 
-    rep = api.report(args.bag, args.out, args.baseline, args.config, args.rig_config,
+    rep = api.report(args.bag if len(args.bag) > 1 else args.bag[0], args.out, args.baseline, args.config, args.rig_config,
                      args.trend_window,
                      lambda blocks, n: progress(blocks, 'report', n, 'blocks'),
                      args.accept_modified_baseline)

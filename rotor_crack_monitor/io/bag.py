@@ -881,3 +881,103 @@ def _count_messages(path):
     for topic, _msgtype, _t, _raw in read_raw(path):
         counts[topic] = counts.get(topic, 0) + 1
     return counts
+
+
+def is_bag_directory(path) -> bool:
+    """Return True if `path` is a rosbag2 directory (``metadata.yaml`` or a ``.mcap`` in it)."""
+    path = pathlib.Path(path)
+    return path.is_dir() and ((path / 'metadata.yaml').is_file()
+                              or any(path.glob('*.mcap')))
+
+
+def bag_parts(bags) -> list:
+    """
+    Return the bag directories that make one record: a bag (one file or split), a folder of
+    bags (its bag subdirectories, by name), or a list of either (in the order given).
+
+    :raises BagError: a path that is neither a bag nor a folder holding bags, or no bag.
+    """
+    items = [bags] if isinstance(bags, (str, pathlib.PurePath)) else list(bags)
+    parts = []
+    for item in items:
+        path = pathlib.Path(item)
+        if not path.is_dir() or is_bag_directory(path):
+            parts.append(path)   # a bag, or a path the reader will name as missing
+            continue
+        inner = sorted(p for p in path.iterdir() if is_bag_directory(p))
+        if not inner:
+            raise BagError(f'{path}: neither a rosbag2 directory (metadata.yaml + .mcap) nor a '
+                           'folder of them')
+        parts += inner
+    if not parts:
+        raise BagError('no bag given')
+    if len(set(p.resolve() for p in parts)) < len(parts):
+        dup = next(p for i, p in enumerate(parts)
+                   if p.resolve() in {q.resolve() for q in parts[:i]})
+        raise BagError(f'{dup}: given twice in one record')
+    return parts
+
+
+def record_label(bags) -> str:
+    """Return how messages name a record of one or several bags (``a + b`` for several)."""
+    return ' + '.join(str(p) for p in bag_parts(bags))
+
+
+def join_records(parts, gap_factor: float):
+    """
+    Return the records `parts` [(name, RigRecord)] as one, in time order of their samples.
+
+    Refused (BagError naming both bags and the times): two records that overlap, or with a
+    gap between them larger than the monitor's gap rule (``gap_factor`` sample periods,
+    `core.monitor.settings.StreamSettings.gap_factor`), or of different channels.
+    """
+    parts = sorted(parts, key=lambda p: float(p[1].t_s[0]))
+    for (name_a, a), (name_b, b) in zip(parts, parts[1:]):
+        dt = a.sample_period_s if len(a) > 1 else b.sample_period_s
+        a0, a1, b0, b1 = (float(x) for x in (a.t_s[0], a.t_s[-1], b.t_s[0], b.t_s[-1]))
+        step = b0 - a1
+        if step <= 0:
+            raise BagError(f'{name_b} (t {b0:.9g}..{b1:.9g} s) overlaps {name_a} '
+                           f'(t {a0:.9g}..{a1:.9g} s): not parts of one record')
+        if not step <= gap_factor * dt:
+            raise BagError(f'{name_b} starts {step:.6g} s after {name_a} ends (t = '
+                           f'{a1:.9g} s), more than the gap rule allows ({gap_factor:g} '
+                           f'sample periods of {dt:.6g} s): not one record; analyse them '
+                           'separately')
+        if a.probes_m.shape[1] != b.probes_m.shape[1] or \
+                a.amb_force_n.shape[1] != b.amb_force_n.shape[1]:
+            raise BagError(f'{name_b} has other channels than {name_a}: not one record')
+    records = [r for _name, r in parts]
+    if len(records) == 1:
+        return records[0]
+    return RigRecord(*(np.concatenate([getattr(r, f) for r in records]) for f in (
+        't_s', 'probes_m', 'amb_force_n', 'shaft_angle_rad', 'shaft_speed_rad_s')))
+
+
+def read_rig_records(bags, rig=None, gap_factor: float = 1.5):
+    """
+    Read one record from a bag, a split bag, a folder of bags or a list (`bag_parts`).
+
+    Each bag is read with `read_rig_record`, the records joined by `join_records`.
+    """
+    return join_records([(str(p), read_rig_record(p, rig)) for p in bag_parts(bags)],
+                        gap_factor)
+
+
+def read_records_info(bags):
+    """
+    Return the run metadata of a record of one or several bags (`read_rig_info` of each).
+
+    The first bag's that describes its rig (``rig`` key), after checking that every bag
+    that does describes the same rig.
+
+    :raises BagError: the bags were recorded on different rigs.
+    """
+    parts = bag_parts(bags)
+    infos = [read_rig_info(p) for p in parts]
+    described = [(part, info) for part, info in zip(parts, infos) if info.get('rig') is not None]
+    for part, info in described[1:]:
+        if info['rig'] != described[0][1]['rig']:
+            raise BagError(f'{part}: recorded on another rig than {described[0][0]} (their '
+                           '/rig/info rig descriptions differ): not one record')
+    return described[0][1] if described else infos[0]

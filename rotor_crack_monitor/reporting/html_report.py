@@ -116,24 +116,27 @@ def vector_trends(record, window_s, orders=(1, 2)):
 
 def read_diagnostics(path):
     """
-    Return the ``/diagnostics`` statuses of a bag as dicts, or [] when it has none.
+    Return the ``/diagnostics`` statuses of a record as dicts, or [] when it has none.
 
-    Each: ``t_s`` (log time, s), ``name``, ``level``, ``level_name``, ``message``.
+    :param path: a bag, a folder of bags or a list (`io.bag.bag_parts`): every bag's, in
+        log-time order.
+    :return: each: ``t_s`` (log time, s), ``name``, ``level``, ``level_name``, ``message``.
     """
     from rotor_crack_monitor.io import bag as bagio
 
-    if '/diagnostics' not in bagio.bag_topics(path):
-        return []
     ts = bagio.typestore()
     rows = []
-    for _topic, msgtype, log_time, raw in bagio.read_raw(path, ['/diagnostics']):
-        msg = ts.deserialize_cdr(raw, msgtype)
-        for s in msg.status:
-            level = int(s.level)
-            rows.append({'t_s': log_time * 1e-9, 'name': s.name, 'level': level,
-                         'level_name': LEVEL_NAMES.get(level, str(level)),
-                         'message': s.message})
-    return rows
+    for part in bagio.bag_parts(path):
+        if '/diagnostics' not in bagio.bag_topics(part):
+            continue
+        for _topic, msgtype, log_time, raw in bagio.read_raw(part, ['/diagnostics']):
+            msg = ts.deserialize_cdr(raw, msgtype)
+            for s in msg.status:
+                level = int(s.level)
+                rows.append({'t_s': log_time * 1e-9, 'name': s.name, 'level': level,
+                             'level_name': LEVEL_NAMES.get(level, str(level)),
+                             'message': s.message})
+    return sorted(rows, key=lambda r: r['t_s'])
 
 
 def _png(fig) -> str:
@@ -594,7 +597,10 @@ def render_report(bag_path, analysis, trend_window_s: float = 0.25) -> str:
             't_s': analysis.outputs.t_s, 'xa': analysis.outputs.aux_displacement,
             'threshold': res['threshold'], 'windows': res['windows']}
     trends = vector_trends(record, trend_window_s)
+    from rotor_crack_monitor.io.bag import record_label
+
     diagnostics = read_diagnostics(bag_path)
+    bag_path = record_label(bag_path)   # a list or folder: its bags, joined by ' + '
     info = analysis.info
     crack = info.get('crack') or {}
     true_el = crack.get('element') if crack.get('depth') else None
