@@ -895,7 +895,7 @@ def bag_parts(bags) -> list:
     Return the bag directories that make one record: a bag (one file or split), a folder of
     bags (its bag subdirectories, by name), or a list of either (in the order given).
 
-    :raises BagError: a path that is neither a bag nor a folder holding bags, or no bag.
+    :raises BagError: no bag, or a bag given twice.
     """
     items = [bags] if isinstance(bags, (str, pathlib.PurePath)) else list(bags)
     parts = []
@@ -904,11 +904,8 @@ def bag_parts(bags) -> list:
         if not path.is_dir() or is_bag_directory(path):
             parts.append(path)   # a bag, or a path the reader will name as missing
             continue
-        inner = sorted(p for p in path.iterdir() if is_bag_directory(p))
-        if not inner:
-            raise BagError(f'{path}: neither a rosbag2 directory (metadata.yaml + .mcap) nor a '
-                           'folder of them')
-        parts += inner
+        # a folder of bags; a directory holding none is left to the reader to name
+        parts += sorted(p for p in path.iterdir() if is_bag_directory(p)) or [path]
     if not parts:
         raise BagError('no bag given')
     if len(set(p.resolve() for p in parts)) < len(parts):
