@@ -90,6 +90,8 @@ def test_recorder_splits_a_replay_by_size(tmp_path):
     files = mcap_files(path)
     assert [p.name for p in files] == [f'rec_{i}.mcap' for i in range(len(files))]
     assert len(files) >= 5
+    print(f'split replay: {len(files)} files, bytes ' + ', '.join(
+        str(p.stat().st_size) for p in files) + f' (max_bag_size {size} B)')
     for p in files[:-1]:
         assert p.stat().st_size >= size
         assert summary_start(p) < size + bagsplit.SplitPolicy(max_bag_size=size).chunk_bytes \
@@ -128,6 +130,7 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
         listener.spin_until(lambda: any(t > full_at and level == 2 and 'File too large' in m
                                         for t, level, m, _v in recorder_status(listener)),
                             60.0, 'the recorder reporting ERROR', procs)
+        error_at = time.monotonic()
         waiting = [int(v['bytes waiting for the disk (B)'])
                    for t, level, _m, v in recorder_status(listener) if level == 2]
         assert max(waiting) > 0
@@ -138,6 +141,7 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
         listener.spin_until(lambda: any(t > back_at and level == 0
                                         for t, level, _m, _v in recorder_status(listener)),
                             60.0, 'the recorder OK again', procs)
+        ok_at = time.monotonic()
         listener.spin_until(lambda: all(len(listener.messages[t]) == 800 for t in RIG_TOPICS),
                             120.0, 'all 800 blocks of every stream', procs)
         assert player.wait(60.0) == 0
@@ -146,5 +150,10 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
         assert recorder.stop() == 0
         listener.close()
     last = recorder_status(listener)[-1][3]
+    waiting = max(int(v['bytes waiting for the disk (B)'])
+                  for _t, _l, _m, v in recorder_status(listener))
+    print(f'full disk: ERROR {error_at - full_at:.2f} s after the limit, OK {ok_at - back_at:.2f}'
+          f' s after it was lifted; at most {waiting} B waited in memory; disk errors '
+          f'{last["disk errors"]}; {len(mcap_files(path))} files, all complete')
     assert last['messages dropped (disk full)'] == '0' and int(last['disk errors']) >= 1
     assert_recorded_equals(path, record)
