@@ -1,8 +1,10 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Split bags (`io.bagsplit.SplitBagWriter`): sizes, names, metadata after every split,
-retention, a killed writer, a full disk (RLIMIT_FSIZE: writes fail with EFBIG).
+Split bags (`io.bagsplit.SplitBagWriter`) without ROS.
+
+Sizes, names, metadata after every split, retention, a killed writer, a full disk
+(RLIMIT_FSIZE: writes fail with EFBIG).
 
 The input is the sample bag's messages (`bags/crack_e16_mu040`), written with their own log
 times; every check is against numbers taken independently: the input messages, the files'

@@ -53,7 +53,7 @@ def stamped_listener():
 
 
 def assert_recorded_equals(path, record):
-    """The bag at `path` holds exactly the record's samples, every file complete."""
+    """Assert the bag at `path` holds exactly the record's samples, every file complete."""
     for p in mcap_files(path):
         assert bagio._scan_mcap(p) == ([], ''), p
     assert listed(path) == [p.name for p in mcap_files(path)]

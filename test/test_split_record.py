@@ -1,10 +1,11 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Split bags as one record: `analyze`, `report`, `calibrate` and `api.read_bag` take a split
-bag, a list of bags or a folder of them, joined in time order, and judge them exactly as the
-same record in one bag (verdict, windows, statistics equal to 1e-12). Overlaps and gaps
-beyond the gap rule are refused with a message naming both bags.
+Split bags as one record, judged exactly as the same record in one bag.
+
+`analyze`, `report`, `calibrate` and `api.read_bag` take a split bag, a list of bags or a
+folder of them, joined in time order: the verdict, windows and statistics equal to 1e-12.
+Overlaps and gaps beyond the gap rule are refused with a message naming both bags.
 """
 
 import json

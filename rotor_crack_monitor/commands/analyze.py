@@ -47,7 +47,8 @@ def run(args):
     from rotor_crack_monitor import api
     from rotor_crack_monitor.progress import progress
 
-    res = api.analyze(args.bag if len(args.bag) > 1 else args.bag[0], args.baseline, args.config, args.rig_config,
+    bag = args.bag if len(args.bag) > 1 else args.bag[0]   # several: one record
+    res = api.analyze(bag, args.baseline, args.config, args.rig_config,
                       lambda blocks, n: progress(blocks, 'analyze', n, 'blocks'),
                       accept_modified_baseline=args.accept_modified_baseline)
     for warning in res.warnings:

@@ -30,7 +30,8 @@ def run(args):
     from rotor_crack_monitor import api
     from rotor_crack_monitor.progress import progress
 
-    rep = api.report(args.bag if len(args.bag) > 1 else args.bag[0], args.out, args.baseline, args.config, args.rig_config,
+    bag = args.bag if len(args.bag) > 1 else args.bag[0]   # several: one record
+    rep = api.report(bag, args.out, args.baseline, args.config, args.rig_config,
                      args.trend_window,
                      lambda blocks, n: progress(blocks, 'report', n, 'blocks'),
                      args.accept_modified_baseline)

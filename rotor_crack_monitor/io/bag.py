@@ -892,8 +892,10 @@ def is_bag_directory(path) -> bool:
 
 def bag_parts(bags) -> list:
     """
-    Return the bag directories that make one record: a bag (one file or split), a folder of
-    bags (its bag subdirectories, by name), or a list of either (in the order given).
+    Return the bag directories that make one record (a list of pathlib.Path).
+
+    A bag (one file or split), a folder of bags (its bag subdirectories, by name), or a list
+    of either (in the order given).
 
     :raises BagError: no bag, or a bag given twice.
     """
@@ -908,7 +910,7 @@ def bag_parts(bags) -> list:
         parts += sorted(p for p in path.iterdir() if is_bag_directory(p)) or [path]
     if not parts:
         raise BagError('no bag given')
-    if len(set(p.resolve() for p in parts)) < len(parts):
+    if len({p.resolve() for p in parts}) < len(parts):
         dup = next(p for i, p in enumerate(parts)
                    if p.resolve() in {q.resolve() for q in parts[:i]})
         raise BagError(f'{dup}: given twice in one record')

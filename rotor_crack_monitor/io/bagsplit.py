@@ -82,7 +82,7 @@ class SplitPolicy:
         """Check the values; a ValueError names the field, the value and the rule."""
         if self.max_bag_size != 0 and self.max_bag_size < MIN_BAG_SIZE:
             raise ValueError(f'max_bag_size {self.max_bag_size} B: must be 0 (no split) or at '
-                             f'least {MIN_BAG_SIZE} B (rosbag2\'s minimum)')
+                             f"least {MIN_BAG_SIZE} B (rosbag2's minimum)")
         if not self.max_bag_duration_s >= 0.0 or self.max_bag_duration_s == float('inf'):
             raise ValueError(f'max_bag_duration_s {self.max_bag_duration_s!r} s: must be 0 (no '
                              'split) or a finite number of seconds > 0')
@@ -97,8 +97,8 @@ class SplitPolicy:
         if self.max_files == 1:
             raise ValueError('max_files 1: must be 0 (keep every file) or >= 2 (the file '
                              'being written is never deleted)')
-        if (self.max_total_bytes or self.max_files) and not (self.max_bag_size
-                                                              or self.max_bag_duration_s):
+        splitting = self.max_bag_size or self.max_bag_duration_s
+        if (self.max_total_bytes or self.max_files) and not splitting:
             raise ValueError('a retention budget (max_total_bytes, max_files) needs splitting '
                              '(max_bag_size or max_bag_duration_s): one file is never deleted')
 
@@ -540,7 +540,6 @@ class SplitBagWriter:
     def current_file(self):
         """Return the name of the file being written ('' when closed)."""
         return self._current.info.name if self._current else ''
-
 
 
 def _file_index(name: str) -> int:
