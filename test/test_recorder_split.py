@@ -131,9 +131,11 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
                                         for t, level, m, _v in recorder_status(listener)),
                             60.0, 'the recorder reporting ERROR', procs)
         error_at = time.monotonic()
-        waiting = [int(v['bytes waiting for the disk (B)'])
-                   for t, level, _m, v in recorder_status(listener) if level == 2]
-        assert max(waiting) > 0
+        # stay full across several splits (files finished in memory, waiting for the disk)
+        listener.spin_until(lambda: any(level == 2 and int(v['bytes waiting for the disk (B)'])
+                                        > 3 * bagsplit.MIN_BAG_SIZE
+                                        for _t, level, _m, v in recorder_status(listener)),
+                            60.0, 'three files waiting for the disk', procs)
         assert {p.name: p.read_bytes() for p in mcap_files(path) if p.name in finished} \
             == finished                                       # finished files untouched
         resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE, (hard, hard))  # space back
@@ -157,3 +159,52 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
           f'{last["disk errors"]}; {len(mcap_files(path))} files, all complete')
     assert last['messages dropped (disk full)'] == '0' and int(last['disk errors']) >= 1
     assert_recorded_equals(path, record)
+
+
+def test_recorder_splits_by_duration_and_keeps_its_budget(tmp_path):
+    """max_bag_duration 0.5 s and max_files 3: spans within it, three files, the stream's tail."""
+    record = synthetic_record(8000)
+    source = tmp_path / 'source'
+    bagio.write_rig_record(source, record, block_size=50, info={'case': 'retention'})
+    listener = stamped_listener()
+    recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'rec',
+                                        'topics': ['/rig/*'], 'max_bag_duration': 0.5,
+                                        'max_files': 3, 'flush_period_s': 0.2}, tmp_path)
+    player = NodeProcess('player', {'bag': str(source), 'rate': 2.0,
+                                    'wait_for_subscribers': 2}, tmp_path)
+    try:
+        listener.spin_until(lambda: all(len(listener.messages[t]) == 160 for t in RIG_TOPICS),
+                            120.0, 'all 160 blocks of every stream', [recorder, player])
+        assert player.wait(60.0) == 0
+    finally:
+        player.stop()
+        assert recorder.stop() == 0
+        listener.close()
+    path = tmp_path / 'rec'
+    files = mcap_files(path)
+    assert len(files) == 3 and listed(path) == [p.name for p in files]
+    first = bagsplit._file_index(files[0].name)
+    assert first >= 3 and [p.name for p in files] == [f'rec_{i}.mcap' for i in
+                                                      range(first, first + 3)]
+    for p in files:
+        assert bagio._scan_mcap(p) == ([], '')
+        info = bagsplit._file_info(p, set(RIG_TOPICS) | {'/rig/info'})
+        assert info.end_ns - info.start_ns <= 0.5e9   # rosbag2's rule on the log times
+    assert bagio.read_rig_info(path) == {'case': 'retention'}   # kept in every file
+    kept = bagio.read_rig_record(path)   # the tail of the stream, sample for sample
+    start = int(np.searchsorted(record.t_s, kept.t_s[0]))
+    assert 0 < start and kept.t_s[-1] == record.t_s[-1]
+    np.testing.assert_array_equal(kept.probes_m, record.probes_m[start:])
+    print(f'duration split: {first + 3} files made, {first} deleted, kept '
+          f'{kept.t_s[0]:.3f}..{kept.t_s[-1]:.3f} s of rig time')
+
+
+def test_recorder_refuses_impossible_split_parameters(tmp_path):
+    """A size below rosbag2's minimum, or a budget without splitting: exit 2, one line."""
+    for params, text in (({'max_bag_size': 1000}, 'at least 86016 B'),
+                         ({'max_total_bytes': 10**9}, 'needs splitting')):
+        recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), **params}, tmp_path)
+        assert recorder.wait(60.0) == 2
+        recorder.stop()
+        assert text in recorder.log()
+    assert not any(tmp_path.glob('run_*'))   # nothing created
