@@ -9,7 +9,8 @@ Global finite-element model of the rotor-bearing rig (paper eqs 1-4).
 docs/rotor_description.md): Nelson shaft elements section by section, with the sleeves of an
 element span added to its own matrices; rigid disks; bearings and seals with 2x2 stiffness,
 damping and mass on x and y of their node (cross-coupled and non-symmetric in general), taken
-at the rig's running speed; optional Rayleigh damping of the shaft. DOF layout: node number k
+at the rig's running speed; optional Rayleigh or modal damping of the rotor
+(`modal_damping_matrix`). DOF layout: node number k
 (1-based) owns global indices 6 (k - 1) + [z, x, y, theta, alpha, beta] (`elements.py`).
 
 Speed-dependent bearings and seals (tables over speed) make K, Dd and M functions of the
@@ -27,9 +28,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import scipy.linalg
 
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.config import RigConfig
+from rotor_crack_monitor.core.model.config import RIGID_MODE_RAD_PER_S
 from rotor_crack_monitor.core.model.elements import DOF_PER_NODE
 
 
@@ -299,9 +302,58 @@ def _add_supports(k, d, m, supports, speed_hz: float) -> None:
                 target[np.ix_(i, i)] += block
 
 
+def modal_damping_matrix(mass: np.ndarray, stiffness: np.ndarray, ratios=(),
+                         default_ratio: float = 0.0) -> np.ndarray:
+    """
+    Return the damping matrix C [SI] that gives the undamped modes of (M, K) modal damping.
+
+    The mathematics of ROSS 3.1's modal damping (``ross/rotor_assembly.py``,
+    ``Rotor._compute_modal_damping``, called by ``Rotor._build_base_matrices`` with
+    ``modal_damping_ratio`` and ``default_damping_ratio``; implemented here, not copied):
+    the modes of K phi = w^2 M phi with w^2 >= 0 (a negative one, a rigid-body mode's
+    round-off, is left out), slowest first; modes with w below 1 rpm
+    (`config.RIGID_MODE_RAD_PER_S`) get zeta = 0, the next ones `ratios` in order, the rest
+    `default_ratio`; then
+
+        C = M Phi diag(2 zeta_i w_i) (Phi' M Phi)^-1 Phi' M,
+
+    which is M Phi diag(2 zeta_i w_i) Phi' M for M-normalised modes. ROSS takes M and K of
+    the whole rotor at standstill with its bearings and seals at speed 0 (``Rotor.M(0)``,
+    ``Rotor.K(0)``) and all six DOFs per node, so axial and torsional modes are counted
+    among the ratios as well (`assemble_elements` passes the same). Symmetric K: solved by
+    `scipy.linalg.eigh`; otherwise (cross-coupled supports at standstill) by
+    `scipy.linalg.eig` on the real parts, and C's real part is returned. Modes of one
+    frequency (an isotropic rotor's x and y) are a plane whose basis is arbitrary: give them
+    equal ratios, or C depends on the solver's basis (in ROSS as here).
+
+    :param mass: M (n, n) [kg, kg m^2].
+    :param stiffness: K (n, n) [N/m, N m/rad].
+    :param ratios: damping ratios zeta [-] of the first flexible modes, slowest first.
+    :param default_ratio: damping ratio zeta [-] of the flexible modes after them.
+    :return: C (n, n) [N s/m, N m s/rad].
+    """
+    if np.array_equal(stiffness, stiffness.T):
+        w2, phi = scipy.linalg.eigh(stiffness, mass)
+    else:
+        w2, phi = scipy.linalg.eig(stiffness, mass)
+        w2 = w2.real
+    keep = w2 >= 0.0
+    w2, phi = w2[keep], phi[:, keep]
+    order = np.argsort(w2, kind='stable')
+    w, phi = np.sqrt(w2[order]), phi[:, order]
+    zeta = np.full(w.shape, float(default_ratio))
+    n_rigid = int(np.count_nonzero(w < RIGID_MODE_RAD_PER_S))
+    given = np.concatenate([np.zeros(n_rigid), np.asarray(ratios, dtype=float)])[:w.size]
+    zeta[:given.size] = given
+    m_phi = mass @ phi
+    c = (m_phi * (2.0 * zeta * w)) @ np.linalg.solve(phi.T @ m_phi, m_phi.T)
+    return np.real(c)
+
+
 def assemble_elements(spans, disks=(), supports=(), speed_hz: float = 0.0,
                       rayleigh_mass_per_s: float = 0.0,
-                      rayleigh_stiffness_s: float = 0.0) -> RotorMatrices:
+                      rayleigh_stiffness_s: float = 0.0, modal_damping_ratios=(),
+                      modal_default_damping_ratio: float = 0.0) -> RotorMatrices:
     """
     Assemble a shaft of elements with rigid disks and supports (bearings, seals).
 
@@ -322,6 +374,12 @@ def assemble_elements(spans, disks=(), supports=(), speed_hz: float = 0.0,
         Coefficient a of the structural damping D = a M + b K [1/s], M including the disks.
     rayleigh_stiffness_s : float
         Coefficient b [s], K excluding the supports (whose own damping is added).
+    modal_damping_ratios : sequence
+        Damping ratios [-] of the first flexible modes of M, K with the supports at speed 0
+        (`modal_damping_matrix`); the supports' own damping is added. Modal damping is on
+        when these are given or `modal_default_damping_ratio` > 0 (with Rayleigh zero).
+    modal_default_damping_ratio : float
+        Damping ratio [-] of the flexible modes after those.
 
     """
     n_nodes = len(spans) + 1
@@ -354,6 +412,10 @@ def assemble_elements(spans, disks=(), supports=(), speed_hz: float = 0.0,
     for support in supports:
         if not 1 <= support.node <= n_nodes:
             raise ValueError(f'bearing node {support.node} is not on the shaft (1..{n_nodes})')
+    if len(modal_damping_ratios) or modal_default_damping_ratio > 0.0:
+        k_0, m_0 = k.copy(), m.copy()
+        _add_supports(k_0, None, m_0, supports, 0.0)   # ROSS: the rotor at standstill
+        d += modal_damping_matrix(m_0, k_0, modal_damping_ratios, modal_default_damping_ratio)
     _add_supports(k, d, m, supports, speed_hz)
     return RotorMatrices(n_nodes=n_nodes, mass=m, stiffness=k, damping=d, gyroscopic=g,
                          sections=tuple(layers[0] for layers, _length in spans),
@@ -426,6 +488,8 @@ def build_model(config: RigConfig) -> RotorModel:
         shaft_spans(config), disks=[(d.node, rig_disk(config, d)) for d in config.disks],
         supports=config.bearings + config.seals, speed_hz=config.speed_hz,
         rayleigh_mass_per_s=config.damping.rayleigh_mass_per_s,
-        rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s)
+        rayleigh_stiffness_s=config.damping.rayleigh_stiffness_s,
+        modal_damping_ratios=config.damping.modal_damping_ratios,
+        modal_default_damping_ratio=config.damping.modal_default_damping_ratio)
     return RotorModel(config=config,
                       **{f.name: getattr(mats, f.name) for f in dataclasses.fields(mats)})

@@ -444,18 +444,52 @@ class Exciter:
         check_fields(self)
 
 
+#: Modes slower than this [rad/s] (1 rpm) are rigid-body modes: no modal damping (ROSS's rule).
+RIGID_MODE_RAD_PER_S = 2.0 * math.pi / 60.0
+
+
 @dataclass(frozen=True)
 class Damping:
-    """Structural (Rayleigh) damping of the shaft, added to the bearings' damping."""
+    """
+    Structural damping of the rotor, added to the bearings' and seals' damping.
+
+    Either Rayleigh damping D = a M + b K (M, K of the rotor without its supports) or modal
+    damping (ROSS 3's ``modal_damping_ratio``): the flexible undamped modes of the rotor at
+    standstill, supports included, slowest first, get the damping ratios
+    `modal_damping_ratios` and the modes after them `modal_default_damping_ratio`
+    (`assembly.modal_damping_matrix`). Modal damping is on when either is given; the two
+    kinds are exclusive.
+    """
 
     rayleigh_mass_per_s: float = field(default=0.0, metadata=non_negative(
         'coefficient a of D = a M + b K [1/s]'))
     rayleigh_stiffness_s: float = field(default=0.0, metadata=non_negative(
         'coefficient b of D = a M + b K [s]'))
+    modal_damping_ratios: tuple[float, ...] = field(default=(), metadata=_spec(
+        0.0, 1.0, doc='damping ratios zeta [-] of the first flexible modes at standstill '
+        '(supports included, rigid-body modes below 1 rpm skipped), slowest first'))
+    modal_default_damping_ratio: float = field(default=0.0, metadata=_spec(
+        0.0, 1.0, doc='damping ratio zeta [-] of the flexible modes after '
+        'modal_damping_ratios'))
 
     def __post_init__(self):
-        """Check the fields' ranges."""
+        """Check the fields' ranges (each modal ratio too); Rayleigh and modal exclude."""
         check_fields(self)
+        meta = next(f.metadata for f in dataclasses.fields(self)
+                    if f.name == 'modal_damping_ratios')
+        for i, ratio in enumerate(self.modal_damping_ratios):
+            if not math.isfinite(ratio):
+                raise ConfigError(f'modal_damping_ratios[{i}]: expected a finite number, got '
+                                  f'{ratio!r}')
+            _check_range(ratio, meta, f'modal_damping_ratios[{i}]')
+        if self.modal and (self.rayleigh_mass_per_s or self.rayleigh_stiffness_s):
+            raise ConfigError('modal_damping_ratios: give Rayleigh (rayleigh_*) or modal '
+                              '(modal_*) damping, not both')
+
+    @property
+    def modal(self) -> bool:
+        """True when the rotor has modal damping (a ratio given, or a default ratio > 0)."""
+        return bool(self.modal_damping_ratios) or self.modal_default_damping_ratio > 0.0
 
 
 @dataclass(frozen=True)
@@ -511,6 +545,14 @@ class RigConfig:
                 raise ConfigError(f'disks[{i}].outer_diameter_m: must exceed the shaft '
                                   'diameter at its node')
         self.check_speed(self.speed_hz, 'speed_hz')
+        if self.damping.modal:
+            for key in ('bearings', 'seals'):
+                for i, b in enumerate(getattr(self, key)):
+                    if not b.covers(0.0):
+                        raise ConfigError(
+                            f'damping.modal_damping_ratios: the modes are those at standstill, '
+                            f'but {key}[{i}] ({b.label!r}) has no coefficients at 0 Hz (its '
+                            f'table: {b.speed_range_hz[0]:g}..{b.speed_range_hz[1]:g} Hz)')
 
     def shaft_outer_diameter_at(self, node: int) -> float:
         """Largest outer diameter [m] of the sections meeting at `node` (a disk's bore)."""
