@@ -10,13 +10,17 @@ dependency of the package)::
     /work/scratch/ross3-venv/bin/pip install ross-rotordynamics==3.1.0
     /work/scratch/ross3-venv/bin/python scripts/ross3_oracle.py [--out FILE]
 
-Saves three rotors with ``Rotor.save`` into ``test/data/ross3/`` (TOML, as ROSS 3 writes
+Saves four rotors with ``Rotor.save`` into ``test/data/ross3/`` (TOML, as ROSS 3 writes
 it), ROSS's compressor example, a stepped hollow rotor with cross-coupled bearing tables
-(pchip) and a seal table (linear interpolation) built here with ROSS's API, and ROSS's
-``rotor_example_with_damping`` (rotor-level Rayleigh damping). Each file is loaded back with
-``Rotor.load`` and its lateral modes at stated speeds (ROSS works in rad/s; Hz here is
-rad/s / 2 pi) and its first forward critical speed are written to
-``test/data/ross3_oracle.json`` with the ROSS version and the calls used. Two more files
+(pchip) and a seal table (linear interpolation) built here with ROSS's API, ROSS's
+``rotor_example_with_damping`` (rotor-level Rayleigh damping) and ROSS's ``rotor_example``
+with rotor-level modal damping (``modal_damping_ratio``, ``default_damping_ratio``). Each
+file is loaded back with ``Rotor.load`` and its lateral modes at stated speeds (ROSS works
+in rad/s; Hz here is rad/s / 2 pi; with their damping ratios and log decrements) and its
+first forward critical speed are written to ``test/data/ross3_oracle.json`` with the ROSS
+version and the calls used. A rerun reproduces the stored numbers to about 1e-11 (LAPACK
+round-off), not bit for bit: the entries stored before the ``modal`` rotor was added are
+kept as they were. Two more files
 are saved for the importer's refusals and forms only: ``damped.json`` (JSON, with ROSS's
 nulls) and ``magnetic.toml`` (a magnetic bearing, which ROSS saves as a
 ``BearingElement_<tag>``). This script does not
@@ -39,6 +43,8 @@ OUT_FILE = ROOT / 'test' / 'data' / 'ross3_oracle.json'
 N_MODES = 8           # lateral modes kept per speed
 NUM_MODES_CALL = 48   # run_modal keeps num_modes // 2 modes, axial and torsional ones included
 CRITICAL_XTOL = 1e-9  # [rad/s], Brent's method on the forward branch
+MODAL_DAMPING_RATIO = [0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045]   # [-]
+DEFAULT_DAMPING_RATIO = 0.005   # [-], the modes after those
 
 
 def stepped_hollow_rotor():
@@ -74,6 +80,21 @@ def stepped_hollow_rotor():
     return ross.Rotor(shaft, disks, bearings, rated_w=900.0, tag='stepped hollow rotor')
 
 
+def modal_damping_rotor():
+    """
+    Return ROSS's ``rotor_example`` with rotor-level modal damping (``modal_damping_ratio``).
+
+    Its bearings are anisotropic (kxx 1e6, kyy 8e5 N/m, no damping), so no two modes share a
+    frequency and each ratio has one mode; eight ratios reach past the first torsional mode
+    (the 7th flexible mode at standstill), which ROSS counts with the lateral ones, and the
+    other modes get ``default_damping_ratio``.
+    """
+    base = ross.rotor_example()
+    return ross.Rotor(base.shaft_elements, base.disk_elements, base.bearing_elements,
+                      modal_damping_ratio=MODAL_DAMPING_RATIO,
+                      default_damping_ratio=DEFAULT_DAMPING_RATIO, tag='modal damping rotor')
+
+
 def magnetic_bearing_rotor():
     """Return four elements on a magnetic bearing (PD controller) and a plain bearing: refused."""
     steel = ross.Material(name='Steel', rho=7810.0, E=211e9, G_s=81.2e9)
@@ -92,6 +113,8 @@ ROTORS = {
     # at speed, its overdamped high modes (beta = 1e-5 s) couple into slow near-real pairs
     # that ROSS lists as modes and our modal analysis drops: standstill only
     'damped': (ross.rotor_example_with_damping, [0.0], 'ross.rotor_example_with_damping()'),
+    'modal': (modal_damping_rotor, [0.0, 300.0, 800.0],
+              'scripts/ross3_oracle.py modal_damping_rotor()'),
 }
 
 

@@ -13,12 +13,16 @@ import tomllib
 
 import numpy as np
 import pytest
+import scipy.linalg
 import yaml
 
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model import analysis
+from rotor_crack_monitor.core.model import assembly
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import Bearing
+from rotor_crack_monitor.core.model.config import ConfigError
+from rotor_crack_monitor.core.model.config import Damping
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.model.config import rig_from_dict
 from rotor_crack_monitor.io import ross_import
@@ -270,12 +274,12 @@ DAMPED_SPEED_HZ = 50.0   # rotor_example_with_damping has no rated_w and constan
 
 
 def _import3(name, **kwargs):
-    if name.startswith('damped'):
+    if name.startswith(('damped', 'modal')):
         kwargs.setdefault('speed_hz', DAMPED_SPEED_HZ)
     return ross_import.ross_to_rig(ross_import.read_ross_file(ROSS3 / name), **kwargs)
 
 
-@pytest.fixture(scope='module', params=['compressor', 'stepped_hollow', 'damped'])
+@pytest.fixture(scope='module', params=['compressor', 'stepped_hollow', 'damped', 'modal'])
 def ross3(request):
     name = request.param
     rig, warnings = _import3(f'{name}.toml')
@@ -302,7 +306,7 @@ def test_ross3_natural_frequencies_equal_ross_3_1(ross3):
                                    rtol=1e-4, atol=1e-9, err_msg=name)
 
 
-@pytest.mark.parametrize('name', ['compressor', 'stepped_hollow'])
+@pytest.mark.parametrize('name', ['compressor', 'stepped_hollow', 'modal'])
 def test_ross3_forward_critical_speed_equals_ross_3_1(name):
     rig, _warnings = _import3(f'{name}.toml')
     theirs = ORACLE3['rotors'][name]['critical_speeds']['forward_wd_hz']
@@ -331,8 +335,12 @@ def test_ross3_tables_and_interpolation_are_carried_over(ross3):
         assert rig['bearings'][0]['kxy_n_per_m'][-1] > 0 > rig['bearings'][0]['kyx_n_per_m'][-1]
         assert rig['speed_hz'] == pytest.approx(900.0 / (2 * math.pi))   # rated_w
     params = source['parameters']
+    modal = {} if 'modal_damping_ratio' not in params else {
+        'modal_damping_ratios': params['modal_damping_ratio'],
+        'modal_default_damping_ratio': params['default_damping_ratio']}
     assert rig['damping'] == {'rayleigh_mass_per_s': params['alpha'],
-                              'rayleigh_stiffness_s': params['beta']}
+                              'rayleigh_stiffness_s': params['beta'], **modal}
+    assert bool(modal) == (name == 'modal')
     # nothing is lost from ROSS 3's own files but the unbalance ROSS does not store
     assert [w for w in warnings if 'unbalance' not in w] == []
 
@@ -394,18 +402,107 @@ def test_magnetic_bearing_is_named_and_refused():
     assert 'whirl frequency' in text and 'refusing' in text
 
 
-def test_modal_damping_is_refused_unless_rayleigh_overrides_it():
+MODAL_RTOL = 1e-9   # damping ratios, log decrements of the modal rotor (measured 2e-11)
+
+
+def test_ross3_modal_damping_ratios_equal_ross_3_1():
+    """Modal damping of ROSS's rotor_example: wd, wn, zeta and log dec are ROSS 3.1's."""
+    oracle = ORACLE3['rotors']['modal']
+    rig, _warnings = _import3('modal.toml')
+    model = build_model(rig_from_dict(rig))
+    ratios = oracle['parameters']['modal_damping_ratio']
+    assert rig['damping']['modal_damping_ratios'] == ratios
+    for case in oracle['modal']:
+        n = len(case['wd_hz'])
+        modes = analysis.modal_analysis(model, case['speed_rad_per_s'], n_modes=n)
+        wn = np.abs(modes.eigenvalues)
+        zeta = modes.damping_ratios
+        log_dec = 2 * np.pi * zeta / np.sqrt(1 - zeta ** 2)
+        where = f"modal at {case['speed_rad_per_s']} rad/s"
+        np.testing.assert_allclose(modes.natural_frequencies_hz, case['wd_hz'],
+                                   rtol=FREQUENCY_RTOL, err_msg=where)
+        np.testing.assert_allclose(wn / (2 * np.pi), case['wn_hz'], rtol=FREQUENCY_RTOL,
+                                   err_msg=where)
+        np.testing.assert_allclose(zeta, case['damping_ratio'], rtol=MODAL_RTOL, err_msg=where)
+        np.testing.assert_allclose(log_dec, case['log_dec'], rtol=MODAL_RTOL, err_msg=where)
+    # at standstill each mode has its own ratio (the 7th mode, torsional, is not lateral:
+    # ROSS counts it among the ratios, and so do we, so the 7th lateral one has the 8th)
+    standstill = oracle['modal'][0]
+    assert standstill['speed_rad_per_s'] == 0.0
+    lateral = ratios[:6] + ratios[7:8]
+    np.testing.assert_allclose(standstill['damping_ratio'][:7], lateral, rtol=1e-9)
+    # without the modal damping (the importer refused it before): no damping at all
+    bare = dict(rig, damping={'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0})
+    undamped = analysis.modal_analysis(build_model(rig_from_dict(bare)), 0.0, n_modes=4)
+    np.testing.assert_allclose(undamped.damping_ratios, 0.0, atol=1e-12)
+
+
+def test_modal_damping_is_ignored_when_rayleigh_or_element_damping_is_given_as_in_ross():
     data = tomllib.loads((ROSS3 / 'damped.toml').read_text())
     data['parameters']['modal_damping_ratio'] = [0.02, 0.03]
     # ROSS uses alpha/beta then: so do we
-    _rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+    rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
     assert 'parameters.modal_damping_ratio ignored, as ROSS ignores it when the rotor has ' \
            'parameters.alpha/beta' in warnings
+    assert rig['damping'] == {'rayleigh_mass_per_s': 8.0501, 'rayleigh_stiffness_s': 1e-5}
     data['parameters'].update(alpha=0.0, beta=0.0)
+    rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+    assert rig['damping'] == {'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0,
+                              'modal_damping_ratios': [0.02, 0.03],
+                              'modal_default_damping_ratio': 0.0}
+    # modal and element damping: ROSS 3.1 keeps neither (alpha M + beta K with both 0)
+    for key in [k for k in data if k.startswith('ShaftElement')]:
+        data[key].update(alpha=1.0, beta=2e-6)
+    rig, warnings = ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+    assert rig['damping'] == {'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0}
+    assert any('ROSS 3.1 then uses neither' in w for w in warnings)
+
+
+def test_modal_damping_with_a_table_not_at_standstill_is_refused():
+    data = tomllib.loads((ROSS3 / 'stepped_hollow.toml').read_text())
+    data['parameters']['modal_damping_ratio'] = [0.02]
     with pytest.raises(ross_import.RossImportError,
-                       match=r'parameters.modal_damping_ratio = \[0.02, 0.03\]: modal damping '
-                             'is not modelled'):
-        ross_import.ross_to_rig(data, speed_hz=DAMPED_SPEED_HZ)
+                       match=r'^parameters.modal_damping_ratio: ROSS builds modal damping from '
+                             r'the modes at standstill, with the bearings at speed 0, but '
+                             r"'Journal 0' \(node 2\) is tabulated from 100 rad/s only"):
+        ross_import.ross_to_rig(data)
+    rig, _warnings = _import3('stepped_hollow.toml')   # and a rig file saying so
+    rig['damping'] = {'modal_damping_ratios': [0.02]}
+    with pytest.raises(ConfigError, match=r'^damping.modal_damping_ratios: the modes are those '
+                                          r'at standstill, but bearings\[0\] \(.Journal 0.\) '
+                                          r'has no coefficients at 0 Hz'):
+        rig_from_dict(rig)
+
+
+@pytest.mark.parametrize('damping, message', [
+    ({'modal_damping_ratios': [0.02, 1.5]},
+     r'^damping.modal_damping_ratios\[1\]: 1.5 is out of range \(must be <= 1.0\)'),
+    ({'modal_damping_ratios': [-0.1]},
+     r'^damping.modal_damping_ratios\[0\]: -0.1 is out of range \(must be >= 0.0\)'),
+    ({'modal_default_damping_ratio': 2.0},
+     r'^damping.modal_default_damping_ratio: 2.0 is out of range \(must be <= 1.0\)'),
+    ({'modal_damping_ratios': [0.02], 'rayleigh_mass_per_s': 1.0},
+     r'^damping.modal_damping_ratios: give Rayleigh \(rayleigh_\*\) or modal \(modal_\*\) '
+     r'damping, not both$'),
+])
+def test_modal_damping_fields_are_checked(damping, message):
+    rig, _warnings = _import3('modal.toml')
+    with pytest.raises(ConfigError, match=message):
+        rig_from_dict(dict(rig, damping=damping))
+    with pytest.raises(ConfigError):   # built in code, as loaded
+        Damping(**damping)
+
+
+def test_modal_damping_matrix_gives_each_mode_its_ratio():
+    """Phi' C Phi = diag(2 zeta w) on M-normalised modes; rigid modes (< 1 rpm) undamped."""
+    m = np.diag([2.0, 1.0, 3.0])
+    k = np.array([[0.0, 0.0, 0.0], [0.0, 4e4, -1e4], [0.0, -1e4, 9e4]])   # DOF 0 is free
+    c = assembly.modal_damping_matrix(m, k, ratios=[0.1], default_ratio=0.03)
+    w2, phi = scipy.linalg.eigh(k, m)
+    np.testing.assert_allclose(phi.T @ c @ phi,
+                               np.diag(2 * np.array([0.0, 0.1, 0.03]) * np.sqrt(np.abs(w2))),
+                               atol=1e-9)
+    np.testing.assert_allclose(c, c.T, atol=1e-9)
 
 
 def test_rotor_rayleigh_overrides_element_damping_as_in_ross():

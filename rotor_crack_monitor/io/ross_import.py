@@ -38,8 +38,12 @@ Mapping, and the decisions where ROSS and the rig description differ:
 - **Damping.** ROSS 3's rotor damping ``parameters.alpha/beta`` [1/s, s] (D = alpha M +
   beta K of the rotor without bearings) is the rig's ``damping`` exactly; ROSS then ignores
   the element and modal damping, and so does this (with a warning if they are given).
-  Otherwise the shaft elements' own alpha/beta (uniform) is carried over with a warning
-  (ROSS damps the shaft elements only, the rig the disks' mass as well).
+  Otherwise ROSS 3's modal damping (``parameters.modal_damping_ratio`` and
+  ``default_damping_ratio``) is the rig's ``damping.modal_damping_ratios`` and
+  ``modal_default_damping_ratio``, the damping matrix built from the same modes as ROSS's
+  (`assembly.modal_damping_matrix`; the rig then needs its supports at 0 Hz, as ROSS uses
+  them there). Otherwise the shaft elements' own alpha/beta (uniform) is carried over with
+  a warning (ROSS damps the shaft elements only, the rig the disks' mass as well).
 - **Speed**: the argument, else ROSS's ``rated_w``, else the middle of the speed range that
   every table covers.
 - **Probes** (ROSS has none): by default three pairs, at bearing 1, at the node midway between
@@ -49,8 +53,7 @@ Mapping, and the decisions where ROSS and the rig description differ:
 Refused (`RossImportError`, because dropping them would change the dynamics): tapered shaft
 elements (idl != idr or odl != odr), non-zero ``axial_force`` or ``torque``, elements with
 ``rotary_inertia`` or ``gyroscopic`` false, mixed ``shear_effects``, non-uniform element
-Rayleigh damping, modal damping (``parameters.modal_damping_ratio`` without rotor
-alpha/beta), bearings linked to another node (``n_link``), ROSS 3 tables over whirl
+Rayleigh damping, bearings linked to another node (``n_link``), ROSS 3 tables over whirl
 ``frequency`` (1-D or 2-D with ``speed``), magnetic bearings (ROSS 3 saves them as
 ``BearingElement_<tag>`` with their controller's fields and a whirl-frequency table; named
 as such), and element types other than the four above (point masses, couplings, gears,
@@ -511,12 +514,18 @@ def _major_version(data):
 
 def _rotor_damping(params, shaft_damping, warnings):
     """
-    Return the rig's Rayleigh (a [1/s], b [s]) from ROSS's rotor-level and element damping.
+    Return the rig's ``damping`` mapping from ROSS's rotor-level and element damping.
 
-    ROSS 3's rotor damping ``parameters.alpha/beta`` is D = a M + b K of the rotor without
-    its bearings, the rig's `Damping` exactly; when given, ROSS ignores the elements' and the
-    modal damping, and so does this. Modal damping (``modal_damping_ratio``) is refused: the
-    rig has none, and dropping it would change the damping ratios.
+    As ROSS 3.1 chooses (``ross/rotor_assembly.py``, ``Rotor._build_base_matrices``): the
+    rotor's ``parameters.alpha/beta`` is D = a M + b K of the rotor without its bearings
+    ([1/s], [s]), the rig's Rayleigh damping exactly, and ROSS then ignores the elements'
+    and the modal damping, and so does this (warned if given). Without it, modal damping
+    (``modal_damping_ratio``, a list, possibly empty, and ``default_damping_ratio`` for the
+    modes after it) is the rig's ``modal_damping_ratios`` and
+    ``modal_default_damping_ratio`` [-], built from the same modes (`assembly.
+    modal_damping_matrix`). ROSS given modal and element damping uses neither (its rotor
+    damping is alpha M + beta K = 0, with a warning), and so does this, saying so. Element
+    damping alone is carried over as Rayleigh damping with a warning.
     """
     alpha, beta = (_number(0 if params.get(key) is None else params[key], f'parameters.{key}',
                            minimum=0.0) for key in ('alpha', 'beta'))
@@ -528,17 +537,28 @@ def _rotor_damping(params, shaft_damping, warnings):
         if _carries_something(modal):
             warnings.append('parameters.modal_damping_ratio ignored, as ROSS ignores it when '
                             'the rotor has parameters.alpha/beta')
-        return alpha, beta
-    if _carries_something(modal):
-        raise RossImportError(
-            f'parameters.modal_damping_ratio = {modal!r}: modal damping is not modelled (the '
-            'rig has Rayleigh damping D = a M + b K only); refusing rather than dropping it. '
-            'Give the rotor alpha/beta in ROSS instead')
+        return {'rayleigh_mass_per_s': alpha, 'rayleigh_stiffness_s': beta}
+    if modal is not None:
+        if not isinstance(modal, list):
+            modal = [modal]   # ROSS takes a scalar as one ratio (np.atleast_1d)
+        ratios = [_number(v, f'parameters.modal_damping_ratio[{i}]', minimum=0.0)
+                  for i, v in enumerate(modal)]
+        default = params.get('default_damping_ratio')
+        default = _number(0 if default is None else default,
+                          'parameters.default_damping_ratio', minimum=0.0)
+        if any(shaft_damping):
+            warnings.append('shaft elements: alpha/beta (element damping) and '
+                            'parameters.modal_damping_ratio both given: ROSS 3.1 then uses '
+                            'neither (its rotor damping is alpha M + beta K = 0), nor does '
+                            'the rig')
+            return {'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0}
+        return {'rayleigh_mass_per_s': 0.0, 'rayleigh_stiffness_s': 0.0,
+                'modal_damping_ratios': ratios, 'modal_default_damping_ratio': default}
     alpha, beta = shaft_damping
     if alpha or beta:
         warnings.append(f'shaft elements: alpha = {alpha:g} 1/s, beta = {beta:g} s carried '
                         'over as damping; ROSS damps the shaft elements only')
-    return alpha, beta
+    return {'rayleigh_mass_per_s': alpha, 'rayleigh_stiffness_s': beta}
 
 
 def _convert(data, warnings, probe_nodes, probe_angles_deg, exciter_nodes, speed_hz,
@@ -614,7 +634,15 @@ def _convert(data, warnings, probe_nodes, probe_angles_deg, exciter_nodes, speed
         low_hz, high_hz = low_hz / (2 * math.pi), high_hz / (2 * math.pi)
         if low_hz > high_hz:
             raise RossImportError('bearings/seals: their speed tables have no common range')
-    alpha, beta = _rotor_damping(params, shaft_damping, warnings)
+    damping = _rotor_damping(params, shaft_damping, warnings)
+    if 'modal_damping_ratios' in damping:
+        for node, tag, frequency, *_rest in supports['BearingElement'] + supports['SealElement']:
+            if frequency is not None and len(frequency) > 1 and frequency[0] > 0.0:
+                raise RossImportError(
+                    f'parameters.modal_damping_ratio: ROSS builds modal damping from the '
+                    f'modes at standstill, with the bearings at speed 0, but {tag!r} (node '
+                    f'{node + 1}) is tabulated from {frequency[0]:g} rad/s only (ROSS '
+                    'extrapolates there, the rig does not); refusing')
     if speed_hz is None and params.get('rated_w') is not None:
         speed_hz = _number(params['rated_w'], 'parameters.rated_w', minimum=0.0,
                            strict=True) / (2 * math.pi)
@@ -658,7 +686,7 @@ def _convert(data, warnings, probe_nodes, probe_angles_deg, exciter_nodes, speed
         'seals': seals,
         'exciters': exciters,
         'probes': probes,
-        'damping': {'rayleigh_mass_per_s': alpha, 'rayleigh_stiffness_s': beta},
+        'damping': damping,
         'speed_hz': speed_hz,
         'gravity_m_per_s2': 9.81,
     }
