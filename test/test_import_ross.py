@@ -503,6 +503,14 @@ def test_modal_damping_matrix_gives_each_mode_its_ratio():
                                np.diag(2 * np.array([0.0, 0.1, 0.03]) * np.sqrt(np.abs(w2))),
                                atol=1e-9)
     np.testing.assert_allclose(c, c.T, atol=1e-9)
+    # cross-coupled (non-symmetric K, real modes): each mode is one of M^-1 C's, 2 zeta w
+    k[1, 2], k[2, 1] = -2e4, 0.0
+    c = assembly.modal_damping_matrix(m, k, ratios=[0.1, 0.2])
+    w2, phi = scipy.linalg.eig(k, m)
+    w2, phi = w2.real, phi.real
+    for zeta, i in zip([0.0, 0.1, 0.2], np.argsort(w2)):
+        np.testing.assert_allclose(np.linalg.solve(m, c @ phi[:, i]),
+                                   2 * zeta * np.sqrt(abs(w2[i])) * phi[:, i], atol=1e-9)
 
 
 def test_rotor_rayleigh_overrides_element_damping_as_in_ross():
