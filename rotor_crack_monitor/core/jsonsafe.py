@@ -47,8 +47,9 @@ def write(path, obj, indent=None) -> Path:
     """
     Write `obj` as strict JSON to `path` atomically; return the path.
 
-    A temporary file beside it is written, flushed and renamed over `path`, so a reader
-    (or a crash) never sees a half-written file.
+    A temporary file beside it is written, flushed, fsynced and renamed over `path`, and the
+    directory is fsynced, so a reader (or a crash, a power cut) never sees a half-written
+    file: the old content or the new one.
     """
     path = Path(path)
     tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
@@ -58,6 +59,21 @@ def write(path, obj, indent=None) -> Path:
             f.flush()
             os.fsync(f.fileno())
         tmp.replace(path)
+        _fsync_directory(path.parent)
     finally:
         tmp.unlink(missing_ok=True)
     return path
+
+
+def _fsync_directory(directory: Path) -> None:
+    """Make a rename in `directory` durable (POSIX; a no-op where directories cannot open)."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -35,6 +35,17 @@ calibration (its content digest differs) is refused, exit 2; ``accept_modified_b
 loads a modified one, with a warning in the log and on `/diagnostics` (its values are checked
 all the same). Indicator messages that break the contract or carry
 another column layout, and non-finite window times, are rejected, counted and named.
+
+Restart without loss (``state_file``): the judge's state (`Judge.state`: mode, ERROR streak,
+the location's evidence windows, the learning windows and progress, a baseline learned
+online) is written atomically to ``state_file`` after the windows are judged (every window,
+or every ``state_period_s``, and at a clean stop; `core.monitor.persist`), and resumed at
+start-up: a localiser killed in ERROR is in ERROR again at its first window after the
+restart, not after ``danger_windows`` new ones. A state file that is damaged, of another
+machine (namespace) or configuration (rig, monitor, candidates, baseline), or older than
+``state_max_age_s`` is refused with the reason in the log and a WARN on `/diagnostics`
+(until ``danger_windows`` windows were located afresh), renamed ``<file>.refused-<UTC>``
+(nothing is lost) and the node starts fresh.
 """
 
 import dataclasses
@@ -50,6 +61,7 @@ from std_msgs.msg import Float64MultiArray
 
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import health as health_mod
+from rotor_crack_monitor.core.monitor import persist
 from rotor_crack_monitor.core.monitor import scheduled
 from rotor_crack_monitor.core.monitor import settings as settings_mod
 from rotor_crack_monitor.core.monitor.indicators import Indicators
@@ -86,6 +98,14 @@ PARAMS = CONFIG_PARAMS + (
                  'monitor [s]; 0 = do not learn', 0.0, 1e6, read_only=True),
     common.Param('baseline_out', '', "file the learned baseline is saved to; '' = "
                  'baseline_<UTC time>.json in the working directory (never overwritten)',
+                 read_only=True),
+    common.Param('state_file', '', 'file the judge state (streak, location evidence, '
+                 'learning progress, learned baseline) is written to atomically and resumed '
+                 "from at start-up; '' = none (a restart starts afresh)", read_only=True),
+    common.Param('state_period_s', 0.0, 'write the state file at most this often [s]; 0 = '
+                 'after every judged window', 0.0, 3600.0, read_only=True),
+    common.Param('state_max_age_s', 600.0, 'a state file written longer ago than this is not '
+                 'resumed (its evidence is not the machine now) [s]', 1.0, 1e7,
                  read_only=True),
 )
 
@@ -132,14 +152,37 @@ class Localiser(Node):
                 self.get_logger().warning(str(w.message))
                 if issubclass(w.category, baselines.ModifiedBaselineWarning):
                     self._baseline_note = ' (modified since calibration, accepted)'
+        self._state_path = Path(p['state_file']) if p['state_file'] else None
+        self._state_period_s = p['state_period_s']
+        self._identity = persist.identity(common.machine_id(self), shared.rig, self.monitor,
+                                          self.candidates, baseline, p['learn_baseline_s'])
+        loaded, refused = self._read_state(p['state_max_age_s'])
         save = None
         if p['learn_baseline_s'] > 0:
             stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
             save = Path(p['baseline_out'] or f'baseline_{stamp}.json')
-            if save.exists():
+            learned = loaded is not None and loaded.judge.get('mode') == 'monitoring'
+            if save.exists() and not learned:   # resumed after learning: its own file
                 raise ValueError(f'localiser: baseline_out {save} exists (never overwritten)')
         self.judge = Judge(shared.model, self.bank, self.monitor, shared.rig,
                            self._window_samples, baseline, p['learn_baseline_s'], save)
+        self._state_written = time.monotonic()
+        self._state_dirty = False
+        self._state_text = 'off (no state_file)' if self._state_path is None else \
+            f'fresh (no state file {self._state_path} yet)'
+        self._state_warning = ''   # a refused state: WARN until evidence is back
+        if loaded is not None:
+            try:
+                self.judge.restore(loaded.judge)
+            except persist.StateError as exc:
+                loaded, refused = None, str(exc)
+        if refused:
+            self._refuse_state(refused)
+        elif loaded is not None:
+            self._state_text = (f'resumed from {self._state_path} written {loaded.age_s:.1f} s '
+                                f'ago ({loaded.written_utc}): mode {self.judge.mode}, '
+                                f'{self.judge.streak} consecutive detections')
+            self.get_logger().info(self._state_text)
         self._baseline_name = p['baseline'] or (str(save) if save else '')
         self._learner = None   # thread running judge.learn()
         self._channels = None
@@ -158,6 +201,55 @@ class Localiser(Node):
                 lambda msg, q=q: self._on_indicators(q, msg), common.status_qos())
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.create_timer(1.0, self._publish_diagnostics)
+        if self.judge.ready_to_learn:   # resumed with the learning windows complete
+            self._start_learning()
+
+    # -- state file ---------------------------------------------------------------------------
+    def _read_state(self, max_age_s: float):
+        """Return (LoadedState or None, refusal reason or '') of the state file."""
+        path = self._state_path
+        if path is None:
+            return None, ''
+        for name in persist.remove_stale_temporaries(path):
+            self.get_logger().info(f'removed {name}, left by a writer killed while writing')
+        if not path.exists():
+            return None, ''
+        try:
+            return persist.load_state(path, self._identity, max_age_s, time.time()), ''
+        except persist.StateError as exc:
+            return None, str(exc)
+
+    def _refuse_state(self, reason: str):
+        """Log a refused state file, keep it aside, start fresh with a WARN."""
+        stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+        aside = self._state_path.with_name(f'{self._state_path.name}.refused-{stamp}')
+        try:
+            self._state_path.replace(aside)
+            kept = f'kept as {aside}'
+        except OSError as exc:
+            kept = f'could not be kept aside ({exc.strerror}): it will be overwritten'
+        self._state_warning = (f'state not resumed: {reason}; {kept}; starting fresh (an '
+                               f'alarm needs {self.judge.danger_windows} new windows)')
+        self._state_text = self._state_warning
+        self.get_logger().warning(self._state_warning)
+
+    def _save_state(self, force: bool = False):
+        """Write the state file if due (`state_period_s`) or `force`; a failure is a problem."""
+        if self._state_path is None or not (self._state_dirty or force):
+            return
+        now = time.monotonic()
+        if not force and now - self._state_written < self._state_period_s:
+            return
+        try:
+            persist.save_state(self._state_path, self._identity, self.judge.state(), time.time())
+        except OSError as exc:
+            self._problem(f'state file {self._state_path} not written: {exc}')
+            return
+        self._state_written, self._state_dirty = now, False
+
+    def close(self):
+        """Write the state a last time (a clean stop; `common.spin_nodes` calls this)."""
+        self._save_state(force=self._state_dirty)
 
     def _problem(self, text):
         self._problems.append(text)
@@ -187,6 +279,8 @@ class Localiser(Node):
                 continue
             for window in self._joiner.add([self._column[q]], ind):
                 self._judge(window)
+                self._state_dirty = True
+        self._save_state()
 
     def _judge(self, ind):
         for verdict in self.judge.add(ind):
@@ -198,11 +292,15 @@ class Localiser(Node):
                 self._problem(f'window ending at {verdict.t_end_s:.3f} s not located: '
                               f'{verdict.reason}')
         if self.judge.ready_to_learn and self._learner is None:
-            self._learner = threading.Thread(target=self._learn, daemon=True)
-            self._learner.start()
+            self._start_learning()
+
+    def _start_learning(self):
+        self._learner = threading.Thread(target=self._learn, daemon=True)
+        self._learner.start()
 
     def _learn(self):
         ok = self.judge.learn()
+        self._state_dirty = True   # written at the next window or diagnostics period
         self._learner = None
         if ok:
             self.get_logger().info(f'baseline learned from {self.judge.learned_s:.0f} s and '
@@ -254,6 +352,11 @@ class Localiser(Node):
             level, message = common.OK, self._mode_text()
         elif loc is None:
             level, message = common.OK, 'waiting for the first complete window'
+            if self.judge.streak:
+                message += (f' (resumed with {self.judge.streak} consecutive detections: '
+                            'ERROR at the next detected window)' if self.judge.streak
+                            >= self.judge.danger_windows else
+                            f' (resumed with {self.judge.streak} consecutive detections)')
         elif not loc.detected:
             level, message = common.OK, 'no crack detected'
         elif self.verdict.error:
@@ -267,6 +370,10 @@ class Localiser(Node):
                        f'location is published after {self.judge.danger_windows})')
         if self.judge.mode == 'absolute' and not stale:
             message += f' ({self._mode_text()})'
+        if self._state_warning and self.windows_located >= self.judge.danger_windows:
+            self._state_warning = ''   # fresh evidence is as good as resumed evidence now
+        if self._state_warning:
+            self._problems.append(self._state_warning)
         if self._problems:
             level = max(level, common.WARN)
             more = len(self._problems) - 1
@@ -281,13 +388,15 @@ class Localiser(Node):
                   'consecutive detections': self.judge.streak,
                   'stale candidates': ','.join(map(str, stale)),
                   'problems this period': problems,
-                  'mode': self.judge.mode, 'baseline': self._mode_text()}
+                  'mode': self.judge.mode, 'baseline': self._mode_text(),
+                  'state': self._state_text}
         if loc is not None:
             values.update({'located element': loc.element, 'position (m)': loc.position_m,
                            'confidence (-)': f'{loc.confidence:.3f}',
                            'statistic max (-)': f'{self.verdict.statistic:.4g}',
                            'threshold (-)': f'{self.verdict.threshold:.4g}'})
         self._diagnostics.publish([common.diagnostic_status(self, level, message, values)])
+        self._save_state()   # a period that elapsed without windows (learning finished)
 
 
 def main(args=None):

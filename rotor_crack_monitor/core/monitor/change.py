@@ -319,6 +319,16 @@ class ChangeMonitor:
         """Forget the windows averaged for the location (after a restart or a gap)."""
         self._history = []
 
+    @property
+    def evidence(self) -> list:
+        """The changes d (H, 2P) complex [m] of the windows averaged for the location."""
+        return list(self._history)
+
+    def restore_evidence(self, changes) -> None:
+        """Take the changes d (H, 2P) complex [m] of `evidence` back (a resumed state)."""
+        self._history = [np.asarray(d, complex) for d in changes][
+            -self.settings.evidence_windows:]
+
 
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
                     detector_harmonics, covariance: np.ndarray, settings: ChangeSettings,

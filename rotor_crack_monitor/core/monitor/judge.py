@@ -32,6 +32,14 @@ in order and returns a `WindowVerdict` per window:
    only an ERROR window carries the located element and position (a single window exceeds
    its threshold at the false-alarm rate: persistence is what a user acts on).
 
+**Restart** (`state`, `restore`; the file around it: `core.monitor.persist`): a judge's
+state (mode, streak, the location's evidence, the learning windows, a baseline learned
+online, the detector's speed) is plain JSON; a judge of the same configuration restored from
+it gives the verdicts the original would have given on the same windows. The windows missed
+while a localiser was down do not restart the location's evidence (the machine did not
+change in the seconds of a restart; the state's age is bounded, `persist`); a window before
+the last one judged (a replay, a rig restarted) does, as without a restart.
+
 `RecordVerdict` sums a record's window verdicts up into the one verdict every command
 reports: detected when some window raised ERROR, the location of the last ERROR window, the
 time of the first.
@@ -47,6 +55,7 @@ import numpy as np
 from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
+from rotor_crack_monitor.core.monitor import persist
 from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.health import faults_text
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
@@ -182,6 +191,7 @@ class Judge:
             self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
                                                  monitor.indicators.n_harmonics)
         self.learn_s = float(learn_s)
+        self.learns_online = learn_s > 0   # the baseline is learned here (state keeps it)
         self.save_path = save_path
         self.baseline = baseline
         self.mode = 'monitoring' if baseline is not None else (
@@ -193,6 +203,8 @@ class Judge:
         self._detector = self._localiser = self._change = None
         self._matched = matched
         self._last_judged_t = None   # end of the last judged window [s]
+        self._detector_speed = None  # speed the absolute detector is designed at [rad/s]
+        self._resumed = False        # restored, no window judged since (`restore`)
         self.streak = 0              # consecutive detected windows [-]
 
     # -- learning ---------------------------------------------------------------------------
@@ -304,11 +316,14 @@ class Judge:
         """Detect and locate one judged window: (detected, statistic, threshold, loc, stats)."""
         if self.mode == 'absolute':
             if self._detector is None:   # the noise model at the measured speed
+                if self._detector_speed is None:   # (a resumed judge: the one it had)
+                    self._detector_speed = float(ind.speed_rad_s)
+                speed = self._detector_speed
                 self._detector = HarmonicDetector(self.bank.designs, self.monitor.detector,
-                                                  self.window_samples, ind.speed_rad_s)
+                                                  self.window_samples, speed)
                 self._localiser = build_localiser(
                     self.model, self.bank, self.monitor.localiser,
-                    self.monitor.detector.probe_noise_m, self.window_samples, ind.speed_rad_s,
+                    self.monitor.detector.probe_noise_m, self.window_samples, speed,
                     crackable_elements(self.model.config, self.monitor.candidate_span))
             detected, stat = self._detector.detect(ind)
             loc = self._localiser.locate(ind, detected)
@@ -322,15 +337,18 @@ class Judge:
         # of revolutions apart, so their spacing in time follows the speed (a transient's
         # windows are consecutive when one starts before the last one ended)
         last, self._last_judged_t = self._last_judged_t, ind.t_end_s
+        # resumed: the windows missed while down are no gap in the machine's data
+        resumed, self._resumed = self._resumed and last is not None and last < ind.t_end_s, \
+            False
         if isinstance(self.baseline, baselines.TransientBaseline):
-            if last is not None and not (ind.t_start_s <= last < ind.t_end_s):
+            if last is not None and not resumed and not (ind.t_start_s <= last < ind.t_end_s):
                 self._change.reset_evidence()
             detected, stats = self._change.detect(ind)
             loc = self._change.locate(ind, detected)
             keys = baselines.TRANSIENT_STATISTICS
         else:
             hop = self.monitor.indicators.hop_time_s(ind.speed_rad_s)
-            if last is not None and not (0.0 < ind.t_end_s - last < 1.5 * hop):
+            if last is not None and not resumed and not (0.0 < ind.t_end_s - last < 1.5 * hop):
                 self._change.reset_evidence()
             y = self.probe_map.probe_coefficients(ind)
             detected, stats = self._change.detect(y)
@@ -338,6 +356,118 @@ class Judge:
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
                 {k: stats[k] for k in keys + ('glr_elements',) if k in stats})
+
+    # -- restart ----------------------------------------------------------------------------
+    def state(self) -> dict:
+        """
+        Return the judge's state as plain JSON (module docstring, Restart).
+
+        Keys: ``mode``, ``streak`` [-], ``last_judged_t_s`` [s] (None), ``detector_speed_rad_s``
+        [rad/s] (None), ``learn_s`` [s], ``learn_error``, ``learning`` (``t0_s``, ``t_s`` [s],
+        ``y``: the learning windows' probe coefficients (H, 2P) complex [m] as [re, im]),
+        ``backlog`` (windows waiting for `learn()`), ``evidence`` (the location's windows:
+        changes (H, 2P) complex [m], or chi-squares (n_el,) [-] against a transient
+        baseline) and ``learned_baseline`` (the baseline learned online, its file's dict).
+        """
+        with self._lock:
+            evidence = [] if self._change is None else self._change.evidence
+            transient_kind = isinstance(self.baseline, baselines.TransientBaseline)
+            return {
+                'mode': self.mode, 'streak': int(self.streak),
+                'last_judged_t_s': self._last_judged_t,
+                'detector_speed_rad_s': self._detector_speed,
+                'learn_s': self.learn_s, 'learn_error': self.learn_error,
+                'learning': {'t0_s': self._learning_t0, 't_s': self._learning_t,
+                             'y': [persist.complex_to_json(y) for y in self._learning_y]},
+                'backlog': [persist.indicators_to_json(i) for i in self._backlog],
+                'evidence': [np.asarray(e, float).tolist() if transient_kind
+                             else persist.complex_to_json(e) for e in evidence],
+                'learned_baseline': (self.baseline.to_dict() if self.learns_online
+                                     and self.mode == 'monitoring' else None)}
+
+    def restore(self, state: dict) -> None:
+        """
+        Resume the `state` of a judge of this configuration (a fresh judge, nothing added).
+
+        Every value is checked before any is taken: a `persist.StateError` naming the first
+        wrong one leaves the judge as it was.
+        """
+        if self._last_judged_t is not None or self.streak or self._learning_y:
+            raise ValueError('restore a fresh judge only (this one has judged windows)')
+        try:
+            new = self._restored(state)
+        except (KeyError, TypeError, ValueError) as exc:
+            if isinstance(exc, persist.StateError):
+                raise
+            raise persist.StateError(f'state: malformed judge state ({exc!r} missing or '
+                                     'wrong)') from None
+        evidence = new.pop('evidence')
+        with self._lock:
+            for key, value in new.items():
+                setattr(self, key, value)
+            self._resumed = True
+        if evidence:   # the change monitor now, so that it holds the windows
+            self._change = self._change_monitor()
+            self._change.restore_evidence(evidence)
+
+    def _restored(self, state: dict) -> dict:
+        """Check a `state` dict; return {attribute: value} to set and 'evidence'."""
+        mode = state['mode']
+        allowed = (('learning', 'monitoring') if self.learns_online else
+                   ('monitoring',) if self.baseline is not None else ('absolute',))
+        if mode not in allowed:
+            raise persist.StateError(f'state: mode {mode!r}, this judge runs {allowed[0]!r}')
+        streak = int(state['streak'])
+        if streak < 0:
+            raise persist.StateError(f'state: streak {streak} < 0')
+        new = {'mode': mode, 'streak': streak,
+               '_last_judged_t': _finite_or_none(state['last_judged_t_s'], 'last_judged_t_s'),
+               '_detector_speed': _finite_or_none(state['detector_speed_rad_s'],
+                                                  'detector_speed_rad_s')}
+        baseline = self.baseline
+        if self.learns_online:
+            learn_s = float(state['learn_s'])
+            if not learn_s >= self.learn_s:
+                raise persist.StateError(f'state: learn_s {learn_s:g} s < the '
+                                         f'{self.learn_s:g} s to learn')
+            error = state['learn_error']
+            new.update(learn_s=learn_s, learn_error=None if error is None else str(error))
+            learned = state['learned_baseline']
+            if mode == 'monitoring':
+                if not isinstance(learned, dict):
+                    raise persist.StateError('state: monitoring with no learned baseline')
+                baseline = baselines.LearnedBaseline.from_dict(learned, 'state (learned '
+                                                               'baseline)', self.monitor.health)
+                baselines.check_configurations(baseline, 'state (learned baseline)',
+                                               *baselines.fingerprint(self.rig, self.monitor))
+                new['baseline'] = baseline
+            else:
+                h, p2 = self.probe_map.n_harmonics, self.probe_map.n_probes
+                learning = state['learning']
+                ys = [persist.complex_from_json(y, (h, p2), 'learning window')
+                      for y in learning['y']]
+                t0 = _finite_or_none(learning['t0_s'], 'learning t0_s')
+                t1 = _finite_or_none(learning['t_s'], 'learning t_s')
+                if (t0 is None) != (not ys) or (t1 is None) != (not ys):
+                    raise persist.StateError('state: learning windows and times disagree')
+                new.update(_learning_y=ys, _learning_t0=t0, _learning_t=t1)
+            c, h_ind = self.bank.n_candidates, self.monitor.indicators.n_harmonics
+            new['_backlog'] = [persist.indicators_from_json(i, c, h_ind)
+                               for i in state['backlog']]
+        if mode != 'monitoring' and state['evidence']:
+            raise persist.StateError(f'state: location evidence in mode {mode!r}')
+        evidence = []
+        if mode == 'monitoring':
+            if isinstance(baseline, baselines.TransientBaseline):
+                n_el = len(crackable_elements(self.model.config, self.monitor.candidate_span))
+                evidence = [persist.real_from_json(e, (n_el,), 'evidence window')
+                            for e in state['evidence']]
+            else:
+                shape = np.shape(baseline.reference)
+                evidence = [persist.complex_from_json(e, shape, 'evidence window')
+                            for e in state['evidence']]
+        new['evidence'] = evidence
+        return new
 
     def _change_monitor(self):
         """Return the change monitor of the baseline's kind (constant speed or transient)."""
@@ -350,6 +480,16 @@ class Judge:
                                               self.monitor.change)
         return change.ChangeMonitor(self.baseline, self._matched_localiser(),
                                     self.monitor.detector.harmonics, self.monitor.change)
+
+
+def _finite_or_none(value, what: str):
+    """Return a state's float (None stays None); StateError if not finite."""
+    if value is None:
+        return None
+    value = float(value)
+    if not np.isfinite(value):
+        raise persist.StateError(f'state: {what} = {value} is not finite')
+    return value
 
 
 @dataclass

@@ -310,3 +310,13 @@ class TransientMonitor:
     def reset_evidence(self):
         """Forget the windows of the location (a restart, a gap, a window out of range)."""
         self._history = []
+
+    @property
+    def evidence(self) -> list:
+        """The residual chi-squares (n_el,) [-] of the windows the location sums."""
+        return list(self._history)
+
+    def restore_evidence(self, chi2s) -> None:
+        """Take the chi-squares (n_el,) [-] of `evidence` back (a resumed state)."""
+        self._history = [np.asarray(c, float) for c in chi2s][
+            -self.settings.evidence_windows:]
