@@ -11,6 +11,9 @@ Restart without loss, in the core (issue 25 item 4): the judge's state and its f
 - A truncated, damaged or edited file, one of another machine, configuration or baseline,
   or one too old is refused whole (`StateError`), never half read; a judge refusing a state
   is left as it was.
+- The bank needs no state: observers started cold in the middle of a record give, from their
+  first window (``settle_s`` after their first sample), the windows and statistics of the
+  bank that ran from the start, to 2e-8 (the decision behind the bank's warm start).
 - Killed while writing (SIGKILL of a writer in a loop): the file is always the old state or
   the new one, never a mix.
 """
@@ -142,6 +145,27 @@ def test_learning_progress_survives(setup, tmp_path):
     state = resumed.state()
     assert len(state['backlog']) == 2 and len(state['learning']['y']) == 4
     assert state == original.state()
+
+
+def test_a_bank_started_cold_mid_run_settles_to_the_continuous_windows(setup):
+    """Started 4 s into the record: its first window is the continuous bank's (rel. 1e-6)."""
+    rig, _mon, _model, offline, crack, *_ = setup
+    record = api.read_bag(os.path.join(BAGS, 'crack_e16_mu040')).record
+    start = 4000   # samples [-] (4 s)
+    cold = offline.windows(record.samples(start, len(record)))
+    full = {round(w.t_end_s, 6): w for w in crack}
+    first = cold[0]
+    t0 = float(record.t_s[start])
+    # the first window ends settle_s + window_s after the first sample (to one sample)
+    settling = offline.monitor.indicators.settle_s + offline.monitor.indicators.window_s
+    assert abs(first.t_end_s - t0 - settling) <= 1.5 * offline.sample_period_s
+    warm_judge, cold_judge = offline.judge(rig), offline.judge(rig)
+    for w in cold:
+        f = full[round(w.t_end_s, 6)]
+        scale = np.abs(f.harmonics_x).max()
+        assert np.abs(w.harmonics_x - f.harmonics_x).max() <= 1e-6 * scale
+        a, b = cold_judge.add(w)[0], warm_judge.add(f)[0]
+        assert a.detected == b.detected and abs(a.statistic / b.statistic - 1) < 1e-6
 
 
 def test_damaged_or_foreign_states_are_refused_whole(setup, tmp_path):

@@ -41,7 +41,9 @@ the location's evidence windows, the learning windows and progress, a baseline l
 online) is written atomically to ``state_file`` after the windows are judged (every window,
 or every ``state_period_s``, and at a clean stop; `core.monitor.persist`), and resumed at
 start-up: a localiser killed in ERROR is in ERROR again at its first window after the
-restart, not after ``danger_windows`` new ones. A state file that is damaged, of another
+restart, not after ``danger_windows`` new ones. With ``state_period_s`` 0 the state is
+written before the window's location row is published: what a subscriber saw is on disk. A
+state file that is damaged, of another
 machine (namespace) or configuration (rig, monitor, candidates, baseline), or older than
 ``state_max_age_s`` is refused with the reason in the log and a WARN on `/diagnostics`
 (until ``danger_windows`` windows were located afresh), renamed ``<file>.refused-<UTC>``
@@ -279,11 +281,12 @@ class Localiser(Node):
                 continue
             for window in self._joiner.add([self._column[q]], ind):
                 self._judge(window)
-                self._state_dirty = True
-        self._save_state()
 
     def _judge(self, ind):
-        for verdict in self.judge.add(ind):
+        verdicts = self.judge.add(ind)
+        self._state_dirty = True
+        self._save_state()   # before publishing: what was published is on disk
+        for verdict in verdicts:
             if verdict.judged:
                 self._publish(verdict)
             else:
