@@ -18,6 +18,7 @@ Restart without loss, in the core (issue 25 item 4): the judge's state and its f
   the new one, never a mix.
 """
 
+import dataclasses
 import json
 import os
 import signal
@@ -168,6 +169,50 @@ def test_a_bank_started_cold_mid_run_settles_to_the_continuous_windows(setup):
         assert a.detected == b.detected and abs(a.statistic / b.statistic - 1) < 1e-6
 
 
+def _synthetic_healthy(setup, n, seed=4):
+    """n healthy windows 1 s apart whose probe coefficients scatter around the healthy mean."""
+    _rig, _mon, _m, offline, _crack, healthy, _matched = setup
+    pmap = offline.probe_map
+    y0 = np.mean([pmap.probe_coefficients(w) for w in healthy], axis=0)
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        y = y0 + 3e-9 * (rng.standard_normal(y0.shape) + 1j * rng.standard_normal(y0.shape))
+        c = np.einsum('kcp,kp->ck', pmap.gain, y)   # the bank's harmonics of these probes
+        t = float(healthy[0].t_end_s) + i
+        out.append(dataclasses.replace(healthy[0], harmonics_x=c, t_start_s=t - 2.0,
+                                       t_end_s=t))
+    return out
+
+
+def test_a_baseline_learned_online_is_resumed_with_its_verdicts(setup, tmp_path):
+    """Learned online, then killed: the restored judge monitors with that baseline."""
+    crack = setup[4]
+    learn_s = 300.0
+    windows = _synthetic_healthy(setup, 300)
+    original = _judge(setup, learn_s=learn_s)
+    assert _judged(original, windows) == [] and original.ready_to_learn
+    half = _judge(setup, learn_s=learn_s)   # killed half-way through the learning
+    _judged(half, windows[:150])
+    resumed_half = _judge(setup, learn_s=learn_s)
+    resumed_half.restore(_through_file(tmp_path, setup, half, learn_s=learn_s))
+    assert resumed_half.learned_s == 150.0 and _judged(resumed_half, windows[150:]) == []
+    assert resumed_half.state()['learning'] == original.state()['learning']
+    assert original.learn(), original.learn_error
+    shift = float(crack[0].t_end_s) - float(windows[-1].t_end_s) + 400.0   # later on
+    later = [dataclasses.replace(w, t_start_s=w.t_start_s + shift, t_end_s=w.t_end_s + shift)
+             for w in crack]
+    before = _judged(original, later[:6])
+    assert before[-1].level == 'ERROR'
+    state = _through_file(tmp_path, setup, original, learn_s=learn_s)
+    resumed = _judge(setup, learn_s=learn_s)
+    resumed.restore(state)
+    assert resumed.mode == 'monitoring'
+    assert persist.baseline_digest(resumed.baseline) == persist.baseline_digest(
+        original.baseline)
+    assert _rows(_judged(resumed, later[6:])) == _rows(_judged(original, later[6:]))
+
+
 def test_damaged_or_foreign_states_are_refused_whole(setup, tmp_path):
     """Truncated, a digit changed, another machine/rig/baseline, too old: refused."""
     crack = setup[4]
@@ -187,7 +232,7 @@ def test_damaged_or_foreign_states_are_refused_whole(setup, tmp_path):
     for cut in (0, 1, len(good) // 2, len(good) - 3):
         refused(good[:cut], 'invalid JSON|digest')
     streak = json.loads(good)['judge']['streak']
-    edited = good.replace(f'"streak": {streak}'.encode(), f'"streak": {streak + 1}'.encode())
+    edited = good.replace(f'"streak":{streak}'.encode(), f'"streak":{streak + 1}'.encode())
     assert edited != good
     refused(edited, 'content digest differs')
     refused(good, r'another machine.*machine', _identity(setup, machine='x/compressor_b'))
@@ -195,7 +240,6 @@ def test_damaged_or_foreign_states_are_refused_whole(setup, tmp_path):
     rig, mon, _m, offline, *_ = setup
     other = persist.identity(MACHINE, rig, mon, offline.bank.candidates[:-1])
     refused(good, r'differs in candidates', other)
-    import dataclasses
     faster = dataclasses.replace(rig, speed_hz=rig.speed_hz + 1.0)
     refused(good, r'rig configuration', persist.identity(MACHINE, faster, mon,
                                                          offline.bank.candidates))

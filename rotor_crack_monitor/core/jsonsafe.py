@@ -47,15 +47,25 @@ def write(path, obj, indent=None) -> Path:
     """
     Write `obj` as strict JSON to `path` atomically; return the path.
 
+    `write_text` of `dumps(obj)`: a reader (or a crash, a power cut) never sees a
+    half-written file, only the old content or the new one.
+    """
+    return write_text(path, dumps(obj, indent=indent) + '\n')
+
+
+def write_text(path, text: str) -> Path:
+    """
+    Write `text` to `path` atomically; return the path.
+
     A temporary file beside it is written, flushed, fsynced and renamed over `path`, and the
-    directory is fsynced, so a reader (or a crash, a power cut) never sees a half-written
-    file: the old content or the new one.
+    directory is fsynced: the old content or the new one, never a mix (a temporary file
+    ``.<name>.<pid>.tmp`` is left only by a process killed while writing).
     """
     path = Path(path)
     tmp = path.with_name(f'.{path.name}.{os.getpid()}.tmp')
     try:
         with open(tmp, 'w', encoding='utf-8') as f:
-            f.write(dumps(obj, indent=indent) + '\n')
+            f.write(text)
             f.flush()
             os.fsync(f.fileno())
         tmp.replace(path)

@@ -114,9 +114,11 @@ def save_state(path, ident: dict, judge_state: dict, now_s: float) -> Path:
             'written_utc': datetime.datetime.fromtimestamp(
                 float(now_s), datetime.timezone.utc).isoformat(timespec='seconds'),
             'identity': ident, 'judge': judge_state}
-    data = jsonsafe.plain(data)
-    data[DIGEST_KEY] = baselines.content_digest(data)
-    return jsonsafe.write(path, data)
+    # the canonical text `baseline.content_digest` hashes, made once (a state with hundreds
+    # of learning windows is ~1 kB per window: plain and dumps dominate the write)
+    body = jsonsafe.dumps(data, sort_keys=True, separators=(',', ':'))
+    digest = hashlib.sha256(body.encode('utf-8')).hexdigest()
+    return jsonsafe.write_text(path, f'{body[:-1]},"{DIGEST_KEY}":"{digest}"}}\n')
 
 
 @dataclass
