@@ -32,7 +32,6 @@ import pytest
 from rotor_crack_monitor import api
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
-from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import persist
 from rotor_crack_monitor.core.monitor.judge import Judge
@@ -46,7 +45,7 @@ NOW = 1.8e9   # a wall-clock time [s] (UNIX)
 
 @pytest.fixture(scope='module')
 def setup():
-    """The paper rig's bank and the windows of the 0.4 crack bag and the healthy one."""
+    """Build the paper rig's bank; window the 0.4 crack bag and the healthy one."""
     rig, mon = load_rig(), load_monitor()
     model = build_model(rig)
     offline = OfflineMonitor.build(model, mon)
@@ -86,7 +85,7 @@ def _through_file(tmp_path, setup, judge, baseline=None, learn_s=0.0):
 
 
 def _baseline(setup):
-    """A baseline of the healthy machine: its windows' mean, Gaussian scatter around it."""
+    """Return a baseline of the healthy machine: its windows' mean, Gaussian scatter."""
     rig, mon, _m, offline, _crack, healthy, matched = setup
     y = np.stack([offline.probe_map.probe_coefficients(w) for w in healthy])
     rng = np.random.default_rng(3)
@@ -170,7 +169,7 @@ def test_a_bank_started_cold_mid_run_settles_to_the_continuous_windows(setup):
 
 
 def _synthetic_healthy(setup, n, seed=4):
-    """n healthy windows 1 s apart whose probe coefficients scatter around the healthy mean."""
+    """Return n healthy windows 1 s apart, probe coefficients scattered around the mean."""
     _rig, _mon, _m, offline, _crack, healthy, _matched = setup
     pmap = offline.probe_map
     y0 = np.mean([pmap.probe_coefficients(w) for w in healthy], axis=0)
@@ -264,7 +263,7 @@ def test_a_judge_refusing_a_state_is_left_as_it_was(setup):
         assert judge.streak == 0 and judge.state() == _judge(setup).state()
 
 
-WRITER = '''
+WRITER = """
 import os, signal, sys
 from rotor_crack_monitor.core.monitor import persist
 path, ident = sys.argv[1], {"machine": "m"}
@@ -274,7 +273,7 @@ while True:
     if sys.argv[2] == "kill_in_fsync" and n == 2:   # die with the new state half-way down
         os.fsync = lambda fd: os.kill(os.getpid(), signal.SIGKILL)
     persist.save_state(path, ident, {"n": n, "payload": [float(n)] * 50000}, 1.8e9)
-'''
+"""
 
 
 def _state_n(path):

@@ -133,9 +133,9 @@ def test_localiser_and_bank_killed_mid_run_resume_the_alarm(tmp_path):
                   f'SIGKILL, {row[0] - ready:.1f} s after the node resumed (built and read '
                   f'the state): element {row[3]}; window ends {lost:.0f} -> {row[1]:.0f} s')
             assert row[2] and row[3] == ELEMENT   # ERROR at its first window
-            resumed = [s for s in g.statuses if s[0] > killed and 'resumed from' in
-                       s[3].get('state', '')]
-            assert resumed, 'the restarted localiser did not say it resumed'
+            g.wait(lambda: any(s[0] > killed and 'resumed from' in s[3].get('state', '')
+                               for s in g.statuses), 30.0, '/diagnostics saying resumed',
+                   procs)
             assert 'resumed' in localiser.log()
         # -- SIGKILL the bank: STALE, then ERROR after its settling -----------------------
         bank.kill()

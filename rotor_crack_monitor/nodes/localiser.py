@@ -105,7 +105,9 @@ PARAMS = CONFIG_PARAMS + (
                  'learning progress, learned baseline) is written to atomically and resumed '
                  "from at start-up; '' = none (a restart starts afresh)", read_only=True),
     common.Param('state_period_s', 0.0, 'write the state file at most this often [s]; 0 = '
-                 'after every judged window', 0.0, 3600.0, read_only=True),
+                 'after every window, before its location row is published (a long '
+                 'learn_baseline_s makes each write larger: ~1 kB per learning window)',
+                 0.0, 3600.0, read_only=True),
     common.Param('state_max_age_s', 600.0, 'a state file written longer ago than this is not '
                  'resumed (its evidence is not the machine now) [s]', 1.0, 1e7,
                  read_only=True),
