@@ -92,6 +92,7 @@ def test_rig_rejects_bad_rig_config(tmp_path, case):
     ('rig', {'crack_depth_final': 0.3}, ['crack_depth_final', 'duration_s']),
     ('rig', {'speed_profile': 'ramp:20:-5:10'}, ['speed_profile', 'negative speed']),
     ('localiser', {'stale_timout_s': 1.0}, ['unknown parameter', 'stale_timout_s']),
+    ('localiser', {'state_max_age_s': 0.0}, ['state_max_age_s']),
     ('recorder', {'flush_period_s': -1.0}, ['flush_period_s']),
     ('player', {'bag': ''}, ['bag']),
     ('order_tracker', {'orders': [2, 1]}, ['orders', 'strictly increasing']),
