@@ -13,7 +13,10 @@ with a ``state_file``, every node its own process:
   ``window_s`` of rig time, the bank's warm start is a re-settling: no observer state is
   persisted) and the first window after it is ERROR at element 16 again, the localiser's
   streak having survived the outage;
-- the state file reads whole after every kill; at the end it is a state of this run.
+- the state file reads whole after every kill; at the end it is a state of this run;
+- a localiser killed while learning the baseline online (``learn_baseline_s``) goes on from
+  the windows it had: the restarted one's state holds them, and new ones after them;
+- a state file of another machine is refused: WARN saying why, the file kept aside.
 """
 
 import json
@@ -189,4 +192,56 @@ def test_a_state_of_another_machine_is_refused_and_kept(tmp_path):
         assert localiser.stop() == 0
     finally:
         localiser.kill()
+        g.listener.close()
+
+
+def _learned_s(status):
+    """Return the seconds learned a localiser's learning status says [s] (None: not one)."""
+    found = re.search(r'learning the baseline: (\d+) of', status[3].get('baseline', ''))
+    return None if found is None else float(found.group(1))
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_localiser_killed_while_learning_goes_on_from_where_it_was(tmp_path):
+    """SIGKILL while learning online: the restart keeps the windows and seconds it had."""
+    state = tmp_path / 'learning_state.json'
+    params = {'state_file': str(state), 'learn_baseline_s': 600.0,
+              'baseline_out': str(tmp_path / 'learned.json')}
+    g = Graph()
+    localiser = NodeProcess('localiser', params, tmp_path, node_name='learner_1')
+    bank = NodeProcess('observer_bank', {}, tmp_path, node_name='learning_bank')
+    rig = NodeProcess('rig', {'rate': 1.0, 'wait_for_subscribers': 1, 'crack_depth': 0.0},
+                      tmp_path, node_name='learning_rig')
+    procs = [localiser, bank, rig]
+    again = None
+    try:
+        g.wait(lambda: any((_learned_s(s) or 0) >= 6 for s in g.statuses), 240.0,
+               '6 s learned', procs)
+        localiser.kill()
+        killed = time.monotonic()
+        had = persist.load_state(state, json.loads(state.read_text())['identity'], 3600.0,
+                                 time.time()).judge
+        had_s = had['learning']['t_s'] - had['learning']['t0_s'] + 1.0   # + one hop [s]
+        assert had['mode'] == 'learning' and had_s >= 6.0
+        _drain(g, [bank, rig])
+        again = NodeProcess('localiser', params, tmp_path, node_name='learner_2')
+        procs = [again, bank, rig]
+        g.wait(lambda: any(s[0] > killed and _learned_s(s) is not None for s in g.statuses),
+               240.0, 'a learning status after the restart', procs)
+        first = next(s for s in g.statuses if s[0] > killed and _learned_s(s) is not None)
+        print(f'killed having learned {had_s:.0f} s; restarted at {_learned_s(first):.0f} s')
+        assert _learned_s(first) >= had_s   # not from the start
+        assert 'resumed from' in first[3]['state']
+
+        def grown():
+            now = json.loads(state.read_text())['judge']['learning']['y']
+            return len(now) > len(had['learning']['y']) and now
+        g.wait(grown, 60.0, 'a state write with new learning windows', procs)
+        assert grown()[:len(had['learning']['y'])] == had['learning']['y']   # none lost
+        for p in (rig, bank, again):
+            assert p.stop() == 0, p.log()
+    finally:
+        for p in [localiser, bank, rig] + ([again] if again else []):
+            p.kill()
         g.listener.close()

@@ -188,6 +188,8 @@ class Localiser(Node):
                                 f'{self.judge.streak} consecutive detections')
             self.get_logger().info(self._state_text)
         self._baseline_name = p['baseline'] or (str(save) if save else '')
+        if loaded is not None and save is not None and self.judge.mode == 'monitoring':
+            self._baseline_name = 'learned online (resumed from the state file)'
         self._learner = None   # thread running judge.learn()
         self._channels = None
         self._joiner = WindowJoiner(len(self.candidates))
@@ -244,12 +246,14 @@ class Localiser(Node):
         now = time.monotonic()
         if not force and now - self._state_written < self._state_period_s:
             return
+        self._state_dirty = False   # first: a learning that ends meanwhile marks it again
         try:
             persist.save_state(self._state_path, self._identity, self.judge.state(), time.time())
         except OSError as exc:
+            self._state_dirty = True
             self._problem(f'state file {self._state_path} not written: {exc}')
             return
-        self._state_written, self._state_dirty = now, False
+        self._state_written = now
 
     def close(self):
         """Write the state a last time (a clean stop; `common.spin_nodes` calls this)."""
