@@ -431,3 +431,248 @@ def test_crack_growth_streaming_equals_one_shot_and_errors(rig_cfg):
     sim = rig_node.simulator_from_parameters({**p, 'crack_depth_final': 0.3,
                                               'duration_s': 5.0})
     assert sim.growth == rig.CrackGrowth(0.3, 5.0)
+
+
+# -- the plant preset (issue 22 item 6): load, gain drift, thermal bow --------------------------
+
+def test_plant_is_typical_plus_the_moving_operating_point():
+    plant, typical = nz.PRESETS['plant'], nz.PRESETS['typical']
+    for f in dataclasses.fields(typical):
+        if f.name not in ('load', 'gain_drift', 'thermal_bow'):
+            assert getattr(plant, f.name) == getattr(typical, f.name), f.name
+    assert typical.load.is_zero and typical.gain_drift.is_zero and typical.thermal_bow.is_zero
+    assert not (plant.load.is_zero or plant.gain_drift.is_zero or plant.thermal_bow.is_zero)
+    # the numbers of docs/nuisances.md: +-2 % speed, +-3 % gains over 4 h, 20 % bow
+    lo, hi = plant.load.speed_factor([plant.load.half_range, -plant.load.half_range]) - 1.0
+    assert (lo, hi) == pytest.approx((-0.04 * 0.5 / 0.98, 0.04 * 0.5 / 0.98), rel=1e-12)
+    assert plant.gain_drift.amplitude == 0.03 and plant.gain_drift.period_s == 14400.0
+    np.testing.assert_allclose(plant.load.misalignment_factor([-0.5, 0.5]), [0.5, 1.5])
+    # YAML: the name, and fields over it; strict
+    assert from_dict(rig.SimulationConfig, {'nuisances': 'plant'}).nuisances == plant
+    mixed = from_dict(rig.SimulationConfig, {'nuisances': {
+        'preset': 'plant', 'load': {'half_range': 0.2}, 'thermal_bow': {
+            'time_constant_s': 1800.0}}}).nuisances
+    assert mixed.load.half_range == 0.2 and mixed.load.rated_slip == plant.load.rated_slip
+    assert mixed.thermal_bow.time_constant_s == 1800.0 and mixed.runout == plant.runout
+    bad = [({'load': {'half_range': 0.6}}, 'half_range: 0.6 is above mean'),
+           ({'load': {'rated_slip': 0.3}}, 'nuisances.load.rated_slip'),
+           ({'load': {'mean': 0.0}}, 'nuisances.load.mean'),
+           ({'load': {'update_period_s': 0.0}}, 'nuisances.load.update_period_s'),
+           ({'load': {'misalignment_torque_share': 1.5}}, 'misalignment_torque_share'),
+           ({'gain_drift': {'amplitude': -0.01}}, 'nuisances.gain_drift.amplitude'),
+           ({'gain_drift': {'period_s': 0.0}}, 'nuisances.gain_drift.period_s'),
+           ({'gain_drift': {'lag_spread_rad': 7.0}}, 'nuisances.gain_drift.lag_spread_rad'),
+           ({'thermal_bow': {'relative_force': 2.0}}, 'nuisances.thermal_bow.relative_force'),
+           ({'thermal_bow': {'time_constant_s': -1.0}}, 'thermal_bow.time_constant_s'),
+           ({'thermal_bow': {'tau_s': 1.0}}, 'unknown key nuisances.thermal_bow.tau_s')]
+    for data, message in bad:
+        with pytest.raises(ConfigError, match=message):
+            from_dict(rig.SimulationConfig, {'nuisances': {'preset': 'plant', **data}})
+
+
+def test_cli_presets_are_the_presets():
+    import argparse
+
+    from rotor_crack_monitor.benchmarks import graph
+    from rotor_crack_monitor.commands import simulate
+
+    for module, extra in ((simulate, ()), (graph, ('',))):
+        parser = argparse.ArgumentParser()
+        module.add_arguments(parser)
+        action = next(a for a in parser._actions if a.dest == 'nuisances')
+        assert tuple(action.choices) == extra + tuple(nz.PRESETS)
+
+
+def test_gain_drift_is_its_closed_form_in_the_rig(rig_cfg):
+    # A 1 s temperature "cycle" so that 2 s of rig show two periods: measured / (ideal gap +
+    # runout) per sample = g_p (1 + A_p sin(2 pi t / P + theta - lambda_p)), every number taken
+    # from run_info (the drawn truth), not from the code that applies it.
+    typical = nz.preset('typical')
+    drift = nz.ProbeGainDrift(amplitude=0.03, amplitude_spread=0.5, period_s=1.0,
+                              lag_spread_rad=0.5 * np.pi)
+    only = _only(sensitivity=typical.sensitivity, runout=typical.runout, gain_drift=drift,
+                 seed=7, machine_seed=3)
+    sim = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, 0.4), None, None, None, only)
+    rec = sim.advance(2000)
+    ref = rig.RigSimulator(rig_cfg, rig.CrackSpec(16, 0.4)).advance(2000)
+    truth = json.loads(json.dumps(rig.run_info(sim)))['nuisance_truth']
+    target = ref.probes_m + sim.probe_nuisances.runout(rec.shaft_angle_rad)
+    a, lag = np.array(truth['gain_drift_amplitude']), np.array(truth['gain_drift_lag_rad'])
+    gain = np.array(truth['sensitivity']) * (1.0 + a * np.sin(
+        2 * np.pi * rec.t_s[:, None] / truth['gain_drift_period_s']
+        + truth['gain_drift_phase_rad'] - lag))
+    np.testing.assert_allclose(rec.probes_m, gain * target, rtol=1e-12, atol=1e-18)
+    assert np.all((a >= 0.015 - 1e-15) & (a <= 0.03)) and np.ptp(a) > 1e-3
+    assert np.all((lag >= 0.0) & (lag <= 0.5 * np.pi)) and np.ptp(lag) > 0.1
+    # the machine owns A_p and lambda_p, the run the phase theta
+    other_run = nz.ProbeNuisances(dataclasses.replace(only, seed=8), 1000.0)
+    np.testing.assert_array_equal(other_run.gain_drift_amplitude, a)
+    np.testing.assert_array_equal(other_run.gain_drift_lag_rad, lag)
+    assert other_run.gain_drift_phase_rad != truth['gain_drift_phase_rad']
+
+
+def test_plant_gain_drift_amplitude_and_period_over_hours():
+    # The preset's gains alone over 3 cycles (12 h, one value per 10 s): a least-squares fit of
+    # 1 + c cos + s sin at the frequency 1/P leaves no residual, its amplitude is each A_p
+    # (1.5-3 %), so the gain stays within 1 +- 3 % of g_p; a period later it repeats.
+    plant = dataclasses.replace(nz.preset('plant'), seed=4, machine_seed=11)
+    pn = nz.ProbeNuisances(plant, 1000.0)
+    t = np.arange(0.0, 3 * 14400.0, 10.0)
+    rel = pn.gains(t) / pn.sensitivity - 1.0
+    w = 2 * np.pi * t / 14400.0
+    basis = np.stack([np.cos(w), np.sin(w)], axis=1)
+    coef, *_ = np.linalg.lstsq(basis, rel, rcond=None)
+    np.testing.assert_allclose(basis @ coef, rel, atol=1e-14)
+    np.testing.assert_allclose(np.hypot(*coef), pn.gain_drift_amplitude, rtol=1e-12)
+    assert np.all(np.abs(rel).max(axis=0) <= 0.03) and np.abs(rel).max() > 0.025
+    assert np.all(pn.gain_drift_amplitude >= 0.015)
+    np.testing.assert_allclose(pn.gains(t[:100] + 14400.0), pn.gains(t[:100]), rtol=1e-12)
+
+
+def _load_replica(settings, seed, n, fs=1000.0):
+    """Return the load change dL of samples 0..n-1, re-drawn from the seed's load stream."""
+    knots = nz.UniformKnots(settings.half_range, nz.streams(seed)[nz.STREAM_LOAD])
+    return nz.KnottedProcess(knots, int(round(settings.update_period_s * fs))).values(0, n)[:, 0]
+
+
+def test_load_speed_is_the_slip_law_and_the_angle_its_integral(rig_cfg):
+    import scipy.integrate
+
+    load = nz.LoadProfile(half_range=0.5, mean=0.5, update_period_s=1.0, rated_slip=0.04)
+    only = _only(load=load, seed=6)
+    cfg = rig.load_simulation()
+    sim = rig.RigSimulator(rig_cfg, cfg.crack, cfg.amb, cfg.settings, None, only)
+    rec = rig.RigRecord.concatenate([sim.advance(n) for n in (700, 2300, 1000)])
+    angle = scipy.integrate.cumulative_trapezoid(rec.shaft_speed_rad_s, rec.t_s, initial=0.0)
+    np.testing.assert_allclose(rec.shaft_angle_rad, angle, rtol=0, atol=1e-10)
+    # speed = Omega_set (1 - s (L0 + dL)) / (1 - s L0), dL re-drawn from the seed
+    d_load = _load_replica(load, 6, 4000)
+    assert np.all(np.abs(d_load) <= 0.5) and np.ptp(d_load) > 0.1
+    omega = 2 * np.pi * 27.0 * (1.0 - 0.04 * (0.5 + d_load)) / (1.0 - 0.04 * 0.5)
+    np.testing.assert_allclose(rec.shaft_speed_rad_s, omega, rtol=1e-13)
+    rel = rec.shaft_speed_rad_s / (2 * np.pi * 27.0) - 1.0
+    assert np.all(np.abs(rel) <= 0.02 / 0.98 + 1e-15) and np.ptp(rel) > 0.003
+    # the preset over an hour: the load process alone keeps the speed inside +-2.04 % and
+    # uses most of it
+    plant = nz.preset('plant').load
+    rel = plant.speed_factor(_load_replica(plant, 1, 3_600_000)[::100]) - 1.0
+    assert np.abs(rel).max() <= 0.02 / 0.98 + 1e-15 and np.ptp(rel) > 0.03
+
+
+def test_load_speed_unbalance_response_is_the_frequency_response_at_the_speed(rig_cfg):
+    # The load moves the speed by up to +-5 % (slip 10 %, new set point every 3 s): the 1X over
+    # 0.2 s windows is H(Omega) m e Omega^2 at the window's speed with the gyroscopic matrix at
+    # that speed too (the set speed, which G follows, carries the load's factor).
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    load = nz.LoadProfile(half_range=0.5, mean=0.5, update_period_s=3.0, rated_slip=0.1,
+                          misalignment_torque_share=0.0)
+    only = _only(load=load, seed=3)
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, 25.0, only).advance(12000)
+    model = build_model(rig_cfg.with_speed(25.0))
+    me = model.unbalance_mass_eccentricity_kg_m
+    errs, speeds = [], []
+    for start in range(2000, 12000, 200):
+        w = slice(start, start + 200)
+        omega = rec.shaft_speed_rad_s[w].mean()
+        speeds.append(omega)
+        y = rec.probes_m[w] - rec.probes_m[w].mean(axis=0)
+        phi = rec.shaft_angle_rad[w]
+        basis = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=1)
+        coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+        one = coef[0] - 1j * coef[1]
+        h = analysis.frequency_response(model, [omega / (2 * np.pi)], model.disk_selection,
+                                        model.probe_selection, omega)[0]
+        expected = h @ (me * omega**2 * np.array([1.0, -1j]))
+        errs.append(np.abs(one - expected).max() / np.abs(expected).max())
+    assert np.ptp(speeds) / (2 * np.pi * 25.0) > 0.03
+    assert max(errs) < 0.02, max(errs)
+
+
+def test_misalignment_force_follows_the_load(rig_cfg):
+    # Constant speed (slip 0), the load changing every 2 s: the 2X of (rig - rig without the
+    # misalignment) over 0.2 s windows is H(2X) F2 (1 + share dL / L0), dL re-drawn from the
+    # seed (quasi-steady: the rotor lags the slowly moving force a little).
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    mis = nz.preset('typical').misalignment
+    load = nz.LoadProfile(half_range=0.5, mean=0.5, update_period_s=2.0, rated_slip=0.0,
+                          misalignment_torque_share=0.5)
+    speed = 25.0
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, speed,
+                           _only(misalignment=mis, load=load, seed=5)).advance(10000)
+    ref = rig.RigSimulator(rig_cfg, None, OFF, None, speed, _only(load=load, seed=5))
+    ref = ref.advance(10000)
+    np.testing.assert_array_equal(rec.shaft_angle_rad, ref.shaft_angle_rad)
+    model = build_model(rig_cfg.with_speed(speed))
+    h = analysis.frequency_response(model, [2 * speed], model.force_selection(mis.node),
+                                    model.probe_selection, 2 * np.pi * speed)[0]
+    nominal = h @ mis.phasors()[1]
+    factor = 1.0 + 0.5 * _load_replica(load, 5, 10000) / 0.5
+    assert np.ptp(factor) > 0.5
+    errs = []
+    for start in range(1000, 10000, 200):
+        w = slice(start, start + 200)
+        two = _dft(rec.probes_m[w] - ref.probes_m[w], rec.shaft_angle_rad[w], 2)
+        errs.append(np.abs(two - nominal * factor[w].mean()).max() / np.abs(nominal).max())
+    assert max(errs) < 0.03, max(errs)
+
+
+def test_thermal_bow_1x_grows_with_the_thermal_time_constant(rig_cfg):
+    # tau = 2 s for the test: the 1X of (rig - rig without the bow) over 0.2 s windows is
+    # H(1X) r m e Omega^2 (1 - e^{-t/tau}) e^{i (u + bow phase)} [1, -i], the growth averaged
+    # over the window; none at t = 0 (the record starts at start-up).
+    from rotor_crack_monitor.core.model import analysis
+    from rotor_crack_monitor.core.model.assembly import build_model
+
+    bow = nz.ThermalBow(relative_force=0.2, phase_rad=2.0, time_constant_s=2.0)
+    speed = 25.0
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, speed, _only(thermal_bow=bow)).advance(8000)
+    ref = rig.RigSimulator(rig_cfg, None, OFF, None, speed).advance(8000)
+    model = build_model(rig_cfg.with_speed(speed))
+    omega = 2 * np.pi * speed
+    h = analysis.frequency_response(model, [speed], model.disk_selection,
+                                    model.probe_selection, omega)[0]
+    unbalance = h @ (model.unbalance_mass_eccentricity_kg_m * omega**2
+                     * np.exp(1j * model.unbalance_phase_rad) * np.array([1.0, -1j]))
+    final = 0.2 * np.exp(2.0j) * unbalance
+    errs = []
+    for start in range(0, 8000, 200):
+        w = slice(start, start + 200)
+        one = _dft(rec.probes_m[w] - ref.probes_m[w], rec.shaft_angle_rad[w], 1)
+        growth = np.mean(1.0 - np.exp(-rec.t_s[w] / 2.0))
+        errs.append(np.abs(one - final * growth).max() / np.abs(final).max())
+    assert max(errs[5:]) < 0.03, errs
+    assert np.abs(rec.probes_m[0] - ref.probes_m[0]).max() < 1e-12
+    # the final bow changes the unbalance's 1X by 20 % at the probes
+    np.testing.assert_allclose(np.abs(final) / np.abs(unbalance), 0.2, rtol=1e-12)
+
+
+def test_plant_streaming_equals_one_shot_and_the_seed_decides(rig_cfg):
+    growth = rig.CrackGrowth(final_depth=0.4, duration_s=2.0)
+    plant = dataclasses.replace(nz.preset('plant'), seed=11, machine_seed=2)
+    load = dataclasses.replace(plant.load, update_period_s=0.5)   # a few knots in 1.5 s
+    plant = dataclasses.replace(plant, load=load)
+    crack = rig.CrackSpec(16, 0.0)
+    one = rig.RigSimulator(rig_cfg, crack, None, None, None, plant, growth).advance(1500)
+    sim = rig.RigSimulator(rig_cfg, crack, None, None, None, plant, growth)
+    joined = rig.RigRecord.concatenate([sim.advance(n) for n in (1, 0, 499, 37, 963)])
+    for name in ('t_s', 'probes_m', 'amb_force_n', 'shaft_angle_rad', 'shaft_speed_rad_s'):
+        np.testing.assert_array_equal(getattr(joined, name), getattr(one, name))
+    other = rig.RigSimulator(rig_cfg, crack, None, None, None,
+                             dataclasses.replace(plant, seed=12), growth).advance(1500)
+    assert not np.allclose(other.shaft_speed_rad_s, one.shaft_speed_rad_s)
+    # the load's draws do not depend on the other nuisances: the speed of the load alone times
+    # the jitter of the jitter alone is the plant's speed
+    alone = rig.RigSimulator(rig_cfg, crack, None, None, None,
+                             _only(load=load, seed=11)).advance(1500)
+    jitter = rig.RigSimulator(rig_cfg, crack, None, None, None,
+                              _only(speed_jitter=plant.speed_jitter, seed=11)).advance(1500)
+    np.testing.assert_allclose(one.shaft_speed_rad_s,
+                               alone.shaft_speed_rad_s * jitter.shaft_speed_rad_s
+                               / (2 * np.pi * 27.0), rtol=1e-13)
+    with pytest.raises(ConfigError, match='nuisances.load.update_period_s'):
+        rig.RigSimulator(rig_cfg, None, None, None, None, _only(
+            load=dataclasses.replace(load, update_period_s=0.00025)))

@@ -91,8 +91,38 @@ Speed jitter (`SpeedJitter`)
     gyroscopic matrix stays at the set speed (D = Dd + Omega_set G): the error is the change of
     Omega G by 0.2 %, which moves the probe receptances at 1X, 2X and 3X by less than 1e-6 of
     their amplitude at 27 Hz (frequency_response with G at 1.002 Omega; docs/nuisances.md).
+
+The `plant` preset (issue 22 item 6) is `typical` plus the operating point moving as on a
+plant (docs/nuisances.md#the-plant-preset):
+
+Load (`LoadProfile`)
+    The driven machine's load (torque, as a fraction of rated) L(t) = L0 + dL(t): a new set
+    point uniform in L0 +- half_range every `update_period_s` (a minute), a C1 quadratic
+    B-spline between them (`KnottedProcess` of `UniformKnots`), so |dL| <= half_range exactly
+    and the load is smooth. It moves (a) the speed: an induction motor's slip is proportional
+    to its torque in the normal operating region, s = s_rated L (so speed = sync (1 - s_rated
+    L)); the rig's set speed is the speed at L0, so Omega(t) = Omega_set (1 - s_rated L(t)) /
+    (1 - s_rated L0), through the speed-profile path (the gyroscopic term follows it); and (b)
+    the misalignment forces: the part `misalignment_torque_share` of them that is proportional to
+    the transmitted torque (the torque x misalignment-angle moments of a flexible coupling)
+    follows the load, F(t) = F (1 + share dL / L0).
+
+Probe gain drift (`ProbeGainDrift`)
+    A temperature cycle of period P moves each probe system's sensitivity: probe p's gain is
+    g_p (1 + A_p sin(2 pi t / P + theta - lambda_p)), A_p = A (1 - s u_p), u_p uniform in [0, 1],
+    lambda_p uniform in [0, lag_spread_rad] (the probe's place lags the machine's temperature):
+    A_p and lambda_p belong to the machine (machine seed), theta (where in the cycle the record
+    starts) to the run. A function of t only: exact at any block split.
+
+Thermal bow (`ThermalBow`)
+    After start-up the shaft heats and bows: a rotating force at the disk (the bow's elastic force
+    K b, independent of speed) that grows as b (1 - exp(-t / tau)) from the record's start,
+    |b| = r m e Omega_set^2 (so that at the set speed it changes the unbalance's 1X by up to r),
+    at `phase_rad` from the unbalance. It adds to the disk's unbalance force, on top of the
+    unbalance drift (which moves the same 1X randomly).
 """
 
+import dataclasses
 from dataclasses import dataclass
 from dataclasses import field
 
@@ -107,7 +137,8 @@ POLES_PER_DECADE = 3   # pink-noise relaxation processes per decade of frequency
 PINK_TOP_FACTOR = 10.0  # the highest pink corner is this times pink_corner_hz [-]
 N_HARMONICS_MAX = 8    # runout orders 1X..8X at most [-]
 # Independent random streams (SeedSequence.spawn order; append new ones at the end only)
-STREAM_RUNOUT, STREAM_SENSITIVITY, STREAM_NOISE, STREAM_DRIFT, STREAM_SPEED = range(5)
+(STREAM_RUNOUT, STREAM_SENSITIVITY, STREAM_NOISE, STREAM_DRIFT, STREAM_SPEED, STREAM_LOAD,
+ STREAM_GAIN_DRIFT) = range(7)
 N_STREAMS = 8
 
 
@@ -317,6 +348,103 @@ class SpeedJitter:
 
 
 @dataclass(frozen=True)
+class LoadProfile:
+    """Slow random load of the driven machine: it moves the speed (slip) and the misalignment."""
+
+    half_range: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 1.0, doc='the load is L0 + dL, |dL| <= half_range [fraction of rated torque, -]; '
+                      '0: constant load'))
+    mean: float = field(default=0.5, metadata=config_mod._spec(
+        0.0, 1.0, exclusive_minimum=True, doc='mean load L0 [fraction of rated torque, -]; the '
+                                              "rig's speed_hz is the speed at L0"))
+    update_period_s: float = field(default=60.0, metadata=positive(
+        'a new load set point, uniform in L0 +- half_range, every update_period_s (a whole '
+        'number of samples), a C1 quadratic B-spline in between [s]'))
+    rated_slip: float = field(default=0.04, metadata=config_mod._spec(
+        0.0, 0.2, doc='induction-motor slip at rated torque s_rated: speed = sync (1 - s_rated '
+                      'L) [-]; 0: the speed does not follow the load'))
+    misalignment_torque_share: float = field(default=0.5, metadata=config_mod._spec(
+        0.0, 1.0, doc='share of the misalignment forces (at L0) proportional to the torque: '
+                      'F(t) = F (1 + share dL / L0) [-]'))
+
+    def __post_init__(self):
+        """Check the ranges and that the load stays >= 0."""
+        config_mod.check_fields(self)
+        if self.half_range > self.mean:
+            raise ConfigError(f'half_range: {self.half_range!r} is above mean = '
+                              f'{self.mean!r} (the load L0 - half_range must be >= 0)')
+
+    @property
+    def is_zero(self) -> bool:
+        """True at constant load."""
+        return self.half_range == 0.0
+
+    @property
+    def drives_speed(self) -> bool:
+        """True when the load moves the speed."""
+        return not self.is_zero and self.rated_slip > 0.0
+
+    def speed_factor(self, dload) -> np.ndarray:
+        """Omega / Omega_set [-] at load changes dL [-]: (1 - s (L0 + dL)) / (1 - s L0)."""
+        s = self.rated_slip
+        return (1.0 - s * (self.mean + np.asarray(dload, dtype=float))) / (1.0 - s * self.mean)
+
+    def misalignment_factor(self, dload) -> np.ndarray:
+        """Misalignment force / its value at L0 [-] at load changes dL [-]."""
+        return 1.0 + self.misalignment_torque_share * np.asarray(dload, dtype=float) / self.mean
+
+
+@dataclass(frozen=True)
+class ProbeGainDrift:
+    """Sensitivity of each probe following a temperature cycle (module docstring)."""
+
+    amplitude: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 0.5, doc='largest relative gain change A over the cycle [-] (0.03: +-3 %)'))
+    amplitude_spread: float = field(default=0.5, metadata=config_mod._spec(
+        0.0, 1.0, doc='per probe A_p = A (1 - s u), u uniform in [0, 1] [-]'))
+    period_s: float = field(default=14400.0, metadata=positive(
+        'period P of the temperature cycle [s]'))
+    lag_spread_rad: float = field(default=0.5 * np.pi, metadata=config_mod._spec(
+        0.0, 2.0 * np.pi, doc='per probe phase lag behind the cycle, uniform in [0, '
+                              'lag_spread_rad] [rad]'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
+    @property
+    def is_zero(self) -> bool:
+        """True when the gains do not drift."""
+        return self.amplitude == 0.0
+
+
+@dataclass(frozen=True)
+class ThermalBow:
+    """A 1X force at the disk growing with a thermal time constant after start-up."""
+
+    relative_force: float = field(default=0.0, metadata=config_mod._spec(
+        0.0, 1.0, doc='final bow force as a fraction r of the unbalance force m e Omega_set^2 '
+                      '[-] (0.2: the 1X changes by up to 20 % at the set speed)'))
+    phase_rad: float = field(default=0.0, metadata={
+        'doc': "angle of the bow's force from the unbalance [rad]"})
+    time_constant_s: float = field(default=600.0, metadata=positive(
+        'thermal time constant tau: the bow is b (1 - exp(-t / tau)) [s]'))
+
+    def __post_init__(self):
+        """Check the fields' ranges."""
+        config_mod.check_fields(self)
+
+    @property
+    def is_zero(self) -> bool:
+        """True without a bow."""
+        return self.relative_force == 0.0
+
+    def growth(self, t_s) -> np.ndarray:
+        """Bow as a fraction of its final value, 1 - exp(-t / tau), at times t [s] [-]."""
+        return -np.expm1(-np.asarray(t_s, dtype=float) / self.time_constant_s)
+
+
+@dataclass(frozen=True)
 class NuisanceSettings:
     """Every nuisance of the simulated rig; the default (all zero) is the ideal rig."""
 
@@ -333,6 +461,9 @@ class NuisanceSettings:
     misalignment: CouplingMisalignment = field(default_factory=CouplingMisalignment)
     unbalance_drift: UnbalanceDrift = field(default_factory=UnbalanceDrift)
     speed_jitter: SpeedJitter = field(default_factory=SpeedJitter)
+    load: LoadProfile = field(default_factory=LoadProfile)
+    gain_drift: ProbeGainDrift = field(default_factory=ProbeGainDrift)
+    thermal_bow: ThermalBow = field(default_factory=ThermalBow)
 
     def __post_init__(self):
         """Check the fields' ranges."""
@@ -343,7 +474,7 @@ class NuisanceSettings:
         """
         Build from a YAML value: a preset name, or a mapping of fields over `preset`.
 
-        ``nuisances: typical`` is the preset ('none', 'typical' or 'severe'); ``{preset:
+        ``nuisances: typical`` is the preset ('none', 'typical', 'severe' or 'plant'); ``{preset:
         typical, noise: {white_rms_m: 1e-6}}`` is the preset with those fields replaced (nested
         mappings merge key by key); a mapping without `preset` starts from 'none'. Unknown keys
         and bad values are ConfigError naming the key.
@@ -360,14 +491,16 @@ class NuisanceSettings:
 
     @property
     def probe_side_is_zero(self) -> bool:
-        """True when runout, sensitivity and noise are all off."""
-        return self.runout.is_zero and self.sensitivity.is_zero and self.noise.is_zero
+        """True when runout, sensitivity, gain drift and noise are all off."""
+        return (self.runout.is_zero and self.sensitivity.is_zero and self.noise.is_zero
+                and self.gain_drift.is_zero)
 
     @property
     def is_zero(self) -> bool:
         """True for the ideal rig (no nuisance at all)."""
         return (self.probe_side_is_zero and self.asymmetry.is_zero and self.misalignment.is_zero
-                and self.unbalance_drift.is_zero and self.speed_jitter.is_zero)
+                and self.unbalance_drift.is_zero and self.speed_jitter.is_zero
+                and self.load.is_zero and self.thermal_bow.is_zero)
 
 
 TYPICAL_ASYMMETRY = 0.04  # relative stiffness difference d [-]: ~0.5 um pp 2X at the probes
@@ -408,8 +541,18 @@ PRESETS = {
 }
 
 
+# `plant` (issue 22 item 6): typical, and the operating point moves (docs/nuisances.md)
+PRESETS['plant'] = dataclasses.replace(
+    PRESETS['typical'],
+    load=LoadProfile(half_range=0.5, mean=0.5, update_period_s=60.0, rated_slip=0.04,
+                     misalignment_torque_share=0.5),
+    gain_drift=ProbeGainDrift(amplitude=0.03, amplitude_spread=0.5, period_s=4 * 3600.0,
+                              lag_spread_rad=0.5 * np.pi),
+    thermal_bow=ThermalBow(relative_force=0.2, phase_rad=2.0, time_constant_s=600.0))
+
+
 def preset(name: str, path: str = 'nuisances') -> NuisanceSettings:
-    """Return the preset `name` ('none', 'typical', 'severe'), or a ConfigError naming it."""
+    """Return the preset `name` (a key of `PRESETS`), or a ConfigError naming it."""
     if name not in PRESETS:
         raise ConfigError(f'{path or "nuisances"}: unknown preset {name!r} (known: '
                           f'{", ".join(PRESETS)})')
@@ -474,6 +617,9 @@ class ProbeNuisances:
     ----------
     runout_m : (n_probes, K) complex R_pk [m]: probe p reads + sum_k Re(R_pk e^{i k phi})
     sensitivity : (n_probes,) gains g_p [-]
+    gain_drift_amplitude : (n_probes,) A_p of the temperature cycle's gain drift [-]
+    gain_drift_lag_rad : (n_probes,) lambda_p [rad]
+    gain_drift_phase_rad : theta, the cycle's phase at t = 0 [rad]
 
     """
 
@@ -495,6 +641,25 @@ class ProbeNuisances:
             STREAM_SENSITIVITY].uniform(-1.0, 1.0, n_probes)
         self.noise = ProbeNoiseStream(settings.noise, sample_rate_hz, rngs[STREAM_NOISE],
                                       n_probes)
+        drift = settings.gain_drift
+        u = machine[STREAM_GAIN_DRIFT].uniform(0.0, 1.0, (2, n_probes))
+        self.gain_drift_amplitude = drift.amplitude * (1.0 - drift.amplitude_spread * u[0])
+        self.gain_drift_lag_rad = drift.lag_spread_rad * u[1]
+        self.gain_drift_phase_rad = float(rngs[STREAM_GAIN_DRIFT].uniform(0.0, 2.0 * np.pi))
+
+    def gains(self, t_s) -> np.ndarray:
+        """
+        Gains (n, n_probes) [-] at times t (n,) [s] (module docstring).
+
+        g_p (1 + A_p sin(2 pi t / P + theta - lambda_p)); without gain drift the constant g_p,
+        shape (1, n_probes).
+        """
+        drift = self.settings.gain_drift
+        if drift.is_zero:
+            return self.sensitivity[None, :]
+        arg = (2.0 * np.pi / drift.period_s * np.asarray(t_s, dtype=float)[:, None]
+               + self.gain_drift_phase_rad - self.gain_drift_lag_rad)
+        return self.sensitivity * (1.0 + self.gain_drift_amplitude * np.sin(arg))
 
     def runout(self, angle_rad) -> np.ndarray:
         """
@@ -507,12 +672,18 @@ class ProbeNuisances:
         k = np.arange(1, self.runout_m.shape[1] + 1)
         return np.real(np.einsum('nk,pk->np', np.exp(1j * np.outer(phi, k)), self.runout_m))
 
-    def measure(self, gap_m: np.ndarray, angle_rad) -> np.ndarray:
-        """Return g_p (gap + runout) (n, n_probes) [m] from the true gaps (n, n_probes) [m]."""
+    def measure(self, gap_m: np.ndarray, angle_rad, t_s=None) -> np.ndarray:
+        """
+        Return g_p(t) (gap + runout) (n, n_probes) [m] from the true gaps (n, n_probes) [m].
+
+        t_s (n,) [s], the sample times, is needed with gain drift (`gains`).
+        """
         out = gap_m
         if not self.settings.runout.is_zero:
             out = out + self.runout(angle_rad)
-        if not self.settings.sensitivity.is_zero:
+        if not self.settings.gain_drift.is_zero:
+            out = out * self.gains(t_s)
+        elif not self.settings.sensitivity.is_zero:
             out = out * self.sensitivity
         return out
 
@@ -527,7 +698,14 @@ class ProbeNuisances:
             'runout_convention': 'probe p reads + sum_k Re((real + i imag)[p] exp(i k phi)), '
                                  'phi the true shaft angle; amplitude = pp / 2',
             'sensitivity': self.sensitivity.tolist(),
-            'sensitivity_convention': 'measured = sensitivity[p] (gap + runout) + noise',
+            'sensitivity_convention': 'measured = gain[p](t) (gap + runout) + noise, gain = '
+                                      'sensitivity[p] (1 + gain_drift_amplitude[p] sin(2 pi t '
+                                      '/ period_s + gain_drift_phase_rad - '
+                                      'gain_drift_lag_rad[p]))',
+            'gain_drift_amplitude': self.gain_drift_amplitude.tolist(),
+            'gain_drift_lag_rad': self.gain_drift_lag_rad.tolist(),
+            'gain_drift_phase_rad': self.gain_drift_phase_rad,
+            'gain_drift_period_s': self.settings.gain_drift.period_s,
             'noise_pink_corners_hz': self.noise.corners_hz.tolist(),
         }
 
@@ -573,6 +751,29 @@ class OrnsteinUhlenbeck:
         x, _zf = scipy.signal.lfilter([1.0], [1.0, -self.a], w, axis=0,
                                       zi=(self.a * self.value)[None, :])
         self.value = x[-1].copy()
+        return x
+
+
+class UniformKnots:
+    """
+    Independent uniform draws in [-half_range, half_range]: the knots of a bounded process.
+
+    The interface of `OrnsteinUhlenbeck` that `KnottedProcess` uses (`value`, `draw`): the
+    quadratic B-spline of the knots stays inside their range (its weights are >= 0 and sum to
+    1), so the smooth process is bounded by half_range exactly.
+    """
+
+    def __init__(self, half_range: float, rng):
+        """Draw the first value."""
+        self.half_range = float(half_range)
+        self._rng = rng
+        self.value = self.draw(1)[0]
+
+    def draw(self, n_samples: int) -> np.ndarray:
+        """Return the next (n_samples, 1) knots; the last becomes `value`."""
+        x = self._rng.uniform(-self.half_range, self.half_range, (int(n_samples), 1))
+        if len(x):
+            self.value = x[-1].copy()
         return x
 
 

@@ -28,10 +28,13 @@ reference; the remainder is the integrator's second-order correction (`integrate
 docs/speed_profile.md gives the measurements behind the tolerance). The steady start is the
 periodic state at Omega(0) (the ramp's acceleration leaves a small start transient). A
 constant profile is today's rig bit for bit. Nuisances (`nuisances.py`, default none = the ideal
-rig bit for bit): probe runout, sensitivity and noise act on the measured samples; asymmetry
-(integrator blocks), misalignment (point forces), unbalance drift and speed jitter (the true
-angle and speed, published on /rig/shaft) act on the rotor. Crack growth (`CrackGrowth`):
-the crack stiffness follows the depth, piecewise constant over `interval_s`.
+rig bit for bit): probe runout, sensitivity, gain drift and noise act on the measured samples;
+asymmetry (integrator blocks), misalignment (point forces, scaled by the load), unbalance
+drift, thermal bow (a force added to the unbalance's), speed jitter and the load (the true angle
+and speed, published on /rig/shaft) act on the rotor. The load's speed multiplies the profile's
+set speed and takes the speed-profile path (G follows it, refactorised as for a profile).
+Crack growth (`CrackGrowth`): the crack stiffness follows the depth, piecewise constant over
+`interval_s`.
 """
 
 import dataclasses
@@ -282,14 +285,18 @@ class RigSimulator:
         self.speed_rad_s = 2.0 * np.pi * self.rig.speed_hz
         self.profile = (speed_profile if speed_profile is not None
                         else profile_mod.SpeedProfile.constant(self.rig.speed_hz))
-        self._varying = not self.profile.is_constant
+        load = self.nuisances.load
+        # the set speed varies with a profile, or with the load (slip): the same path
+        self._varying = not self.profile.is_constant or load.drives_speed
         if self._varying and self.rig.speed_dependent:
             # the integrator refactorises Dd + Omega G only; K and M of speed-dependent
             # supports would need the same (not built yet)
-            raise ConfigError('a speed profile on a rotor with speed-dependent bearings or '
-                              'seals is not supported; run it at constant speed')
-        check_sample_rate(self.settings, self.profile.range_rad_s[1] / (2.0 * np.pi),
-                          self.waveforms)
+            raise ConfigError('a speed profile (or a load that moves the speed) on a rotor with '
+                              'speed-dependent bearings or seals is not supported; run it at '
+                              'constant speed')
+        top = self.profile.range_rad_s[1] * (float(load.speed_factor(-load.half_range))
+                                             if load.drives_speed else 1.0)
+        check_sample_rate(self.settings, top / (2.0 * np.pi), self.waveforms)
         self.speed_tolerance_rad_s = 2.0 * np.pi * SPEED_TOLERANCE_HZ
         self._omega_ref = self.speed_rad_s  # the integrator's factorised speed [rad/s]
         self.refactorisations = 0
@@ -336,22 +343,30 @@ class RigSimulator:
             point_dofs += list(np.flatnonzero(self.model.force_selection(node).any(axis=1)))
         self._point_index = np.array([pos[int(d)] for d in point_dofs])
         rngs = nuisances_mod.streams(nz.seed)
+        ou = nuisances_mod.OrnsteinUhlenbeck
         self._drift = None
         if not nz.unbalance_drift.is_zero:
             drift = nz.unbalance_drift
-            self._drift = self._knotted(
-                'unbalance_drift', [drift.magnitude_std, drift.phase_std_rad],
-                drift.time_constant_s, drift.update_period_s, rngs[nuisances_mod.STREAM_DRIFT])
+            self._drift = self._knotted('unbalance_drift', drift.update_period_s, lambda: ou(
+                [drift.magnitude_std, drift.phase_std_rad], drift.time_constant_s,
+                drift.update_period_s, rngs[nuisances_mod.STREAM_DRIFT]))
         self._jitter = None
         if not nz.speed_jitter.is_zero:
             jit = nz.speed_jitter
-            self._jitter = self._knotted('speed_jitter', [jit.relative_std], jit.time_constant_s,
-                                         jit.update_period_s, rngs[nuisances_mod.STREAM_SPEED])
-        self._slow = self._drift is not None or self._jitter is not None or self._varying
-        # state of the true shaft at the next sample: angle, speed, slope of the last interval
+            self._jitter = self._knotted('speed_jitter', jit.update_period_s, lambda: ou(
+                [jit.relative_std], jit.time_constant_s, jit.update_period_s,
+                rngs[nuisances_mod.STREAM_SPEED]))
+        self._load = None
+        if not nz.load.is_zero:
+            self._load = self._knotted('load', nz.load.update_period_s, lambda: (
+                nuisances_mod.UniformKnots(nz.load.half_range, rngs[nuisances_mod.STREAM_LOAD])))
+        self._slow = (self._drift is not None or self._jitter is not None or self._varying
+                      or self._load is not None)
+        # state at the next sample: load change, true angle, speed, slope of the last interval
+        self._load_k = self._load.values(0, 1)[0, 0] if self._load else 0.0
         self._angle_k = 0.0
-        self._speed_k = self.speed_rad_s * (1.0 + (self._jitter.values(0, 1)[0, 0]
-                                                   if self._jitter else 0.0))
+        self._speed_k = float(self._set_speed_factor(self._load_k)) * self.speed_rad_s * (
+            1.0 + (self._jitter.values(0, 1)[0, 0] if self._jitter else 0.0))
         self._slope_prev = 0.0
         self._drift_k = self._drift.values(0, 1)[0] if self._drift else np.zeros(2)
         # record the DOFs the probes read; a probe off the x or y axis reads a combination
@@ -371,15 +386,19 @@ class RigSimulator:
         self.sample_index = 0
         self.q, self.v = self._initial_state()
 
-    def _knotted(self, name, std, time_constant_s, update_period_s, rng):
-        """Return the KnottedProcess of an OU drawn every update_period_s (whole samples)."""
+    def _knotted(self, name, update_period_s, make_process):
+        """Return the KnottedProcess of make_process() drawn every update_period_s [s]."""
         per = update_period_s / self.sample_period_s
         length = int(round(per))
         if length < 1 or abs(per - length) > 1e-6 * per:
             raise ConfigError(f'nuisances.{name}.update_period_s: {update_period_s!r} s is not '
                               f'a whole number of sample periods ({self.sample_period_s!r} s)')
-        ou = nuisances_mod.OrnsteinUhlenbeck(std, time_constant_s, update_period_s, rng)
-        return nuisances_mod.KnottedProcess(ou, length)
+        return nuisances_mod.KnottedProcess(make_process(), length)
+
+    def _set_speed_factor(self, dload):
+        """Set speed / the profile's at load changes dL [-] (1 unless the load drives it)."""
+        load = self.nuisances.load
+        return load.speed_factor(dload) if load.drives_speed else np.ones(np.shape(dload))
 
     # -- state --------------------------------------------------------------------------------
     def _initial_state(self):
@@ -398,9 +417,10 @@ class RigSimulator:
         """
         Periodic steady state (harmonic balance) on the lateral DOFs, t = 0 at phi = 0.
 
-        With nuisances: the asymmetry and the misalignment forces are in it, the unbalance has
-        its drifted magnitude and phase of t = 0 and the speed is the jittered speed of t = 0
-        (the gyroscopic matrix stays at the set speed, as in the integration).
+        With nuisances: the asymmetry and the misalignment forces (at the load of t = 0) are in
+        it, the unbalance has its drifted magnitude and phase of t = 0 and the speed is the true
+        speed of t = 0 (the gyroscopic matrix at the set speed, with the load's factor, as in
+        the integration). The thermal bow starts at 0.
         """
         nz = self.nuisances
         if nz.is_zero:
@@ -408,7 +428,8 @@ class RigSimulator:
                                              self.speed_rad_s, 0.0, self.settings.harmonics)
         forcing = {}
         if not nz.misalignment.is_zero:
-            f = nz.misalignment.phasors()
+            f = nz.misalignment.phasors() * (nz.load.misalignment_factor(self._load_k)
+                                             if self._load is not None else 1.0)
             x, y = np.flatnonzero(self.model.force_selection(nz.misalignment.node).any(axis=1))
             for k in (1, 2):
                 vec = np.zeros(self.model.n_dof, dtype=complex)
@@ -419,7 +440,7 @@ class RigSimulator:
             self.model, self.loads, self.crack_stiffness, self._speed_k, 0.0,
             self.settings.harmonics, blocks=self.asymmetry,
             unbalance_factor=(1.0 + dm) * np.exp(1j * dp), extra_forcing=forcing,
-            damping_speed_rad_s=self.speed_rad_s)
+            damping_speed_rad_s=self.speed_rad_s * float(self._set_speed_factor(self._load_k)))
 
     def depth_at(self, t_s) -> np.ndarray | float:
         """Crack depth mu [-] simulated at time(s) t [s] (`CrackGrowth`; constant without)."""
@@ -442,18 +463,18 @@ class RigSimulator:
 
     def shaft_angle(self, t_s) -> np.ndarray:
         """
-        Shaft angle phi(t) [rad] (unwrapped) of the set speed (no speed jitter).
+        Shaft angle phi(t) [rad] (unwrapped) of the profile's set speed (no jitter, no load).
 
         Omega t at a constant speed; the exact integral of a varying profile (which equals the
         simulated angle when the profile's knots are on the sample grid).
         """
-        if self._varying:
+        if not self.profile.is_constant:
             return self.profile.angle(t_s)
         return self.speed_rad_s * np.asarray(t_s, dtype=float)
 
     def known_forces(self, t_s) -> np.ndarray:
-        """Known loads F(t) (n, n_dof) [N] (gravity, unbalance, AMB) at the set speed."""
-        if self._varying:
+        """Known loads F(t) (n, n_dof) [N] (gravity, unbalance, AMB) at the profile's speed."""
+        if not self.profile.is_constant:
             return self.loads.total(t_s, self.shaft_angle(t_s), self.profile.speed(t_s),
                                     self.profile.acceleration(t_s))
         return self.loads.total(t_s, self.shaft_angle(t_s), self.speed_rad_s)
@@ -464,17 +485,21 @@ class RigSimulator:
         Draw the slow processes of the next n_samples sample intervals and advance their state.
 
         Returns arrays on the sample nodes k..k+n (n + 1 rows): 'angle', 'speed' (true),
-        'set' (the profile's set speed, which the gyroscopic term follows) [rad/s], 'drift'
-        (n + 1, 2) and 'slope' (n,) the speed slope of each interval [rad/s^2].
+        'set' (the set speed: the profile's times the load's factor, which the gyroscopic term
+        follows) [rad/s], 'drift' (n + 1, 2), 'load' the load change dL [-] and 'slope' (n,)
+        the speed slope of each interval [rad/s^2].
         """
         n = n_samples
         first = self.sample_index_of_step(self._step) + 1
         speed = np.full(n + 1, self._speed_k)
+        load = np.full(n + 1, self._load_k)
+        if self._load is not None:
+            load[1:] = self._load.values(first, n)[:, 0]
         base = self.speed_rad_s
         set_speed = None
         if self._varying:
             t_nodes = ((first - 1 + np.arange(n + 1)) * self.decimation) * self.step_s
-            set_speed = self.profile.speed(t_nodes)
+            set_speed = self.profile.speed(t_nodes) * self._set_speed_factor(load)
             base = set_speed[1:]
             speed[1:] = base
         if self._jitter is not None:
@@ -487,8 +512,9 @@ class RigSimulator:
             drift[1:] = self._drift.values(first, n)
         slope = (speed[1:] - speed[:-1]) / ts
         self._angle_k, self._speed_k, self._drift_k = angle[-1], speed[-1], drift[-1].copy()
+        self._load_k = load[-1]
         return {'angle': angle, 'speed': speed, 'set': set_speed, 'drift': drift,
-                'slope': slope}
+                'load': load, 'slope': slope}
 
     def sample_index_of_step(self, step: int) -> int:
         """Return the sample index k of integration step `step` (a multiple of decimation)."""
@@ -498,7 +524,8 @@ class RigSimulator:
         """
         Return the true angle, speed, speed slope, drift (dm, dp) on every step node.
 
-        And the set speed (linear between samples) on them, or None at a constant set speed.
+        And the set speed (linear between samples) on them, or None at a constant set speed,
+        and the load change dL (linear between samples).
         """
         decim = self.decimation
         j = np.arange(n_samples * decim + 1)
@@ -515,15 +542,17 @@ class RigSimulator:
         accel[0] = self._slope_prev
         accel[at_sample & (j > 0)] = slow['slope'][j[at_sample & (j > 0)] // decim - 1]
         frac = (tau / self.sample_period_s)[:, None]
-        drift = slow['drift'][i] + (slow['drift'][i + 1] - slow['drift'][i]) * frac
-        drift[at_sample] = slow['drift'][j[at_sample] // decim]
+        nodes = np.column_stack([slow['drift'], slow['load']])
+        drift = nodes[i] + (nodes[i + 1] - nodes[i]) * frac
+        drift[at_sample] = nodes[j[at_sample] // decim]
+        drift, load = drift[:, :2], drift[:, 2]
         self._slope_prev = slow['slope'][-1]
         set_speed = None
         if slow['set'] is not None:
             ref = slow['set']
             set_speed = ref[i] + (ref[i + 1] - ref[i]) * frac[:, 0]
             set_speed[at_sample] = ref[j[at_sample] // decim]
-        return angle, speed, accel, drift, set_speed
+        return angle, speed, accel, drift, set_speed, load
 
     def _integrate(self, q, v, first_step: int, n_samples: int) -> tuple:
         """
@@ -535,22 +564,28 @@ class RigSimulator:
         steps = n_samples * self.decimation
         t = (first_step + np.arange(steps + 1)) * self.step_s
         nz = self.nuisances
+        load = None
         if not self._slow:
             phi = self.shaft_angle(t)
             unb = self.loads.unbalance(phi, self.speed_rad_s)
             speed_s = np.full(n_samples, self.speed_rad_s)
         else:
             slow = self._slow_samples(n_samples)
-            phi, speed, accel, drift, set_speed = self._step_loads(slow, n_samples)
+            phi, speed, accel, drift, set_speed, load = self._step_loads(slow, n_samples)
             me = self.model.unbalance_mass_eccentricity_kg_m * (1.0 + drift[:, 0])
             ph = phi + self.model.unbalance_phase_rad + drift[:, 1]
             cos, sin = np.cos(ph), np.sin(ph)
             w2 = speed**2
             unb = np.stack([me * (w2 * cos - accel * sin), me * (w2 * sin + accel * cos)], axis=1)
             speed_s = slow['speed'][:-1]
+        if not nz.thermal_bow.is_zero:
+            unb = unb + self._bow_force(t, phi)
         parts = [self.loads.point_loads(unb, self.loads.amb_force(t))]
         if not nz.misalignment.is_zero:
-            parts.append(nz.misalignment.force(phi))
+            mis = nz.misalignment.force(phi)
+            if self._load is not None:
+                mis = mis * nz.load.misalignment_factor(load)[:, None]
+            parts.append(mis)
         point = np.hstack(parts)
         if self._slow and set_speed is not None:
             probes = self._run_varying(q, v, phi, point, set_speed)
@@ -558,6 +593,19 @@ class RigSimulator:
             probes = self.integrator.run(q, v, phi, self._point_index, point, self._gravity,
                                          self.decimation, self._probe_index)
         return self._read_probes(probes), phi[:-1:self.decimation], speed_s
+
+    def _bow_force(self, t_s, angle_rad) -> np.ndarray:
+        """
+        Thermal bow force [Fx, Fy] (n, 2) [N] at the disk at times t (n,) [s], angles phi [rad].
+
+        r m e Omega_set^2 (1 - exp(-t / tau)) [cos, sin](phi + unbalance phase + bow phase),
+        Omega_set the set speed of t = 0: the bow's elastic force does not change with speed.
+        """
+        bow = self.nuisances.thermal_bow
+        amp = (bow.relative_force * self.model.unbalance_mass_eccentricity_kg_m
+               * self.speed_rad_s**2 * bow.growth(t_s))
+        ang = np.asarray(angle_rad) + self.model.unbalance_phase_rad + bow.phase_rad
+        return amp[:, None] * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
     def _run_varying(self, q, v, phi, point, set_speed) -> np.ndarray:
         """
@@ -647,7 +695,7 @@ class RigSimulator:
         t_s = (k * self.decimation) * self.step_s  # the integrator's own time grid
         pn = self.probe_nuisances
         if pn is not None:
-            probes = pn.measure(probes, angle)
+            probes = pn.measure(probes, angle, t_s)
         if self.settings.noise_std_m > 0.0:
             probes += self._rng.normal(0.0, self.settings.noise_std_m, size=probes.shape)
         if pn is not None and not self.nuisances.noise.is_zero:
