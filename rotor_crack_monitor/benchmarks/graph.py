@@ -55,7 +55,8 @@ def add_arguments(parser):
     parser.add_argument('--baseline', metavar='FILE', default='',
                         help='learned baseline for the localiser (change detection, the '
                              'matched likelihood ratio, live)')
-    parser.add_argument('--nuisances', default='', choices=('', 'none', 'typical', 'severe'),
+    parser.add_argument('--nuisances', default='',
+                        choices=('', 'none', 'typical', 'severe', 'plant'),
                         help="the rig's real-machine nuisances preset (default: the simulation "
                              "config's, none in the packaged one)")
     parser.add_argument('--simulation-config', metavar='FILE', default='',

@@ -48,11 +48,15 @@ def add_arguments(parser):
     parser.add_argument('--noise-std', type=float, metavar='M',
                         help='white probe noise std [m]')
     parser.add_argument('--seed', type=int, metavar='N', help='noise seed')
-    parser.add_argument('--nuisances', choices=('none', 'typical', 'severe'), metavar='PRESET',
+    # the names of nuisances.PRESETS (not imported here: it needs numpy; a test compares)
+    parser.add_argument('--nuisances', choices=('none', 'typical', 'severe', 'plant'),
+                        metavar='PRESET',
                         help='real-machine nuisances (probe runout, sensitivity, white + 1/f '
                              'noise, shaft asymmetry, coupling misalignment, unbalance drift, '
-                             'speed jitter; docs/nuisances.md): none | typical | severe; replaces '
-                             "the config's nuisances section; default that section (none)")
+                             'speed jitter; plant adds load-driven speed and misalignment, probe '
+                             'gain drift, thermal bow; docs/nuisances.md): none | typical | '
+                             "severe | plant; replaces the config's nuisances section; default "
+                             'that section (none)')
     parser.add_argument('--nuisance-seed', type=int, metavar='N',
                         help='seed of the drawn runout vectors, sensitivities and nuisance '
                              "processes; default the config's (0)")

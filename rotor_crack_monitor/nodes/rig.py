@@ -60,7 +60,7 @@ PARAMS = (
     common.Param.from_field(SimulationConfig, 'settings.noise_std_m', read_only=True),
     common.Param.from_field(SimulationConfig, 'settings.seed', read_only=True),
     common.Param('nuisances', '',
-                 "real-machine nuisances preset: 'none', 'typical' or 'severe' "
+                 "real-machine nuisances preset: 'none', 'typical', 'severe' or 'plant' "
                  "(docs/nuisances.md); empty: the simulation config's nuisances section",
                  read_only=True),
     common.Param.from_field(SimulationConfig, 'nuisances.seed', name='nuisance_seed',
