@@ -183,7 +183,11 @@ def test_killed_writer_loses_at_most_the_unflushed_part(tmp_path, messages):
     assert files[-1].name in after   # the flushed part of the file being written: complete
     assert bagio._scan_mcap(path / files[-1].name) == ([], '')
     out = [m for m in bagio.read_raw(path) if m[0] != INFO]
-    assert out == [m for m in msgs[:n_flushed] if m[0] != INFO]
+    # everything flushed, and no more than was written: chunks completed after the flush
+    # reached the file as they completed (the writer writes through)
+    stream = [m for m in msgs[:n_flushed + 10] if m[0] != INFO]
+    assert len(out) >= len([m for m in msgs[:n_flushed] if m[0] != INFO])
+    assert out == stream[:len(out)]
 
 
 def test_full_disk_efbig_then_resumes(tmp_path, messages):

@@ -190,6 +190,7 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
     judge = judge_mod.Judge.__new__(judge_mod.Judge)
     judge.mode, judge.monitor, judge.baseline = 'monitoring', monitor, object()
     judge._change, judge.probe_map, judge._last_judged_t = Change(), ProbeMap(), None
+    judge._resumed = False   # not restored from a state file (Judge.restore)
     window = dataclasses.make_dataclass('Window', ['t_end_s', 'speed_rad_s'])
     for t_end in (10.0, 11.8, 13.6, 17.2):   # the window ending at 15.4 s is missing
         judge._judge(window(t_end, TWO_PI * 15.0))

@@ -121,8 +121,11 @@ def test_recorder_full_disk_error_then_resumes(tmp_path):
     hard = resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE)[1]
     procs = [recorder, player]
     try:
-        listener.spin_until(lambda: listed(path) is not None and len(listed(path)) >= 1, 120.0,
-                            'a finished file', procs)
+        # a finished file, and the recorder's /diagnostics already matched: under the limit
+        # DDS cannot create the shared-memory files a new match needs
+        listener.spin_until(lambda: listed(path) is not None and len(listed(path)) >= 1
+                            and recorder_status(listener), 120.0,
+                            'a finished file and a recorder status', procs)
         finished = {p.name: p.read_bytes() for p in mcap_files(path)
                     if p.name in listed(path)}
         resource.prlimit(recorder.proc.pid, resource.RLIMIT_FSIZE, (1, hard))   # disk full

@@ -35,8 +35,8 @@ Beyond rosbag2 (which writes ``metadata.yaml`` only at close):
 - retention: ``max_total_bytes`` and/or ``max_files`` bound what the directory keeps; the
   oldest finished files are taken out of ``metadata.yaml`` first and deleted after, never the
   file being written;
-- a full disk: the MCAP bytes go to memory first (`_Spool`) and then to the file, so a write
-  that fails (ENOSPC, EFBIG) leaves the file a valid prefix of the MCAP stream, a finished file
+- a full disk: the MCAP bytes go to the file as they are finished and, from a refused write
+  on, wait in memory (`_Spool`), so a write that fails (ENOSPC, EFBIG) leaves the file a valid prefix of the MCAP stream, a finished file
   is never touched again, and the bytes not written wait in memory (at most
   ``max_pending_bytes``; messages beyond are dropped and counted) until a later `flush`
   succeeds. `status` says which.
@@ -112,12 +112,15 @@ class SplitPolicy:
 
 class _Spool:
     """
-    The MCAP writer's output stream: bytes are kept in memory, then appended to the file.
+    The MCAP writer's output stream: bytes go to the file, or wait in memory while it refuses.
 
-    Not an io.RawIOBase: the MCAP writer would wrap that in a BufferedWriter. The file on
-    disk is always a prefix of the stream (os.write appends what it can; a
-    failing write appends nothing more), so a refused write never leaves garbage in the
-    middle of a file and the stream continues exactly where the disk stopped.
+    Written through as the MCAP writer hands them over (a finished chunk reaches the OS at
+    once, so a killed recorder loses only the chunk being filled and what the last flush has
+    not closed); once a write fails, later bytes wait in memory until `drain` succeeds. Not an
+    io.RawIOBase: the MCAP writer would wrap that in a BufferedWriter. The file on disk is
+    always a prefix of the stream (os.write appends what it can; a failing write appends
+    nothing more), so a refused write never leaves garbage in the middle of a file and the
+    stream continues exactly where the disk stopped.
     """
 
     def __init__(self, path):
@@ -128,13 +131,16 @@ class _Spool:
         self._offset = 0            # bytes of _pending[0] already on disk
         self.pending_bytes = 0      # bytes in memory, not yet on disk [B]
         self.written_bytes = 0      # bytes on disk [B]
+        self._refused = False       # the last write failed: keep bytes until `drain`
 
     def write(self, data):
-        """Keep `data` for the file; return its length."""
+        """Append `data` to the file, or keep it while the disk refuses; return its length."""
         data = bytes(data)
         if data:
             self._pending.append(data)
             self.pending_bytes += len(data)
+            if not self._refused:
+                self._refused = self.drain() is not None
         return len(data)
 
     def tell(self):
@@ -159,7 +165,9 @@ class _Spool:
                     self._pending.popleft()
                     self._offset = 0
         except OSError as exc:
+            self._refused = True
             return exc
+        self._refused = False
         return None
 
     def close(self):
