@@ -36,10 +36,10 @@ Beyond rosbag2 (which writes ``metadata.yaml`` only at close):
   oldest finished files are taken out of ``metadata.yaml`` first and deleted after, never the
   file being written;
 - a full disk: the MCAP bytes go to the file as they are finished and, from a refused write
-  on, wait in memory (`_Spool`), so a write that fails (ENOSPC, EFBIG) leaves the file a valid prefix of the MCAP stream, a finished file
-  is never touched again, and the bytes not written wait in memory (at most
-  ``max_pending_bytes``; messages beyond are dropped and counted) until a later `flush`
-  succeeds. `status` says which.
+  on, wait in memory (`_Spool`), so a write that fails (ENOSPC, EFBIG) leaves the file a
+  valid prefix of the MCAP stream, a finished file is never touched again, and the bytes not
+  written wait in memory (at most ``max_pending_bytes``; messages beyond are dropped and
+  counted) until a later `flush` succeeds. `status` says which.
 """
 
 import collections
