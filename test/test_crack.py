@@ -31,32 +31,6 @@ def test_c55_closed_form_reproduces_table(a_over_r):
     assert crack.papadopoulos_c55(a_over_r) == pytest.approx(C55_TABLE[a_over_r], rel=1e-4)
 
 
-def _segment_by_quadrature(m, r=1.0):
-    """Remaining section y <= r (1 - m) of a circle, by 1-D quadrature over strips."""
-    top = r * (1.0 - m)
-
-    def w(y):
-        return 2.0 * np.sqrt(max(r * r - y * y, 0.0))
-    area = scipy.integrate.quad(w, -r, top)[0]
-    ybar = scipy.integrate.quad(lambda y: y * w(y), -r, top)[0] / area
-    i_par = scipy.integrate.quad(lambda y: (y - ybar)**2 * w(y), -r, top)[0]
-    i_perp = scipy.integrate.quad(lambda y: w(y)**3 / 12.0, -r, top,
-                                  epsabs=0.0, epsrel=1e-13, limit=200)[0]
-    return area, -ybar, i_par, i_perp
-
-
-@pytest.mark.parametrize('depth', [0.05, 0.1, 0.25, 0.4, 0.5])
-def test_segment_moments_against_quadrature(depth):
-    r = 0.7
-    seg = crack.segment_moments(depth, r)
-    area, shift, i_par, i_perp = _segment_by_quadrature(2.0 * depth, r)
-    j0 = np.pi * r**4 / 4.0
-    assert seg.area_m2 == pytest.approx(area, rel=1e-9)
-    assert seg.centroid_shift_m == pytest.approx(shift, rel=1e-8)
-    assert seg.loss_parallel_m4 == pytest.approx(j0 - i_par, rel=1e-8)
-    assert seg.loss_perpendicular_m4 == pytest.approx(j0 - i_perp, rel=1e-8)
-
-
 def test_mayes_davies_table_of_research_notes():
     # dJ/J0 for a/R = 0.4 (mu = 0.2), nu = 0.3 at l/R = 1, 2, 3 (research notes 1.1)
     for l_over_r, expected in ((1.0, 0.3413), (2.0, 0.2057), (3.0, 0.1473)):

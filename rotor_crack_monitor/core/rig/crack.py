@@ -31,7 +31,7 @@ Depth to the reductions (the crack element; issue 24: checked against 3D elastic
     crack's compliance whatever its length, about both axes, and the loss converges with
     the mesh.
     c_par = c55 (1 - nu^2) / (E R^3), c55 the Dimarogonas-Papadopoulos strip compliance
-        (`papadopoulos_c55`); eq 5's F(mu) = (pi / 4) c55 (`mayes_davies_f`) is this in the
+        (`papadopoulos_c55`); eq 5's F(mu) = (pi / 4) c55 is this in the
         paper's form, q = (R / l) (1 - nu^2) F. It is +1.9 .. +5.5 % of the 3D elasticity
         far field for a/D 0.1..0.5 (docs/crack_model.md).
     c_perp = r(a/D) c_par, r the ratio perp / par of the 3D far-field compliances
@@ -160,51 +160,6 @@ def papadopoulos_c55(depth_over_radius: float, n_points: int = 64) -> float:
     """
     return strip_integral(depth_over_radius,
                           lambda xi, a, s, root: (1.0 - xi**2) * a * tada_f2(s)**2, n_points)
-
-
-def mayes_davies_f(depth: float) -> float:
-    """Return F(mu) = (pi/4) c55(a/R = 2 mu) [-], the compliance-consistent Mayes-Davies F."""
-    _check_depth(depth)
-    return 0.25 * np.pi * papadopoulos_c55(2.0 * depth)
-
-
-@dataclass(frozen=True)
-class SegmentMoments:
-    """
-    Second moments of the circle minus a segment cut to depth a (research notes 1.3).
-
-    Attributes
-    ----------
-    area_m2 : remaining area A [m^2]
-    centroid_shift_m : e, shift of the centroid away from the crack [m]
-    loss_parallel_m4 : dJ_par = J0 - I about the centroidal axis parallel to the front [m^4]
-    loss_perpendicular_m4 : dJ_perp = J0 - I about the axis perpendicular to the front [m^4]
-
-    """
-
-    area_m2: float
-    centroid_shift_m: float
-    loss_parallel_m4: float
-    loss_perpendicular_m4: float
-
-
-def segment_moments(depth: float, radius_m: float) -> SegmentMoments:
-    """Exact second-moment losses of a circle of radius R [m] with a cut of depth mu [-]."""
-    _check_depth(depth)
-    r = radius_m
-    m = 2.0 * depth  # a / R
-    g = np.sqrt(m * (2.0 - m))
-    area = r**2 * (np.pi - np.arccos(1.0 - m) + (1.0 - m) * g)
-    e = 2.0 * r**3 * g**3 / (3.0 * area)
-    i_par_centre = (np.pi * r**4 / 8.0
-                    + r**4 / 4.0 * ((1.0 - m) * (2.0 * m**2 - 4.0 * m + 1.0) * g
-                                    + np.arcsin(1.0 - m)))
-    i_par = i_par_centre - area * e**2
-    i_perp = (np.pi * r**4 / 4.0
-              - r**4 / 12.0 * ((1.0 - m) * (2.0 * m**2 - 4.0 * m - 3.0) * g
-                               + 3.0 * np.arccos(1.0 - m)))
-    j0 = np.pi * r**4 / 4.0
-    return SegmentMoments(float(area), float(e), float(j0 - i_par), float(j0 - i_perp))
 
 
 def perpendicular_ratio(depth: float) -> float:

@@ -176,9 +176,10 @@ class RossMayesCrack:
     """
     ROSS 2.3's breathing Mayes crack element, as an angle-dependent loss on our element.
 
-    For comparing crack models on one rotor (`bench crack-model`), never for simulating: it
-    fails the 3D check (module docstring). ROSS's construction (``Crack.mayes`` and
-    ``_compute_crack_stiffnes_gasch_mayes``): the rotating-frame tip stiffnesses
+    For comparing crack models on one rotor (`bench detectability --compare-crack-model`),
+    never for simulating: it fails the 3D check (module docstring). ROSS's construction
+    (``Crack.mayes`` and ``_compute_crack_stiffnes_gasch_mayes``): the rotating-frame tip
+    stiffnesses
     ke = ko - f dk_x, kn = ko - f dk_y, f = (1 - cos psi) / 2, dk_x = Ko[0,0] - Kc[0,0] (c44),
     dk_y = Ko[1,1] - Kc[1,1] (c55), are turned to fixed axes, T' diag(ke, kn) T, and only the
     diagonal of that is kept: each plane's tip translational stiffness is lowered by
@@ -215,7 +216,7 @@ class RossMayesCrack:
     def loss(self, angle_rad: float) -> np.ndarray:
         """Return the (8, 8) stiffness loss [SI] in fixed axes at shaft angle phi [rad]."""
         psi = angle_rad - self.phase_rad
-        f = 0.5 * (1.0 - np.cos(psi))
+        f = crack.breathing(psi)
         c2, s2 = np.cos(psi)**2, np.sin(psi)**2
         dkx, dky = self.tip_losses
         return (f * (c2 * dkx + s2 * dky) * np.outer(self._t, self._t)
