@@ -127,15 +127,15 @@ def _judge(matched, y, element, sigma, n_samples, record_s, false_alarm_rate) ->
     """
     lam, energy, thr, gap = evaluate(matched, y, sigma, n_samples, false_alarm_rate,
                                      matched.settings.ambiguity_likelihood_ratio)
+    from rotor_crack_monitor.core.monitor.identifiability import separation_margin
+
     elements = matched.elements
     i = list(elements).index(element)
     stat = energy - lam[i]
-    far = np.abs(elements - element) > 1
-    j = int(np.argmin(np.where(far, lam, np.inf)))
-    margin = float(lam[j] - lam[i])
+    margin, rival = separation_margin(lam, element, elements=elements)
     best = int(np.argmin(lam))
     return {'statistic': stat, 'threshold': thr, 'detected': bool(stat > thr),
-            'margin': margin, 'rival': int(elements[j]),
+            'margin': margin, 'rival': rival,
             'located': bool(stat > thr and margin > gap),
             'located_element': int(elements[best]),
             'located_position_m': float(matched.positions[best]),
