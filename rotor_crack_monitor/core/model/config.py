@@ -28,6 +28,7 @@ import dataclasses
 from dataclasses import dataclass
 from dataclasses import field
 from functools import cached_property
+from functools import lru_cache
 import math
 import numbers
 from pathlib import Path
@@ -1141,6 +1142,24 @@ def rig_monitor_config(path=None):
     return name
 
 
+@lru_cache(maxsize=1)
+def _packaged_rigs_with_monitors() -> tuple:
+    """
+    Return ((path, monitor name, RigConfig), ...) of the packaged rigs naming monitor settings.
+
+    Read once per process: every bag of a rig without ``monitor_config`` is compared with
+    them (`known_rig_monitor`), and the packaged files do not change while it runs.
+    """
+    from rotor_crack_monitor.paths import PACKAGED_RIGS   # no ROS import
+    out = []
+    for rig_file, _simulation, _monitor in PACKAGED_RIGS.values():
+        path = packaged_config_path(rig_file)
+        name = rig_monitor_config(path)
+        if name is not None:
+            out.append((path, name, load_rig(path)))
+    return tuple(out)
+
+
 def known_rig_monitor(rig_config=None, info=None, info_source: str = '/rig/info',
                       remedy: str = '--config ') -> tuple:
     """
@@ -1178,11 +1197,8 @@ def known_rig_monitor(rig_config=None, info=None, info_source: str = '/rig/info'
         return None, []   # an invalid rig is refused where the model is built
     if rig is None:
         return None, []
-    from rotor_crack_monitor.paths import PACKAGED_RIGS   # no ROS import
-    for rig_file, _simulation, _monitor in PACKAGED_RIGS.values():
-        path = packaged_config_path(rig_file)
-        name = rig_monitor_config(path)
-        if name is not None and not config_differences(rig, load_rig(path)):
+    for path, name, packaged in _packaged_rigs_with_monitors():
+        if not config_differences(rig, packaged):
             return None, [f'the rig is that of {path}, whose monitor settings are {name}, '
                           f'but its run metadata and rig file do not name them (recorded or '
                           f'written before {MONITOR_CONFIG_KEY} existed): judging with '
