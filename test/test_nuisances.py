@@ -349,19 +349,20 @@ def test_speed_jitter_angle_is_the_integral_of_the_published_speed(rig_cfg):
     assert np.dot(z[:-200], z[200:]) / np.dot(z, z) == pytest.approx(np.exp(-1.0), abs=0.08)
 
 
-def test_speed_jitter_unbalance_uses_the_instantaneous_speed(rig_cfg):
-    # A large wander (3 %, T = 10 s) for the test: the 1X at the probes over 0.2 s windows
-    # is H(Omega) m e Omega^2 at the window's mean published speed (frequency response with
-    # the gyroscopic matrix at the set speed, as the rig keeps it).
+def _windowed_1x_against_frequency_response(rig_cfg, nuisances, gyro_at_set):
+    """
+    Return (window speeds [rad/s], relative 1X errors [-]) of a 12 s, 25 Hz healthy run.
+
+    Over 0.2 s windows after 2 s: the probes' 1X against H(Omega) m e Omega^2 at the window's
+    mean published speed, the gyroscopic matrix at the set 25 Hz (`gyro_at_set`) or at Omega.
+    """
     from rotor_crack_monitor.core.model import analysis
     from rotor_crack_monitor.core.model.assembly import build_model
 
-    only = _only(speed_jitter=nz.SpeedJitter(relative_std=0.03, time_constant_s=10.0), seed=2)
-    rec = rig.RigSimulator(rig_cfg, None, OFF, None, 25.0, only).advance(12000)
+    rec = rig.RigSimulator(rig_cfg, None, OFF, None, 25.0, nuisances).advance(12000)
     model = build_model(rig_cfg.with_speed(25.0))
     me = model.unbalance_mass_eccentricity_kg_m
-    errs = []
-    speeds = []
+    speeds, errs = [], []
     for start in range(2000, 12000, 200):
         w = slice(start, start + 200)
         omega = rec.shaft_speed_rad_s[w].mean()
@@ -373,9 +374,19 @@ def test_speed_jitter_unbalance_uses_the_instantaneous_speed(rig_cfg):
         coef = np.linalg.lstsq(basis, y, rcond=None)[0]
         one = coef[0] - 1j * coef[1]
         h = analysis.frequency_response(model, [omega / (2 * np.pi)], model.disk_selection,
-                                        model.probe_selection, 2 * np.pi * 25.0)[0]
+                                        model.probe_selection,
+                                        2 * np.pi * 25.0 if gyro_at_set else omega)[0]
         expected = h @ (me * omega**2 * np.array([1.0, -1j]))
         errs.append(np.abs(one - expected).max() / np.abs(expected).max())
+    return speeds, errs
+
+
+def test_speed_jitter_unbalance_uses_the_instantaneous_speed(rig_cfg):
+    # A large wander (3 %, T = 10 s) for the test: the 1X at the probes over 0.2 s windows
+    # is H(Omega) m e Omega^2 at the window's mean published speed (frequency response with
+    # the gyroscopic matrix at the set speed, as the rig keeps it).
+    only = _only(speed_jitter=nz.SpeedJitter(relative_std=0.03, time_constant_s=10.0), seed=2)
+    speeds, errs = _windowed_1x_against_frequency_response(rig_cfg, only, gyro_at_set=True)
     assert np.ptp(speeds) / (2 * np.pi * 25.0) > 0.01
     assert max(errs) < 0.02, max(errs)
 
@@ -563,29 +574,10 @@ def test_load_speed_unbalance_response_is_the_frequency_response_at_the_speed(ri
     # The load moves the speed by up to +-5 % (slip 10 %, new set point every 3 s): the 1X over
     # 0.2 s windows is H(Omega) m e Omega^2 at the window's speed with the gyroscopic matrix at
     # that speed too (the set speed, which G follows, carries the load's factor).
-    from rotor_crack_monitor.core.model import analysis
-    from rotor_crack_monitor.core.model.assembly import build_model
-
     load = nz.LoadProfile(half_range=0.5, mean=0.5, update_period_s=3.0, rated_slip=0.1,
                           misalignment_torque_share=0.0)
     only = _only(load=load, seed=3)
-    rec = rig.RigSimulator(rig_cfg, None, OFF, None, 25.0, only).advance(12000)
-    model = build_model(rig_cfg.with_speed(25.0))
-    me = model.unbalance_mass_eccentricity_kg_m
-    errs, speeds = [], []
-    for start in range(2000, 12000, 200):
-        w = slice(start, start + 200)
-        omega = rec.shaft_speed_rad_s[w].mean()
-        speeds.append(omega)
-        y = rec.probes_m[w] - rec.probes_m[w].mean(axis=0)
-        phi = rec.shaft_angle_rad[w]
-        basis = np.stack([np.cos(phi), np.sin(phi), np.ones_like(phi)], axis=1)
-        coef = np.linalg.lstsq(basis, y, rcond=None)[0]
-        one = coef[0] - 1j * coef[1]
-        h = analysis.frequency_response(model, [omega / (2 * np.pi)], model.disk_selection,
-                                        model.probe_selection, omega)[0]
-        expected = h @ (me * omega**2 * np.array([1.0, -1j]))
-        errs.append(np.abs(one - expected).max() / np.abs(expected).max())
+    speeds, errs = _windowed_1x_against_frequency_response(rig_cfg, only, gyro_at_set=False)
     assert np.ptp(speeds) / (2 * np.pi * 25.0) > 0.03
     assert max(errs) < 0.02, max(errs)
 
