@@ -431,11 +431,15 @@ class StartGate:
     (subscribers create their subscriptions a few ms apart, and a block published before the
     last one matches is lost to it), and that has held for `delay_s` (a publisher sees a match
     before the subscriber is ready to receive). Exit: `linger_s` after `done()`, so reliable
-    transports deliver the last messages before the process ends.
+    transports deliver the last messages before the process ends. Given `node`, the start is
+    logged with the subscribers matched on the first publisher's topic (which nodes the count
+    was made of: a dashboard or a process that just died counts too).
     """
 
-    def __init__(self, publishers, wait_for: int, delay_s: float, linger_s: float = 1.0):
+    def __init__(self, publishers, wait_for: int, delay_s: float, linger_s: float = 1.0,
+                 node=None):
         """Gate on `publishers` (rclpy Publisher list), `wait_for` [-], `delay_s` [s]."""
+        self._node = node
         self._publishers = list(publishers)
         self._wait_for = int(wait_for)
         self._delay_s = float(delay_s)
@@ -456,6 +460,12 @@ class StartGate:
         if now - self._ready_at < self._delay_s:
             return False
         self.started_at = now
+        if self._node is not None and self._wait_for > 0:
+            topic = self._publishers[0].topic_name
+            names = sorted(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                           for i in self._node.get_subscriptions_info_by_topic(topic))
+            self._node.get_logger().info(
+                f'starting: {len(names)} subscriber(s) matched on {topic}: {", ".join(names)}')
         return True
 
     def done(self) -> None:

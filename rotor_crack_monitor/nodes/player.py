@@ -103,7 +103,7 @@ class Player(Node):
         self._clock_pub = (self.create_publisher(Clock, '/clock', 10)
                            if p['publish_clock'] else None)
         self._gate = common.StartGate(
-            rig_pubs, p['wait_for_subscribers'], p['start_delay_s'])
+            rig_pubs, p['wait_for_subscribers'], p['start_delay_s'], node=self)
         self.n_published = 0
         self._index = 0
         self._t0_bag = self._messages[0][2]

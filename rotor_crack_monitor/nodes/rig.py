@@ -167,7 +167,7 @@ class Rig(Node):
         self._diagnostics = common.DiagnosticsPublisher(self)
         self.blocks_published = 0
         self._gate = common.StartGate(self._pubs.values(), p['wait_for_subscribers'],
-                                      p['start_delay_s'])
+                                      p['start_delay_s'], node=self)
         self.create_timer(min(0.01, self._block_s / p['rate'] / 2.0), self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
