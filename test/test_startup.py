@@ -34,13 +34,19 @@ with open(sys.argv[1], 'w') as fh:
 HEAVY = ('scipy.signal', 'scipy.stats', 'scipy.interpolate', 'matplotlib', 'rclpy')
 
 
-def _loaded(tmp_path, *args):
-    """Return (exit code, set of module names loaded) of one command in a fresh interpreter."""
+def _loaded(tmp_path, *args, stdout=None):
+    """
+    Return (exit code, set of module names loaded) of one command in a fresh interpreter.
+
+    Given `stdout` (a path), what the command printed is written there.
+    """
     out = tmp_path / 'loaded.json'
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     done = subprocess.run([sys.executable, '-c', _LOADED, str(out), *map(str, args)],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert out.is_file(), done.stderr[-3000:]
+    if stdout is not None:
+        stdout.write_text(done.stdout)
     result = json.loads(out.read_text())
     return result['exit'], set(result['modules'])
 
@@ -71,3 +77,31 @@ def test_analyze_and_calibrate_load_no_plotting_and_no_ros(tmp_path):
         assert code == 2   # too short to judge or learn from: refused after the imports
         assert 'rotor_crack_monitor.core.monitor.bank' in modules   # got as far as the bank
         assert not modules & {'matplotlib', 'rclpy'}, args
+
+
+def test_analyze_with_designs_memoised_loads_no_scipy_signal_and_judges_the_same(tmp_path):
+    """
+    A second analyze of a rig reuses the pole placements (`core.memo`) and gives the same JSON.
+
+    The first run (empty cache) places the poles with scipy.signal; the second one loads none
+    of scipy.signal, stats, optimize, interpolate, and its verdict, statistics and location are
+    those of the first, number for number.
+    """
+    bag = ROOT / 'bags' / 'crack_e16_mu040'
+    cache = tmp_path / 'cache'
+    os.environ['ROTOR_CRACK_MONITOR_CACHE_DIR'] = str(cache)
+    try:
+        results = []
+        for run in ('cold', 'warm'):
+            out = tmp_path / f'{run}.json'
+            code, modules = _loaded(tmp_path, 'analyze', bag, '--json', stdout=out)
+            assert code == 0
+            results.append((json.loads(out.read_text()), modules))
+    finally:
+        del os.environ['ROTOR_CRACK_MONITOR_CACHE_DIR']
+    (cold, cold_modules), (warm, warm_modules) = results
+    assert 'scipy.signal' in cold_modules   # the check can tell
+    assert not warm_modules & {'scipy.signal', 'scipy.stats', 'scipy.optimize',
+                               'scipy.interpolate'}, warm_modules & set(HEAVY)
+    assert len(list((cache / 'place_poles').glob('*.npz'))) == len(cold['bank_candidates'])
+    assert warm == cold

@@ -35,8 +35,6 @@ import typing
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
-import scipy.sparse.linalg
 
 
 TWO_PI = 2.0 * np.pi
@@ -134,6 +132,7 @@ def _state_eigen(lat: _Lateral, speed_rad_s: float, n_modes: int, method: str):
             a_inv[:n, :n] = -solve(factor, d)
             a_inv[:n, n:] = -solve(factor, lat.mass)
             a_inv[n:, :n] = np.eye(n)
+            import scipy.sparse.linalg   # here: 0.2-0.4 s of import the monitor does not need
             try:
                 mu, vec = scipy.sparse.linalg.eigs(a_inv, k=min(n_eig, 2 * n - 2), which='LM',
                                                    v0=np.ones(2 * n))
@@ -343,6 +342,7 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
                 g_hi = g(hi)
             if not g_hi <= 0:
                 break
+            import scipy.optimize   # here, not at start-up (critical speeds only)
             found.append(scipy.optimize.brentq(g, lo, hi, xtol=xtol_hz))
         result[whirl] = np.array(found)
     return CriticalSpeeds(forward_hz=result['forward'], backward_hz=result['backward'])

@@ -33,7 +33,7 @@ from pathlib import Path
 import warnings
 
 import numpy as np
-import scipy.stats
+import scipy.special
 
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model import config as config_mod
@@ -338,7 +338,7 @@ def _monte_carlo_exceedance(false_alarm_rate: float) -> float:
     """
     draws = int(ChangeSettings.__dataclass_fields__['monte_carlo_draws'].metadata['min'])
     m = max(1, draws - math.ceil((draws - 1) * (1.0 - false_alarm_rate) - 1e-12))
-    return float(scipy.stats.beta.ppf(THRESHOLD_BOUND_PROBABILITY, m, draws - m + 1))
+    return float(scipy.special.betaincinv(m, draws - m + 1, THRESHOLD_BOUND_PROBABILITY))
 
 
 def threshold_bound(false_alarm_rate: float, n_harmonics: int, dim: int,
@@ -362,11 +362,11 @@ def threshold_bound(false_alarm_rate: float, n_harmonics: int, dim: int,
     h, p = int(n_harmonics), int(dim)
     if dof is None:
         n = int(n_independent)
-        f = scipy.stats.f.isf(beta / h, p, n - p)
+        f = scipy.special.fdtri(p, n - p, 1.0 - beta / h)   # F(p, n - p) survival inverse
         return float(h * (n + 1) * p * (n - 1) / (n * (n - p)) * f)
     m = h * p
-    v0 = scipy.stats.chi2.ppf(beta / (2 * m), dof) / dof
-    return float(scipy.stats.chi2.isf(beta / 2, m) / v0)
+    v0 = 2.0 * scipy.special.gammaincinv(dof / 2.0, beta / (2 * m)) / dof   # chi2 quantile
+    return float(scipy.special.chdtri(m, beta / 2) / v0)
 
 
 def _check_threshold_values(baseline, statistics, bound: float, basis: str, source: str):

@@ -69,7 +69,6 @@ import datetime
 import math
 
 import numpy as np
-import scipy.stats
 
 from rotor_crack_monitor.core.model.crackable import crackable_elements
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
@@ -210,6 +209,7 @@ def check_bank_probes(n_probes: int, matched) -> int:
 
 def _wishart_null(n_independent: int, draws: int, rng, blocks: int, dim: int):
     """Draws of (S^-1, d) per block under the null: (draws, blocks, dim, dim), (..., dim)."""
+    import scipy.stats   # here: thresholds are learned by calibrate, not used by analyze
     n = int(n_independent)
     scale = np.eye(dim) / (n - 1)
     s = scipy.stats.wishart(df=n - 1, scale=scale).rvs(size=(draws * blocks,),

@@ -53,7 +53,7 @@ from dataclasses import dataclass
 from dataclasses import field
 
 import numpy as np
-import scipy.stats
+import scipy.special
 
 from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import non_negative
@@ -315,8 +315,10 @@ class HarmonicDetector:
                 for w, row in zip(self.grid_rad_s, grid_designs)])   # (G, c, h)
         self.reference = np.zeros((len(self.designs), self.orders.size), dtype=complex)
         dof = 2 * self.orders.size
-        self.threshold = float(scipy.stats.chi2.isf(
-            self.settings.false_alarm_rate / len(self.designs), dof))
+        # chi-square survival inverse (scipy.stats.chi2.isf: the same function, without
+        # importing scipy.stats, 0.4-0.8 s of CPU)
+        self.threshold = float(scipy.special.chdtri(
+            dof, self.settings.false_alarm_rate / len(self.designs)))
 
     def coefficients(self, ind: Indicators) -> np.ndarray:
         """Return the C_k (c, h) of the statistic's harmonic orders."""

@@ -51,8 +51,8 @@ import warnings
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
+from rotor_crack_monitor.core import memo
 from rotor_crack_monitor.core.model import elements
 from rotor_crack_monitor.core.model.assembly import RotorModel
 from rotor_crack_monitor.core.model.config import check_fields
@@ -498,25 +498,11 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
     else:
         wanted = requested_poles(aug.a, settings.pole_factor, settings.pole_min_damping_ratio,
                                  settings.pole_min_decay_rate_per_s)
-        combine = output_row_space(aug.c)
-        c_place = aug.c if combine is None else combine @ aug.c
-        try:
-            with warnings.catch_warnings():
-                # YT's robustness iteration is cut short on purpose (2 sweeps, ~30 ms instead
-                # of ~0.7 s); the poles themselves are exact and checked below
-                warnings.simplefilter('ignore', UserWarning)
-                res = scipy.signal.place_poles(aug.a.T, c_place.T, wanted, method='YT',
-                                               maxiter=2)
-        except ValueError as exc:
-            raise ObserverDesignError(f'candidate node {node}: pole placement failed ({exc})') \
-                from None
-        gain = res.gain_matrix.T if combine is None else res.gain_matrix.T @ combine
+        gain, pole_error = placed_gain(aug.a, aug.c, wanted, node)
     poles = np.linalg.eigvals(aug.a - gain @ aug.c)
-    if wanted is not None:
-        pole_error = _pole_distance(poles, wanted)
-        if pole_error > 1e-6:
-            raise ObserverDesignError(f'candidate node {node}: pole placement missed the '
-                                      f'requested poles by {pole_error:.3g} (relative)')
+    if wanted is not None and pole_error > 1e-6:
+        raise ObserverDesignError(f'candidate node {node}: pole placement missed the '
+                                  f'requested poles by {pole_error:.3g} (relative)')
     if not np.all(poles.real < 0):
         raise ObserverDesignError(f'candidate node {node}: observer not stable '
                                   f'(max Re pole {poles.real.max():.3g} 1/s)')
@@ -534,6 +520,43 @@ def design_observer(model: RotorModel, reduced: ReducedModel, node: int,
                           riccati_residual=residual, pole_error=pole_error,
                           requested_poles=wanted, sample_period_s=dt, hold=settings.hold,
                           phi=phi, gamma0=gamma0, gamma1=gamma1)
+
+
+def placed_gain(a: np.ndarray, c: np.ndarray, wanted: np.ndarray, node: int = 0) -> tuple:
+    """
+    Return (L (n, p), relative pole error [-]): eig(A - L C) placed at `wanted` (YT method).
+
+    ``scipy.signal.place_poles`` on (A', C') (on the row space of C when C is rank deficient,
+    `output_row_space`), then the largest relative distance of the achieved poles from the
+    wanted ones after optimal matching. Both are pure functions of (A, C, wanted) and SciPy,
+    so they are memoised on disk (`core.memo`): a hit skips the placement and the imports of
+    scipy.signal and scipy.optimize (0.5-1 s of CPU at every start).
+
+    :param a, c: (n, n) and (p, n) augmented system and output matrices.
+    :param wanted: (n,) complex poles [1/s].
+    :raises ObserverDesignError: the placement failed (not cached).
+    """
+    import scipy
+    digest = memo.key('place_poles', (a, c, wanted), ('YT', 2, scipy.__version__))
+    hit = memo.load('place_poles', digest, ('gain', 'pole_error'))
+    if hit is not None:
+        return hit['gain'], float(hit['pole_error'])
+    import scipy.signal   # here: only a cache miss pays its import
+    combine = output_row_space(c)
+    c_place = c if combine is None else combine @ c
+    try:
+        with warnings.catch_warnings():
+            # YT's robustness iteration is cut short on purpose (2 sweeps, ~30 ms instead
+            # of ~0.7 s); the poles themselves are exact and checked by the caller
+            warnings.simplefilter('ignore', UserWarning)
+            res = scipy.signal.place_poles(a.T, c_place.T, wanted, method='YT', maxiter=2)
+    except ValueError as exc:
+        raise ObserverDesignError(f'candidate node {node}: pole placement failed ({exc})') \
+            from None
+    gain = res.gain_matrix.T if combine is None else res.gain_matrix.T @ combine
+    pole_error = _pole_distance(np.linalg.eigvals(a - gain @ c), wanted)
+    memo.store('place_poles', digest, gain=gain, pole_error=np.array(pole_error))
+    return gain, pole_error
 
 
 def _pole_distance(achieved: np.ndarray, wanted: np.ndarray) -> float:

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from dataclasses import field
 
 import numpy as np
-import scipy.stats
+import scipy.special
 
 from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.monitor.indicators import hann
@@ -111,8 +111,8 @@ class ProbeBaseline:
         n_probes = 2 * self.probe_nodes.size
         self.reference = np.zeros((n_probes, 2), dtype=complex)
         # t1x + t2x: Re and Im of 1X and 2X at each probe
-        self.threshold = float(scipy.stats.chi2.isf(self.settings.false_alarm_rate,
-                                                    4 * n_probes))
+        self.threshold = float(scipy.special.chdtri(4 * n_probes,
+                                                    self.settings.false_alarm_rate))
 
     def calibrate(self, healthy_coef: np.ndarray):
         """Take the healthy machine's (2P, >= 2) coefficients as the reference."""

@@ -51,7 +51,6 @@ from fractions import Fraction
 import math
 
 import numpy as np
-from scipy import signal
 from scipy import special
 
 from rotor_crack_monitor.core.records import RigRecord
@@ -223,6 +222,7 @@ def resample_record(record: RigRecord, rate_hz: float) -> RigRecord:
     except ValueError:   # no small fraction: the windowed sinc at the output times
         up = down = None
     if up is not None:
+        from scipy import signal   # here: 0.4-0.6 s of import that on-rate records skip
         probes = signal.resample_poly(record.probes_m, up, down, axis=0, padtype='line')
         force = signal.resample_poly(record.amb_force_n, up, down, axis=0, padtype='line')
         n_out = probes.shape[0]

@@ -42,7 +42,6 @@ import dataclasses
 
 import numba
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
@@ -58,6 +57,7 @@ SNAP = 1e-9  # interpolation weights this close to 0 or 1 are taken as 0 or 1 [-
 
 def _match(old: np.ndarray, new: np.ndarray) -> np.ndarray:
     """Reorder `new` (eigenvalues) to follow `old` (least total distance)."""
+    from scipy.optimize import linear_sum_assignment   # scheduled banks only
     rows, cols = linear_sum_assignment(np.abs(old[:, None] - new[None, :]))
     out = np.empty_like(new)
     out[rows] = new[cols]
