@@ -264,3 +264,30 @@ def test_slow_roll_runout_is_the_angle_locked_content():
                       shaft_angle_rad=phi[:5000], shaft_speed_rad_s=np.full(5000, speed))
     with pytest.raises(baselines.BaselineError, match='record 5 s more'):
         change.runout_from_slow_roll(short, 4)
+
+
+@pytest.mark.parametrize('speed_hz', [27.0, 27.027, 27.3, 26.5])
+def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, speed_hz):
+    """
+    Probes = runout only, at speeds inside the gate: y of every window is the runout.
+
+    Closed form: runout is a pure probe-signal term, so the bank's 2X..4X mapped back at the
+    window's speed are the injected vectors R_k (1e-6 of |R_k|; measured 2e-8..3e-7). The map
+    of the design speed alone misses by 1.4 % at 27.027 Hz and 29 % at 26.5 Hz. Not the 1X:
+    the bank removes the response to the modelled unbalance, a known input.
+    """
+    _rig, _mon, _model, offline, _matched = setup
+    rng = np.random.default_rng(1)
+    runout = 1e-6 * rng.random((4, 6)) * np.exp(2j * np.pi * rng.random((4, 6)))
+    omega = 2 * np.pi * speed_hz
+    n = int(6.0 * FS)
+    t = np.arange(n) / FS
+    phi = omega * t
+    probes = np.real(np.exp(1j * np.outer(phi, np.arange(1, 5))) @ runout)
+    rec = RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
+                    shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, omega))
+    windows = offline.windows(rec)
+    assert len(windows) >= 3
+    y = offline.probe_coefficients(windows)                                    # (n, 4, 6)
+    err = np.abs(y[:, 1:] - runout[1:]).max(axis=(0, 2)) / np.abs(runout[1:]).max(axis=1)
+    assert np.all(err < 1e-6), err

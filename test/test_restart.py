@@ -177,7 +177,8 @@ def _synthetic_healthy(setup, n, seed=4):
     out = []
     for i in range(n):
         y = y0 + 3e-9 * (rng.standard_normal(y0.shape) + 1j * rng.standard_normal(y0.shape))
-        c = np.einsum('kcp,kp->ck', pmap.gain, y)   # the bank's harmonics of these probes
+        # the bank's harmonics of these probes at the windows' speed (healthy[0]'s)
+        c = np.einsum('kcp,kp->ck', pmap.at(healthy[0].speed_rad_s).gain, y)
         t = float(healthy[0].t_end_s) + i
         out.append(dataclasses.replace(healthy[0], harmonics_x=c, t_start_s=t - 2.0,
                                        t_end_s=t))

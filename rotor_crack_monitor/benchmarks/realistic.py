@@ -87,7 +87,7 @@ def _context():
                     sim_cfg=simulator.load_simulation(),
                     matched=change.matched_localiser(model, offline.bank.designs, monitor,
                                                      offline.window_samples,
-                                                     offline.probe_map.speed_rad_s))
+                                                     offline.design_speed_rad_s))
     return _CTX
 
 

@@ -15,7 +15,14 @@ is what they are compared with:
    (`localise_matched.observer_probe_transfer`). With c >= 2P candidates W_k = pinv(G_k) maps
    the bank's coefficients back to the probe coefficients y_k = W_k C_k (2P,) complex [m],
    the space in which noise, runout and the crack's load are described. For k = 1 the known
-   unbalance input adds a constant, which the baseline absorbs.
+   unbalance input adds a constant, which the baseline absorbs. G_k is evaluated at each
+   window's own measured mean speed (`SpeedProbeMaps`), in learning and in monitoring:
+   runout passes the observers' lightly damped auxiliary oscillator with a transfer that
+   moves fast with the speed, and a map of the design speed alone turned a 1.5 um runout
+   into a change of 1.4 % of it at +0.1 % speed (27.027 Hz for 27 Hz), 15 % at 27.3 Hz
+   (measured, `test_change.py`). The crack predictions of the matched localiser
+   (``glr``, location) stay at the design speed: a crack's load changes little within the
+   speed gate, and a prediction error costs sensitivity, not false alarms.
 2. **Learned baseline** (`learn_baseline`): from healthy windows, per harmonic k = 1..H, the
    mean y_ref,k and the 4P x 4P covariance S_k (12 x 12 on the paper rig) of [Re y_k; Im y_k]
    window to window (noise, 1/f, drift and jitter as measured; no assumption of circular or
@@ -151,6 +158,57 @@ class BankProbeMap:
             raise ValueError(f'indicators hold {c.shape[1]} harmonics, {self.n_harmonics} '
                              'needed')
         return np.einsum('kpc,ck->kp', self.whitening, c)
+
+
+class SpeedProbeMaps:
+    """
+    The probe map of each window at its own measured mean speed (module docstring, item 1).
+
+    `BankProbeMap` of the bank as it runs at the window's speed (`bank.designs_at`: its own
+    designs, or a scheduled bank's blended ones), cached on a grid of relative step
+    `resolution` of the design speed: a window's map is evaluated at the grid speed nearest
+    its own, at most resolution / 2 away. Decision (measured on the paper rig):
+    W_k(Omega (1 + r)) G_k(Omega) departs from the identity by 23 r, so the default 1e-7
+    passes the runout to within 1.2e-6 of itself, where the design speed's map alone gave a
+    crack at element 25 at +0.1 % (27.027 Hz against 27 Hz). One map costs about 4 ms
+    (31 candidates, 4 harmonics); at most `max_cached` are kept.
+
+    :param bank: ObserverBank or ScheduledObserverBank (`designs`, `designs_at`).
+    :param n_harmonics: H, harmonics 1X..HX mapped [-].
+    :param resolution: relative speed step of the cache [-].
+    """
+
+    max_cached = 4096
+
+    def __init__(self, bank, n_harmonics: int = 4, resolution: float = 1e-7):
+        """Keep the bank; maps are computed on demand."""
+        self.bank = bank
+        self.n_harmonics = int(n_harmonics)
+        designs = list(bank.designs)
+        self.n_probes = n_design_probes(designs[0]) if designs else 0
+        self.design_speed_rad_s = float(designs[0].model.speed_rad_s) if designs else 0.0
+        self.step_rad_s = float(resolution) * abs(self.design_speed_rad_s)
+        if not self.step_rad_s > 0.0:
+            raise ValueError(f'need a design speed and a resolution > 0, got '
+                             f'{self.design_speed_rad_s} rad/s, {resolution}')
+        self._cache = {}
+        self.at(self.design_speed_rad_s)   # refuses a bank of too few candidates now
+
+    def at(self, speed_rad_s: float) -> BankProbeMap:
+        """Return the `BankProbeMap` at the grid speed nearest `speed_rad_s` [rad/s]."""
+        key = int(round(float(speed_rad_s) / self.step_rad_s))
+        pmap = self._cache.get(key)
+        if pmap is None:
+            if len(self._cache) >= self.max_cached:   # a long run at ever new speeds
+                self._cache.clear()
+            w = key * self.step_rad_s
+            pmap = self._cache[key] = BankProbeMap(self.bank.designs_at(w), w,
+                                                   self.n_harmonics)
+        return pmap
+
+    def probe_coefficients(self, ind: Indicators) -> np.ndarray:
+        """Return y (H, 2P) complex [m] of one window, mapped at its mean speed."""
+        return self.at(ind.speed_rad_s).probe_coefficients(ind)
 
 
 def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float = 20.0):

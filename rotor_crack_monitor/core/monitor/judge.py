@@ -177,7 +177,7 @@ class Judge:
     def __init__(self, model, bank, monitor, rig, window_samples: int, baseline=None,
                  learn_s: float = 0.0, save_path=None, danger_windows: int = None,
                  speed_tolerance: float = None, matched=None):
-        """Build the probe map; the detectors are built at the first judged window's speed."""
+        """Build the probe maps (each window at its speed); the detectors at the first's."""
         if baseline is not None and learn_s > 0:
             raise ValueError('give a baseline or learn one (learn_baseline_s > 0), not both')
         self.model, self.bank, self.monitor, self.rig = model, bank, monitor, rig
@@ -188,8 +188,7 @@ class Judge:
                                   else danger_windows)
         self.probe_map = None   # only a baseline needs the probe coefficients (>= 6 candidates)
         if baseline is not None or learn_s > 0:
-            self.probe_map = change.BankProbeMap(bank.designs, self.design_speed_rad_s,
-                                                 monitor.indicators.n_harmonics)
+            self.probe_map = change.SpeedProbeMaps(bank, monitor.indicators.n_harmonics)
         self.learn_s = float(learn_s)
         self.learns_online = learn_s > 0   # the baseline is learned here (state keeps it)
         self.save_path = save_path

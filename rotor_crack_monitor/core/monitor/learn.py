@@ -201,8 +201,9 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
                                          offline.window_samples)
         warnings += noise_free_warning('the passes', noise, monitor, 'pass-to-pass')
         return Calibration(base, transient_summary(base), warnings)
-    # a constant-speed baseline maps every window at the design speed: its windows must lie
-    # within judge.speed_tolerance of it, whether or not the observers have a speed range
+    # a constant-speed baseline's observers and noise are those of the design speed: its
+    # windows must lie within judge.speed_tolerance of it, whether or not the observers
+    # have a speed range (each window is mapped to the probes at its own speed)
     gate = SpeedGate(dataclasses.replace(monitor, schedule=ScheduleSettings()), design)
     ys = []
     for name, windows in zip(names, runs):

@@ -22,7 +22,7 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
-from rotor_crack_monitor.core.monitor.change import BankProbeMap
+from rotor_crack_monitor.core.monitor.change import SpeedProbeMaps
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.judge import Judge
@@ -66,16 +66,16 @@ class OfflineMonitor:
 
     Attributes: ``bank`` (ObserverBank; a ScheduledObserverBank when ``monitor.schedule``
     has a speed range), ``monitor`` (MonitorConfig), ``window_samples`` [-],
-    ``sample_period_s`` [s], ``probe_map`` (BankProbeMap at the design speed; None for a bank
-    of fewer candidates than the 2P probes of its P probe pairs, which it cannot be mapped
-    back to).
+    ``sample_period_s`` [s], ``probe_map`` (`change.SpeedProbeMaps`: each window mapped at its
+    own mean speed; None for a bank of fewer candidates than the 2P probes of its P probe
+    pairs, which it cannot be mapped back to).
     """
 
     bank: ObserverBank
     monitor: object
     window_samples: int
     sample_period_s: float
-    probe_map: BankProbeMap
+    probe_map: SpeedProbeMaps
     model: object = None
 
     @classmethod
@@ -86,8 +86,7 @@ class OfflineMonitor:
         window = int(round(monitor.indicators.window_s / dt))
         pmap = None
         if len(bank.designs) >= bank.model.config.n_probes:
-            pmap = BankProbeMap(bank.designs, float(bank.designs[0].model.speed_rad_s),
-                                monitor.indicators.n_harmonics)
+            pmap = SpeedProbeMaps(bank, monitor.indicators.n_harmonics)
         return cls(bank, monitor, window, dt, pmap, model)
 
     @property
@@ -147,7 +146,7 @@ class OfflineMonitor:
         return self.run(record, progress).windows
 
     def probe_coefficients(self, windows) -> np.ndarray:
-        """Return y (n, H, 2P) complex [m] of windows (`Indicators`; `change.BankProbeMap`)."""
+        """Return y (n, H, 2P) complex [m] of windows (`Indicators`), each at its speed."""
         if self.probe_map is None:
             n_probes = self.bank.model.config.n_probes
             raise ValueError(f'a baseline of {n_probes} probes needs >= {n_probes} candidates, '

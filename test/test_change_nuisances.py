@@ -1,0 +1,95 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+A baseline against the probe nuisances of a real machine, on the simulated rig.
+
+- **Speed**: each window is mapped to the probes at its own speed (`change.SpeedProbeMaps`).
+  Runout and white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and
+  26.5 Hz are not detected (the design speed's map raised ERROR at 27.3 Hz, statistic
+  2e2..4e2 against 49, located at element 23); with the `typical` nuisances a healthy record
+  at 27.027 Hz (+0.1 %) is not detected.
+
+Baselines of 60 s of 1 s windows (2 independent windows per covariance dimension: the
+thresholds are wider than the default 240 s gives; the path is the same).
+"""
+
+import dataclasses
+
+import pytest
+
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import learn
+from rotor_crack_monitor.core.monitor import offline as offline_mod
+from rotor_crack_monitor.core.monitor.settings import load_monitor
+from rotor_crack_monitor.core.rig import nuisances
+from rotor_crack_monitor.core.rig import simulator
+
+pytestmark = pytest.mark.slow
+
+CALIBRATION_S, TEST_S = 60.0, 10.0
+MACHINE_SEED = 5
+
+
+def _monitor(**change):
+    mon = load_monitor()
+    return dataclasses.replace(
+        mon, indicators=dataclasses.replace(mon.indicators, window_s=1.0, hop_s=1.0),
+        change=dataclasses.replace(mon.change, min_windows_per_dimension=2.0,
+                                   monte_carlo_draws=4000, **change))
+
+
+def _runout_and_white_noise(seed):
+    """Return the `typical` runout and white probe noise only (no 1/f, no rotor nuisance)."""
+    typ = nuisances.preset('typical')
+    return dataclasses.replace(
+        nuisances.PRESETS['none'], runout=typ.runout, seed=seed, machine_seed=MACHINE_SEED,
+        noise=dataclasses.replace(typ.noise, pink_corner_hz=0.0))
+
+
+def _typical(seed):
+    return dataclasses.replace(nuisances.preset('typical'), seed=seed,
+                               machine_seed=MACHINE_SEED)
+
+
+def _run(nz, duration_s, speed_hz=None, crack=None):
+    """Return a record of the simulated rig (healthy unless `crack`: (element, depth))."""
+    cfg = simulator.load_simulation()
+    spec = None if crack is None else simulator.CrackSpec(element=crack[0], depth=crack[1])
+    sim = simulator.RigSimulator(load_rig(), spec, cfg.amb, cfg.settings, speed_hz,
+                                 nuisances=nz)
+    return sim.advance(int(duration_s * cfg.settings.sample_rate_hz))
+
+
+def _baseline(nz, mon):
+    return learn.learn_from_records([_run(nz, CALIBRATION_S)], mon, load_rig()).baseline
+
+
+@pytest.fixture(scope='module')
+def runout_baseline():
+    mon = _monitor()
+    return mon, _baseline(_runout_and_white_noise(1), mon)
+
+
+@pytest.fixture(scope='module')
+def typical_baseline():
+    mon = _monitor()
+    return mon, _baseline(_typical(1), mon)
+
+
+def _analyze(rec, mon, base):
+    return offline_mod.analyze_record(rec, mon, load_rig(), base)
+
+
+@pytest.mark.parametrize('speed_hz', [27.3, 26.5])
+def test_runout_at_another_speed_is_not_a_change(runout_baseline, speed_hz):
+    mon, base = runout_baseline
+    out = _analyze(_run(_runout_and_white_noise(2), TEST_S, speed_hz), mon, base)
+    assert out.verdict.judged_windows >= 8
+    assert not out.detected, [w.statistic for w in out.verdict.windows]
+
+
+def test_typical_healthy_at_plus_0_1_percent_is_not_a_change(typical_baseline):
+    mon, base = typical_baseline
+    out = _analyze(_run(_typical(2), TEST_S, 27.027), mon, base)
+    assert out.verdict.judged_windows >= 8
+    assert not out.detected, [w.statistic for w in out.verdict.windows]
