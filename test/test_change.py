@@ -21,10 +21,13 @@ import json
 
 import numpy as np
 import pytest
+import scipy.linalg
 import scipy.stats
 
 from rotor_crack_monitor.core.model.assembly import build_model
+from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import FormatUpgradeWarning
+from rotor_crack_monitor.core.model.config import from_dict
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
@@ -291,3 +294,105 @@ def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, speed
     y = offline.probe_coefficients(windows)                                    # (n, 4, 6)
     err = np.abs(y[:, 1:] - runout[1:]).max(axis=(0, 2)) / np.abs(runout[1:]).max(axis=1)
     assert np.all(err < 1e-6), err
+
+
+GAIN = ('probe_gain',)
+
+
+def _gain_settings(setup, **kw):
+    return dataclasses.replace(setup[1].change, nuisances=GAIN, **kw)
+
+
+def _runout_like_mean(rng):
+    """Return a reference (4, 6) complex [m] of um-scale runout, as on a real machine."""
+    return 1e-6 * (0.5 + rng.random((4, 6))) * np.exp(2j * np.pi * rng.random((4, 6)))
+
+
+def test_probe_gain_statistics_are_invariant_to_any_gains(setup):
+    """(a) y + diag(g) y_ref at every harmonic: glr and hotelling unchanged (1e-9)."""
+    rng = np.random.default_rng(11)
+    factors = rng.standard_normal((4, P, P)) * 1e-8 + np.eye(P) * 3e-8
+    mean = _runout_like_mean(rng)
+    settings = _gain_settings(setup, monte_carlo_draws=2000)
+    base = _learn(_gaussian_windows(130, factors, rng, mean), setup, settings)
+    on = change.ChangeMonitor(base, setup[4], (2, 3, 4), settings)
+    off = change.ChangeMonitor(base, setup[4], (2, 3, 4), setup[1].change)
+    for y in _gaussian_windows(5, factors, rng, mean):
+        g = rng.uniform(-0.05, 0.05, 6)
+        moved = y + g * base.reference
+        a, b = on.statistics(y), on.statistics(moved)
+        for name in ('glr', 'hotelling'):
+            assert b[name] == pytest.approx(a[name], rel=1e-9)
+        np.testing.assert_allclose(b['glr_elements'], a['glr_elements'], rtol=1e-9)
+        # without the nuisance the same gains are a change (the test can fail)
+        assert off.statistics(moved)['hotelling'] > 1.5 * off.statistics(y)['hotelling']
+
+
+def test_probe_gain_thresholds_are_chi_square_of_the_projected_dimension(setup):
+    """
+    (b) Exact covariance, n = 1e6: hotelling ~ chi2(36 - 6), one element's glr ~ chi2(rank PA).
+
+    36 = 4P x 3 harmonics (2X..4X), 6 = 2P gains; rank(P A) by numpy.linalg.matrix_rank of
+    the stacked block-diagonal prediction projected orthogonally to the gain columns.
+    """
+    n, alpha = 10 ** 6, 1e-2
+    rng = np.random.default_rng(5)
+    ref = (0.5 + rng.random((4, 6))) * np.exp(2j * np.pi * rng.random((4, 6)))
+    eye = np.stack([np.eye(P)] * 4)
+    settings = _gain_settings(setup, monte_carlo_draws=50000, seed=2)
+    thr = change.null_thresholds(n, alpha, setup[4], (2, 3, 4), eye, settings, ('hotelling',),
+                                 reference=ref)
+    assert thr['hotelling'] == pytest.approx(scipy.stats.chi2.isf(alpha, 3 * P - 6), rel=0.02)
+    matched = setup[4]
+    e = 15   # element 16
+    one = type('One', (), {'orders': matched.orders, 'probe_predictions': {
+        k: matched.probe_predictions[k][[e]] for k in matched.orders}})()
+    blocks = [change._real_operator(matched.probe_predictions[k][e]) for k in matched.orders]
+    a = scipy.linalg.block_diag(*blocks)                                       # (24, 2u b)
+    cols = np.concatenate(list(change.gain_columns(ref, matched.orders)))      # (24, 6)
+    proj = np.eye(a.shape[0]) - cols @ np.linalg.pinv(cols)
+    dof = np.linalg.matrix_rank(proj @ a)
+    assert dof == a.shape[1]   # the gains do not hide a crack load direction here
+    thr = change.null_thresholds(n, alpha, one, (2, 3, 4), eye, settings, ('glr',),
+                                 reference=ref)
+    assert thr['glr'] == pytest.approx(scipy.stats.chi2.isf(alpha, dof), rel=0.03)
+
+
+def test_estimated_probe_gains_are_the_applied_ones(setup):
+    """
+    (c) y = diag(1 + g) y_true + noise: the estimate's error over its standard error is N(0, 1).
+
+    300 windows: every |error| / se < 5, the mean of error / se within 0.25 of 0 and its
+    standard deviation within 15 % of 1 (the standard errors are right, not only the mean).
+    """
+    rng = np.random.default_rng(12)
+    factors = rng.standard_normal((4, P, P)) * 1e-8 + np.eye(P) * 3e-8
+    mean = _runout_like_mean(rng)
+    settings = _gain_settings(setup, monte_carlo_draws=2000)
+    base = _learn(_gaussian_windows(400, factors, rng, mean), setup, settings)
+    cm = change.ChangeMonitor(base, setup[4], (2, 3, 4), settings)
+    g = np.array([0.03, -0.02, 0.05, 0.0, 0.01, -0.04])
+    noise = _gaussian_windows(300, factors, rng)
+    z = np.array([(st['probe_gain'] - g) / st['probe_gain_se'] for st in
+                  (cm.statistics((1 + g) * mean + e) for e in noise)])         # (300, 6)
+    assert np.abs(z).max() < 5
+    assert np.abs(z.mean(axis=0)).max() < 0.25
+    np.testing.assert_allclose(z.std(axis=0), 1.0, rtol=0.15)
+    exact = cm.statistics((1 + g) * base.reference)
+    np.testing.assert_allclose(exact['probe_gain'], g, atol=1e-12)
+
+
+def test_probe_gain_setting_names_and_fingerprint(setup, tmp_path):
+    """Unknown or repeated names are refused; a baseline learned without it is not used."""
+    with pytest.raises(ConfigError, match=r"nuisances\[0\]: unknown 'probe_gian' \(known: "
+                                          'probe_gain'):
+        from_dict(type(setup[1].change), {'nuisances': ['probe_gian']})
+    with pytest.raises(ConfigError, match='listed twice'):
+        dataclasses.replace(setup[1].change, nuisances=GAIN * 2)
+    rng = np.random.default_rng(2)
+    base = _learn(_gaussian_windows(130, np.stack([np.eye(P) * 1e-8] * 4), rng), setup)
+    path = base.save(tmp_path / 'b.json')
+    rig, mon = setup[0], setup[1]
+    with_gain = dataclasses.replace(mon, change=_gain_settings(setup))
+    with pytest.raises(baselines.BaselineError, match='change.nuisances'):
+        baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, with_gain))

@@ -62,6 +62,32 @@ is what they are compared with:
    located from 0.25, 10 and 20 from 0.23, none confident wrong. A crack grows over days, so
    10 s of lag costs nothing; a restart or gap forgets the windows (`reset_evidence`).
    Detection stays per window, so the alarm-rate derivation is unchanged.
+6. **Nuisance parameters** (``change.nuisances``; default none). ``probe_gain``: a probe
+   system's sensitivity drifts with temperature (API 670 allows +-5 %), and it scales
+   everything the probe reads, the reference's runout included: with um of runout in the
+   reference, all gains +0.5 % "located" a crack at element 13, +3 % gave a statistic of
+   1089 against 38 (measured before this item). Model: y_k = diag(1 + g) y_ref,k + crack
+   + noise, g (2P,) [-] unknown, the same at every harmonic. With the columns
+   N (`gain_columns`: probe j's reference coefficient at each harmonic a statistic uses,
+   stacked over them in the whitened coordinates) every statistic is that of the change's
+   component orthogonal to N (GLR with nuisance parameters, the matched subspace detector
+   with an interference subspace, Scharf & Friedlander, IEEE Trans. SP 42(8) 1994):
+   ``hotelling`` = |P z|^2 and ``glr`` = max_e z' P A_e (A_e' P A_e)^-1 A_e' P z, P the
+   projector orthogonal to N, A_e element e's block-diagonal prediction over 2X and 3X
+   (`_glr_from`). The harmonics are coupled by the one g, so the glr is no longer a sum
+   over them. ``t1x`` is unchanged. Decision: the 1X does not estimate g (nor is it
+   projected): the 1X moves with unbalance drift and thermal bow, a free 1X change would
+   then pose as a gain, and its runout-to-noise ratio carries no more gain information
+   than 2X..4X, whose content is runout and the constant 2X. A crack load that lies in
+   the span of N is not seen: the price is 2P of the 4P x 3 dimensions of ``hotelling``
+   and whatever of the crack's 2X/3X pattern looks like a gain (docs/baseline.md,
+   measured). The statistics are invariant to g, so their null with the nuisance is the
+   projected statistics' null at g = 0: the thresholds are the same Monte Carlo with the
+   projection (N whitened with the learned covariance like the predictions; the error of
+   the estimated reference in N, noise / sqrt(n) against um of runout, is neglected).
+   `ChangeMonitor.statistics` always reports the least-squares g over the detector's
+   harmonics (2X..4X) and its standard errors (``probe_gain``, ``probe_gain_se``).
+   Constant-speed baselines only (a transient baseline ignores it).
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -278,17 +304,76 @@ def _wishart_null(n_independent: int, draws: int, rng, blocks: int, dim: int):
     return s_inv, new - mean
 
 
-def _glr_from(s_inv, d, a):
+def gain_columns(reference: np.ndarray, orders) -> np.ndarray:
+    """
+    Nuisance columns N (b, 4P, 2P) [m] of the probe gains at the harmonic `orders` (b,).
+
+    Column j of block b is the real form of e_j y_ref,k, k = orders[b]: probe j's reference
+    coefficient at that harmonic, zero at the other probes (d y_k / d g_j of
+    y_k = diag(1 + g) y_ref,k). `reference` (H, 2P) complex [m].
+    """
+    ref = np.asarray(reference)[[int(k) - 1 for k in orders]]             # (b, 2P)
+    cols = ref[:, :, None] * np.eye(ref.shape[1])                          # (b, 2P, 2P)
+    return np.concatenate([cols.real, cols.imag], axis=-2)
+
+
+def _nuisance_fit(s_inv, d, n):
+    """
+    Return the nuisance subspace's Gram terms in the metric S^-1, summed over the blocks.
+
+    s_inv (..., b, 4P, 4P), d (..., b, 4P), n (b, 4P, q); returns S^-1 N (..., b, 4P, q),
+    N' S^-1 N (..., q, q) and N' S^-1 d (..., q). The least-squares nuisance is
+    solve(N' S^-1 N, N' S^-1 d), its covariance inv(N' S^-1 N).
+    """
+    sn = s_inv @ n
+    nn = np.einsum('bik,...bij->...kj', n, sn)
+    nd = np.einsum('...bik,...bi->...k', sn, d)
+    return sn, nn, nd
+
+
+def _projected_quadratic(s_inv, d, n=None):
+    """
+    Sum over blocks of d' S^-1 d, less its part in the span of N when N is given.
+
+    s_inv (..., b, 4P, 4P), d (..., b, 4P), n (b, 4P, q) or None; returns (...,) [-]:
+    |P z|^2 with z = S^-1/2 d and P the projector orthogonal to the whitened N.
+    """
+    quad = np.einsum('...bi,...bij,...bj->...', d, s_inv, d)
+    if n is None:
+        return quad
+    _sn, nn, nd = _nuisance_fit(s_inv, d, n)
+    return quad - np.sum(nd * np.linalg.solve(nn, nd[..., None])[..., 0], axis=-1)
+
+
+def _glr_from(s_inv, d, a, n=None):
     """
     GLR per element: sum over blocks of d' S^-1 A (A' S^-1 A)^-1 A' S^-1 d.
 
     s_inv (..., b, 4P, 4P), d (..., b, 4P), a (b, n_el, 4P, 2u); returns (..., n_el).
+    With nuisance columns n (b, 4P, q) the blocks are stacked (A block-diagonal) and
+    d and A are first projected orthogonally to N in the metric S^-1:
+    z' P A (A' P A)^-1 A' P z in whitened coordinates, by the Schur complement
+    A' S^-1 A - A' S^-1 N (N' S^-1 N)^-1 N' S^-1 A.
     """
     sa = s_inv[..., None, :, :] @ a                                  # S^-1 A (..., b, e, 4P, 2u)
     m = np.swapaxes(a, -1, -2) @ sa                                  # A' S^-1 A
     g = (np.swapaxes(sa, -1, -2) @ d[..., None, :, None])[..., 0]   # A' S^-1 d (..., b, e, 2u)
-    f = np.linalg.solve(m, g[..., None])[..., 0]
-    return np.sum(g * f, axis=(-3, -1))
+    if n is None:
+        f = np.linalg.solve(m, g[..., None])[..., 0]
+        return np.sum(g * f, axis=(-3, -1))
+    nb, ne, r = a.shape[0], a.shape[1], a.shape[-1]
+    sn, nn, nd = _nuisance_fit(s_inv, d, n)
+    c = np.swapaxes(a, -1, -2) @ sn[..., None, :, :]                 # A' S^-1 N (..., b, e, 2u, q)
+    lead = c.shape[:-4]
+    c = np.moveaxis(c, -4, -3).reshape(lead + (ne, nb * r, n.shape[-1]))   # (..., e, b 2u, q)
+    g = np.moveaxis(g, -3, -2).reshape(lead + (ne, nb * r))
+    full = np.zeros(lead + (ne, nb * r, nb * r))
+    for b in range(nb):
+        full[..., b * r:(b + 1) * r, b * r:(b + 1) * r] = m[..., b, :, :, :]
+    full -= c @ np.linalg.solve(nn[..., None, :, :], np.swapaxes(c, -1, -2))
+    g = g - (c @ np.linalg.solve(nn, nd[..., None])[..., None, :, :])[..., 0]
+    f = np.linalg.solve(full, g[..., None])[..., 0]
+    return np.sum(g * f, axis=-1)
 
 
 class ChangeMonitor:
@@ -317,7 +402,14 @@ class ChangeMonitor:
                                 'needed')
         self.n_probes = check_bank_probes(baseline.n_probes, matched)
         self.elements = matched.elements
+        self.nuisances = tuple(self.settings.nuisances)
         self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 4P, 4P)
+        # probe-gain columns of the reference (b, 4P, 2P): the estimate's, the statistics'
+        self._gain_det = gain_columns(baseline.reference, self.detector_orders)
+        gain = 'probe_gain' in self.nuisances
+        self._nuisance_det = self._gain_det if gain else None
+        self._nuisance_glr = gain_columns(baseline.reference, self.glr_orders) if gain \
+            else None
         # real forms of the predicted probe responses, (b, n_el, 4P, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
@@ -332,14 +424,24 @@ class ChangeMonitor:
         return np.asarray(y) - self.baseline.reference
 
     def statistics(self, y: np.ndarray) -> dict:
-        """Return {'glr', 'hotelling', 't1x'} [-] and 'glr_elements' (n_el,) of one window."""
+        """
+        Return the statistics of one window (module docstring, items 3 and 6).
+
+        {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], and the least-squares
+        probe gains 'probe_gain' (2P,) [-] (g of y_k = diag(1 + g) y_ref,k over the
+        detector's harmonics, whether or not the statistics are made invariant to it) with
+        their standard errors 'probe_gain_se' (2P,) [-].
+        """
         d = real_form(self.change(y))                                          # (H, 4P)
-        quad = np.einsum('ki,kij,kj->k', d, self._cov_inv, d)
+        det = [k - 1 for k in self.detector_orders]
         idx = [k - 1 for k in self.glr_orders]
-        glr = _glr_from(self._cov_inv[idx], d[idx], self._a)
+        glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
+        hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
+        _sn, nn, nd = _nuisance_fit(self._cov_inv[det], d[det], self._gain_det)
+        gain_cov = np.linalg.inv(nn)
         return {'glr': float(glr.max()), 'glr_elements': glr,
-                'hotelling': float(sum(quad[k - 1] for k in self.detector_orders)),
-                't1x': float(quad[0])}
+                'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
+                'probe_gain': gain_cov @ nd, 'probe_gain_se': np.sqrt(np.diag(gain_cov))}
 
     def detect(self, y: np.ndarray):
         """Return (detected, statistics dict) of one window."""
@@ -390,41 +492,52 @@ class ChangeMonitor:
 
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
                     detector_harmonics, covariance: np.ndarray, settings: ChangeSettings,
-                    statistics=STATISTICS):
+                    statistics=STATISTICS, reference: np.ndarray = None):
     """
     Thresholds {statistic: value} [-] at `false_alarm_rate` under the Gaussian null.
 
     Monte Carlo with the estimation error of a baseline learned from `n_independent`
     windows (module docstring, item 4). The glr geometry is the predictions whitened with
     `covariance` (H, 4P, 4P), the learned one (the statistic is invariant to the true one).
-    Only the names in `statistics` are computed.
+    With ``settings.nuisances`` the statistics are the projected ones (item 6), the
+    nuisance columns of `reference` (H, 2P) complex [m] whitened alike; they are invariant
+    to the nuisance, so their null at any nuisance is this one at none. Only the names in
+    `statistics` are computed.
     """
     rng = np.random.default_rng(settings.seed)
     draws = int(settings.monte_carlo_draws)
     det = tuple(int(k) for k in detector_harmonics)
     glr_orders = tuple(int(k) for k in matched.orders)
+    gain = 'probe_gain' in settings.nuisances
+    if gain and reference is None:
+        raise ValueError('the probe_gain nuisance needs the reference (H, 2P) of the baseline')
+
+    def whitened(orders, columns):
+        # (b, ..., 4P, r) in the coordinates where the learned covariance is the identity
+        return np.stack([np.linalg.solve(np.linalg.cholesky(covariance[k - 1]), c)
+                         for k, c in zip(orders, columns)])
+
     out = {}
     dim = int(covariance.shape[-1])   # 4P: [Re y; Im y] of one harmonic
     # hotelling and t1x: whitened by their own estimated covariance
     s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1, dim)
     quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
-    out['hotelling'] = float(np.quantile(quad[:, :len(det)].sum(axis=1),
-                                         1.0 - false_alarm_rate))
+    n_det = whitened(det, gain_columns(reference, det)) if gain else None
+    hotelling = _projected_quadratic(s_inv[:, :len(det)], d[:, :len(det)], n_det)
+    out['hotelling'] = float(np.quantile(hotelling, 1.0 - false_alarm_rate))
     out['t1x'] = float(np.quantile(quad[:, -1], 1.0 - false_alarm_rate))
     if 'glr' not in statistics:
         return out
-    # glr: predictions in the coordinates where the learned covariance is the identity
-    a = []
-    for k in glr_orders:
-        lower = np.linalg.cholesky(covariance[k - 1])
-        a.append(np.linalg.solve(lower, _real_operator(matched.probe_predictions[k])))
-    a = np.stack(a)                                                        # (b, n_el, 4P, 2u)
+    # glr: predictions (and nuisance columns) whitened with the learned covariance
+    a = whitened(glr_orders, [_real_operator(matched.probe_predictions[k])
+                              for k in glr_orders])                        # (b, n_el, 4P, 2u)
+    n_glr = whitened(glr_orders, gain_columns(reference, glr_orders)) if gain else None
     glr = np.empty(draws)
     chunk = 2000
     for i in range(0, draws, chunk):
         s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders),
                                  dim)
-        glr[i:i + chunk] = _glr_from(s_inv, d, a).max(axis=-1)
+        glr[i:i + chunk] = _glr_from(s_inv, d, a, n_glr).max(axis=-1)
     out['glr'] = float(np.quantile(glr, 1.0 - false_alarm_rate))
     return out
 
@@ -471,7 +584,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                             f'(covariance condition number {np.max(cond):.3g}): a probe is '
                             'constant or missing, or the record is noise-free')
     thresholds = null_thresholds(n_indep, false_alarm_rate, matched, detector_harmonics,
-                                 cov, settings)
+                                 cov, settings, reference=reference)
     base = LearnedBaseline(
         reference=reference, covariance=cov, n_windows=int(n), n_independent=n_indep,
         record_s=float(record), speed_rad_s=float(speed_rad_s),

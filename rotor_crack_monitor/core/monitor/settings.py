@@ -22,6 +22,8 @@ from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 
+NUISANCES = ('probe_gain',)   # nuisance parameters of the change statistics (change.py)
+
 
 @dataclass(frozen=True)
 class ChangeSettings:
@@ -40,13 +42,24 @@ class ChangeSettings:
     evidence_windows: int = field(default=10, metadata=config_mod._spec(
         1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
                       'window alone; 10 = 10 s at the default 1 s hop)'))
+    nuisances: tuple[str, ...] = field(default=(), metadata={
+        'doc': 'nuisance parameters the change statistics are made invariant to: '
+               "'probe_gain' (one unknown gain per probe, the same at every harmonic: "
+               'temperature drift of the probe systems, docs/baseline.md); empty: none'})
 
     def __post_init__(self):
-        """Check the ranges and the statistic name."""
+        """Check the ranges, the statistic name and the nuisance names."""
         config_mod.check_fields(self)
         if self.alarm_statistic not in ('glr', 'hotelling'):
             raise config_mod.ConfigError(
                 f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
+        object.__setattr__(self, 'nuisances', tuple(self.nuisances))
+        for i, name in enumerate(self.nuisances):
+            if name not in NUISANCES:
+                raise config_mod.ConfigError(
+                    f'nuisances[{i}]: unknown {name!r} (known: {", ".join(NUISANCES)})')
+            if name in self.nuisances[:i]:
+                raise config_mod.ConfigError(f'nuisances[{i}]: {name!r} is listed twice')
 
 
 @dataclass(frozen=True)
