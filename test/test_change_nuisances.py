@@ -9,14 +9,25 @@ A baseline against the probe nuisances of a real machine, on the simulated rig.
   2e2..4e2 against 49, located at element 23); with the `typical` nuisances a healthy record
   at 27.027 Hz (+0.1 %) is not detected.
 
-Baselines of 60 s of 1 s windows (2 independent windows per covariance dimension: the
-thresholds are wider than the default 240 s gives; the path is the same).
+- **Probe gains** (``change.nuisances: [probe_gain]``), `typical` nuisances (runout in the
+  reference), a baseline at nominal gains: a healthy record with every probe gain +3 % and
+  one with probe y1 (the largest runout) +5 % (the record's probe signals scaled) give no
+  detected window with the nuisance; without it, +3 % is detected in most windows and
+  +5 % on y1 raises ERROR (the test can fail). A 0.4 crack at element 16 is still
+  detected and located at 16 with it.
+
+Baselines of 60 s of 1 s windows for the speed (2 independent windows per covariance
+dimension: the thresholds are wider than the default 240 s gives; the path is the same) and
+240 s of 4 s windows every 2 s for the gains (60 independent windows; the 4 s windows halve
+the noise of 2 s ones, so a gain change stands out of it as on a quieter machine).
 """
 
 import dataclasses
 
+import numpy as np
 import pytest
 
+from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor import learn
 from rotor_crack_monitor.core.monitor import offline as offline_mod
@@ -30,10 +41,10 @@ CALIBRATION_S, TEST_S = 60.0, 10.0
 MACHINE_SEED = 5
 
 
-def _monitor(**change):
+def _monitor(window_s=1.0, hop_s=1.0, **change):
     mon = load_monitor()
     return dataclasses.replace(
-        mon, indicators=dataclasses.replace(mon.indicators, window_s=1.0, hop_s=1.0),
+        mon, indicators=dataclasses.replace(mon.indicators, window_s=window_s, hop_s=hop_s),
         change=dataclasses.replace(mon.change, min_windows_per_dimension=2.0,
                                    monte_carlo_draws=4000, **change))
 
@@ -93,3 +104,55 @@ def test_typical_healthy_at_plus_0_1_percent_is_not_a_change(typical_baseline):
     out = _analyze(_run(_typical(2), TEST_S, 27.027), mon, base)
     assert out.verdict.judged_windows >= 8
     assert not out.detected, [w.statistic for w in out.verdict.windows]
+
+
+GAINS = ('probe_gain',)
+
+
+@pytest.fixture(scope='module')
+def gain_baselines():
+    """{nuisances: (monitor, baseline)} learned from one 240 s record at nominal gains."""
+    rig = load_rig()
+    runs = None
+    out = {}
+    for names in ((), GAINS):
+        mon = _monitor(4.0, 2.0, nuisances=names)
+        offline = offline_mod.OfflineMonitor.build(build_model(rig), mon)
+        if runs is None:   # the same windows for both (the nuisances do not change them)
+            runs = [offline.windows(_run(_typical(1), 240.0))]
+        out[names] = mon, learn.learn_from_windows(runs, offline, mon, rig,
+                                                   ['healthy']).baseline
+    return out
+
+
+def _scaled(rec, gains):
+    """Return `rec` with probe p's whole signal scaled by gains[p] [-] (its sensitivity)."""
+    return dataclasses.replace(rec, probes_m=rec.probes_m * np.asarray(gains))
+
+
+@pytest.fixture(scope='module')
+def healthy_18s():
+    return _run(_typical(2), 18.0)
+
+
+@pytest.mark.parametrize('case', ['all +3 %', 'y1 +5 %'])
+def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, healthy_18s,
+                                                              case):
+    gains = np.full(6, 1.03) if case == 'all +3 %' else 1.0 + 0.05 * (np.arange(6) == 0)
+    rec = _scaled(healthy_18s, gains)
+    mon, base = gain_baselines[GAINS]
+    out = _analyze(rec, mon, base)
+    assert out.verdict.judged_windows >= 6
+    assert out.verdict.detected_windows == 0, [w.statistic for w in out.verdict.windows]
+    mon, base = gain_baselines[()]
+    out = _analyze(rec, mon, base)
+    if case == 'all +3 %':
+        assert out.verdict.detected_windows > out.verdict.judged_windows / 2
+    else:
+        assert out.detected
+
+
+def test_a_crack_is_still_detected_and_located_with_the_gain_nuisance(gain_baselines):
+    mon, base = gain_baselines[GAINS]
+    out = _analyze(_run(_typical(3), 18.0, crack=(16, 0.4)), mon, base)
+    assert out.detected and out.verdict.located_element == 16
