@@ -422,6 +422,10 @@ ROWS = (
         'analyze', f.sample(HEALTHY), '--config', f.file('unknown.yaml', _monitor_yaml(
             lambda t: t.replace('n_modes: 6', 'n_mode: 6', 1)))],
         'unknown key monitor.observer.n_mode'),
+    Row('config', 'monitor YAML, an unknown nuisance parameter', lambda f: [
+        'analyze', f.sample(HEALTHY), '--config', f.file('nuisance.yaml', _monitor_yaml(
+            lambda t: t.replace('nuisances: []', 'nuisances: [probe_gian]', 1)))],
+        "monitor.change.nuisances[0]: unknown 'probe_gian' (known: probe_gain)"),
     Row('config', 'monitor YAML that is not UTF-8', lambda f: [
         'analyze', f.sample(HEALTHY), '--config', f.file('latin1.yaml', b'monitor: \xe9\n')],
         'is not UTF-8 text'),

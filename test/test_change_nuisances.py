@@ -5,16 +5,18 @@ A baseline against the probe nuisances of a real machine, on the simulated rig.
 
 - **Speed**: each window is mapped to the probes at its own speed (`change.SpeedProbeMaps`).
   Runout and white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and
-  26.5 Hz are not detected (the design speed's map raised ERROR at 27.3 Hz, statistic
-  2e2..4e2 against 49, located at element 23); with the `typical` nuisances a healthy record
-  at 27.027 Hz (+0.1 %) is not detected.
+  26.5 Hz are not detected (the design speed's map raised ERROR at both, glr 2e2..4e2 and
+  0.9e3..1.2e3 against 51, located at elements 23 and 24); with the `typical` nuisances a
+  healthy record at 27.027 Hz (+0.1 %) is not detected (nor was it with the design speed's
+  map in this record: glr 12-23 against 49).
 
 - **Probe gains** (``change.nuisances: [probe_gain]``), `typical` nuisances (runout in the
   reference), a baseline at nominal gains: a healthy record with every probe gain +3 % and
   one with probe y1 (the largest runout) +5 % (the record's probe signals scaled) give no
   detected window with the nuisance; without it, +3 % is detected in most windows and
   +5 % on y1 raises ERROR (the test can fail). A 0.4 crack at element 16 is still
-  detected and located at 16 with it.
+  detected and located at 16 with it. The estimated gains of ``analyze --json`` are the
+  applied ones within 4 standard errors, and its ``changes`` name y1 alone.
 
 Baselines of 60 s of 1 s windows for the speed (2 independent windows per covariance
 dimension: the thresholds are wider than the default 240 s gives; the path is the same) and
@@ -144,6 +146,14 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
     out = _analyze(rec, mon, base)
     assert out.verdict.judged_windows >= 6
     assert out.verdict.detected_windows == 0, [w.statistic for w in out.verdict.windows]
+    # the reported window's estimated gains: the applied ones within 4 standard errors
+    summary = out.to_dict()['baseline']
+    gain, se = np.array(summary['probe_gain']), np.array(summary['probe_gain_se'])
+    assert np.all(np.abs(gain - (gains - 1.0)) < 4 * se), (gain, se)
+    if case == 'y1 +5 %':   # y1 (|2X| 1.3 um) is the only gain far beyond its error
+        assert len(summary['changes']) == 1 and summary['changes'][0].startswith(
+            'probe y1 gain +'), summary['changes']
+        assert float(summary['changes'][0].split()[3]) == pytest.approx(5.0, abs=0.5)
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)
     if case == 'all +3 %':

@@ -112,6 +112,7 @@ from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
 from rotor_crack_monitor.core.monitor.baseline import real_form
 from rotor_crack_monitor.core.monitor.baseline import required_windows
 from rotor_crack_monitor.core.monitor.baseline import STATISTICS
+from rotor_crack_monitor.core.monitor.health import channel_names
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
@@ -121,6 +122,7 @@ from rotor_crack_monitor.core.monitor.location import Location
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
+GAIN_CHANGE_SE = 4.0   # a probe gain this many standard errors from 1 is reported [-]
 
 
 def effective_windows(n: int, window_s: float, hop_s: float) -> float:
@@ -488,6 +490,20 @@ class ChangeMonitor:
         """Take the changes d (H, 2P) complex [m] of `evidence` back (a resumed state)."""
         self._history = [np.asarray(d, complex) for d in changes][
             -self.settings.evidence_windows:]
+
+
+def gain_changes(gain, se, limit: float = GAIN_CHANGE_SE) -> list:
+    """
+    Return the probe gains beyond `limit` standard errors as text: 'probe y3 gain +3.1 %'.
+
+    :param gain, se: ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] of
+        `ChangeMonitor.statistics`; the probes are named as the rig's probe channels
+        (y1..y2P, `health.channel_names`).
+    """
+    gain, se = np.asarray(gain, float), np.asarray(se, float)
+    names = channel_names(gain.size, 0)[:gain.size]
+    return [f'probe {name} gain {100.0 * g:+.1f} %' for name, g, s in zip(names, gain, se)
+            if abs(g) > limit * s]
 
 
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,

@@ -354,7 +354,8 @@ class Judge:
             loc = self._change.locate(y, detected)
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
-                {k: stats[k] for k in keys + ('glr_elements',) if k in stats})
+                {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se')
+                 if k in stats})
 
     # -- restart ----------------------------------------------------------------------------
     def state(self) -> dict:

@@ -20,6 +20,7 @@ import numpy as np
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.change import SpeedProbeMaps
@@ -356,7 +357,13 @@ def channel_warnings(channels, n_windows: int) -> list:
 
 
 def baseline_summary(baseline, reported, monitor) -> dict:
-    """Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics)."""
+    """
+    Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics).
+
+    A constant-speed baseline's also carries the reported window's estimated probe gains
+    ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] and ``changes``: the gains
+    beyond `change.GAIN_CHANGE_SE` standard errors as text ('probe y3 gain +3.1 %').
+    """
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
     stats = {} if reported is None else reported.statistics
@@ -370,4 +377,8 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         out['speed_range_hz'] = list(baseline.speed_range_hz)
     else:
         out['learned_from_s'] = baseline.record_s
+        gain, se = stats.get('probe_gain'), stats.get('probe_gain_se')
+        out['probe_gain'] = None if gain is None else np.asarray(gain, float).tolist()
+        out['probe_gain_se'] = None if se is None else np.asarray(se, float).tolist()
+        out['changes'] = [] if gain is None else change.gain_changes(gain, se)
     return out
