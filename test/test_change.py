@@ -396,3 +396,19 @@ def test_probe_gain_setting_names_and_fingerprint(setup, tmp_path):
     with_gain = dataclasses.replace(mon, change=_gain_settings(setup))
     with pytest.raises(baselines.BaselineError, match='change.nuisances'):
         baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, with_gain))
+
+
+def test_probe_gain_needs_a_reference_at_every_probe(setup):
+    """A probe with no 2X..4X in the reference: its gain cannot be estimated, said clearly."""
+    rng = np.random.default_rng(3)
+    factors = np.stack([np.eye(P) * 1e-8] * 4)
+    base = _learn(_gaussian_windows(130, factors, rng, _runout_like_mean(rng)), setup)
+    reference = base.reference.copy()
+    reference[1:, 2] = 0.0   # probe y3: no 2X..4X at all
+    base = dataclasses.replace(base, reference=reference)
+    with pytest.raises(baselines.BaselineError, match='no 2X..4X at some probe'):
+        change.ChangeMonitor(base, setup[4], (2, 3, 4), _gain_settings(setup))
+    # without the nuisance the statistics stand; the gains are not estimated
+    st = change.ChangeMonitor(base, setup[4], (2, 3, 4), setup[1].change).statistics(
+        base.reference)
+    assert st['glr'] == 0.0 and np.isnan(st['probe_gain']).all()

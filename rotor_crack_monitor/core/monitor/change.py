@@ -123,6 +123,9 @@ from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
 GAIN_CHANGE_SE = 4.0   # a probe gain this many standard errors from 1 is reported [-]
+GAIN_CONDITION_MAX = 1e12   # condition number of N' S^-1 N beyond which g is not estimable
+NO_GAIN_MESSAGE = ('the baseline holds no 2X..4X at some probe: its gain cannot be estimated '
+                   '(change.nuisances: probe_gain); is a probe constant or missing?')
 
 
 def effective_windows(n: int, window_s: float, hop_s: float) -> float:
@@ -409,6 +412,15 @@ class ChangeMonitor:
         # probe-gain columns of the reference (b, 4P, 2P): the estimate's, the statistics'
         self._gain_det = gain_columns(baseline.reference, self.detector_orders)
         gain = 'probe_gain' in self.nuisances
+        det = [k - 1 for k in self.detector_orders]
+        _sn, nn, _nd = _nuisance_fit(self._cov_inv[det], np.zeros((len(det), 2 * self.n_probes)),
+                                     self._gain_det)
+        if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
+            if gain:
+                raise BaselineError(NO_GAIN_MESSAGE)
+            self._gain_cov = np.full(nn.shape, np.nan)
+        else:
+            self._gain_cov = np.linalg.inv(nn)                             # (2P, 2P) [-]
         self._nuisance_det = self._gain_det if gain else None
         self._nuisance_glr = gain_columns(baseline.reference, self.glr_orders) if gain \
             else None
@@ -439,11 +451,11 @@ class ChangeMonitor:
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
         hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
-        _sn, nn, nd = _nuisance_fit(self._cov_inv[det], d[det], self._gain_det)
-        gain_cov = np.linalg.inv(nn)
+        nd = np.einsum('bik,bij,bj->k', self._gain_det, self._cov_inv[det], d[det])
         return {'glr': float(glr.max()), 'glr_elements': glr,
                 'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
-                'probe_gain': gain_cov @ nd, 'probe_gain_se': np.sqrt(np.diag(gain_cov))}
+                'probe_gain': self._gain_cov @ nd,
+                'probe_gain_se': np.sqrt(np.diag(self._gain_cov))}
 
     def detect(self, y: np.ndarray):
         """Return (detected, statistics dict) of one window."""
@@ -539,6 +551,8 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
     s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1, dim)
     quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
     n_det = whitened(det, gain_columns(reference, det)) if gain else None
+    if gain and np.linalg.cond(np.einsum('bik,bij->kj', n_det, n_det)) > GAIN_CONDITION_MAX:
+        raise BaselineError(NO_GAIN_MESSAGE)
     hotelling = _projected_quadratic(s_inv[:, :len(det)], d[:, :len(det)], n_det)
     out['hotelling'] = float(np.quantile(hotelling, 1.0 - false_alarm_rate))
     out['t1x'] = float(np.quantile(quad[:, -1], 1.0 - false_alarm_rate))
