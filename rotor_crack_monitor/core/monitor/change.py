@@ -15,7 +15,14 @@ is what they are compared with:
    (`localise_matched.observer_probe_transfer`). With c >= 2P candidates W_k = pinv(G_k) maps
    the bank's coefficients back to the probe coefficients y_k = W_k C_k (2P,) complex [m],
    the space in which noise, runout and the crack's load are described. For k = 1 the known
-   unbalance input adds a constant, which the baseline absorbs.
+   unbalance input adds a constant, which the baseline absorbs. G_k is evaluated at each
+   window's own measured mean speed (`SpeedProbeMaps`), in learning and in monitoring:
+   runout passes the observers' lightly damped auxiliary oscillator with a transfer that
+   moves fast with the speed, and a map of the design speed alone turned a 1.5 um runout
+   into a change of 1.4 % of it at +0.1 % speed (27.027 Hz for 27 Hz), 15 % at 27.3 Hz
+   (measured, `test_change.py`). The crack predictions of the matched localiser
+   (``glr``, location) stay at the design speed: a crack's load changes little within the
+   speed gate, and a prediction error costs sensitivity, not false alarms.
 2. **Learned baseline** (`learn_baseline`): from healthy windows, per harmonic k = 1..H, the
    mean y_ref,k and the 4P x 4P covariance S_k (12 x 12 on the paper rig) of [Re y_k; Im y_k]
    window to window (noise, 1/f, drift and jitter as measured; no assumption of circular or
@@ -55,6 +62,32 @@ is what they are compared with:
    located from 0.25, 10 and 20 from 0.23, none confident wrong. A crack grows over days, so
    10 s of lag costs nothing; a restart or gap forgets the windows (`reset_evidence`).
    Detection stays per window, so the alarm-rate derivation is unchanged.
+6. **Nuisance parameters** (``change.nuisances``; default none). ``probe_gain``: a probe
+   system's sensitivity drifts with temperature (API 670 allows +-5 %), and it scales
+   everything the probe reads, the reference's runout included: with um of runout in the
+   reference, all gains +0.5 % "located" a crack at element 13, +3 % gave a statistic of
+   1089 against 38 (measured before this item). Model: y_k = diag(1 + g) y_ref,k + crack
+   + noise, g (2P,) [-] unknown, the same at every harmonic. With the columns
+   N (`gain_columns`: probe j's reference coefficient at each harmonic a statistic uses,
+   stacked over them in the whitened coordinates) every statistic is that of the change's
+   component orthogonal to N (GLR with nuisance parameters, the matched subspace detector
+   with an interference subspace, Scharf & Friedlander, IEEE Trans. SP 42(8) 1994):
+   ``hotelling`` = |P z|^2 and ``glr`` = max_e z' P A_e (A_e' P A_e)^-1 A_e' P z, P the
+   projector orthogonal to N, A_e element e's block-diagonal prediction over 2X and 3X
+   (`_glr_from`). The harmonics are coupled by the one g, so the glr is no longer a sum
+   over them. ``t1x`` is unchanged. Decision: the 1X does not estimate g (nor is it
+   projected): the 1X moves with unbalance drift and thermal bow, a free 1X change would
+   then pose as a gain, and its runout-to-noise ratio carries no more gain information
+   than 2X..4X, whose content is runout and the constant 2X. A crack load that lies in
+   the span of N is not seen: the price is 2P of the 4P x 3 dimensions of ``hotelling``
+   and whatever of the crack's 2X/3X pattern looks like a gain (docs/baseline.md,
+   measured). The statistics are invariant to g, so their null with the nuisance is the
+   projected statistics' null at g = 0: the thresholds are the same Monte Carlo with the
+   projection (N whitened with the learned covariance like the predictions; the error of
+   the estimated reference in N, noise / sqrt(n) against um of runout, is neglected).
+   `ChangeMonitor.statistics` always reports the least-squares g over the detector's
+   harmonics (2X..4X) and its standard errors (``probe_gain``, ``probe_gain_se``).
+   Constant-speed baselines only (a transient baseline ignores it).
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -78,6 +111,7 @@ from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
 from rotor_crack_monitor.core.monitor.baseline import real_form
 from rotor_crack_monitor.core.monitor.baseline import required_windows
 from rotor_crack_monitor.core.monitor.baseline import STATISTICS
+from rotor_crack_monitor.core.monitor.health import channel_names
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
@@ -87,6 +121,10 @@ from rotor_crack_monitor.core.monitor.location import Location
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
+GAIN_CHANGE_SE = 4.0   # a probe gain this many standard errors from 1 is reported [-]
+GAIN_CONDITION_MAX = 1e12   # condition number of N' S^-1 N beyond which g is not estimable
+NO_GAIN_MESSAGE = ('the baseline holds no 2X..4X at some probe: its gain cannot be estimated '
+                   '(change.nuisances: probe_gain); is a probe constant or missing?')
 
 
 def effective_windows(n: int, window_s: float, hop_s: float) -> float:
@@ -150,6 +188,57 @@ class BankProbeMap:
             raise ValueError(f'indicators hold {c.shape[1]} harmonics, {self.n_harmonics} '
                              'needed')
         return np.einsum('kpc,ck->kp', self.whitening, c)
+
+
+class SpeedProbeMaps:
+    """
+    The probe map of each window at its own measured mean speed (module docstring, item 1).
+
+    `BankProbeMap` of the bank as it runs at the window's speed (`bank.designs_at`: its own
+    designs, or a scheduled bank's blended ones), cached on a grid of relative step
+    `resolution` of the design speed: a window's map is evaluated at the grid speed nearest
+    its own, at most resolution / 2 away. Decision (measured on the paper rig):
+    W_k(Omega (1 + r)) G_k(Omega) departs from the identity by 23 r, so the default 1e-7
+    passes the runout to within 1.2e-6 of itself, where the design speed's map alone gave a
+    crack at element 25 at +0.1 % (27.027 Hz against 27 Hz). One map costs about 4 ms
+    (31 candidates, 4 harmonics); at most `max_cached` are kept.
+
+    :param bank: ObserverBank or ScheduledObserverBank (`designs`, `designs_at`).
+    :param n_harmonics: H, harmonics 1X..HX mapped [-].
+    :param resolution: relative speed step of the cache [-].
+    """
+
+    max_cached = 4096
+
+    def __init__(self, bank, n_harmonics: int = 4, resolution: float = 1e-7):
+        """Keep the bank; maps are computed on demand."""
+        self.bank = bank
+        self.n_harmonics = int(n_harmonics)
+        designs = list(bank.designs)
+        self.n_probes = n_design_probes(designs[0]) if designs else 0
+        self.design_speed_rad_s = float(designs[0].model.speed_rad_s) if designs else 0.0
+        self.step_rad_s = float(resolution) * abs(self.design_speed_rad_s)
+        if not self.step_rad_s > 0.0:
+            raise ValueError(f'need a design speed and a resolution > 0, got '
+                             f'{self.design_speed_rad_s} rad/s, {resolution}')
+        self._cache = {}
+        self.at(self.design_speed_rad_s)   # refuses a bank of too few candidates now
+
+    def at(self, speed_rad_s: float) -> BankProbeMap:
+        """Return the `BankProbeMap` at the grid speed nearest `speed_rad_s` [rad/s]."""
+        key = int(round(float(speed_rad_s) / self.step_rad_s))
+        pmap = self._cache.get(key)
+        if pmap is None:
+            if len(self._cache) >= self.max_cached:   # a long run at ever new speeds
+                self._cache.clear()
+            w = key * self.step_rad_s
+            pmap = self._cache[key] = BankProbeMap(self.bank.designs_at(w), w,
+                                                   self.n_harmonics)
+        return pmap
+
+    def probe_coefficients(self, ind: Indicators) -> np.ndarray:
+        """Return y (H, 2P) complex [m] of one window, mapped at its mean speed."""
+        return self.at(ind.speed_rad_s).probe_coefficients(ind)
 
 
 def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float = 20.0):
@@ -220,17 +309,76 @@ def _wishart_null(n_independent: int, draws: int, rng, blocks: int, dim: int):
     return s_inv, new - mean
 
 
-def _glr_from(s_inv, d, a):
+def gain_columns(reference: np.ndarray, orders) -> np.ndarray:
+    """
+    Nuisance columns N (b, 4P, 2P) [m] of the probe gains at the harmonic `orders` (b,).
+
+    Column j of block b is the real form of e_j y_ref,k, k = orders[b]: probe j's reference
+    coefficient at that harmonic, zero at the other probes (d y_k / d g_j of
+    y_k = diag(1 + g) y_ref,k). `reference` (H, 2P) complex [m].
+    """
+    ref = np.asarray(reference)[[int(k) - 1 for k in orders]]             # (b, 2P)
+    cols = ref[:, :, None] * np.eye(ref.shape[1])                          # (b, 2P, 2P)
+    return np.concatenate([cols.real, cols.imag], axis=-2)
+
+
+def _nuisance_fit(s_inv, d, n):
+    """
+    Return the nuisance subspace's Gram terms in the metric S^-1, summed over the blocks.
+
+    s_inv (..., b, 4P, 4P), d (..., b, 4P), n (b, 4P, q); returns S^-1 N (..., b, 4P, q),
+    N' S^-1 N (..., q, q) and N' S^-1 d (..., q). The least-squares nuisance is
+    solve(N' S^-1 N, N' S^-1 d), its covariance inv(N' S^-1 N).
+    """
+    sn = s_inv @ n
+    nn = np.einsum('bik,...bij->...kj', n, sn)
+    nd = np.einsum('...bik,...bi->...k', sn, d)
+    return sn, nn, nd
+
+
+def _projected_quadratic(s_inv, d, n=None):
+    """
+    Sum over blocks of d' S^-1 d, less its part in the span of N when N is given.
+
+    s_inv (..., b, 4P, 4P), d (..., b, 4P), n (b, 4P, q) or None; returns (...,) [-]:
+    |P z|^2 with z = S^-1/2 d and P the projector orthogonal to the whitened N.
+    """
+    quad = np.einsum('...bi,...bij,...bj->...', d, s_inv, d)
+    if n is None:
+        return quad
+    _sn, nn, nd = _nuisance_fit(s_inv, d, n)
+    return quad - np.sum(nd * np.linalg.solve(nn, nd[..., None])[..., 0], axis=-1)
+
+
+def _glr_from(s_inv, d, a, n=None):
     """
     GLR per element: sum over blocks of d' S^-1 A (A' S^-1 A)^-1 A' S^-1 d.
 
     s_inv (..., b, 4P, 4P), d (..., b, 4P), a (b, n_el, 4P, 2u); returns (..., n_el).
+    With nuisance columns n (b, 4P, q) the blocks are stacked (A block-diagonal) and
+    d and A are first projected orthogonally to N in the metric S^-1:
+    z' P A (A' P A)^-1 A' P z in whitened coordinates, by the Schur complement
+    A' S^-1 A - A' S^-1 N (N' S^-1 N)^-1 N' S^-1 A.
     """
     sa = s_inv[..., None, :, :] @ a                                  # S^-1 A (..., b, e, 4P, 2u)
     m = np.swapaxes(a, -1, -2) @ sa                                  # A' S^-1 A
     g = (np.swapaxes(sa, -1, -2) @ d[..., None, :, None])[..., 0]   # A' S^-1 d (..., b, e, 2u)
-    f = np.linalg.solve(m, g[..., None])[..., 0]
-    return np.sum(g * f, axis=(-3, -1))
+    if n is None:
+        f = np.linalg.solve(m, g[..., None])[..., 0]
+        return np.sum(g * f, axis=(-3, -1))
+    nb, ne, r = a.shape[0], a.shape[1], a.shape[-1]
+    sn, nn, nd = _nuisance_fit(s_inv, d, n)
+    c = np.swapaxes(a, -1, -2) @ sn[..., None, :, :]                 # A' S^-1 N (..., b, e, 2u, q)
+    lead = c.shape[:-4]
+    c = np.moveaxis(c, -4, -3).reshape(lead + (ne, nb * r, n.shape[-1]))   # (..., e, b 2u, q)
+    g = np.moveaxis(g, -3, -2).reshape(lead + (ne, nb * r))
+    full = np.zeros(lead + (ne, nb * r, nb * r))
+    for b in range(nb):
+        full[..., b * r:(b + 1) * r, b * r:(b + 1) * r] = m[..., b, :, :, :]
+    full -= c @ np.linalg.solve(nn[..., None, :, :], np.swapaxes(c, -1, -2))
+    g = g - (c @ np.linalg.solve(nn, nd[..., None])[..., None, :, :])[..., 0]
+    f = np.linalg.solve(full, g[..., None])[..., 0]
+    return np.sum(g * f, axis=-1)
 
 
 class ChangeMonitor:
@@ -259,7 +407,23 @@ class ChangeMonitor:
                                 'needed')
         self.n_probes = check_bank_probes(baseline.n_probes, matched)
         self.elements = matched.elements
+        self.nuisances = tuple(self.settings.nuisances)
         self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 4P, 4P)
+        # probe-gain columns of the reference (b, 4P, 2P): the estimate's, the statistics'
+        self._gain_det = gain_columns(baseline.reference, self.detector_orders)
+        gain = 'probe_gain' in self.nuisances
+        det = [k - 1 for k in self.detector_orders]
+        _sn, nn, _nd = _nuisance_fit(self._cov_inv[det], np.zeros((len(det), 2 * self.n_probes)),
+                                     self._gain_det)
+        if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
+            if gain:
+                raise BaselineError(NO_GAIN_MESSAGE)
+            self._gain_cov = np.full(nn.shape, np.nan)
+        else:
+            self._gain_cov = np.linalg.inv(nn)                             # (2P, 2P) [-]
+        self._nuisance_det = self._gain_det if gain else None
+        self._nuisance_glr = gain_columns(baseline.reference, self.glr_orders) if gain \
+            else None
         # real forms of the predicted probe responses, (b, n_el, 4P, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
@@ -274,14 +438,24 @@ class ChangeMonitor:
         return np.asarray(y) - self.baseline.reference
 
     def statistics(self, y: np.ndarray) -> dict:
-        """Return {'glr', 'hotelling', 't1x'} [-] and 'glr_elements' (n_el,) of one window."""
+        """
+        Return the statistics of one window (module docstring, items 3 and 6).
+
+        {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], and the least-squares
+        probe gains 'probe_gain' (2P,) [-] (g of y_k = diag(1 + g) y_ref,k over the
+        detector's harmonics, whether or not the statistics are made invariant to it) with
+        their standard errors 'probe_gain_se' (2P,) [-].
+        """
         d = real_form(self.change(y))                                          # (H, 4P)
-        quad = np.einsum('ki,kij,kj->k', d, self._cov_inv, d)
+        det = [k - 1 for k in self.detector_orders]
         idx = [k - 1 for k in self.glr_orders]
-        glr = _glr_from(self._cov_inv[idx], d[idx], self._a)
+        glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
+        hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
+        nd = np.einsum('bik,bij,bj->k', self._gain_det, self._cov_inv[det], d[det])
         return {'glr': float(glr.max()), 'glr_elements': glr,
-                'hotelling': float(sum(quad[k - 1] for k in self.detector_orders)),
-                't1x': float(quad[0])}
+                'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
+                'probe_gain': self._gain_cov @ nd,
+                'probe_gain_se': np.sqrt(np.diag(self._gain_cov))}
 
     def detect(self, y: np.ndarray):
         """Return (detected, statistics dict) of one window."""
@@ -330,43 +504,70 @@ class ChangeMonitor:
             -self.settings.evidence_windows:]
 
 
+def gain_changes(gain, se, limit: float = GAIN_CHANGE_SE) -> list:
+    """
+    Return the probe gains beyond `limit` standard errors as text: 'probe y3 gain +3.1 %'.
+
+    :param gain, se: ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] of
+        `ChangeMonitor.statistics`; the probes are named as the rig's probe channels
+        (y1..y2P, `health.channel_names`).
+    """
+    gain, se = np.asarray(gain, float), np.asarray(se, float)
+    names = channel_names(gain.size, 0)[:gain.size]
+    return [f'probe {name} gain {100.0 * g:+.1f} %' for name, g, s in zip(names, gain, se)
+            if abs(g) > limit * s]
+
+
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
                     detector_harmonics, covariance: np.ndarray, settings: ChangeSettings,
-                    statistics=STATISTICS):
+                    statistics=STATISTICS, reference: np.ndarray = None):
     """
     Thresholds {statistic: value} [-] at `false_alarm_rate` under the Gaussian null.
 
     Monte Carlo with the estimation error of a baseline learned from `n_independent`
     windows (module docstring, item 4). The glr geometry is the predictions whitened with
     `covariance` (H, 4P, 4P), the learned one (the statistic is invariant to the true one).
-    Only the names in `statistics` are computed.
+    With ``settings.nuisances`` the statistics are the projected ones (item 6), the
+    nuisance columns of `reference` (H, 2P) complex [m] whitened alike; they are invariant
+    to the nuisance, so their null at any nuisance is this one at none. Only the names in
+    `statistics` are computed.
     """
     rng = np.random.default_rng(settings.seed)
     draws = int(settings.monte_carlo_draws)
     det = tuple(int(k) for k in detector_harmonics)
     glr_orders = tuple(int(k) for k in matched.orders)
+    gain = 'probe_gain' in settings.nuisances
+    if gain and reference is None:
+        raise ValueError('the probe_gain nuisance needs the reference (H, 2P) of the baseline')
+
+    def whitened(orders, columns):
+        # (b, ..., 4P, r) in the coordinates where the learned covariance is the identity
+        return np.stack([np.linalg.solve(np.linalg.cholesky(covariance[k - 1]), c)
+                         for k, c in zip(orders, columns)])
+
     out = {}
     dim = int(covariance.shape[-1])   # 4P: [Re y; Im y] of one harmonic
     # hotelling and t1x: whitened by their own estimated covariance
     s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1, dim)
     quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
-    out['hotelling'] = float(np.quantile(quad[:, :len(det)].sum(axis=1),
-                                         1.0 - false_alarm_rate))
+    n_det = whitened(det, gain_columns(reference, det)) if gain else None
+    if gain and np.linalg.cond(np.einsum('bik,bij->kj', n_det, n_det)) > GAIN_CONDITION_MAX:
+        raise BaselineError(NO_GAIN_MESSAGE)
+    hotelling = _projected_quadratic(s_inv[:, :len(det)], d[:, :len(det)], n_det)
+    out['hotelling'] = float(np.quantile(hotelling, 1.0 - false_alarm_rate))
     out['t1x'] = float(np.quantile(quad[:, -1], 1.0 - false_alarm_rate))
     if 'glr' not in statistics:
         return out
-    # glr: predictions in the coordinates where the learned covariance is the identity
-    a = []
-    for k in glr_orders:
-        lower = np.linalg.cholesky(covariance[k - 1])
-        a.append(np.linalg.solve(lower, _real_operator(matched.probe_predictions[k])))
-    a = np.stack(a)                                                        # (b, n_el, 4P, 2u)
+    # glr: predictions (and nuisance columns) whitened with the learned covariance
+    a = whitened(glr_orders, [_real_operator(matched.probe_predictions[k])
+                              for k in glr_orders])                        # (b, n_el, 4P, 2u)
+    n_glr = whitened(glr_orders, gain_columns(reference, glr_orders)) if gain else None
     glr = np.empty(draws)
     chunk = 2000
     for i in range(0, draws, chunk):
         s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders),
                                  dim)
-        glr[i:i + chunk] = _glr_from(s_inv, d, a).max(axis=-1)
+        glr[i:i + chunk] = _glr_from(s_inv, d, a, n_glr).max(axis=-1)
     out['glr'] = float(np.quantile(glr, 1.0 - false_alarm_rate))
     return out
 
@@ -413,7 +614,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                             f'(covariance condition number {np.max(cond):.3g}): a probe is '
                             'constant or missing, or the record is noise-free')
     thresholds = null_thresholds(n_indep, false_alarm_rate, matched, detector_harmonics,
-                                 cov, settings)
+                                 cov, settings, reference=reference)
     base = LearnedBaseline(
         reference=reference, covariance=cov, n_windows=int(n), n_independent=n_indep,
         record_s=float(record), speed_rad_s=float(speed_rad_s),

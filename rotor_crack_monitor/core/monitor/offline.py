@@ -20,9 +20,10 @@ import numpy as np
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import baseline as baselines
+from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
-from rotor_crack_monitor.core.monitor.change import BankProbeMap
+from rotor_crack_monitor.core.monitor.change import SpeedProbeMaps
 from rotor_crack_monitor.core.monitor.indicators import IndicatorAccumulator
 from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.judge import Judge
@@ -66,16 +67,16 @@ class OfflineMonitor:
 
     Attributes: ``bank`` (ObserverBank; a ScheduledObserverBank when ``monitor.schedule``
     has a speed range), ``monitor`` (MonitorConfig), ``window_samples`` [-],
-    ``sample_period_s`` [s], ``probe_map`` (BankProbeMap at the design speed; None for a bank
-    of fewer candidates than the 2P probes of its P probe pairs, which it cannot be mapped
-    back to).
+    ``sample_period_s`` [s], ``probe_map`` (`change.SpeedProbeMaps`: each window mapped at its
+    own mean speed; None for a bank of fewer candidates than the 2P probes of its P probe
+    pairs, which it cannot be mapped back to).
     """
 
     bank: ObserverBank
     monitor: object
     window_samples: int
     sample_period_s: float
-    probe_map: BankProbeMap
+    probe_map: SpeedProbeMaps
     model: object = None
 
     @classmethod
@@ -86,8 +87,7 @@ class OfflineMonitor:
         window = int(round(monitor.indicators.window_s / dt))
         pmap = None
         if len(bank.designs) >= bank.model.config.n_probes:
-            pmap = BankProbeMap(bank.designs, float(bank.designs[0].model.speed_rad_s),
-                                monitor.indicators.n_harmonics)
+            pmap = SpeedProbeMaps(bank, monitor.indicators.n_harmonics)
         return cls(bank, monitor, window, dt, pmap, model)
 
     @property
@@ -147,7 +147,7 @@ class OfflineMonitor:
         return self.run(record, progress).windows
 
     def probe_coefficients(self, windows) -> np.ndarray:
-        """Return y (n, H, 2P) complex [m] of windows (`Indicators`; `change.BankProbeMap`)."""
+        """Return y (n, H, 2P) complex [m] of windows (`Indicators`), each at its speed."""
         if self.probe_map is None:
             n_probes = self.bank.model.config.n_probes
             raise ValueError(f'a baseline of {n_probes} probes needs >= {n_probes} candidates, '
@@ -357,7 +357,13 @@ def channel_warnings(channels, n_windows: int) -> list:
 
 
 def baseline_summary(baseline, reported, monitor) -> dict:
-    """Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics)."""
+    """
+    Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics).
+
+    A constant-speed baseline's also carries the reported window's estimated probe gains
+    ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] and ``changes``: the gains
+    beyond `change.GAIN_CHANGE_SE` standard errors as text ('probe y3 gain +3.1 %').
+    """
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
     stats = {} if reported is None else reported.statistics
@@ -371,4 +377,8 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         out['speed_range_hz'] = list(baseline.speed_range_hz)
     else:
         out['learned_from_s'] = baseline.record_s
+        gain, se = stats.get('probe_gain'), stats.get('probe_gain_se')
+        out['probe_gain'] = None if gain is None else np.asarray(gain, float).tolist()
+        out['probe_gain_se'] = None if se is None else np.asarray(se, float).tolist()
+        out['changes'] = [] if gain is None else change.gain_changes(gain, se)
     return out
