@@ -70,8 +70,10 @@ class Job:
 _CTX = {}
 
 
-def _context():
-    """Per process: rig, monitor, model, the offline bank and the matched localiser."""
+def _context(config=None):
+    """Per process: rig, monitor (`config`: its YAML, None: the default), model, bank, ..."""
+    if _CTX.get('config', config) != config:
+        _CTX.clear()
     if not _CTX:
         from rotor_crack_monitor.core.model.assembly import build_model
         from rotor_crack_monitor.core.model.config import load_rig
@@ -80,10 +82,10 @@ def _context():
         from rotor_crack_monitor.core.monitor.settings import load_monitor
         from rotor_crack_monitor.core.rig import simulator
 
-        rig, monitor = load_rig(), load_monitor()
+        rig, monitor = load_rig(), load_monitor(config)
         model = build_model(rig)
         offline = OfflineMonitor.build(model, monitor)
-        _CTX.update(rig=rig, monitor=monitor, model=model, offline=offline,
+        _CTX.update(config=config, rig=rig, monitor=monitor, model=model, offline=offline,
                     sim_cfg=simulator.load_simulation(),
                     matched=change.matched_localiser(model, offline.bank.designs, monitor,
                                                      offline.window_samples,
@@ -95,7 +97,7 @@ def _simulator(job: Job):
     from rotor_crack_monitor.core.rig import nuisances
     from rotor_crack_monitor.core.rig import simulator
 
-    ctx = _context()
+    ctx = _CTX   # built by run_job with its monitor settings
     nz = dataclasses.replace(nuisances.preset(job.preset), seed=job.run_seed,
                              machine_seed=job.machine_seed)
     growth = None
@@ -110,7 +112,7 @@ def _simulator(job: Job):
 
 def _stream(job: Job, sim):
     """Yield the complete windows (`Indicators`) of the run, the bank running throughout."""
-    ctx = _context()
+    ctx = _CTX   # built by run_job with its monitor settings
     n_total = int(round(job.duration_s * sim.settings.sample_rate_hz))
     chunk = int(round(CHUNK_S * sim.settings.sample_rate_hz))
 
@@ -123,12 +125,12 @@ def _stream(job: Job, sim):
     yield from ctx['offline'].iter_windows(chunks())
 
 
-def run_job(job: Job, baseline_dict=None) -> dict:
-    """Run one job in this process; return its result (JSON-ready)."""
+def run_job(job: Job, baseline_dict=None, config=None) -> dict:
+    """Run one job in this process (`config`: monitor YAML); return its result (JSON-ready)."""
     from rotor_crack_monitor.core.monitor import baseline as baselines
     from rotor_crack_monitor.core.monitor import learn
 
-    ctx = _context()
+    ctx = _context(config)
     start = time.perf_counter()
     sim = _simulator(job)
     offline = ctx['offline']
@@ -213,6 +215,9 @@ def add_arguments(parser):
                         help='seed of the machine (runout, probe gains)')
     parser.add_argument('--workers', type=int, default=2, help='processes (default 2)')
     parser.add_argument('--out', default='bench_out/realistic', help='output directory')
+    parser.add_argument('--config', default=None, metavar='YAML',
+                        help='monitor settings to judge with (default config/monitor.yaml), '
+                             'e.g. one with change.nuisances [probe_gain]')
     parser.add_argument('--resume', action='store_true',
                         help='reuse the jobs an earlier run in --out finished (its jobs.jsonl) '
                              'and run only the others')
@@ -343,17 +348,17 @@ def run(args):
     out.mkdir(parents=True, exist_ok=True)
     presets = [p.strip() for p in args.presets.split(',') if p.strip()]
     positions = [int(p) for p in args.positions.split(',') if p.strip()]
-    alpha = load_monitor().detector.false_alarm_rate
+    alpha = load_monitor(args.config).detector.false_alarm_rate
     started = time.perf_counter()
     done = _finished_jobs(out / 'jobs.jsonl') if args.resume else {}
     log = open(out / 'jobs.jsonl', 'a' if args.resume else 'w')   # kept if the run dies
     with _pool(args.workers) as pool:
-        def submit(job, *extra):
+        def submit(job, baseline=None):
             if job in done:         # --resume: its result, as a completed future
                 fut = concurrent.futures.Future()
                 fut.set_result(done[job])
                 return fut
-            fut = pool.submit(run_job, job, *extra)
+            fut = pool.submit(run_job, job, baseline, args.config)
             fut.add_done_callback(record)
             return fut
 

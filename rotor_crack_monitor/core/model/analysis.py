@@ -317,6 +317,7 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
     `n_forward` forward and `n_backward` backward critical speeds (fewer if a branch never
     crosses below `max_speed_hz`, default 8 times the branch's frequency at standstill).
     """
+    import scipy.optimize   # here, not at start-up (critical speeds only)
     if harmonic <= 0:
         raise ValueError(f'harmonic must be positive, got {harmonic}')
     # speed-dependent bearings and seals are known only over their tables: search there
@@ -342,7 +343,6 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
                 g_hi = g(hi)
             if not g_hi <= 0:
                 break
-            import scipy.optimize   # here, not at start-up (critical speeds only)
             found.append(scipy.optimize.brentq(g, lo, hi, xtol=xtol_hz))
         result[whirl] = np.array(found)
     return CriticalSpeeds(forward_hz=result['forward'], backward_hz=result['backward'])
