@@ -47,6 +47,7 @@ monitor:
     seed: 0                           # threshold Monte Carlo seed
     evidence_windows: 10              # windows averaged for the location [-] (10 s)
     nuisances: []                     # [probe_gain]: statistics invariant to probe gains
+    probe_map_speed: design           # design | window: speed of the bank -> probe map
   schedule:                           # observers over a speed range (docs/speed_observers.md)
     speed_range_hz: []                # [low, high] [Hz], e.g. [12, 35]; [] = off (one design)
     speed_grid_step_hz: 2.5           # largest step between grid speeds [Hz] (docs: 1 Hz no better)

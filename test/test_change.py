@@ -269,17 +269,29 @@ def test_slow_roll_runout_is_the_angle_locked_content():
         change.runout_from_slow_roll(short, 4)
 
 
+@pytest.fixture(scope='module')
+def window_offline(setup):
+    """The offline monitor with ``change.probe_map_speed: window``."""
+    _rig, mon, model, _off, _matched = setup
+    mon = dataclasses.replace(mon, change=dataclasses.replace(mon.change,
+                                                              probe_map_speed='window'))
+    return OfflineMonitor.build(model, mon)
+
+
 @pytest.mark.parametrize('speed_hz', [27.0, 27.027, 27.3, 26.5])
-def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, speed_hz):
+def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, window_offline,
+                                                                     speed_hz):
     """
     Probes = runout only, at speeds inside the gate: y of every window is the runout.
 
     Closed form: runout is a pure probe-signal term, so the bank's 2X..4X mapped back at the
-    window's speed are the injected vectors R_k (1e-6 of |R_k|; measured 2e-8..3e-7). The map
-    of the design speed alone misses by 1.4 % at 27.027 Hz and 29 % at 26.5 Hz. Not the 1X:
-    the bank removes the response to the modelled unbalance, a known input.
+    window's speed (``probe_map_speed: window``) are the injected vectors R_k (1e-6 of |R_k|;
+    measured 2e-8..3e-7). The map of the design speed (the default, `change.SpeedProbeMaps`
+    says why) misses by 1.4 % at 27.027 Hz and 29 % at 26.5 Hz (checked: > 1e-3 off the
+    design speed). Not the 1X: the bank removes the response to the modelled unbalance, a
+    known input.
     """
-    _rig, _mon, _model, offline, _matched = setup
+    design_offline = setup[3]
     rng = np.random.default_rng(1)
     runout = 1e-6 * rng.random((4, 6)) * np.exp(2j * np.pi * rng.random((4, 6)))
     omega = 2 * np.pi * speed_hz
@@ -289,11 +301,16 @@ def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, speed
     probes = np.real(np.exp(1j * np.outer(phi, np.arange(1, 5))) @ runout)
     rec = RigRecord(t_s=t, probes_m=probes, amb_force_n=np.zeros((n, 2)),
                     shaft_angle_rad=phi, shaft_speed_rad_s=np.full(n, omega))
-    windows = offline.windows(rec)
-    assert len(windows) >= 3
-    y = offline.probe_coefficients(windows)                                    # (n, 4, 6)
-    err = np.abs(y[:, 1:] - runout[1:]).max(axis=(0, 2)) / np.abs(runout[1:]).max(axis=1)
-    assert np.all(err < 1e-6), err
+    errors = {}
+    for name, offline in (('window', window_offline), ('design', design_offline)):
+        windows = offline.windows(rec)
+        assert len(windows) >= 3
+        y = offline.probe_coefficients(windows)                                # (n, 4, 6)
+        errors[name] = (np.abs(y[:, 1:] - runout[1:]).max(axis=(0, 2))
+                        / np.abs(runout[1:]).max(axis=1))
+    assert np.all(errors['window'] < 1e-6), errors
+    if speed_hz != 27.0:
+        assert np.max(errors['design']) > 1e-3, errors
 
 
 GAIN = ('probe_gain',)
@@ -396,6 +413,13 @@ def test_probe_gain_setting_names_and_fingerprint(setup, tmp_path):
     with_gain = dataclasses.replace(mon, change=_gain_settings(setup))
     with pytest.raises(baselines.BaselineError, match='change.nuisances'):
         baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, with_gain))
+    with pytest.raises(ConfigError, match=r"probe_map_speed: unknown 'windows' \(known: "
+                                          'design, window'):
+        from_dict(type(mon.change), {'probe_map_speed': 'windows'})
+    window_map = dataclasses.replace(mon, change=dataclasses.replace(
+        mon.change, probe_map_speed='window'))
+    with pytest.raises(baselines.BaselineError, match='change.probe_map_speed'):
+        baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, window_map))
 
 
 def test_probe_gain_needs_a_reference_at_every_probe(setup):

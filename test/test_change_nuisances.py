@@ -3,8 +3,8 @@
 """
 A baseline against the probe nuisances of a real machine, on the simulated rig.
 
-- **Speed**: each window is mapped to the probes at its own speed (`change.SpeedProbeMaps`).
-  Runout and white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and
+- **Speed**: with ``change.probe_map_speed: window`` each window is mapped to the probes at
+  its own speed (`change.SpeedProbeMaps`; not the default, which says why). Runout and white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and
   26.5 Hz are not detected (the design speed's map raised ERROR at both, glr 2e2..4e2 and
   0.9e3..1.2e3 against 51, located at elements 23 and 24); with the `typical` nuisances a
   healthy record at 27.027 Hz (+0.1 %) is not detected (nor was it with the design speed's
@@ -79,13 +79,13 @@ def _baseline(nz, mon):
 
 @pytest.fixture(scope='module')
 def runout_baseline():
-    mon = _monitor()
+    mon = _monitor(probe_map_speed='window')
     return mon, _baseline(_runout_and_white_noise(1), mon)
 
 
 @pytest.fixture(scope='module')
 def typical_baseline():
-    mon = _monitor()
+    mon = _monitor(probe_map_speed='window')
     return mon, _baseline(_typical(1), mon)
 
 
@@ -153,7 +153,9 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
     if case == 'y1 +5 %':   # y1 (|2X| 1.3 um) is the only gain far beyond its error
         assert len(summary['changes']) == 1 and summary['changes'][0].startswith(
             'probe y1 gain +'), summary['changes']
-        assert float(summary['changes'][0].split()[3]) == pytest.approx(5.0, abs=0.5)
+        # the text states the estimate (which is the applied +5 % within 4 standard errors)
+        assert float(summary['changes'][0].split()[3]) == pytest.approx(100.0 * gain[0],
+                                                                         abs=0.051)
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)
     if case == 'all +3 %':

@@ -119,6 +119,7 @@ from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSe
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.location import Location
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
+from rotor_crack_monitor.core.monitor.settings import PROBE_MAP_SPEEDS
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
 GAIN_CHANGE_SE = 4.0   # a probe gain this many standard errors from 1 is reported [-]
@@ -203,15 +204,30 @@ class SpeedProbeMaps:
     crack at element 25 at +0.1 % (27.027 Hz against 27 Hz). One map costs about 4 ms
     (31 candidates, 4 harmonics); at most `max_cached` are kept.
 
+    Which speed is ``change.probe_map_speed``: 'window' as above, or 'design' (the default),
+    every window mapped at the design speed as before this class. Decision, measured with
+    `bench realistic --presets plant` (15 healthy minutes, load moving the speed by +-2 %):
+    'design' 198 windows over the threshold, 6 ERROR alarms, 87 published locations; 'window'
+    488, 11 and 352 (typical preset: 0, 0, 0 with either). The window's map is right for the
+    runout, and so removes the runout's speed-dependent part from the learned scatter; the
+    rotor's own healthy 2X still moves with the speed (asymmetry, misalignment), and against
+    the narrower scatter it stands out more. Until the reference follows the speed (issue 22:
+    the speed nuisance, envelope baselines), 'design' stays the default.
+
     :param bank: ObserverBank or ScheduledObserverBank (`designs`, `designs_at`).
     :param n_harmonics: H, harmonics 1X..HX mapped [-].
     :param resolution: relative speed step of the cache [-].
+    :param speed: 'window' or 'design' (`settings.PROBE_MAP_SPEEDS`).
     """
 
     max_cached = 4096
 
-    def __init__(self, bank, n_harmonics: int = 4, resolution: float = 1e-7):
+    def __init__(self, bank, n_harmonics: int = 4, resolution: float = 1e-7,
+                 speed: str = 'design'):
         """Keep the bank; maps are computed on demand."""
+        if speed not in PROBE_MAP_SPEEDS:
+            raise ValueError(f'speed: {speed!r}, known: {", ".join(PROBE_MAP_SPEEDS)}')
+        self.speed = speed
         self.bank = bank
         self.n_harmonics = int(n_harmonics)
         designs = list(bank.designs)
@@ -226,6 +242,8 @@ class SpeedProbeMaps:
 
     def at(self, speed_rad_s: float) -> BankProbeMap:
         """Return the `BankProbeMap` at the grid speed nearest `speed_rad_s` [rad/s]."""
+        if self.speed == 'design':
+            speed_rad_s = self.design_speed_rad_s
         key = int(round(float(speed_rad_s) / self.step_rad_s))
         pmap = self._cache.get(key)
         if pmap is None:

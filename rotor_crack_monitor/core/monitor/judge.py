@@ -188,7 +188,8 @@ class Judge:
                                   else danger_windows)
         self.probe_map = None   # only a baseline needs the probe coefficients (>= 6 candidates)
         if baseline is not None or learn_s > 0:
-            self.probe_map = change.SpeedProbeMaps(bank, monitor.indicators.n_harmonics)
+            self.probe_map = change.SpeedProbeMaps(bank, monitor.indicators.n_harmonics,
+                                                   speed=monitor.change.probe_map_speed)
         self.learn_s = float(learn_s)
         self.learns_online = learn_s > 0   # the baseline is learned here (state keeps it)
         self.save_path = save_path

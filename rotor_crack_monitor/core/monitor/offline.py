@@ -87,7 +87,8 @@ class OfflineMonitor:
         window = int(round(monitor.indicators.window_s / dt))
         pmap = None
         if len(bank.designs) >= bank.model.config.n_probes:
-            pmap = SpeedProbeMaps(bank, monitor.indicators.n_harmonics)
+            pmap = SpeedProbeMaps(bank, monitor.indicators.n_harmonics,
+                                  speed=monitor.change.probe_map_speed)
         return cls(bank, monitor, window, dt, pmap, model)
 
     @property

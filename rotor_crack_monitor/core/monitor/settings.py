@@ -23,6 +23,7 @@ from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 
 NUISANCES = ('probe_gain',)   # nuisance parameters of the change statistics (change.py)
+PROBE_MAP_SPEEDS = ('design', 'window')   # change.SpeedProbeMaps
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,11 @@ class ChangeSettings:
         'doc': 'nuisance parameters the change statistics are made invariant to: '
                "'probe_gain' (one unknown gain per probe, the same at every harmonic: "
                'temperature drift of the probe systems, docs/baseline.md); empty: none'})
+    probe_map_speed: str = field(default='design', metadata={
+        'doc': "speed the bank's harmonics are mapped back to the probes at: 'design' (the "
+               "observers' design speed) or 'window' (each window's mean speed: exact for "
+               'runout at any speed, but measured worse than design on the plant preset, '
+               'docs/baseline.md)'})
 
     def __post_init__(self):
         """Check the ranges, the statistic name and the nuisance names."""
@@ -53,6 +59,10 @@ class ChangeSettings:
         if self.alarm_statistic not in ('glr', 'hotelling'):
             raise config_mod.ConfigError(
                 f'alarm_statistic: unknown {self.alarm_statistic!r} (known: glr, hotelling)')
+        if self.probe_map_speed not in PROBE_MAP_SPEEDS:
+            raise config_mod.ConfigError(
+                f'probe_map_speed: unknown {self.probe_map_speed!r} (known: '
+                f'{", ".join(PROBE_MAP_SPEEDS)})')
         object.__setattr__(self, 'nuisances', tuple(self.nuisances))
         for i, name in enumerate(self.nuisances):
             if name not in NUISANCES:
