@@ -271,7 +271,7 @@ def test_slow_roll_runout_is_the_angle_locked_content():
 
 @pytest.fixture(scope='module')
 def window_offline(setup):
-    """The offline monitor with ``change.probe_map_speed: window``."""
+    """Return the offline monitor with ``change.probe_map_speed: window``."""
     _rig, mon, model, _off, _matched = setup
     mon = dataclasses.replace(mon, change=dataclasses.replace(mon.change,
                                                               probe_map_speed='window'))
@@ -280,7 +280,7 @@ def window_offline(setup):
 
 @pytest.mark.parametrize('speed_hz', [27.0, 27.027, 27.3, 26.5])
 def test_runout_passes_the_probe_map_unchanged_at_the_windows_speed(setup, window_offline,
-                                                                     speed_hz):
+                                                                    speed_hz):
     """
     Probes = runout only, at speeds inside the gate: y of every window is the runout.
 

@@ -4,9 +4,10 @@
 A baseline against the probe nuisances of a real machine, on the simulated rig.
 
 - **Speed**: with ``change.probe_map_speed: window`` each window is mapped to the probes at
-  its own speed (`change.SpeedProbeMaps`; not the default, which says why). Runout and white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and
-  26.5 Hz are not detected (the design speed's map raised ERROR at both, glr 2e2..4e2 and
-  0.9e3..1.2e3 against 51, located at elements 23 and 24); with the `typical` nuisances a
+  its own speed (`change.SpeedProbeMaps`; not the default, which says why). Runout and
+  white probe noise only, baseline at 27.0 Hz: healthy records at 27.3 and 26.5 Hz are not
+  detected (the design speed's map raised ERROR at both, glr 2e2..4e2 and 0.9e3..1.2e3
+  against 51, located at elements 23 and 24); with the `typical` nuisances a
   healthy record at 27.027 Hz (+0.1 %) is not detected (nor was it with the design speed's
   map in this record: glr 12-23 against 49).
 
