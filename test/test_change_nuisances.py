@@ -155,8 +155,8 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
         assert len(summary['changes']) == 1 and summary['changes'][0].startswith(
             'probe y1 gain +'), summary['changes']
         # the text states the estimate (which is the applied +5 % within 4 standard errors)
-        assert float(summary['changes'][0].split()[3]) == pytest.approx(100.0 * gain[0],
-                                                                         abs=0.051)
+        stated = float(summary['changes'][0].split()[3])
+        assert stated == pytest.approx(100.0 * gain[0], abs=0.051)
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)
     if case == 'all +3 %':
