@@ -9,7 +9,11 @@ add up the process CPU time spent in outermost imports: what the command pays fo
 modules it loads, wherever they are imported (module level or inside a function). The
 modules numba itself imports on the first call of a compiled function (loading it from the
 cache, or compiling it) are counted apart ("numba 1st"); the rest of that call is in the total
-CPU. `analyze` and `calibrate` refuse a bag that short (exit 2) once their imports are done.
+CPU. `analyze` and `calibrate` refuse a bag that short (exit 2) once their imports are done
+(a real `calibrate` then imports scipy.stats for its Monte Carlo's Wishart draws: work, after
+the start-up). The runs share the user's cache of pole placements (`core.memo`), so the best
+of `--repeat` is a warm start, as every start after a rig's first is; one `analyze` with an
+empty cache is printed too (``analyze cold``: it imports scipy.signal to place the poles).
 
 Baselines measured in the same run: the import CPU of ``import numpy`` and the total CPU of
 ``python -c pass`` (the interpreter's own start-up). Also printed: which heavy modules each
@@ -23,6 +27,7 @@ import sys
 import tempfile
 
 from rotor_crack_monitor.benchmarks import common
+from rotor_crack_monitor.core import memo
 
 NAME = 'startup'
 DESCRIPTION = ('import CPU of simulate, analyze, calibrate, info in a fresh interpreter '
@@ -82,11 +87,11 @@ def add_arguments(parser):
                         help='fresh interpreters per command; the best is reported (3)')
 
 
-def child(mode, args, out_file, cwd) -> dict:
-    """Run the counting interpreter once; return what it measured."""
+def child(mode, args, out_file, cwd, env=None) -> dict:
+    """Run the counting interpreter once (`env`: its environment); return what it measured."""
     source = _CHILD.replace('HEAVY_NAMES', repr(HEAVY))
     done = subprocess.run([sys.executable, '-c', source, str(out_file), mode, *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, env=env)
     if done.returncode != 0 or not os.path.exists(out_file):
         raise RuntimeError(f'{mode} {" ".join(args)}: exit {done.returncode}: '
                            f'{done.stderr[-2000:]}')
@@ -126,15 +131,18 @@ def run(args):
             'analyze': best_of(args.repeat, 'cli', ['analyze', bag, '--json'], work),
             'calibrate': best_of(args.repeat, 'cli', ['calibrate', bag, '--out',
                                                       os.path.join(work, 'b.json')], work),
+            'analyze cold': child('cli', ['analyze', bag, '--json'],
+                                  os.path.join(work, 'cold.json'), work,
+                                  dict(os.environ, **{memo.ENV_DIR: os.path.join(work, 'c')})),
         }
     print(f'  baselines: python -c pass {python["total_cpu_s"]:.3f} s CPU in all; '
           f'import numpy {numpy["import_cpu_s"]:.3f} s CPU')
-    print(f'  {"command":<10s} {"import CPU":>11s} {"/ numpy":>8s} {"numba 1st":>10s} '
+    print(f'  {"command":<12s} {"import CPU":>11s} {"/ numpy":>8s} {"numba 1st":>10s} '
           f'{"total CPU":>10s} {"/ python":>9s}  exit  target {TARGET_S:g} s   '
           'heavy modules loaded')
     for name, r in commands.items():
         verdict = 'meets' if r['import_cpu_s'] <= TARGET_S else 'MISSES'
-        print(f'  {name:<10s} {r["import_cpu_s"]:9.3f} s '
+        print(f'  {name:<12s} {r["import_cpu_s"]:9.3f} s '
               f'{r["import_cpu_s"] / numpy["import_cpu_s"]:7.1f}x '
               f'{r["numba_import_cpu_s"]:8.3f} s '
               f'{r["total_cpu_s"]:8.3f} s {r["total_cpu_s"] / python["total_cpu_s"]:8.1f}x'

@@ -132,12 +132,13 @@ def _state_eigen(lat: _Lateral, speed_rad_s: float, n_modes: int, method: str):
             a_inv[:n, :n] = -solve(factor, d)
             a_inv[:n, n:] = -solve(factor, lat.mass)
             a_inv[n:, :n] = np.eye(n)
-            import scipy.sparse.linalg   # here: 0.2-0.4 s of import the monitor does not need
+            # here: 0.2-0.4 s of import the monitor does not need
+            from scipy.sparse import linalg as sparse_linalg
             try:
-                mu, vec = scipy.sparse.linalg.eigs(a_inv, k=min(n_eig, 2 * n - 2), which='LM',
-                                                   v0=np.ones(2 * n))
+                mu, vec = sparse_linalg.eigs(a_inv, k=min(n_eig, 2 * n - 2), which='LM',
+                                             v0=np.ones(2 * n))
                 return 1.0 / mu, vec[:n]
-            except scipy.sparse.linalg.ArpackNoConvergence:
+            except sparse_linalg.ArpackNoConvergence:
                 pass  # fall through to the dense solver
     m_inv_k = np.linalg.solve(lat.mass, lat.stiffness)
     m_inv_d = np.linalg.solve(lat.mass, d)
@@ -317,7 +318,7 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
     `n_forward` forward and `n_backward` backward critical speeds (fewer if a branch never
     crosses below `max_speed_hz`, default 8 times the branch's frequency at standstill).
     """
-    import scipy.optimize   # here, not at start-up (critical speeds only)
+    from scipy import optimize   # here, not at start-up (critical speeds only)
     if harmonic <= 0:
         raise ValueError(f'harmonic must be positive, got {harmonic}')
     # speed-dependent bearings and seals are known only over their tables: search there
@@ -343,7 +344,7 @@ def critical_speeds(model, n_forward: int = 2, n_backward: int = 2, harmonic: fl
                 g_hi = g(hi)
             if not g_hi <= 0:
                 break
-            found.append(scipy.optimize.brentq(g, lo, hi, xtol=xtol_hz))
+            found.append(optimize.brentq(g, lo, hi, xtol=xtol_hz))
         result[whirl] = np.array(found)
     return CriticalSpeeds(forward_hz=result['forward'], backward_hz=result['backward'])
 
