@@ -325,13 +325,19 @@ def _runout_like_mean(rng):
     return 1e-6 * (0.5 + rng.random((4, 6))) * np.exp(2j * np.pi * rng.random((4, 6)))
 
 
-def test_probe_gain_statistics_are_invariant_to_any_gains(setup):
-    """(a) y + diag(g) y_ref at every harmonic: glr and hotelling unchanged (1e-9)."""
-    rng = np.random.default_rng(11)
+def _gain_case(setup, seed, n_windows):
+    """Return (rng, factors, mean, settings, baseline) of a synthetic runout-like gain case."""
+    rng = np.random.default_rng(seed)
     factors = rng.standard_normal((4, P, P)) * 1e-8 + np.eye(P) * 3e-8
     mean = _runout_like_mean(rng)
     settings = _gain_settings(setup, monte_carlo_draws=2000)
-    base = _learn(_gaussian_windows(130, factors, rng, mean), setup, settings)
+    base = _learn(_gaussian_windows(n_windows, factors, rng, mean), setup, settings)
+    return rng, factors, mean, settings, base
+
+
+def test_probe_gain_statistics_are_invariant_to_any_gains(setup):
+    """(a) y + diag(g) y_ref at every harmonic: glr and hotelling unchanged (1e-9)."""
+    rng, factors, mean, settings, base = _gain_case(setup, 11, 130)
     on = change.ChangeMonitor(base, setup[4], (2, 3, 4), settings)
     off = change.ChangeMonitor(base, setup[4], (2, 3, 4), setup[1].change)
     for y in _gaussian_windows(5, factors, rng, mean):
@@ -382,11 +388,7 @@ def test_estimated_probe_gains_are_the_applied_ones(setup):
     300 windows: every |error| / se < 5, the mean of error / se within 0.25 of 0 and its
     standard deviation within 15 % of 1 (the standard errors are right, not only the mean).
     """
-    rng = np.random.default_rng(12)
-    factors = rng.standard_normal((4, P, P)) * 1e-8 + np.eye(P) * 3e-8
-    mean = _runout_like_mean(rng)
-    settings = _gain_settings(setup, monte_carlo_draws=2000)
-    base = _learn(_gaussian_windows(400, factors, rng, mean), setup, settings)
+    rng, factors, mean, settings, base = _gain_case(setup, 12, 400)
     cm = change.ChangeMonitor(base, setup[4], (2, 3, 4), settings)
     g = np.array([0.03, -0.02, 0.05, 0.0, 0.01, -0.04])
     noise = _gaussian_windows(300, factors, rng)
