@@ -177,7 +177,7 @@ class Judge:
     def __init__(self, model, bank, monitor, rig, window_samples: int, baseline=None,
                  learn_s: float = 0.0, save_path=None, danger_windows: int = None,
                  speed_tolerance: float = None, matched=None):
-        """Build the probe maps (each window at its speed); the detectors at the first's."""
+        """Build the probe maps (`change.probe_map_speed`); the detectors at the first window."""
         if baseline is not None and learn_s > 0:
             raise ValueError('give a baseline or learn one (learn_baseline_s > 0), not both')
         self.model, self.bank, self.monitor, self.rig = model, bank, monitor, rig

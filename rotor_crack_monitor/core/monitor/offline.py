@@ -67,9 +67,9 @@ class OfflineMonitor:
 
     Attributes: ``bank`` (ObserverBank; a ScheduledObserverBank when ``monitor.schedule``
     has a speed range), ``monitor`` (MonitorConfig), ``window_samples`` [-],
-    ``sample_period_s`` [s], ``probe_map`` (`change.SpeedProbeMaps`: each window mapped at its
-    own mean speed; None for a bank of fewer candidates than the 2P probes of its P probe
-    pairs, which it cannot be mapped back to).
+    ``sample_period_s`` [s], ``probe_map`` (`change.SpeedProbeMaps`: at the design speed or
+    each window's own, as ``change.probe_map_speed`` says; None for a bank of fewer candidates
+    than the 2P probes of its P probe pairs, which it cannot be mapped back to).
     """
 
     bank: ObserverBank
@@ -148,7 +148,7 @@ class OfflineMonitor:
         return self.run(record, progress).windows
 
     def probe_coefficients(self, windows) -> np.ndarray:
-        """Return y (n, H, 2P) complex [m] of windows (`Indicators`), each at its speed."""
+        """Return y (n, H, 2P) complex [m] of windows (`Indicators`; `change.SpeedProbeMaps`)."""
         if self.probe_map is None:
             n_probes = self.bank.model.config.n_probes
             raise ValueError(f'a baseline of {n_probes} probes needs >= {n_probes} candidates, '
