@@ -6,7 +6,7 @@ No first-block loss: 50 starts of the player, each counted sample for sample fro
 A subscriber is matched (the player's start gate counts it) as soon as its subscription
 exists, before its node takes a message. Here the subscriber takes nothing at all while the
 player replays (60 blocks per stream, more than the 50 a keep-last queue of the old depth
-held) and lingers: everything must wait in the subscription's queue
+held): everything must wait in the subscription's queue
 (`io.contract.QOS_BLOCK_SUBSCRIBER`). Each start is a fresh player node in its own context
 (its own DDS participant), so every start matches anew; the subscriber, with the product's
 subscriber QoS, lives in another context. 50 starts in a row, every sample of every stream
@@ -45,8 +45,14 @@ def _record():
                      shaft_speed_rad_s=np.full(N_SAMPLES, 2 * np.pi * 27))
 
 
-def _replay_once(bag, node_name):
-    """Run one player to its end in its own context (not spinning the subscriber meanwhile)."""
+def _replay_once(bag, n_messages, node_name, collect):
+    """
+    Run one player in its own context until it has published the bag's `n_messages`.
+
+    The subscriber is not spun meanwhile; then `collect()` spins it while the player is still
+    there (so nothing depends on the player's linger after its last message), and the player
+    is destroyed. Returns the number of messages the player published.
+    """
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
@@ -60,7 +66,7 @@ def _replay_once(bag, node_name):
 
         def spin():
             try:
-                while not player.finished:
+                while player.n_published < n_messages and not player.finished:
                     executor.spin_once(timeout_sec=0.02)
             except Exception as exc:   # reported by the test thread
                 failure.append(exc)
@@ -71,6 +77,7 @@ def _replay_once(bag, node_name):
         assert not thread.is_alive(), f'{node_name} did not finish in 60 s'
         assert not failure, failure
         published = player.n_published
+        collect()
         player.destroy_node()
         executor.shutdown()
         return published
@@ -97,17 +104,20 @@ def test_fifty_starts_deliver_every_sample_from_the_first(tmp_path):
         node.create_subscription(Float64MultiArray, topic,
                                  lambda m, t=topic: received[t].append(m),
                                  common.stream_subscriber_qos())
+    n_messages = sum(1 for _ in bagio.read_raw(bag))
+
+    def collect():   # what the player published waits in our queues
+        for _ in range(500):
+            executor.spin_once(timeout_sec=0.01)
+            if all(sum(m.layout.dim[0].size for m in msgs) >= N_SAMPLES
+                   for msgs in received.values()):
+                return
+
     try:
         for start in range(STARTS):
             for messages in received.values():
                 messages.clear()
-            published = _replay_once(bag, f'player_{start}')
-            # the player is done and gone: what it published waits in our queues
-            for _ in range(200):
-                executor.spin_once(timeout_sec=0.01)
-                if all(sum(m.layout.dim[0].size for m in msgs) >= N_SAMPLES
-                       for msgs in received.values()):
-                    break
+            published = _replay_once(bag, n_messages, f'player_{start}', collect)
             for topic, values in expected.items():
                 blocks = [contract.decode_multiarray(m)[0] for m in received[topic]]
                 got = np.vstack(blocks) if blocks else np.zeros((0, values.shape[1] + 1))
