@@ -447,6 +447,10 @@ class SplitBagWriter:
         self._current.mcap.flush()
         return self._drain()
 
+    def update_custom_data(self, custom_data: dict):
+        """Set keys of the metadata's ``custom_data`` (strings), written at the next split."""
+        self._custom.update({str(k): str(v) for k, v in custom_data.items()})
+
     # -- internals -----------------------------------------------------------------------
     def _pending_bytes(self):
         return sum(f.spool.pending_bytes for f in [*self._closing, self._current] if f)
