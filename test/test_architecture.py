@@ -15,7 +15,8 @@ import ast
 import pathlib
 
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / 'rotor_crack_monitor'
-ROS = ('rclpy', 'std_msgs', 'diagnostic_msgs', 'rcl_interfaces', 'builtin_interfaces')
+ROS = ('rclpy', 'std_msgs', 'diagnostic_msgs', 'rcl_interfaces', 'builtin_interfaces',
+       'std_srvs')
 
 
 def _module(path: pathlib.Path) -> str:

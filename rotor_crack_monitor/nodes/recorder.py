@@ -43,13 +43,16 @@ import importlib
 import pathlib
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from std_srvs.srv import Trigger
 
 from rotor_crack_monitor.io import bagsplit
 from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.io import events
 from rotor_crack_monitor.nodes import common
 
 DEFAULT_TOPICS = ['rig/probes', 'rig/amb_force', 'rig/shaft', 'rig/info',
@@ -83,6 +86,25 @@ PARAMS = (
                  'counted [B]', 2**20, 2**40),
     common.Param('diagnostics_period_s', 1.0, 'period of the status on /diagnostics [s]',
                  0.1, 60.0),
+    common.Param('event_topics', [''],
+                 'event capture: topics kept in a ring buffer of pre_trigger_s and written '
+                 "only around events, shell-style patterns ('rig/*'; relative ones resolved "
+                 "in the recorder's namespace); a topic may also be in topics; ['']: off",
+                 read_only=True),
+    common.Param('pre_trigger_s', 2.0, 'event capture: receive time before a trigger written '
+                 'into the event bag (the ring buffer holds this much) [s]', 0.0, 600.0,
+                 read_only=True),
+    common.Param('post_trigger_s', 2.0, 'event capture: receive time after the last trigger '
+                 'of an event written into its bag [s]', 0.0, 600.0, read_only=True),
+    common.Param('max_event_bytes', 256 * 2**20, 'event capture: the most CDR bytes of the '
+                 'ring buffer (oldest dropped first) and of one event bag (closed early, '
+                 'counted as truncated) [B]', 2**16, 2**40, read_only=True),
+    common.Param('event_statuses', ['localiser'],
+                 'event capture: a /diagnostics status whose name matches one of these '
+                 'shell-style patterns and whose level rises to WARN or ERROR triggers an '
+                 "event; relative ones are resolved in the recorder's namespace ('localiser' "
+                 "in /compressor_a: 'compressor_a/localiser'); ['']: no diagnostics trigger",
+                 read_only=True),
 )
 CHUNK_BYTES = bagsplit.DEFAULT_CHUNK_BYTES  # MCAP chunk size [B]: about 0.6 s of the rig streams
 
@@ -122,6 +144,28 @@ def topic_matches(topic: str, patterns, namespace: str = '/') -> bool:
                for pattern in patterns)
 
 
+def active_patterns(patterns) -> list:
+    """Return the non-empty patterns (``['']``, the default of a pattern list, is none)."""
+    return [p for p in patterns if p]
+
+
+def status_matches(name: str, patterns, namespace: str = '/') -> bool:
+    """
+    Return True if DiagnosticStatus name `name` (``a/localiser``) matches one of `patterns`.
+
+    Status names are node names without the leading slash (`common.diagnostic_status`); a
+    relative pattern is resolved in `namespace` first, as `topic_matches` does.
+    """
+    return any(fnmatch.fnmatchcase(name, contract.resolve_name(p, namespace).lstrip('/'))
+               for p in active_patterns(patterns))
+
+
+def events_dir(bag_path) -> pathlib.Path:
+    """Return the directory of the event bags of bag `bag_path`: ``<bag>_events`` beside it."""
+    bag_path = pathlib.Path(bag_path)
+    return bag_path.parent / f'{bag_path.name}_events'
+
+
 def is_latched_topic(topic: str) -> bool:
     """Return True for a rig description topic (``/rig/info`` under any namespace)."""
     return topic == contract.RIG_INFO_TOPIC or topic.endswith(contract.RIG_INFO_TOPIC)
@@ -157,19 +201,70 @@ class Recorder(Node):
         self.path.parent.mkdir(parents=True, exist_ok=True)
         policy = split_policy(p)
         self._bag = bagsplit.SplitBagWriter(self.path, policy).__enter__()
-        self._patterns = list(p['topics'])
+        self._patterns = active_patterns(p['topics'])
+        self._event_patterns = active_patterns(p['event_topics'])
+        self._events = None
+        if self._event_patterns:
+            self._events = events.EventCapture(
+                events_dir(self.path), p['pre_trigger_s'], p['post_trigger_s'],
+                p['max_event_bytes'])
+        self._status_patterns = active_patterns(p['event_statuses'])
+        self._status_levels = {}      # status name: last level seen on /diagnostics
         self._topic_subs = {}
         self.n_messages = 0
         self._diagnostics = common.DiagnosticsPublisher(self)
         self._status = common.NodeStatus(self)
         self._reported_error = ''
         self.get_logger().info(f'recording to {self.path}')
+        self.create_service(Trigger, 'recorder/capture', self._on_capture)
+        if self._events is not None:
+            if self._status_patterns:
+                self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
+                                         self._on_diagnostics, common.status_qos())
+            self.get_logger().info(
+                f'event capture of {", ".join(self._event_patterns)} to '
+                f'{self._events.events_dir} ({p["pre_trigger_s"]} s before, '
+                f'{p["post_trigger_s"]} s after a trigger)')
         self._discover()
         self.create_timer(p['discovery_period_s'], self._discover)
         self.create_timer(p['flush_period_s'], self._flush)
         self.create_timer(p['diagnostics_period_s'], self._publish_status)
 
+    def _trigger(self, reason):
+        """Open or extend an event now; return (success, message)."""
+        if self._events is None:
+            return False, 'event capture is off (event_topics is empty)'
+        now = self.get_clock().now().nanoseconds
+        try:
+            what = self._events.trigger(now, reason)
+        except (bagsplit.BagError, OSError) as exc:
+            self.get_logger().error(f'cannot capture an event: {exc}')
+            return False, f'cannot capture an event: {exc}'
+        message = (f'{what} {self._events.current} at {now} ns, ends at '
+                   f'{self._events.end_ns} ns ({reason})')
+        self.get_logger().info(f'event {message}')
+        return True, message
+
+    def _on_capture(self, request, response):
+        response.success, response.message = self._trigger('request')
+        return response
+
+    def _on_diagnostics(self, msg):
+        namespace = self.get_namespace()
+        for status in msg.status:
+            level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
+            if not status_matches(status.name, self._status_patterns, namespace):
+                continue
+            previous = self._status_levels.get(status.name, common.OK)
+            self._status_levels[status.name] = level
+            if level in (common.WARN, common.ERROR) and level > previous:
+                self._trigger(f'{common.LEVEL_NAMES[level].lower()}_'
+                              f'{status.name.replace("/", "-")}')
+
     def _flush(self):
+        if self._events is not None:
+            self._events.poll(self.get_clock().now().nanoseconds)
+            self._events.flush()
         if self._bag is None:
             return
         self._bag.policy = split_policy(self._values)   # validated on set
@@ -200,12 +295,26 @@ class Recorder(Node):
                        f'in memory, {st.messages_dropped} messages dropped')
         else:
             level, message = common.OK, f'recording to {self._bag.current_file}'
+        if self._events is not None:
+            ev = self._events.status
+            values.update({'events captured': ev.events_captured,
+                           'event being written': self._events.current,
+                           'event triggers': ev.triggers,
+                           'events extended': ev.extensions,
+                           'events truncated (max_event_bytes)': ev.truncated,
+                           'event ring buffer (B)': ev.buffered_bytes,
+                           'last event': ev.last_event})
         self._diagnostics.publish([self._status.update(level, message, values)])
 
     def _discover(self):
+        namespace = self.get_namespace()
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._topic_subs or not topic_matches(topic, self._patterns,
-                                                              self.get_namespace()):
+            if topic in self._topic_subs:
+                continue
+            continuous = topic_matches(topic, self._patterns, namespace)
+            event = self._events is not None and topic_matches(topic, self._event_patterns,
+                                                               namespace)
+            if not (continuous or event):
                 continue
             msgtype = types[0]
             try:
@@ -217,7 +326,10 @@ class Recorder(Node):
             latched = is_latched_topic(topic)
             qos_spec = contract.QOS_LATCHED if latched else contract.QOS_BLOCK_STREAM
             try:
-                self._bag.add_raw_connection(topic, msgtype, qos_spec, latched=latched)
+                if continuous:
+                    self._bag.add_raw_connection(topic, msgtype, qos_spec, latched=latched)
+                if event:
+                    self._events.add_topic(topic, msgtype, qos_spec, latched=latched)
             except bagsplit.BagError as exc:
                 self.get_logger().warning(f'cannot record {topic}: {exc}')
                 self._topic_subs[topic] = None
@@ -230,15 +342,26 @@ class Recorder(Node):
                              durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                                          else DurabilityPolicy.VOLATILE))
             self._topic_subs[topic] = self.create_subscription(
-                cls, topic, lambda raw, t=topic: self._write(t, raw), qos, raw=True)
-            self.get_logger().info(f'recording {topic} ({msgtype})')
+                cls, topic,
+                lambda raw, t=topic, c=continuous, e=event: self._write(t, raw, c, e),
+                qos, raw=True)
+            self.get_logger().info(f'recording {topic} ({msgtype})'
+                                   + (' around events' if event else ''))
 
-    def _write(self, topic, raw: bytes):
-        self._bag.write_raw(topic, raw, self.get_clock().now().nanoseconds)
-        self.n_messages += 1
+    def _write(self, topic, raw: bytes, continuous=True, event=False):
+        now = self.get_clock().now().nanoseconds
+        if continuous:
+            self._bag.write_raw(topic, raw, now)
+            self.n_messages += 1
+        if event and self._events is not None:
+            self._events.add(topic, raw, now)
 
     def close(self):
         """Close the bag (finishes the last file, writes metadata.yaml); called on shutdown."""
+        if self._events is not None:
+            self._events.close()
+            self.get_logger().info(f'{self._events.status.events_captured} events captured '
+                                   f'to {self._events.events_dir}')
         if self._bag is not None:
             bag, self._bag = self._bag, None
             bag.close()
