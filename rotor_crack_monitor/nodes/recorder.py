@@ -36,6 +36,22 @@ namespace, as ROS resolves a relative topic name (``rig/*`` in ``/compressor_a``
 ``/compressor_a/rig/*``); an absolute one (``/diagnostics``, ``/*/rig/*``) is taken as is. The
 bag stores the topic names as they were on the graph (fully qualified), so a bag tells which
 machine it came from; `player` and `analyze` find the rig streams under any one namespace.
+
+Event capture (raw waveforms around events; off unless `event_topics` is set): the topics of
+`event_topics` are kept in a ring buffer of `pre_trigger_s` seconds of receive time (at most
+`max_event_bytes`; `io.events.EventCapture`, the node only feeds it). A trigger writes a
+separate rosbag2 directory ``<output_dir>/<bag>_events/<UTC time>_<ms>_<reason>/`` with the
+main bag's writer (`io.bagsplit.SplitBagWriter`): every message of those topics received from
+trigger - `pre_trigger_s` to trigger + `post_trigger_s`, raw CDR with its receive time [ns] as
+log time, the last ``/rig/info`` first. Triggers: the ``recorder/capture`` service
+(std_srvs/srv/Trigger, reason ``request``) and a ``/diagnostics`` status whose name matches
+`event_statuses` (default the localiser's status) rising to WARN or ERROR (reason
+``warn_<name>`` / ``error_<name>``). A trigger while an event is open extends it (the same bag,
+its end moved). The continuous `topics` are recorded as before; a topic may be in both. Memory:
+the rig streams at 1 kHz are 109 kB/s of CDR, so 2 s of pre-trigger hold about 0.23 MB. Status
+values with event capture on: `events captured`, `event being written`, `event triggers`,
+`events extended`, `events truncated (max_event_bytes)`, `event ring buffer (B)`, `last event`.
+A speed transient as a trigger is not built.
 """
 
 import fnmatch
