@@ -8,6 +8,8 @@ log time as receive time, so the expected event is exact: every block whose log 
 last sample's rig time) lies in [trigger - pre, end], sample for sample as in the source.
 """
 
+import pathlib
+
 import numpy as np
 import pytest
 from test_recorder_player import synthetic_record
@@ -132,3 +134,21 @@ def test_invalid_windows_are_refused(tmp_path):
     for args in ((-1.0, 1.0, 1), (1.0, float('inf'), 1), (1.0, 1.0, 0)):
         with pytest.raises(ValueError, match='must be'):
             events.EventCapture(tmp_path, *args)
+
+
+def test_event_bag_of_the_crack_bag_is_analyzed(tmp_path):
+    """An event of 8 s around the middle of the sample crack bag: a bag `analyze` judges."""
+    from rotor_crack_monitor import api
+
+    source = pathlib.Path(__file__).resolve().parents[1] / 'bags' / 'crack_e16_mu040'
+    messages = list(bagio.read_raw(source))
+    middle = (messages[0][2] + messages[-1][2]) // 2
+    capture = events.EventCapture(tmp_path / 'ev', 4.0, 4.0, 10**8)
+    assert feed(capture, messages, [(middle, 'request')]) == ['opened']
+    (path,) = sorted((tmp_path / 'ev').iterdir())
+    whole, event = bagio.read_rig_record(source), bagio.read_rig_record(path)
+    assert 7.9 <= event.t_s[-1] - event.t_s[0] <= 8.0 < whole.t_s[-1] - whole.t_s[0]
+    start = int(np.searchsorted(whole.t_s, event.t_s[0]))
+    np.testing.assert_array_equal(event.probes_m, whole.probes_m[start:start + len(event)])
+    result = api.analyze(path).to_dict()
+    assert result['located_element'] == 16, result['status']
