@@ -28,6 +28,7 @@ from test_recorder_split import RIG_TOPICS
 from test_recorder_split import stamped_listener
 
 from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.nodes import recorder as recorder_mod
 
 pytestmark = pytest.mark.ros
 
@@ -154,3 +155,25 @@ def test_recorder_captures_events_around_triggers(tmp_path):
           f'by {b1 * 1e3:+.1f}, {e1 * 1e3:+.1f} ms), {second.name} {got2.t_s[0]:.3f}..'
           f'{got2.t_s[-1]:.3f} s ({b2 * 1e3:+.1f}, {e2 * 1e3:+.1f} ms); ring buffer at most '
           f'{ring} B for {PRE_S} s; test {time.monotonic() - began:.1f} s')
+
+
+def test_status_patterns_resolve_in_the_namespace():
+    """'localiser' in /compressor_a is that machine's localiser only; [''] matches nothing."""
+    match = recorder_mod.status_matches
+    assert match('localiser', ['localiser']) and not match('b/localiser', ['localiser'])
+    assert match('compressor_a/localiser', ['localiser'], '/compressor_a')
+    assert not match('compressor_b/localiser', ['localiser'], '/compressor_a')
+    assert match('compressor_b/localiser', ['/*/localiser'], '/compressor_a')
+    assert not match('localiser', [''])
+    assert recorder_mod.events_dir('/x/run_1') == recorder_mod.pathlib.Path('/x/run_1_events')
+
+
+def test_recorder_refuses_impossible_event_windows(tmp_path):
+    """A negative pre-trigger or a post-trigger beyond 600 s: exit 2 naming the parameter."""
+    for params in ({'pre_trigger_s': -1.0}, {'post_trigger_s': 601.0}):
+        recorder = NodeProcess('recorder', {'output_dir': str(tmp_path),
+                                            'event_topics': ['rig/*'], **params}, tmp_path)
+        assert recorder.wait(60.0) == 2
+        recorder.stop()
+        assert next(iter(params)) in recorder.log()
+    assert not any(tmp_path.glob('run_*'))   # nothing created

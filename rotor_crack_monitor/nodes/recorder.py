@@ -226,6 +226,8 @@ class Recorder(Node):
                 p['max_event_bytes'])
         self._status_patterns = active_patterns(p['event_statuses'])
         self._status_levels = {}      # status name: last level seen on /diagnostics
+        # its own status (a full disk: ERROR) never triggers an event
+        self._own_status_name = self.get_fully_qualified_name().lstrip('/')
         self._topic_subs = {}
         self.n_messages = 0
         self._diagnostics = common.DiagnosticsPublisher(self)
@@ -269,7 +271,8 @@ class Recorder(Node):
         namespace = self.get_namespace()
         for status in msg.status:
             level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
-            if not status_matches(status.name, self._status_patterns, namespace):
+            if status.name == self._own_status_name or not status_matches(
+                    status.name, self._status_patterns, namespace):
                 continue
             previous = self._status_levels.get(status.name, common.OK)
             self._status_levels[status.name] = level
