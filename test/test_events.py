@@ -152,3 +152,18 @@ def test_event_bag_of_the_crack_bag_is_analyzed(tmp_path):
     np.testing.assert_array_equal(event.probes_m, whole.probes_m[start:start + len(event)])
     result = api.analyze(path).to_dict()
     assert result['located_element'] == 16, result['status']
+
+
+def test_speed_transient_triggers_once_on_a_run_up():
+    """Constant 27 Hz, then a 5 rad/s^2 ramp for 3 s, then constant: one trigger, in the ramp."""
+    t = np.arange(8000) / 1000.0
+    speed = 2 * np.pi * 27 + 5.0 * np.clip(t - 3.0, 0.0, 3.0)
+    detector = events.SpeedTransient(2.0, 1.0)
+    fired = [float(t[i + BLOCK - 1]) for i in range(0, len(t), BLOCK)
+             if detector.add(t[i:i + BLOCK], speed[i:i + BLOCK])]
+    assert len(fired) == 1 and 3.0 < fired[0] < 3.6, fired     # 2/5 of the 1 s span
+    quiet = events.SpeedTransient(6.0, 1.0)      # the ramp is below 6 rad/s^2
+    assert not any(quiet.add(t[i:i + BLOCK], speed[i:i + BLOCK])
+                   for i in range(0, len(t), BLOCK))
+    with pytest.raises(ValueError, match='must be > 0'):
+        events.SpeedTransient(0.0)

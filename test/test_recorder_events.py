@@ -11,6 +11,7 @@ from the test's node. Each event bag is compared with two references: the contin
 (the same receive times: exactly the blocks received in [first trigger - pre, last trigger +
 post]) and the source record (a contiguous stretch, sample for sample, whose ends lie within
 one block, 50 ms, plus 10 ms of delivery jitter of the rig times the receive window maps to).
+A replay with a speed run-up triggers through the speed-transient rule.
 """
 
 import time
@@ -177,3 +178,45 @@ def test_recorder_refuses_impossible_event_windows(tmp_path):
         recorder.stop()
         assert next(iter(params)) in recorder.log()
     assert not any(tmp_path.glob('run_*'))   # nothing created
+
+
+def test_recorder_captures_a_speed_transient(tmp_path):
+    """A 5 rad/s^2 run-up from 3 s (threshold 2 rad/s^2 over 1 s): one event bag, 'speed'."""
+    record = synthetic_record(7000)
+    t = record.t_s
+    record.shaft_speed_rad_s[:] = 2 * np.pi * 27 + 5.0 * np.clip(t - 3.0, 0.0, 3.0)
+    source = tmp_path / 'source'
+    bagio.write_rig_record(source, record, block_size=50, info={'case': 'events'})
+    listener = stamped_listener()
+    recorder = NodeProcess('recorder', {'output_dir': str(tmp_path), 'bag_name': 'rec',
+                                        'topics': ['/rig/*'], 'event_topics': ['rig/*'],
+                                        'event_statuses': [''],
+                                        'pre_trigger_s': PRE_S, 'post_trigger_s': POST_S,
+                                        'speed_transient_rad_s2': 2.0,
+                                        'flush_period_s': 0.2, 'diagnostics_period_s': 0.2},
+                           tmp_path)
+    player = NodeProcess('player', {'bag': str(source), 'rate': 1.0,
+                                    'wait_for_subscribers': 2}, tmp_path)
+    procs = [recorder, player]
+    try:
+        listener.spin_until(lambda: all(len(listener.messages[t]) == 140 for t in RIG_TOPICS),
+                            60.0, 'all 140 blocks of every stream', procs)
+        assert player.wait(30.0) == 0
+        listener.spin_until(lambda: any(v.get('events captured') == '1'
+                                        for _t, _l, _m, v in recorder_status(listener)),
+                            30.0, 'the speed event closed', procs)
+    finally:
+        player.stop()
+        assert recorder.stop() == 0
+        listener.close()
+    (event,) = sorted((tmp_path / 'rec_events').iterdir())
+    assert event.name.endswith('_speed')
+    meta = custom_data(event)
+    assert meta['rotor_crack_monitor.event.reasons'] == 'speed'
+    t_trigger = int(meta['rotor_crack_monitor.event.start_ns']) + PRE_NS
+    got, b, e = assert_event(event, tmp_path / 'rec', record, t_trigger - PRE_NS,
+                             t_trigger + POST_NS)
+    rig_trigger = got.t_s[0] + PRE_S - b        # rig time of the trigger [s]
+    assert 3.2 < rig_trigger < 3.7, rig_trigger    # 2/5 of the span into the ramp
+    print(f'speed event: {event.name} {got.t_s[0]:.3f}..{got.t_s[-1]:.3f} s rig time, '
+          f'triggered at {rig_trigger:.3f} s ({b * 1e3:+.1f}, {e * 1e3:+.1f} ms)')

@@ -215,3 +215,41 @@ class EventCapture:
         writer.close()
         self.status.events_captured += 1
         self.status.last_event = str(writer.path)
+
+
+class SpeedTransient:
+    """
+    A speed-transient trigger: the shaft speed changing faster than a rate, on its rising edge.
+
+    Fed the blocks of ``/rig/shaft`` (rig time [s], speed [rad/s]); the rate is the change of
+    the block mean speed over the last ``span_s`` of rig time divided by that time [rad/s^2].
+    `add` returns True once when ``|rate|`` reaches ``threshold_rad_s2``, and again only after
+    it has fallen below (a run-up of a minute is one trigger, extended by nothing).
+    """
+
+    def __init__(self, threshold_rad_s2: float, span_s: float = 1.0):
+        """:param threshold_rad_s2: |d speed / dt| that triggers [rad/s^2], > 0; span_s [s]."""
+        if not threshold_rad_s2 > 0.0 or not span_s > 0.0:
+            raise ValueError(f'threshold {threshold_rad_s2!r} rad/s^2 and span {span_s!r} s: '
+                             'must be > 0')
+        self.threshold = float(threshold_rad_s2)
+        self.span_s = float(span_s)
+        self._means = collections.deque()     # (block mean time [s], mean speed [rad/s])
+        self._over = False
+        self.rate_rad_s2 = 0.0                # the last rate estimate [rad/s^2]
+
+    def add(self, t_s, speed_rad_s) -> bool:
+        """Take one block (times [s], speeds [rad/s]); return True at a rising edge."""
+        if len(t_s) == 0:
+            return False
+        t = float(sum(t_s) / len(t_s))
+        self._means.append((t, float(sum(speed_rad_s) / len(speed_rad_s))))
+        while len(self._means) > 2 and self._means[1][0] <= t - self.span_s:
+            self._means.popleft()
+        t0, w0 = self._means[0]
+        if t - t0 < 0.5 * self.span_s:
+            return False
+        self.rate_rad_s2 = (self._means[-1][1] - w0) / (t - t0)
+        over = abs(self.rate_rad_s2) >= self.threshold
+        rising, self._over = over and not self._over, over
+        return rising

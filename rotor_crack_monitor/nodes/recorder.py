@@ -48,10 +48,12 @@ log time, the last ``/rig/info`` first. Triggers: the ``recorder/capture`` servi
 `event_statuses` (default the localiser's status) rising to WARN or ERROR (reason
 ``warn_<name>`` / ``error_<name>``). A trigger while an event is open extends it (the same bag,
 its end moved). The continuous `topics` are recorded as before; a topic may be in both. Memory:
-the rig streams at 1 kHz are 109 kB/s of CDR, so 2 s of pre-trigger hold about 0.23 MB. Status
+the rig streams at 1 kHz are 109 kB/s of CDR, so 2 s of pre-trigger hold about 0.23 MB. A speed
+transient triggers too when `speed_transient_rad_s2` > 0: the mean speed of the ``rig/shaft``
+blocks changing by more than that rate over `speed_transient_span_s` of rig time (reason
+``speed``; once per transient, `io.events.SpeedTransient`). Status
 values with event capture on: `events captured`, `event being written`, `event triggers`,
 `events extended`, `events truncated (max_event_bytes)`, `event ring buffer (B)`, `last event`.
-A speed transient as a trigger is not built.
 """
 
 import fnmatch
@@ -64,6 +66,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from rotor_crack_monitor.io import bagsplit
@@ -120,6 +123,13 @@ PARAMS = (
                  'shell-style patterns and whose level rises to WARN or ERROR triggers an '
                  "event; relative ones are resolved in the recorder's namespace ('localiser' "
                  "in /compressor_a: 'compressor_a/localiser'); ['']: no diagnostics trigger",
+                 read_only=True),
+    common.Param('speed_transient_rad_s2', 0.0, 'event capture: a shaft speed (rig/shaft in '
+                 "the recorder's namespace) changing faster than this over "
+                 'speed_transient_span_s triggers an event, once per transient; 0: off '
+                 '[rad/s^2]', 0.0, 1e6, read_only=True),
+    common.Param('speed_transient_span_s', 1.0, 'event capture: rig time over which the '
+                 'speed change of speed_transient_rad_s2 is measured [s]', 0.05, 60.0,
                  read_only=True),
 )
 CHUNK_BYTES = bagsplit.DEFAULT_CHUNK_BYTES  # MCAP chunk size [B]: about 0.6 s of the rig streams
@@ -239,6 +249,11 @@ class Recorder(Node):
             if self._status_patterns:
                 self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS_TOPIC,
                                          self._on_diagnostics, common.status_qos())
+            if p['speed_transient_rad_s2'] > 0.0:
+                self._speed = events.SpeedTransient(p['speed_transient_rad_s2'],
+                                                    p['speed_transient_span_s'])
+                self.create_subscription(Float64MultiArray, 'rig/shaft', self._on_shaft,
+                                         common.stream_subscriber_qos())
             self.get_logger().info(
                 f'event capture of {", ".join(self._event_patterns)} to '
                 f'{self._events.events_dir} ({p["pre_trigger_s"]} s before, '
@@ -266,6 +281,16 @@ class Recorder(Node):
     def _on_capture(self, request, response):
         response.success, response.message = self._trigger('request')
         return response
+
+    def _on_shaft(self, msg):
+        try:
+            block, channels = contract.decode_multiarray(msg)
+        except contract.BlockDecodeError:
+            return    # the bank names bad blocks; a trigger only needs the good ones
+        if tuple(channels) != contract.SHAFT.channels:
+            return
+        if self._speed.add(block[:, 0], block[:, 2]):
+            self._trigger('speed')
 
     def _on_diagnostics(self, msg):
         namespace = self.get_namespace()
