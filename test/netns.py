@@ -42,6 +42,7 @@ import re
 import signal
 import subprocess
 import sys
+import sysconfig
 import tempfile
 
 from graph_helpers import ProcessHandle
@@ -53,6 +54,7 @@ HOST_IFACE = 'veth0'
 BRIDGE = 'br0'
 _NAME_RE = re.compile(rf'^{PREFIX}(?P<pid>\d+)x\d+-(sw|h\d+)$')
 _instances = itertools.count(1)
+DISCOVERY_PORT = 11811  # Fast DDS's default discovery server port
 
 # Variables that would keep discovery on loopback or pin it to peers; removed on the hosts.
 _LOCAL_ONLY_VARS = ('ROS_LOCALHOST_ONLY', 'ROS_STATIC_PEERS', 'FASTRTPS_DEFAULT_PROFILES_FILE',
@@ -326,7 +328,47 @@ class TestHosts:
                 '--ros-args', '--params-file', str(params_file)]
         return self.start_command(host, argv, name, env)
 
+    def start_discovery_server(self, host, port=DISCOVERY_PORT, name='discovery_server',
+                               backup=False):
+        """
+        Start a Fast DDS discovery server (server id 0) on `host`, listening on its veth0.
+
+        Runs the `fast-discovery-server` binary that `fastdds discovery` wraps, directly: the
+        wrapper runs it as a child, so a SIGKILL of the wrapper would leave the server
+        running. The pip wheels' binary has no rpath to the venv's Fast DDS libraries.
+        With `backup` (``-b``) the server keeps its state in a file in the workdir (one per
+        server GUID, so a restart on the same id reads it back).
+        """
+        host = self.host(host)
+        venv = pathlib.Path(sys.prefix)
+        libs = [str(venv / 'lib'), str(pathlib.Path(sysconfig.get_paths()['purelib']) /
+                                       'ros_fastrtps.libs')]
+        argv = [venv / 'bin' / 'fast-discovery-server', '-i', '0', '-l', host.address,
+                '-p', str(port), *(['-b'] if backup else [])]
+        # exec: the PID stays the server's own (a SIGKILL is a crash of the server)
+        argv = ['sh', '-c', 'cd "$0" && exec "$@"', self.workdir, *argv]
+        return self.start_command(host, argv, name, {'LD_LIBRARY_PATH': ':'.join(libs)})
+
+    def discovery_client_env(self, server_host, port=DISCOVERY_PORT):
+        """Return the extra environment that makes a node a client of that server."""
+        return {'ROS_DISCOVERY_SERVER': f'{self.host(server_host).address}:{port}'}
+
     # --- links ---
+
+    def remove_multicast_route(self, host):
+        """
+        Delete the host's 224.0.0.0/4 route: no multicast can leave it any more.
+
+        The hosts have no default route, so a multicast send fails (ENETUNREACH), as on
+        networks that drop multicast.
+        """
+        _ip('-n', self.host(host).ns, 'route', 'del', '224.0.0.0/4', 'dev', HOST_IFACE)
+
+    def multicast_routable(self, host, group='239.255.0.1'):
+        """Return True if the host has a route to the multicast `group`."""
+        proc = subprocess.run(['ip', '-n', self.host(host).ns, 'route', 'get', group],
+                              capture_output=True, text=True, timeout=30)
+        return proc.returncode == 0
 
     def counters(self, host, iface=HOST_IFACE):
         """
