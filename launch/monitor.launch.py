@@ -11,6 +11,8 @@ reading `config/graph.yaml` (the parameters `rotor-crack-monitor demo` gives its
 the demo runs at constant speed and starts no order tracker). Replace the rig by `player`
 (bag:=...) to run a recorded bag instead. `namespace:=/compressor_a` puts every node (and so
 every topic but /diagnostics) under that namespace: one launch per machine on one domain.
+Every node inherits the environment, so for a Fast DDS discovery server (docs/multihost.md)
+start it as `ROS_DISCOVERY_SERVER=192.168.1.10:11811 ros2 launch rotor_crack_monitor ...`.
 `launch`/`launch_ros` are not installable from the package index, so this file is exercised
 only on a full ROS install; the demo command is its pip-user twin.
 """
