@@ -27,6 +27,10 @@ Environment of every process started on a host (:meth:`TestHosts.env`):
   links without the variable too; with it, that no longer depends on how a Fast DDS version
   decides "same machine". The tests check the veth byte counters either way.
 
+For discovery without multicast, :meth:`TestHosts.start_discovery_server` runs a Fast DDS
+discovery server on a host, :meth:`TestHosts.discovery_client_env` is the environment of its
+clients and :meth:`TestHosts.remove_multicast_route` takes multicast away from a host.
+
 Usable as a context manager (e.g. from a benchmark) or through :func:`hosts_fixture` in tests.
 The namespaces are always removed: on ``close()`` (context exit, fixture finaliser, also after
 failures), and namespaces left by a crashed earlier run (whose PID no longer exists) are
@@ -328,25 +332,20 @@ class TestHosts:
                 '--ros-args', '--params-file', str(params_file)]
         return self.start_command(host, argv, name, env)
 
-    def start_discovery_server(self, host, port=DISCOVERY_PORT, name='discovery_server',
-                               backup=False):
+    def start_discovery_server(self, host, port=DISCOVERY_PORT, name='discovery_server'):
         """
         Start a Fast DDS discovery server (server id 0) on `host`, listening on its veth0.
 
         Runs the `fast-discovery-server` binary that `fastdds discovery` wraps, directly: the
         wrapper runs it as a child, so a SIGKILL of the wrapper would leave the server
         running. The pip wheels' binary has no rpath to the venv's Fast DDS libraries.
-        With `backup` (``-b``) the server keeps its state in a file in the workdir (one per
-        server GUID, so a restart on the same id reads it back).
         """
         host = self.host(host)
         venv = pathlib.Path(sys.prefix)
         libs = [str(venv / 'lib'), str(pathlib.Path(sysconfig.get_paths()['purelib']) /
                                        'ros_fastrtps.libs')]
         argv = [venv / 'bin' / 'fast-discovery-server', '-i', '0', '-l', host.address,
-                '-p', str(port), *(['-b'] if backup else [])]
-        # exec: the PID stays the server's own (a SIGKILL is a crash of the server)
-        argv = ['sh', '-c', 'cd "$0" && exec "$@"', self.workdir, *argv]
+                '-p', str(port)]
         return self.start_command(host, argv, name, {'LD_LIBRARY_PATH': ':'.join(libs)})
 
     def discovery_client_env(self, server_host, port=DISCOVERY_PORT):
