@@ -110,6 +110,7 @@ def test_two_machines_located_through_a_discovery_server_that_restarts(hosts, tm
     matched_s = time.monotonic() - t_players
     for ns in MACHINES:
         first.wait_for_output(f'recording {_location_topic(ns)} ', 30.0)
+    time.sleep(2.0)  # the server relays the recorder's new readers to the localisers
 
     server.proc.send_signal(signal.SIGKILL)
     assert server.wait(10.0) == -signal.SIGKILL
