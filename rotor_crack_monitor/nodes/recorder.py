@@ -285,10 +285,9 @@ class Recorder(Node):
     def _on_shaft(self, msg):
         try:
             block, channels = contract.decode_multiarray(msg)
-        except contract.BlockDecodeError:
+            contract.check_stream_block(block, channels, contract.SHAFT)
+        except ValueError:   # BlockDecodeError too
             return    # the bank names bad blocks; a trigger only needs the good ones
-        if tuple(channels) != contract.SHAFT.channels:
-            return
         if self._speed.add(block[:, 0], block[:, 2]):
             self._trigger('speed')
 
