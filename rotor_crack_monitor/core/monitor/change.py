@@ -431,8 +431,9 @@ class ChangeMonitor:
         self._gain_det = gain_columns(baseline.reference, self.detector_orders)
         gain = 'probe_gain' in self.nuisances
         det = [k - 1 for k in self.detector_orders]
-        _sn, nn, _nd = _nuisance_fit(self._cov_inv[det], np.zeros((len(det), 2 * self.n_probes)),
-                                     self._gain_det)
+        # S^-1 N (b, 4P, 2P), kept for the per-window estimate, and N' S^-1 N (2P, 2P)
+        self._gain_sn, nn, _nd = _nuisance_fit(
+            self._cov_inv[det], np.zeros((len(det), 2 * self.n_probes)), self._gain_det)
         if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
             if gain:
                 raise BaselineError(NO_GAIN_MESSAGE)
@@ -469,7 +470,7 @@ class ChangeMonitor:
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
         hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
-        nd = np.einsum('bik,bij,bj->k', self._gain_det, self._cov_inv[det], d[det])
+        nd = np.einsum('bik,bi->k', self._gain_sn, d[det])                     # N' S^-1 d
         return {'glr': float(glr.max()), 'glr_elements': glr,
                 'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
                 'probe_gain': self._gain_cov @ nd,
