@@ -354,13 +354,43 @@ def as_float_array(values) -> array.array:
 STOP_RACES = (RuntimeError, ExternalShutdownException)
 
 
-def spin_nodes(nodes, args=None, executor_cls=None) -> int:
+class StopRequest:
     """
-    Spin `nodes` until shutdown (SIGINT/SIGTERM), then destroy them and shut rclpy down.
+    What SIGINT and SIGTERM do in every executable: ask the spin loop to stop, raise nothing.
 
-    Uses the EventsExecutor (cheap with many nodes in one process) and loops on spin_once,
-    because EventsExecutor.spin() ignores SIGINT in this rclpy (research notes).
+    While the nodes are being built no executor exists, and the signal shuts the context down
+    so a long build (a bank of observers) stops at its next rclpy call. Once `spinning`, the
+    signal only sets `requested`: the EventsExecutor registers middleware callbacks for a
+    node's entities in one pass that reads Python attributes and creates wait sets on the
+    context, and a context shut down in that pass (rclpy's own handler runs in any thread; a
+    Python handler at any line, as KeyboardInterrupt does) leaves callbacks it no longer tracks,
+    so the executor aborts the process when destroyed ("Destroying callback manager with
+    callbacks remaining", exit -6). Measured: 4 in 40 starts stopped in their first 30 ms.
+    The context is shut down after the executor, by `spin_nodes`.
     """
+
+    def __init__(self):
+        """Not requested, not spinning."""
+        self.requested = False
+        self.spinning = False
+
+    def __call__(self, *_signal_args):
+        """Signal handler."""
+        self.requested = True
+        if not self.spinning:
+            rclpy.try_shutdown()
+
+
+def spin_nodes(nodes, stop: StopRequest, executor_cls=None) -> int:
+    """
+    Spin `nodes` until `stop` is requested, then destroy them, the executor and the context.
+
+    The order matters: the context is shut down last, once the executor holds no callbacks.
+    Uses the EventsExecutor (cheap with many nodes in one process) and loops on spin_once,
+    because EventsExecutor.spin() ignores SIGINT in this rclpy (research notes); spin_once
+    returns after a callback or 0.1 s, so a stop takes at most 0.1 s plus a callback.
+    """
+    stop.spinning = True
     if executor_cls is None:
         from rclpy.experimental import EventsExecutor as executor_cls
     executor = executor_cls()
@@ -370,22 +400,18 @@ def spin_nodes(nodes, args=None, executor_cls=None) -> int:
     # message, and a bank has 32 nodes to ask
     finishing = [node for node in nodes if hasattr(type(node), 'finished')]
     try:
-        while rclpy.ok():
+        while rclpy.ok() and not stop.requested:
             executor.spin_once(timeout_sec=0.1)
             if any(node.finished for node in finishing):
                 break
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except STOP_RACES:
         if rclpy.ok():
             raise
-        # SIGINT/SIGTERM shut the context down under a running callback (a rig waiting for
-        # its subscribers asks for their count): a stop, not an error
+        # the context was shut down under a running callback (by a stop during the build, or
+        # by a caller of our own): a stop, not an error
     finally:
-        # a stop request during the teardown (a finished rig stopped by its launcher) would
-        # raise KeyboardInterrupt in the middle of it and kill the process by SIGINT: the
-        # process is stopping already, so the teardown runs to its end
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
@@ -403,14 +429,18 @@ def run(make_nodes, args=None) -> int:
     `make_nodes()` returns a list of nodes. A ValueError while building them (a bad parameter,
     a config file with an unknown key or an impossible value, an unobservable observer design,
     an unreadable bag) is reported on the log, naming what is wrong, and gives exit code 2
-    instead of a traceback.
+    instead of a traceback. SIGINT and SIGTERM are handled by `StopRequest` (installed after
+    rclpy's handler, which it replaces; it also undoes a shell's `node &` ignoring SIGINT, as
+    rclpy's did).
     """
     rclpy.init(args=args)
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    stop = StopRequest()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, stop)
     try:
         nodes = make_nodes()
-    except (KeyboardInterrupt, *STOP_RACES) as exc:
-        if rclpy.ok() and not isinstance(exc, KeyboardInterrupt):
+    except STOP_RACES:
+        if rclpy.ok():
             raise
         rclpy.try_shutdown()   # stopped while the nodes were being built
         return 0
@@ -420,7 +450,7 @@ def run(make_nodes, args=None) -> int:
         rclpy.logging.get_logger('rotor_crack_monitor').error(str(exc))
         rclpy.try_shutdown()
         return 2
-    return spin_nodes(nodes, args)
+    return spin_nodes(nodes, stop)
 
 
 class StartGate:
