@@ -157,6 +157,9 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
         # the text states the estimate (which is the applied +5 % within 4 standard errors)
         stated = float(summary['changes'][0].split()[3])
         assert stated == pytest.approx(100.0 * gain[0], abs=0.051)
+        # every judged window says it (what the localiser's /diagnostics shows per window)
+        named = [w.changes for w in out.verdict.windows if w.judged]
+        assert all(len(c) == 1 and c[0].startswith('probe y1 gain +') for c in named), named
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)
     if case == 'all +3 %':

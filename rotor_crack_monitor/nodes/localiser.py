@@ -379,6 +379,9 @@ class Localiser(Node):
                        f'location is published after {self.judge.danger_windows})')
         if self.judge.mode == 'absolute' and not stale:
             message += f' ({self._mode_text()})'
+        changes = [] if self.verdict is None or stale else self.verdict.changes
+        if changes:   # what a nuisance explains: the things a vibration engineer asks next
+            message += f'; explained by nuisances: {"; ".join(changes)}'
         if self._state_warning and self.windows_located >= self.judge.danger_windows:
             self._state_warning = ''   # fresh evidence is as good as resumed evidence now
         if self._state_warning:
@@ -398,7 +401,8 @@ class Localiser(Node):
                   'stale candidates': ','.join(map(str, stale)),
                   'problems this period': problems,
                   'mode': self.judge.mode, 'baseline': self._mode_text(),
-                  'state': self._state_text}
+                  'state': self._state_text,
+                  'changes explained by nuisances': '; '.join(changes) or '-'}
         if loc is not None:
             values.update({'located element': loc.element, 'position (m)': loc.position_m,
                            'confidence (-)': f'{loc.confidence:.3f}',

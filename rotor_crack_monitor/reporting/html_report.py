@@ -519,7 +519,9 @@ def render(bag_path, record, info, res, hist, trends, diagnostics, figures) -> s
                 ('windows judged', f'{res["judged_windows"]} of {res["n_windows"]}'),
                 ('windows detected', res['detected_windows']),
                 ('windows in ERROR', res['error_windows']),
-                ('first alarm [s]', res['first_alarm_t_s'])]
+                ('first alarm [s]', res['first_alarm_t_s']),
+                ('changes explained by nuisances (reported window)',
+                 '; '.join((res.get('baseline') or {}).get('changes') or []) or '-')]
     vec_rows = []
     for p, label in enumerate(probe_labels(record.n_probe_pairs)):
         vec_rows.append((label,

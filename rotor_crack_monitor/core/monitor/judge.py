@@ -143,6 +143,19 @@ class WindowVerdict:
         """The published position [m] at ERROR, else None."""
         return float(self.location.position_m) if self.element is not None else None
 
+    @property
+    def changes(self) -> list:
+        """
+        Return what a nuisance explains in this window, as text ('probe y3 gain +3.1 %').
+
+        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors with the
+        ``probe_gain`` nuisance; [] without a nuisance or when not judged. The one wording
+        of ``analyze --json`` (``baseline.changes``), the report and the localiser's
+        /diagnostics.
+        """
+        gain, se = self.statistics.get('probe_gain'), self.statistics.get('probe_gain_se')
+        return [] if gain is None else change.gain_changes(gain, se)
+
     def row(self) -> dict:
         """Return the window's row of the record table (JSON-ready; SI units in the keys)."""
         loc = self.location

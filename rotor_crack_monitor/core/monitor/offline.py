@@ -20,7 +20,6 @@ import numpy as np
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import baseline as baselines
-from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor.bank import BankOutput
 from rotor_crack_monitor.core.monitor.bank import ObserverBank
 from rotor_crack_monitor.core.monitor.change import SpeedProbeMaps
@@ -363,7 +362,8 @@ def baseline_summary(baseline, reported, monitor) -> dict:
 
     A constant-speed baseline's also carries the reported window's estimated probe gains
     ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] and ``changes``: the gains
-    beyond `change.GAIN_CHANGE_SE` standard errors as text ('probe y3 gain +3.1 %').
+    beyond `change.GAIN_CHANGE_SE` standard errors as text ('probe y3 gain +3.1 %',
+    `judge.WindowVerdict.changes`).
     """
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
@@ -381,5 +381,5 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         gain, se = stats.get('probe_gain'), stats.get('probe_gain_se')
         out['probe_gain'] = None if gain is None else np.asarray(gain, float).tolist()
         out['probe_gain_se'] = None if se is None else np.asarray(se, float).tolist()
-        out['changes'] = [] if gain is None else change.gain_changes(gain, se)
+        out['changes'] = [] if reported is None else reported.changes
     return out
