@@ -26,7 +26,8 @@ class ProcessHandle:
         Start `cmd` (argv list) with `env`, stdout and stderr to `log_path`.
 
         :param sigint_ignored: start it with SIGINT ignored, as a shell script's `cmd &` does
-            (then only rclpy's own handler sees a SIGINT, once `rclpy.init` installed it).
+            (the node's own handler, `common.StopRequest`, installed after `rclpy.init`, still
+            sees a SIGINT).
         :param ignored_signals: more signals to start it with ignored (SIGXFSZ: a write past
             RLIMIT_FSIZE then fails with EFBIG instead of killing the process).
         """

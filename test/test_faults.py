@@ -167,8 +167,8 @@ def test_rig_waiting_for_subscribers_stops_cleanly_on_sigint(tmp_path, sigint_ig
     SIGINT while the rig waits for subscribers: exit 0, no traceback.
 
     Its fast timer (1-sample blocks at 100x) asks for the subscriber count all the time, so the
-    stop (the context shut down by rclpy's handler) lands on a running callback; started with
-    SIGINT ignored (a shell's `rig &`) only rclpy's handler sees it.
+    stop lands on a running callback; started with SIGINT ignored (a shell's `rig &`), the
+    node's handler (`common.StopRequest`, installed after rclpy.init) still sees it.
     """
     rig = NodeProcess('rig', {'wait_for_subscribers': 5, 'block_size': 1, 'rate': 100.0},
                       tmp_path, sigint_ignored=sigint_ignored)
