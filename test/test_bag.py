@@ -277,3 +277,34 @@ def test_seconds_to_ns():
     for bad in (-1e-9, float('nan'), float('inf')):
         with pytest.raises(ValueError):
             bag.seconds_to_ns(bad)
+
+
+def test_contract_typestore_is_the_jazzy_stores_for_its_types():
+    """
+    The store the rig streams are written and read with defines its types as Jazzy's does.
+
+    Same field definitions, the same message definition text a bag stores, the same RIHS01
+    hash, the same CDR bytes for one message of each type; the store of everything else
+    (`typestore`) stays the whole Jazzy one.
+    """
+    small, jazzy = bag.contract_typestore(), bag.typestore()
+    assert set(small.types) == set(bag.CONTRACT_TYPES)
+    for msgtype in bag.CONTRACT_TYPES:
+        assert small.fielddefs[msgtype] == jazzy.fielddefs[msgtype], msgtype
+        assert small.generate_msgdef(msgtype, ros_version=2) == jazzy.generate_msgdef(
+            msgtype, ros_version=2), msgtype
+        assert small.hash_rihs01(msgtype) == jazzy.hash_rihs01(msgtype), msgtype
+    raw = []
+    for store in (small, jazzy):
+        types = store.types
+        dim = types['std_msgs/msg/MultiArrayDimension'](label='t[s]', size=3, stride=3)
+        msg = types[contract.FLOAT64_MULTIARRAY](
+            layout=types['std_msgs/msg/MultiArrayLayout'](dim=[dim], data_offset=0),
+            data=np.array([1.0, -2.5, 3e-9]))
+        text = types[contract.STRING](data='{"rig": "paper"}')
+        raw.append((bytes(store.serialize_cdr(msg, contract.FLOAT64_MULTIARRAY)),
+                    bytes(store.serialize_cdr(text, contract.STRING))))
+    assert raw[0] == raw[1]
+    assert bag.typestore_of(contract.STRING) is small
+    assert bag.typestore_of('sensor_msgs/msg/Imu') is jazzy
+    assert 'sensor_msgs/msg/Imu' in jazzy.types

@@ -7,7 +7,9 @@ Deterministic stand-in for the timing (`bench startup` measures it; no timing is
 machines are noisy): each command runs in a fresh interpreter and the test reads
 ``sys.modules`` at its end. `simulate` without nuisances loads no scipy.signal (1.9 s of CPU
 with the scipy.stats it pulls in), no scipy.stats and no matplotlib; with the nuisances' 1/f
-noise it does (the check can tell); `info` loads not even numpy.
+noise it does (the check can tell); `info` loads not even numpy. None loads rosbags' type
+modules of every ROS 2 distribution (the rig streams have a type store of their own), and an
+`analyze` or `calibrate` refused before any window is judged no scipy.special.
 """
 
 import json
@@ -32,6 +34,10 @@ with open(sys.argv[1], 'w') as fh:
 """
 
 HEAVY = ('scipy.signal', 'scipy.stats', 'scipy.interpolate', 'matplotlib', 'rclpy')
+
+#: rosbags' type modules of the ROS 2 distributions (the Jazzy store imports them all, 0.06 s):
+#: the rig streams are written and read with a store of their own four types.
+TYPE_STORES = ('rosbags.typesys.stores.ros2_dashing', 'rosbags.typesys.stores.ros2_jazzy')
 
 
 def _loaded(tmp_path, *args, stdout=None):
@@ -62,7 +68,8 @@ def test_simulate_loads_scipy_signal_only_for_nuisances(tmp_path, nuisances):
     code, modules = _loaded(tmp_path, 'simulate', '--duration', '0.05', '--out',
                             tmp_path / 'bag', '--nuisances', nuisances)
     assert code == 0
-    assert {'numpy', 'numba', 'rosbags'} <= modules     # what it does use
+    assert {'numpy', 'numba', 'rosbags', 'mcap'} <= modules     # what it does use
+    assert not modules & set(TYPE_STORES), modules & set(TYPE_STORES)
     assert ('scipy.signal' in modules) == (nuisances == 'typical')
     if nuisances == 'none':
         assert not modules & set(HEAVY), modules & set(HEAVY)
@@ -71,12 +78,20 @@ def test_simulate_loads_scipy_signal_only_for_nuisances(tmp_path, nuisances):
 def test_analyze_and_calibrate_load_no_plotting_and_no_ros(tmp_path):
     code, _ = _loaded(tmp_path, 'simulate', '--duration', '0.05', '--out', tmp_path / 'bag')
     assert code == 0
-    for args in (['analyze', tmp_path / 'bag', '--json'],
-                 ['calibrate', tmp_path / 'bag', '--out', tmp_path / 'b.json']):
+    analyze = ['analyze', tmp_path / 'bag', '--json']
+    # the first run may place the poles (scipy.signal, which loads scipy.special); the next
+    # ones find them in the cache (conftest: one per test run)
+    for run, args in enumerate((analyze,
+                                ['calibrate', tmp_path / 'bag', '--out', tmp_path / 'b.json'],
+                                analyze)):
         code, modules = _loaded(tmp_path, *args)
         assert code == 2   # too short to judge or learn from: refused after the imports
         assert 'rotor_crack_monitor.core.monitor.bank' in modules   # got as far as the bank
+        assert 'rosbags.rosbag2' in modules   # read the bag
         assert not modules & {'matplotlib', 'rclpy'}, args
+        assert not modules & set(TYPE_STORES), args
+        if run:   # thresholds (scipy.special's quantiles) are for windows: there is none
+            assert not modules & {'scipy.signal', 'scipy.special'}, args
 
 
 def test_analyze_with_designs_memoised_loads_no_scipy_signal_and_judges_the_same(tmp_path):
@@ -105,3 +120,5 @@ def test_analyze_with_designs_memoised_loads_no_scipy_signal_and_judges_the_same
                                'scipy.interpolate'}, warm_modules & set(HEAVY)
     assert len(list((cache / 'place_poles').glob('*.npz'))) == len(cold['bank_candidates'])
     assert warm == cold
+    assert 'scipy.special' in warm_modules   # the check can tell: windows were judged
+    assert not warm_modules & set(TYPE_STORES)

@@ -59,14 +59,56 @@ from rotor_crack_monitor.io.contract import STRING
 BAG_VERSION = 9
 
 _TYPESTORE = None
+_CONTRACT_TYPESTORE = None
+
+#: The message types the rig contract writes and reads (`contract_typestore`).
+CONTRACT_TYPES = (FLOAT64_MULTIARRAY, 'std_msgs/msg/MultiArrayLayout',
+                  'std_msgs/msg/MultiArrayDimension', STRING)
 
 
 def typestore():
-    """Return the (cached) rosbags type store for ROS 2 Jazzy."""
+    """Return the (cached) rosbags type store for ROS 2 Jazzy: every type it ships."""
     global _TYPESTORE
     if _TYPESTORE is None:
         _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
     return _TYPESTORE
+
+
+def contract_typestore():
+    """
+    Return the (cached) rosbags type store of `CONTRACT_TYPES` only, as Jazzy defines them.
+
+    What the rig streams and ``/rig/info`` are written and read with. Building it costs
+    about 3 ms of CPU; `typestore` imports the type modules of every ROS 2 distribution
+    rosbags knows (eloquent .. jazzy: 0.06-0.1 s), for types no contract stream uses. The
+    field definitions are Jazzy's (``std_msgs``, the same from Dashing to Jazzy), so the
+    serialised bytes, the message definitions written in a bag and the RIHS01 type hashes
+    are those of the Jazzy store (test_bag checks them against it).
+    """
+    global _CONTRACT_TYPESTORE
+    if _CONTRACT_TYPESTORE is None:
+        from rosbags.interfaces import Nodetype
+        from rosbags.typesys.store import Typestore
+
+        name, base, seq = Nodetype.NAME, Nodetype.BASE, Nodetype.SEQUENCE
+        layout, dim = CONTRACT_TYPES[1:3]
+        store = Typestore()
+        store.register({
+            FLOAT64_MULTIARRAY: ([], [('layout', (name, layout)),
+                                      ('data', (seq, ((base, ('float64', 0)), 0)))]),
+            layout: ([], [('dim', (seq, ((name, dim), 0))),
+                          ('data_offset', (base, ('uint32', 0)))]),
+            dim: ([], [('label', (base, ('string', 0))), ('size', (base, ('uint32', 0))),
+                       ('stride', (base, ('uint32', 0)))]),
+            STRING: ([], [('data', (base, ('string', 0)))]),
+        })
+        _CONTRACT_TYPESTORE = store
+    return _CONTRACT_TYPESTORE
+
+
+def typestore_of(msgtype: str):
+    """Return `contract_typestore` for one of `CONTRACT_TYPES`, else the Jazzy `typestore`."""
+    return contract_typestore() if msgtype in CONTRACT_TYPES else typestore()
 
 
 class BagError(ValueError):
@@ -216,7 +258,7 @@ class BagWriter:
         self._connections = {}
         self._specs = {}
         self._last_t = {}
-        ts = typestore()
+        ts = contract_typestore()
         self._msg_cls = ts.types[FLOAT64_MULTIARRAY]
         self._layout_cls = ts.types['std_msgs/msg/MultiArrayLayout']
         self._dim_cls = ts.types['std_msgs/msg/MultiArrayDimension']
@@ -264,7 +306,8 @@ class BagWriter:
             raise BagError(f'{self.path}: topic {topic} is already registered')
         if profiles is None:
             profiles = [qos_to_rosbags(qos)] if qos is not None else []
-        kwargs = {'msgdef': msgdef, 'rihs01': rihs01} if msgdef else {'typestore': typestore()}
+        kwargs = ({'msgdef': msgdef, 'rihs01': rihs01} if msgdef
+                  else {'typestore': typestore_of(msgtype)})
         try:
             conn = writer.add_connection(topic, msgtype, offered_qos_profiles=profiles,
                                          **kwargs)
@@ -318,7 +361,7 @@ class BagWriter:
         msg = self._msg_cls(layout=self._layout_cls(dim=[], data_offset=0),
                             data=np.empty(0))
         fill_multiarray(msg, block, spec.channels, self._dim_cls, as_ndarray=True)
-        return bytes(typestore().serialize_cdr(msg, FLOAT64_MULTIARRAY))
+        return bytes(contract_typestore().serialize_cdr(msg, FLOAT64_MULTIARRAY))
 
     def write_block(self, topic, block, log_time_ns=None):
         """
@@ -352,7 +395,7 @@ class BagWriter:
         if RIG_INFO_TOPIC not in self._connections:
             self.add_raw_connection(RIG_INFO_TOPIC, STRING, QOS_LATCHED if qos is None else qos)
         text = jsonsafe.dumps(info, sort_keys=True)
-        raw = typestore().serialize_cdr(self._string_cls(data=text), STRING)
+        raw = contract_typestore().serialize_cdr(self._string_cls(data=text), STRING)
         self.write_raw(RIG_INFO_TOPIC, bytes(raw), log_time_ns)
 
 
@@ -446,7 +489,7 @@ def read_blocks(path, topics=None, *, require_time=True):
     :raises BagError: as :func:`read_raw`, plus blocks that break the contract.
     """
     path = pathlib.Path(path)
-    ts = typestore()
+    ts = contract_typestore()   # only Float64MultiArray blocks are decoded
     if topics is None:
         selected = None
     else:
@@ -661,7 +704,7 @@ def read_rig_info(path):
         return info
     for _topic, msgtype, _log_time, raw in read_raw(path, [topic]):
         try:
-            info = json.loads(typestore().deserialize_cdr(raw, msgtype).data)
+            info = json.loads(typestore_of(msgtype).deserialize_cdr(raw, msgtype).data)
         except Exception as exc:
             raise BagError(f'{path}: {topic} is not valid JSON: {exc}') from exc
         if not isinstance(info, dict):

@@ -33,7 +33,6 @@ from pathlib import Path
 import warnings
 
 import numpy as np
-import scipy.special
 
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model import config as config_mod
@@ -336,9 +335,11 @@ def _monte_carlo_exceedance(false_alarm_rate: float) -> float:
     `THRESHOLD_BOUND_PROBABILITY` at the fewest draws allowed (``change.monte_carlo_draws``
     minimum 1000; more draws concentrate the quantile further).
     """
+    from scipy import special   # here: thresholds only (0.03 s of import the start-up skips)
+
     draws = int(ChangeSettings.__dataclass_fields__['monte_carlo_draws'].metadata['min'])
     m = max(1, draws - math.ceil((draws - 1) * (1.0 - false_alarm_rate) - 1e-12))
-    return float(scipy.special.betaincinv(m, draws - m + 1, THRESHOLD_BOUND_PROBABILITY))
+    return float(special.betaincinv(m, draws - m + 1, THRESHOLD_BOUND_PROBABILITY))
 
 
 def threshold_bound(false_alarm_rate: float, n_harmonics: int, dim: int,
@@ -358,15 +359,17 @@ def threshold_bound(false_alarm_rate: float, n_harmonics: int, dim: int,
       beta / (2 m) quantile of chi2_nu / nu the bound is the chi2_m (1 - beta / 2) quantile
       over v0.
     """
+    from scipy import special   # here: thresholds only (0.03 s of import the start-up skips)
+
     beta = _monte_carlo_exceedance(false_alarm_rate)
     h, p = int(n_harmonics), int(dim)
     if dof is None:
         n = int(n_independent)
-        f = scipy.special.fdtri(p, n - p, 1.0 - beta / h)   # F(p, n - p) survival inverse
+        f = special.fdtri(p, n - p, 1.0 - beta / h)   # F(p, n - p) survival inverse
         return float(h * (n + 1) * p * (n - 1) / (n * (n - p)) * f)
     m = h * p
-    v0 = 2.0 * scipy.special.gammaincinv(dof / 2.0, beta / (2 * m)) / dof   # chi2 quantile
-    return float(scipy.special.chdtri(m, beta / 2) / v0)
+    v0 = 2.0 * special.gammaincinv(dof / 2.0, beta / (2 * m)) / dof   # chi2 quantile
+    return float(special.chdtri(m, beta / 2) / v0)
 
 
 def _check_threshold_values(baseline, statistics, bound: float, basis: str, source: str):

@@ -53,7 +53,6 @@ from dataclasses import dataclass
 from dataclasses import field
 
 import numpy as np
-import scipy.special
 
 from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.model.config import non_negative
@@ -315,9 +314,10 @@ class HarmonicDetector:
                 for w, row in zip(self.grid_rad_s, grid_designs)])   # (G, c, h)
         self.reference = np.zeros((len(self.designs), self.orders.size), dtype=complex)
         dof = 2 * self.orders.size
+        from scipy import special   # here: thresholds only (0.03 s of import the start-up skips)
         # chi-square survival inverse (scipy.stats.chi2.isf: the same function, without
         # importing scipy.stats, 0.4-0.8 s of CPU)
-        self.threshold = float(scipy.special.chdtri(
+        self.threshold = float(special.chdtri(
             dof, self.settings.false_alarm_rate / len(self.designs)))
 
     def coefficients(self, ind: Indicators) -> np.ndarray:

@@ -64,7 +64,6 @@ from dataclasses import dataclass
 import hashlib
 
 import numpy as np
-import scipy.special
 
 from rotor_crack_monitor.core import jsonsafe
 from rotor_crack_monitor.core.model.assembly import build_model
@@ -282,7 +281,9 @@ def exceedance_probability(hits: int, n: int, n_independent: int, rate: float) -
     k_ind = int(np.floor(hits * n_independent / n)) if n else 0
     if k_ind <= 0:
         return 1.0, k_ind
-    return float(scipy.special.bdtrc(k_ind - 1, n_independent, rate)), k_ind   # P(X >= k')
+    from scipy import special   # here: thresholds only (0.03 s of import the start-up skips)
+
+    return float(special.bdtrc(k_ind - 1, n_independent, rate)), k_ind   # P(X >= k')
 
 
 def looks_changed(hits: int, n: int, rate: float, window_s: float, hop_s: float) -> bool:

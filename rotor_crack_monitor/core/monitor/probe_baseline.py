@@ -35,7 +35,6 @@ from dataclasses import dataclass
 from dataclasses import field
 
 import numpy as np
-import scipy.special
 
 from rotor_crack_monitor.core.model.config import check_fields
 from rotor_crack_monitor.core.monitor.indicators import hann
@@ -110,9 +109,10 @@ class ProbeBaseline:
             raise ValueError(f'probe_nodes: one node per probe pair (>= 1), got {probe_nodes!r}')
         n_probes = 2 * self.probe_nodes.size
         self.reference = np.zeros((n_probes, 2), dtype=complex)
+        from scipy import special   # here: thresholds only (0.03 s of import the start-up skips)
+
         # t1x + t2x: Re and Im of 1X and 2X at each probe
-        self.threshold = float(scipy.special.chdtri(4 * n_probes,
-                                                    self.settings.false_alarm_rate))
+        self.threshold = float(special.chdtri(4 * n_probes, self.settings.false_alarm_rate))
 
     def calibrate(self, healthy_coef: np.ndarray):
         """Take the healthy machine's (2P, >= 2) coefficients as the reference."""

@@ -51,7 +51,6 @@ from fractions import Fraction
 import math
 
 import numpy as np
-from scipy import special
 
 from rotor_crack_monitor.core.records import RigRecord
 
@@ -96,6 +95,7 @@ def bandlimited_interp(x, positions, cutoff: float, half_width: float,
     offsets = np.arange(-h + 1, h + 1)
     out = np.empty((u.size, x2.shape[1]))
     chunk = max(1, _CHUNK_TAPS // offsets.size)
+    from scipy import special   # here: only a record at another rate is resampled
     norm = special.i0(beta)
     for s in range(0, u.size, chunk):
         uc = u[s:s + chunk]
