@@ -17,7 +17,14 @@ empty cache is printed too (``analyze cold``: it imports scipy.signal to place t
 
 Baselines measured in the same run: the import CPU of ``import numpy`` and the total CPU of
 ``python -c pass`` (the interpreter's own start-up). Also printed: which heavy modules each
-command loaded.
+command loaded, and the import CPU of every run (the spread is the machine's).
+
+Bytecode: by default the children inherit the environment; with ``PYTHONDONTWRITEBYTECODE``
+set (some CI and sandboxes set it) the package's own modules, which have no ``.pyc`` in a
+source tree, are compiled at every start (0.03-0.06 s here), which an installed package
+never does. ``--bytecode cached`` runs the children with bytecode written to and read from a
+private ``PYTHONPYCACHEPREFIX`` (the benchmark's temporary directory; every module's, after
+one untimed start of each command): the start of an installed package.
 """
 
 import json
@@ -85,6 +92,10 @@ def add_arguments(parser):
     """Add this benchmark's options to ``parser``."""
     parser.add_argument('--repeat', type=int, default=3,
                         help='fresh interpreters per command; the best is reported (3)')
+    parser.add_argument('--bytecode', choices=('inherit', 'cached'), default='inherit',
+                        help="the children's bytecode: the environment's (inherit, default) "
+                             'or cached in a private PYTHONPYCACHEPREFIX after one untimed '
+                             'start per command (cached: as an installed package starts)')
 
 
 def child(mode, args, out_file, cwd, env=None) -> dict:
@@ -99,14 +110,23 @@ def child(mode, args, out_file, cwd, env=None) -> dict:
         return json.load(fh)
 
 
-def best_of(repeat, mode, args, work, prepare=None) -> dict:
-    """Return the run of `repeat` with the least import CPU (each in a fresh interpreter)."""
+def best_of(repeat, mode, args, work, prepare=None, env=None, warm_up=False) -> dict:
+    """
+    Return the run of `repeat` with the least import CPU (each in a fresh interpreter).
+
+    Its ``runs`` key lists the import CPU of all of them, in order. `warm_up`: start the
+    command once first, untimed (to write the bytecode cache).
+    """
     runs = []
-    for i in range(repeat):
+    for i in range(-1 if warm_up else 0, repeat):
         if prepare is not None:
             prepare()
-        runs.append(child(mode, args, os.path.join(work, f'{mode}_{i}.json'), work))
-    return min(runs, key=lambda r: r['import_cpu_s'])
+        run = child(mode, args, os.path.join(work, f'{mode}_{i}.json'), work, env)
+        if i >= 0:
+            runs.append(run)
+    best = dict(min(runs, key=lambda r: r['import_cpu_s']))
+    best['runs'] = [r['import_cpu_s'] for r in runs]
+    return best
 
 
 def run(args):
@@ -118,23 +138,38 @@ def run(args):
     common.print_header(NAME, DESCRIPTION)
     with tempfile.TemporaryDirectory(prefix='rcm_startup_') as work:
         bag = os.path.join(work, 'bag')
+        env = dict(os.environ)
+        cached = args.bytecode == 'cached'
+        if cached:
+            env.pop('PYTHONDONTWRITEBYTECODE', None)
+            env['PYTHONPYCACHEPREFIX'] = os.path.join(work, 'pycache')
 
         def fresh_bag():
             shutil.rmtree(bag, ignore_errors=True)
 
-        python = best_of(args.repeat, 'import', ['sys'], work)
-        numpy = best_of(args.repeat, 'import', ['numpy'], work)
+        def best(mode, command, prepare=None):
+            return best_of(args.repeat, mode, command, work, prepare, env, warm_up=cached)
+
+        python = best('import', ['sys'])
+        numpy = best('import', ['numpy'])
         commands = {
-            'info': best_of(args.repeat, 'cli', ['info'], work),
-            'simulate': best_of(args.repeat, 'cli', ['simulate', '--duration', '0.2', '--out',
-                                                     bag], work, fresh_bag),
-            'analyze': best_of(args.repeat, 'cli', ['analyze', bag, '--json'], work),
-            'calibrate': best_of(args.repeat, 'cli', ['calibrate', bag, '--out',
-                                                      os.path.join(work, 'b.json')], work),
+            'info': best('cli', ['info']),
+            'simulate': best('cli', ['simulate', '--duration', '0.2', '--out', bag],
+                             fresh_bag),
+            'analyze': best('cli', ['analyze', bag, '--json']),
+            'calibrate': best('cli', ['calibrate', bag, '--out', os.path.join(work, 'b.json')]),
             'analyze cold': child('cli', ['analyze', bag, '--json'],
                                   os.path.join(work, 'cold.json'), work,
-                                  dict(os.environ, **{memo.ENV_DIR: os.path.join(work, 'c')})),
+                                  dict(env, **{memo.ENV_DIR: os.path.join(work, 'c')})),
         }
+    if cached:
+        bytecode = 'cached (private PYTHONPYCACHEPREFIX, warmed by one untimed start)'
+    elif os.environ.get('PYTHONDONTWRITEBYTECODE'):
+        bytecode = ('none: PYTHONDONTWRITEBYTECODE is set, modules without a .pyc (this '
+                    "package's in a source tree) are compiled at every start")
+    else:
+        bytecode = "the environment's (written beside the sources)"
+    print(f'  bytecode: {bytecode}')
     print(f'  baselines: python -c pass {python["total_cpu_s"]:.3f} s CPU in all; '
           f'import numpy {numpy["import_cpu_s"]:.3f} s CPU')
     print(f'  {"command":<12s} {"import CPU":>11s} {"/ numpy":>8s} {"numba 1st":>10s} '
@@ -149,4 +184,9 @@ def run(args):
               f'  {r["exit"]!s:>4s}  {verdict:<13s} {", ".join(r["heavy"]) or "-"}')
     print('  import CPU: the modules the command imports; numba 1st: the numba modules its '
           'first compiled call loads (cache loading)')
+    for name, r in commands.items():
+        if 'runs' in r:
+            print(f'  {name:<12s} import CPU of the {len(r["runs"])} runs: '
+                  + ' '.join(f'{t:.3f}' for t in r['runs'])
+                  + f' s (max {max(r["runs"]):.3f} s)')
     return 0
