@@ -39,7 +39,8 @@ class GraphWatch:
     Attributes: `probe_arrival` {last sample time [s] (rounded to 1 us): wall time [s]},
     `locations` [(wall time [s], row (k,))] with `location_channels` their labels,
     `processed` and `rejected` {observer name: samples processed, blocks rejected + dropped},
-    `off_speed` and `speed_steps` {observer name: off-speed blocks, speed steps}.
+    `off_speed` and `speed_steps` {observer name: off-speed blocks, speed steps},
+    `statuses` {status name: (level, {key: value})}: the last status of every node.
     """
 
     def __init__(self, name: str = 'bench_graph_watch'):
@@ -63,6 +64,7 @@ class GraphWatch:
         self.rejected = {}
         self.off_speed = {}
         self.speed_steps = {}
+        self.statuses = {}
         self.node.create_subscription(Float64MultiArray, contract.PROBES.topic,
                                       self._on_probes, stream_subscriber_qos())
         self.node.create_subscription(Float64MultiArray, contract.LOCATION_TOPIC,
@@ -81,6 +83,8 @@ class GraphWatch:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
+            level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
+            self.statuses[status.name] = (level, {kv.key: kv.value for kv in status.values})
             if 'observer_q' in status.name:
                 values = {kv.key: kv.value for kv in status.values}
                 self.processed[status.name] = int(values['samples processed'])

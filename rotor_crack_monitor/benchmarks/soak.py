@@ -1,52 +1,297 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Soak: the whole graph (rig, 31-observer bank, localiser, recorder) at real time for a long run.
+Soak: the whole graph (rig, 31-observer bank, localiser, recorder) for a long run.
 
-`rotor-crack-monitor bench soak [--duration 600] [--sample-period 5]` runs the rig at rate 1
-(the default rate: 1 kHz in 50-sample blocks) with a 40 % crack in element 16, the bank, the
-localiser and the recorder as processes (`_process_graph`, shared with `bench graph`), and
-reports:
+`rotor-crack-monitor bench soak [--duration 600 | --hours H] [--rate R] [--sample-period 5]`
+runs the rig for `--duration` seconds (or `--hours` hours) of rig time at `--rate` times real
+time (default 1; 10 with `--hours`: `--hours 10` is ten simulated hours in one hour of wall
+time) with a 40 % crack in element 16, the bank, the localiser and the recorder as processes
+(`_process_graph`, shared with `bench graph`). The recorder runs as packaged for months
+(`config/recorder_trend.yaml`, `--record trend`, the default): the trend (location rows,
+indicators, /diagnostics) recorded continuously, the raw rig streams only around events (the
+localiser's WARN/ERROR); `--record full` records the raw streams continuously too. Either way
+it splits (`max_bag_duration`, `--max-bag-duration`, default 1/30 of the expected wall time)
+and keeps `--max-files` files (retention), so a long soak deletes files. Reported:
 
 - dropped blocks: rig blocks some observer did not process or rejected (the observers'
-  /diagnostics counters), and rig blocks missing from the recorded bag;
+  /diagnostics counters), rig blocks not published (the rig's counter), and the messages the
+  recorder received but are on no file: the files kept (each opened and every message read,
+  `check_bag`) plus the files retention deleted (their counts read from their summaries while
+  they were listed, `BagTally`), against the recorder's own count of messages received (its
+  closing log line) and against independent counts: the location rows this process received
+  and, with `--record full`, the rig's published blocks (`drop_accounting`);
+- files: kept (every one readable, `metadata.yaml` listing exactly the files on disk, its
+  counts equal to the messages read), deleted by retention (seen listed, gone at the end,
+  against the recorder's `files deleted (retention)`), event bags (each checked the same way);
 - CPU per node [s of CPU per s of wall time], early (first quarter after warm-up) and late
   (last quarter): the late/early ratio is the drift against the run's own early baseline;
+  CPU near 1 s/s for one process is one core saturated;
 - memory: RSS per node from /proc every `--sample-period`; growth from the end of warm-up
   to the end [MB] and the slope of a straight-line fit [MB/h]; flat when the growth is at most
   `FLAT_MB` or `FLAT_FRACTION` of the warm-up RSS (allocator noise; a leak of one block per
   window would be 1 MB per 10 minutes per observer, and grows steadily);
+- the rig's largest lag behind its schedule [s of rig time] (its /diagnostics);
 - indicator drift: the detector statistic (max over candidates) and the localiser's scores
   per window, last tenth against the first tenth of the run (relative change), and whether the
   located element ever changed. On a constant-speed rig the steady state is periodic, so any
   drift is numerical or a bug.
 
-Exit 0 when no block was dropped and memory is flat. Warm-up: the first `WARMUP_S` of wall
-time (imports, numba, first windows) are excluded from the memory and CPU baselines.
+Progress is printed every `PROGRESS_S` of wall time. Exit 0 when every observer reported, no
+block was dropped, nothing recorded is missing, every kept file is readable and listed, and
+memory is flat. Warm-up: the first `WARMUP_S` of wall time (imports, numba, first windows)
+are excluded from the memory and CPU baselines.
 """
 
+import pathlib
+import re
 import tempfile
 import time
 
 import numpy as np
 
 from rotor_crack_monitor import launcher
+from rotor_crack_monitor import paths
 from rotor_crack_monitor.benchmarks import _process_graph as pg
 from rotor_crack_monitor.benchmarks import common
 
 NAME = 'soak'
-DESCRIPTION = 'whole graph at real time for a long run: drops, CPU per node, memory, drift'
+DESCRIPTION = ('whole graph for a long run, recorder splitting and retaining: drops, files, '
+               'CPU per node, memory, drift')
 WARMUP_S = 20.0        # wall time excluded from the baselines [s]
 FLAT_MB = 3.0          # RSS growth after warm-up counted as flat [MB]
 FLAT_FRACTION = 0.02   # ... or as a fraction of the warm-up RSS [-]
+HOURS_RATE = 10.0      # default rate with --hours [-]
+PROGRESS_S = 60.0      # wall time between progress lines [s]
+SPLITS = 30            # default: files per run (max_bag_duration = wall time / SPLITS) [-]
+MIN_SPLIT_S = 2.0      # shortest default max_bag_duration [s]
+SAMPLE_RATE_HZ = 1000.0    # the packaged rig's sampling rate [Hz]
+BLOCK = 50                 # samples per rig block (the rig's default block_size) [-]
+RAW_TOPICS = ('/rig/probes', '/rig/amb_force', '/rig/shaft')
+LATCHED_TOPICS = ('/rig/info',)
+FULL_TOPICS = ['/rig/*', 'crack_monitor/location', 'crack_monitor/q*/indicators',
+               'crack_monitor/orders', '/diagnostics']
 
 
 def add_arguments(parser):
     """Add the benchmark's options."""
     parser.add_argument('--duration', type=float, default=600.0, metavar='S',
-                        help='rig time [s] at real time (default 600 = 10 minutes)')
+                        help='rig time [s] (default 600 = 10 minutes)')
+    parser.add_argument('--hours', type=float, default=None, metavar='H',
+                        help='rig time [h], replacing --duration; the rate is then '
+                        f'{HOURS_RATE:g} unless --rate says otherwise')
+    parser.add_argument('--rate', type=float, default=None, metavar='R',
+                        help=f'rig time per wall time [-] (default 1; {HOURS_RATE:g} with '
+                        '--hours)')
+    parser.add_argument('--record', choices=('trend', 'full'), default='trend',
+                        help='trend: the recorder as config/recorder_trend.yaml (trend '
+                        'continuously, raw streams around events; default); full: the raw '
+                        'streams continuously too')
+    parser.add_argument('--max-bag-duration', type=float, default=None, metavar='S',
+                        help="the recorder's max_bag_duration [s] (default: the expected "
+                        f'wall time / {SPLITS}, at least {MIN_SPLIT_S:g} s)')
+    parser.add_argument('--max-files', type=int, default=10, metavar='N',
+                        help="the recorder's max_files (retention) [-] (default 10)")
     parser.add_argument('--sample-period', type=float, default=5.0, metavar='S',
                         help='period of the CPU and memory samples [s] (default 5)')
+
+
+def run_plan(duration_s, hours=None, rate=None, max_bag_duration_s=None):
+    """
+    Return (rig time [s], rate [-], expected wall time [s], max_bag_duration [s]) of options.
+
+    `hours` [h] replaces `duration_s` [s] and makes the default rate `HOURS_RATE`; the
+    split period defaults to the wall time / `SPLITS`, at least `MIN_SPLIT_S` [s].
+    """
+    rig_s = float(hours) * 3600.0 if hours is not None else float(duration_s)
+    if rate is None:
+        rate = HOURS_RATE if hours is not None else 1.0
+    if not 0.01 <= rate <= 100.0:
+        raise ValueError(f'--rate {rate!r}: must be in [0.01, 100] (the rig range)')
+    wall_s = rig_s / rate
+    if max_bag_duration_s is None:
+        max_bag_duration_s = max(MIN_SPLIT_S, round(wall_s / SPLITS, 1))
+    if not max_bag_duration_s > 0:
+        raise ValueError(f'--max-bag-duration {max_bag_duration_s!r}: must be > 0 s')
+    return rig_s, float(rate), wall_s, float(max_bag_duration_s)
+
+
+def recorder_params(record, output_dir, bag_name, max_bag_duration_s, max_files):
+    """
+    Return (params file or None, {parameter: value}) of the soak's recorder.
+
+    `record` 'trend': the packaged config/recorder_trend.yaml; 'full': `FULL_TOPICS`
+    continuously and no event capture. Split every `max_bag_duration_s` [s] of receive time,
+    keep `max_files` [-] files.
+    """
+    params = {'output_dir': str(output_dir), 'bag_name': bag_name,
+              'max_bag_duration': float(max_bag_duration_s), 'max_files': int(max_files)}
+    if record == 'trend':
+        return paths.config_path('recorder_trend.yaml'), params
+    if record == 'full':
+        return None, {**params, 'topics': FULL_TOPICS}
+    raise ValueError(f'record {record!r}: trend or full')
+
+
+def _metadata(path):
+    """Return the rosbag2_bagfile_information of ``path/metadata.yaml`` (None if absent)."""
+    from ruamel.yaml import YAML
+
+    meta = pathlib.Path(path) / 'metadata.yaml'
+    if not meta.is_file():
+        return None
+    return YAML(typ='safe').load(meta.read_text('utf8'))['rosbag2_bagfile_information']
+
+
+def check_bag(path):
+    """
+    Open every .mcap of bag directory `path`, read every message; compare with metadata.yaml.
+
+    :return: ({file name: {topic: messages}} of the files on disk, [problem, ...]): a file that
+        cannot be read to its end or fails a chunk CRC, files on disk not listed or listed
+        and missing, a file's or a topic's message count differing from the metadata's, and
+        the bag not opening as a whole (rosbags' reader over the listed files).
+    """
+    from mcap.reader import make_reader
+
+    from rotor_crack_monitor.io import bag as bagio
+
+    path = pathlib.Path(path)
+    problems, counts = [], {}
+    for mcap_path in sorted(path.glob('*.mcap')):
+        per_topic = {}
+        try:
+            with open(mcap_path, 'rb') as fh:
+                for _schema, channel, _message in make_reader(
+                        fh, validate_crcs=True).iter_messages(log_time_order=False):
+                    per_topic[channel.topic] = per_topic.get(channel.topic, 0) + 1
+        except Exception as exc:   # the mcap library raises its own, struct and EOF errors
+            problems.append(f'{mcap_path.name}: unreadable: {type(exc).__name__}: {exc}')
+        counts[mcap_path.name] = per_topic
+    meta = _metadata(path)
+    if meta is None:
+        return counts, problems + [f'{path}: no metadata.yaml']
+    listed = {f['path']: int(f['message_count']) for f in meta.get('files') or []}
+    for name in sorted(set(counts) - set(listed)):
+        problems.append(f'{name}: on disk, not listed in metadata.yaml')
+    for name in sorted(set(listed) - set(counts)):
+        problems.append(f'{name}: listed in metadata.yaml, not on disk')
+    for name in sorted(set(listed) & set(counts)):
+        got = sum(counts[name].values())
+        if got != listed[name]:
+            problems.append(f'{name}: {got} messages read, metadata.yaml says {listed[name]}')
+    totals = {}
+    for name in listed:
+        for topic, n in counts.get(name, {}).items():
+            totals[topic] = totals.get(topic, 0) + n
+    for entry in meta.get('topics_with_message_count') or []:
+        topic, n = entry['topic_metadata']['name'], int(entry['message_count'])
+        if totals.get(topic, 0) != n:
+            problems.append(f'{topic}: {totals.get(topic, 0)} messages read in the listed '
+                            f'files, metadata.yaml says {n}')
+    if listed:
+        try:
+            n_read = sum(1 for _m in bagio.read_raw(path))
+        except bagio.BagError as exc:
+            problems.append(f'{path.name}: does not open as a bag: {exc}')
+        else:
+            if n_read != sum(listed.values()):
+                problems.append(f'{path.name}: {n_read} messages read as a bag, metadata.yaml '
+                                f'says {sum(listed.values())}')
+    return counts, problems
+
+
+class BagTally:
+    """
+    Remember the per-topic message counts of every file a split bag lists, while it runs.
+
+    `poll` (every few seconds) reads ``metadata.yaml`` and the summary of each newly listed
+    (finished) file, so the messages of a file retention deletes later are still known:
+    `deleted` returns them. `seen` {file name: {topic: messages}}.
+    """
+
+    def __init__(self, path):
+        """Watch bag directory `path` (it may not exist yet)."""
+        self.path = pathlib.Path(path)
+        self.seen = {}
+
+    def poll(self):
+        """Read the counts of the files listed since the last poll; return how many were new."""
+        from rotor_crack_monitor.io import bagsplit
+
+        try:
+            meta = _metadata(self.path)
+        except (OSError, KeyError, TypeError):
+            return 0
+        if meta is None:
+            return 0
+        topics = {e['topic_metadata']['name'] for e in meta['topics_with_message_count']}
+        new = 0
+        for entry in meta.get('files') or []:
+            name = entry['path']
+            if name in self.seen:
+                continue
+            try:
+                info = bagsplit._file_info(self.path / name, topics)
+            except (OSError, ValueError):   # deleted since the metadata was read
+                continue
+            self.seen[name] = dict(info.counts)
+            new += 1
+        return new
+
+    def deleted(self, on_disk):
+        """Return {file name: {topic: messages}} of the files seen that are not in `on_disk`."""
+        return {name: c for name, c in self.seen.items() if name not in set(on_disk)}
+
+    def unseen_deleted(self, on_disk):
+        """
+        Return the names of files made (by their split index) but neither seen nor on disk.
+
+        Their messages are unknown: retention deleted them between two polls.
+        """
+        from rotor_crack_monitor.io import bagsplit
+
+        names = set(self.seen) | set(on_disk)
+        last = max((bagsplit._file_index(n) for n in names), default=-1)
+        known = {bagsplit._file_index(n) for n in names}
+        return [bagsplit.file_name(self.path, i) for i in range(last + 1) if i not in known]
+
+
+def topic_totals(*per_file_counts):
+    """Return {topic: messages} summed over dicts {file name: {topic: messages}}."""
+    out = {}
+    for per_file in per_file_counts:
+        for counts in per_file.values():
+            for topic, n in counts.items():
+                out[topic] = out.get(topic, 0) + n
+    return out
+
+
+def drop_accounting(recorded, expected, received=None, latched=LATCHED_TOPICS):
+    """
+    Return ({topic: expected - recorded} for every expected topic, unaccounted messages [-]).
+
+    :param recorded: {topic: messages} on the files (kept plus deleted by retention).
+    :param expected: {topic: messages} from an independent count (blocks the rig published,
+        location rows another subscriber received); a topic absent from `recorded` is missing
+        entirely.
+    :param received: the recorder's own count of messages it received on its continuous
+        topics, or None; the unaccounted messages are that minus what the files hold, where a
+        latched topic (repeated at the start of every file) counts once.
+    """
+    missing = {topic: int(n) - int(recorded.get(topic, 0)) for topic, n in expected.items()}
+    if received is None:
+        return missing, 0
+    on_files = sum(n if topic not in latched else min(n, 1) for topic, n in recorded.items())
+    return missing, int(received) - on_files
+
+
+def recorder_received(log_text):
+    """Return the messages the recorder received ('closed <bag>: N messages' of its log)."""
+    found = re.findall(r'closed \S+: (\d+) messages', log_text)
+    if not found:
+        raise ValueError('the recorder did not log its closing line (not stopped cleanly?)')
+    return int(found[-1])
 
 
 def _fit_slope(t_s, y):
@@ -93,30 +338,56 @@ def drift_report(rows, names):
     return out, elements
 
 
-def run(args):
-    """Run the soak; print the report; return 0 when nothing dropped and memory is flat."""
-    from rotor_crack_monitor.io import bag as bagio
+def _progress(watch, procs, t_wall, rig_s, tally):
+    """Print one progress line: rig time, lag, windows, files, RSS of the bank [MB]."""
+    _level, rig = watch.statuses.get('rig', (0, {}))
+    _level, rec = watch.statuses.get('recorder', (0, {}))
+    rss = {name: pg.rss_bytes(p.pid) / 1e6 for name, p in procs.items() if p.poll() is None}
+    print(f'  [{time.strftime("%H:%M:%S")}] wall {t_wall:7.0f} s, rig '
+          f'{float(rig.get("rig time (s)", 0.0)):9.1f} of {rig_s:g} s (lag '
+          f'{rig.get("lag behind schedule (s)", "?")} s), windows {len(watch.locations)}, '
+          f'files kept/deleted {len(tally.seen) - int(rec.get("files deleted (retention)", 0))}'
+          f'/{rec.get("files deleted (retention)", 0)}, events '
+          f'{rec.get("events captured", "-")}, RSS '
+          + ' '.join(f'{n} {v:.0f}M' for n, v in rss.items()), flush=True)
 
-    if args.duration < WARMUP_S + 10.0:
-        raise ValueError(f'--duration must be >= {WARMUP_S + 10.0:g} s (warm-up + 10 s)')
+
+def run(args):
+    """Run the soak; print the report; return 0 when every check holds (module docstring)."""
+    from rotor_crack_monitor.nodes.rig import LAG_WARN_S
+
+    rig_s, rate, wall_s, split_s = run_plan(args.duration, args.hours, args.rate,
+                                            args.max_bag_duration)
+    if rig_s / rate < WARMUP_S + 10.0:
+        raise ValueError(f'the wall time, rig time / rate = {rig_s / rate:g} s, must be >= '
+                         f'{WARMUP_S + 10.0:g} s (warm-up + 10 s)')
     if args.sample_period <= 0:
         raise ValueError('--sample-period must be > 0')
+    if args.max_files < 2 and args.max_files != 0:
+        raise ValueError('--max-files must be 0 (keep all) or >= 2')
     launcher.ros_environment()
     common.print_header(NAME, DESCRIPTION)
     log_dir = tempfile.mkdtemp(prefix='rcm_bench_soak_')
+    bag = pathlib.Path(log_dir) / 'soak'
+    params_file, rec_params = recorder_params(args.record, log_dir, 'soak', split_s,
+                                              args.max_files)
+    print(f'  rig: {rig_s:g} s ({rig_s / 3600.0:.3g} h) of rig time at {rate:g} x real time '
+          f'(about {wall_s:.0f} s of wall time after start-up); recorder: {args.record}, a new '
+          f'file every {split_s:g} s, keeping {args.max_files or "all"} files; {log_dir}',
+          flush=True)
     watch = pg.GraphWatch('bench_soak')
     procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir),
-             'recorder': launcher.start_node(
-                 'recorder', {'output_dir': log_dir, 'bag_name': 'soak', 'topics': ['/rig/*']},
-                 log_dir)}
-    # the bank and the recorder on every rig stream
-    rig_params = {'duration_s': args.duration, 'rate': 1.0, 'wait_for_subscribers': 2}
+             'recorder': launcher.start_node('recorder', rec_params, log_dir, params_file)}
+    # the bank on every rig stream, the recorder on them (full) or for its ring buffer (trend)
+    rig_params = {'duration_s': rig_s, 'rate': rate, 'wait_for_subscribers': 2}
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
+    tally = BagTally(bag)
     samples = {name: [] for name in procs}   # (wall since start [s], cpu [s], rss [B])
-    t_start = None
+    lags = []                                # (wall since start [s], rig lag [s])
+    t_start = t_end = None
     try:
-        next_sample = 0.0
+        next_sample = next_progress = 0.0
         while procs['rig'].poll() is None:
             watch.spin(0.1)
             if t_start is None:
@@ -124,26 +395,92 @@ def run(args):
                     continue
                 t_start = time.monotonic()
             now = time.monotonic() - t_start
+            watch.probe_arrival.clear()   # only the first arrival is needed: no growth
+            lags.append((now, float(watch.statuses.get('rig', (0, {}))[1].get(
+                'lag behind schedule (s)', 0.0))))
             if now >= next_sample:
                 next_sample += args.sample_period
+                tally.poll()
                 for name, p in procs.items():
                     if p.poll() is None:
                         samples[name].append((now, pg.cpu_s(p.pid), pg.rss_bytes(p.pid)))
+            if now >= next_progress:
+                next_progress += PROGRESS_S
+                _progress(watch, procs, now, rig_s, tally)
+        t_end = time.monotonic()
         watch.spin(3.0)   # last windows and diagnostics
+        tally.poll()
     finally:
         launcher.stop_all(procs)
         watch.close()
-    n_samples = int(round(args.duration * 1000.0))
-    n_blocks = -(-n_samples // 50)
-    dropped = watch.dropped_blocks(n_samples)
-    try:
-        recorded = sum(1 for m in bagio.read_raw(f'{log_dir}/soak', ['/rig/probes']))
-    except bagio.BagError as exc:
-        print(f'  recorded bag unreadable: {exc}')
-        recorded = 0
-    print(f'  rig: {args.duration:g} s at real time, {n_blocks} blocks per stream')
+    n_samples = int(round(rig_s * SAMPLE_RATE_HZ))
+    n_blocks = -(-n_samples // BLOCK)
+    dropped = watch.dropped_blocks(n_samples, BLOCK)
+    published = int(watch.statuses.get('rig', (0, {}))[1].get('blocks published', -1))
+    lag_all = max((lag for _t, lag in lags), default=0.0)
+    lag_warm = max((lag for t, lag in lags if t >= WARMUP_S), default=0.0)
+    achieved = rig_s / (t_end - t_start) if t_start is not None and t_end > t_start else 0.0
+    print(f'  rig: {rig_s:g} s at {rate:g} x real time, {published} of {n_blocks} blocks '
+          f'published per stream in {t_end - t_start if t_start else 0.0:.1f} s of wall time '
+          f'(achieved {achieved:.2f} x real time, first block to exit); largest lag behind '
+          f'schedule {lag_all:.3f} s of rig time ({lag_warm:.3f} s after warm-up; the rig '
+          f'warns above {LAG_WARN_S * rate:g} s)')
     print(f'  observers reporting: {len(watch.processed)} of {pg.N_CANDIDATES}; dropped or '
-          f'rejected blocks: {dropped}; recorder: {recorded} of {n_blocks} probe blocks')
+          f'rejected blocks: {dropped}')
+    # the files: kept (every message read), deleted (counted while listed), event bags
+    kept, problems = check_bag(bag)
+    tally.poll()
+    deleted = tally.deleted(kept)
+    unseen = tally.unseen_deleted(kept)
+    final = watch.statuses.get('recorder', (0, {}))[1]
+    reported_deleted = int(final.get('files deleted (retention)', -1))
+    if unseen:
+        problems.append(f'{len(unseen)} files deleted before they were seen listed: '
+                        + ', '.join(unseen[:5]))
+    if reported_deleted != len(deleted) + len(unseen):
+        problems.append(f'the recorder reports {reported_deleted} files deleted, '
+                        f'{len(deleted) + len(unseen)} are gone')
+    recorded = topic_totals(kept, deleted)
+    expected = {'/crack_monitor/location': len(watch.locations)}
+    if args.record == 'full':
+        expected.update({t: n_blocks for t in RAW_TOPICS})
+    for topic in sorted(recorded):
+        if topic.endswith('/indicators'):   # one row per window, as the location
+            expected[topic] = len(watch.locations)
+    try:
+        received = recorder_received(
+            (pathlib.Path(log_dir) / 'recorder.log').read_text('utf8', 'replace'))
+    except (OSError, ValueError) as exc:
+        problems.append(f'recorder: {exc}')
+        received = None
+    missing, unaccounted = drop_accounting(recorded, expected, received)
+    kept_bytes = sum((bag / n).stat().st_size for n in kept)
+    print(f'  recorder: {len(kept)} files kept ({kept_bytes / 1e6:.1f} MB, every message '
+          f'read: {sum(topic_totals(kept).values())}), {len(deleted)} deleted by retention '
+          f'({sum(topic_totals(deleted).values())} messages), recorder reports '
+          f'{reported_deleted} deleted; received {received}, on the files '
+          f'{received - unaccounted if received is not None else "?"}, unaccounted '
+          f'{unaccounted}')
+    lost = {t: n for t, n in missing.items() if n}
+    raw = {t: recorded.get(t, 0) for t in RAW_TOPICS if t in expected}
+    n_location = recorded.get('/crack_monitor/location', 0)
+    print(f'  recorded against independent counts: location rows {n_location} of '
+          f'{len(watch.locations)} received here, indicator '
+          f'topics {sum(t.endswith("/indicators") for t in recorded)} of {pg.N_CANDIDATES}'
+          + (f', rig blocks {raw} of {n_blocks}' if raw else '')
+          + f'; missing {lost or 0}')
+    events_root = bag.parent / f'{bag.name}_events'
+    event_dirs = sorted(p for p in events_root.iterdir()) if events_root.is_dir() else []
+    event_blocks = 0
+    for event in event_dirs:
+        counts, found = check_bag(event)
+        problems += [f'event {event.name}: {p}' for p in found]
+        event_blocks += topic_totals(counts).get('/rig/probes', 0)
+    if args.record == 'trend':
+        print(f'  event bags: {len(event_dirs)} ({", ".join(p.name for p in event_dirs[:3])}'
+              f'{", ..." if len(event_dirs) > 3 else ""}), {event_blocks} raw probe blocks')
+    for problem in problems[:20]:
+        print(f'  FILE PROBLEM: {problem}')
     flat_all = True
     print(f'  {"node":<14} {"CPU early":>10} {"CPU late":>10} {"late/early":>10} '
           f'{"RSS warm":>9} {"RSS end":>8} {"growth":>8} {"slope":>9}  memory')
@@ -174,7 +511,13 @@ def run(args):
     else:
         print('  fewer than two windows located: no drift measured')
     print(f'  logs and bag: {log_dir}')
-    ok = (len(watch.processed) == pg.N_CANDIDATES and dropped == 0 and flat_all
-          and recorded == n_blocks)
-    print(f'  verdict: {"zero dropped blocks, flat memory" if ok else "FAILED"}')
-    return 0 if ok else 1
+    checks = {'every observer reported': len(watch.processed) == pg.N_CANDIDATES,
+              'no observer dropped a block': dropped == 0,
+              'every block published': published == n_blocks,
+              'nothing recorded is missing': not lost and unaccounted == 0,
+              'every file readable and listed': not problems,
+              'memory flat': flat_all}
+    failed = [k for k, ok in checks.items() if not ok]
+    print('  verdict: ' + ('zero dropped blocks, every file readable, flat memory' if not failed
+                           else 'FAILED: not ' + '; not '.join(failed)))
+    return 0 if not failed else 1
