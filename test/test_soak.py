@@ -9,6 +9,8 @@ every count is checked against the messages given to the writer, an independent 
 
 import shutil
 
+import pytest
+
 from ruamel.yaml import YAML
 from test_bagsplit import INFO
 from test_bagsplit import messages  # noqa: F401  (a fixture)
@@ -171,3 +173,15 @@ def test_recorder_params_trend_and_full(tmp_path):
     assert trend['event_topics'] == ['rig/*']
     params_file, params = soak.recorder_params('full', tmp_path, 'soak', 12.0, 5)
     assert params_file is None and '/rig/*' in params['topics']
+
+
+def test_lag_report_and_achieved_rate():
+    """Lag after warm-up only: median, max, share above WARN; rate from first to last block."""
+    w = soak.WARMUP_S
+    lags = [(0.0, 50.0), (w, 0.0), (w + 1, 0.1), (w + 2, 12.0), (w + 3, 0.2)]
+    assert soak.lag_report(lags, 10.0) == {'median': pytest.approx(0.15), 'max': 12.0,
+                                           'warn_fraction': 0.25}
+    assert soak.lag_report([(0.0, 5.0)], 10.0)['max'] == 0.0
+    assert soak.achieved_rate([(0.05, 100.0), (360.0, 136.0)]) == pytest.approx(
+        (360.0 - 0.05) / 36.0)
+    assert soak.achieved_rate([(0.05, 100.0)]) == 0.0

@@ -286,6 +286,27 @@ def drop_accounting(recorded, expected, received=None, latched=LATCHED_TOPICS):
     return missing, int(received) - on_files
 
 
+def lag_report(lags, warn_s):
+    """
+    Return {'median', 'max' [s], 'warn_fraction' [-]} of the rig's lag after warm-up.
+
+    :param lags: [(wall time since the start [s], lag behind schedule [s of rig time])];
+        warn_s: the lag above which the rig reports WARN [s].
+    """
+    values = np.array([lag for t, lag in lags if t >= WARMUP_S], float)
+    if not values.size:
+        return {'median': 0.0, 'max': 0.0, 'warn_fraction': 0.0}
+    return {'median': float(np.median(values)), 'max': float(values.max()),
+            'warn_fraction': float(np.mean(values > warn_s))}
+
+
+def achieved_rate(arrivals):
+    """Return rig time per wall time [-] of [(rig time [s], wall time [s]), ...] first to last."""
+    if len(arrivals) < 2 or arrivals[-1][1] <= arrivals[0][1]:
+        return 0.0
+    return (arrivals[-1][0] - arrivals[0][0]) / (arrivals[-1][1] - arrivals[0][1])
+
+
 def recorder_received(log_text):
     """Return the messages the recorder received ('closed <bag>: N messages' of its log)."""
     found = re.findall(r'closed \S+: (\d+) messages', log_text)
@@ -380,12 +401,13 @@ def run(args):
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir),
              'recorder': launcher.start_node('recorder', rec_params, log_dir, params_file)}
     # the bank on every rig stream, the recorder on them (full) or for its ring buffer (trend)
-    rig_params = {'duration_s': rig_s, 'rate': rate, 'wait_for_subscribers': 2}
+    rig_params = {'duration_s': rig_s, 'rate': rate, 'wait_for_subscribers': 3}
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     tally = BagTally(bag)
     samples = {name: [] for name in procs}   # (wall since start [s], cpu [s], rss [B])
     lags = []                                # (wall since start [s], rig lag [s])
-    t_start = t_end = None
+    arrivals = []                            # (rig time [s], wall time [s]): first, last
+    t_start = None
     try:
         next_sample = next_progress = 0.0
         while procs['rig'].poll() is None:
@@ -395,7 +417,10 @@ def run(args):
                     continue
                 t_start = time.monotonic()
             now = time.monotonic() - t_start
-            watch.probe_arrival.clear()   # only the first arrival is needed: no growth
+            if watch.probe_arrival:       # keep the first and the last arrival: no growth
+                last = max(watch.probe_arrival.items())
+                arrivals = [arrivals[0] if arrivals else min(watch.probe_arrival.items()), last]
+                watch.probe_arrival.clear()
             lags.append((now, float(watch.statuses.get('rig', (0, {}))[1].get(
                 'lag behind schedule (s)', 0.0))))
             if now >= next_sample:
@@ -407,7 +432,6 @@ def run(args):
             if now >= next_progress:
                 next_progress += PROGRESS_S
                 _progress(watch, procs, now, rig_s, tally)
-        t_end = time.monotonic()
         watch.spin(3.0)   # last windows and diagnostics
         tally.poll()
     finally:
@@ -417,14 +441,13 @@ def run(args):
     n_blocks = -(-n_samples // BLOCK)
     dropped = watch.dropped_blocks(n_samples, BLOCK)
     published = int(watch.statuses.get('rig', (0, {}))[1].get('blocks published', -1))
-    lag_all = max((lag for _t, lag in lags), default=0.0)
-    lag_warm = max((lag for t, lag in lags if t >= WARMUP_S), default=0.0)
-    achieved = rig_s / (t_end - t_start) if t_start is not None and t_end > t_start else 0.0
+    lag = lag_report(lags, LAG_WARN_S * rate)
+    achieved = achieved_rate(arrivals)
     print(f'  rig: {rig_s:g} s at {rate:g} x real time, {published} of {n_blocks} blocks '
-          f'published per stream in {t_end - t_start if t_start else 0.0:.1f} s of wall time '
-          f'(achieved {achieved:.2f} x real time, first block to exit); largest lag behind '
-          f'schedule {lag_all:.3f} s of rig time ({lag_warm:.3f} s after warm-up; the rig '
-          f'warns above {LAG_WARN_S * rate:g} s)')
+          f'published per stream; achieved {achieved:.3f} x real time (first to last probe '
+          f'block received here); lag behind schedule [s of rig time] after warm-up: median '
+          f'{lag["median"]:.3f}, max {lag["max"]:.3f}, above the WARN of the rig '
+          f'({LAG_WARN_S * rate:g} s) in {lag["warn_fraction"] * 100:.1f} % of the samples')
     print(f'  observers reporting: {len(watch.processed)} of {pg.N_CANDIDATES}; dropped or '
           f'rejected blocks: {dropped}')
     # the files: kept (every message read), deleted (counted while listed), event bags
