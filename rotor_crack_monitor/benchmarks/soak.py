@@ -375,6 +375,9 @@ def _progress(watch, procs, t_wall, rig_s, tally):
 
 def run(args):
     """Run the soak; print the report; return 0 when every check holds (module docstring)."""
+    from std_msgs.msg import Float64MultiArray
+
+    from rotor_crack_monitor.nodes.common import stream_subscriber_qos
     from rotor_crack_monitor.nodes.rig import LAG_WARN_S
 
     rig_s, rate, wall_s, split_s = run_plan(args.duration, args.hours, args.rate,
@@ -400,7 +403,11 @@ def run(args):
     procs = {'localiser': launcher.start_node('localiser', {}, log_dir),
              'observer_bank': launcher.start_node('observer_bank', {}, log_dir),
              'recorder': launcher.start_node('recorder', rec_params, log_dir, params_file)}
-    # the bank on every rig stream, the recorder on them (full) or for its ring buffer (trend)
+    # the rig starts once the bank, the recorder (continuous or ring buffer) and this process
+    # take every stream (`watch` takes the probes; raw subscriptions here take the other two)
+    for topic in RAW_TOPICS[1:]:
+        watch.node.create_subscription(Float64MultiArray, topic, lambda _raw: None,
+                                       stream_subscriber_qos(), raw=True)
     rig_params = {'duration_s': rig_s, 'rate': rate, 'wait_for_subscribers': 3}
     procs['rig'] = launcher.start_node('rig', rig_params, log_dir)
     tally = BagTally(bag)

@@ -381,7 +381,12 @@ class Recorder(Node):
             # is made, and a publisher not yet fully discovered turned it transient-local
             # (incompatible with the volatile streams). Volatile + reliable matches every
             # reliable publisher; latched topics ask for transient local to get the last value.
-            qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+            # Depth: the block subscribers' (contract.QOS_BLOCK_SUBSCRIBER, 1000): with 100 the
+            # soak at 10 x real time lost 12 blocks of every stream when the rig caught up
+            # 5.8 s of a stall (wall time) with bursts of 20 blocks per tick, which the
+            # observers, at depth 1000, all received.
+            qos = QoSProfile(depth=contract.QOS_BLOCK_SUBSCRIBER['depth'],
+                             reliability=ReliabilityPolicy.RELIABLE,
                              durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                                          else DurabilityPolicy.VOLATILE))
             self._topic_subs[topic] = self.create_subscription(
