@@ -43,6 +43,7 @@ memory is flat. Warm-up: the first `WARMUP_S` of wall time (imports, numba, firs
 are excluded from the memory and CPU baselines.
 """
 
+import os
 import pathlib
 import re
 import tempfile
@@ -63,6 +64,7 @@ FLAT_MB = 3.0          # RSS growth after warm-up counted as flat [MB]
 FLAT_FRACTION = 0.02   # ... or as a fraction of the warm-up RSS [-]
 HOURS_RATE = 10.0      # default rate with --hours [-]
 PROGRESS_S = 60.0      # wall time between progress lines [s]
+RATE_KEPT = 0.95       # achieved / requested rate below which the report says so [-]
 SPLITS = 30            # default: files per run (max_bag_duration = wall time / SPLITS) [-]
 MIN_SPLIT_S = 2.0      # shortest default max_bag_duration [s]
 SAMPLE_RATE_HZ = 1000.0    # the packaged rig's sampling rate [Hz]
@@ -370,7 +372,8 @@ def _progress(watch, procs, t_wall, rig_s, tally):
           f'files kept/deleted {len(tally.seen) - int(rec.get("files deleted (retention)", 0))}'
           f'/{rec.get("files deleted (retention)", 0)}, events '
           f'{rec.get("events captured", "-")}, RSS '
-          + ' '.join(f'{n} {v:.0f}M' for n, v in rss.items()), flush=True)
+          + ' '.join(f'{n} {v:.0f}M' for n, v in rss.items())
+          + f', load {os.getloadavg()[0]:.1f}', flush=True)
 
 
 def run(args):
@@ -455,6 +458,13 @@ def run(args):
           f'block received here); lag behind schedule [s of rig time] after warm-up: median '
           f'{lag["median"]:.3f}, max {lag["max"]:.3f}, above the WARN of the rig '
           f'({LAG_WARN_S * rate:g} s) in {lag["warn_fraction"] * 100:.1f} % of the samples')
+    cpu_total = sum(_fit_slope([r[0] for r in rows], [r[1] for r in rows])
+                    for rows in samples.values() if len(rows) >= 2)
+    if achieved < RATE_KEPT * rate:
+        print(f'  RATE NOT KEPT: {achieved:.2f} of {rate:g} x real time; the graph used '
+              f'{cpu_total:.2f} s of CPU per s of {os.cpu_count()} cores, the load average '
+              f'was {os.getloadavg()[0]:.1f} (other processes too); all the rig time is '
+              'there, in more wall time')
     print(f'  observers reporting: {len(watch.processed)} of {pg.N_CANDIDATES}; dropped or '
           f'rejected blocks: {dropped}')
     # the files: kept (every message read), deleted (counted while listed), event bags
