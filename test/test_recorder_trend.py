@@ -132,7 +132,14 @@ def test_trend_bag_holds_the_trend_and_events_the_raw_streams(tmp_path):
     got_t = [float(r[0, 0]) for r in rows]
     want_t = [float(contract.decode_multiarray(m)[0][0, 0]) for m in locations]
     assert len(want_t) >= DURATION_S - 4 and got_t == want_t
-    assert np.allclose(np.diff(got_t), 1.0)            # hop_s of config/monitor.yaml
+    windows = YAML(typ='safe').load(paths.config_path('monitor.yaml').read_text())
+    windows = windows['monitor']['indicators']
+    hop, dt = windows['hop_s'], 1e-3
+    t0 = min(b[1] for b in received_blocks(tmp_path / 'full')['/rig/probes'])
+    # the first window: the first multiple of hop_s at or after t0 + settle_s, its last sample
+    first_end = np.ceil((t0 + windows['settle_s']) / hop - 1e-9) * hop + windows['window_s'] - dt
+    assert got_t[0] == pytest.approx(first_end, abs=dt / 2), (got_t[0], first_end)
+    assert np.allclose(np.diff(got_t), hop)
     # the event: the raw streams the full bag received within the window, and only those
     (event,) = sorted((tmp_path / 'trend_events').iterdir())
     assert event.name.endswith('_request') and soak.check_bag(event)[1] == []

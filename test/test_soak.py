@@ -185,3 +185,19 @@ def test_lag_report_and_achieved_rate():
     assert soak.achieved_rate([(0.05, 100.0), (360.0, 136.0)]) == pytest.approx(
         (360.0 - 0.05) / 36.0)
     assert soak.achieved_rate([(0.05, 100.0)]) == 0.0
+
+
+def test_command_line_of_the_ten_hour_soak():
+    """`bench soak --hours 10 --rate 10`: ten hours of rig time in one hour, trend, 10 files."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    soak.add_arguments(parser)
+    args = parser.parse_args(['--hours', '10', '--rate', '10'])
+    assert soak.run_plan(args.duration, args.hours, args.rate, args.max_bag_duration) == \
+        (36000.0, 10.0, 3600.0, 120.0)
+    assert args.record == 'trend' and args.max_files == 10
+    args = parser.parse_args(['--hours', '10'])          # 10 x by default with --hours
+    assert soak.run_plan(args.duration, args.hours, args.rate)[1] == soak.HOURS_RATE == 10.0
+    args = parser.parse_args([])                         # as before: 600 s at real time
+    assert soak.run_plan(args.duration, args.hours, args.rate)[:2] == (600.0, 1.0)
