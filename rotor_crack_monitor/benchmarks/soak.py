@@ -71,6 +71,7 @@ SAMPLE_RATE_HZ = 1000.0    # the packaged rig's sampling rate [Hz]
 BLOCK = 50                 # samples per rig block (the rig's default block_size) [-]
 RAW_TOPICS = ('/rig/probes', '/rig/amb_force', '/rig/shaft')
 LATCHED_TOPICS = ('/rig/info',)
+RECORDER_PEAKS = ('event ring buffer (B)', 'bytes waiting for the disk (B)')
 FULL_TOPICS = ['/rig/*', 'crack_monitor/location', 'crack_monitor/q*/indicators',
                'crack_monitor/orders', '/diagnostics']
 
@@ -417,6 +418,7 @@ def run(args):
     samples = {name: [] for name in procs}   # (wall since start [s], cpu [s], rss [B])
     lags = []                                # (wall since start [s], rig lag [s])
     arrivals = []                            # (rig time [s], wall time [s]): first, last
+    peaks = dict.fromkeys(RECORDER_PEAKS, 0)   # the largest buffers of the recorder [B]
     t_start = None
     try:
         next_sample = next_progress = 0.0
@@ -433,6 +435,9 @@ def run(args):
                 watch.probe_arrival.clear()
             lags.append((now, float(watch.statuses.get('rig', (0, {}))[1].get(
                 'lag behind schedule (s)', 0.0))))
+            rec = watch.statuses.get('recorder', (0, {}))[1]
+            for key in peaks:
+                peaks[key] = max(peaks[key], int(rec.get(key, 0) or 0))
             if now >= next_sample:
                 next_sample += args.sample_period
                 tally.poll()
@@ -502,6 +507,8 @@ def run(args):
           f'{received - unaccounted if received is not None else "?"}, unaccounted '
           f'{unaccounted}')
     lost = {t: n for t, n in missing.items() if n}
+    print('  recorder buffers at most: ' + ', '.join(f'{k} {v / 1e6:.2f} MB'
+                                                     for k, v in peaks.items()))
     raw = {t: recorded.get(t, 0) for t in RAW_TOPICS if t in expected}
     n_location = recorded.get('/crack_monitor/location', 0)
     print(f'  recorded against independent counts: location rows {n_location} of '
