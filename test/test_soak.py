@@ -9,6 +9,7 @@ every count is checked against the messages given to the writer, an independent 
 
 import shutil
 
+import numpy as np
 import pytest
 
 from ruamel.yaml import YAML
@@ -201,3 +202,16 @@ def test_command_line_of_the_ten_hour_soak():
     assert soak.run_plan(args.duration, args.hours, args.rate)[1] == soak.HOURS_RATE == 10.0
     args = parser.parse_args([])                         # as before: 600 s at real time
     assert soak.run_plan(args.duration, args.hours, args.rate)[:2] == (600.0, 1.0)
+
+
+def test_memory_flat_allows_a_bounded_buffers_step_not_a_leak():
+    """A step up to the buffers' high-water mark is flat; steady growth past it is not."""
+    t = np.arange(0.0, 3600.0, 5.0)
+    base = 100e6
+    step = np.where(t > 1800.0, 8e6, 0.0)        # an 8 MB buffer peak half-way through
+    growth, slope, flat = soak.memory_report(t, base + step)
+    assert growth == pytest.approx(8.0) and not flat           # over the 3 MB margin alone
+    assert soak.memory_report(t, base + step, buffers_b=10e6)[2]   # within the peak
+    leak = base + 5e6 * t / 3600.0 * 10          # 50 MB/h, steadily
+    growth, slope, flat = soak.memory_report(t, leak, buffers_b=10e6)
+    assert not flat and slope == pytest.approx(50.0, rel=0.01)

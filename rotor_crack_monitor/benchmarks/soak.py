@@ -30,7 +30,8 @@ and keeps `--max-files` files (retention), so a long soak deletes files. Reporte
 - memory: RSS per node from /proc every `--sample-period`; growth from the end of warm-up
   to the end [MB] and the slope of a straight-line fit [MB/h]; flat when the growth is at most
   `FLAT_MB` or `FLAT_FRACTION` of the warm-up RSS (allocator noise; a leak of one block per
-  window would be 1 MB per 10 minutes per observer, and grows steadily);
+  window would be 1 MB per 10 minutes per observer, and grows steadily), plus, for the
+  recorder, the high-water mark of its bounded buffers (`memory_report`);
 - the rig's largest lag behind its schedule [s of rig time] (its /diagnostics);
 - indicator drift: the detector statistic (max over candidates) and the localiser's scores
   per window, last tenth against the first tenth of the run (relative change), and whether the
@@ -325,11 +326,17 @@ def _fit_slope(t_s, y):
     return float(np.polyfit(np.asarray(t_s) - t_s[0], np.asarray(y, float), 1)[0])
 
 
-def memory_report(t_s, rss):
+def memory_report(t_s, rss, buffers_b: float = 0.0):
     """
     Return (growth [MB], slope [MB/h], flat) of RSS samples after warm-up.
 
     :param t_s: (m,) wall times since the start [s]; rss: (m,) RSS [B].
+    :param buffers_b: the high-water mark of the process's bounded buffers during the run
+        [B] (the recorder's event ring buffer and the bytes waiting for the disk, from its
+        /diagnostics): a buffer that held more after a burst (the rig catching up a stall
+        delivers more seconds of data per second of receive time) leaves its peak in the
+        RSS, as the allocator keeps freed memory, a step bounded by the buffer; a leak grows
+        past any bound. The growth allowed is the flat margin plus this peak.
     """
     t_s, rss = np.asarray(t_s, float), np.asarray(rss, float) / 1e6
     keep = t_s >= WARMUP_S
@@ -338,7 +345,7 @@ def memory_report(t_s, rss):
     t_k, r_k = t_s[keep], rss[keep]
     growth = float(r_k[-1] - r_k[0])
     slope = _fit_slope(t_k, r_k) * 3600.0
-    return growth, slope, growth <= max(FLAT_MB, FLAT_FRACTION * r_k[0])
+    return growth, slope, growth <= max(FLAT_MB, FLAT_FRACTION * r_k[0]) + buffers_b / 1e6
 
 
 def drift_report(rows, names):
@@ -542,7 +549,8 @@ def run(args):
         q = max(2, t_a.size // 4)
         early = _fit_slope(t_a[:q], cpu_a[:q])
         late = _fit_slope(t_a[-q:], cpu_a[-q:])
-        growth, slope, flat = memory_report(t, rss)
+        growth, slope, flat = memory_report(
+            t, rss, sum(peaks.values()) if name == 'recorder' else 0.0)
         flat_all &= flat
         warm = rss[after][0] / 1e6 if after.any() else rss[0] / 1e6
         ratio = late / early if early > 0 else float('nan')
