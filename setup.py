@@ -49,6 +49,7 @@ NODE_SCRIPTS = [
     'player = rotor_crack_monitor.nodes.player:main',
     'bridge = rotor_crack_monitor.nodes.bridge:main',
     'order_tracker = rotor_crack_monitor.nodes.order_tracker:main',
+    'monitor_host = rotor_crack_monitor.nodes.monitor_host:main',
 ]
 
 # Runtime dependencies as ranges (requirements.txt pins the versions verified together): from

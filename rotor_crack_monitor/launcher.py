@@ -36,9 +36,11 @@ def check_namespace(namespace: str) -> str:
 
 
 def start_node(module: str, params: dict, log_dir, params_file=None,
-               namespace: str = '/') -> subprocess.Popen:
+               namespace: str = '/', log_name: str = None) -> subprocess.Popen:
     """
     Start node executable `module` as its own process; its output goes to log_dir/module.log.
+
+    `log_name` names the log file instead (``log_name.log``: several processes of one module).
 
     The command is `python -m rotor_crack_monitor.nodes.<module> --ros-args [-r
     __ns:=namespace] [--params-file params_file] -p key:=value ...`, what `ros2 run` does on a
@@ -54,7 +56,7 @@ def start_node(module: str, params: dict, log_dir, params_file=None,
         if isinstance(value, list):
             value = '[' + ','.join(repr(v) for v in value) + ']'
         cmd += ['-p', f'{key}:={value}']
-    log = open(os.path.join(log_dir, f'{module}.log'), 'w')
+    log = open(os.path.join(log_dir, f'{log_name or module}.log'), 'w')
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
 
 

@@ -83,31 +83,39 @@ def _monitor(args):
 
 
 def _offline_cpu_s(args) -> dict:
-    """
-    CPU [s per s of rig time] of the offline monitor and of its bank on the same rig data.
-
-    :return: {'monitor' | 'bank': (back to back, paced: one block period of sleep between
-        blocks)}; monitor: the bank's input stream and its indicator windows
-        (`core.monitor.stream.BankStream`, what the nodes and the offline commands run), in
-        blocks of `--block-size`.
-    """
-    from rotor_crack_monitor.core.model.assembly import build_model
+    """Return `offline_cpu_s` of a simulated run of `--duration` (crack in element 16)."""
     from rotor_crack_monitor.core.model.config import load_rig
-    from rotor_crack_monitor.core.monitor.scheduled import build_bank
-    from rotor_crack_monitor.core.monitor.stream import BankStream
     from rotor_crack_monitor.core.rig.simulator import CrackSpec
     from rotor_crack_monitor.core.rig.simulator import simulate
     from rotor_crack_monitor.core.rig.speed_profile import SpeedProfile
 
     rig = load_rig()
-    monitor = _monitor(args)
     profile = SpeedProfile.parse(args.speed_profile) if args.speed_profile else None
     record = simulate(rig, CrackSpec(16, 0.4), args.duration, speed_profile=profile)
+    return offline_cpu_s(record, rig, _monitor(args), args.block_size)
+
+
+def offline_cpu_s(record, rig, monitor, block_size: int) -> dict:
+    """
+    CPU [s per s of rig time] of the offline monitor and of its bank on rig `record`.
+
+    :param record: the rig data (`core.records.RigRecord`) of rig config `rig`, judged with
+        `monitor` (`MonitorConfig`), in blocks of `block_size` samples [-].
+    :return: {'monitor' | 'bank': (back to back, paced: one block period of sleep between
+        blocks, on the first `PACED_S` of the record)}; monitor: the bank's input stream and
+        its indicator windows (`core.monitor.stream.BankStream`, what the nodes and the
+        offline commands run).
+    """
+    from rotor_crack_monitor.core.model.assembly import build_model
+    from rotor_crack_monitor.core.monitor.scheduled import build_bank
+    from rotor_crack_monitor.core.monitor.stream import BankStream
+
     bank = build_bank(build_model(rig), monitor)
     bank.warm_up()
-    period_s = args.block_size * bank.sample_period_s
-    all_blocks = list(record.blocks(args.block_size))
-    paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, args.duration) / period_s)))]
+    period_s = block_size * bank.sample_period_s
+    duration_s = record.t_s.size * bank.sample_period_s
+    all_blocks = list(record.blocks(block_size))
+    paced_blocks = all_blocks[:max(1, int(round(min(PACED_S, duration_s) / period_s)))]
 
     stream = BankStream(bank, monitor.indicators, monitor.stream, monitor.health)   # as nodes
 

@@ -31,6 +31,11 @@ NODES = (
      'period`.'),
     ('observer_bank', 'observer_bank', ''),
     ('localiser', 'localiser', ''),
+    ('monitor_host', 'monitor_host',
+     'Every machine of `namespaces` gets the nodes of an `observer_bank` and a `localiser` '
+     '(their parameters above, in its namespace: `/m01/observer_bank`, `/m01/observer_q16`, '
+     '`/m01/localiser`); a params file section `/**` reaches every machine, `/m01/localiser:` '
+     'one.'),
     ('recorder', 'recorder', ''),
     ('player', 'player', ''),
     ('order_tracker', 'order_tracker',

@@ -74,7 +74,7 @@ from rotor_crack_monitor.io import contract
 from rotor_crack_monitor.io.contract import BlockDecodeError
 from rotor_crack_monitor.nodes import common
 from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
-from rotor_crack_monitor.nodes.observer import SharedModels
+from rotor_crack_monitor.nodes.observer import shared_models
 
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidates', [0], 'candidate nodes to expect; [0]: as observer_bank',
@@ -117,11 +117,18 @@ PARAMS = CONFIG_PARAMS + (
 class Localiser(Node):
     """Crack location from the bank's indicators; see the module docstring."""
 
-    def __init__(self, **kwargs):
-        """Declare parameters, design the bank (for the detector), subscribe to indicators."""
+    def __init__(self, models: dict = None, known_elsewhere=(), **kwargs):
+        """
+        Declare parameters, design the bank (for the detector), subscribe to indicators.
+
+        :param models: {files: SharedModels} shared by the machines of a process
+            (`observer.shared_models`); None: the node's own.
+        :param known_elsewhere: parameter names declared by other nodes of the process.
+        :param kwargs: rclpy Node's (``namespace``: one machine's).
+        """
         super().__init__('localiser', **kwargs)
-        p = common.declare_parameters(self, PARAMS)
-        shared = SharedModels(p['rig_config'], p['monitor_config'])
+        p = common.declare_parameters(self, PARAMS, known_elsewhere=known_elsewhere)
+        shared = shared_models(models, p['rig_config'], p['monitor_config'])
         shared.watch_rig_info(self)
         self.monitor = common.apply_parameters(shared.monitor, PARAMS, p)
         candidates = [q for q in p['candidates'] if q] or \

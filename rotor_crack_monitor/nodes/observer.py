@@ -129,7 +129,9 @@ class SharedModels:
 
     The monitor config is ``monitor_config`` when given, else the one the rig file names
     (`config.known_rig_monitor`, the rule `analyze`, `calibrate` and `report` follow), else
-    the packaged monitor.yaml. `watch_rig_info` checks it against the graph's /rig/info.
+    the packaged monitor.yaml. `watch_rig_info` checks it against the graph's /rig/info,
+    per namespace: one SharedModels can serve several machines' nodes in one process
+    (`shared_models`).
     """
 
     def __init__(self, rig_config: str = '', monitor_config: str = ''):
@@ -148,8 +150,8 @@ class SharedModels:
         self.reduced = reduce_model(self.model, self.monitor.observer.n_modes)
         self._said = set()          # warnings logged by this process (each once)
         self._pending = list(said)  # logged by the first node that watches
-        self._info_sub = None
-        self._info_seen = False
+        self._info_subs = {}        # resolved rig/info topic -> subscription
+        self._info_seen = set()     # resolved rig/info topics whose message was checked
 
     def monitor_text(self) -> str:
         """Return where the monitor settings come from, for the log."""
@@ -163,7 +165,8 @@ class SharedModels:
         """
         Log the settings' source on `node`, and warn once if the graph's /rig/info disagrees.
 
-        Subscribes `node` to ``rig/info`` (latched); the first message counts. Without an
+        Subscribes `node` to ``rig/info`` (latched; once per namespace: the first node of a
+        machine that asks); the first message counts. Without an
         explicit ``monitor_config``: run metadata naming other monitor settings than the ones
         in use (the rig node or bag of another rig file), or a packaged rotor's rig whose
         /rig/info names none (a bag recorded before the key existed), is warned about once
@@ -172,23 +175,24 @@ class SharedModels:
         node.get_logger().info(self.monitor_text())
         self._warn(node, self._pending)
         self._pending = []
-        if self.explicit_monitor or self._info_sub is not None:
+        topic = node.resolve_topic_name(contract.RIG_INFO_NAME)
+        if self.explicit_monitor or topic in self._info_subs:
             return
-        self._info_sub = node.create_subscription(
+        self._info_subs[topic] = node.create_subscription(
             String, contract.RIG_INFO_NAME, lambda msg: self._on_info(node, msg),
             common.latched_qos())
 
     def _on_info(self, node, msg) -> None:
-        if self._info_seen:   # latched, depth 1: a second only from another publisher
+        topic = node.resolve_topic_name(contract.RIG_INFO_NAME)
+        if topic in self._info_seen:   # latched, depth 1: a second only from another publisher
             return
-        self._info_seen = True
+        self._info_seen.add(topic)
         try:
             info = json.loads(msg.data)
         except ValueError:
             return
         if not isinstance(info, dict):
             return
-        topic = node.resolve_topic_name(contract.RIG_INFO_NAME)
         try:
             path, said = config_mod.known_rig_monitor(self.rig_config, info, topic,
                                                       MONITOR_REMEDY)
@@ -207,6 +211,21 @@ class SharedModels:
             if text not in self._said:
                 self._said.add(text)
                 node.get_logger().warning(text)
+
+
+def shared_models(cache, rig_config: str = '', monitor_config: str = '') -> SharedModels:
+    """
+    Return the SharedModels of these two files, built once per `cache` ({}: per process).
+
+    Several machines' nodes in one process (`monitor_host`) share the rig model and its
+    reduction when they name the same files; `cache` None builds a new one.
+    """
+    if cache is None:
+        return SharedModels(rig_config, monitor_config)
+    key = (rig_config, monitor_config)
+    if key not in cache:
+        cache[key] = SharedModels(rig_config, monitor_config)
+    return cache[key]
 
 
 class BankPipeline:

@@ -23,7 +23,7 @@ from rotor_crack_monitor.nodes.observer import BankPipeline
 from rotor_crack_monitor.nodes.observer import CONFIG_PARAMS
 from rotor_crack_monitor.nodes.observer import Observer
 from rotor_crack_monitor.nodes.observer import PARAMS as OBSERVER_PARAMS
-from rotor_crack_monitor.nodes.observer import SharedModels
+from rotor_crack_monitor.nodes.observer import shared_models
 
 PARAMS = CONFIG_PARAMS + (
     common.Param('candidates', [0], 'candidate nodes (1-based) hosted here; [0]: every '
@@ -32,12 +32,24 @@ PARAMS = CONFIG_PARAMS + (
 )
 
 
-def make_bank_nodes() -> list:
-    """Build the bank's parameter node and one Observer node per candidate."""
-    holder = Node('observer_bank')
+def make_bank_nodes(namespace: str = None, models: dict = None, known_elsewhere=(),
+                    subscribe: bool = True) -> list:
+    """
+    Build the bank's parameter node and one Observer node per candidate.
+
+    :param namespace: the nodes' namespace (one machine's); None: the process's.
+    :param models: {files: SharedModels} shared by the machines of a process
+        (`observer.shared_models`); None: the bank's own.
+    :param known_elsewhere: parameter names declared by other nodes of the process.
+    :param subscribe: subscribe to the rig streams now; False: the caller calls
+        ``nodes[0].pipeline.subscribe()`` once the process's other nodes are built too.
+    """
+    where = {} if namespace is None else {'namespace': namespace}
+    known = list(known_elsewhere)
+    holder = Node('observer_bank', **where)
     p = common.declare_parameters(holder, PARAMS,
-                                  known_elsewhere=[par.name for par in OBSERVER_PARAMS])
-    shared = SharedModels(p['rig_config'], p['monitor_config'])
+                                  known_elsewhere=[par.name for par in OBSERVER_PARAMS] + known)
+    shared = shared_models(models, p['rig_config'], p['monitor_config'])
     shared.watch_rig_info(holder)
     candidates = list(dict.fromkeys(q for q in p['candidates'] if q))
     if not candidates:
@@ -57,9 +69,11 @@ def make_bank_nodes() -> list:
                      Parameter('rig_config', value=p['rig_config']),
                      Parameter('monitor_config', value=p['monitor_config'])]
         nodes.append(Observer(pipeline, node_name=f'observer_q{q:02d}',
-                              known_elsewhere=[par.name for par in PARAMS],
-                              parameter_overrides=overrides))
-    pipeline.subscribe()   # last: a waiting rig starts only when every observer is built
+                              known_elsewhere=[par.name for par in PARAMS] + known,
+                              parameter_overrides=overrides, **where))
+    holder.pipeline = pipeline
+    if subscribe:   # last: a waiting rig starts only when every observer is built
+        pipeline.subscribe()
     holder.get_logger().info(f'{len(candidates)} observers: candidates {candidates}')
     return nodes
 
