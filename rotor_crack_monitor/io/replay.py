@@ -53,7 +53,10 @@ class LoopedReplay:
         for i, (topic, msgtype, _t, raw) in enumerate(self.messages):
             if self.names.get(topic) not in _RIG or msgtype != contract.FLOAT64_MULTIARRAY:
                 continue
-            msg = ts.deserialize_cdr(raw, msgtype)
+            try:
+                msg = ts.deserialize_cdr(raw, msgtype)
+            except Exception as exc:   # rosbags' SerdeError and what its parsers raise
+                raise ValueError(f'{topic}: not a readable {msgtype}: {exc}') from exc
             data = np.asarray(msg.data, dtype=float)
             n, c = int(msg.layout.dim[0].size), int(msg.layout.dim[1].size)
             offset = len(raw) - 8 * data.size
