@@ -38,6 +38,7 @@ ros_environment`); ``server``: a Fast DDS discovery server on 127.0.0.1 (the ven
 """
 
 import json
+import multiprocessing
 import os
 from pathlib import Path
 import re
@@ -225,6 +226,14 @@ def _start_monitors(names, per_process, log_dir):
     return procs
 
 
+def _check_not_stopped():
+    """Raise KeyboardInterrupt once rclpy's SIGINT/SIGTERM handler shut the context down."""
+    import rclpy
+
+    if not rclpy.ok():
+        raise KeyboardInterrupt('stopped')
+
+
 def run_fleet(n: int, discovery: str, per_process: int, args, bag: Path) -> dict:
     """Run one fleet; return its row (numbers with their units in the keys)."""
     names = namespaces(n)
@@ -246,6 +255,7 @@ def run_fleet(n: int, discovery: str, per_process: int, args, bag: Path) -> dict
         expected = 31 * n
         while len(watch.processed) < expected:
             watch.spin(0.5)
+            _check_not_stopped()
             dead = [k for k, p in procs.items() if p.poll() is not None]
             if dead or time.monotonic() - t0 > STARTUP_TIMEOUT_S:
                 why = f'exited: {", ".join(dead)}' if dead else 'timeout'
@@ -257,6 +267,7 @@ def run_fleet(n: int, discovery: str, per_process: int, args, bag: Path) -> dict
                                                                           log_dir))
         while not any(watch.arrivals.values()):
             watch.spin(0.1)
+            _check_not_stopped()
             if procs['players'].poll() is not None:
                 raise RuntimeError(f'players exited; logs {log_dir}')
         watch.spin(args.warmup)
@@ -363,10 +374,15 @@ def run(args):
     print(f'  offline monitor (BankStream.process, paced as live): {offline:.4f} s/s per '
           'machine')
     rows = []
+    # each fleet in a fresh interpreter: Fast DDS reads ROS_DISCOVERY_SERVER into its
+    # participant defaults once per process, so a watcher after a server run in the same
+    # process stays a client of a server that is gone (measured: it saw no observer)
+    spawn = multiprocessing.get_context('spawn')
     for n in sizes:
         for k in per_process:
             for mode in modes:
-                row = run_fleet(n, mode, k, args, bag)
+                with spawn.Pool(1) as pool:
+                    row = pool.apply(run_fleet, (n, mode, k, args, bag))
                 row['offline_cpu_s_per_s'] = offline
                 row['live_over_offline'] = row['cpu_per_machine_s_per_s'] / offline
                 rows.append(row)
