@@ -38,6 +38,13 @@ ros_environment`); ``server``: a Fast DDS discovery server on 127.0.0.1 (the ven
 `fast-discovery-server`, docs/multihost.md) and every process, this one included, its client
 (``ROS_DISCOVERY_SERVER``). Real time holds when no block dropped and p99 < `P99_LIMIT_S`.
 `--json FILE` writes every row. Exit 0 when every row holds real time.
+
+Phases (`--phases`): the same bag started at the same instant would end every machine's
+window at the same instant, and the windows of a process's machines would then be served one
+after the other (measured: 8 machines in one process, p99 1.9 s). Independent machines have
+independent clocks, so by default machine i's player starts i / N of a window hop later
+(`start_delays`); ``aligned`` keeps the worst case. Each fleet runs in a fresh interpreter
+(Fast DDS keeps a discovery server in its participant defaults once per process).
 """
 
 import json

@@ -11,7 +11,8 @@ assembles the blocks, runs one observer bank over all its candidates (speed-sche
 monitor config has a schedule) and one set of indicator windows; each observer node publishes
 its candidate's column. A publisher's `wait_for_subscribers` counts one per bank.
 Several banks can split the candidates across processes or hosts (`candidates` parameter,
-docs/multihost.md).
+docs/multihost.md). `make_bank_nodes` builds the bank in a given namespace too: `monitor_host`
+runs several machines' banks (and localisers) in one process with it.
 """
 
 from rclpy.node import Node
