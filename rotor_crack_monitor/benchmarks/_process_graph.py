@@ -110,9 +110,8 @@ class GraphWatch:
             self.node.create_subscription(
                 Float64MultiArray, contract.resolve_name(contract.LOCATION_NAME, ns),
                 lambda msg, info, got=located: self._on_location(got, msg, info), status_qos())
-        self._diagnostics_args = (DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                  status_qos())
-        self._diagnostics = self.node.create_subscription(*self._diagnostics_args)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      status_qos())
 
     def _on_probes(self, arrivals, msg, info):
         t_last = round(float(self._contract.decode_multiarray(msg)[0][-1, 0]), 6)
@@ -132,23 +131,6 @@ class GraphWatch:
                                               + int(values['incomplete blocks dropped']))
                 self.off_speed[status.name] = int(values.get('off-speed blocks', 0))
                 self.speed_steps[status.name] = int(values.get('speed steps', 0))
-
-    def watch_diagnostics(self, on: bool) -> None:
-        """
-        Subscribe to /diagnostics again (`on`), or not any more.
-
-        A fleet's statuses (31 per machine a second) cost this process, which shares the
-        cores with the graph, more than the rest of what it watches: a benchmark that needs
-        only the final counters stops watching them while it measures. Resubscribing forgets
-        the counters seen before, so the next ones are fresh.
-        """
-        if on and self._diagnostics is None:
-            for counters in (self.processed, self.rejected, self.off_speed, self.speed_steps):
-                counters.clear()
-            self._diagnostics = self.node.create_subscription(*self._diagnostics_args)
-        elif not on and self._diagnostics is not None:
-            self.node.destroy_subscription(self._diagnostics)
-            self._diagnostics = None
 
     def spin(self, seconds: float) -> None:
         """Process callbacks for `seconds` [s] of wall time."""

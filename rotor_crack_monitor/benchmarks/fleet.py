@@ -25,10 +25,7 @@ per machine, as on a single-machine install). For every N, discovery mode and K,
   to every machine's probes would cost this process a message per block per machine, on the
   same cores);
 - CPU per machine: the monitor processes' CPU [s per s of wall time, from /proc] over N, and
-  machines per core (its inverse); the players' and this watcher's CPU apart (the watcher
-  does not take /diagnostics while it measures: a fleet's statuses would cost it more than
-  the rest; it takes them before and after), and the CPU other users of the host took
-  meanwhile (/proc/stat less this run's processes);
+  machines per core (its inverse); the players' and this watcher's CPU apart;
 - the baseline measured in the same run: the offline monitor (`core.monitor.stream.BankStream.
   process` on the bag's blocks, paced as live: `graph.offline_cpu_s`) per machine, and the
   ratio live/offline.
@@ -272,7 +269,6 @@ def run_fleet(n: int, discovery: str, per_process: int, args, bag: Path) -> dict
                 raise RuntimeError(f'fleet of {n}: {why} with {len(watch.processed)} of '
                                    f'{expected} observers reporting; logs {log_dir}')
         row['startup_s'] = time.monotonic() - t0
-        watch.watch_diagnostics(False)   # only the final counters are needed
         procs['players'] = launcher.start_node('player', {}, log_dir, log_name='players',
                                                params_file=_player_params(names, args, bag,
                                                                           log_dir))
@@ -295,12 +291,7 @@ def run_fleet(n: int, discovery: str, per_process: int, args, bag: Path) -> dict
         busy1 = pg.host_busy_s()
         rss = sum(pg.rss_bytes(procs[k].pid) for k in monitors)
         launcher.stop_all({'players': procs['players']})
-        watch.spin(1.0)   # the last blocks
-        watch.watch_diagnostics(True)   # the counters after the last block, from every bank
-        end = time.monotonic() + 10.0
-        while len(watch.processed) < expected and time.monotonic() < end:
-            watch.spin(0.2)
-        watch.spin(1.2)
+        watch.spin(3.0)   # the last blocks and a diagnostics period
     finally:
         launcher.stop_all(procs)
         watch.close()
