@@ -215,3 +215,21 @@ def test_memory_flat_allows_a_bounded_buffers_step_not_a_leak():
     leak = base + 5e6 * t / 3600.0 * 10          # 50 MB/h, steadily
     growth, slope, flat = soak.memory_report(t, leak, buffers_b=10e6)
     assert not flat and slope == pytest.approx(50.0, rel=0.01)
+
+
+def test_location_ends_names_the_windows_of_a_file(tmp_path):
+    """The window ends read back from a bag's location rows are those written."""
+    from rotor_crack_monitor.io import bag as bagio
+    from rotor_crack_monitor.io import contract
+
+    channels = contract.location_channels([15, 16, 17])
+    ends = [2.0, 3.0, 5.0]   # a window missing (4.0): what the soak names
+    path = tmp_path / 'loc'
+    with bagio.BagWriter(path) as writer:
+        writer.add_stream(contract.BlockSpec(contract.LOCATION_TOPIC, channels))
+        for t in ends:
+            row = np.zeros((1, len(channels)))
+            row[0, 0] = t
+            writer.write_block(contract.LOCATION_TOPIC, row, int(t * 1e9))
+    (mcap,) = sorted(path.glob('*.mcap'))
+    assert soak.location_ends(mcap) == set(ends)

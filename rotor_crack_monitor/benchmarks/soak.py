@@ -205,6 +205,32 @@ def check_bag(path):
     return counts, problems
 
 
+def location_ends(mcap_path) -> set:
+    """
+    Return the window ends [s] (rounded to 1 ms) of the location rows in one .mcap file.
+
+    The end of the window is column 0 of a location row (`contract.location_channels`); a
+    row missing from the files is then named by its window (which part of the run lost it).
+    """
+    from mcap.reader import make_reader
+
+    from rotor_crack_monitor.io import bag as bagio
+    from rotor_crack_monitor.io import contract
+
+    store = bagio.contract_typestore()
+    ends = set()
+    try:
+        with open(mcap_path, 'rb') as fh:
+            for _schema, _channel, message in make_reader(fh).iter_messages(
+                    topics=[contract.LOCATION_TOPIC], log_time_order=False):
+                msg = store.deserialize_cdr(message.data, bagio.FLOAT64_MULTIARRAY)
+                rows, _channels = contract.decode_multiarray(msg)
+                ends.update(round(float(t), 3) for t in rows[:, 0])
+    except (OSError, ValueError):   # deleted meanwhile, or being written: counted elsewhere
+        pass
+    return ends
+
+
 class BagTally:
     """
     Remember the per-topic message counts of every file a split bag lists, while it runs.
@@ -218,6 +244,7 @@ class BagTally:
         """Watch bag directory `path` (it may not exist yet)."""
         self.path = pathlib.Path(path)
         self.seen = {}
+        self.location_ends = {}   # {file name: {window end [s] (1 ms) of its location rows}}
 
     def poll(self):
         """Read the counts of the files listed since the last poll; return how many were new."""
@@ -240,8 +267,16 @@ class BagTally:
             except (OSError, ValueError):   # deleted since the metadata was read
                 continue
             self.seen[name] = dict(info.counts)
+            self.location_ends[name] = location_ends(self.path / name)
             new += 1
         return new
+
+    def location_ends_of(self, on_disk) -> set:
+        """Return the window ends [s] of every location row seen or on the files `on_disk`."""
+        for name in on_disk:
+            if name not in self.location_ends:
+                self.location_ends[name] = location_ends(self.path / name)
+        return set().union(*self.location_ends.values())
 
     def deleted(self, on_disk):
         """Return {file name: {topic: messages}} of the files seen that are not in `on_disk`."""
@@ -523,6 +558,16 @@ def run(args):
           f'topics {sum(t.endswith("/indicators") for t in recorded)} of {pg.N_CANDIDATES}'
           + (f', rig blocks {raw} of {n_blocks}' if raw else '')
           + f'; missing {lost or 0}')
+    # which location rows the files miss: their windows, and when they reached this process
+    start_wall = min((wall for wall, _row in watch.locations), default=0.0)
+    on_files = tally.location_ends_of(kept)
+    absent = [(round(float(row[0]), 3), wall - start_wall) for wall, row in watch.locations
+              if round(float(row[0]), 3) not in on_files]
+    if absent:
+        print(f'  location rows not on the files: {len(absent)}, window ends [s] (received '
+              'here at [s] after the first row): '
+              + ', '.join(f'{t:.3f} ({w:.1f})' for t, w in absent[:12])
+              + (' ...' if len(absent) > 12 else ''))
     events_root = bag.parent / f'{bag.name}_events'
     event_dirs = sorted(p for p in events_root.iterdir()) if events_root.is_dir() else []
     event_blocks = 0
