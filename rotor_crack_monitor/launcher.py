@@ -7,16 +7,36 @@ Used by `rotor-crack-monitor demo` and the graph benchmarks. No rclpy import.
 """
 
 import os
+import pathlib
 import re
 import signal
 import subprocess
 import sys
+import sysconfig
 
 
 def ros_environment() -> None:
     """Use a private DDS domain and localhost-only discovery unless the caller set them."""
     os.environ.setdefault('ROS_DOMAIN_ID', str(os.getpid() % 100 + 101))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def discovery_server_command(address: str, port: int) -> tuple:
+    """
+    Return (argv, extra environment) that run the venv's Fast DDS discovery server.
+
+    Server id 0, listening on `address` (an IPv4 address) and UDP `port`. The
+    `fast-discovery-server` binary that `fastdds discovery` wraps is run directly: the wrapper
+    runs it as a child, so stopping (or SIGKILL of) the wrapper would leave the server
+    running. The pip wheels' binary has no rpath to the venv's Fast DDS libraries, hence
+    ``LD_LIBRARY_PATH``.
+    """
+    venv = pathlib.Path(sys.prefix)
+    libs = [str(venv / 'lib'),
+            str(pathlib.Path(sysconfig.get_paths()['purelib']) / 'ros_fastrtps.libs')]
+    argv = [str(venv / 'bin' / 'fast-discovery-server'), '-i', '0', '-l', address,
+            '-p', str(port)]
+    return argv, {'LD_LIBRARY_PATH': ':'.join(libs)}
 
 
 def check_namespace(namespace: str) -> str:

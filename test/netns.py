@@ -46,11 +46,12 @@ import re
 import signal
 import subprocess
 import sys
-import sysconfig
 import tempfile
 
 from graph_helpers import ProcessHandle
 import yaml
+
+from rotor_crack_monitor.launcher import discovery_server_command
 
 PREFIX = 'rcmt'
 SUBNET_PREFIX = '10.213.1'  # the project's own test hosts: 10.213.1.<host>/24
@@ -336,17 +337,12 @@ class TestHosts:
         """
         Start a Fast DDS discovery server (server id 0) on `host`, listening on its veth0.
 
-        Runs the `fast-discovery-server` binary that `fastdds discovery` wraps, directly: the
-        wrapper runs it as a child, so a SIGKILL of the wrapper would leave the server
-        running. The pip wheels' binary has no rpath to the venv's Fast DDS libraries.
+        The command and its library path: `launcher.discovery_server_command` (the binary
+        itself, not the `fastdds discovery` wrapper, so a SIGKILL reaches the server).
         """
         host = self.host(host)
-        venv = pathlib.Path(sys.prefix)
-        libs = [str(venv / 'lib'), str(pathlib.Path(sysconfig.get_paths()['purelib']) /
-                                       'ros_fastrtps.libs')]
-        argv = [venv / 'bin' / 'fast-discovery-server', '-i', '0', '-l', host.address,
-                '-p', str(port)]
-        return self.start_command(host, argv, name, {'LD_LIBRARY_PATH': ':'.join(libs)})
+        argv, extra_env = discovery_server_command(host.address, port)
+        return self.start_command(host, argv, name, extra_env)
 
     def discovery_client_env(self, server_host, port=DISCOVERY_PORT):
         """Return the extra environment that makes a node a client of that server."""

@@ -51,7 +51,6 @@ from pathlib import Path
 import re
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import time
 
@@ -178,15 +177,11 @@ class DiscoveryServer:
 
     def __init__(self, log_dir, port: int = SERVER_PORT):
         """Start the server (`fast-discovery-server`, server id 0), its output in log_dir."""
-        venv = Path(sys.prefix)
-        libs = [str(venv / 'lib'),
-                str(Path(sysconfig.get_paths()['purelib']) / 'ros_fastrtps.libs')]
-        env = dict(os.environ, LD_LIBRARY_PATH=':'.join(libs))
+        argv, extra_env = launcher.discovery_server_command('127.0.0.1', port)
         self.address = f'127.0.0.1:{port}'
         self._log = open(Path(log_dir) / 'discovery_server.log', 'w')
-        self.proc = subprocess.Popen(
-            [str(venv / 'bin' / 'fast-discovery-server'), '-i', '0', '-l', '127.0.0.1',
-             '-p', str(port)], stdout=self._log, stderr=subprocess.STDOUT, env=env)
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
+                                     env=dict(os.environ, **extra_env))
         time.sleep(1.0)
         if self.proc.poll() is not None:
             raise RuntimeError(f'discovery server exited ({self.proc.returncode}): see '
