@@ -8,13 +8,18 @@ The EventsExecutor registers middleware callbacks for a node's entities in one p
 callbacks it no longer tracked, and the process aborted on exit (-6, "Destroying callback
 manager with callbacks remaining": a CI failure of a localiser stopped right after its start).
 The pass is widened here by a node with 300 subscriptions, and the SIGINT lands in its first
-few milliseconds; with the old handling 4 starts in 40 aborted.
+few milliseconds; with the old handling 4 starts in 40 aborted. And a SIGINT to a node that
+finished (a rig at its duration) while its interpreter finalises is ignored: finalisation
+puts the default SIGINT handling back, which would kill it (-2: a CI run of
+test_namespaces).
 """
 
 import os
 import random
+import signal
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -52,3 +57,40 @@ def test_sigint_during_the_executors_first_entity_update_exits_cleanly():
         if proc.returncode != 0 or 'Traceback' in proc.stderr:
             failures.append((delay_s, proc.returncode, proc.stderr[-400:]))
     assert not failures, failures
+
+
+FINISHING_CHILD = """
+import sys, time
+from rclpy.node import Node
+from rotor_crack_monitor.nodes import common
+
+
+class Finished(Node):
+    finished = True   # as a rig that has published its duration
+
+    def close(self):
+        print('closing', flush=True)
+
+
+class SlowToFinalise:
+    def __del__(self):   # a process whose interpreter takes a while to finish (numba, DDS)
+        time.sleep(2.0)
+
+
+keep = SlowToFinalise()
+raise SystemExit(common.run(lambda: [Finished('finishing')]))
+"""
+
+
+@pytest.mark.ros
+def test_sigint_to_a_finished_node_while_its_process_exits_is_ignored():
+    """A launcher's SIGINT to a node that finished and is exiting: exit 0, not -2."""
+    proc = subprocess.Popen([sys.executable, '-c', FINISHING_CHILD], env=os.environ,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == 'closing', proc.stderr.read()
+        time.sleep(0.5)   # in the interpreter's finalisation (SlowToFinalise.__del__)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0, proc.stderr.read()
+    finally:
+        proc.kill()

@@ -412,6 +412,10 @@ def spin_nodes(nodes, stop: StopRequest, executor_cls=None) -> int:
         # the context was shut down under a running callback (by a stop during the build, or
         # by a caller of our own): a stop, not an error
     finally:
+        # a stop request from here on (a finished rig stopped by its launcher) finds the
+        # process stopping already; ignored, because the interpreter's finalisation puts the
+        # default SIGINT handling back and a SIGINT then kills the process (exit -2)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
         for node in nodes:
             close = getattr(node, 'close', None)
             if close is not None:
