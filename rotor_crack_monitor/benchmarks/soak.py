@@ -65,6 +65,7 @@ FLAT_MB = 3.0          # RSS growth after warm-up counted as flat [MB]
 FLAT_FRACTION = 0.02   # ... or as a fraction of the warm-up RSS [-]
 HOURS_RATE = 10.0      # default rate with --hours [-]
 PROGRESS_S = 60.0      # wall time between progress lines [s]
+RETENTION_SETTLE_S = 10.0   # wall time to wait for the recorder's deletions count [s]
 RATE_KEPT = 0.95       # achieved / requested rate below which the report says so [-]
 SPLITS = 30            # default: files per run (max_bag_duration = wall time / SPLITS) [-]
 MIN_SPLIT_S = 2.0      # shortest default max_bag_duration [s]
@@ -296,6 +297,30 @@ class BagTally:
         return [bagsplit.file_name(self.path, i) for i in range(last + 1) if i not in known]
 
 
+def files_gone(tally) -> int:
+    """Return how many of the bag's files are gone: seen and deleted, or never seen [-]."""
+    on_disk = [p.name for p in tally.path.glob('*.mcap')]
+    return len(tally.deleted(on_disk)) + len(tally.unseen_deleted(on_disk))
+
+
+def settle_retention_report(watch, tally, timeout_s: float) -> bool:
+    """
+    Spin until the recorder's last status counts as many deletions as files are gone.
+
+    The recorder goes on splitting (and deleting) after the rig ends, and its status comes
+    once a second: one received just before a split is a file behind the disk (a soak's
+    "reports 11 files deleted, 12 are gone"). Returns False after `timeout_s` [s].
+    """
+    deadline = time.monotonic() + timeout_s
+    while True:
+        tally.poll()
+        reported = int(watch.statuses.get('recorder', (0, {}))[1].get(
+            'files deleted (retention)', -1))
+        if reported == files_gone(tally) or time.monotonic() > deadline:
+            return reported == files_gone(tally)
+        watch.spin(0.2)
+
+
 def topic_totals(*per_file_counts):
     """Return {topic: messages} summed over dicts {file name: {topic: messages}}."""
     out = {}
@@ -490,7 +515,7 @@ def run(args):
                 next_progress += PROGRESS_S
                 _progress(watch, procs, now, rig_s, tally)
         watch.spin(3.0)   # last windows and diagnostics
-        tally.poll()
+        settle_retention_report(watch, tally, RETENTION_SETTLE_S)
     finally:
         launcher.stop_all(procs)
         watch.close()

@@ -255,6 +255,19 @@ QOS_BLOCK_SUBSCRIBER_ANY = {
     'depth': 50,
     'durability': 'volatile',
 }
+#: QoS for the result topics (indicators, location, /diagnostics), publishers and subscribers:
+#: RELIABLE, KEEP_LAST 1000 (1000 windows: 100 s of windows at 10 x real time). A starved
+#: process does not empty its transport's receive queue (Fast DDS's shared-memory port holds
+#: 512 descriptors, then drops), and what was dropped there is resent from the *writer's*
+#: history, which keeps only the last `depth` samples: at depth 10 (1 s of windows at 10 x)
+#: the ten-hour soak lost 7 location rows in an overloaded recorder, and a recorder frozen
+#: 2 s under 800 rows lost 280 (`test_result_qos`; depth 1000: none).
+QOS_RESULT = {
+    'reliability': 'reliable',
+    'history': 'keep_last',
+    'depth': 1000,
+    'durability': 'volatile',
+}
 #: Latched topics (``/rig/info``): the last value is delivered to late joiners.
 QOS_LATCHED = {
     'reliability': 'reliable',

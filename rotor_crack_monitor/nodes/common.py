@@ -80,9 +80,9 @@ def status_qos() -> QoSProfile:
     """
     Return the QoS of low-rate results (indicators, location, diagnostics).
 
-    Reliable, depth 10.
+    See `io.contract.QOS_RESULT`.
     """
-    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    return _qos(contract.QOS_RESULT)
 
 
 def rejected_block_message(topic: str, exc: Exception) -> str:
