@@ -46,7 +46,10 @@ monitor:
     monte_carlo_draws: 20000          # null-distribution draws for the thresholds
     seed: 0                           # threshold Monte Carlo seed
     evidence_windows: 10              # windows averaged for the location [-] (10 s)
-    nuisances: []                     # [probe_gain]: statistics invariant to probe gains
+    nuisances: []                     # [probe_gain, coupling]: statistics invariant to them
+    coupling_node: 1                  # node (1-based) of the coupling's 2X force (coupling)
+    reference_speed_order: 0          # 0: one speed; 1, 2: reference polynomial in the speed
+    envelope_margin: 0.001            # judged up to this fraction outside the learned speeds [-]
     probe_map_speed: design           # design | window: speed of the bank -> probe map
   schedule:                           # observers over a speed range (docs/speed_observers.md)
     speed_range_hz: []                # [low, high] [Hz], e.g. [12, 35]; [] = off (one design)

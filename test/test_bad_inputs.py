@@ -325,9 +325,20 @@ def _judge_with(name, edit, *extra):
                       *extra]
 
 
-def _calibrate(*records):
-    return lambda f: ['calibrate', *map(f.trained, records), '--config',
-                      f.trained('monitor.yaml'), '--out', f.out('b.json')]
+def _calibrate(*records, change=None):
+    """Calibrate on trained records; `change`: {key: value} set in the monitor's change."""
+    def argv(f):
+        config = f.trained('monitor.yaml')
+        if change:
+            def edited(_path):
+                import yaml
+                cfg = yaml.safe_load(pathlib.Path(config).read_text())
+                cfg['monitor']['change'].update(change)
+                return yaml.safe_dump(cfg)
+            config = f.file('change.yaml', edited)
+        return ['calibrate', *map(f.trained, records), '--config', config,
+                '--out', f.out('b.json')]
+    return argv
 
 
 HEALTHY, CRACKED = 'healthy_27hz', 'crack_e16_mu040'
@@ -425,7 +436,11 @@ ROWS = (
     Row('config', 'monitor YAML, an unknown nuisance parameter', lambda f: [
         'analyze', f.sample(HEALTHY), '--config', f.file('nuisance.yaml', _monitor_yaml(
             lambda t: t.replace('nuisances: []', 'nuisances: [probe_gian]', 1)))],
-        "monitor.change.nuisances[0]: unknown 'probe_gian' (known: probe_gain)"),
+        "monitor.change.nuisances[0]: unknown 'probe_gian' (known: probe_gain, coupling)"),
+    Row('config', 'monitor YAML, a reference polynomial of order 3 in the speed', lambda f: [
+        'analyze', f.sample(HEALTHY), '--config', f.file('order.yaml', _monitor_yaml(
+            lambda t: t.replace('reference_speed_order: 0', 'reference_speed_order: 3', 1)))],
+        'monitor.change.reference_speed_order: 3 is out of range (must be <= 2)'),
     Row('config', 'monitor YAML that is not UTF-8', lambda f: [
         'analyze', f.sample(HEALTHY), '--config', f.file('latin1.yaml', b'monitor: \xe9\n')],
         'is not UTF-8 text'),
@@ -482,6 +497,12 @@ ROWS = (
         f'more than {MAX_BASELINE_BYTES} bytes, the most a baseline file may have'),
     Row('calibrate', 'a 0.3-cracked record among healthy ones (was learned from)', _calibrate(
         'h1', 'h2', 'crack'), 'looks changed against the other records'),
+    Row('calibrate', 'an envelope (reference linear in the speed) of records at one speed',
+        _calibrate('h1', 'h2', change={'reference_speed_order': 1}),
+        'the calibration windows span 27.0000-27.0000 Hz, too little to learn the reference'),
+    Row('calibrate', 'the coupling nuisance at a node the rotor does not have',
+        _calibrate('h1', 'h2', change={'nuisances': ['coupling'], 'coupling_node': 99}),
+        'change.coupling_node 99: the rotor has nodes 1..'),
     Row('calibrate', 'the same record twice (its windows counted twice)', _calibrate(
         'h1', 'h2', 'h1'), 'again (same samples)'),
     Row('calibrate', 'a record with a dead probe pair (was learned from)', _calibrate(

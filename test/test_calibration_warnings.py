@@ -20,13 +20,9 @@ import numpy as np
 import pytest
 import scipy.stats
 
-from rotor_crack_monitor.core.model.assembly import build_model
-from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import learn
-from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
-from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
 from rotor_crack_monitor.core.monitor.settings import load_monitor
 
 OMEGA = 2 * np.pi * 27.0
@@ -59,12 +55,8 @@ def test_the_warning_level_at_the_default_record():
 
 
 @pytest.fixture(scope='module')
-def setup():
-    rig, mon = load_rig(), load_monitor()
-    model = build_model(rig)
-    offline = OfflineMonitor.build(model, mon)
-    matched = MatchedLocaliser(model, offline.bank.designs,
-                               window_samples=offline.window_samples)
+def setup(paper_monitor):
+    rig, mon, _model, _offline, matched = paper_monitor
     return rig, mon, matched
 
 

@@ -24,16 +24,12 @@ import pytest
 import scipy.linalg
 import scipy.stats
 
-from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import ConfigError
 from rotor_crack_monitor.core.model.config import FormatUpgradeWarning
 from rotor_crack_monitor.core.model.config import from_dict
-from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
-from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.offline import OfflineMonitor
-from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.records import RigRecord
 
 FS = 1000.0
@@ -42,13 +38,8 @@ P = 12   # [Re y; Im y] of one harmonic on the paper rig's six probes [-]
 
 
 @pytest.fixture(scope='module')
-def setup():
-    rig, mon = load_rig(), load_monitor()
-    model = build_model(rig)
-    offline = OfflineMonitor.build(model, mon)
-    matched = MatchedLocaliser(model, offline.bank.designs,
-                               window_samples=offline.window_samples)
-    return rig, mon, model, offline, matched
+def setup(paper_monitor):
+    return paper_monitor
 
 
 def _learn(y, setup, settings=None, **kw):

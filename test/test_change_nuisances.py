@@ -80,7 +80,9 @@ def _baseline(nz, mon):
 
 @pytest.fixture(scope='module')
 def runout_baseline():
-    mon = _monitor(probe_map_speed='window')
+    # an envelope margin of 5 %: the map is checked at speeds the default (0.1 %) leaves
+    # unjudged (test_a_window_outside_the_envelope_is_not_judged)
+    mon = _monitor(probe_map_speed='window', envelope_margin=0.05)
     return mon, _baseline(_runout_and_white_noise(1), mon)
 
 
@@ -100,6 +102,21 @@ def test_runout_at_another_speed_is_not_a_change(runout_baseline, speed_hz):
     out = _analyze(_run(_runout_and_white_noise(2), TEST_S, speed_hz), mon, base)
     assert out.verdict.judged_windows >= 8
     assert not out.detected, [w.statistic for w in out.verdict.windows]
+
+
+def test_a_window_outside_the_envelope_is_not_judged(typical_baseline):
+    """27.3 Hz against a baseline learned at 27.0 Hz (its speed jitter): no verdict, why."""
+    mon, base = typical_baseline
+    lo, hi = (v / (2 * np.pi) for v in base.speed_range_rad_s)
+    assert 26.9 < lo < 27.0 < hi < 27.1          # the calibration record's speeds
+    out = _analyze(_run(_typical(2), TEST_S, 27.3), mon, base)
+    assert out.verdict.judged_windows == 0 and not out.detected
+    reasons = out.verdict.not_judged_reasons()
+    assert sum(reasons.values()) >= 8
+    for r in reasons:   # each window's own speed, beyond the learned range and its margin
+        assert r.startswith("outside the baseline's envelope (") and \
+            r.endswith(f'learned {lo:.3f}-{hi:.3f} Hz)'), r
+        assert float(r.split('(')[1].split(' Hz')[0]) > hi + 0.001 * 27.0, r
 
 
 def test_typical_healthy_at_plus_0_1_percent_is_not_a_change(typical_baseline):

@@ -157,12 +157,13 @@ def run_job(job: Job, baseline_dict=None, config=None) -> dict:
                          'confidence': v.location.confidence if v.judged else None,
                          'judged': int(v.judged)})
     out = {'job': dataclasses.asdict(job), 'n_windows': len(rows),
+           'judged_windows': int(sum(r['judged'] for r in rows)),
            'raw_detections': int(sum(r['detected'] for r in rows)),
            'error_alarms': errors, 'wall_s': time.perf_counter() - start,
            'thresholds': base.thresholds}
     if job.kind == 'healthy':
         out['locations_published'] = int(sum(r['error'] for r in rows))
-        out['max_glr'] = float(max(r['glr'] for r in rows if r['judged']))
+        out['max_glr'] = max((float(r['glr']) for r in rows if r['judged']), default=None)
         out['hotelling_detections'] = int(sum(r['judged'] and r['hotelling']
                                               > base.thresholds['hotelling'] for r in rows))
     else:
@@ -247,7 +248,10 @@ def _fmt(x, spec='.3f'):
 
 def summarise(preset, healthy, growth, alpha, hours) -> dict:
     """Aggregate one preset's results (JSON-ready)."""
-    n = sum(h['n_windows'] for h in healthy)
+    # windows not judged (outside the baseline's envelope, a NOT OK channel) are no false
+    # alarm and no test: the rate is per judged window (results stored before this counted
+    # every window: judged_windows absent)
+    n = sum(h.get('judged_windows', h['n_windows']) for h in healthy)
     raw = sum(h['raw_detections'] for h in healthy)
     between = list(growth)
     det_ok = [g for g in between if g['depth_first_error'] is not None
@@ -255,7 +259,8 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
     loc_ok = [g for g in between if g['depth_located_from'] is not None
               and g['depth_located_from'] <= 0.35]
     return {
-        'preset': preset, 'healthy_hours': hours, 'healthy_windows': n,
+        'preset': preset, 'healthy_hours': hours, 'healthy_windows_judged': n,
+        'healthy_windows': sum(h['n_windows'] for h in healthy),
         'false_alarm_rate_per_window': raw / n if n else None,
         'configured_rate_per_window': alpha,
         'raw_false_alarms_per_hour': raw / hours if hours else None,
@@ -274,13 +279,15 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
 
 def markdown(summaries) -> str:
     """Return the README table of the summaries."""
-    lines = ['| preset | healthy h | false alarms / window (configured) | ERROR alarms | '
-             'locations while healthy | detected by 0.25 | located from 0.35 | confident '
-             'wrong windows |', '|---|---|---|---|---|---|---|---|']
+    lines = ['| preset | healthy h | healthy windows judged | false alarms / judged window '
+             '(configured) | ERROR alarms | locations while healthy | detected by 0.25 | '
+             'located from 0.35 | confident wrong windows |',
+             '|---|---|---|---|---|---|---|---|---|']
     for s in summaries:
         wrong = sum(g['confident_wrong_windows'] for g in s['growth'])
+        judged = s.get('healthy_windows_judged', s['healthy_windows'])
         lines.append(
-            f'| {s["preset"]} | {s["healthy_hours"]:g} | '
+            f'| {s["preset"]} | {s["healthy_hours"]:g} | {judged} of {s["healthy_windows"]} | '
             f'{_fmt(s["false_alarm_rate_per_window"], ".2e")} '
             f'({s["configured_rate_per_window"]:.0e}) | {s["error_alarms_healthy"]} | '
             f'{s["locations_published_healthy"]} | {s["detected_by_0.25"]} | '
@@ -311,7 +318,8 @@ def plot_growth(path: Path, preset: str, growth: list, threshold: float):
         t = np.array([r['t_s'] for r in rows]) / 60.0
         depth = np.array([r['depth'] for r in rows])
         ax = axes[0, j]
-        ax.semilogy(t, [max(r['glr'], 1e-3) for r in rows], lw=0.6)
+        ax.semilogy(t, [np.nan if r['glr'] is None else max(r['glr'], 1e-3) for r in rows],
+                    lw=0.6)
         ax.axhline(threshold, color='k', ls='--', lw=0.8)
         ax.set_title(f'element {g["job"]["element"]}', fontsize=9)
         twin = ax.twinx()
@@ -394,7 +402,8 @@ def run(args):
             speed = j['duration_s'] / r['wall_s']
             print(f'  [{i}/{len(futures)}] {j["preset"]} {j["kind"]} '
                   f'{"element " + str(j["element"]) if j["kind"] == "growth" else ""} '
-                  f'{j["duration_s"]:.0f} s rig time: {r["raw_detections"]} raw detections, '
+                  f'{j["duration_s"]:.0f} s rig time: {r.get("judged_windows", "?")} of '
+                  f'{r["n_windows"]} windows judged, {r["raw_detections"]} raw detections, '
                   f'{r["error_alarms"]} ERROR; {speed:.1f}x real time'
                   + (' (from jobs.jsonl)' if Job(**j) in done else ''), flush=True)
     log.close()

@@ -81,6 +81,12 @@ class LearnedBaseline:
     None (P = 3 on the paper rig: (H, 6), (H, 12, 12)). ``thresholds`` and
     ``healthy_quantiles`` per statistic name [-]. ``rig`` and ``monitor`` are the
     configurations it was learned with (plain dicts; a monitor with others refuses it).
+
+    The envelope: ``speed_range_rad_s`` (low, high) [rad/s] the calibration windows' mean
+    speeds spanned (None in files written before it was stored: no envelope is checked), and
+    ``speed_terms`` (m, H, 2P) complex [m] or None: the reference at a window's speed Omega is
+    ``reference + sum_j speed_terms[j - 1] x^j``, x = (Omega - speed_rad_s) / speed_rad_s
+    (``change.reference_speed_order`` m = 1, 2; `reference_at`).
     """
 
     reference: np.ndarray
@@ -98,11 +104,41 @@ class LearnedBaseline:
     runout: np.ndarray = None
     sources: tuple = ()
     created_utc: str = ''
+    speed_range_rad_s: tuple = None
+    speed_terms: np.ndarray = None
 
     @property
     def n_harmonics(self) -> int:
         """H, harmonics 1X..HX held [-]."""
         return int(self.reference.shape[0])
+
+    def relative_speed(self, speed_rad_s) -> np.ndarray:
+        """Return x = (Omega - speed_rad_s) / speed_rad_s [-] of speeds Omega [rad/s]."""
+        return (np.abs(np.asarray(speed_rad_s, float)) - abs(self.speed_rad_s)) \
+            / abs(self.speed_rad_s)
+
+    def reference_at(self, speed_rad_s: float = None) -> np.ndarray:
+        """Return the healthy reference (H, 2P) complex [m] at a speed [rad/s] (None: centre)."""
+        if self.speed_terms is None or speed_rad_s is None:
+            return self.reference
+        x = float(self.relative_speed(speed_rad_s))
+        return self.reference + sum(t * x ** (j + 1) for j, t in enumerate(self.speed_terms))
+
+    def envelope_reason(self, speed_rad_s: float, margin: float) -> str:
+        """
+        Why a window speed [rad/s] is outside the learned envelope ('' inside or unknown).
+
+        Inside: within `margin` x the baseline speed [-] of the speeds it was learned at.
+        """
+        if self.speed_range_rad_s is None:
+            return ''
+        lo, hi = self.speed_range_rad_s
+        pad = float(margin) * abs(self.speed_rad_s)
+        speed = abs(float(speed_rad_s))
+        if lo - pad <= speed <= hi + pad:
+            return ''
+        return (f"outside the baseline's envelope ({speed / TWO_PI:.3f} Hz, learned "
+                f'{lo / TWO_PI:.3f}-{hi / TWO_PI:.3f} Hz)')
 
     @property
     def n_probes(self) -> int:
@@ -126,6 +162,7 @@ class LearnedBaseline:
         return {'format': FORMAT, 'format_version': FORMAT_VERSION,
                 'created_utc': self.created_utc, 'sources': list(self.sources),
                 'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
+                          'speed_range_rad_s': 'rad/s', 'speed_terms': 'm',
                           'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
                 'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
                 'n_windows': self.n_windows, 'n_independent': self.n_independent,
@@ -135,6 +172,9 @@ class LearnedBaseline:
                 'calibration_exceedance': self.calibration_exceedance,
                 'probe_noise_m': self.probe_noise_m().tolist(),
                 'reference': cplx(self.reference), 'runout': cplx(self.runout),
+                'speed_range_rad_s': (None if self.speed_range_rad_s is None
+                                      else [float(v) for v in self.speed_range_rad_s]),
+                'speed_terms': cplx(self.speed_terms),
                 'covariance': self.covariance.tolist(),
                 'rig': self.rig, 'monitor': self.monitor}
 
@@ -163,6 +203,10 @@ class LearnedBaseline:
             run = data.get('runout')
             runout = None if run is None else (np.asarray(run, float)[..., 0]
                                                + 1j * np.asarray(run, float)[..., 1])
+            rng = data.get('speed_range_rad_s')
+            terms = data.get('speed_terms')
+            terms = None if terms is None else (np.asarray(terms, float)[..., 0]
+                                                + 1j * np.asarray(terms, float)[..., 1])
             out = cls(reference=reference, covariance=cov,
                       n_windows=int(data['n_windows']),
                       n_independent=int(data['n_independent']),
@@ -174,7 +218,10 @@ class LearnedBaseline:
                       calibration_exceedance=dict(data['calibration_exceedance']),
                       rig=dict(data['rig']), monitor=dict(data['monitor']), runout=runout,
                       sources=tuple(data.get('sources', ())),
-                      created_utc=str(data.get('created_utc', '')))
+                      created_utc=str(data.get('created_utc', '')),
+                      speed_range_rad_s=None if rng is None else (float(rng[0]),
+                                                                  float(rng[1])),
+                      speed_terms=terms)
         check_probe_arrays(out, data, source)
         if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
             raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
@@ -204,7 +251,11 @@ def check_probe_arrays(baseline: LearnedBaseline, data: dict, source: str) -> No
     h, n = ref.shape if ref.ndim == 2 else (-1, -1)
     pairs = data.get('n_probe_pairs', n // 2)
     if (n < 2 or n % 2 or pairs != n // 2 or cov.shape != (h, 2 * n, 2 * n)
-            or (baseline.runout is not None and baseline.runout.shape != (h, n))):
+            or (baseline.runout is not None and baseline.runout.shape != (h, n))
+            or (baseline.speed_terms is not None and (baseline.speed_terms.ndim != 3 or
+                                                      baseline.speed_terms.shape[1:] != (h, n)))
+            or (baseline.speed_range_rad_s is not None
+                and not 0.0 < baseline.speed_range_rad_s[0] <= baseline.speed_range_rad_s[1])):
         raise BaselineError(f'{source}: malformed baseline (array shapes {ref.shape}, '
                             f'{cov.shape}, n_probe_pairs {pairs!r})')
 

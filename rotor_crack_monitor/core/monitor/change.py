@@ -85,9 +85,39 @@ is what they are compared with:
    projected statistics' null at g = 0: the thresholds are the same Monte Carlo with the
    projection (N whitened with the learned covariance like the predictions; the error of
    the estimated reference in N, noise / sqrt(n) against um of runout, is neglected).
-   `ChangeMonitor.statistics` always reports the least-squares g over the detector's
-   harmonics (2X..4X) and its standard errors (``probe_gain``, ``probe_gain_se``).
-   Constant-speed baselines only (a transient baseline ignores it).
+   ``coupling``: a misaligned coupling loads the shaft with a 1X and a 2X force that
+   change with the transmitted torque (the `plant` preset's load moved them 0.5-1.5x and
+   raised 6 ERROR alarms, 159 located windows at elements 1-4 in 15 healthy minutes). Model:
+   the 2X change holds H(2 Omega) F, H the rotor's receptance from [Fx, Fy] at
+   ``coupling_node`` to the probes (`coupling_response`, at the crack predictions' speed),
+   F (2,) complex [N] unknown: four real columns at 2X, zero at 3X and 4X, in the same
+   projection. Decision: the force only (no coupling moment), at 2X only: the rig's
+   misalignment model, and vibration practice's signature of misalignment; a moment or
+   3X/4X would cost the cracks near the coupling more of their signal.
+   `ChangeMonitor.statistics` always reports the gains and the coupling force, estimated
+   jointly over the detector's harmonics (`ChangeEstimate`; ``probe_gain``,
+   ``probe_gain_se``, ``coupling_force_n``, ``coupling_wald``), whether or not they are
+   nuisances; `nuisance_changes` words the ones beyond 4 standard errors (a Wald tail of
+   6.3e-5 for the force). Constant-speed baselines only (a transient baseline ignores
+   them).
+7. **Envelope** (``change.reference_speed_order`` m, default 0). A machine whose speed
+   moves with its load (0.5-3 % for an induction motor) changes its healthy 2X with the
+   speed: the rotor's dynamic response to asymmetry and misalignment, and the runout's image
+   in the observers (`SpeedProbeMaps`). With m >= 1 the reference is a polynomial in
+   x = (Omega - Omega_0) / Omega_0, fitted by least squares to the calibration windows at
+   their measured mean speeds (`envelope_fit`), the covariance from the residuals (n - 1 -
+   m degrees of freedom), so healthy records at several steady speeds make one baseline for
+   the machine's range. Decision: the speed is measured, not a free nuisance parameter:
+   the window's mean speed is known to 1e-5, and a free speed would take a direction of
+   the change away from the crack for nothing. The thresholds take the reference's error
+   where it is largest, at the envelope's widened edge: leverage h = v(x)'(X'X)^-1 v(x),
+   the reference worth n_indep / (h n) independent windows (1 / h = n for m = 0), in the
+   same Monte Carlo. Every constant-speed baseline stores the speeds it was learned at
+   (``speed_range_rad_s``): a window more than ``envelope_margin`` (0.1 % of the speed)
+   outside them is not judged ("outside the baseline's envelope (27.300 Hz, learned
+   26.967-27.060 Hz)"): never a located crack. Decision on the margin: with the window's
+   probe map and the `typical` nuisances, +0.1 % from a 27.0 Hz baseline was measured quiet
+   (glr 12-28 against 49), -1.9 % detected (glr 70-157).
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -98,8 +128,10 @@ reported absolute vectors. They cancel in the change statistics (the reference c
 them), which is why the change test needs no slow roll.
 """
 
+from dataclasses import dataclass
 import datetime
 import math
+import typing
 
 import numpy as np
 
@@ -122,8 +154,13 @@ from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 from rotor_crack_monitor.core.monitor.settings import PROBE_MAP_SPEEDS
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
+TWO_PI = 2.0 * np.pi
 GAIN_CHANGE_SE = 4.0   # a probe gain this many standard errors from 1 is reported [-]
 GAIN_CONDITION_MAX = 1e12   # condition number of N' S^-1 N beyond which g is not estimable
+COUPLING_ORDER = 2          # the harmonic of the coupling nuisance's force [-]
+# a nuisance vector is named when its Wald statistic has a tail probability below that of
+# GAIN_CHANGE_SE standard errors of one Gaussian coordinate (two-sided: 6.3e-5) [-]
+CHANGE_TAIL = 6.334248366623996e-05
 NO_GAIN_MESSAGE = ('the baseline holds no 2X..4X at some probe: its gain cannot be estimated '
                    '(change.nuisances: probe_gain); is a probe constant or missing?')
 
@@ -211,8 +248,9 @@ class SpeedProbeMaps:
     488, 11 and 352 (typical preset: 0, 0, 0 with either). The window's map is right for the
     runout, and so removes the runout's speed-dependent part from the learned scatter; the
     rotor's own healthy 2X still moves with the speed (asymmetry, misalignment), and against
-    the narrower scatter it stands out more. Until the reference follows the speed (issue 22:
-    the speed nuisance, envelope baselines), 'design' stays the default.
+    the narrower scatter it stands out more. An envelope baseline (item 7) makes the
+    reference follow the speed; 'design' stays the default until the benchmarks are re-run
+    with both (docs/baseline.md).
 
     :param bank: ObserverBank or ScheduledObserverBank (`designs`, `designs_at`).
     :param n_harmonics: H, harmonics 1X..HX mapped [-].
@@ -314,15 +352,21 @@ def check_bank_probes(n_probes: int, matched) -> int:
     return bank
 
 
-def _wishart_null(n_independent: int, draws: int, rng, blocks: int, dim: int):
-    """Draws of (S^-1, d) per block under the null: (draws, blocks, dim, dim), (..., dim)."""
+def _wishart_null(dof: int, reference_windows: float, draws: int, rng, blocks: int,
+                  dim: int):
+    """
+    Draws of (S^-1, d) per block under the null: (draws, blocks, dim, dim), (..., dim).
+
+    S ~ Wishart(dof, I / dof) (the covariance estimated with `dof` degrees of freedom), the
+    reference's error ~ N(0, I / reference_windows) (`reference_windows` independent windows'
+    worth at the window's speed; n and n - 1 for a constant reference of n windows).
+    """
     import scipy.stats   # here: thresholds are learned by calibrate, not used by analyze
-    n = int(n_independent)
-    scale = np.eye(dim) / (n - 1)
-    s = scipy.stats.wishart(df=n - 1, scale=scale).rvs(size=(draws * blocks,),
-                                                       random_state=rng)
+    scale = np.eye(dim) / int(dof)
+    s = scipy.stats.wishart(df=int(dof), scale=scale).rvs(size=(draws * blocks,),
+                                                          random_state=rng)
     s_inv = np.linalg.inv(s.reshape(draws, blocks, dim, dim))
-    mean = rng.standard_normal((draws, blocks, dim)) / math.sqrt(n)
+    mean = rng.standard_normal((draws, blocks, dim)) / math.sqrt(reference_windows)
     new = rng.standard_normal((draws, blocks, dim))
     return s_inv, new - mean
 
@@ -338,6 +382,45 @@ def gain_columns(reference: np.ndarray, orders) -> np.ndarray:
     ref = np.asarray(reference)[[int(k) - 1 for k in orders]]             # (b, 2P)
     cols = ref[:, :, None] * np.eye(ref.shape[1])                          # (b, 2P, 2P)
     return np.concatenate([cols.real, cols.imag], axis=-2)
+
+
+def coupling_response(matched, node: int, orders) -> np.ndarray:
+    """
+    Probe response (b, 2P, 2) complex [m/N] to a force [Fx, Fy] at `node` at each order.
+
+    The rotor's frequency response at k Omega of the matched localiser's speed (its crack
+    predictions' speed) for k = 2, zero at the other `orders`: the misalignment load of the
+    ``coupling`` nuisance is a 2X force (module docstring, item 6).
+    """
+    from rotor_crack_monitor.core.model.analysis import frequency_response
+    model = matched.model
+    if not 1 <= int(node) <= model.n_nodes:
+        raise BaselineError(f'change.coupling_node {node}: the rotor has nodes '
+                            f'1..{model.n_nodes}')
+    out = np.zeros((len(orders), matched_probes(matched), 2), complex)
+    for b, k in enumerate(orders):
+        if int(k) == COUPLING_ORDER:
+            out[b] = frequency_response(model, [k * matched.speed_rad_s / (2.0 * np.pi)],
+                                        model.force_selection(int(node)),
+                                        model.probe_selection, matched.speed_rad_s)[0]
+    return out
+
+
+def nuisance_columns(settings: ChangeSettings, reference, matched, orders):
+    """
+    Columns N (b, 4P, q) [m] of the enabled nuisances at `orders` (b,), or None (none).
+
+    ``probe_gain``: `gain_columns` of `reference` (H, 2P) complex [m]; ``coupling``: the real
+    form of `coupling_response` (Re and Im of Fx and Fy). In the order of ``nuisances``.
+    """
+    cols = []
+    for name in settings.nuisances:
+        if name == 'probe_gain':
+            cols.append(gain_columns(reference, orders))
+        elif name == 'coupling':
+            cols.append(_real_operator(coupling_response(matched, settings.coupling_node,
+                                                         orders)))
+    return np.concatenate(cols, axis=-1) if cols else None
 
 
 def _nuisance_fit(s_inv, d, n):
@@ -399,6 +482,46 @@ def _glr_from(s_inv, d, a, n=None):
     return np.sum(g * f, axis=-1)
 
 
+class ChangeEstimate:
+    """
+    The probe gains and the coupling's 2X force that best explain a change, jointly.
+
+    Least squares in the metric S^-1 on the columns N = [gain columns (2P), coupling (4)]
+    (b, 4P, 2P + 4) of the detector's harmonics: estimate inv(N' S^-1 N) N' S^-1 d, its
+    covariance inv(N' S^-1 N). Each is estimated with the other free, so a gain change is
+    not taken for a coupling force (estimated alone, the coupling named a probe's +5 %).
+    Without 2X..4X at some probe the gains are not estimable: nan, the coupling alone.
+    """
+
+    def __init__(self, s_inv: np.ndarray, columns: np.ndarray, n_probes: int):
+        """Precompute S^-1 N and the covariance; `s_inv` (b, 4P, 4P), `columns` (b, 4P, q)."""
+        self.n_probes = int(n_probes)
+        sn, nn, _nd = _nuisance_fit(s_inv, np.zeros(columns.shape[:2]), columns)
+        self.gains_estimable = bool(np.linalg.cond(nn[:n_probes, :n_probes])
+                                    <= GAIN_CONDITION_MAX)
+        keep = slice(None) if self.gains_estimable else slice(n_probes, None)
+        self._sn, self._cov = sn[..., keep], np.linalg.inv(nn[keep, keep])
+
+    def of(self, d: np.ndarray) -> dict:
+        """
+        Return the estimates of one change d (b, 4P) [m] (real form).
+
+        'probe_gain' (2P,) [-] and 'probe_gain_se' (2P,) [-]; 'coupling_force_n' (2,)
+        complex [N] ([Fx, Fy] at 2X) and 'coupling_wald' [-]: F' cov(F)^-1 F, chi-square with
+        4 degrees of freedom when the coupling has not changed.
+        """
+        est = self._cov @ np.einsum('bik,bi->k', self._sn, d)
+        force, cov_f = est[-4:], self._cov[-4:, -4:]
+        p = self.n_probes
+        if self.gains_estimable:
+            gain, se = est[:p], np.sqrt(np.diag(self._cov)[:p])
+        else:
+            gain = se = np.full(p, np.nan)
+        return {'probe_gain': gain, 'probe_gain_se': se,
+                'coupling_force_n': force[:2] + 1j * force[2:],
+                'coupling_wald': float(force @ np.linalg.solve(cov_f, force))}
+
+
 class ChangeMonitor:
     """
     Change statistics, thresholds and location against a `LearnedBaseline`.
@@ -427,22 +550,24 @@ class ChangeMonitor:
         self.elements = matched.elements
         self.nuisances = tuple(self.settings.nuisances)
         self._cov_inv = np.linalg.inv(baseline.covariance)                 # (H, 4P, 4P)
-        # probe-gain columns of the reference (b, 4P, 2P): the estimate's, the statistics'
-        self._gain_det = gain_columns(baseline.reference, self.detector_orders)
-        gain = 'probe_gain' in self.nuisances
         det = [k - 1 for k in self.detector_orders]
-        # S^-1 N (b, 4P, 2P), kept for the per-window estimate, and N' S^-1 N (2P, 2P)
-        self._gain_sn, nn, _nd = _nuisance_fit(
-            self._cov_inv[det], np.zeros((len(det), 2 * self.n_probes)), self._gain_det)
-        if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
-            if gain:
+        self._nuisance_det = nuisance_columns(self.settings, baseline.reference, matched,
+                                              self.detector_orders)
+        self._nuisance_glr = nuisance_columns(self.settings, baseline.reference, matched,
+                                              self.glr_orders)
+        if 'probe_gain' in self.nuisances:
+            cols = self._nuisance_det[..., :self.n_probes]
+            _sn, nn, _nd = _nuisance_fit(self._cov_inv[det], np.zeros(cols.shape[:2]), cols)
+            if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
                 raise BaselineError(NO_GAIN_MESSAGE)
-            self._gain_cov = np.full(nn.shape, np.nan)
-        else:
-            self._gain_cov = np.linalg.inv(nn)                             # (2P, 2P) [-]
-        self._nuisance_det = self._gain_det if gain else None
-        self._nuisance_glr = gain_columns(baseline.reference, self.glr_orders) if gain \
-            else None
+        # what the nuisances would explain, estimated jointly over the detector's harmonics
+        # whether or not they are nuisances of the statistics: the probe gains (2P) and the
+        # coupling's 2X force (Re Fx, Re Fy, Im Fx, Im Fy); S^-1 N and inv(N' S^-1 N)
+        self._explained = ChangeEstimate(self._cov_inv[det], np.concatenate(
+            [gain_columns(baseline.reference, self.detector_orders),
+             _real_operator(coupling_response(matched, self.settings.coupling_node,
+                                              self.detector_orders))], axis=-1),
+            self.n_probes)
         # real forms of the predicted probe responses, (b, n_el, 4P, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
@@ -452,43 +577,49 @@ class ChangeMonitor:
         self._hop_s = float(windows.get('hop_s', self._window_s))
         self._history = []
 
-    def change(self, y: np.ndarray) -> np.ndarray:
-        """Return d = y - y_ref (H, 2P) complex [m] of a window's probe coefficients y."""
-        return np.asarray(y) - self.baseline.reference
-
-    def statistics(self, y: np.ndarray) -> dict:
+    def change(self, y: np.ndarray, speed_rad_s: float = None) -> np.ndarray:
         """
-        Return the statistics of one window (module docstring, items 3 and 6).
+        Return d = y - y_ref(Omega) (H, 2P) complex [m] of a window's probe coefficients y.
 
-        {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], and the least-squares
+        y_ref at the window's mean speed `speed_rad_s` [rad/s] (`LearnedBaseline.reference_at`;
+        None: the baseline's centre, the same for a one-speed baseline).
+        """
+        return np.asarray(y) - self.baseline.reference_at(speed_rad_s)
+
+    def statistics(self, y: np.ndarray, speed_rad_s: float = None) -> dict:
+        """
+        Return the statistics of one window at its speed [rad/s] (module docstring, 3, 6, 7).
+
+        {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], the least-squares
         probe gains 'probe_gain' (2P,) [-] (g of y_k = diag(1 + g) y_ref,k over the
         detector's harmonics, whether or not the statistics are made invariant to it) with
-        their standard errors 'probe_gain_se' (2P,) [-].
+        their standard errors 'probe_gain_se' (2P,) [-], and the coupling's least-squares
+        2X force 'coupling_force_n' (2,) complex [N] (Fx, Fy at ``change.coupling_node``)
+        with its Wald statistic 'coupling_wald' [-] (chi-square with 4 degrees of freedom
+        when it has not changed), likewise whether or not it is a nuisance.
         """
-        d = real_form(self.change(y))                                          # (H, 4P)
+        d = real_form(self.change(y, speed_rad_s))                              # (H, 4P)
         det = [k - 1 for k in self.detector_orders]
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
         hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
-        nd = np.einsum('bik,bi->k', self._gain_sn, d[det])                     # N' S^-1 d
         return {'glr': float(glr.max()), 'glr_elements': glr,
                 'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
-                'probe_gain': self._gain_cov @ nd,
-                'probe_gain_se': np.sqrt(np.diag(self._gain_cov))}
+                **self._explained.of(d[det])}
 
-    def detect(self, y: np.ndarray):
-        """Return (detected, statistics dict) of one window."""
-        stats = self.statistics(y)
+    def detect(self, y: np.ndarray, speed_rad_s: float = None):
+        """Return (detected, statistics dict) of one window at its speed [rad/s]."""
+        stats = self.statistics(y, speed_rad_s)
         return bool(stats[self.settings.alarm_statistic] > self.threshold), stats
 
-    def locate(self, y: np.ndarray, detected: bool) -> Location:
+    def locate(self, y: np.ndarray, detected: bool, speed_rad_s: float = None) -> Location:
         """
         Locate the change of one window (averaged over `evidence_windows` windows).
 
         Generalised least squares per element with the learned covariance plus the matched
         localiser's model-error term (module docstring).
         """
-        self._history.append(self.change(y))
+        self._history.append(self.change(y, speed_rad_s))
         self._history = self._history[-self.settings.evidence_windows:]
         d_all = np.mean(self._history, axis=0)
         n_eff = effective_windows(len(self._history), self._window_s, self._hop_s)
@@ -537,41 +668,75 @@ def gain_changes(gain, se, limit: float = GAIN_CHANGE_SE) -> list:
             if abs(g) > limit * s]
 
 
+def coupling_changes(force_n, wald: float) -> list:
+    """
+    Return the coupling's 2X force as text when its Wald statistic names it, else [].
+
+    `force_n` (2,) complex [N] and `wald` [-] of `ChangeMonitor.statistics`; named beyond
+    the chi-square (4 degrees of freedom) quantile of tail `CHANGE_TAIL` (24.9).
+    """
+    from scipy import special   # lazily: the start-up of analyze (`bench startup`)
+    if not wald > special.chdtri(4, CHANGE_TAIL):
+        return []
+    return [f'2X at the coupling {float(np.linalg.norm(force_n)):.3g} N (misalignment?)']
+
+
+def nuisance_changes(stats: dict) -> list:
+    """Return what the nuisances explain in a window's `statistics`, as text (gains first)."""
+    out = []
+    if stats.get('probe_gain') is not None:
+        out += gain_changes(stats['probe_gain'], stats['probe_gain_se'])
+    if stats.get('coupling_force_n') is not None:
+        out += coupling_changes(stats['coupling_force_n'], stats['coupling_wald'])
+    return out
+
+
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
                     detector_harmonics, covariance: np.ndarray, settings: ChangeSettings,
-                    statistics=STATISTICS, reference: np.ndarray = None):
+                    statistics=STATISTICS, reference: np.ndarray = None,
+                    covariance_dof: int = None, reference_windows: float = None):
     """
     Thresholds {statistic: value} [-] at `false_alarm_rate` under the Gaussian null.
 
     Monte Carlo with the estimation error of a baseline learned from `n_independent`
-    windows (module docstring, item 4). The glr geometry is the predictions whitened with
-    `covariance` (H, 4P, 4P), the learned one (the statistic is invariant to the true one).
-    With ``settings.nuisances`` the statistics are the projected ones (item 6), the
-    nuisance columns of `reference` (H, 2P) complex [m] whitened alike; they are invariant
-    to the nuisance, so their null at any nuisance is this one at none. Only the names in
-    `statistics` are computed.
+    windows (module docstring, item 4): the covariance with `covariance_dof` degrees of
+    freedom (default n - 1), the reference worth `reference_windows` windows at the speed
+    judged (default n; an envelope's reference at its edge is worth fewer, item 7). The glr
+    geometry is the predictions whitened with `covariance` (H, 4P, 4P), the learned one
+    (the statistic is invariant to the true one). With ``settings.nuisances`` the statistics
+    are the projected ones (item 6), the nuisance columns (`nuisance_columns` of `reference`
+    (H, 2P) complex [m] and the model) whitened alike; they are invariant to the nuisance, so
+    their null at any nuisance is this one at none. Only the names in `statistics` are
+    computed.
     """
     rng = np.random.default_rng(settings.seed)
     draws = int(settings.monte_carlo_draws)
+    n = int(n_independent)
+    dof = n - 1 if covariance_dof is None else int(covariance_dof)
+    ref_windows = float(n if reference_windows is None else reference_windows)
     det = tuple(int(k) for k in detector_harmonics)
     glr_orders = tuple(int(k) for k in matched.orders)
-    gain = 'probe_gain' in settings.nuisances
-    if gain and reference is None:
+    if 'probe_gain' in settings.nuisances and reference is None:
         raise ValueError('the probe_gain nuisance needs the reference (H, 2P) of the baseline')
 
     def whitened(orders, columns):
         # (b, ..., 4P, r) in the coordinates where the learned covariance is the identity
+        if columns is None:
+            return None
         return np.stack([np.linalg.solve(np.linalg.cholesky(covariance[k - 1]), c)
                          for k, c in zip(orders, columns)])
 
     out = {}
     dim = int(covariance.shape[-1])   # 4P: [Re y; Im y] of one harmonic
     # hotelling and t1x: whitened by their own estimated covariance
-    s_inv, d = _wishart_null(n_independent, draws, rng, len(det) + 1, dim)
+    s_inv, d = _wishart_null(dof, ref_windows, draws, rng, len(det) + 1, dim)
     quad = np.einsum('rbi,rbij,rbj->rb', d, s_inv, d)
-    n_det = whitened(det, gain_columns(reference, det)) if gain else None
-    if gain and np.linalg.cond(np.einsum('bik,bij->kj', n_det, n_det)) > GAIN_CONDITION_MAX:
-        raise BaselineError(NO_GAIN_MESSAGE)
+    n_det = whitened(det, nuisance_columns(settings, reference, matched, det))
+    if n_det is not None and \
+            np.linalg.cond(np.einsum('bik,bij->kj', n_det, n_det)) > GAIN_CONDITION_MAX:
+        raise BaselineError(NO_GAIN_MESSAGE if 'probe_gain' in settings.nuisances else
+                            f'the coupling nuisance: node {settings.coupling_node} moves no '
+                            'probe at 2X (change.coupling_node)')
     hotelling = _projected_quadratic(s_inv[:, :len(det)], d[:, :len(det)], n_det)
     out['hotelling'] = float(np.quantile(hotelling, 1.0 - false_alarm_rate))
     out['t1x'] = float(np.quantile(quad[:, -1], 1.0 - false_alarm_rate))
@@ -580,12 +745,12 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
     # glr: predictions (and nuisance columns) whitened with the learned covariance
     a = whitened(glr_orders, [_real_operator(matched.probe_predictions[k])
                               for k in glr_orders])                        # (b, n_el, 4P, 2u)
-    n_glr = whitened(glr_orders, gain_columns(reference, glr_orders)) if gain else None
+    n_glr = whitened(glr_orders, nuisance_columns(settings, reference, matched, glr_orders))
     glr = np.empty(draws)
     chunk = 2000
     for i in range(0, draws, chunk):
-        s_inv, d = _wishart_null(n_independent, min(chunk, draws - i), rng, len(glr_orders),
-                                 dim)
+        s_inv, d = _wishart_null(dof, ref_windows, min(chunk, draws - i), rng,
+                                 len(glr_orders), dim)
         glr[i:i + chunk] = _glr_from(s_inv, d, a, n_glr).max(axis=-1)
     out['glr'] = float(np.quantile(glr, 1.0 - false_alarm_rate))
     return out
@@ -594,17 +759,22 @@ def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
 def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s: float,
                    matched, detector_harmonics, false_alarm_rate: float, rig: dict,
                    monitor: dict, settings: ChangeSettings = None, runout=None,
-                   sources=(), record_s: float = None) -> LearnedBaseline:
+                   sources=(), record_s: float = None,
+                   speeds_rad_s: np.ndarray = None) -> LearnedBaseline:
     """
     Learn a baseline from healthy windows' probe coefficients y (n, H, 2P) complex [m].
 
     2P is the probes of the matched localiser's bank (P probe pairs; 6 on the paper rig).
 
     :param window_s, hop_s: the windows' length and spacing [s].
+    :param speed_rad_s: the baseline's centre speed [rad/s] (the design speed).
+    :param speeds_rad_s: (n,) the windows' mean speeds [rad/s] (None: all at speed_rad_s):
+        the envelope, and the regressor of a reference of ``reference_speed_order`` >= 1
+        (module docstring, item 7).
     :param record_s: calibration record length [s]; default n hop_s + window_s - hop_s.
     :param runout: (H, 2P) complex slow-roll vectors [m] or None.
     :raises BaselineError: fewer independent windows than the covariance needs (the message
-        says how many seconds more to record).
+        says how many seconds more to record), or an envelope over too narrow speeds.
     """
     settings = ChangeSettings() if settings is None else settings
     y = np.asarray(y, complex)
@@ -613,6 +783,10 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
         raise ValueError(f'y must be (n, H, {n_probes}) (the bank reads {n_probes} probes), '
                          f'got {y.shape}')
     n = y.shape[0]
+    speeds = np.full(n, abs(float(speed_rad_s))) if speeds_rad_s is None else \
+        np.abs(np.asarray(speeds_rad_s, float))
+    if speeds.shape != (n,):
+        raise ValueError(f'speeds_rad_s must be ({n},), got {speeds.shape}')
     record = (n - 1) * hop_s + window_s if record_s is None else float(record_s)
     n_indep = independent_windows(n, window_s, hop_s)
     dim = 2 * n_probes   # [Re y; Im y] of one harmonic
@@ -624,33 +798,92 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
             f'windows; the {dim}-dimensional covariance of each harmonic needs {need} '
             f'(change.min_windows_per_dimension = {settings.min_windows_per_dimension:g} x '
             f'{dim}): record at least {more:.0f} s more of the healthy machine')
-    reference = y.mean(axis=0)                                             # (H, 2P)
-    r = real_form(y - reference)                                               # (n, H, 4P)
-    cov = np.einsum('nki,nkj->kij', r, r) / (n - 1)
+    fit = envelope_fit(y, speeds, float(speed_rad_s), settings)
+    r = real_form(fit.residuals)                                               # (n, H, 4P)
+    cov = np.einsum('nki,nkj->kij', r, r) / (n - 1 - fit.order)
     cond = np.linalg.cond(cov)
     if not np.all(np.isfinite(cond)) or np.max(cond) > 1e12:
         raise BaselineError('calibration windows do not span every probe coefficient '
                             f'(covariance condition number {np.max(cond):.3g}): a probe is '
                             'constant or missing, or the record is noise-free')
+    # the reference's error at the envelope's edge, in independent windows (overlapping
+    # windows average less noise than their number says: n / n_indep)
+    ref_windows = n_indep / (fit.max_leverage * n)
     thresholds = null_thresholds(n_indep, false_alarm_rate, matched, detector_harmonics,
-                                 cov, settings, reference=reference)
+                                 cov, settings, reference=fit.reference,
+                                 covariance_dof=n_indep - 1 - fit.order,
+                                 reference_windows=ref_windows)
     base = LearnedBaseline(
-        reference=reference, covariance=cov, n_windows=int(n), n_independent=n_indep,
+        reference=fit.reference, covariance=cov, n_windows=int(n), n_independent=n_indep,
         record_s=float(record), speed_rad_s=float(speed_rad_s),
         false_alarm_rate=float(false_alarm_rate), thresholds=thresholds,
         healthy_quantiles={}, calibration_exceedance={}, rig=rig, monitor=monitor,
         runout=None if runout is None else np.asarray(runout, complex),
         sources=tuple(str(s) for s in sources),
         created_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(
-            timespec='seconds'))
+            timespec='seconds'),
+        speed_range_rad_s=(float(speeds.min()), float(speeds.max())),
+        speed_terms=fit.speed_terms)
     mon = ChangeMonitor(base, matched, detector_harmonics, settings)
-    stats = [mon.statistics(w) for w in y]
+    stats = [mon.statistics(w, v) for w, v in zip(y, speeds)]
     for name in STATISTICS:
         values = np.array([s[name] for s in stats])
         base.healthy_quantiles[name] = {str(q): float(np.quantile(values, q))
                                         for q in QUANTILES}
         base.calibration_exceedance[name] = float(np.mean(values > thresholds[name]))
     return base
+
+
+@dataclass(frozen=True)
+class EnvelopeFit:
+    """
+    The reference fitted to the calibration windows as a polynomial in the speed (item 7).
+
+    ``reference`` (H, 2P) complex [m] at the centre speed, ``speed_terms`` (m, H, 2P)
+    complex [m] or None (m = ``order`` = 0), ``residuals`` (n, H, 2P) complex [m],
+    ``max_leverage`` [-]: the largest variance of the fitted reference over the envelope
+    (its range widened by ``envelope_margin``) per unit window variance (1 / n for m = 0).
+    """
+
+    reference: np.ndarray
+    speed_terms: typing.Optional[np.ndarray]
+    residuals: np.ndarray
+    max_leverage: float
+    order: int
+
+
+def envelope_fit(y: np.ndarray, speeds_rad_s: np.ndarray, centre_rad_s: float,
+                 settings: ChangeSettings) -> EnvelopeFit:
+    """
+    Least-squares reference y(x) = sum_j c_j x^j, x = (Omega - centre) / centre, j <= m.
+
+    :param y: (n, H, 2P) complex [m]; ``speeds_rad_s`` (n,) [rad/s]; m =
+        ``settings.reference_speed_order``.
+    :raises BaselineError: m >= 1 and the windows' speeds do not determine the polynomial
+        (a record at one speed: the message gives the speeds and what to record).
+    """
+    m = int(settings.reference_speed_order)
+    n = y.shape[0]
+    x = (speeds_rad_s - abs(centre_rad_s)) / abs(centre_rad_s)                 # (n,)
+    design = np.vander(x, m + 1, increasing=True)                              # (n, m + 1)
+    gram = design.T @ design
+    span_hz = (speeds_rad_s.min() / TWO_PI, speeds_rad_s.max() / TWO_PI)
+    if m and (np.linalg.cond(gram) > 1e12 or n < 4 * (m + 1)
+              or np.unique(np.round(x, 12)).size <= m):
+        raise BaselineError(
+            f'change.reference_speed_order {m}: the calibration windows span '
+            f'{span_hz[0]:.4f}-{span_hz[1]:.4f} Hz, too little to learn the reference as a '
+            f'function of the speed; calibrate on healthy records over the speed range, or '
+            'use reference_speed_order 0 (one speed)')
+    coef = np.linalg.solve(gram, design.T @ y.reshape(n, -1))                  # (m + 1, .)
+    coef = coef.reshape((m + 1,) + y.shape[1:])
+    pad = settings.envelope_margin
+    edge = np.linspace(x.min() - pad, x.max() + pad, 101)
+    v = np.vander(edge, m + 1, increasing=True)
+    leverage = np.einsum('gi,ij,gj->g', v, np.linalg.inv(gram), v)
+    return EnvelopeFit(reference=coef[0], speed_terms=coef[1:] if m else None,
+                       residuals=y - np.einsum('ni,i...->n...', design, coef),
+                       max_leverage=float(leverage.max()) if m else 1.0 / n, order=m)
 
 
 def matched_localiser(model, designs, monitor, window_samples: int,
@@ -663,12 +896,14 @@ def matched_localiser(model, designs, monitor, window_samples: int,
 
 
 def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,
-                      record_s: float, sources=(), runout=None) -> LearnedBaseline:
+                      record_s: float, sources=(), runout=None,
+                      speeds_rad_s: np.ndarray = None) -> LearnedBaseline:
     """
     `learn_baseline` with everything the monitor configuration fixes taken from it.
 
     :param monitor: MonitorConfig (windows, detector harmonics and rate, change settings).
     :param rig: RigConfig the baseline is tied to (with `monitor`, `fingerprint`).
+    :param speeds_rad_s: (n,) the windows' mean speeds [rad/s] (None: all at speed_rad_s).
     """
     rig_fp, mon_fp = fingerprint(rig, monitor)
     return learn_baseline(
@@ -676,4 +911,5 @@ def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,
         speed_rad_s=speed_rad_s, matched=matched,
         detector_harmonics=monitor.detector.harmonics,
         false_alarm_rate=monitor.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
-        settings=monitor.change, runout=runout, sources=sources, record_s=record_s)
+        settings=monitor.change, runout=runout, sources=sources, record_s=record_s,
+        speeds_rad_s=speeds_rad_s)

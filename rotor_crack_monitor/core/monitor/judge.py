@@ -148,13 +148,13 @@ class WindowVerdict:
         """
         Return what a nuisance explains in this window, as text ('probe y3 gain +3.1 %').
 
-        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors with the
-        ``probe_gain`` nuisance; [] without a nuisance or when not judged. The one wording
-        of ``analyze --json`` (``baseline.changes``), the report and the localiser's
-        /diagnostics.
+        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors and the coupling's
+        2X force beyond the same tail (`change.nuisance_changes`), estimated against a
+        baseline whether or not they are nuisances of the statistics; [] when not judged.
+        The one wording of ``analyze --json`` (``baseline.changes``), the report and the
+        localiser's /diagnostics.
         """
-        gain, se = self.statistics.get('probe_gain'), self.statistics.get('probe_gain_se')
-        return [] if gain is None else change.gain_changes(gain, se)
+        return change.nuisance_changes(self.statistics)
 
     def row(self) -> dict:
         """Return the window's row of the record table (JSON-ready; SI units in the keys)."""
@@ -210,6 +210,7 @@ class Judge:
         self.mode = 'monitoring' if baseline is not None else (
             'learning' if learn_s > 0 else 'absolute')
         self._learning_y, self._learning_t0, self._learning_t = [], None, None
+        self._learning_speeds = []   # the learning windows' mean speeds [rad/s]
         self._backlog = []
         self.learn_error = None
         self._lock = threading.Lock()
@@ -250,11 +251,12 @@ class Judge:
         """
         with self._lock:
             y = np.stack(self._learning_y)
+            speeds = np.array(self._learning_speeds)
             record_s = self.learned_s
         try:
             base = change.learn_for_monitor(y, self.monitor, self.rig, self._matched_localiser(),
                                             self.design_speed_rad_s, record_s,
-                                            ('online learning',))
+                                            ('online learning',), speeds_rad_s=speeds)
         except baselines.BaselineError as exc:
             with self._lock:
                 self.learn_error = str(exc)
@@ -285,6 +287,7 @@ class Judge:
                     self._learning_t0 = ind.t_end_s
                 self._learning_t = ind.t_end_s
                 self._learning_y.append(self.probe_map.probe_coefficients(ind))
+                self._learning_speeds.append(float(ind.speed_rad_s))
                 return []
             pending, self._backlog = self._backlog + [ind], []
         return [self._verdict(i, None if (r := self._not_judged(i)) else self._judge(i), r)
@@ -301,6 +304,9 @@ class Judge:
         off = self.gate.reason(ind.speed_rad_s)
         if off:
             return off
+        if isinstance(self.baseline, baselines.LearnedBaseline):
+            return self.baseline.envelope_reason(ind.speed_rad_s,
+                                                 self.monitor.change.envelope_margin)
         if isinstance(self.baseline, baselines.TransientBaseline) \
                 and not self.baseline.in_range(ind.speed_rad_s):
             lo, hi = self.baseline.speed_range_hz
@@ -364,11 +370,12 @@ class Judge:
             if last is not None and not resumed and not (0.0 < ind.t_end_s - last < 1.5 * hop):
                 self._change.reset_evidence()
             y = self.probe_map.probe_coefficients(ind)
-            detected, stats = self._change.detect(y)
-            loc = self._change.locate(y, detected)
+            detected, stats = self._change.detect(y, ind.speed_rad_s)
+            loc = self._change.locate(y, detected, ind.speed_rad_s)
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
-                {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se')
+                {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se',
+                                              'coupling_force_n', 'coupling_wald')
                  if k in stats})
 
     # -- restart ----------------------------------------------------------------------------
@@ -378,7 +385,8 @@ class Judge:
 
         Keys: ``mode``, ``streak`` [-], ``last_judged_t_s`` [s] (None), ``detector_speed_rad_s``
         [rad/s] (None), ``learn_s`` [s], ``learn_error``, ``learning`` (``t0_s``, ``t_s`` [s],
-        ``y``: the learning windows' probe coefficients (H, 2P) complex [m] as [re, im]),
+        ``y``: the learning windows' probe coefficients (H, 2P) complex [m] as [re, im],
+        ``speeds_rad_s``: their mean speeds [rad/s]),
         ``backlog`` (windows waiting for `learn()`), ``evidence`` (the location's windows:
         changes (H, 2P) complex [m], or chi-squares (n_el,) [-] against a transient
         baseline) and ``learned_baseline`` (the baseline learned online, its file's dict).
@@ -392,7 +400,8 @@ class Judge:
                 'detector_speed_rad_s': self._detector_speed,
                 'learn_s': self.learn_s, 'learn_error': self.learn_error,
                 'learning': {'t0_s': self._learning_t0, 't_s': self._learning_t,
-                             'y': [persist.complex_to_json(y) for y in self._learning_y]},
+                             'y': [persist.complex_to_json(y) for y in self._learning_y],
+                             'speeds_rad_s': list(self._learning_speeds)},
                 'backlog': [persist.indicators_to_json(i) for i in self._backlog],
                 'evidence': [np.asarray(e, float).tolist() if transient_kind
                              else persist.complex_to_json(e) for e in evidence],
@@ -462,9 +471,12 @@ class Judge:
                       for y in learning['y']]
                 t0 = _finite_or_none(learning['t0_s'], 'learning t0_s')
                 t1 = _finite_or_none(learning['t_s'], 'learning t_s')
-                if (t0 is None) != (not ys) or (t1 is None) != (not ys):
+                speeds = [_finite_or_none(v, 'learning speed') for v in learning['speeds_rad_s']]
+                if (t0 is None) != (not ys) or (t1 is None) != (not ys) \
+                        or len(speeds) != len(ys) or None in speeds:
                     raise persist.StateError('state: learning windows and times disagree')
-                new.update(_learning_y=ys, _learning_t0=t0, _learning_t=t1)
+                new.update(_learning_y=ys, _learning_t0=t0, _learning_t=t1,
+                           _learning_speeds=speeds)
             c, h_ind = self.bank.n_candidates, self.monitor.indicators.n_harmonics
             new['_backlog'] = [persist.indicators_from_json(i, c, h_ind)
                                for i in state['backlog']]

@@ -213,7 +213,7 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
                                 'calibrate on records at the running speed')
         ys.append(offline.probe_coefficients(windows) if windows else np.zeros(
             (0, monitor.indicators.n_harmonics, rig.n_probes), complex))   # (n, H, 2P)
-    check_consistent(ys, names, monitor, rig, matched, design, warnings)
+    check_consistent(ys, speeds, names, monitor, rig, matched, design, warnings)
     for name, y in zip(names, ys):
         if len(y) > 1:
             noise = equivalent_white_noise_m(coefficient_scatter_m(y), offline.window_samples)
@@ -224,7 +224,7 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
     base = change.learn_for_monitor(np.concatenate(ys), monitor, rig, matched, design,
-                                    record_s, names, runout)
+                                    record_s, names, runout, np.concatenate(speeds))
     warnings += own_exceedance_warnings(base)
     return Calibration(base, summary(base, offline.window_samples), warnings)
 
@@ -384,12 +384,15 @@ def refuse_changed(found: list, n_records: int) -> None:
     raise BaselineError(f'{"; ".join(found)}: a crack? calibrate on healthy records{either}')
 
 
-def check_consistent(ys, names, monitor, rig, matched, design_speed_rad_s: float,
+def check_consistent(ys, speeds, names, monitor, rig, matched, design_speed_rad_s: float,
                      warnings: list) -> None:
     """
     Refuse constant-speed records whose windows look changed against the others' (docstring, 3).
 
     :param ys: per record its windows' probe coefficients (n_i, H, 2P) complex [m].
+    :param speeds: per record its windows' mean speeds (n_i,) [rad/s]. A record's windows
+        outside the other records' envelope are not compared (an envelope baseline's records
+        cover different speeds); a record with none inside is not compared (a warning).
     :raises BaselineError: naming each record that looks changed.
     """
     if len(ys) < 2:
@@ -408,13 +411,25 @@ def check_consistent(ys, names, monitor, rig, matched, design_speed_rad_s: float
                             f'independent windows, a baseline needs {need} (record longer to '
                             'have each record checked)')
             continue
-        loo = change.learn_for_monitor(others, monitor, rig, matched, design_speed_rad_s, None)
+        try:
+            loo = change.learn_for_monitor(
+                others, monitor, rig, matched, design_speed_rad_s, None,
+                speeds_rad_s=np.concatenate([v for j, v in enumerate(speeds) if j != i]))
+        except BaselineError as exc:   # the others alone span too few speeds for the envelope
+            warnings.append(f'{name}: not compared with the other records: {exc}')
+            continue
         judge = change.ChangeMonitor(loo, matched, monitor.detector.harmonics, monitor.change)
-        hits = sum(judge.detect(w)[0] for w in y)
+        inside = [(w, v) for w, v in zip(y, speeds[i])
+                  if not loo.envelope_reason(v, monitor.change.envelope_margin)]
+        if not inside:
+            warnings.append(f'{name}: not compared with the other records: none of its '
+                            'windows lies inside their speeds')
+            continue
+        hits = sum(judge.detect(w, v)[0] for w, v in inside)
         rate = max(loo.false_alarm_rate, loo.calibration_exceedance[stat])
-        if looks_changed(hits, len(y), rate, window_s, hop_s):
-            found.append(f'{name} looks changed against the other records ({hits} of {len(y)} '
-                         f'windows above the {stat} threshold)')
+        if looks_changed(hits, len(inside), rate, window_s, hop_s):
+            found.append(f'{name} looks changed against the other records ({hits} of '
+                         f'{len(inside)} windows above the {stat} threshold)')
     refuse_changed(found, len(ys))
 
 

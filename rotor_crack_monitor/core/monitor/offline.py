@@ -360,10 +360,11 @@ def baseline_summary(baseline, reported, monitor) -> dict:
     """
     Return the ``baseline`` object of ``analyze --json`` (kind, thresholds, statistics).
 
-    A constant-speed baseline's also carries the reported window's estimated probe gains
-    ``probe_gain`` (2P,) [-] and ``probe_gain_se`` (2P,) [-] and ``changes``: the gains
-    beyond `change.GAIN_CHANGE_SE` standard errors as text ('probe y3 gain +3.1 %',
-    `judge.WindowVerdict.changes`).
+    A constant-speed baseline's also carries its envelope ``speed_range_hz`` (None for a
+    file without it), the reported window's estimated probe gains ``probe_gain`` (2P,) [-]
+    and ``probe_gain_se`` (2P,) [-], the coupling's 2X force ``coupling_force_n`` (|Fx|,
+    |Fy|) [N] with ``coupling_wald`` [-], and ``changes``: what of them is named, as text
+    ('probe y3 gain +3.1 %', `judge.WindowVerdict.changes`).
     """
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
@@ -381,5 +382,10 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         gain, se = stats.get('probe_gain'), stats.get('probe_gain_se')
         out['probe_gain'] = None if gain is None else np.asarray(gain, float).tolist()
         out['probe_gain_se'] = None if se is None else np.asarray(se, float).tolist()
+        force = stats.get('coupling_force_n')
+        out['coupling_force_n'] = None if force is None else np.abs(force).tolist()
+        out['coupling_wald'] = stats.get('coupling_wald')
+        rng = baseline.speed_range_rad_s
+        out['speed_range_hz'] = None if rng is None else [v / (2.0 * np.pi) for v in rng]
         out['changes'] = [] if reported is None else reported.changes
     return out

@@ -22,7 +22,7 @@ from rotor_crack_monitor.core.monitor.observer import AuxiliaryParams
 from rotor_crack_monitor.core.monitor.observer import ObserverSettings
 from rotor_crack_monitor.core.monitor.speed_grid import ScheduleSettings
 
-NUISANCES = ('probe_gain',)   # nuisance parameters of the change statistics (change.py)
+NUISANCES = ('probe_gain', 'coupling')   # nuisance parameters of the change statistics
 PROBE_MAP_SPEEDS = ('design', 'window')   # change.SpeedProbeMaps
 
 
@@ -46,7 +46,20 @@ class ChangeSettings:
     nuisances: tuple[str, ...] = field(default=(), metadata={
         'doc': 'nuisance parameters the change statistics are made invariant to: '
                "'probe_gain' (one unknown gain per probe, the same at every harmonic: "
-               'temperature drift of the probe systems, docs/baseline.md); empty: none'})
+               "temperature drift of the probe systems), 'coupling' (an unknown 2X force "
+               'Fx, Fy at coupling_node: misalignment that changes with load); empty: none '
+               '(docs/baseline.md)'})
+    coupling_node: int = field(default=1, metadata=config_mod._spec(
+        1, None, doc="node (1-based) of the coupling whose 2X force the 'coupling' nuisance "
+                     'leaves free [-] (node 1: the drive end of the paper rig)'))
+    reference_speed_order: int = field(default=0, metadata=config_mod._spec(
+        0, 2, doc="polynomial order in the window's speed of the learned reference [-]: 0 one "
+                  'operating speed; 1 or 2 an envelope of steady speeds (calibrate on '
+                  'healthy records over the speed range, docs/baseline.md)'))
+    envelope_margin: float = field(default=0.001, metadata=config_mod._spec(
+        0.0, 0.05, doc='windows up to this fraction of the baseline speed outside the speeds '
+                       'it was learned at are judged; beyond, not judged (outside the '
+                       "baseline's envelope) [-]"))
     probe_map_speed: str = field(default='design', metadata={
         'doc': "speed the bank's harmonics are mapped back to the probes at: 'design' (the "
                "observers' design speed) or 'window' (each window's mean speed: exact for "

@@ -1,0 +1,124 @@
+# Copyright 2026 rotor_crack_monitor developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Envelope baselines and the coupling nuisance on the simulated rig (`typical` nuisances).
+
+- **Speed envelope** (``change.reference_speed_order: 1``, ``probe_map_speed: window``):
+  calibrated on healthy records at 26.6, 27.0 and 27.4 Hz (+-1.5 %), healthy records at 26.8
+  and 27.25 Hz are judged and not detected, and a 0.4 crack at element 16 at 26.8 Hz is
+  located at 16. Against a baseline of the 27.0 Hz record alone (its envelope margin
+  widened to 5 % so that the window is judged) the healthy 26.6 Hz record is detected: the
+  rotor's own 2X moves with the speed (docs/baseline.md measured glr 70-157 against 49 at
+  26.5 Hz). A record at 27.6 Hz is not judged: outside the envelope.
+- **Coupling** (``change.nuisances: [coupling]``): the coupling's 2X force doubled (0.6 ->
+  1.2 N: a load change) is detected against a one-speed baseline without the nuisance, not
+  with it, and ``changes`` names the coupling.
+
+60 s records of 1 s windows (2 independent windows per covariance dimension).
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import learn
+from rotor_crack_monitor.core.monitor import offline as offline_mod
+from rotor_crack_monitor.core.monitor.settings import load_monitor
+from rotor_crack_monitor.core.rig import nuisances
+from rotor_crack_monitor.core.rig import simulator
+
+pytestmark = pytest.mark.slow
+
+CALIBRATION_S, TEST_S = 60.0, 10.0
+MACHINE_SEED = 5
+CALIBRATION_HZ = (26.6, 27.0, 27.4)
+
+
+def _monitor(**change):
+    mon = load_monitor()
+    return dataclasses.replace(
+        mon, indicators=dataclasses.replace(mon.indicators, window_s=1.0, hop_s=1.0),
+        change=dataclasses.replace(mon.change, min_windows_per_dimension=2.0,
+                                   monte_carlo_draws=4000, probe_map_speed='window',
+                                   **change))
+
+
+def _typical(seed, misalignment_factor=1.0):
+    nz = dataclasses.replace(nuisances.preset('typical'), seed=seed,
+                             machine_seed=MACHINE_SEED)
+    mis = nz.misalignment
+    return dataclasses.replace(nz, misalignment=dataclasses.replace(
+        mis, force_2x_n=tuple(misalignment_factor * f for f in mis.force_2x_n)))
+
+
+def _run(nz, duration_s, speed_hz, crack=None):
+    cfg = simulator.load_simulation()
+    spec = None if crack is None else simulator.CrackSpec(element=crack[0], depth=crack[1])
+    sim = simulator.RigSimulator(load_rig(), spec, cfg.amb, cfg.settings, speed_hz,
+                                 nuisances=nz)
+    return sim.advance(int(duration_s * cfg.settings.sample_rate_hz))
+
+
+def _analyze(rec, mon, base):
+    return offline_mod.analyze_record(rec, mon, load_rig(), base)
+
+
+@pytest.fixture(scope='module')
+def calibration_records():
+    return [_run(_typical(1), CALIBRATION_S, hz) for hz in CALIBRATION_HZ]
+
+
+@pytest.fixture(scope='module')
+def envelope(calibration_records):
+    mon = _monitor(reference_speed_order=1)
+    cal = learn.learn_from_records(calibration_records, mon, load_rig())
+    return mon, cal.baseline
+
+
+@pytest.mark.parametrize('speed_hz', [26.8, 27.25])
+def test_healthy_inside_the_envelope_is_not_a_change(envelope, speed_hz):
+    mon, base = envelope
+    lo, hi = (v / (2 * np.pi) for v in base.speed_range_rad_s)
+    assert lo < 26.65 and hi > 27.35
+    out = _analyze(_run(_typical(2), TEST_S, speed_hz), mon, base)
+    assert out.verdict.judged_windows >= 8
+    assert not out.detected, [w.statistic for w in out.verdict.windows]
+
+
+def test_a_crack_inside_the_envelope_is_located(envelope):
+    mon, base = envelope
+    out = _analyze(_run(_typical(2), TEST_S, 26.8, crack=(16, 0.4)), mon, base)
+    assert out.detected and out.verdict.located_element == 16
+
+
+def test_outside_the_envelope_is_not_judged(envelope):
+    mon, base = envelope
+    out = _analyze(_run(_typical(2), TEST_S, 27.6), mon, base)
+    assert out.verdict.judged_windows == 0 and not out.detected
+    assert all(r.startswith("outside the baseline's envelope")
+               for r in out.verdict.not_judged_reasons())
+
+
+def test_a_one_speed_baseline_calls_the_speed_a_change(calibration_records):
+    """The 27.0 Hz record alone, its margin widened: healthy at 26.6 Hz is detected."""
+    mon = _monitor(envelope_margin=0.05)
+    base = learn.learn_from_records(calibration_records[1:2], mon, load_rig()).baseline
+    out = _analyze(_run(_typical(2), TEST_S, 26.6), mon, base)
+    assert out.verdict.judged_windows >= 8 and out.verdict.detected_windows >= 4
+
+
+def test_a_coupling_load_change_is_not_a_crack_with_the_nuisance(calibration_records):
+    rec = _run(_typical(2, misalignment_factor=2.0), TEST_S, 27.0)
+    found = {}
+    for names in ((), ('coupling',)):
+        mon = _monitor(nuisances=names)
+        base = learn.learn_from_records(calibration_records[1:2], mon, load_rig()).baseline
+        found[names] = _analyze(rec, mon, base)
+    without, with_it = found[()], found[('coupling',)]
+    assert without.verdict.detected_windows >= 5, [w.statistic for w in without.verdict.windows]
+    assert with_it.verdict.judged_windows >= 8 and with_it.verdict.detected_windows == 0, \
+        [w.statistic for w in with_it.verdict.windows]
+    changes = with_it.to_dict()['baseline']['changes']
+    assert any(c.startswith('2X at the coupling') for c in changes), changes
