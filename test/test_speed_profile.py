@@ -138,7 +138,7 @@ def test_run_up_streaming_equals_one_shot(rig_cfg):
 
 def test_varying_speed_integrator_is_the_implicit_trapezoid(rig_cfg):
     # the fast integrator, factorised once at 20 Hz with the speed going to 50 Hz in 50 ms
-    # (no refactorisation: the whole change is the extrapolated correction), against the
+    # (no refactorisation: the whole change is the predictor-corrector remainder), against the
     # textbook Newmark with D(t_{n+1}) = Dd + Omega(t_{n+1}) G fully implicit (dense solves)
     sim = rig.RigSimulator(rig_cfg, rig.CrackSpec(depth=0.4), speed_profile='ramp:20:50:0.05')
     lat = sim.model.lateral_dofs
@@ -176,8 +176,66 @@ def test_varying_speed_integrator_is_the_implicit_trapezoid(rig_cfg):
     qf, vf = sim.q.copy(), sim.v.copy()
     off = np.abs(frozen.run(qf, vf, phi, sim._point_index[:2], unb, sim._gravity, 1, idx)
                  - ref).max() / span
-    # measured: diff 2.2e-6 (the extrapolated v_{n+1}, a local O(dt^3) term), off 4.8e-4
-    assert diff < 1e-2 * off and diff < 1e-5, (diff, off)
+    # measured: diff 2.7e-8 (predictor and one corrector; the extrapolated v_{n+1} alone gave
+    # 2.2e-6), off 4.8e-4
+    assert diff < 1e-2 * off and diff < 3e-7, (diff, off)
+
+
+def _step_map(integ, n, offset_rad_s, angle_rad):
+    """(3n, 3n) map of one kernel step on (q_n, v_n, v_{n-1}), unforced, at a fixed angle."""
+    gyro = integ.gyroscopic
+    cols = []
+    for j in range(3 * n):
+        e = np.zeros(3 * n)
+        e[j] = 1.0
+        q, v = e[:n].copy(), e[n:2 * n].copy()
+        integ._gv_prev = gyro @ e[2 * n:]
+        integ._has_history = True
+        v_old = v.copy()
+        integ.run(q, v, np.full(2, angle_rad), np.zeros(0, dtype=np.int64), np.zeros((2, 0)),
+                  np.zeros(n), 1, np.arange(1), speed_offsets=np.full(2, offset_rad_s))
+        cols.append(np.concatenate([q, v, v_old]))
+    return np.column_stack(cols)
+
+
+def _implicit_map(mass, damping, stiffness, dt):
+    """(2n, 2n) textbook trapezoid (Newmark 1/4, 1/2) with every matrix implicit."""
+    n = mass.shape[0]
+    a0, a1, a2 = 4.0 / dt**2, 2.0 / dt, 4.0 / dt
+    solve = np.linalg.inv(stiffness + a0 * mass + a1 * damping)
+    dq = solve @ np.hstack([-2.0 * stiffness, a2 * mass])
+    eye, zero = np.eye(n), np.zeros((n, n))
+    return np.vstack([np.hstack([eye, zero]) + dq, a1 * dq - np.hstack([zero, eye])])
+
+
+@pytest.mark.parametrize('asymmetry', [False, True], ids=['crack kernel', 'blocks kernel'])
+def test_a_speed_held_off_the_reference_decays_as_the_implicit_trapezoid(rig_cfg, asymmetry):
+    # The speed 0.5 Hz and 5 Hz (the refactorisation tolerance) from the factorised reference
+    # for good: the growth rate ln|z|/dt of the fast step's largest eigenvalue z against the
+    # fully implicit trapezoid's at the true speed (which, A-stable, decays as the model's
+    # least damped mode; -2.2e-3 1/s on the paper rig). The extrapolated correction alone
+    # grew the 4.93 kHz mode at 0.25 1/s per Hz of offset (blown up after minutes of a
+    # `plant` load cycle); a fixed angle and a crack (+ an asymmetric element) keep the step
+    # time-invariant.
+    sim = rig.RigSimulator(rig_cfg, rig.CrackSpec(element=16, depth=0.4))
+    blocks = [nz.AsymmetryStiffness(sim.model, 20, nz.TYPICAL_ASYMMETRY, 0.7)] if asymmetry else []
+    lat = sim.model.lateral_dofs
+    ix = np.ix_(lat, lat)
+    gyro = sim.model.gyroscopic[ix]
+    fast = integrate.NewmarkIntegrator(sim._mass, sim._damping, sim._stiffness, sim.step_s,
+                                       sim.crack_stiffness, blocks=blocks, gyroscopic=gyro)
+    angle = 0.3
+    for offset_hz in (0.5, 5.0):
+        offset = TWO_PI * offset_hz
+        z_fast = np.abs(np.linalg.eigvals(_step_map(fast, lat.size, offset, angle))).max()
+        damping = sim.model.damping_at(sim.speed_rad_s + offset)[ix]
+        implicit = _implicit_map(sim._mass, damping, fast.stiffness_at(angle), sim.step_s)
+        z_implicit = np.abs(np.linalg.eigvals(implicit)).max()
+        rate_fast = np.log(z_fast) / sim.step_s
+        rate_implicit = np.log(z_implicit) / sim.step_s
+        assert rate_implicit < 0.0
+        assert rate_fast < 0.0 and abs(rate_fast - rate_implicit) < 1e-4, (
+            offset_hz, rate_fast, rate_implicit)
 
 
 def _run_up(rig_cfg, dt, tol_hz=None, fs=1250.0, seconds=0.8):

@@ -42,8 +42,10 @@ crack's 8 x 8 terms have rank 4 (`low_rank_basis`): the Woodbury solve is 4 x 4 
 of Z. Measurements: docs/results/README.md (simulate).
 
 Varying speed (`core.rig.speed_profile`): A is factorised at a reference speed and the rest
-of Omega(t) G goes to the right-hand side with an extrapolated velocity (`NewmarkIntegrator`),
-a sparse product per step in the same two kernels (`_gyro_correction`); still second order.
+of Omega(t) G goes to the right-hand side, predicted with an extrapolated velocity and
+corrected once with the predicted step's (`NewmarkIntegrator`): a second solve and two sparse
+products per step in the same two kernels (`_gyro_correction`, `_gyro_corrector`); second
+order and as stable as the implicit trapezoid.
 
 `DenseNewmark` is the same scheme written plainly (full matrices, dense re-solve of
 A - E dK8 E' every step): the tests' independent reference and the benchmark's baseline.
@@ -90,24 +92,46 @@ def to_ell(*matrices):
     return cols, vals
 
 
-def _gyro_correction(r, v, gcols, gval, d0, d1, gvp):  # pragma: no cover
+def _gyro_correction(r, v, gcols, gval, d0, d1, gvp, gstar):  # pragma: no cover
     """
-    Add the speed-change remainder of the damping to the rhs r and keep G v_n in gvp.
+    Add the speed-change remainder of the damping to the rhs r (the predictor).
 
     r_i -= d0 (G v_n)_i + d1 (G v*_{n+1})_i with the extrapolated v*_{n+1} = 2 v_n -
-    v_{n-1}, i.e. G v*_{n+1} = 2 G v_n - gvp (gvp holds G v_{n-1} on entry, G v_n on exit);
-    d0, d1 = Omega(t_n) - Omega_ref, Omega(t_{n+1}) - Omega_ref [rad/s]; gcols, gval (n, w)
-    the ELL storage of G.
+    v_{n-1}, i.e. G v*_{n+1} = 2 G v_n - gvp (gvp holds G v_{n-1} on entry, G v_n on exit;
+    gstar gets G v*_{n+1} for `_gyro_corrector`); d0, d1 = Omega(t_n) - Omega_ref,
+    Omega(t_{n+1}) - Omega_ref [rad/s]; gcols, gval (n, w) the ELL storage of G.
     """
     for i in range(v.shape[0]):
         s = 0.0
         for k in range(gcols.shape[1]):
             s += gval[i, k] * v[gcols[i, k]]
-        r[i] -= (d0 + 2.0 * d1) * s - d1 * gvp[i]
+        gstar[i] = 2.0 * s - gvp[i]
+        r[i] -= d0 * s + d1 * gstar[i]
         gvp[i] = s
 
 
 _gyro_correction = numba.njit(cache=True, nogil=True, fastmath=True)(_gyro_correction)
+
+
+def _gyro_corrector(r, r0, dq, v, gcols, gval, d1, a1, gstar):  # pragma: no cover
+    """
+    Set r = r0 + d1 G (v*_{n+1} - v_{n+1}): the rhs with the predicted step's velocity.
+
+    v_{n+1} = a1 dq - v_n from the predictor's step dq; r0 the predictor's rhs, gstar its
+    G v*_{n+1} (`_gyro_correction`). One such pass makes the remainder implicit to
+    O((d1 a1 |A^-1 G|)^2) (about 1e-6 of it at 5 Hz from Omega_ref, dt = 1e-4 s).
+    """
+    for i in range(r0.shape[0]):   # the padded length of `block_lu`'s blocks
+        r[i] = r0[i]
+    for i in range(v.shape[0]):
+        s = 0.0
+        for k in range(gcols.shape[1]):
+            j = gcols[i, k]
+            s += gval[i, k] * (a1 * dq[j] - v[j])
+        r[i] += d1 * (gstar[i] - s)
+
+
+_gyro_corrector = numba.njit(cache=True, nogil=True, fastmath=True)(_gyro_corrector)
 
 
 def is_block_tridiagonal(mat, block) -> bool:
@@ -317,7 +341,10 @@ def _newmark_kernel(q, v, cols, mval, kval, lower, inverse, right, z, c0, bas, k
     varying = dspeed.shape[0] > 0
     npad = lower.shape[0] * lower.shape[1]
     r = np.zeros(npad)
+    r0 = np.zeros(npad)
     y = np.zeros(npad)
+    gstar = np.zeros(n)
+    passes = 2 if varying else 1   # a varying speed: predictor, then one corrector
     mat = np.empty((rk, rk))
     rhsr = np.empty(rk)
     dinv = np.empty(rk)
@@ -339,7 +366,8 @@ def _newmark_kernel(q, v, cols, mval, kval, lower, inverse, right, z, c0, bas, k
         for p in range(pidx.shape[0]):
             r[pidx[p]] += ploads[step, p] + ploads[step + 1, p]
         if varying:
-            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
+            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp,
+                             gstar)
         w0 = weights[step + 1, 0]
         w1 = weights[step + 1, 1]
         w2 = weights[step + 1, 2]
@@ -363,27 +391,33 @@ def _newmark_kernel(q, v, cols, mval, kval, lower, inverse, right, z, c0, bas, k
                 for c in range(rk):
                     s += bas[c, a] * tc[c]
                 r[c0 + a] += s
-        _block_solve(r, lower, inverse, right, y)
-        if active:
-            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y, dK on the basis (r x r)
-            for c in range(rk):
-                s = 0.0
-                for a in range(8):
-                    s += bas[c, a] * y[c0 + a]
-                qc[c] = s
-            for c in range(rk):
-                s = 0.0
-                for c2 in range(rk):
-                    s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
-                    mat[c, c2] = -(w0 * pa[c, c2] + w1 * pb[c, c2] + w2 * pc[c, c2])
-                mat[c, c] += 1.0
-                rhsr[c] = s
-            _small_solve(mat, rhsr, dinv)
-            for i in range(n):
-                s = 0.0
-                for j in range(rk):
-                    s += z[i, j] * rhsr[j]
-                y[i] += s
+        if varying:
+            for i in range(npad):
+                r0[i] = r[i]   # _block_solve overwrites r
+        for it in range(passes):
+            if it > 0:   # the corrector: the remainder with the predicted v_{n+1}
+                _gyro_corrector(r, r0, y, v, gcols, gval, dspeed[step + 1], a1, gstar)
+            _block_solve(r, lower, inverse, right, y)
+            if active:
+                # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y, dK on the basis (r x r)
+                for c in range(rk):
+                    s = 0.0
+                    for a in range(8):
+                        s += bas[c, a] * y[c0 + a]
+                    qc[c] = s
+                for c in range(rk):
+                    s = 0.0
+                    for c2 in range(rk):
+                        s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
+                        mat[c, c2] = -(w0 * pa[c, c2] + w1 * pb[c, c2] + w2 * pc[c, c2])
+                    mat[c, c] += 1.0
+                    rhsr[c] = s
+                _small_solve(mat, rhsr, dinv)
+                for i in range(n):
+                    s = 0.0
+                    for j in range(rk):
+                        s += z[i, j] * rhsr[j]
+                    y[i] += s
         for i in range(n):
             dq = y[i]
             q[i] += dq
@@ -409,7 +443,10 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lower, inverse, right, z, bid
     varying = dspeed.shape[0] > 0
     npad = lower.shape[0] * lower.shape[1]
     r = np.zeros(npad)
+    r0 = np.zeros(npad)
     y = np.zeros(npad)
+    gstar = np.zeros(n)
+    passes = 2 if varying else 1   # a varying speed: predictor, then one corrector
     mat = np.empty((m, m))
     rhsm = np.empty(m)
     dinv = np.empty(m)
@@ -431,7 +468,8 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lower, inverse, right, z, bid
         for p in range(pidx.shape[0]):
             r[pidx[p]] += ploads[step, p] + ploads[step + 1, p]
         if varying:
-            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp)
+            _gyro_correction(r, v, gcols, gval, dspeed[step], dspeed[step + 1], gvp,
+                             gstar)
         for b in range(nblocks):
             u0 = weights[step + 1, b, 0] + weights[step, b, 0]
             u1 = weights[step + 1, b, 1] + weights[step, b, 1]
@@ -461,38 +499,44 @@ def _newmark_blocks_kernel(q, v, cols, mval, kval, lower, inverse, right, z, bid
                     for c in range(lo, hi):
                         s += bas[c, a] * tc[c]
                     r[bidx[b, a]] += s
-        _block_solve(r, lower, inverse, right, y)
-        if m > 0:
-            # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
-            for b in range(nblocks):
-                w0 = weights[step + 1, b, 0]
-                w1 = weights[step + 1, b, 1]
-                w2 = weights[step + 1, b, 2]
-                lo = bstart[b]
-                hi = bstart[b + 1]
-                if ident[b]:
-                    for c in range(lo, hi):
-                        qc[c] = y[bidx[b, c - lo]]
-                else:
+        if varying:
+            for i in range(npad):
+                r0[i] = r[i]   # _block_solve overwrites r
+        for it in range(passes):
+            if it > 0:   # the corrector: the remainder with the predicted v_{n+1}
+                _gyro_corrector(r, r0, y, v, gcols, gval, dspeed[step + 1], a1, gstar)
+            _block_solve(r, lower, inverse, right, y)
+            if m > 0:
+                # Woodbury: dq = y + Z (I - dK S)^-1 dK E' y
+                for b in range(nblocks):
+                    w0 = weights[step + 1, b, 0]
+                    w1 = weights[step + 1, b, 1]
+                    w2 = weights[step + 1, b, 2]
+                    lo = bstart[b]
+                    hi = bstart[b + 1]
+                    if ident[b]:
+                        for c in range(lo, hi):
+                            qc[c] = y[bidx[b, c - lo]]
+                    else:
+                        for c in range(lo, hi):
+                            s = 0.0
+                            for a in range(8):
+                                s += bas[c, a] * y[bidx[b, a]]
+                            qc[c] = s
                     for c in range(lo, hi):
                         s = 0.0
-                        for a in range(8):
-                            s += bas[c, a] * y[bidx[b, a]]
-                        qc[c] = s
-                for c in range(lo, hi):
+                        for c2 in range(lo, hi):
+                            s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
+                        for j in range(m):
+                            mat[c, j] = -(w0 * pa[c, j] + w1 * pb[c, j] + w2 * pc[c, j])
+                        mat[c, c] += 1.0
+                        rhsm[c] = s
+                _small_solve(mat, rhsm, dinv)
+                for i in range(n):
                     s = 0.0
-                    for c2 in range(lo, hi):
-                        s += (w0 * ka[c, c2] + w1 * kb[c, c2] + w2 * kc[c, c2]) * qc[c2]
                     for j in range(m):
-                        mat[c, j] = -(w0 * pa[c, j] + w1 * pb[c, j] + w2 * pc[c, j])
-                    mat[c, c] += 1.0
-                    rhsm[c] = s
-            _small_solve(mat, rhsm, dinv)
-            for i in range(n):
-                s = 0.0
-                for j in range(m):
-                    s += z[i, j] * rhsm[j]
-                y[i] += s
+                        s += z[i, j] * rhsm[j]
+                    y[i] += s
         for i in range(n):
             dq = y[i]
             q[i] += dq
@@ -530,10 +574,15 @@ class NewmarkIntegrator:
 
     Varying speed: A = K0 + a0 M + a1 D_ref is factorised at a reference speed Omega_ref
     (D_ref = `damping`); the rest of the trapezoidal damping term, -(Omega_n - Omega_ref) G
-    v_n - (Omega_{n+1} - Omega_ref) G v_{n+1}, goes to the right-hand side with v_{n+1}
-    extrapolated as 2 v_n - v_{n-1} (local error O(dt^3): the scheme stays second order; no
-    extra solve, one sparse G product per step). The caller refactorises (`set_damping`)
-    when |Omega - Omega_ref| grows past its tolerance, which bounds the explicit part.
+    v_n - (Omega_{n+1} - Omega_ref) G v_{n+1}, goes to the right-hand side: predicted with
+    v_{n+1} extrapolated as 2 v_n - v_{n-1}, then solved once more with the v_{n+1} of that
+    predicted step (the corrector). The predictor alone is second order but not stable: its
+    phase error feeds the near-Nyquist modes (4.93 kHz of the paper rig's 5 kHz at dt = 1e-4
+    s, velocities alternating in sign, where 2 v_n - v_{n-1} is -3 v_{n+1}), which grew at
+    0.25 1/s per Hz of |Omega - Omega_ref| against the model's 2.2e-3 1/s decay; one
+    corrector leaves the implicit trapezoid's spectrum (test_speed_profile). Cost: a second
+    solve per step, only while the speed varies. The caller refactorises (`set_damping`)
+    when |Omega - Omega_ref| grows past its tolerance.
 
     """
 
