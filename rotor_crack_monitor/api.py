@@ -232,12 +232,15 @@ def analyze(bag, baseline=None, config=None, rig_config=None, progress=None,
 
 
 def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, progress=None,
-              leave_out_not_ok: bool = False):
+              leave_out_not_ok: bool = False, extend=None):
     """
     Learn a baseline from healthy bags of one machine; write it to `out` (never overwritten).
 
     :param leave_out_not_ok: leave the windows over NOT OK channels out (with a warning)
         instead of refusing the bag (`core.monitor.learn`).
+    :param extend: a constant-speed baseline file to extend with the bags (`core.monitor.learn`
+        item 6): learned from its stored windows and theirs, with its monitor configuration
+        unless ``config`` is given (which must then match it); the file is not changed.
     :raises ValueError: `out` exists, the bags are of different rigs, or (BaselineError)
         they cannot give a baseline: a bag given twice, with NOT OK channels, looking
         changed against the others, too short (the message says what to do).
@@ -266,13 +269,16 @@ def calibrate(bags, out=None, slow_roll=None, config=None, rig_config=None, prog
                              f'in {", ".join(differ[:5])}): calibrate one machine at a time')
     # as analyze chooses the settings (the bags are of one rig, so the first bag's decides)
     said = []   # the rig's own monitor settings, not named by the bags: what to give
-    if monitor is None:
+    base = None
+    if extend is not None:    # its configurations, checked against the bags' rig
+        monitor, base = monitor_and_baseline(config, extend, rig)
+    elif monitor is None:
         monitor = load_monitor(rig_monitor_path(records[0], rig_config, reads[0].info, said))
     warnings += said
     slow = read_bag(slow_roll, rig=rig).record if slow_roll else None
     with _pointing(said):
         result = learn_from_records([r.record for r in reads], monitor, rig, tuple(bags),
-                                    slow, progress, leave_out_not_ok)
+                                    slow, progress, leave_out_not_ok, base)
     if out is not None:
         result.baseline.save(out)
         result.summary['file'] = str(out)

@@ -17,6 +17,7 @@ import pytest
 
 from rotor_crack_monitor import cli
 from rotor_crack_monitor.core.model.config import packaged_config_path
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.records import RigRecord
 from rotor_crack_monitor.io import bag as bagio
 
@@ -149,3 +150,41 @@ def test_a_record_given_twice_is_refused(bags, tmp_path, capsys):
         assert (f'error: {again} is {bags["healthy"]} again (same samples)'
                 in capsys.readouterr().err)
         assert not out.exists()
+
+
+def test_extend_learns_as_one_calibration_of_all_the_records(bags, tmp_path, capsys):
+    """
+    ``--extend FILE BAG`` gives the baseline that calibrating on FILE's records and BAG does.
+
+    The independent number: the same records given at once. FILE is not changed; a record of
+    FILE given again, a changed record and a file without its windows are refused.
+    """
+    both, extended = tmp_path / 'both.json', tmp_path / 'extended.json'
+    assert cli.main(['calibrate', str(bags['healthy']), str(bags['short']),
+                     '--out', str(both)]) == 0
+    before = bags['baseline'].read_text()
+    assert cli.main(['calibrate', str(bags['short']), '--extend', str(bags['baseline']),
+                     '--out', str(extended)]) == 0
+    assert 'from 350 s of 2 records' in capsys.readouterr().out
+    assert bags['baseline'].read_text() == before
+    a, b = (json.loads(p.read_text()) for p in (both, extended))
+    for key in ('reference', 'covariance', 'thresholds', 'healthy_quantiles', 'n_windows',
+                'n_independent', 'record_s', 'speed_range_rad_s', 'sources', 'records'):
+        assert a[key] == b[key], key
+    assert [r['name'] for r in b['records']] == [str(bags['healthy']), str(bags['short'])]
+    refused = tmp_path / 'refused.json'
+    assert cli.main(['calibrate', str(bags['healthy']), '--extend', str(bags['baseline']),
+                     '--out', str(refused)]) == 2
+    assert (f'{bags["healthy"]} is {bags["healthy"]} (in the baseline extended) again'
+            in capsys.readouterr().err)
+    assert cli.main(['calibrate', str(bags['changed']), '--extend', str(bags['baseline']),
+                     '--out', str(refused)]) == 2
+    err = capsys.readouterr().err
+    assert str(bags['changed']) in err and 'a crack?' in err
+    old = json.loads(before)
+    del old['records']
+    baselines.write_file(tmp_path / 'old.json', old)
+    assert cli.main(['calibrate', str(bags['short']), '--extend', str(tmp_path / 'old.json'),
+                     '--out', str(refused)]) == 2
+    assert 'holds no calibration windows' in capsys.readouterr().err
+    assert not refused.exists()

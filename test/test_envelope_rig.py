@@ -13,6 +13,8 @@ Envelope baselines and the coupling nuisance on the simulated rig (`typical` nui
 - **Coupling** (``change.nuisances: [coupling]``): the coupling's 2X force doubled (0.6 ->
   1.2 N: a load change) is detected against a one-speed baseline without the nuisance, not
   with it, and ``changes`` names the coupling.
+- **Extending** (``calibrate --extend``): the 26.6 and 27.0 Hz baseline, saved and extended
+  with the 27.4 Hz record, is the three records' baseline to the last bit.
 
 60 s records of 1 s windows (2 independent windows per covariance dimension).
 """
@@ -25,6 +27,8 @@ import pytest
 from rotor_crack_monitor.core.model.config import load_rig
 from rotor_crack_monitor.core.monitor import learn
 from rotor_crack_monitor.core.monitor import offline as offline_mod
+from rotor_crack_monitor.core.monitor.baseline import BaselineError
+from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
 from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import nuisances
 from rotor_crack_monitor.core.rig import simulator
@@ -122,3 +126,22 @@ def test_a_coupling_load_change_is_not_a_crack_with_the_nuisance(calibration_rec
         [w.statistic for w in with_it.verdict.windows]
     changes = with_it.to_dict()['baseline']['changes']
     assert any(c.startswith('2X at the coupling') for c in changes), changes
+
+
+def test_extending_an_envelope_with_a_new_speed_is_calibrating_on_all(
+        calibration_records, envelope, tmp_path):
+    """26.6 and 27.0 Hz learned, saved, extended with 27.4 Hz: the envelope of all three."""
+    mon, whole = envelope
+    part = learn.learn_from_records(calibration_records[:2], mon, load_rig(),
+                                    ('a', 'b')).baseline
+    assert part.speed_range_rad_s[1] < 2 * np.pi * 27.1
+    loaded = LearnedBaseline.load(part.save(tmp_path / 'part.json'))
+    grown = learn.learn_from_records(calibration_records[2:], mon, load_rig(), ('c',),
+                                     extend=loaded).baseline
+    assert grown.sources == ('a', 'b', 'c')
+    assert grown.speed_range_rad_s == whole.speed_range_rad_s
+    for name in ('reference', 'speed_terms', 'covariance'):
+        np.testing.assert_array_equal(getattr(grown, name), getattr(whole, name), name)
+    assert grown.thresholds == whole.thresholds
+    with pytest.raises(BaselineError, match='again'):   # a stored record given again
+        learn.learn_from_records(calibration_records[1:2], mon, load_rig(), extend=loaded)

@@ -1,7 +1,10 @@
 # Copyright 2026 rotor_crack_monitor developers
 # SPDX-License-Identifier: Apache-2.0
 """
-``rotor-crack-monitor calibrate BAG [BAG ...] --out FILE [--slow-roll BAG]``: learn a baseline.
+``rotor-crack-monitor calibrate BAG [BAG ...] --out FILE``: learn a baseline.
+
+Options ``--slow-roll BAG``, ``--extend FILE``, ``--config``, ``--rig-config``,
+``--leave-out-not-ok``, ``--json``.
 
 The bags are recordings of the healthy machine at its running speed (rig streams, as
 `simulate` or the recorder write them), or healthy speed transients of one profile (run-ups
@@ -14,7 +17,10 @@ every window are pooled into their reference vectors, their window-to-window cov
 configured false-alarm rate. With ``--slow-roll BAG`` the runout vectors are fitted on a
 slow-roll recording and stored too. The file (strict JSON: arrays as lists, complex numbers
 as [re, im]) records the rig and monitor configurations it was learned with; `analyze
---baseline` and the localiser's ``baseline`` parameter refuse it under others.
+--baseline` and the localiser's ``baseline`` parameter refuse it under others. With
+``--extend FILE`` a constant-speed baseline is learned anew from FILE's stored calibration
+windows and the bags' (as from all the records at once: a new healthy operating point
+widens the envelope, the old bags are not needed); FILE is left as it was.
 
 Refused (exit 2, nothing written): a record too short for the covariance (the message says
 how many seconds more), windows off the design speed, a bag given twice (the same samples,
@@ -40,6 +46,10 @@ def add_arguments(parser):
                         help='baseline file to write (JSON; must not exist)')
     parser.add_argument('--slow-roll', metavar='BAG', default=None,
                         help='slow-roll recording: fit the probe runout vectors on it')
+    parser.add_argument('--extend', metavar='FILE', default=None,
+                        help='constant-speed baseline to extend: learn from its calibration '
+                             "windows and the bags' as one calibration, with its "
+                             'configurations (FILE is not changed; --out names the new one)')
     parser.add_argument('--config', metavar='YAML', default=None,
                         help="monitor configuration (default: the one the bags' rig names "
                              '(monitor_config, e.g. compressor_monitor.yaml), else '
@@ -60,7 +70,7 @@ def run(args):
 
     cal = api.calibrate(args.bags, args.out, args.slow_roll, args.config, args.rig_config,
                         lambda blocks, n: progress(blocks, 'calibrate', n, 'blocks'),
-                        args.leave_out_not_ok)
+                        args.leave_out_not_ok, args.extend)
     for warning in cal.warnings:
         print(f'warning: {warning}', file=sys.stderr)
     if args.json:
@@ -78,9 +88,11 @@ def run(args):
         for name, thr in info['thresholds'].items():
             print(f'{name:>9}: threshold {thr:.4g} at {info["false_alarm_rate"]:g} per window')
         return 0
+    lo, hi = info['speed_range_hz']
     print(f'baseline written to {out}: {info["windows"]} windows '
-          f'({info["independent_windows"]} independent) from {info["record_s"]:.0f} s at '
-          f'{info["speed_hz"]:.3f} Hz')
+          f'({info["independent_windows"]} independent) from {info["record_s"]:.0f} s of '
+          f'{len(info["records"])} records at {lo:.3f}-{hi:.3f} Hz (centre '
+          f'{info["speed_hz"]:.3f} Hz)')
     print('equivalent white probe noise at 2X [um rms]: '
           + ', '.join(f'{v:.3g}' for v in info['equivalent_white_noise_um_rms_at_2x']))
     note = ' (runout subtracted)' if info['runout_subtracted'] else ''

@@ -22,6 +22,13 @@ A file cannot fool the monitor (docs/baseline.md, "Baselines that cannot be fool
   no longer matches ("modified since calibration") unless ``accept_modified`` (then with a
   `ModifiedBaselineWarning`; the value checks still apply). A file written before digests
   existed loads with a `FormatUpgradeWarning`.
+
+A constant-speed file also keeps its calibration windows (``records``: per record its name,
+sample digest, window speeds and probe coefficients, `CalibrationRecord`), so that
+``calibrate --extend FILE`` learns from them and new records as one calibration would from
+all the records (docs/baseline.md, "Extending a baseline"), without the old bags. At the
+default 2 s windows every 1 s that is 48 complex numbers per second of record (about 2 MB
+of JSON for 30 minutes).
 """
 
 import contextlib
@@ -66,6 +73,44 @@ class ModifiedBaselineWarning(UserWarning):
     """A baseline file modified since calibration was loaded because the user accepted it."""
 
 
+@dataclass(frozen=True)
+class CalibrationRecord:
+    """
+    One calibration record's windows as the baseline learned from them (``calibrate --extend``).
+
+    ``name`` its source (bag path), ``digest`` the SHA-256 of its samples (`learn.record_digest`;
+    '' when learned from windows only), ``speeds_rad_s`` (n,) the windows' mean speeds
+    [rad/s], ``coefficients`` (n, H, 2P) complex the windows' probe coefficients [m].
+    """
+
+    name: str
+    digest: str
+    speeds_rad_s: np.ndarray
+    coefficients: np.ndarray
+
+    def to_dict(self) -> dict:
+        """Plain JSON types; the coefficients as [re, im] pairs."""
+        y = self.coefficients
+        return {'name': self.name, 'digest': self.digest,
+                'speeds_rad_s': np.asarray(self.speeds_rad_s, float).tolist(),
+                'coefficients': np.stack([y.real, y.imag], axis=-1).tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict, shape: tuple, source: str) -> 'CalibrationRecord':
+        """Rebuild from `to_dict`; `BaselineError` unless (n, H, 2P) = (n,) + `shape`."""
+        with reading_fields(source, 'calibration record'):
+            y = np.asarray(data['coefficients'], float)
+            speeds = np.asarray(data['speeds_rad_s'], float)
+            name, digest = str(data['name']), str(data['digest'])
+        if (y.ndim != 4 or y.shape[1:] != tuple(shape) + (2,) or speeds.shape != y.shape[:1]
+                or not (np.isfinite(y).all() and np.isfinite(speeds).all())):
+            raise BaselineError(f'{source}: malformed calibration record '
+                                f'{name!r} (coefficients {y.shape[:-1]}, speeds '
+                                f'{speeds.shape}; the reference is {tuple(shape)})')
+        return cls(name=name, digest=digest, speeds_rad_s=speeds,
+                   coefficients=y[..., 0] + 1j * y[..., 1])
+
+
 def real_form(y: np.ndarray) -> np.ndarray:
     """[Re y; Im y] along the last axis: (..., 2P) complex -> (..., 4P) real."""
     return np.concatenate([y.real, y.imag], axis=-1)
@@ -87,6 +132,9 @@ class LearnedBaseline:
     ``speed_terms`` (m, H, 2P) complex [m] or None: the reference at a window's speed Omega is
     ``reference + sum_j speed_terms[j - 1] x^j``, x = (Omega - speed_rad_s) / speed_rad_s
     (``change.reference_speed_order`` m = 1, 2; `reference_at`).
+
+    ``records``: the calibration windows it was learned from, per record (`CalibrationRecord`;
+    () in files written before they were stored, and then it cannot be extended).
     """
 
     reference: np.ndarray
@@ -106,6 +154,7 @@ class LearnedBaseline:
     created_utc: str = ''
     speed_range_rad_s: tuple = None
     speed_terms: np.ndarray = None
+    records: tuple = ()
 
     @property
     def n_harmonics(self) -> int:
@@ -163,6 +212,7 @@ class LearnedBaseline:
                 'created_utc': self.created_utc, 'sources': list(self.sources),
                 'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
                           'speed_range_rad_s': 'rad/s', 'speed_terms': 'm',
+                          'records.speeds_rad_s': 'rad/s', 'records.coefficients': 'm',
                           'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
                 'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
                 'n_windows': self.n_windows, 'n_independent': self.n_independent,
@@ -176,7 +226,8 @@ class LearnedBaseline:
                                       else [float(v) for v in self.speed_range_rad_s]),
                 'speed_terms': cplx(self.speed_terms),
                 'covariance': self.covariance.tolist(),
-                'rig': self.rig, 'monitor': self.monitor}
+                'rig': self.rig, 'monitor': self.monitor,
+                'records': [r.to_dict() for r in self.records]}
 
     def save(self, path) -> Path:
         """Write the JSON file atomically, with its content digest (`write_file`)."""
@@ -223,6 +274,11 @@ class LearnedBaseline:
                                                                   float(rng[1])),
                       speed_terms=terms)
         check_probe_arrays(out, data, source)
+        records = data.get('records', [])
+        if not isinstance(records, list):
+            raise BaselineError(f'{source}: malformed baseline (records: {type(records)})')
+        out.records = tuple(CalibrationRecord.from_dict(r, reference.shape, source)
+                            for r in records)
         if not (np.isfinite(out.covariance).all() and np.isfinite(out.reference).all()):
             raise BaselineError(f'{source}: malformed baseline (non-finite numbers)')
         check_thresholds(out.thresholds, STATISTICS, source)

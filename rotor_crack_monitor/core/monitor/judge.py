@@ -265,6 +265,8 @@ class Judge:
             for ind in backlog:
                 self.add(ind)
             return False
+        # its windows kept, so that `calibrate --extend` can grow it (learn.py, item 6)
+        base.records = (baselines.CalibrationRecord('online learning', '', speeds, y),)
         if self.save_path is not None:
             base.save(self.save_path)
         with self._lock:

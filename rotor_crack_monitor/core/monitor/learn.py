@@ -57,6 +57,17 @@ It warns (``Calibration.warnings``: printed by ``calibrate`` as ``warning:`` lin
    P(Binomial(n', alpha) >= k') < `OWN_EXCEEDANCE_PROBABILITY`, n' and k' in independent
    windows as in 3 (at alpha = 1e-3 and 124 independent windows: 3 or more). The
    thresholds assume Gaussian windows; this says the machine's are not.
+
+6. **Extending a baseline** (``calibrate --extend FILE``, `stored_records`): a constant-speed
+   baseline stores each record's window speeds and probe coefficients (`CalibrationRecord`);
+   extending it learns from those and the new records' windows exactly as from all the
+   records given at once (the same checks 1-5 over all of them, the same fit and thresholds),
+   so an envelope grows with new healthy operating points without the old bags. The
+   extended file's configurations are the stored ones (a monitor with others refuses it on
+   load, as for judging); its runout is kept unless a slow roll is given. Refused: a record
+   of the file given again, a new record that looks changed against the stored ones (3), a
+   transient baseline or transient records (a pass set is learned anew from its passes), a
+   file written before the windows were stored.
 """
 
 import dataclasses
@@ -70,6 +81,7 @@ from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import transient
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
+from rotor_crack_monitor.core.monitor.baseline import CalibrationRecord
 from rotor_crack_monitor.core.monitor.baseline import fingerprint
 from rotor_crack_monitor.core.monitor.baseline import independent_windows
 from rotor_crack_monitor.core.monitor.baseline import required_windows
@@ -133,9 +145,16 @@ def record_digest(record) -> str:
     return h.hexdigest()
 
 
-def check_distinct(records, names) -> None:
-    """Refuse a record given twice (module docstring, 1): `BaselineError` naming both."""
-    seen = {}
+def check_distinct(records, names, extend=None) -> list:
+    """
+    Refuse a record given twice (module docstring, 1): `BaselineError` naming both.
+
+    A record of the baseline being extended (`extend`: its stored digests) counts as given.
+    Return the records' digests.
+    """
+    seen = {} if extend is None else {r.digest: f'{r.name} (in the baseline extended)'
+                                      for r in extend.records if r.digest}
+    digests = []
     for name, record in zip(names, records):
         digest = record_digest(record)
         if digest in seen:
@@ -143,10 +162,12 @@ def check_distinct(records, names) -> None:
                 f'{name} is {seen[digest]} again (same samples): its windows would count twice '
                 'as independent; give each run of the machine once')
         seen[digest] = name
+        digests.append(digest)
+    return digests
 
 
 def learn_from_records(records, monitor, rig, sources=(), slow_roll=None, progress=None,
-                       leave_out_not_ok: bool = False) -> 'Calibration':
+                       leave_out_not_ok: bool = False, extend=None) -> 'Calibration':
     """
     Learn a baseline from healthy `RigRecord`s (module docstring).
 
@@ -156,32 +177,62 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None, progre
     :param progress: optional wrapper of the block iterators (`progress.progress` style).
     :param leave_out_not_ok: leave windows over NOT OK channels out (with a warning) instead
         of refusing the record.
+    :param extend: a `LearnedBaseline` of this rig and monitor to extend (module docstring,
+        6), or None.
     :raises BaselineError: (a ValueError) a record given twice, too short, off-speed, with
         NOT OK channels, looking changed against the others, or mixed records, with what to do.
     """
     records = list(records)
     names = record_names(len(records), sources)
-    check_distinct(records, names)   # before the bank: a repeated record costs nothing
+    prior = stored_records(extend)   # before the bank: a file that cannot be extended,
+    digests = check_distinct(records, names, extend)   # a repeated record cost nothing
     offline = OfflineMonitor.build(build_model(rig), monitor)
     runs, record_s = [], 0.0
     for record in records:
         record, _rate = at_rate(record, monitor.observer.sample_rate_hz)
         runs.append(offline.windows(record, progress))
         record_s += len(record) * record.sample_period_s
+    if extend is not None:
+        record_s += extend.record_s
     return learn_from_windows(runs, offline, monitor, rig, names, record_s, slow_roll,
-                              leave_out_not_ok)
+                              leave_out_not_ok, digests=digests, prior=prior,
+                              runout=None if extend is None else extend.runout)
+
+
+def stored_records(extend) -> tuple:
+    """
+    Return the calibration records of a baseline to extend (() for None; module docstring, 6).
+
+    :raises BaselineError: a transient baseline, or a file without its calibration windows.
+    """
+    if extend is None:
+        return ()
+    if isinstance(extend, TransientBaseline):
+        raise BaselineError('--extend takes a constant-speed baseline; this one is of a '
+                            'speed transient: calibrate again with its passes and the new ones')
+    if not extend.records:
+        raise BaselineError('the baseline to extend holds no calibration windows (written '
+                            'before they were stored): calibrate again from its records '
+                            f'({", ".join(extend.sources) or "not named"}) and the new ones')
+    return extend.records
 
 
 def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = None,
                        slow_roll=None, leave_out_not_ok: bool = False,
-                       matched=None) -> 'Calibration':
+                       matched=None, digests=None, prior=(),
+                       runout=None) -> 'Calibration':
     """
     Learn a baseline from the complete bank windows of healthy records (module docstring).
 
     :param runs: per record, its windows (`Indicators`) in order (`OfflineMonitor.windows`).
     :param offline: the `OfflineMonitor` that made them; ``names``: a name per record.
     :param record_s: the records' total length [s] (None: the windows' spans).
+    :param slow_roll: a slow-roll `RigRecord` to fit the runout on, or None; else
+        ``runout``: (H, 2P) complex [m] or None (an extended baseline's, kept).
     :param matched: the bank's `MatchedLocaliser` if already designed (None: designed here).
+    :param digests: a sample digest per record (`record_digest`; None: not known), stored.
+    :param prior: `CalibrationRecord`s of a baseline being extended: learned from with the
+        new records, first, as if they had been given again (module docstring, 6).
     :raises BaselineError: as `learn_from_records` (but a record given twice).
     """
     warnings = []
@@ -193,6 +244,9 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
                                            offline.window_samples, design)
     speeds = [np.array([w.speed_rad_s for w in r]) for r in runs]
     if any(transient.is_transient(s, monitor.transient) for s in speeds):
+        if prior:
+            raise BaselineError('a constant-speed baseline cannot be extended with speed '
+                                'transients: calibrate the transient from its passes alone')
         base = _transient_baseline(runs, speeds, names, offline, matched, monitor, rig,
                                    warnings)
         noise = equivalent_white_noise_m(np.sqrt(0.5 * (base.floor[:, :rig.n_probes]
@@ -213,6 +267,13 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
                                 'calibrate on records at the running speed')
         ys.append(offline.probe_coefficients(windows) if windows else np.zeros(
             (0, monitor.indicators.n_harmonics, rig.n_probes), complex))   # (n, H, 2P)
+    digests = [''] * len(ys) if digests is None else list(digests)
+    # an extension learns as one calibration of the stored records and the new ones
+    # (module docstring, 6): the same checks, fit and thresholds
+    names = [r.name for r in prior] + list(names)
+    ys = [r.coefficients for r in prior] + ys
+    speeds = [r.speeds_rad_s for r in prior] + speeds
+    digests = [r.digest for r in prior] + digests
     check_consistent(ys, speeds, names, monitor, rig, matched, design, warnings)
     for name, y in zip(names, ys):
         if len(y) > 1:
@@ -220,11 +281,12 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
             warnings += noise_free_warning(name, noise, monitor)
     if record_s is None:
         record_s = sum(r[-1].t_end_s - r[0].t_start_s for r in runs if r)
-    runout = None
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
     base = change.learn_for_monitor(np.concatenate(ys), monitor, rig, matched, design,
                                     record_s, names, runout, np.concatenate(speeds))
+    base.records = tuple(CalibrationRecord(n, d, s, y)
+                         for n, d, s, y in zip(names, digests, speeds, ys))
     warnings += own_exceedance_warnings(base)
     return Calibration(base, summary(base, offline.window_samples), warnings)
 
@@ -501,6 +563,8 @@ def summary(baseline, window_samples: int) -> dict:
         'kind': 'constant_speed',
         'windows': baseline.n_windows, 'independent_windows': baseline.n_independent,
         'record_s': baseline.record_s, 'speed_hz': baseline.speed_rad_s / TWO_PI,
+        'speed_range_hz': [v / TWO_PI for v in baseline.speed_range_rad_s],
+        'records': [r.name for r in baseline.records],
         'equivalent_white_noise_um_rms_at_2x': (1e6 * white[1]).round(4).tolist(),
         'reference_2x_um_pp': (2e6 * np.abs(ref[1])).round(4).tolist(),
         'reference_2x_phase_deg': np.degrees(np.angle(ref[1])).round(1).tolist(),
