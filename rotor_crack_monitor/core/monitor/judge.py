@@ -148,8 +148,8 @@ class WindowVerdict:
         """
         Return what a nuisance explains in this window, as text ('probe y3 gain +3.1 %').
 
-        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors and the coupling's
-        2X force beyond the same tail (`change.nuisance_changes`), estimated against a
+        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors, the coupling's 2X
+        force and the 1X change beyond the same tail (`change.nuisance_changes`), against a
         baseline whether or not they are nuisances of the statistics; [] when not judged.
         The one wording of ``analyze --json`` (``baseline.changes``), the report and the
         localiser's /diagnostics.
@@ -377,7 +377,8 @@ class Judge:
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
                 {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se',
-                                              'coupling_force_n', 'coupling_wald')
+                                              'coupling_force_n', 'coupling_wald',
+                                              'onex_change', 'onex_wald')
                  if k in stats})
 
     # -- restart ----------------------------------------------------------------------------
