@@ -184,8 +184,9 @@ def learn_from_records(records, monitor, rig, sources=(), slow_roll=None, progre
     """
     records = list(records)
     names = record_names(len(records), sources)
-    prior = stored_records(extend)   # before the bank: a file that cannot be extended,
-    digests = check_distinct(records, names, extend)   # a repeated record cost nothing
+    # before the bank: neither a file that cannot be extended nor a repeated record costs it
+    prior = stored_records(extend)
+    digests = check_distinct(records, names, extend)
     offline = OfflineMonitor.build(build_model(rig), monitor)
     runs, record_s = [], 0.0
     for record in records:
