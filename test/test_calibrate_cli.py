@@ -187,4 +187,9 @@ def test_extend_learns_as_one_calibration_of_all_the_records(bags, tmp_path, cap
     assert cli.main(['calibrate', str(bags['short']), '--extend', str(tmp_path / 'old.json'),
                      '--out', str(refused)]) == 2
     assert 'holds no calibration windows' in capsys.readouterr().err
+    cut = json.loads(before)   # a record's bytes not its shape: refused on load, named
+    cut['records'][0]['shape'][0] += 1
+    baselines.write_file(tmp_path / 'cut.json', cut)
+    assert cli.main(['analyze', str(bags['later']), '--baseline', str(tmp_path / 'cut.json')]) == 2
+    assert f"malformed calibration record '{bags['healthy']}'" in capsys.readouterr().err
     assert not refused.exists()

@@ -175,10 +175,10 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
         def reset_evidence(self):
             self.resets += 1
 
-        def detect(self, y):
+        def detect(self, y, speed_rad_s=None):
             return False, dict.fromkeys(('glr', 'hotelling', 't1x'), 0.0)
 
-        def locate(self, y, detected):
+        def locate(self, y, detected, speed_rad_s=None):
             return None
 
     class ProbeMap:

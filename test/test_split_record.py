@@ -132,12 +132,15 @@ def test_calibrate_takes_a_folder_as_one_record(tmp_path):
     api.calibrate([whole], out=tmp_path / 'one.json')
     api.calibrate([tmp_path / 'folder'], out=tmp_path / 'joined.json')
     one, joined = (json.loads((tmp_path / f).read_text()) for f in ('one.json', 'joined.json'))
-    # what differs: the time of writing, the sources named, hence the content digest
+    # what differs: the time of writing, the sources named (also in the stored records,
+    # whose samples, windows and coefficients are the same), hence the content digest
     assert sorted(k for k in one if one[k] != joined[k]) == ['content_sha256', 'created_utc',
-                                                             'sources']
+                                                             'records', 'sources']
     assert one['sources'] == [str(whole)]
     assert joined['sources'] == [' + '.join(str(tmp_path / 'folder' / f'part_{k}')
                                             for k in range(3))]
     for key in ('content_sha256', 'created_utc', 'sources'):
         one.pop(key), joined.pop(key)
+    for r in one['records'] + joined['records']:
+        r.pop('name')
     assert_same(one, joined)   # every learned number: equal to 1e-12

@@ -27,10 +27,12 @@ A constant-speed file also keeps its calibration windows (``records``: per recor
 sample digest, window speeds and probe coefficients, `CalibrationRecord`), so that
 ``calibrate --extend FILE`` learns from them and new records as one calibration would from
 all the records (docs/baseline.md, "Extending a baseline"), without the old bags. At the
-default 2 s windows every 1 s that is 48 complex numbers per second of record (about 2 MB
-of JSON for 30 minutes).
+default 2 s windows every 1 s that is 24 complex numbers per second of record; stored as
+base64 of their float64 bytes (exact), 1.8 MB per hour of record (JSON numbers with the
+file's indentation: 7 MB per hour); `MAX_BASELINE_BYTES` then allows 35 hours of records.
 """
 
+import base64
 import contextlib
 from dataclasses import dataclass
 import hashlib
@@ -89,24 +91,35 @@ class CalibrationRecord:
     coefficients: np.ndarray
 
     def to_dict(self) -> dict:
-        """Plain JSON types; the coefficients as [re, im] pairs."""
-        y = self.coefficients
+        """
+        Return plain JSON types; the coefficients in base64 (module docstring).
+
+        (n, H, 2P, [re, im]) little-endian float64 bytes, ``coefficients_f64le_base64``, with
+        their ``shape``: exact, and a quarter of the indented JSON numbers' size.
+        """
+        y = np.stack([self.coefficients.real, self.coefficients.imag], axis=-1)
         return {'name': self.name, 'digest': self.digest,
                 'speeds_rad_s': np.asarray(self.speeds_rad_s, float).tolist(),
-                'coefficients': np.stack([y.real, y.imag], axis=-1).tolist()}
+                'shape': list(y.shape),
+                'coefficients_f64le_base64': base64.b64encode(
+                    np.ascontiguousarray(y, '<f8').tobytes()).decode('ascii')}
 
     @classmethod
     def from_dict(cls, data: dict, shape: tuple, source: str) -> 'CalibrationRecord':
         """Rebuild from `to_dict`; `BaselineError` unless (n, H, 2P) = (n,) + `shape`."""
         with reading_fields(source, 'calibration record'):
-            y = np.asarray(data['coefficients'], float)
-            speeds = np.asarray(data['speeds_rad_s'], float)
             name, digest = str(data['name']), str(data['digest'])
-        if (y.ndim != 4 or y.shape[1:] != tuple(shape) + (2,) or speeds.shape != y.shape[:1]
+            speeds = np.asarray(data['speeds_rad_s'], float)
+            dims = tuple(int(v) for v in data['shape'])
+            raw = base64.b64decode(data['coefficients_f64le_base64'], validate=True)
+            y = np.frombuffer(raw, '<f8')
+        if (len(dims) != 4 or dims[1:] != tuple(shape) + (2,) or speeds.shape != dims[:1]
+                or y.size != math.prod(dims)
                 or not (np.isfinite(y).all() and np.isfinite(speeds).all())):
-            raise BaselineError(f'{source}: malformed calibration record '
-                                f'{name!r} (coefficients {y.shape[:-1]}, speeds '
+            raise BaselineError(f'{source}: malformed calibration record {name!r} '
+                                f'(coefficients {dims[:-1]} of {y.size} numbers, speeds '
                                 f'{speeds.shape}; the reference is {tuple(shape)})')
+        y = y.reshape(dims).astype(float)
         return cls(name=name, digest=digest, speeds_rad_s=speeds,
                    coefficients=y[..., 0] + 1j * y[..., 1])
 
@@ -212,7 +225,8 @@ class LearnedBaseline:
                 'created_utc': self.created_utc, 'sources': list(self.sources),
                 'units': {'reference': 'm', 'covariance': 'm^2', 'runout': 'm',
                           'speed_range_rad_s': 'rad/s', 'speed_terms': 'm',
-                          'records.speeds_rad_s': 'rad/s', 'records.coefficients': 'm',
+                          'records.speeds_rad_s': 'rad/s',
+                          'records.coefficients_f64le_base64': 'm',
                           'record_s': 's', 'speed_rad_s': 'rad/s', 'thresholds': '-'},
                 'speed_rad_s': self.speed_rad_s, 'record_s': self.record_s,
                 'n_windows': self.n_windows, 'n_independent': self.n_independent,

@@ -118,17 +118,6 @@ is what they are compared with:
    26.967-27.060 Hz)"): never a located crack. Decision on the margin: with the window's
    probe map and the `typical` nuisances, +0.1 % from a 27.0 Hz baseline was measured quiet
    (glr 12-28 against 49), -1.9 % detected (glr 70-157).
-8. **The 1X change, named** (`ChangeMonitor.statistics`: ``onex_change`` [-],
-   ``onex_wald`` [-]; `onex_changes`). An unbalance change or a thermal bow moves the 1X
-   vector, which no statistic alarms on (``t1x`` is reported only): what a vibration
-   engineer is told instead is "1X change 18 % (unbalance or bow)", named when the Wald
-   statistic of the 1X change exceeds the chi-square (4P degrees of freedom) quantile of
-   tail `CHANGE_TAIL`, as the coupling force is. The size is |d_1| / |y_ref,1| (over all
-   probes). With the ``probe_gain`` nuisance the part the fitted gains explain, diag(g)
-   y_ref,1, is taken out first and the gains' estimation error J Cov(g) J' added to the
-   1X covariance (J = [diag Re y_ref,1; diag Im y_ref,1]): g comes from 2X..4X, whose noise
-   is independent of the 1X's, so the statistic stays chi-square(4P) when only the gains
-   moved, and a gain drift is not called a 1X change. Without it ``onex_wald`` is ``t1x``.
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -513,11 +502,6 @@ class ChangeEstimate:
         keep = slice(None) if self.gains_estimable else slice(n_probes, None)
         self._sn, self._cov = sn[..., keep], np.linalg.inv(nn[keep, keep])
 
-    @property
-    def gain_covariance(self) -> np.ndarray:
-        """Covariance (2P, 2P) [-] of the estimated probe gains (when `gains_estimable`)."""
-        return self._cov[:self.n_probes, :self.n_probes]
-
     def of(self, d: np.ndarray) -> dict:
         """
         Return the estimates of one change d (b, 4P) [m] (real form).
@@ -612,36 +596,16 @@ class ChangeMonitor:
         their standard errors 'probe_gain_se' (2P,) [-], and the coupling's least-squares
         2X force 'coupling_force_n' (2,) complex [N] (Fx, Fy at ``change.coupling_node``)
         with its Wald statistic 'coupling_wald' [-] (chi-square with 4 degrees of freedom
-        when it has not changed), likewise whether or not it is a nuisance; the 1X change
-        'onex_change' [-] (|d_1| / |y_ref,1|) and its Wald statistic 'onex_wald' [-] (item 8).
+        when it has not changed), likewise whether or not it is a nuisance.
         """
         d = real_form(self.change(y, speed_rad_s))                              # (H, 4P)
         det = [k - 1 for k in self.detector_orders]
         idx = [k - 1 for k in self.glr_orders]
-        explained = self._explained.of(d[det])
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
         hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
         return {'glr': float(glr.max()), 'glr_elements': glr,
                 'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
-                **explained, **self._one_x(d[0], explained['probe_gain'], speed_rad_s)}
-
-    def _one_x(self, d1: np.ndarray, gain: np.ndarray, speed_rad_s: float = None) -> dict:
-        """
-        Return 'onex_change' [-] and 'onex_wald' [-] of a 1X change d1 (4P,) real form [m].
-
-        Module docstring, item 8: with the ``probe_gain`` nuisance the gains' part (`gain`
-        (2P,) [-]) taken out and their estimation error added to the covariance.
-        """
-        ref1 = self.baseline.reference_at(speed_rad_s)[0]                      # (2P,)
-        if 'probe_gain' in self.nuisances and self._explained.gains_estimable:
-            jac = np.concatenate([np.diag(ref1.real), np.diag(ref1.imag)])     # (4P, 2P)
-            d1 = d1 - jac @ gain
-            wald = d1 @ np.linalg.solve(self.baseline.covariance[0] + jac
-                                        @ self._explained.gain_covariance @ jac.T, d1)
-        else:
-            wald = d1 @ self._cov_inv[0] @ d1
-        return {'onex_change': float(np.linalg.norm(d1) / np.linalg.norm(ref1)),
-                'onex_wald': float(wald)}
+                **self._explained.of(d[det])}
 
     def detect(self, y: np.ndarray, speed_rad_s: float = None):
         """Return (detected, statistics dict) of one window at its speed [rad/s]."""
@@ -724,23 +688,7 @@ def nuisance_changes(stats: dict) -> list:
         out += gain_changes(stats['probe_gain'], stats['probe_gain_se'])
     if stats.get('coupling_force_n') is not None:
         out += coupling_changes(stats['coupling_force_n'], stats['coupling_wald'])
-    if stats.get('onex_wald') is not None:
-        out += onex_changes(stats['onex_change'], stats['onex_wald'],
-                            2 * np.size(stats['probe_gain']))
     return out
-
-
-def onex_changes(relative: float, wald: float, dof: int) -> list:
-    """
-    Return the 1X change as text when its Wald statistic names it, else [] (item 8).
-
-    `relative` [-] and `wald` [-] of `ChangeMonitor.statistics`, `dof` = 4P [-]; named beyond
-    the chi-square quantile of tail `CHANGE_TAIL` (40.3 for 4P = 12).
-    """
-    from scipy import special   # lazily: the start-up of analyze (`bench startup`)
-    if not wald > special.chdtri(dof, CHANGE_TAIL):
-        return []
-    return [f'1X change {100.0 * relative:.0f} % (unbalance or bow)']
 
 
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,
@@ -812,7 +760,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
                    matched, detector_harmonics, false_alarm_rate: float, rig: dict,
                    monitor: dict, settings: ChangeSettings = None, runout=None,
                    sources=(), record_s: float = None,
-                   speeds_rad_s: np.ndarray = None) -> LearnedBaseline:
+                   speeds_rad_s: np.ndarray = None, records=()) -> LearnedBaseline:
     """
     Learn a baseline from healthy windows' probe coefficients y (n, H, 2P) complex [m].
 
@@ -825,6 +773,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
         (module docstring, item 7).
     :param record_s: calibration record length [s]; default n hop_s + window_s - hop_s.
     :param runout: (H, 2P) complex slow-roll vectors [m] or None.
+    :param records: the `CalibrationRecord`s the windows are, stored (``calibrate --extend``).
     :raises BaselineError: fewer independent windows than the covariance needs (the message
         says how many seconds more to record), or an envelope over too narrow speeds.
     """
@@ -875,7 +824,7 @@ def learn_baseline(y: np.ndarray, *, window_s: float, hop_s: float, speed_rad_s:
         created_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(
             timespec='seconds'),
         speed_range_rad_s=(float(speeds.min()), float(speeds.max())),
-        speed_terms=fit.speed_terms)
+        speed_terms=fit.speed_terms, records=tuple(records))
     mon = ChangeMonitor(base, matched, detector_harmonics, settings)
     stats = [mon.statistics(w, v) for w, v in zip(y, speeds)]
     for name in STATISTICS:
@@ -949,7 +898,7 @@ def matched_localiser(model, designs, monitor, window_samples: int,
 
 def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,
                       record_s: float, sources=(), runout=None,
-                      speeds_rad_s: np.ndarray = None) -> LearnedBaseline:
+                      speeds_rad_s: np.ndarray = None, records=()) -> LearnedBaseline:
     """
     `learn_baseline` with everything the monitor configuration fixes taken from it.
 
@@ -964,4 +913,4 @@ def learn_for_monitor(y: np.ndarray, monitor, rig, matched, speed_rad_s: float,
         detector_harmonics=monitor.detector.harmonics,
         false_alarm_rate=monitor.detector.false_alarm_rate, rig=rig_fp, monitor=mon_fp,
         settings=monitor.change, runout=runout, sources=sources, record_s=record_s,
-        speeds_rad_s=speeds_rad_s)
+        speeds_rad_s=speeds_rad_s, records=records)

@@ -148,8 +148,8 @@ class WindowVerdict:
         """
         Return what a nuisance explains in this window, as text ('probe y3 gain +3.1 %').
 
-        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors, the coupling's 2X
-        force and the 1X change beyond the same tail (`change.nuisance_changes`), against a
+        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors and the coupling's
+        2X force beyond the same tail (`change.nuisance_changes`), estimated against a
         baseline whether or not they are nuisances of the statistics; [] when not judged.
         The one wording of ``analyze --json`` (``baseline.changes``), the report and the
         localiser's /diagnostics.
@@ -254,9 +254,11 @@ class Judge:
             speeds = np.array(self._learning_speeds)
             record_s = self.learned_s
         try:
-            base = change.learn_for_monitor(y, self.monitor, self.rig, self._matched_localiser(),
-                                            self.design_speed_rad_s, record_s,
-                                            ('online learning',), speeds_rad_s=speeds)
+            # its windows kept, so that `calibrate --extend` can grow it (learn.py, item 6)
+            base = change.learn_for_monitor(
+                y, self.monitor, self.rig, self._matched_localiser(), self.design_speed_rad_s,
+                record_s, ('online learning',), speeds_rad_s=speeds,
+                records=[baselines.CalibrationRecord('online learning', '', speeds, y)])
         except baselines.BaselineError as exc:
             with self._lock:
                 self.learn_error = str(exc)
@@ -265,8 +267,6 @@ class Judge:
             for ind in backlog:
                 self.add(ind)
             return False
-        # its windows kept, so that `calibrate --extend` can grow it (learn.py, item 6)
-        base.records = (baselines.CalibrationRecord('online learning', '', speeds, y),)
         if self.save_path is not None:
             base.save(self.save_path)
         with self._lock:
@@ -377,8 +377,7 @@ class Judge:
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
                 {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se',
-                                              'coupling_force_n', 'coupling_wald',
-                                              'onex_change', 'onex_wald')
+                                              'coupling_force_n', 'coupling_wald')
                  if k in stats})
 
     # -- restart ----------------------------------------------------------------------------

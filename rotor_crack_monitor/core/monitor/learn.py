@@ -284,10 +284,10 @@ def learn_from_windows(runs, offline, monitor, rig, names, record_s: float = Non
         record_s = sum(r[-1].t_end_s - r[0].t_start_s for r in runs if r)
     if slow_roll is not None:
         runout = change.runout_from_slow_roll(slow_roll, monitor.indicators.n_harmonics)
-    base = change.learn_for_monitor(np.concatenate(ys), monitor, rig, matched, design,
-                                    record_s, names, runout, np.concatenate(speeds))
-    base.records = tuple(CalibrationRecord(n, d, s, y)
-                         for n, d, s, y in zip(names, digests, speeds, ys))
+    base = change.learn_for_monitor(
+        np.concatenate(ys), monitor, rig, matched, design, record_s, names, runout,
+        np.concatenate(speeds),
+        [CalibrationRecord(n, d, s, y) for n, d, s, y in zip(names, digests, speeds, ys)])
     warnings += own_exceedance_warnings(base)
     return Calibration(base, summary(base, offline.window_samples), warnings)
 
