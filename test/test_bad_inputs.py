@@ -301,6 +301,12 @@ def _trained():
     return paths
 
 
+def _no_records(data):
+    """Make `data` a baseline as written before the windows were stored (and digests)."""
+    data.pop('records')
+    data.pop('content_sha256')
+
+
 def _thresholds(value):
     return lambda d: d['thresholds'].update(dict.fromkeys(d['thresholds'], value))
 
@@ -505,6 +511,12 @@ ROWS = (
         'change.coupling_node 99: the rotor has nodes 1..'),
     Row('calibrate', 'the same record twice (its windows counted twice)', _calibrate(
         'h1', 'h2', 'h1'), 'again (same samples)'),
+    Row('calibrate', 'extending a baseline with one of its own records', lambda f: [
+        'calibrate', f.trained('h1'), '--extend', f.trained('healthy.json'),
+        '--out', f.out('b.json')], '(in the baseline extended) again (same samples)'),
+    Row('calibrate', 'extending a baseline written before it stored its windows', lambda f: [
+        'calibrate', f.trained('crack'), '--extend', f.baseline('old.json', _no_records),
+        '--out', f.out('b.json')], 'the baseline to extend holds no calibration windows'),
     Row('calibrate', 'a record with a dead probe pair (was learned from)', _calibrate(
         'h1', 'dead'), 'windows over samples of NOT OK channels (channels y3, y4 NOT OK: '
                        'dead (flat)'),
