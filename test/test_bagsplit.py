@@ -3,8 +3,8 @@
 """
 Split bags (`io.bagsplit.SplitBagWriter`) without ROS.
 
-Sizes, names, metadata after every split, retention, a killed writer, a full disk
-(RLIMIT_FSIZE: writes fail with EFBIG).
+Sizes, names, metadata after every split, retention, a killed writer, a full disk (a tmpfs
+filled up in a mount namespace of its own: ENOSPC; RLIMIT_FSIZE: writes fail with EFBIG).
 
 The input is the sample bag's messages (`bags/crack_e16_mu040`), written with their own log
 times; every check is against numbers taken independently: the input messages, the files'
@@ -299,3 +299,80 @@ def test_bad_policy_is_refused(kwargs, text):
     """An impossible combination is one ValueError naming the rule."""
     with pytest.raises(ValueError, match=text):
         bagsplit.SplitPolicy(**kwargs)
+
+
+TMPFS_CHILD = r"""
+import json, pathlib, pickle, shutil, subprocess, sys
+sys.path.insert(0, sys.argv[2])
+from test_bagsplit import mcap_files, open_writer
+from rotor_crack_monitor.io import bagsplit
+root = pathlib.Path(sys.argv[1])
+disk = root / 'disk'
+disk.mkdir()
+subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=8m', 'rcm_full_disk', str(disk)],
+               check=True)
+msgs, topics = pickle.loads((root / 'messages.pickle').read_bytes())
+path = disk / 'run'
+writer = open_writer(path, bagsplit.SplitPolicy(max_bag_size=bagsplit.MIN_BAG_SIZE), topics)
+report = {}
+half = len(msgs) // 2
+for topic, _type, t_ns, raw in msgs[:half]:
+    writer.write_raw(topic, raw, t_ns)
+writer.flush()
+finished = {p.name: p.read_bytes() for p in mcap_files(path)[:-1]}
+with open(disk / 'filler', 'wb', buffering=0) as filler:   # the disk fills up: ENOSPC on
+    try:
+        while True:
+            filler.write(b'\0' * 4096)
+    except OSError as exc:
+        report['filler'] = exc.strerror
+errors = 0
+for k, (topic, _type, t_ns, raw) in enumerate(msgs[half:half + 200]):
+    writer.write_raw(topic, raw, t_ns)
+    if k % 10 == 0:
+        errors += writer.flush() is not None
+report.update(errors=errors, disk_error=writer.status.disk_error,
+              pending=writer.status.pending_bytes,
+              finished_untouched=all((path / n).read_bytes() == b for n, b in finished.items()))
+(disk / 'filler').unlink()   # space is back
+for topic, _type, t_ns, raw in msgs[half + 200:]:
+    writer.write_raw(topic, raw, t_ns)
+report['after'] = [writer.flush(), writer.status.disk_error]
+writer.close()
+report['dropped'] = writer.status.messages_dropped
+shutil.copytree(path, root / 'run')
+(root / 'report.json').write_text(json.dumps(report))
+"""
+
+
+def test_full_disk_on_a_tmpfs_enospc_then_resumes(tmp_path, messages):
+    """
+    A real full disk: an 8 MiB tmpfs filled up (ENOSPC) mid-run, then space freed.
+
+    The writer runs in its own user and mount namespace (``unshare -rm``: the tmpfs is
+    mounted there only and goes with it, no root needed where user namespaces are allowed),
+    on the sample bag's messages: a file filling the tmpfs to its last block makes every
+    write fail with ENOSPC; the status says so, the refused bytes wait in memory, finished
+    files are untouched; deleting the filler is the space coming back. Every message is on
+    the files afterwards, every file complete (its own MCAP index, rosbags' reader).
+    """
+    import json
+    import pickle
+    import subprocess
+    import sys
+    (tmp_path / 'messages.pickle').write_bytes(pickle.dumps(messages))
+    run = subprocess.run(['unshare', '-rm', '--propagation', 'private', sys.executable,
+                          '-c', TMPFS_CHILD, str(tmp_path), str(pathlib.Path(__file__).parent)],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-3000:]
+    report = json.loads((tmp_path / 'report.json').read_text())
+    assert report['filler'] == 'No space left on device'
+    assert report['errors'] >= 3 and 'No space left on device (ENOSPC)' in report['disk_error']
+    assert report['pending'] > 0 and report['finished_untouched'], report
+    assert report['after'] == [None, ''] and report['dropped'] == 0, report
+    msgs, _topics = messages
+    path = tmp_path / 'run'
+    for p in mcap_files(path):
+        assert bagio._scan_mcap(p) == ([], ''), p
+    out = [m for m in bagio.read_raw(path) if m[0] != INFO]
+    assert out == [m for m in msgs if m[0] != INFO]
