@@ -12,10 +12,11 @@ A baseline against the probe nuisances of a real machine, on the simulated rig.
   map in this record: glr 12-23 against 49).
 
 - **Probe gains** (``change.nuisances: [probe_gain]``), `typical` nuisances (runout in the
-  reference), a baseline at nominal gains: a healthy record with every probe gain +3 % and
-  one with probe y1 (the largest runout) +5 % (the record's probe signals scaled) give no
-  detected window with the nuisance; without it, +3 % is detected in most windows and
-  +5 % on y1 raises ERROR (the test can fail). A 0.4 crack at element 16 is still
+  reference), a baseline at nominal gains: a healthy record with every probe gain +3 %, with
+  every one -5 % (API 670's limit) and one with probe y1 (the largest runout) +5 % (the
+  record's probe signals scaled) give no detected window with the nuisance; without it,
+  +3 % and -5 % on all are detected in most windows and +5 % on y1 raises ERROR (the test
+  can fail). A 0.4 crack at element 16 is still
   detected and located at 16 with it. The estimated gains of ``analyze --json`` are the
   applied ones within 4 standard errors, and its ``changes`` name y1 alone.
 
@@ -155,10 +156,11 @@ def healthy_18s():
     return _run(_typical(2), 18.0)
 
 
-@pytest.mark.parametrize('case', ['all +3 %', 'y1 +5 %'])
+@pytest.mark.parametrize('case', ['all +3 %', 'all -5 %', 'y1 +5 %'])
 def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, healthy_18s,
                                                               case):
-    gains = np.full(6, 1.03) if case == 'all +3 %' else 1.0 + 0.05 * (np.arange(6) == 0)
+    gains = {'all +3 %': np.full(6, 1.03), 'all -5 %': np.full(6, 0.95),
+             'y1 +5 %': 1.0 + 0.05 * (np.arange(6) == 0)}[case]   # API 670: +-5 %
     rec = _scaled(healthy_18s, gains)
     mon, base = gain_baselines[GAINS]
     out = _analyze(rec, mon, base)
@@ -179,7 +181,7 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
         assert all(len(c) == 1 and c[0].startswith('probe y1 gain +') for c in named), named
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)
-    if case == 'all +3 %':
+    if case.startswith('all'):
         assert out.verdict.detected_windows > out.verdict.judged_windows / 2
     else:
         assert out.detected
