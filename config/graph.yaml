@@ -8,8 +8,8 @@
   ros__parameters:
     rig_config: ''                  # '' = packaged config/rig.yaml
     simulation_config: ''           # '' = packaged config/simulation.yaml
-    crack_element: 16               # paper: element 16
-    crack_depth: 0.4                # mu = a/(2R) [-]; 0 = healthy
+    crack_element: 16               # paper: element 16; -1: the simulation config's
+    crack_depth: 0.4                # mu = a/(2R) [-]; 0 = healthy; -1: the simulation config's
     crack_phase_rad: 0.0
     speed_hz: 27.0                  # paper: 1620 rpm
     noise_std_m: 0.0

@@ -158,16 +158,17 @@ def test_the_simulate_options_go_through_override(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_the_rig_node_parameters_come_from_the_config_fields_and_go_through_override():
+def test_the_rig_node_parameters_come_from_the_config_fields_and_go_through_override(tmp_path):
     from rotor_crack_monitor.nodes import common
     from rotor_crack_monitor.nodes import rig as rig_node
 
     params = {p.name: p for p in rig_node.PARAMS}
     depth = config_mod.field_at(SimulationConfig, 'crack.depth')
-    assert params['crack_depth'].default == sim_mod.CrackSpec().depth
+    # the crack's parameters default to the simulation config's (a sentinel, as nuisance_seed)
+    assert params['crack_depth'].default == -1.0 and params['crack_depth'].unset == (-1.0,)
     assert (params['crack_depth'].minimum, params['crack_depth'].maximum) == \
-        (depth.metadata['min'], depth.metadata['max'])
-    assert params['crack_depth'].description == depth.metadata['doc']
+        (-1.0, depth.metadata['max'])
+    assert params['crack_depth'].description.startswith(depth.metadata['doc'])
     assert params['speed_hz'].key == 'speed_hz' and params['speed_hz'].config is RigConfig
     assert params['nuisance_seed'].unset == (-1,)
     p = {q.name: q.default for q in rig_node.PARAMS}
@@ -177,6 +178,15 @@ def test_the_rig_node_parameters_come_from_the_config_fields_and_go_through_over
         {**p, 'crack_element': 12, 'noise_std_m': 1e-7, 'nuisance_seed': 5, 'speed_hz': 25.0})
     assert (sim_cfg.crack.element, sim_cfg.settings.noise_std_m, sim_cfg.nuisances.seed,
             rig_cfg.speed_hz) == (12, 1e-7, 5, 25.0)
+    # a simulation file's crack is the rig's unless a parameter is given (was: always 16, 0.4)
+    healthy = tmp_path / 'healthy.yaml'
+    healthy.write_text('extends: simulation.yaml\n'
+                       'simulation:\n  crack: {element: 9, depth: 0.0}\n')
+    _rig, sim_cfg = rig_node.configs_from_parameters({**p, 'simulation_config': str(healthy)})
+    assert (sim_cfg.crack.element, sim_cfg.crack.depth) == (9, 0.0)
+    _rig, sim_cfg = rig_node.configs_from_parameters(
+        {**p, 'simulation_config': str(healthy), 'crack_depth': 0.3})
+    assert (sim_cfg.crack.element, sim_cfg.crack.depth) == (9, 0.3)
     with pytest.raises(ConfigError, match=r'parameter crack_depth: crack\.depth: 0\.7'):
         rig_node.simulator_from_parameters({**p, 'crack_depth': 0.7})
     with pytest.raises(ConfigError, match=r'^--crack-depth: crack\.depth: 0\.7'):

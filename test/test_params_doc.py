@@ -28,7 +28,7 @@ def test_every_node_and_every_parameter_is_in_the_tables():
         for p in importlib.import_module(f'rotor_crack_monitor.nodes.{module}').PARAMS:
             assert f'| `{p.name}` |' in text
     # a parameter that sets a config key shows the key, and the key's own row is there
-    assert '| `crack_depth` | `0.4` | 0.0 .. 0.5 | `simulation.crack.depth` |' in text
+    assert '| `crack_depth` | `-1.0` | -1.0 .. 0.5 | `simulation.crack.depth` |' in text
     assert '| `crack.depth` | `0.4` | 0.0 .. 0.5 |' in text
     assert '| `judge.danger_windows` | `5` | 1 .. 1000 |' in text
     assert '| `observer.q_displacement` | `100000000.0` | > 0.0 |' in text

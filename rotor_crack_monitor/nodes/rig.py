@@ -42,10 +42,14 @@ PARAMS = (
                  'simulation YAML (section simulation:); empty: the packaged simulation.yaml',
                  read_only=True),
     # the parameters from_field set a key of the simulation or rig config (apply_parameters)
+    # the crack's element and depth default to the simulation config's (-1): a file with a
+    # healthy rotor (depth 0) must not run the field default's 0.4 crack
     common.Param.from_field(SimulationConfig, 'crack.element', name='crack_element',
-                            maximum=10000, read_only=True),
+                            note="-1: the simulation config's", default=-1, unset=(-1,),
+                            minimum=-1, maximum=10000, read_only=True),
     common.Param.from_field(SimulationConfig, 'crack.depth', name='crack_depth',
-                            read_only=True),
+                            note="-1: the simulation config's", default=-1.0, unset=(-1.0,),
+                            minimum=-1.0, read_only=True),
     common.Param('crack_depth_final', -1.0,
                  'grow the depth linearly from crack_depth at t = 0 to this at duration_s '
                  '(which must be > 0) [-]; -1: constant depth', -1.0, 0.5, read_only=True),
@@ -171,7 +175,7 @@ class Rig(Node):
         self.create_timer(min(0.01, self._block_s / p['rate'] / 2.0), self._tick)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f'crack element {p["crack_element"]} depth {p["crack_depth"]}, '
+            f'crack element {self.sim.crack.element} depth {self.sim.crack.depth}, '
             f'{self.sim.rig.speed_hz} Hz'
             + (f' (speed profile {self.sim.profile.spec})' if p['speed_profile'] else '')
             + f', {self.sim.settings.sample_rate_hz} Hz sampling, '
@@ -222,8 +226,8 @@ class Rig(Node):
             'rig time (s)': f'{self.sim.time_s:.3f}',
             'blocks published': self.blocks_published,
             'lag behind schedule (s)': f'{max(lag, 0.0):.3f}',
-            'crack element': self._params['crack_element'],
-            'crack depth (-)': self._params['crack_depth'],
+            'crack element': self.sim.crack.element,
+            'crack depth (-)': self.sim.crack.depth,
             'set speed (Hz)': float(self.sim.profile.speed(self.sim.time_s)) / math.tau,
             'speed profile': self.sim.profile.spec,
         })])
