@@ -16,7 +16,8 @@ every window are pooled into their reference vectors, their window-to-window cov
 (noise, drift, jitter as measured) and the thresholds of every detection statistic at the
 configured false-alarm rate. With ``--slow-roll BAG`` the runout vectors are fitted on a
 slow-roll recording and stored too. The file (strict JSON: arrays as lists, complex numbers
-as [re, im]) records the rig and monitor configurations it was learned with; `analyze
+as [re, im], the calibration windows as base64 of their float64 bytes) records the rig and
+monitor configurations it was learned with; `analyze
 --baseline` and the localiser's ``baseline`` parameter refuse it under others. With
 ``--extend FILE`` a constant-speed baseline is learned anew from FILE's stored calibration
 windows and the bags' (as from all the records at once: a new healthy operating point
