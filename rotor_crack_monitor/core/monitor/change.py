@@ -128,6 +128,7 @@ reported absolute vectors. They cancel in the change statistics (the reference c
 them), which is why the change test needs no slow roll.
 """
 
+import dataclasses
 from dataclasses import dataclass
 import datetime
 import math
@@ -151,6 +152,7 @@ from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSe
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.location import Location
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
+from rotor_crack_monitor.core.monitor.settings import NUISANCES
 from rotor_crack_monitor.core.monitor.settings import PROBE_MAP_SPEEDS
 
 QUANTILES = (0.5, 0.9, 0.99, 0.999)
@@ -561,13 +563,12 @@ class ChangeMonitor:
             if np.linalg.cond(nn) > GAIN_CONDITION_MAX:   # a probe without 2X..4X
                 raise BaselineError(NO_GAIN_MESSAGE)
         # what the nuisances would explain, estimated jointly over the detector's harmonics
-        # whether or not they are nuisances of the statistics: the probe gains (2P) and the
-        # coupling's 2X force (Re Fx, Re Fy, Im Fx, Im Fy); S^-1 N and inv(N' S^-1 N)
-        self._explained = ChangeEstimate(self._cov_inv[det], np.concatenate(
-            [gain_columns(baseline.reference, self.detector_orders),
-             _real_operator(coupling_response(matched, self.settings.coupling_node,
-                                              self.detector_orders))], axis=-1),
-            self.n_probes)
+        # whether or not they are nuisances of the statistics: the columns of every nuisance
+        # (NUISANCES order: the probe gains (2P), then the coupling's 2X force, Re Fx, Re Fy,
+        # Im Fx, Im Fy); S^-1 N and inv(N' S^-1 N)
+        self._explained = ChangeEstimate(self._cov_inv[det], nuisance_columns(
+            dataclasses.replace(self.settings, nuisances=NUISANCES), baseline.reference,
+            matched, self.detector_orders), self.n_probes)
         # real forms of the predicted probe responses, (b, n_el, 4P, 2u)
         self._a = np.stack([_real_operator(matched.probe_predictions[k])
                             for k in self.glr_orders])
