@@ -272,6 +272,7 @@ class BankPipeline:
         self.rejected_blocks = 0
         self.rate_mismatch_blocks = 0   # blocks evenly spaced at another sample rate [-]
         self.rate_problem = None        # the last rate mismatch message
+        self._period_faults = {}        # channel -> Faults of a segment since the last status
         self.last_data = None           # monotonic time of the last rig message [s]
         self._stale = False
 
@@ -345,6 +346,7 @@ class BankPipeline:
 
     def _publish_diagnostics(self):
         self._diagnostics.publish([o.diagnostic_status() for o in self.observers])
+        self._period_faults.clear()   # every observer's status has reported this period
 
     def mark_stale(self):
         """Mark the rig silent (an observer's stale_timeout_s): the next data is a new run."""
@@ -418,6 +420,8 @@ class BankPipeline:
             if seg.faults:   # named in every period it happens (a 0.1 s burst included)
                 self._problem_all(health_mod.faults_text(
                     {n: tuple(f.kind for f in got) for n, got in seg.faults.items()}))
+                for name, got in seg.faults.items():
+                    self._period_faults.setdefault(name, got)
         for event in step.events:
             self._restarted(event)
         for out, finite in step.outputs:
@@ -439,14 +443,25 @@ class BankPipeline:
                                                                          self.channel_names))
 
     def channel_values(self) -> dict:
-        """Return the /diagnostics values of the rig channels: 'OK' or 'NOT OK: reasons'."""
+        """
+        Return the /diagnostics values of the rig channels: 'OK' or 'NOT OK: reasons'.
+
+        Each channel's worst state over the status period: NOT OK when it is NOT OK now or
+        was in a segment judged since the last status (with that segment's reasons), so a
+        0.1 s burst between two 1 s statuses is in the channel values too, not only in the
+        period's problems.
+        """
         health = self.stream.health
         if health is None:
             return {}
-        out = {}
+        out, bad = {}, []
         for name, st in health.states.items():
-            out[f'channel {name}'] = 'OK' if st.ok else f'NOT OK: {st.reason()}'
-        out['channels NOT OK'] = ','.join(health.not_ok())
+            faults = st.faults if not st.ok else self._period_faults.get(name, ())
+            if faults:
+                bad.append(name)
+            out[f'channel {name}'] = ('NOT OK: ' + '; '.join(f.text() for f in faults)
+                                      if faults else 'OK')
+        out['channels NOT OK'] = ','.join(bad)
         return out
 
     def _check_speed(self, record, speed, mean):
