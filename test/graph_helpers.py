@@ -150,7 +150,7 @@ class Listener:
 
 
 def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0.0,
-                           until=None):
+                           until=None, bank_params=None, localiser_params=None):
     """
     Replay `bag` live through player -> observer_bank -> localiser; return the location rows.
 
@@ -159,13 +159,15 @@ def replay_through_monitor(tmp_path, bag, listener, n_locations, tag, linger_s=0
     true: a record whose windows are all not judged publishes none), spins `linger_s` more
     [s] (late statuses), stops the nodes (each must exit 0) and closes the listener. Returns
     (rows (n, k), channel names) of the location messages ((0, 0), [] if there were none).
+    `bank_params`, `localiser_params`: the two nodes' parameters (none: the defaults).
     """
     import numpy as np
 
     from rotor_crack_monitor.io import contract
 
-    bank = NodeProcess('observer_bank', {}, tmp_path, node_name=f'bank_{tag}')
-    localiser = NodeProcess('localiser', {}, tmp_path, node_name=f'localiser_{tag}')
+    bank = NodeProcess('observer_bank', bank_params or {}, tmp_path, node_name=f'bank_{tag}')
+    localiser = NodeProcess('localiser', localiser_params or {}, tmp_path,
+                            node_name=f'localiser_{tag}')
     player = NodeProcess('player', {'bag': str(bag), 'rate': 1.0, 'publish_clock': False,
                                     'wait_for_subscribers': 1}, tmp_path,
                          node_name=f'player_{tag}')

@@ -190,3 +190,40 @@ def test_one_speed_envelope_is_refused_and_outside_is_named(setup):
     old = base.to_dict()
     del old['speed_range_rad_s'], old['speed_terms']
     assert baselines.LearnedBaseline.from_dict(old).envelope_reason(2 * OMEGA, 0.001) == ''
+
+
+def test_a_1x_change_is_named_and_a_gain_drift_is_not_one(setup):
+    """
+    The 1X Wald statistic with the gains taken out is chi-square(12) under gain drifts of +-5 %.
+
+    Healthy windows with every probe's gain moved (uniform in +-5 %): its mean is 12 and 1 %
+    of it exceeds the chi-square(12) 99 % quantile, as the closed form says; the plain 1X
+    statistic ``t1x`` of the same windows is far from it. An 18 % larger 1X on every probe is
+    named "1X change 18 % (unbalance or bow)". The windows are the probes' own coefficients
+    here (no known input: its image ``known_1x`` is 0).
+    """
+    rng = np.random.default_rng(7)
+    mon, matched = setup[1], setup[2]
+    settings = _settings(mon, nuisances=('probe_gain',))
+    ref = [_complex(rng, (4, 6), 1e-6) * np.array([10.0, 1.0, 1.0, 1.0])[:, None]]  # 1X: 14 um
+    base = _learn(_windows(rng, np.full(4000, OMEGA), ref), np.full(4000, OMEGA), setup,
+                  settings)
+    cm = change.ChangeMonitor(base, matched, (2, 3, 4), settings)
+    no_image = np.zeros(6, dtype=complex)
+    fresh = _windows(rng, np.full(2000, OMEGA), ref)
+    gains = 1.0 + rng.uniform(-0.05, 0.05, (2000, 1, 6))
+    stats = [cm.statistics(y, known_1x=no_image) for y in fresh * gains]
+    wald = np.array([s['onex_wald'] for s in stats])
+    assert abs(wald.mean() - 12.0) < 0.5                      # std of the mean 0.11
+    assert 0.004 < np.mean(wald > scipy.stats.chi2.isf(0.01, 12)) < 0.02
+    assert np.median([s['t1x'] for s in stats]) > 10 * 12.0   # the gains not taken out
+    assert not any(c.startswith('1X') for s in stats[:200]
+                   for c in change.nuisance_changes(s))
+    moved = fresh[0].copy()
+    moved[0] *= 1.18
+    plain = cm.statistics(moved, known_1x=no_image)
+    named = change.nuisance_changes(plain)
+    assert '1X change 18 % (unbalance or bow)' in named, named
+    # the size is relative to the probes' own 1X: an image of half the reference halves it
+    halved = cm.statistics(moved, known_1x=0.5 * base.reference[0])
+    assert halved['onex_change'] == pytest.approx(2.0 * plain['onex_change'], rel=0.02)

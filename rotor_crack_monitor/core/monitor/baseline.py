@@ -213,7 +213,12 @@ class LearnedBaseline:
         return np.sqrt(0.5 * (var[:, :self.n_probes] + var[:, self.n_probes:]))
 
     def compensated_reference(self) -> np.ndarray:
-        """Return the reference minus the slow-roll runout (H, 2P) complex [m] (as is if none)."""
+        """
+        Return the reference minus the slow-roll runout (H, 2P) complex [m] (as is if none).
+
+        2X..HX only are the probes' own: the 1X reference holds the known unbalance input's
+        image too (`change.BankProbeMap.known_1x`).
+        """
         return self.reference - (0 if self.runout is None else self.runout)
 
     # -- file -----------------------------------------------------------------------------

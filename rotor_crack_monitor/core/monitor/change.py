@@ -118,6 +118,28 @@ is what they are compared with:
    26.967-27.060 Hz)"): never a located crack. Decision on the margin: with the window's
    probe map and the `typical` nuisances, +0.1 % from a 27.0 Hz baseline was measured quiet
    (glr 12-28 against 49), -1.9 % detected (glr 70-157).
+8. **The 1X change, named** (`ChangeMonitor.statistics` with ``known_1x``: ``onex_change``
+   [-], ``onex_wald`` [-]; `onex_changes`). An unbalance change or a thermal bow moves the
+   1X vector, which no statistic alarms on (``t1x`` is reported only): what a vibration
+   engineer is told instead is "1X change 18 % (unbalance or bow)", named when the Wald
+   statistic of the 1X change exceeds the chi-square (4P degrees of freedom) quantile of
+   tail `CHANGE_TAIL`, as the coupling force is. The observers take the unbalance force as
+   a known input, so the bank's 1X probe coefficient y_1 is the probes' own 1X plus the
+   known inputs' image W_1 H_u U (`BankProbeMap.known_1x`; measured: the image is 1.0000 of
+   the probes' 1X with the opposite sign, the bank's 1X a residual of 1e-4 of it, and y_1
+   less the image equals a harmonic fit of the probes over the window to 2e-4). The change
+   d_1 is the same in both (the image is fixed by the speed), but its size and a gain's
+   effect are not: the size is |d_1| / |y_own,1| (over all probes; y_own,1 the reference
+   less the image, and less the slow-roll runout when the baseline has one). With the
+   ``probe_gain`` nuisance the part the fitted gains explain, diag(g) y_own,1, is taken out
+   first and the gains' estimation error J Cov(g) J' added to the 1X covariance (J = [diag
+   Re y_own,1; diag Im y_own,1]): g comes from 2X..4X, whose noise is independent of the
+   1X's, so the statistic stays chi-square(4P) when only the gains moved, and a gain drift
+   is not called a 1X change. Without it ``onex_wald`` is ``t1x``. Decision: the size takes
+   out only the gains that are named (beyond `GAIN_CHANGE_SE` standard errors): per 1 s
+   window the gains' errors are 2-4 % on the paper rig, and taking every estimated gain out
+   reported a 1 % bow as "7 %" (measured); a drift below the naming limit then stays in
+   the size, at most its own few %.
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -150,6 +172,7 @@ from rotor_crack_monitor.core.monitor.indicators import Indicators
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliser
 from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSettings
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
+from rotor_crack_monitor.core.monitor.localise_matched import observer_transfer
 from rotor_crack_monitor.core.monitor.location import Location
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 from rotor_crack_monitor.core.monitor.settings import NUISANCES
@@ -220,6 +243,19 @@ class BankProbeMap:
                                         for d in designs])
                               for k in range(1, self.n_harmonics + 1)])   # (H, c, 2P)
         self.whitening = np.linalg.pinv(self.gain)                       # (H, 2P, c)
+        m = designs[0].model.n_known_inputs
+        self.input_gain_1x = np.stack([observer_transfer(d, self.speed_rad_s * dt, slice(m))
+                                       for d in designs])                # (c, m)
+
+    def known_1x(self, phasors: np.ndarray) -> np.ndarray:
+        """
+        Return the known inputs' image (2P,) complex [m] in the 1X probe coefficients.
+
+        The bank's 1X holds G_1 y_1 + H_u U (H_u: the observers' transfer from the known
+        inputs, U (m,) complex [N]: their 1X phasors, `observer.known_input_phasors`), so
+        `probe_coefficients`' 1X is y_1 + W_1 H_u U: the probes' own 1X is the 1X minus this.
+        """
+        return self.whitening[0] @ (self.input_gain_1x @ np.asarray(phasors))
 
     def probe_coefficients(self, ind: Indicators) -> np.ndarray:
         """Return y (H, 2P) complex [m] of one window."""
@@ -504,6 +540,11 @@ class ChangeEstimate:
         keep = slice(None) if self.gains_estimable else slice(n_probes, None)
         self._sn, self._cov = sn[..., keep], np.linalg.inv(nn[keep, keep])
 
+    @property
+    def gain_covariance(self) -> np.ndarray:
+        """Covariance (2P, 2P) [-] of the estimated probe gains (when `gains_estimable`)."""
+        return self._cov[:self.n_probes, :self.n_probes]
+
     def of(self, d: np.ndarray) -> dict:
         """
         Return the estimates of one change d (b, 4P) [m] (real form).
@@ -587,9 +628,10 @@ class ChangeMonitor:
         """
         return np.asarray(y) - self.baseline.reference_at(speed_rad_s)
 
-    def statistics(self, y: np.ndarray, speed_rad_s: float = None) -> dict:
+    def statistics(self, y: np.ndarray, speed_rad_s: float = None,
+                   known_1x: np.ndarray = None) -> dict:
         """
-        Return the statistics of one window at its speed [rad/s] (module docstring, 3, 6, 7).
+        Return the statistics of one window at its speed [rad/s] (module docstring, 3, 6-8).
 
         {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], the least-squares
         probe gains 'probe_gain' (2P,) [-] (g of y_k = diag(1 + g) y_ref,k over the
@@ -597,20 +639,55 @@ class ChangeMonitor:
         their standard errors 'probe_gain_se' (2P,) [-], and the coupling's least-squares
         2X force 'coupling_force_n' (2,) complex [N] (Fx, Fy at ``change.coupling_node``)
         with its Wald statistic 'coupling_wald' [-] (chi-square with 4 degrees of freedom
-        when it has not changed), likewise whether or not it is a nuisance.
+        when it has not changed), likewise whether or not it is a nuisance. With `known_1x`
+        (2P,) complex [m], the known inputs' image in y's 1X (`BankProbeMap.known_1x`), also
+        the 1X change 'onex_change' [-] (|d_1| / |probes' own 1X|) and its Wald statistic
+        'onex_wald' [-] (item 8).
         """
         d = real_form(self.change(y, speed_rad_s))                              # (H, 4P)
         det = [k - 1 for k in self.detector_orders]
         idx = [k - 1 for k in self.glr_orders]
         glr = _glr_from(self._cov_inv[idx], d[idx], self._a, self._nuisance_glr)
         hotelling = _projected_quadratic(self._cov_inv[det], d[det], self._nuisance_det)
-        return {'glr': float(glr.max()), 'glr_elements': glr,
-                'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
-                **self._explained.of(d[det])}
+        explained = self._explained.of(d[det])
+        out = {'glr': float(glr.max()), 'glr_elements': glr,
+               'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
+               **explained}
+        if known_1x is not None:
+            own_1x = self.baseline.reference_at(speed_rad_s)[0] - np.asarray(known_1x)
+            out.update(self._one_x(d[0], own_1x, explained['probe_gain'],
+                                   explained['probe_gain_se']))
+        return out
 
-    def detect(self, y: np.ndarray, speed_rad_s: float = None):
+    def _one_x(self, d1: np.ndarray, own_1x: np.ndarray, gain: np.ndarray,
+               gain_se: np.ndarray) -> dict:
+        """
+        Return 'onex_change' [-] and 'onex_wald' [-] of a 1X change d1 (4P,) real form [m].
+
+        `own_1x` (2P,) complex [m]: the probes' own healthy 1X (the reference less the known
+        inputs' image), which a probe gain scales; the change is relative to it less the
+        slow-roll runout when the baseline has one. Module docstring, item 8: with the
+        ``probe_gain`` nuisance the gains' part (`gain` (2P,) [-], standard errors `gain_se`)
+        taken out of the Wald statistic, their estimation error added to its covariance; the
+        size takes out the gains named (`GAIN_CHANGE_SE`) only, the others are noise there.
+        """
+        rotor_1x = own_1x - (0.0 if self.baseline.runout is None else self.baseline.runout[0])
+        size = d1
+        if 'probe_gain' in self.nuisances and self._explained.gains_estimable:
+            jac = np.concatenate([np.diag(own_1x.real), np.diag(own_1x.imag)])  # (4P, 2P)
+            named = np.abs(gain) > GAIN_CHANGE_SE * np.asarray(gain_se)
+            size = d1 - jac @ np.where(named, gain, 0.0)
+            d1 = d1 - jac @ gain
+            wald = d1 @ np.linalg.solve(self.baseline.covariance[0] + jac
+                                        @ self._explained.gain_covariance @ jac.T, d1)
+        else:
+            wald = d1 @ self._cov_inv[0] @ d1
+        return {'onex_change': float(np.linalg.norm(size) / np.linalg.norm(rotor_1x)),
+                'onex_wald': float(wald)}
+
+    def detect(self, y: np.ndarray, speed_rad_s: float = None, known_1x: np.ndarray = None):
         """Return (detected, statistics dict) of one window at its speed [rad/s]."""
-        stats = self.statistics(y, speed_rad_s)
+        stats = self.statistics(y, speed_rad_s, known_1x)
         return bool(stats[self.settings.alarm_statistic] > self.threshold), stats
 
     def locate(self, y: np.ndarray, detected: bool, speed_rad_s: float = None) -> Location:
@@ -689,7 +766,23 @@ def nuisance_changes(stats: dict) -> list:
         out += gain_changes(stats['probe_gain'], stats['probe_gain_se'])
     if stats.get('coupling_force_n') is not None:
         out += coupling_changes(stats['coupling_force_n'], stats['coupling_wald'])
+    if stats.get('onex_wald') is not None:
+        out += onex_changes(stats['onex_change'], stats['onex_wald'],
+                            2 * np.size(stats['probe_gain']))
     return out
+
+
+def onex_changes(relative: float, wald: float, dof: int) -> list:
+    """
+    Return the 1X change as text when its Wald statistic names it, else [] (item 8).
+
+    `relative` [-] and `wald` [-] of `ChangeMonitor.statistics`, `dof` = 4P [-]; named beyond
+    the chi-square quantile of tail `CHANGE_TAIL` (40.3 for 4P = 12).
+    """
+    from scipy import special   # lazily: the start-up of analyze (`bench startup`)
+    if not wald > special.chdtri(dof, CHANGE_TAIL):
+        return []
+    return [f'1X change {100.0 * relative:.0f} % (unbalance or bow)']
 
 
 def null_thresholds(n_independent: int, false_alarm_rate: float, matched,

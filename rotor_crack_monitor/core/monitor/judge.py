@@ -61,6 +61,7 @@ from rotor_crack_monitor.core.monitor.health import faults_text
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.monitor.observer import known_input_phasors
 from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 
 MODES = ('absolute', 'learning', 'monitoring')
@@ -148,8 +149,8 @@ class WindowVerdict:
         """
         Return what a nuisance explains in this window, as text ('probe y3 gain +3.1 %').
 
-        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors and the coupling's
-        2X force beyond the same tail (`change.nuisance_changes`), estimated against a
+        The probe gains beyond `change.GAIN_CHANGE_SE` standard errors, the coupling's 2X
+        force and the 1X change beyond the same tail (`change.nuisance_changes`), against a
         baseline whether or not they are nuisances of the statistics; [] when not judged.
         The one wording of ``analyze --json`` (``baseline.changes``), the report and the
         localiser's /diagnostics.
@@ -372,12 +373,15 @@ class Judge:
             if last is not None and not resumed and not (0.0 < ind.t_end_s - last < 1.5 * hop):
                 self._change.reset_evidence()
             y = self.probe_map.probe_coefficients(ind)
-            detected, stats = self._change.detect(y, ind.speed_rad_s)
+            known_1x = self.probe_map.at(ind.speed_rad_s).known_1x(
+                known_input_phasors(self.model, ind.speed_rad_s))
+            detected, stats = self._change.detect(y, ind.speed_rad_s, known_1x)
             loc = self._change.locate(y, detected, ind.speed_rad_s)
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
                 {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se',
-                                              'coupling_force_n', 'coupling_wald')
+                                              'coupling_force_n', 'coupling_wald',
+                                              'onex_change', 'onex_wald')
                  if k in stats})
 
     # -- restart ----------------------------------------------------------------------------

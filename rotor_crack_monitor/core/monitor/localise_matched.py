@@ -159,18 +159,27 @@ def element_load_basis(model, element: int, force_model: str = 'equilibrated') -
     return out
 
 
+def observer_transfer(design, theta: float, columns: slice) -> np.ndarray:
+    """
+    Transfer (len(columns),) complex from inputs w[columns] to x_hat_a of one observer.
+
+    H(z) = (zI - Phi)^-1 (Gamma0 + z Gamma1) of the discrete observer, the columns of its
+    input w = [u (m), y (2P)] (m = `n_known_inputs`); theta [rad/sample].
+    """
+    n = design.phi.shape[0]
+    zc = np.exp(1j * theta)
+    g = design.gamma0[:, columns] + zc * design.gamma1[:, columns]
+    return np.linalg.solve(zc * np.eye(n) - design.phi, g)[design.model.aux_index]
+
+
 def observer_probe_transfer(design, theta: float) -> np.ndarray:
     """
     Transfer (2P,) complex from the 2P probes to x_hat_a of one discrete observer at theta.
 
-    H(z) = (zI - Phi)^-1 (Gamma0 + z Gamma1), the probe columns m.. of w = [u (m), y (2P)]
-    (m = `n_known_inputs`: columns 5..10 on the paper rig); theta [rad/sample].
+    The probe columns m.. of w = [u (m), y (2P)] (m = `n_known_inputs`: columns 5..10 on the
+    paper rig) in `observer_transfer`; theta [rad/sample].
     """
-    n = design.phi.shape[0]
-    zc = np.exp(1j * theta)
-    m = design.model.n_known_inputs
-    g = design.gamma0[:, m:] + zc * design.gamma1[:, m:]
-    return np.linalg.solve(zc * np.eye(n) - design.phi, g)[design.model.aux_index]
+    return observer_transfer(design, theta, slice(design.model.n_known_inputs, None))
 
 
 class MatchedLocaliser:

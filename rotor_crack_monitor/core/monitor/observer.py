@@ -589,6 +589,22 @@ def known_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
     return u
 
 
+def known_input_phasors(model: RotorModel, speed_rad_s: float) -> np.ndarray:
+    """
+    Return the 1X phasors U (m,) complex of the known inputs at a constant speed [N].
+
+    u ~ Re(U e^{i phi}) (`indicators.harmonic_fit`'s convention): the unbalance [Fx, Fy]
+    (`known_inputs`' columns 1, 2; U = u(phi = 0) - i u(phi = pi / 2) of a pure 1X). The
+    gravity switch is constant and the exciters' diagnostic tone is not a shaft order, so
+    their 1X is 0; a force locked to the shaft angle at an exciter (a synchronous AMB
+    controller) would need its measured 1X here.
+    """
+    out = np.zeros(n_known_inputs(model), dtype=complex)
+    f0, f90 = model.unbalance_force(np.array([0.0, 0.5 * np.pi]), float(speed_rad_s))
+    out[1:3] = f0 - 1j * f90
+    return out
+
+
 def observer_inputs(model: RotorModel, record: RigRecord) -> np.ndarray:
     """Observer input samples w (n, m + 2P_y) = [u (m), y (2P_y)] of a record (11: the paper)."""
     return np.hstack([known_inputs(model, record), np.asarray(record.probes_m, dtype=float)])

@@ -363,8 +363,9 @@ def baseline_summary(baseline, reported, monitor) -> dict:
     A constant-speed baseline's also carries its envelope ``speed_range_hz`` (None for a
     file without it), the reported window's estimated probe gains ``probe_gain`` (2P,) [-]
     and ``probe_gain_se`` (2P,) [-], the coupling's 2X force ``coupling_force_n`` (|Fx|,
-    |Fy|) [N] with ``coupling_wald`` [-], and ``changes``: what of them is named, as text
-    ('probe y3 gain +3.1 %', `judge.WindowVerdict.changes`).
+    |Fy|) [N] with ``coupling_wald`` [-], the 1X change ``onex_change`` [-] with
+    ``onex_wald`` [-], and ``changes``: what of them is named, as text ('probe y3 gain +3.1
+    %', '1X change 18 % (unbalance or bow)', `judge.WindowVerdict.changes`).
     """
     transient = isinstance(baseline, baselines.TransientBaseline)
     keys = baselines.TRANSIENT_STATISTICS if transient else baselines.STATISTICS
@@ -385,6 +386,8 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         force = stats.get('coupling_force_n')
         out['coupling_force_n'] = None if force is None else np.abs(force).tolist()
         out['coupling_wald'] = stats.get('coupling_wald')
+        out['onex_change'] = stats.get('onex_change')
+        out['onex_wald'] = stats.get('onex_wald')
         rng = baseline.speed_range_rad_s
         out['speed_range_hz'] = None if rng is None else [v / (2.0 * np.pi) for v in rng]
         out['changes'] = [] if reported is None else reported.changes
