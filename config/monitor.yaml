@@ -46,6 +46,7 @@ monitor:
     monte_carlo_draws: 20000          # null-distribution draws for the thresholds
     seed: 0                           # threshold Monte Carlo seed
     evidence_windows: 10              # windows averaged for the location [-] (10 s)
+    gain_tracking_s: 600.0            # time constant of the tracked probe gains that are named [s]
     nuisances: []                     # [probe_gain, coupling]: statistics invariant to them
     coupling_node: 1                  # node (1-based) of the coupling's 2X force (coupling)
     reference_speed_order: 0          # 0: one speed; 1, 2: reference polynomial in the speed

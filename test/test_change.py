@@ -13,6 +13,11 @@ Learned baseline and change detection (core.monitor.change) against independent 
 - the variance of the mean of n sliding windows' harmonic coefficients of white noise (Monte
   Carlo) is the one-window variance over `effective_windows` (closed form n^2 / (2n - 1) at
   half overlap);
+- the tracked gains (`GainTracker`): over independent windows their variance (Monte Carlo)
+  is the window's times (1 - lambda) / (1 + lambda) and their standard error says so; over
+  half-overlapping sliding windows of white noise the variance stays within the error
+  stated (window / hop = 2 of them correlated); a step in the gain is 1 - 1/e of the way
+  after tau; times going back start afresh; its state round-trips;
 - files round-trip, and bad files, other configurations and short records are refused.
 """
 
@@ -429,3 +434,52 @@ def test_probe_gain_needs_a_reference_at_every_probe(setup):
     st = change.ChangeMonitor(base, setup[4], (2, 3, 4), setup[1].change).statistics(
         base.reference)
     assert st['glr'] == 0.0 and np.isnan(st['probe_gain']).all()
+
+
+def test_tracked_gains_have_the_closed_form_variance_and_time_constant():
+    rng = np.random.default_rng(3)
+    tau, hop, se = 60.0, 1.0, np.full(6, 0.02)
+    lam = np.exp(-hop / tau)
+    n_runs, n_windows = 2000, 600          # 10 tau: stationary
+    tracked = np.empty((n_runs, 6))
+    for r in range(n_runs):
+        tr = change.GainTracker(tau, hop, hop)   # independent windows (window = hop)
+        for i, g in enumerate(rng.normal(0.0, se, (n_windows, 6))):
+            gain, stated = tr.update(g, se, (i + 1) * hop)
+        tracked[r] = gain
+    want = se[0] ** 2 * (1 - lam) / (1 + lam)
+    assert np.var(tracked) == pytest.approx(want, rel=0.05)    # 12000 draws: 1.3 % error
+    assert stated[0] ** 2 == pytest.approx(want, rel=0.01)      # the closed form, stated
+    # a step from 0 to 3 % is 1 - 1/e of the way after tau (no noise)
+    tr = change.GainTracker(tau, hop, hop)
+    for i in range(3000):
+        tr.update(np.zeros(6), se, (i + 1) * hop)
+    for i in range(int(tau / hop)):
+        gain, _ = tr.update(np.full(6, 0.03), se, 3000 * hop + (i + 1) * hop)
+    assert gain[0] == pytest.approx(0.03 * (1 - np.exp(-1.0)), rel=0.02)
+    # the state round-trips; a time before the last starts afresh
+    back = change.GainTracker(tau, hop, hop)
+    back.restore(json.loads(json.dumps(tr.state())), 6)
+    assert back.update(np.zeros(6), se, 4000.0)[0] == pytest.approx(
+        tr.update(np.zeros(6), se, 4000.0)[0])
+    assert tr.update(np.full(6, 0.01), se, 1.0)[0] == pytest.approx(np.full(6, 0.01))
+    with pytest.raises(ValueError, match='malformed'):
+        back.restore({'t_s': 1.0, 'w': 0.5, 'w2': 1.0, 'wg': [0.0] * 6}, 6)
+
+
+def test_tracked_gains_of_sliding_windows_are_within_the_stated_error():
+    """Half-overlapping 1 s windows of white noise: the gain-like mean of their fits."""
+    rng = np.random.default_rng(4)
+    window, hop, tau = 1000, 500, 20.0       # samples per window and per hop; tau [hops]
+    sd_one = 1.0 / np.sqrt(window)           # of one window's mean
+    stated, tracked = [], []
+    for _run in range(400):
+        x = rng.normal(size=hop * 160)
+        fits = [x[i * hop:i * hop + window].mean() for i in range(150)]
+        tr = change.GainTracker(tau, 2.0, 1.0)
+        for i, f in enumerate(fits):
+            g, s = tr.update(np.full(6, f), np.full(6, sd_one), float(i + 1))
+        tracked.append(g[0])
+        stated.append(s[0])
+    ratio = np.std(tracked) / stated[-1]
+    assert 0.8 < ratio <= 1.05, ratio    # the stated error is not optimistic

@@ -170,14 +170,19 @@ def test_probe_gain_changes_are_not_a_crack_with_the_nuisance(gain_baselines, he
     summary = out.to_dict()['baseline']
     gain, se = np.array(summary['probe_gain']), np.array(summary['probe_gain_se'])
     assert np.all(np.abs(gain - (gains - 1.0)) < 4 * se), (gain, se)
+    # the 1X moved too (the preset's unbalance drift between the two runs: named, not a gain)
+    probes = [c for c in summary['changes'] if c.startswith('probe ')]
     if case == 'y1 +5 %':   # y1 (|2X| 1.3 um) is the only gain far beyond its error
-        assert len(summary['changes']) == 1 and summary['changes'][0].startswith(
-            'probe y1 gain +'), summary['changes']
-        # the text states the estimate (which is the applied +5 % within 4 standard errors)
-        stated = float(summary['changes'][0].split()[3])
-        assert stated == pytest.approx(100.0 * gain[0], abs=0.051)
+        assert len(probes) == 1 and probes[0].startswith('probe y1 gain +'), probes
+        # the text states the tracked estimate: the applied +5 % within 4 of its errors
+        tracked = np.array(summary['probe_gain_tracked'])
+        tracked_se = np.array(summary['probe_gain_tracked_se'])
+        assert np.all(np.abs(tracked - (gains - 1.0)) < 4 * tracked_se), (tracked, tracked_se)
+        stated = float(probes[0].split()[3])
+        assert stated == pytest.approx(100.0 * tracked[0], abs=0.051)
         # every judged window says it (what the localiser's /diagnostics shows per window)
-        named = [w.changes for w in out.verdict.windows if w.judged]
+        named = [[c for c in w.changes if c.startswith('probe ')]
+                 for w in out.verdict.windows if w.judged]
         assert all(len(c) == 1 and c[0].startswith('probe y1 gain +') for c in named), named
     mon, base = gain_baselines[()]
     out = _analyze(rec, mon, base)

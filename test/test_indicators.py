@@ -175,7 +175,7 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
         def reset_evidence(self):
             self.resets += 1
 
-        def detect(self, y, speed_rad_s=None):
+        def detect(self, y, speed_rad_s=None, known_1x=None, t_end_s=None):
             return False, dict.fromkeys(('glr', 'hotelling', 't1x'), 0.0)
 
         def locate(self, y, detected, speed_rad_s=None):
@@ -185,10 +185,14 @@ def test_judge_averages_consecutive_order_windows_at_low_speed():
         def probe_coefficients(self, window):
             return np.zeros(3)
 
+        def known_1x(self, model, speed_rad_s):
+            return np.zeros(3)
+
     order = ind.IndicatorSettings(window_revolutions=54.0, hop_revolutions=27.0)
     monitor = MonitorConfig(indicators=order)
     judge = judge_mod.Judge.__new__(judge_mod.Judge)
     judge.mode, judge.monitor, judge.baseline = 'monitoring', monitor, object()
+    judge.model = None
     judge._change, judge.probe_map, judge._last_judged_t = Change(), ProbeMap(), None
     judge._resumed = False   # not restored from a state file (Judge.restore)
     window = dataclasses.make_dataclass('Window', ['t_end_s', 'speed_rad_s'])

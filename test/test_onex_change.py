@@ -37,7 +37,6 @@ from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import learn
 from rotor_crack_monitor.core.monitor import offline as offline_mod
 from rotor_crack_monitor.core.monitor.indicators import harmonic_fit
-from rotor_crack_monitor.core.monitor.observer import known_input_phasors
 from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import nuisances
 from rotor_crack_monitor.core.rig import simulator
@@ -114,7 +113,7 @@ def test_the_probes_own_1x_is_the_bank_1x_less_the_known_inputs_image(paper_moni
     for w in windows:
         pmap = maps.at(w.speed_rad_s)
         bank_1x = pmap.probe_coefficients(w)[0]
-        own_1x = bank_1x - pmap.known_1x(known_input_phasors(model, w.speed_rad_s))
+        own_1x = bank_1x - maps.known_1x(model, w.speed_rad_s)
         fitted = _fitted_1x(rec, w.t_start_s, w.t_end_s)
         scale = np.abs(fitted).max()
         assert np.abs(own_1x - fitted).max() < 1e-3 * scale

@@ -123,13 +123,21 @@ def test_judge_against_a_baseline_resumes_its_evidence(setup, tmp_path):
     assert all(v.detected for v in before) and before[-1].level == 'ERROR'
     state = _through_file(tmp_path, setup, original, base)
     assert len(state['evidence']) == k
+    assert state['gain_tracker']['w'] > 1.0   # the tracked gains too
     resumed = _judge(setup, base)
     resumed.restore(state)
     after = _judged(original, crack[k:])
-    assert _rows(_judged(resumed, crack[k:])) == _rows(after)
+    again = _judged(resumed, crack[k:])
+    assert _rows(again) == _rows(after)
+
+    def tracked(verdicts):
+        return [v.statistics['probe_gain_tracked'].tolist() for v in verdicts]
+
+    assert tracked(again) == tracked(after)
     forgetful = _judge(setup, base)   # the streak without the evidence: other scores
-    forgetful.restore(dict(state, evidence=[]))
-    assert _rows(_judged(forgetful, crack[k:])) != _rows(after)
+    forgetful.restore(dict(state, evidence=[], gain_tracker=None))
+    lost = _judged(forgetful, crack[k:])
+    assert _rows(lost) != _rows(after) and tracked(lost) != tracked(after)
 
 
 def test_learning_progress_survives(setup, tmp_path):

@@ -713,7 +713,8 @@ def fingerprint(rig, monitor) -> tuple:
 
     Everything except ``detector.probe_noise_m`` (the baseline replaces the configured noise
     with the measured one, so restating the noise must not invalidate it),
-    ``change.evidence_windows`` (how many windows the location averages), ``stream`` (gap and
+    ``change.evidence_windows`` (how many windows the location averages),
+    ``change.gain_tracking_s`` (how long the reported gains average), ``stream`` (gap and
     speed-step handling), ``judge`` (how judged windows become the verdict) and ``health``
     (the channel checks: a window with a NOT OK channel is never learned from): nothing
     learned depends on those.
@@ -727,7 +728,7 @@ def fingerprint(rig, monitor) -> tuple:
     mon.pop('health', None)
     mon['detector'] = {k: v for k, v in mon['detector'].items() if k != 'probe_noise_m'}
     mon['change'] = {k: v for k, v in mon.get('change', {}).items()
-                     if k != 'evidence_windows'}
+                     if k not in ('evidence_windows', 'gain_tracking_s')}
     return rig_fp, json.loads(jsonsafe.dumps(mon))
 
 

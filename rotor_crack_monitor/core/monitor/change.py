@@ -136,10 +136,21 @@ is what they are compared with:
    Re y_own,1; diag Im y_own,1]): g comes from 2X..4X, whose noise is independent of the
    1X's, so the statistic stays chi-square(4P) when only the gains moved, and a gain drift
    is not called a 1X change. Without it ``onex_wald`` is ``t1x``. Decision: the size takes
-   out only the gains that are named (beyond `GAIN_CHANGE_SE` standard errors): per 1 s
-   window the gains' errors are 2-4 % on the paper rig, and taking every estimated gain out
-   reported a 1 % bow as "7 %" (measured); a drift below the naming limit then stays in
-   the size, at most its own few %.
+   out only the gains that are named (beyond `GAIN_CHANGE_SE` standard errors, the tracked
+   gains', item 9): per 1 s window the gains' errors are 2-4 % on the paper rig, and taking
+   every estimated gain out reported a 1 % bow as "7 %" (measured); a drift below the
+   naming limit then stays in the size, at most its own few %.
+9. **Tracked gains** (``change.gain_tracking_s``, default 600 s; `GainTracker`). One
+   window's gains are uncertain by a few % (2X..4X are small), so "probe y3 gain +3.1 %"
+   could only be named beyond 4 of those standard errors. A probe system's gain drifts
+   with its temperature over hours: the gains named and the 1X change's size come from an
+   exponentially weighted mean of the windows' gains, whose standard error falls with
+   sqrt((1 - lambda) / (1 + lambda) x window / hop) (lambda = exp(-hop / tau)): 0.04 of a
+   window's at 1 s hops, 2 s windows and tau = 600 s. Decision: the statistics do not use
+   it. They stay invariant to the gains of each window (item 6): a tracked gain lags a
+   drift (a +-3 % drift over an hour is 0.5 % behind at tau = 600 s, several of the
+   tracked standard errors) and would make that lag a change, and a crack's 2X/3X that
+   looks partly like a gain would be absorbed into it as the crack grows.
 
 A record too short for its covariance is refused (`BaselineError`, saying how much more is
 needed): at least ``min_windows_per_dimension`` x 4P independent windows (the dimension of one
@@ -174,6 +185,7 @@ from rotor_crack_monitor.core.monitor.localise_matched import MatchedLocaliserSe
 from rotor_crack_monitor.core.monitor.localise_matched import observer_probe_transfer
 from rotor_crack_monitor.core.monitor.localise_matched import observer_transfer
 from rotor_crack_monitor.core.monitor.location import Location
+from rotor_crack_monitor.core.monitor.observer import known_input_phasors
 from rotor_crack_monitor.core.monitor.settings import ChangeSettings
 from rotor_crack_monitor.core.monitor.settings import NUISANCES
 from rotor_crack_monitor.core.monitor.settings import PROBE_MAP_SPEEDS
@@ -333,6 +345,15 @@ class SpeedProbeMaps:
     def probe_coefficients(self, ind: Indicators) -> np.ndarray:
         """Return y (H, 2P) complex [m] of one window, mapped at its mean speed."""
         return self.at(ind.speed_rad_s).probe_coefficients(ind)
+
+    def known_1x(self, model, speed_rad_s: float) -> np.ndarray:
+        """
+        Return the known inputs' image (2P,) complex [m] in a window's 1X at its speed.
+
+        `BankProbeMap.known_1x` of the map at `speed_rad_s` [rad/s], with the 1X phasors of
+        `model`'s (RotorModel) known inputs at that speed (`observer.known_input_phasors`).
+        """
+        return self.at(speed_rad_s).known_1x(known_input_phasors(model, speed_rad_s))
 
 
 def runout_from_slow_roll(record, n_harmonics: int = 4, min_revolutions: float = 20.0):
@@ -565,6 +586,74 @@ class ChangeEstimate:
                 'coupling_wald': float(force @ np.linalg.solve(cov_f, force))}
 
 
+class GainTracker:
+    """
+    The probe gains tracked over a monitored stream's windows (module docstring, item 9).
+
+    An exponentially weighted mean of each window's least-squares gains (`ChangeEstimate`),
+    weight exp(-age / tau) by the windows' end times; its standard errors are the window's
+    times sqrt(sum w^2 / (sum w)^2 x window_s / hop_s), at most the window's own: the
+    gains' least-squares covariance is the same in every window (it depends on the baseline
+    only), and overlapping windows are correlated over window_s / hop_s of them (the factor
+    `effective_windows` gives for many windows at hop = window / 2). Times that go back (a
+    replay, a new run) start it afresh; a gap only ages the windows before it (a probe's gain
+    does not change because the monitor did not look).
+
+    :param time_constant_s: tau [s] (> 0).
+    :param window_s, hop_s: the indicator windows' length and hop [s].
+    """
+
+    def __init__(self, time_constant_s: float, window_s: float, hop_s: float):
+        """Start with no window."""
+        if not time_constant_s > 0.0 or not window_s > 0.0 or not hop_s > 0.0:
+            raise ValueError(f'need tau, window_s, hop_s > 0; got {time_constant_s}, '
+                             f'{window_s}, {hop_s}')
+        self.time_constant_s = float(time_constant_s)
+        self.correlated = max(1.0, float(window_s) / float(hop_s))
+        self.reset()
+
+    def reset(self):
+        """Forget every window."""
+        self._t = None                  # end time of the last window [s]
+        self._w = self._w2 = 0.0        # sum of weights and of their squares [-]
+        self._wg = None                 # weighted sum of the gains (2P,) [-]
+
+    def update(self, gain: np.ndarray, se: np.ndarray, t_s: float) -> tuple:
+        """Take a window's gains (2P,) [-] with their standard errors at its end t_s [s]."""
+        gain = np.asarray(gain, float)
+        if not np.isfinite(gain).all():          # not estimable: nothing to track
+            return gain, np.asarray(se, float)
+        if self._t is not None and not t_s > self._t:
+            self.reset()
+        decay = 1.0 if self._t is None else math.exp(-(t_s - self._t) / self.time_constant_s)
+        self._w = self._w * decay + 1.0
+        self._w2 = self._w2 * decay * decay + 1.0
+        self._wg = gain.copy() if self._wg is None else self._wg * decay + gain
+        self._t = float(t_s)
+        factor = min(1.0, self._w2 / self._w ** 2 * self.correlated)
+        return self._wg / self._w, np.asarray(se, float) * math.sqrt(factor)
+
+    def state(self) -> dict:
+        """Return the tracker as plain JSON (a localiser's restart)."""
+        return {'t_s': self._t, 'w': self._w, 'w2': self._w2,
+                'wg': None if self._wg is None else self._wg.tolist()}
+
+    def restore(self, state: dict, n_probes: int) -> None:
+        """Take a `state` back; ValueError when it is not one of `n_probes` gains."""
+        wg = state['wg']
+        t, w, w2 = state['t_s'], float(state['w']), float(state['w2'])
+        if wg is None:
+            if t is not None or w or w2:
+                raise ValueError('gain tracker: weights without gains')
+            self.reset()
+            return
+        wg = np.asarray(wg, float)
+        if wg.shape != (n_probes,) or not np.isfinite(wg).all() or not w >= 1.0 \
+                or not 0.0 < w2 <= w * w or not math.isfinite(float(t)):
+            raise ValueError(f'gain tracker: malformed state {state!r}')
+        self._t, self._w, self._w2, self._wg = float(t), w, w2, wg
+
+
 class ChangeMonitor:
     """
     Change statistics, thresholds and location against a `LearnedBaseline`.
@@ -618,6 +707,8 @@ class ChangeMonitor:
         self._window_s = float(windows.get('window_s', 1.0))
         self._hop_s = float(windows.get('hop_s', self._window_s))
         self._history = []
+        tau = float(self.settings.gain_tracking_s)
+        self.gains = GainTracker(tau, self._window_s, self._hop_s) if tau > 0 else None
 
     def change(self, y: np.ndarray, speed_rad_s: float = None) -> np.ndarray:
         """
@@ -629,9 +720,9 @@ class ChangeMonitor:
         return np.asarray(y) - self.baseline.reference_at(speed_rad_s)
 
     def statistics(self, y: np.ndarray, speed_rad_s: float = None,
-                   known_1x: np.ndarray = None) -> dict:
+                   known_1x: np.ndarray = None, t_end_s: float = None) -> dict:
         """
-        Return the statistics of one window at its speed [rad/s] (module docstring, 3, 6-8).
+        Return the statistics of one window at its speed [rad/s] (module docstring, 3, 6-9).
 
         {'glr', 'hotelling', 't1x'} [-], 'glr_elements' (n_el,) [-], the least-squares
         probe gains 'probe_gain' (2P,) [-] (g of y_k = diag(1 + g) y_ref,k over the
@@ -642,7 +733,10 @@ class ChangeMonitor:
         when it has not changed), likewise whether or not it is a nuisance. With `known_1x`
         (2P,) complex [m], the known inputs' image in y's 1X (`BankProbeMap.known_1x`), also
         the 1X change 'onex_change' [-] (|d_1| / |probes' own 1X|) and its Wald statistic
-        'onex_wald' [-] (item 8).
+        'onex_wald' [-] (item 8). With `t_end_s` [s] the window is the next one monitored:
+        the `GainTracker` (``change.gain_tracking_s`` > 0) takes its gains, and
+        'probe_gain_tracked' (2P,) [-] with 'probe_gain_tracked_se' (2P,) [-] are the
+        tracked ones (item 9), which name the gains and size the 1X change.
         """
         d = real_form(self.change(y, speed_rad_s))                              # (H, 4P)
         det = [k - 1 for k in self.detector_orders]
@@ -653,30 +747,34 @@ class ChangeMonitor:
         out = {'glr': float(glr.max()), 'glr_elements': glr,
                'hotelling': float(hotelling), 't1x': float(d[0] @ self._cov_inv[0] @ d[0]),
                **explained}
+        named_gain = explained['probe_gain'], explained['probe_gain_se']
+        if t_end_s is not None and self.gains is not None:
+            named_gain = self.gains.update(*named_gain, t_end_s)
+            out['probe_gain_tracked'], out['probe_gain_tracked_se'] = named_gain
         if known_1x is not None:
             own_1x = self.baseline.reference_at(speed_rad_s)[0] - np.asarray(known_1x)
-            out.update(self._one_x(d[0], own_1x, explained['probe_gain'],
-                                   explained['probe_gain_se']))
+            out.update(self._one_x(d[0], own_1x, explained['probe_gain'], *named_gain))
         return out
 
     def _one_x(self, d1: np.ndarray, own_1x: np.ndarray, gain: np.ndarray,
-               gain_se: np.ndarray) -> dict:
+               named_gain: np.ndarray, named_se: np.ndarray) -> dict:
         """
         Return 'onex_change' [-] and 'onex_wald' [-] of a 1X change d1 (4P,) real form [m].
 
         `own_1x` (2P,) complex [m]: the probes' own healthy 1X (the reference less the known
         inputs' image), which a probe gain scales; the change is relative to it less the
         slow-roll runout when the baseline has one. Module docstring, item 8: with the
-        ``probe_gain`` nuisance the gains' part (`gain` (2P,) [-], standard errors `gain_se`)
-        taken out of the Wald statistic, their estimation error added to its covariance; the
-        size takes out the gains named (`GAIN_CHANGE_SE`) only, the others are noise there.
+        ``probe_gain`` nuisance the window's gains' part (`gain` (2P,) [-]) taken out of the
+        Wald statistic, their estimation error added to its covariance; the size takes out
+        the gains named (`named_gain` (2P,) [-] beyond `GAIN_CHANGE_SE` x `named_se`: the
+        tracked ones when tracking) only, the others are noise there.
         """
         rotor_1x = own_1x - (0.0 if self.baseline.runout is None else self.baseline.runout[0])
         size = d1
         if 'probe_gain' in self.nuisances and self._explained.gains_estimable:
             jac = np.concatenate([np.diag(own_1x.real), np.diag(own_1x.imag)])  # (4P, 2P)
-            named = np.abs(gain) > GAIN_CHANGE_SE * np.asarray(gain_se)
-            size = d1 - jac @ np.where(named, gain, 0.0)
+            named = np.abs(named_gain) > GAIN_CHANGE_SE * np.asarray(named_se)
+            size = d1 - jac @ np.where(named, named_gain, 0.0)
             d1 = d1 - jac @ gain
             wald = d1 @ np.linalg.solve(self.baseline.covariance[0] + jac
                                         @ self._explained.gain_covariance @ jac.T, d1)
@@ -685,9 +783,10 @@ class ChangeMonitor:
         return {'onex_change': float(np.linalg.norm(size) / np.linalg.norm(rotor_1x)),
                 'onex_wald': float(wald)}
 
-    def detect(self, y: np.ndarray, speed_rad_s: float = None, known_1x: np.ndarray = None):
-        """Return (detected, statistics dict) of one window at its speed [rad/s]."""
-        stats = self.statistics(y, speed_rad_s, known_1x)
+    def detect(self, y: np.ndarray, speed_rad_s: float = None, known_1x: np.ndarray = None,
+               t_end_s: float = None):
+        """Return (detected, statistics dict) of one window at its speed [rad/s] (`statistics`)."""
+        stats = self.statistics(y, speed_rad_s, known_1x, t_end_s)
         return bool(stats[self.settings.alarm_statistic] > self.threshold), stats
 
     def locate(self, y: np.ndarray, detected: bool, speed_rad_s: float = None) -> Location:
@@ -762,7 +861,9 @@ def coupling_changes(force_n, wald: float) -> list:
 def nuisance_changes(stats: dict) -> list:
     """Return what the nuisances explain in a window's `statistics`, as text (gains first)."""
     out = []
-    if stats.get('probe_gain') is not None:
+    if stats.get('probe_gain_tracked') is not None:
+        out += gain_changes(stats['probe_gain_tracked'], stats['probe_gain_tracked_se'])
+    elif stats.get('probe_gain') is not None:
         out += gain_changes(stats['probe_gain'], stats['probe_gain_se'])
     if stats.get('coupling_force_n') is not None:
         out += coupling_changes(stats['coupling_force_n'], stats['coupling_wald'])

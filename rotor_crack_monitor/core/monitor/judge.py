@@ -61,7 +61,6 @@ from rotor_crack_monitor.core.monitor.health import faults_text
 from rotor_crack_monitor.core.monitor.indicators import HarmonicDetector
 from rotor_crack_monitor.core.monitor.localise import build_localiser
 from rotor_crack_monitor.core.monitor.location import Location
-from rotor_crack_monitor.core.monitor.observer import known_input_phasors
 from rotor_crack_monitor.core.monitor.speed_grid import in_speed_range
 
 MODES = ('absolute', 'learning', 'monitoring')
@@ -373,13 +372,13 @@ class Judge:
             if last is not None and not resumed and not (0.0 < ind.t_end_s - last < 1.5 * hop):
                 self._change.reset_evidence()
             y = self.probe_map.probe_coefficients(ind)
-            known_1x = self.probe_map.at(ind.speed_rad_s).known_1x(
-                known_input_phasors(self.model, ind.speed_rad_s))
-            detected, stats = self._change.detect(y, ind.speed_rad_s, known_1x)
+            known_1x = self.probe_map.known_1x(self.model, ind.speed_rad_s)
+            detected, stats = self._change.detect(y, ind.speed_rad_s, known_1x, ind.t_end_s)
             loc = self._change.locate(y, detected, ind.speed_rad_s)
             keys = baselines.STATISTICS
         return (detected, float(stats[name]), float(self._change.threshold), loc,
                 {k: stats[k] for k in keys + ('glr_elements', 'probe_gain', 'probe_gain_se',
+                                              'probe_gain_tracked', 'probe_gain_tracked_se',
                                               'coupling_force_n', 'coupling_wald',
                                               'onex_change', 'onex_wald')
                  if k in stats})
@@ -395,10 +394,12 @@ class Judge:
         ``speeds_rad_s``: their mean speeds [rad/s]),
         ``backlog`` (windows waiting for `learn()`), ``evidence`` (the location's windows:
         changes (H, 2P) complex [m], or chi-squares (n_el,) [-] against a transient
-        baseline) and ``learned_baseline`` (the baseline learned online, its file's dict).
+        baseline), ``gain_tracker`` (`change.GainTracker.state`, None without one) and
+        ``learned_baseline`` (the baseline learned online, its file's dict).
         """
         with self._lock:
             evidence = [] if self._change is None else self._change.evidence
+            tracker = getattr(self._change, 'gains', None)
             transient_kind = isinstance(self.baseline, baselines.TransientBaseline)
             return {
                 'mode': self.mode, 'streak': int(self.streak),
@@ -411,6 +412,7 @@ class Judge:
                 'backlog': [persist.indicators_to_json(i) for i in self._backlog],
                 'evidence': [np.asarray(e, float).tolist() if transient_kind
                              else persist.complex_to_json(e) for e in evidence],
+                'gain_tracker': None if tracker is None else tracker.state(),
                 'learned_baseline': (self.baseline.to_dict() if self.learns_online
                                      and self.mode == 'monitoring' else None)}
 
@@ -430,14 +432,16 @@ class Judge:
                 raise
             raise persist.StateError(f'state: malformed judge state ({exc!r} missing or '
                                      'wrong)') from None
-        evidence = new.pop('evidence')
+        evidence, tracker = new.pop('evidence'), new.pop('gain_tracker')
         with self._lock:
             for key, value in new.items():
                 setattr(self, key, value)
             self._resumed = True
-        if evidence:   # the change monitor now, so that it holds the windows
+        if evidence or tracker:   # the change monitor now, so that it holds them
             self._change = self._change_monitor()
             self._change.restore_evidence(evidence)
+            if tracker and self._change.gains is not None:
+                self._change.gains.restore(tracker, self._change.n_probes)
 
     def _restored(self, state: dict) -> dict:
         """Check a `state` dict; return {attribute: value} to set and 'evidence'."""
@@ -499,6 +503,17 @@ class Judge:
                 evidence = [persist.complex_from_json(e, shape, 'evidence window')
                             for e in state['evidence']]
         new['evidence'] = evidence
+        # a state written before the tracker existed has none; checked here, taken in restore
+        tracker = state.get('gain_tracker')
+        if tracker is not None:
+            if mode != 'monitoring' or isinstance(baseline, baselines.TransientBaseline):
+                raise persist.StateError(f'state: a gain tracker in mode {mode!r} or against '
+                                         'a transient baseline')
+            try:
+                change.GainTracker(1.0, 1.0, 1.0).restore(tracker, baseline.n_probes)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise persist.StateError(f'state: {exc}') from None
+        new['gain_tracker'] = tracker
         return new
 
     def _change_monitor(self):

@@ -363,7 +363,8 @@ def baseline_summary(baseline, reported, monitor) -> dict:
     A constant-speed baseline's also carries its envelope ``speed_range_hz`` (None for a
     file without it), the reported window's estimated probe gains ``probe_gain`` (2P,) [-]
     and ``probe_gain_se`` (2P,) [-], the coupling's 2X force ``coupling_force_n`` (|Fx|,
-    |Fy|) [N] with ``coupling_wald`` [-], the 1X change ``onex_change`` [-] with
+    |Fy|) [N] with ``coupling_wald`` [-], the tracked gains ``probe_gain_tracked`` (2P,) [-]
+    and ``probe_gain_tracked_se`` (None without tracking), the 1X change ``onex_change`` [-] with
     ``onex_wald`` [-], and ``changes``: what of them is named, as text ('probe y3 gain +3.1
     %', '1X change 18 % (unbalance or bow)', `judge.WindowVerdict.changes`).
     """
@@ -380,9 +381,10 @@ def baseline_summary(baseline, reported, monitor) -> dict:
         out['speed_range_hz'] = list(baseline.speed_range_hz)
     else:
         out['learned_from_s'] = baseline.record_s
-        gain, se = stats.get('probe_gain'), stats.get('probe_gain_se')
-        out['probe_gain'] = None if gain is None else np.asarray(gain, float).tolist()
-        out['probe_gain_se'] = None if se is None else np.asarray(se, float).tolist()
+        for key in ('probe_gain', 'probe_gain_se', 'probe_gain_tracked',
+                    'probe_gain_tracked_se'):
+            value = stats.get(key)
+            out[key] = None if value is None else np.asarray(value, float).tolist()
         force = stats.get('coupling_force_n')
         out['coupling_force_n'] = None if force is None else np.abs(force).tolist()
         out['coupling_wald'] = stats.get('coupling_wald')

@@ -43,6 +43,10 @@ class ChangeSettings:
     evidence_windows: int = field(default=10, metadata=config_mod._spec(
         1, 10000, doc='windows whose changes are averaged for the location [-] (1: each '
                       'window alone; 10 = 10 s at the default 1 s hop)'))
+    gain_tracking_s: float = field(default=600.0, metadata=config_mod._spec(
+        0.0, 1e7, doc='time constant of the probe gains tracked over the monitored windows, '
+                      "whose named ones are said ('probe y3 gain +3.1 %') [s] (0: each "
+                      "window's own estimate; a probe system's gain drifts over hours)"))
     nuisances: tuple[str, ...] = field(default=(), metadata={
         'doc': 'nuisance parameters the change statistics are made invariant to: '
                "'probe_gain' (one unknown gain per probe, the same at every harmonic: "
