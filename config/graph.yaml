@@ -10,10 +10,10 @@
     simulation_config: ''           # '' = packaged config/simulation.yaml
     crack_element: 16               # paper: element 16; -1: the simulation config's
     crack_depth: 0.4                # mu = a/(2R) [-]; 0 = healthy; -1: the simulation config's
-    crack_phase_rad: 0.0
-    speed_hz: 27.0                  # paper: 1620 rpm
-    noise_std_m: 0.0
-    seed: 0
+    crack_phase_rad: -99.0          # -99: the simulation config's (0.0)
+    speed_hz: 0.0                   # 0: the rig config's (27 Hz, the paper's 1620 rpm)
+    noise_std_m: -1.0               # white probe noise [m]; -1: the simulation config's (0)
+    seed: -1                        # -1: the simulation config's (0)
     block_size: 50                  # samples per message: 20 messages/s per topic at 1 kHz
     rate: 1.0                       # 1 = real time
     duration_s: 0.0                 # 0 = until stopped

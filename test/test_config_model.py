@@ -187,6 +187,21 @@ def test_the_rig_node_parameters_come_from_the_config_fields_and_go_through_over
     _rig, sim_cfg = rig_node.configs_from_parameters(
         {**p, 'simulation_config': str(healthy), 'crack_depth': 0.3})
     assert (sim_cfg.crack.element, sim_cfg.crack.depth) == (9, 0.3)
+    # so are its speed, noise, seed and crack phase (were: the field defaults, always)
+    quiet = tmp_path / 'quiet.yaml'
+    quiet.write_text('extends: simulation.yaml\nsimulation:\n  crack: {phase_rad: 1.5}\n'
+                     '  settings: {noise_std_m: 2.0e-8, seed: 77}\n')
+    fast = tmp_path / 'fast_rig.yaml'
+    fast.write_text('extends: rig.yaml\nrig:\n  speed_hz: 31.0\n')
+    rig_cfg, sim_cfg = rig_node.configs_from_parameters(
+        {**p, 'simulation_config': str(quiet), 'rig_config': str(fast)})
+    assert (rig_cfg.speed_hz, sim_cfg.settings.noise_std_m, sim_cfg.settings.seed,
+            sim_cfg.crack.phase_rad) == (31.0, 2e-8, 77, 1.5)
+    rig_cfg, sim_cfg = rig_node.configs_from_parameters(
+        {**p, 'simulation_config': str(quiet), 'rig_config': str(fast), 'speed_hz': 25.0,
+         'noise_std_m': 0.0, 'seed': 3, 'crack_phase_rad': 0.0})
+    assert (rig_cfg.speed_hz, sim_cfg.settings.noise_std_m, sim_cfg.settings.seed,
+            sim_cfg.crack.phase_rad) == (25.0, 0.0, 3, 0.0)
     with pytest.raises(ConfigError, match=r'parameter crack_depth: crack\.depth: 0\.7'):
         rig_node.simulator_from_parameters({**p, 'crack_depth': 0.7})
     with pytest.raises(ConfigError, match=r'^--crack-depth: crack\.depth: 0\.7'):

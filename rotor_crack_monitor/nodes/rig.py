@@ -42,8 +42,9 @@ PARAMS = (
                  'simulation YAML (section simulation:); empty: the packaged simulation.yaml',
                  read_only=True),
     # the parameters from_field set a key of the simulation or rig config (apply_parameters)
-    # the crack's element and depth default to the simulation config's (-1): a file with a
-    # healthy rotor (depth 0) must not run the field default's 0.4 crack
+    # those of a key a config file sets default to the file's (a sentinel, `unset`): a file
+    # with a healthy rotor (depth 0) must not run the field default's 0.4 crack, nor a rig
+    # file at 50 Hz the field default's 27 Hz
     common.Param.from_field(SimulationConfig, 'crack.element', name='crack_element',
                             note="-1: the simulation config's", default=-1, unset=(-1,),
                             minimum=-1, maximum=10000, read_only=True),
@@ -54,15 +55,21 @@ PARAMS = (
                  'grow the depth linearly from crack_depth at t = 0 to this at duration_s '
                  '(which must be > 0) [-]; -1: constant depth', -1.0, 0.5, read_only=True),
     common.Param.from_field(SimulationConfig, 'crack.phase_rad', name='crack_phase_rad',
-                            minimum=-10.0, maximum=10.0, read_only=True),
-    common.Param.from_field(RigConfig, 'speed_hz', maximum=MAX_SPEED_HZ, read_only=True),
+                            note="-99: the simulation config's", default=-99.0,
+                            unset=(-99.0,), minimum=-99.0, maximum=10.0, read_only=True),
+    common.Param.from_field(RigConfig, 'speed_hz', note="0: the rig config's", default=0.0,
+                            unset=(0.0,), minimum=0.0, maximum=MAX_SPEED_HZ, read_only=True),
     common.Param('speed_profile', '',
                  "speed over time, replacing speed_hz: a constant in Hz ('27'), a linear ramp "
                  "'ramp:F0_HZ:F1_HZ:SECONDS' (then F1) or a CSV file of rows t_s,speed_hz "
                  '(docs/speed_profile.md); empty: constant speed_hz; a bad spec is refused '
                  'with the reason', read_only=True),
-    common.Param.from_field(SimulationConfig, 'settings.noise_std_m', read_only=True),
-    common.Param.from_field(SimulationConfig, 'settings.seed', read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.noise_std_m',
+                            note="-1: the simulation config's", default=-1.0, unset=(-1.0,),
+                            minimum=-1.0, read_only=True),
+    common.Param.from_field(SimulationConfig, 'settings.seed',
+                            note="-1: the simulation config's", default=-1, unset=(-1,),
+                            minimum=-1, read_only=True),
     common.Param('nuisances', '',
                  "real-machine nuisances preset: 'none', 'typical', 'severe' or 'plant' "
                  "(docs/nuisances.md); empty: the simulation config's nuisances section",
