@@ -32,6 +32,7 @@ import pytest
 from rotor_crack_monitor import api
 from rotor_crack_monitor.core.model.assembly import build_model
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.monitor import baseline as baselines
 from rotor_crack_monitor.core.monitor import change
 from rotor_crack_monitor.core.monitor import persist
 from rotor_crack_monitor.core.monitor.judge import Judge
@@ -216,8 +217,10 @@ def test_a_baseline_learned_online_is_resumed_with_its_verdicts(setup, tmp_path)
     resumed = _judge(setup, learn_s=learn_s)
     resumed.restore(state)
     assert resumed.mode == 'monitoring'
-    assert persist.baseline_digest(resumed.baseline) == persist.baseline_digest(
-        original.baseline)
+    # the learned baseline, without its calibration windows (the saved file keeps them)
+    assert original.baseline.records and not resumed.baseline.records
+    assert persist.baseline_digest(resumed.baseline) == baselines.content_digest(
+        {**original.baseline.to_dict(), 'records': []})
     assert _rows(_judged(resumed, later[6:])) == _rows(_judged(original, later[6:]))
 
 

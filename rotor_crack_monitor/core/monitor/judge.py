@@ -395,7 +395,9 @@ class Judge:
         ``backlog`` (windows waiting for `learn()`), ``evidence`` (the location's windows:
         changes (H, 2P) complex [m], or chi-squares (n_el,) [-] against a transient
         baseline), ``gain_tracker`` (`change.GainTracker.state`, None without one) and
-        ``learned_baseline`` (the baseline learned online, its file's dict).
+        ``learned_baseline`` (the baseline learned online, its file's dict without the
+        calibration windows, ``records``, which only ``calibrate --extend`` reads, from the
+        saved file).
         """
         with self._lock:
             evidence = [] if self._change is None else self._change.evidence
@@ -413,8 +415,11 @@ class Judge:
                 'evidence': [np.asarray(e, float).tolist() if transient_kind
                              else persist.complex_to_json(e) for e in evidence],
                 'gain_tracker': None if tracker is None else tracker.state(),
-                'learned_baseline': (self.baseline.to_dict() if self.learns_online
-                                     and self.mode == 'monitoring' else None)}
+                # without its calibration windows: they are 1.8 MB per hour of learning and
+                # the state is written with every window; the saved baseline keeps them
+                'learned_baseline': ({**self.baseline.to_dict(), 'records': []}
+                                     if self.learns_online and self.mode == 'monitoring'
+                                     else None)}
 
     def restore(self, state: dict) -> None:
         """
