@@ -169,6 +169,12 @@ def test_file_round_trip_and_refusals(setup, tmp_path):
                   runout=np.full((4, 6), 1e-7 + 2e-7j))
     path = base.save(tmp_path / 'b.json')
     rig, mon = setup[0], setup[1]
+    # a file no reader would take is not written (was: written, then refused on every read)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(baselines, 'MAX_BASELINE_BYTES', path.stat().st_size - 1)
+        with pytest.raises(baselines.BaselineError, match='not written: .* read up to'):
+            base.save(tmp_path / 'too_big.json')
+        assert not (tmp_path / 'too_big.json').exists()
     back = baselines.LearnedBaseline.load(path, *baselines.fingerprint(rig, mon))
     np.testing.assert_array_equal(back.reference, base.reference)
     np.testing.assert_array_equal(back.covariance, base.covariance)

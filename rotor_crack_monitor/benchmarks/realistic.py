@@ -27,18 +27,22 @@ null they exceed independently and P(ERROR) <= alpha^3 per window.
 
 Output (``--out``): ``baseline_<preset>.json`` (the learned baseline, as ``calibrate`` writes
 it), ``jobs.jsonl`` (each job's result as it finishes, kept if the run dies; ``--resume``
-reuses them), ``summary.json``, ``windows_<preset>.csv`` (every growth window),
+reuses them), ``summary.json`` (with, over the healthy windows, the kinds of change named
+and of reason for a window not judged, and in how many windows), ``windows_<preset>.csv``
+(every growth window),
 ``realistic_<preset>.png`` (statistic and location against time with the depth) and a markdown
 table (also printed). Ratios: the wall time of each job against the rig time it simulates (x
 real time), measured in the same run.
 """
 
+import collections
 import concurrent.futures
 import csv
 import dataclasses
 import json
 import multiprocessing
 from pathlib import Path
+import re
 import time
 
 import numpy as np
@@ -143,10 +147,13 @@ def run_job(job: Job, baseline_dict=None, config=None) -> dict:
                 'wall_s': time.perf_counter() - start}
     base = baselines.LearnedBaseline.from_dict(baseline_dict)
     judge = offline.judge(ctx['rig'], base, ctx['matched'])   # the live localiser's judge
-    rows, errors = [], 0
+    rows, errors, named, not_judged = [], 0, collections.Counter(), collections.Counter()
     for ind in _stream(job, sim):
         for v in judge.add(ind):
             errors += int(v.error and v.streak == judge.danger_windows)   # a new ERROR alarm
+            named.update(dict.fromkeys(_kind(c) for c in v.changes))    # once per window
+            if not v.judged:
+                not_judged[_kind(v.reason)] += 1
             t = v.t_end_s
             stats = v.statistics
             rows.append({'t_s': t, 'depth': float(sim.depth_at(t)), 'detected': int(v.detected),
@@ -160,7 +167,9 @@ def run_job(job: Job, baseline_dict=None, config=None) -> dict:
            'judged_windows': int(sum(r['judged'] for r in rows)),
            'raw_detections': int(sum(r['detected'] for r in rows)),
            'error_alarms': errors, 'wall_s': time.perf_counter() - start,
-           'thresholds': base.thresholds}
+           'thresholds': base.thresholds,
+           'changes_named': dict(named.most_common()),        # windows naming each kind
+           'not_judged_reasons': dict(not_judged.most_common())}
     if job.kind == 'healthy':
         out['locations_published'] = int(sum(r['error'] for r in rows))
         out['max_glr'] = max((float(r['glr']) for r in rows if r['judged']), default=None)
@@ -171,6 +180,11 @@ def run_job(job: Job, baseline_dict=None, config=None) -> dict:
                                   ctx['model'].element_midpoint_m(job.element)))
         out['rows'] = rows
     return out
+
+
+def _kind(text: str) -> str:
+    """Return a change's or reason's kind: its words before the first number."""
+    return re.split(r'\s[-+(]?\d', text, maxsplit=1)[0]
 
 
 def growth_metrics(rows, element: int, position_m: float) -> dict:
@@ -268,6 +282,8 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
             sum(h['hotelling_detections'] for h in healthy) / n if n else None,
         'error_alarms_healthy': sum(h['error_alarms'] for h in healthy),
         'locations_published_healthy': sum(h['locations_published'] for h in healthy),
+        'healthy_changes_named': _tally(h.get('changes_named', {}) for h in healthy),
+        'healthy_not_judged_reasons': _tally(h.get('not_judged_reasons', {}) for h in healthy),
         'growth': [{k: g[k] for k in ('depth_first_detection', 'depth_first_error',
                                       'depth_located_from', 'confident_wrong_windows',
                                       'error_m_from_0.35')}
@@ -275,6 +291,14 @@ def summarise(preset, healthy, growth, alpha, hours) -> dict:
         'detected_by_0.25': f'{len(det_ok)}/{len(between)}',
         'located_from_0.35': f'{len(loc_ok)}/{len(between)}',
     }
+
+
+def _tally(counts) -> dict:
+    """Return the sum of {kind: windows} dicts, most frequent first."""
+    total = collections.Counter()
+    for c in counts:
+        total.update(c)
+    return dict(total.most_common())
 
 
 def markdown(summaries) -> str:
@@ -302,6 +326,13 @@ def markdown(summaries) -> str:
                          f'{_fmt(g["depth_first_detection"])} | {_fmt(g["depth_first_error"])}'
                          f' | {_fmt(g["depth_located_from"])} | '
                          f'{"-" if err is None else f"{1e3 * err:.0f}"} |')
+    for s in summaries:   # what the nuisances explained, and why windows were not judged
+        for key, title in (('healthy_changes_named', 'changes named'),
+                           ('healthy_not_judged_reasons', 'not judged')):
+            counts = s.get(key) or {}
+            if counts:
+                lines += ['', f'{s["preset"]}, healthy windows, {title}: ' + '; '.join(
+                    f'{kind} ({n})' for kind, n in counts.items())]
     return '\n'.join(lines)
 
 

@@ -29,7 +29,8 @@ sample digest, window speeds and probe coefficients, `CalibrationRecord`), so th
 all the records (docs/baseline.md, "Extending a baseline"), without the old bags. At the
 default 2 s windows every 1 s that is 24 complex numbers per second of record; stored as
 base64 of their float64 bytes (exact), 1.8 MB per hour of record (JSON numbers with the
-file's indentation: 7 MB per hour); `MAX_BASELINE_BYTES` then allows 35 hours of records.
+file's indentation: 7 MB per hour); `MAX_BASELINE_BYTES` then allows 35 hours of records,
+and a larger file is refused when written (`write_file`), not first when read.
 """
 
 import base64
@@ -587,10 +588,24 @@ def content_digest(data: dict) -> str:
 
 
 def write_file(path, data: dict) -> Path:
-    """Write a baseline's `to_dict` output atomically (strict JSON) with its content digest."""
+    """
+    Write a baseline's `to_dict` output atomically (strict JSON) with its content digest.
+
+    :raises BaselineError: the file would be larger than `MAX_BASELINE_BYTES`, which no
+        reader takes (calibration records of more than about 35 hours): nothing is written.
+    """
     data = jsonsafe.plain(data)
     data[DIGEST_KEY] = content_digest(data)
-    return jsonsafe.write(path, data, indent=1)
+    text = jsonsafe.dumps(data, indent=1) + '\n'
+    size = len(text.encode('utf-8'))
+    if size > MAX_BASELINE_BYTES:
+        windows = sum(len(r.get('speeds_rad_s', ())) for r in data.get('records', ()))
+        raise BaselineError(
+            f'{path}: not written: it would be {size / 2**20:.0f} MiB, more than the '
+            f'{MAX_BASELINE_BYTES >> 20} MiB a baseline file is read up to (its calibration '
+            f'records hold {windows} windows); calibrate the recent healthy records into a '
+            'new baseline instead of extending this one')
+    return jsonsafe.write_text(path, text)
 
 
 def check_digest(data: dict, source, accept_modified: bool = False) -> None:
