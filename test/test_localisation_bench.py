@@ -142,3 +142,32 @@ def test_growth_and_coastdown_errors_in_metres_on_synthetic_rows():
            'position_m': model.element_midpoint_m(el)} for el in (16, 18, 19)]
     summary = coastdown.summarise(cd, [16], 0.2, model)
     assert summary['runs'][0]['error_m_median'] == pytest.approx(2 * 0.6914 / 31)
+
+
+def test_realistic_healthy_job_tallies_the_changes_named(tmp_path):
+    """A short calibration, then a healthy run: its windows' named changes counted by kind."""
+    import yaml
+
+    from rotor_crack_monitor.benchmarks import realistic
+    from rotor_crack_monitor.core.model.config import packaged_config_path
+    config = yaml.safe_load(packaged_config_path('monitor.yaml').read_text())
+    config['monitor']['indicators'].update(window_s=1.0, hop_s=1.0)
+    config['monitor']['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=2000)
+    path = tmp_path / 'monitor.yaml'
+    path.write_text(yaml.safe_dump(config))
+    cal = realistic.run_job(realistic.Job('calibrate', 'typical', 5, 1, 40.0), config=str(path))
+    healthy = realistic.run_job(realistic.Job('healthy', 'typical', 5, 2, 20.0),
+                                cal['baseline'], config=str(path))
+    judged = healthy['judged_windows']
+    assert judged >= 15 and sum(healthy['not_judged_reasons'].values()) == \
+        healthy['n_windows'] - judged
+    # each kind counted once per window; the preset's unbalance drift moved the 1X between
+    # the two runs (10 % std), the same in every window
+    assert all(0 < n <= judged for n in healthy['changes_named'].values())
+    assert healthy['changes_named'].get('1X change') == judged, healthy['changes_named']
+    assert realistic._kind('probe y3 gain +3.1 %') == 'probe y3 gain'
+    assert realistic._kind('1X change 18 % (unbalance or bow)') == '1X change'
+    assert realistic._kind('2X at the coupling 1.2 N (misalignment?)') == '2X at the coupling'
+    total = realistic.summarise('typical', [healthy, healthy], [], 1e-3, 1.0)
+    assert total['healthy_changes_named'] == {k: 2 * n
+                                              for k, n in healthy['changes_named'].items()}

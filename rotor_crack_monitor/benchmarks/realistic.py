@@ -151,7 +151,7 @@ def run_job(job: Job, baseline_dict=None, config=None) -> dict:
     for ind in _stream(job, sim):
         for v in judge.add(ind):
             errors += int(v.error and v.streak == judge.danger_windows)   # a new ERROR alarm
-            named.update(dict.fromkeys(_kind(c) for c in v.changes))    # once per window
+            named.update({_kind(c) for c in v.changes})    # once per window
             if not v.judged:
                 not_judged[_kind(v.reason)] += 1
             t = v.t_end_s
