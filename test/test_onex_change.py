@@ -14,7 +14,9 @@ The 1X change named on the simulated rig (issue 22 item 4; `change` module docst
 - **A gain is not a 1X change.** Every probe's gain +5 % (API 670's limit): with the
   ``probe_gain`` nuisance no 1X change is named; without it "1X change 5 %".
 - **Live** (real graph: player -> observer_bank -> localiser with the baseline file): the
-  bowed record's localiser /diagnostics names the 1X change `analyze` names, and no location.
+  bowed record with probe y1's gain +8 %, against the gain nuisance's baseline: the
+  localiser's /diagnostics names the tracked gain and the 1X change exactly as `analyze`
+  does, and no location.
 
 `typical` nuisances without the unbalance's random drift (which would move the 1X between
 any two records: the thing to be named), 60 s calibration of 1 s windows.
@@ -148,17 +150,22 @@ def test_a_gain_drift_is_not_a_1x_change(baselines):
 
 
 @pytest.mark.ros
-def test_the_1x_change_is_named_live_as_offline(baselines, tmp_path):
-    mon, base = baselines[()]
+def test_the_changes_are_named_live_as_offline(baselines, tmp_path):
+    """Bowed, probe y1's gain +8 %, the gain nuisance: live says what analyze says."""
+    mon, base = baselines[('probe_gain',)]
     config = yaml.safe_load(packaged_config_path('monitor.yaml').read_text())
     config['monitor']['indicators'].update(window_s=1.0, hop_s=1.0)
-    config['monitor']['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=4000)
+    config['monitor']['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=4000,
+                                       nuisances=['probe_gain'])
     (tmp_path / 'monitor.yaml').write_text(yaml.safe_dump(config))
     base_file = tmp_path / 'baseline.json'
     base.save(base_file)
-    rec = _run(2, TEST_S, BOW)
+    rec = _scaled(_run(2, TEST_S, BOW), 1.0 + 0.08 * (np.arange(6) == 0))
     offline = _analyze(rec, mon, base)
-    (named,) = _named(offline)
+    named = offline.to_dict()['baseline']['changes']
+    # the gain (tracked over the windows) and the bow, each named once
+    assert len(named) == 2 and named[0].startswith('probe y1 gain +') \
+        and named[1] == '1X change 30 % (unbalance or bow)', named
     bag = tmp_path / 'bowed'
     bagio.write_rig_record(bag, rec, 50)
     listener = Listener('onex_live')
@@ -173,4 +180,4 @@ def test_the_1x_change_is_named_live_as_offline(baselines, tmp_path):
     said = [kv.value for m in listener.messages[contract.DIAGNOSTICS_TOPIC] for s in m.status
             if s.name == 'localiser' for kv in s.values
             if kv.key == 'changes explained by nuisances']
-    assert said and said[-1] == named, (said, named)
+    assert said and said[-1] == '; '.join(named), (said, named)
