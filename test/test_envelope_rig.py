@@ -15,16 +15,25 @@ Envelope baselines and the coupling nuisance on the simulated rig (`typical` nui
   with it, and ``changes`` names the coupling.
 - **Extending** (``calibrate --extend``): the 26.6 and 27.0 Hz baseline, saved and extended
   with the 27.4 Hz record, is the three records' baseline to the last bit.
+- **Live** (real graph: player -> observer_bank -> localiser with the envelope baseline): the
+  27.6 Hz record publishes no location, and the localiser's /diagnostics is WARN naming the
+  windows "not located: outside the baseline's envelope", as `analyze` gives the reason.
 
 60 s records of 1 s windows (2 independent windows per covariance dimension).
 """
 
 import dataclasses
 
+from diagnostic_msgs.msg import DiagnosticArray
+from graph_helpers import Listener
+from graph_helpers import replay_through_monitor
 import numpy as np
 import pytest
+from std_msgs.msg import Float64MultiArray
+import yaml
 
 from rotor_crack_monitor.core.model.config import load_rig
+from rotor_crack_monitor.core.model.config import packaged_config_path
 from rotor_crack_monitor.core.monitor import learn
 from rotor_crack_monitor.core.monitor import offline as offline_mod
 from rotor_crack_monitor.core.monitor.baseline import BaselineError
@@ -32,6 +41,9 @@ from rotor_crack_monitor.core.monitor.baseline import LearnedBaseline
 from rotor_crack_monitor.core.monitor.settings import load_monitor
 from rotor_crack_monitor.core.rig import nuisances
 from rotor_crack_monitor.core.rig import simulator
+from rotor_crack_monitor.io import bag as bagio
+from rotor_crack_monitor.io import contract
+from rotor_crack_monitor.nodes.common import status_qos
 
 pytestmark = pytest.mark.slow
 
@@ -145,3 +157,46 @@ def test_extending_an_envelope_with_a_new_speed_is_calibrating_on_all(
     assert grown.thresholds == whole.thresholds
     with pytest.raises(BaselineError, match='again'):   # a stored record given again
         learn.learn_from_records(calibration_records[1:2], mon, load_rig(), extend=loaded)
+
+
+@pytest.mark.ros
+def test_outside_the_envelope_is_a_warning_live_and_no_location(envelope, tmp_path):
+    _mon, base = envelope
+    config = yaml.safe_load(packaged_config_path('monitor.yaml').read_text())
+    config['monitor']['indicators'].update(window_s=1.0, hop_s=1.0)
+    config['monitor']['change'].update(min_windows_per_dimension=2.0, monte_carlo_draws=4000,
+                                       probe_map_speed='window', reference_speed_order=1)
+    config_file = tmp_path / 'monitor.yaml'
+    config_file.write_text(yaml.safe_dump(config))
+    base_file = tmp_path / 'envelope.json'
+    base.save(base_file)
+    rec = _run(_typical(2), TEST_S, 27.6)
+    offline = _analyze(rec, _mon, base)
+    reasons = offline.verdict.not_judged_reasons()
+    assert reasons and offline.verdict.judged_windows == 0
+    bag = tmp_path / 'outside'
+    bagio.write_rig_record(bag, rec, 50)
+    listener = Listener('envelope_live')
+    listener.subscribe(Float64MultiArray, contract.LOCATION_TOPIC, status_qos())
+    listener.subscribe(DiagnosticArray, contract.DIAGNOSTICS_TOPIC, status_qos())
+
+    def localiser_values():
+        return [(s.level[0], {kv.key: kv.value for kv in s.values})
+                for m in listener.messages[contract.DIAGNOSTICS_TOPIC] for s in m.status
+                if s.name == 'localiser']
+
+    def warned_of_the_last_window():
+        last = offline.verdict.windows[-1].t_end_s
+        return any(f'window ending at {last:.3f} s not located' in v['problems this period']
+                   for _lvl, v in localiser_values())
+
+    rows, _names = replay_through_monitor(
+        tmp_path, bag, listener, 0, 'envelope', linger_s=1.5, until=warned_of_the_last_window,
+        bank_params={'monitor_config': str(config_file)},
+        localiser_params={'monitor_config': str(config_file), 'baseline': str(base_file)})
+    assert rows.size == 0                                  # no window judged: no location row
+    said = [(lvl, v) for lvl, v in localiser_values() if v['problems this period']]
+    assert said and all(lvl == 1 for lvl, _v in said)     # WARN
+    for reason in set(reasons):
+        assert any(f'not located: {reason}' in v['problems this period'] for _l, v in said), \
+            reason
