@@ -251,13 +251,15 @@ class BankProbeMap:
         dt = designs[0].sample_period_s
         self.speed_rad_s = float(speed_rad_s)
         self.n_harmonics = int(n_harmonics)
-        self.gain = np.stack([np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt)
-                                        for d in designs])
-                              for k in range(1, self.n_harmonics + 1)])   # (H, c, 2P)
-        self.whitening = np.linalg.pinv(self.gain)                       # (H, 2P, c)
+        # 1X from every input column in one solve: the probes' and the known inputs' (c, m + 2P)
         m = designs[0].model.n_known_inputs
-        self.input_gain_1x = np.stack([observer_transfer(d, self.speed_rad_s * dt, slice(m))
-                                       for d in designs])                # (c, m)
+        first = np.stack([observer_transfer(d, self.speed_rad_s * dt, slice(None))
+                          for d in designs])
+        self.input_gain_1x = first[:, :m]                                # (c, m)
+        self.gain = np.stack([first[:, m:]] + [
+            np.stack([observer_probe_transfer(d, k * self.speed_rad_s * dt) for d in designs])
+            for k in range(2, self.n_harmonics + 1)])                    # (H, c, 2P)
+        self.whitening = np.linalg.pinv(self.gain)                       # (H, 2P, c)
 
     def known_1x(self, phasors: np.ndarray) -> np.ndarray:
         """
