@@ -640,20 +640,31 @@ class GainTracker:
         return {'t_s': self._t, 'w': self._w, 'w2': self._w2,
                 'wg': None if self._wg is None else self._wg.tolist()}
 
-    def restore(self, state: dict, n_probes: int) -> None:
-        """Take a `state` back; ValueError when it is not one of `n_probes` gains."""
+    @staticmethod
+    def checked_state(state: dict, n_probes: int) -> tuple:
+        """
+        Return (t_s, w, w2, wg) of a `state` of `n_probes` gains (all None for an empty one).
+
+        :raises ValueError: (KeyError, TypeError) a state that is not one.
+        """
         wg = state['wg']
         t, w, w2 = state['t_s'], float(state['w']), float(state['w2'])
         if wg is None:
             if t is not None or w or w2:
                 raise ValueError('gain tracker: weights without gains')
-            self.reset()
-            return
+            return None, None, None, None
         wg = np.asarray(wg, float)
         if wg.shape != (n_probes,) or not np.isfinite(wg).all() or not w >= 1.0 \
                 or not 0.0 < w2 <= w * w or not math.isfinite(float(t)):
             raise ValueError(f'gain tracker: malformed state {state!r}')
-        self._t, self._w, self._w2, self._wg = float(t), w, w2, wg
+        return float(t), w, w2, wg
+
+    def restore(self, state: dict, n_probes: int) -> None:
+        """Take a `state` back (`checked_state`)."""
+        t, w, w2, wg = self.checked_state(state, n_probes)
+        self.reset()
+        if wg is not None:
+            self._t, self._w, self._w2, self._wg = t, w, w2, wg
 
 
 class ChangeMonitor:

@@ -515,7 +515,7 @@ class Judge:
                 raise persist.StateError(f'state: a gain tracker in mode {mode!r} or against '
                                          'a transient baseline')
             try:
-                change.GainTracker(1.0, 1.0, 1.0).restore(tracker, baseline.n_probes)
+                change.GainTracker.checked_state(tracker, baseline.n_probes)
             except (KeyError, TypeError, ValueError) as exc:
                 raise persist.StateError(f'state: {exc}') from None
         new['gain_tracker'] = tracker
